@@ -1,0 +1,250 @@
+"""The `Robot` cache: one Pinocchio evaluation per control cycle, read by every task.
+
+`Robot.update(q, v)` runs the smallest set of Pinocchio algorithms that yields what the
+tasks, contacts and formulations read (interfaces.md, section 2):
+
+1. ``forwardKinematics(q, v, 0)``: joint placements, spatial velocities and the spatial
+   accelerations at q̈ = 0 (the drift terms J̇q̇ and the COM drift come from them);
+2. ``crba(q, Convention.WORLD)``: the joint-space inertia A (upper triangle) and, as a
+   by-product of the WORLD convention, the joint Jacobians ``data.J``, so no separate
+   ``computeJointJacobians`` pass is needed;
+3. ``rnea(q, v, 0)``: b = gravity + Coriolis. Pinocchio's RNEA works on ``data.a_gf``
+   (accelerations including gravity) and leaves ``data.a`` from step 1 untouched;
+4. ``centerOfMass(ACCELERATION)`` on the stored kinematics: COM position, velocity and
+   drift. With a free flyer the COM Jacobian is read from A itself: the first three
+   rows of A map q̇ to the linear momentum in the base frame, so
+   J_com = R_base A[:3, :] / m. A fixed base uses ``jacobianCenterOfMass``.
+
+Frame quantities (placement, LOCAL_WORLD_ALIGNED Jacobian, velocity and classical
+acceleration at q̈ = 0) are then read from ``data`` for the registered frames only.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+QUATERNION_NORM_TOLERANCE = 1e-6
+"""Largest accepted | ‖quat‖ − 1 | of the free-flyer quaternion in ``update``. The
+configuration is refused rather than silently normalised: a drifting integrator is a bug
+the caller must see."""
+
+
+@dataclass(frozen=True)
+class ContactSurface:
+    """A planar contact surface rigidly attached to a frame.
+
+    Attributes:
+        name: surface name, e.g. ``"left_sole"``.
+        frame: name of the Pinocchio frame the points are expressed in.
+        points: (k, 3) contact points in ``frame`` coordinates (corners of the surface).
+        normal_in_frame: (3,) unit outward normal of the surface, in ``frame``
+            coordinates; the environment pushes along it.
+    """
+
+    name: str
+    frame: str
+    points: np.ndarray
+    normal_in_frame: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+
+    def __post_init__(self) -> None:
+        points = np.array(self.points, dtype=float)
+        normal = np.array(self.normal_in_frame, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3:
+            raise ValueError(f"points of surface {self.name!r} have shape {points.shape}, "
+                             "expected (k, 3)")
+        if normal.shape != (3,) or abs(np.linalg.norm(normal) - 1.0) > 1e-9:
+            raise ValueError(f"normal_in_frame of surface {self.name!r} must be a unit (3,) "
+                             f"vector, got {normal}")
+        points.flags.writeable = False
+        normal.flags.writeable = False
+        object.__setattr__(self, "points", points)
+        object.__setattr__(self, "normal_in_frame", normal)
+
+
+@dataclass
+class _FrameCache:
+    """Quantities of one registered frame at the last update."""
+
+    frame_id: int
+    placement: pin.SE3 | None = None
+    jacobian: np.ndarray | None = None
+    velocity: np.ndarray | None = None
+    drift: np.ndarray | None = None
+
+
+class Robot:
+    """A Pinocchio model with its per-cycle cache of everything the tasks read.
+
+    Build one with :func:`dynstack.load_robot`. After construction the state is
+    ``(q_ref, 0)``, already evaluated, so accessors work before the first control cycle.
+
+    Attributes:
+        name: catalogue name.
+        model, data: the Pinocchio model and its data (the cache of one evaluation).
+        nq, nv, na: sizes of q, v and of the actuated velocities (the last ``na`` of v).
+        has_free_flyer: whether the root joint is a free flyer (then ``na = nv - 6``).
+        mass: total mass [kg]. gravity: (3,) gravity vector [m/s²], world frame.
+        q_ref: (nq,) standing reference posture (feet flat on z = 0 for humanoids).
+        frames: role -> frame name (roles among left_foot, right_foot, left_hand,
+            right_hand, waist, chest, head, camera; tool for arms).
+        surfaces: name -> :class:`ContactSurface`.
+        lower_position_limit, upper_position_limit, velocity_limit, effort_limit:
+            (na,) limits of the actuated joints, in velocity order.
+        actuated_joint_names: names of the actuated joints, in velocity order.
+        q, v: state of the last update.
+        A: (nv, nv) symmetric joint-space inertia. b: (nv,) gravity + Coriolis,
+            b = rnea(q, v, 0), so that A q̈ + b = Sᵀτ + Jᵀf.
+        com, com_velocity, com_drift: (3,) COM position, velocity and acceleration at
+            q̈ = 0 (J̇_com q̇). J_com: (3, nv) COM Jacobian.
+    """
+
+    def __init__(self, name: str, model: pin.Model, q_ref: np.ndarray,
+                 frames: dict[str, str], surfaces: dict[str, ContactSurface]) -> None:
+        self.name = name
+        self.model = model
+        self.data = model.createData()
+        self.nq = model.nq
+        self.nv = model.nv
+        self.has_free_flyer = model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
+        root_nq, root_nv = (7, 6) if self.has_free_flyer else (0, 0)
+        self.na = self.nv - root_nv
+        self._check_no_continuous_joints(root_nv)
+        self.mass = float(pin.computeTotalMass(model))
+        self.gravity = np.array(model.gravity.linear)
+        self.frames = dict(frames)
+        self.surfaces = dict(surfaces)
+        self.actuated_joint_names = [model.names[j] for j in range(1, model.njoints)
+                                     if model.joints[j].idx_v >= root_nv
+                                     for _ in range(model.joints[j].nv)]
+        self.lower_position_limit = np.array(model.lowerPositionLimit[root_nq:])
+        self.upper_position_limit = np.array(model.upperPositionLimit[root_nq:])
+        self.velocity_limit = np.array(model.velocityLimit[root_nv:])
+        self.effort_limit = np.array(model.effortLimit[root_nv:])
+        self._zero_acceleration = np.zeros(self.nv)
+        self._lower_indices = np.tril_indices(self.nv, -1)
+        self._frame_cache: dict[str, _FrameCache] = {}
+        for frame in list(self.frames.values()) + [s.frame for s in self.surfaces.values()]:
+            self._require_frame(frame)
+        self.q_ref = self._checked(q_ref, "q_ref", self.nq)
+        self.q_ref.flags.writeable = False
+        self.update(self.q_ref, np.zeros(self.nv))
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, na={self.na})"
+
+    # ------------------------------------------------------------------ frames
+    def register_frame(self, name: str) -> None:
+        """Mark frame ``name`` as in use: update() computes it every cycle.
+
+        Registering is idempotent; the frame is evaluated on the spot at the current
+        state. Raises ValueError (with close matches) for an unknown frame.
+        """
+        if name in self._frame_cache:
+            return
+        self._frame_cache[name] = _FrameCache(self._frame_id(name))
+        self._compute_frame(self._frame_cache[name])
+
+    @property
+    def registered_frames(self) -> list[str]:
+        """Names of the frames update() computes, in registration order."""
+        return list(self._frame_cache)
+
+    def placement(self, frame: str) -> pin.SE3:
+        """World placement of ``frame`` (do not mutate the returned object)."""
+        return self._cached(frame).placement
+
+    def jacobian(self, frame: str) -> np.ndarray:
+        """(6, nv) LOCAL_WORLD_ALIGNED Jacobian of ``frame``, rows (linear, angular)."""
+        return self._cached(frame).jacobian
+
+    def velocity(self, frame: str) -> np.ndarray:
+        """(6,) LOCAL_WORLD_ALIGNED spatial velocity (linear, angular) of ``frame``."""
+        return self._cached(frame).velocity
+
+    def drift(self, frame: str) -> np.ndarray:
+        """(6,) classical acceleration of ``frame`` at q̈ = 0, LOCAL_WORLD_ALIGNED: J̇q̇.
+
+        The linear part is the second time derivative of the frame origin (not the
+        spatial acceleration), so that d²p/dt² = J_lin q̈ + drift[:3].
+        """
+        return self._cached(frame).drift
+
+    # ------------------------------------------------------------------ update
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Evaluate the model at (q, v): one call per control cycle.
+
+        Raises ValueError when q or v have the wrong shape, contain NaN/inf, or when the
+        free-flyer quaternion is not unit within ``QUATERNION_NORM_TOLERANCE``.
+        """
+        q = self._checked(q, "q", self.nq)
+        v = self._checked(v, "v", self.nv)
+        if self.has_free_flyer:
+            norm = float(np.linalg.norm(q[3:7]))
+            if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+                raise ValueError(f"q[3:7] is the free-flyer quaternion, its norm is {norm!r}, "
+                                 f"expected 1 within {QUATERNION_NORM_TOLERANCE} for {self.name}")
+        self.q, self.v = q, v
+        model, data, zero = self.model, self.data, self._zero_acceleration
+        pin.forwardKinematics(model, data, q, v, zero)
+        inertia = pin.crba(model, data, q, pin.Convention.WORLD)
+        inertia[self._lower_indices] = inertia.T[self._lower_indices]
+        self.A = inertia.copy()
+        self.b = pin.rnea(model, data, q, v, zero).copy()
+        self.com = pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False).copy()
+        self.com_velocity = data.vcom[0].copy()
+        self.com_drift = data.acom[0].copy()
+        if self.has_free_flyer:
+            self.J_com = data.oMi[1].rotation @ self.A[:3] / self.mass
+        else:
+            self.J_com = pin.jacobianCenterOfMass(model, data, False).copy()
+        for cache in self._frame_cache.values():
+            self._compute_frame(cache)
+
+    # ------------------------------------------------------------------ internals
+    def _compute_frame(self, cache: _FrameCache) -> None:
+        model, data, frame_id = self.model, self.data, cache.frame_id
+        cache.placement = pin.SE3(pin.updateFramePlacement(model, data, frame_id))
+        cache.jacobian = pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
+        cache.velocity = pin.getFrameVelocity(model, data, frame_id, LOCAL_WORLD_ALIGNED).vector.copy()
+        cache.drift = pin.getFrameClassicalAcceleration(model, data, frame_id,
+                                                        LOCAL_WORLD_ALIGNED).vector.copy()
+
+    def _cached(self, frame: str) -> _FrameCache:
+        cache = self._frame_cache.get(frame)
+        if cache is None:
+            self.register_frame(frame)
+            cache = self._frame_cache[frame]
+        return cache
+
+    def _frame_id(self, name: str) -> int:
+        self._require_frame(name)
+        return self.model.getFrameId(name)
+
+    def _require_frame(self, name: str) -> None:
+        if not isinstance(name, str) or not self.model.existFrame(name):
+            known = [frame.name for frame in self.model.frames]
+            close = difflib.get_close_matches(str(name), known, n=5, cutoff=0.5)
+            hint = f"; close matches: {', '.join(close)}" if close else ""
+            raise ValueError(f"unknown frame {name!r} for {self.name}{hint}")
+
+    def _checked(self, value, label: str, size: int) -> np.ndarray:
+        array = np.array(value, dtype=float)
+        if array.shape != (size,):
+            raise ValueError(f"{label} has shape {array.shape}, expected ({size},) for {self.name}")
+        if not np.all(np.isfinite(array)):
+            raise ValueError(f"{label} contains NaN or inf for {self.name}: {array}")
+        return array
+
+    def _check_no_continuous_joints(self, root_nv: int) -> None:
+        odd = [self.model.names[j] for j in range(1, self.model.njoints)
+               if self.model.joints[j].idx_v >= root_nv
+               and self.model.joints[j].nq != self.model.joints[j].nv]
+        if odd:
+            raise ValueError(f"{self.name} has joints with nq != nv ({', '.join(odd)}); "
+                             "per-joint limits in velocity order need nq == nv")

@@ -1,0 +1,181 @@
+"""Robot.update against Pinocchio's own algorithms and against finite differences."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from robot_test_states import random_state
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+ROLES = ("left_foot", "right_foot", "left_hand", "right_hand", "waist", "head")
+
+
+def _frames_in_use(robot):
+    return [robot.frames[role] for role in ROLES if role in robot.frames]
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_update_matches_independent_pinocchio_algorithms(robots, name, seed):
+    robot = robots(name)
+    q, v = random_state(robot, np.random.default_rng(seed))
+    robot.update(q, v)
+    model, reference = robot.model, robot.model.createData()
+
+    inertia = pin.crba(model, reference, q)
+    inertia = np.triu(inertia) + np.triu(inertia, 1).T
+    np.testing.assert_allclose(robot.A, inertia, atol=1e-10)
+    np.testing.assert_array_equal(robot.A, robot.A.T)
+    np.testing.assert_allclose(robot.b, pin.nonLinearEffects(model, reference, q, v), atol=1e-9)
+
+    com = pin.centerOfMass(model, reference, q, v, np.zeros(robot.nv))
+    np.testing.assert_allclose(robot.com, com, atol=1e-12)
+    np.testing.assert_allclose(robot.com_velocity, reference.vcom[0], atol=1e-12)
+    np.testing.assert_allclose(robot.com_drift, reference.acom[0], atol=1e-10)
+    np.testing.assert_allclose(robot.J_com, pin.jacobianCenterOfMass(model, reference, q),
+                               atol=1e-12)
+
+    pin.computeJointJacobians(model, reference, q)
+    pin.forwardKinematics(model, reference, q, v, np.zeros(robot.nv))
+    pin.updateFramePlacements(model, reference)
+    for frame in _frames_in_use(robot):
+        frame_id = model.getFrameId(frame)
+        np.testing.assert_allclose(robot.placement(frame).homogeneous,
+                                   reference.oMf[frame_id].homogeneous, atol=1e-12)
+        np.testing.assert_allclose(robot.jacobian(frame),
+                                   pin.getFrameJacobian(model, reference, frame_id, LWA),
+                                   atol=1e-12)
+        np.testing.assert_allclose(robot.velocity(frame),
+                                   pin.getFrameVelocity(model, reference, frame_id, LWA).vector,
+                                   atol=1e-12)
+        np.testing.assert_allclose(
+            robot.drift(frame),
+            pin.getFrameClassicalAcceleration(model, reference, frame_id, LWA).vector, atol=1e-10)
+
+
+def _frame_motion_along(robot, q, v, frame, t):
+    """Position, rotation and Jacobian-predicted velocity of ``frame`` at integrate(q, v t)."""
+    robot.update(pin.integrate(robot.model, q, v * t), v)
+    placement = robot.placement(frame)
+    return placement.translation.copy(), placement.rotation.copy(), robot.jacobian(frame) @ v
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_jacobian_velocity_and_drift_match_finite_differences(robots, name):
+    robot = robots(name)
+    q, v = random_state(robot, np.random.default_rng(7))
+    step = 1e-6
+    for frame in _frames_in_use(robot):
+        robot.update(q, v)
+        velocity, drift = robot.velocity(frame).copy(), robot.drift(frame).copy()
+        np.testing.assert_allclose(robot.jacobian(frame) @ v, velocity, atol=1e-12)
+        p_minus, r_minus, jv_minus = _frame_motion_along(robot, q, v, frame, -step)
+        p_plus, r_plus, jv_plus = _frame_motion_along(robot, q, v, frame, step)
+        linear_velocity = (p_plus - p_minus) / (2 * step)
+        angular_velocity = pin.log3(r_plus @ r_minus.T) / (2 * step)
+        np.testing.assert_allclose(velocity[:3], linear_velocity, atol=1e-6)
+        np.testing.assert_allclose(velocity[3:], angular_velocity, atol=1e-6)
+        # J̇ v with v constant: d/dt (J(q(t)) v) along q(t) = integrate(q, v t).
+        np.testing.assert_allclose(drift, (jv_plus - jv_minus) / (2 * step), atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_frame_linear_drift_is_second_derivative_of_position(robots, name):
+    robot = robots(name)
+    q, v = random_state(robot, np.random.default_rng(11))
+    step = 1e-4
+    frame = robot.frames["left_hand"]
+    robot.update(q, v)
+    drift = robot.drift(frame)[:3].copy()
+    positions = [_frame_motion_along(robot, q, v, frame, t)[0] for t in (-step, 0.0, step)]
+    second_derivative = (positions[0] - 2 * positions[1] + positions[2]) / step**2
+    np.testing.assert_allclose(drift, second_derivative, atol=1e-4 * max(1.0, np.abs(drift).max()))
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_com_drift_matches_finite_differences(robots, name):
+    robot = robots(name)
+    q, v = random_state(robot, np.random.default_rng(3))
+    step = 1e-6
+    robot.update(q, v)
+    drift, com_velocity = robot.com_drift.copy(), robot.com_velocity.copy()
+    coms, predicted = [], []
+    for t in (-step, step):
+        robot.update(pin.integrate(robot.model, q, v * t), v)
+        coms.append(robot.com.copy())
+        predicted.append(robot.J_com @ v)
+    np.testing.assert_allclose(com_velocity, (coms[1] - coms[0]) / (2 * step), atol=1e-7)
+    np.testing.assert_allclose(drift, (predicted[1] - predicted[0]) / (2 * step), atol=1e-5)
+
+
+def test_inertia_and_bias_satisfy_the_dynamics_of_aba(robots):
+    robot = robots("talos")
+    q, v = random_state(robot, np.random.default_rng(5))
+    tau = np.random.default_rng(6).normal(size=robot.nv)
+    robot.update(q, v)
+    acceleration = pin.aba(robot.model, robot.model.createData(), q, v, tau)
+    np.testing.assert_allclose(robot.A @ acceleration + robot.b, tau, atol=1e-8)
+
+
+def test_frame_registered_after_update_is_computed_on_the_spot_and_kept_up_to_date(robots):
+    robot = robots("talos")
+    q, v = random_state(robot, np.random.default_rng(8))
+    robot.update(q, v)
+    frame = "arm_left_4_link"
+    reference = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, reference, q)
+    np.testing.assert_allclose(robot.placement(frame).translation,
+                               reference.oMf[robot.model.getFrameId(frame)].translation)
+    assert frame in robot.registered_frames
+    q2, v2 = random_state(robot, np.random.default_rng(9))
+    robot.update(q2, v2)
+    pin.framesForwardKinematics(robot.model, reference, q2)
+    np.testing.assert_allclose(robot.placement(frame).translation,
+                               reference.oMf[robot.model.getFrameId(frame)].translation)
+
+
+def test_cached_quantities_do_not_alias_the_next_update(robots):
+    robot = robots("talos")
+    frame = robot.frames["left_hand"]
+    q, v = random_state(robot, np.random.default_rng(12))
+    robot.update(q, v)
+    kept = (robot.A, robot.b, robot.J_com, robot.jacobian(frame), robot.drift(frame),
+            robot.placement(frame))
+    snapshot = [np.array(x.homogeneous if isinstance(x, pin.SE3) else x) for x in kept]
+    robot.update(*random_state(robot, np.random.default_rng(13)))
+    for before, value in zip(snapshot, kept):
+        np.testing.assert_array_equal(before, value.homogeneous if isinstance(value, pin.SE3)
+                                      else value)
+
+
+def test_update_validates_its_arguments(robots):
+    robot = robots("talos")
+    q, v = robot.q_ref.copy(), np.zeros(robot.nv)
+    with pytest.raises(ValueError, match=r"q has shape \(38,\), expected \(39,\) for talos"):
+        robot.update(q[:-1], v)
+    with pytest.raises(ValueError, match=r"v has shape \(39,\), expected \(38,\) for talos"):
+        robot.update(q, np.zeros(39))
+    for bad in (np.nan, np.inf):
+        broken = q.copy()
+        broken[10] = bad
+        with pytest.raises(ValueError, match="q contains NaN or inf"):
+            robot.update(broken, v)
+        broken_v = v.copy()
+        broken_v[3] = bad
+        with pytest.raises(ValueError, match="v contains NaN or inf"):
+            robot.update(q, broken_v)
+    scaled = q.copy()
+    scaled[3:7] *= 1.0 + 1e-5
+    with pytest.raises(ValueError, match="quaternion"):
+        robot.update(scaled, v)
+    nearly_unit = q.copy()
+    nearly_unit[3:7] *= 1.0 + 1e-7
+    robot.update(nearly_unit, v)
+
+
+def test_failed_update_keeps_the_previous_state(robots):
+    robot = robots("talos")
+    robot.update(robot.q_ref, np.zeros(robot.nv))
+    with pytest.raises(ValueError):
+        robot.update(np.full(robot.nq, np.nan), np.zeros(robot.nv))
+    np.testing.assert_array_equal(robot.q, robot.q_ref)
