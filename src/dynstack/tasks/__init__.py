@@ -1,0 +1,28 @@
+"""The task library: each task returns its rows on (q̈, τ, f) as a ``TaskRows``.
+
+One file per kind of task; trajectories for references in
+``dynstack.tasks.trajectories``.
+"""
+
+from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.com import ComTask
+from dynstack.tasks.damping import DampingTask
+from dynstack.tasks.force_regularization import ForceRegularization
+from dynstack.tasks.gaze import GazeTask
+from dynstack.tasks.joint_limits import JointLimits
+from dynstack.tasks.posture import PostureTask
+from dynstack.tasks.se3 import SE3Task
+from dynstack.tasks.torque_limits import TorqueLimits
+
+__all__ = [
+    "ComTask",
+    "DampingTask",
+    "ForceRegularization",
+    "GazeTask",
+    "JointLimits",
+    "PostureTask",
+    "SE3Task",
+    "Task",
+    "TaskRows",
+    "TorqueLimits",
+]

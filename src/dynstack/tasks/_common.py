@@ -1,0 +1,89 @@
+"""Input validation and index bookkeeping shared by the task constructors."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def gain(argname: str, value, size: int) -> np.ndarray:
+    """A non-negative gain as a (size,) array (a scalar is broadcast)."""
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{argname} must be a number or an array, got {value!r}") from None
+    if array.ndim > 1 or (array.ndim == 1 and array.shape[0] not in (1, size)):
+        raise ValueError(f"{argname} has shape {array.shape}, expected a scalar or ({size},)")
+    if not np.isfinite(array).all():
+        raise ValueError(f"{argname} must be finite, got {value!r}")
+    if (array < 0).any():
+        raise ValueError(f"{argname} must be non-negative, got {value!r}")
+    return np.broadcast_to(array, (size,)).copy()
+
+
+def positive(argname: str, value) -> float:
+    """A strictly positive finite float."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{argname} must be a positive number, got {value!r}") from None
+    if not np.isfinite(number) or number <= 0:
+        raise ValueError(f"{argname} must be a positive finite number, got {value!r}")
+    return number
+
+
+def vector(argname: str, value, size: int) -> np.ndarray:
+    """A finite float vector of shape (size,)."""
+    array = np.array(value, dtype=float)
+    if array.shape != (size,):
+        raise ValueError(f"{argname} has shape {array.shape}, expected ({size},)")
+    if not np.isfinite(array).all():
+        raise ValueError(f"{argname} contains NaN or inf")
+    return array
+
+
+def actuated_joints(robot, joints: Sequence[str] | None, argname: str = "joints"):
+    """Indices of actuated one-dof joints, in the order given (default: all of them).
+
+    Returns:
+        (positions_in_actuated, idx_q, idx_v): for each joint its index among the ``na``
+        actuated joints, in the configuration ``q`` and in the velocity ``v``.
+
+    Raises:
+        ValueError: a joint that is not actuated (with close matches), a repeated joint,
+            or a joint whose configuration is not one angle (nq != nv or nv != 1).
+    """
+    names = list(robot.actuated_joint_names)
+    if joints is None:
+        joints = names
+    elif isinstance(joints, str):
+        raise ValueError(f"{argname} must be a list of joint names, got the string {joints!r}")
+    joints = list(joints)
+    if not joints:
+        raise ValueError(f"{argname} is empty")
+    if len(set(joints)) != len(joints):
+        raise ValueError(f"{argname} contains repeated joints: {joints}")
+    model = robot.model
+    positions, idx_q, idx_v = [], [], []
+    for joint in joints:
+        if joint not in names:
+            close = difflib.get_close_matches(str(joint), names, n=3)
+            hint = f"; did you mean {close}?" if close else ""
+            raise ValueError(f"{argname}: {joint!r} is not an actuated joint of {robot.name}{hint}")
+        model_joint = model.joints[model.getJointId(joint)]
+        if model_joint.nq != 1 or model_joint.nv != 1:
+            raise ValueError(
+                f"{argname}: joint {joint!r} has nq={model_joint.nq}, nv={model_joint.nv}; "
+                "only one-angle joints are supported"
+            )
+        positions.append(names.index(joint))
+        idx_q.append(model_joint.idx_q)
+        idx_v.append(model_joint.idx_v)
+    return (np.array(positions, dtype=int), np.array(idx_q, dtype=int), np.array(idx_v, dtype=int))
+
+
+def is_trajectory(value) -> bool:
+    """True for objects with ``sample(t) -> (value, velocity, acceleration)``."""
+    return callable(getattr(value, "sample", None))

@@ -1,0 +1,69 @@
+"""Regularization of the contact point forces."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from dynstack.tasks._common import positive
+from dynstack.tasks.base import Task, TaskRows
+
+
+class ForceRegularization(Task):
+    """w f_c = w f_ref,c for every active contact c (E_f = w I per contact).
+
+    The default reference shares the robot's weight equally among all active contact
+    points: f_ref,i = −m g / N (g the gravity vector, N the total number of points), the
+    forces of a static robot evenly supported. At the bottom of a stack it picks, among
+    the force distributions the levels above leave free, the one closest to that.
+
+    Args:
+        robot: the Robot (``mass``, ``gravity``).
+        weight: positive scale of the rows (relative to other rows of the same level).
+        reference: None (weight sharing), ``"zero"``, or a dict contact name -> (3k,)
+            reference forces (contacts missing from the dict use the weight sharing).
+        name: default ``"force_regularization"``.
+    """
+
+    def __init__(self, robot, weight: float = 1.0, reference=None, name="force_regularization"):
+        super().__init__(robot, name)
+        self.weight = positive("weight", weight)
+        if reference is not None and reference != "zero" and not isinstance(reference, Mapping):
+            raise ValueError(f"reference must be None, 'zero' or a dict name -> forces, got {reference!r}")
+        self.reference = reference
+        self._weight_force = -robot.mass * np.asarray(robot.gravity, dtype=float)
+
+    def reference_forces(self, contacts: Mapping) -> dict[str, np.ndarray]:
+        """The reference point forces of each active contact, name -> (3k,)."""
+        n_points = sum(contact.n_points for contact in contacts.values())
+        share = self._weight_force / max(n_points, 1)
+        forces = {}
+        for name, contact in contacts.items():
+            if self.reference == "zero":
+                forces[name] = np.zeros(contact.n_forces)
+            elif isinstance(self.reference, Mapping) and name in self.reference:
+                force = np.asarray(self.reference[name], dtype=float).ravel()
+                if force.shape != (contact.n_forces,):
+                    raise ValueError(
+                        f"reference[{name!r}] has shape {force.shape}, expected ({contact.n_forces},)"
+                    )
+                forces[name] = force
+            else:
+                forces[name] = np.tile(share, contact.n_points)
+        return forces
+
+    def compute(self, robot, contacts: Mapping, t: float) -> TaskRows:
+        if not contacts:
+            raise ValueError("ForceRegularization needs at least one active contact")
+        reference = self.reference_forces(contacts)
+        n_rows = sum(contact.n_forces for contact in contacts.values())
+        E_f = {}
+        start = 0
+        for name, contact in contacts.items():
+            block = np.zeros((n_rows, contact.n_forces))
+            block[start : start + contact.n_forces] = self.weight * np.eye(contact.n_forces)
+            E_f[name] = block
+            start += contact.n_forces
+        target = self.weight * np.concatenate([reference[name] for name in contacts])
+        return TaskRows.unchecked(E_f=E_f, lower=target, upper=target)

@@ -1,0 +1,112 @@
+"""Gaze: a camera axis of a frame points at a 3D target."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynstack.tasks._common import gain, is_trajectory, vector
+from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.trajectories import Constant
+
+
+def _camera_basis(axis: np.ndarray) -> np.ndarray:
+    """Rows (u1, u2, axis): a right-handed orthonormal basis whose third vector is axis."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u1 = np.cross(helper, axis)
+    u1 /= np.linalg.norm(u1)
+    u2 = np.cross(axis, u1)
+    return np.array([u1, u2, axis])
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+class GazeTask(Task):
+    """Image-plane gaze: the projection of the target on the camera's image is centred.
+
+    The target in camera coordinates is c = (x, y, z) = P Rᵀ (p_t − p), with (R, p) the
+    frame placement and P the rows (u1, u2, axis) of a camera basis around ``axis``
+    (given in the frame). The feature is the perspective projection (2 rows)::
+
+        s = (x / z, y / z),   driven to 0:   s̈ = −kp s − kd ṡ
+
+    Its derivatives, with (v, ω) the frame's LWA velocity, w = p_t − p and
+    y = ṗ_t − v + w × ω (world)::
+
+        ċ = P Rᵀ y,   c̈ = P Rᵀ (ẏ − ω × y),   ẏ = p̈_t − a + ẇ × ω + w × ω̇
+        ṡ = L ċ,      s̈ = L c̈ − 2 (ż / z) ṡ,   L = [[1/z, 0, −x/z²], [0, 1/z, −y/z²]]
+
+    so the rows are  L P Rᵀ [−I₃, [w]×] J6 q̈ = −kp s − kd ṡ − drift_s, where drift_s is
+    s̈ at q̈ = 0 (exact, including the second-order terms of the frame velocity).
+
+    The feature is defined for a target in front of the camera (z > 0); with the target
+    behind (z < 0) the same rows centre it behind, so start with the target visible.
+
+    Args:
+        robot: the Robot.
+        frame: the camera frame.
+        target: (3,) world point or a trajectory ``sample(t) -> (p, ṗ, p̈)``.
+        axis: the optical axis in the frame's coordinates (normalised), default z.
+        kp, kd: non-negative gains (scalars or (2,)).
+        name: default ``"gaze_<frame>"``.
+    """
+
+    def __init__(self, robot, frame: str, target, axis=(0.0, 0.0, 1.0), kp=10.0, kd=None, name=None):
+        super().__init__(robot, name or f"gaze_{frame}", (frame,))
+        self.frame = frame
+        axis = vector("axis", axis, 3)
+        norm = np.linalg.norm(axis)
+        if norm < 1e-12:
+            raise ValueError("axis must be non-zero")
+        self.axis = axis / norm
+        self._basis = _camera_basis(self.axis)
+        self.kp = gain("kp", kp, 2)
+        self.kd = gain("kd", 2.0 * np.sqrt(self.kp) if kd is None else kd, 2)
+        self.target = target
+
+    @property
+    def target(self):
+        return self._target
+
+    @target.setter
+    def target(self, value):
+        if not is_trajectory(value):
+            value = Constant(vector("target", value, 3))
+        self._target = value
+
+    def feature(self, robot, t: float) -> np.ndarray:
+        """s = (x/z, y/z) of the target in camera coordinates."""
+        target, _, _ = self._target.sample(t)
+        placement = robot.placement(self.frame)
+        camera = self._basis @ (placement.rotation.T @ (target - placement.translation))
+        return camera[:2] / camera[2]
+
+    def error(self, robot, t: float) -> np.ndarray:
+        """0 − s: the reference (image centre) minus the feature."""
+        return -self.feature(robot, t)
+
+    def compute(self, robot, contacts, t: float) -> TaskRows:
+        target, target_velocity, target_acceleration = self._target.sample(t)
+        placement = robot.placement(self.frame)
+        velocity = robot.velocity(self.frame)
+        drift = robot.drift(self.frame)
+        linear, angular = velocity[:3], velocity[3:]
+        to_camera = self._basis @ placement.rotation.T
+        offset = target - placement.translation
+        offset_rate = target_velocity - linear
+        offset_skew = _skew(offset)
+        y = offset_rate + offset_skew @ angular
+        camera = to_camera @ offset
+        camera_rate = to_camera @ y
+        y_drift = target_acceleration - drift[:3] + offset_skew @ drift[3:] + np.cross(offset_rate, angular)
+        camera_drift = to_camera @ (y_drift - np.cross(angular, y))
+        x, y_c, z = camera
+        image = np.array([[1.0 / z, 0.0, -x / (z * z)], [0.0, 1.0 / z, -y_c / (z * z)]])
+        feature = camera[:2] / z
+        feature_rate = image @ camera_rate
+        feature_drift = image @ camera_drift - 2.0 * (camera_rate[2] / z) * feature_rate
+        jacobian = robot.jacobian(self.frame)
+        camera_jacobian = to_camera @ (offset_skew @ jacobian[3:] - jacobian[:3])
+        desired = -self.kp * feature - self.kd * feature_rate - feature_drift
+        return TaskRows.unchecked(E_qdd=image @ camera_jacobian, lower=desired, upper=desired)

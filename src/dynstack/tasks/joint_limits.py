@@ -1,0 +1,78 @@
+"""Joint position and velocity limits as acceleration bounds."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynstack.tasks._common import actuated_joints, positive
+from dynstack.tasks.base import Task, TaskRows
+
+#: Default position-limit horizon, in control steps: h = DEFAULT_HORIZON_STEPS · dt.
+DEFAULT_HORIZON_STEPS = 10
+
+
+class JointLimits(Task):
+    """Bounds on the actuated q̈ keeping q and v within their limits (inequality rows).
+
+    Position: the constant-acceleration prediction over a horizon h stays inside,
+    q + v h + ½ q̈ h² ∈ [q_l, q_u], i.e.::
+
+        2 (q_l − q − v h) / h²  <=  q̈  <=  2 (q_u − q − v h) / h²
+
+    Velocity: one control step keeps |v + q̈ dt| <= v_max, i.e.
+    (−v_max − v)/dt <= q̈ <= (v_max − v)/dt.
+
+    The bounds are the intersection of the two intervals. When they do not overlap (the
+    state already violates a limit, or is moving too fast to stop within h), the
+    position interval is clipped into the velocity interval: the result is the velocity
+    bound closest to what the position limit asks, so lower <= upper always and the
+    joint is brought back as fast as the velocity limit allows. A longer horizon h
+    starts braking earlier (smaller decelerations); h = dt would allow the joint to
+    reach the limit at full speed. Infinite limits give infinite bounds; a velocity
+    limit of 0 (unspecified in the URDF) is treated as no velocity limit.
+
+    Args:
+        robot: the Robot (limits from ``lower_position_limit``, ``upper_position_limit``,
+            ``velocity_limit``).
+        dt: the control period (s).
+        horizon: h (s), default ``DEFAULT_HORIZON_STEPS · dt``; must be >= dt.
+        joints: actuated joint names (default all).
+        name: default ``"joint_limits"``.
+    """
+
+    def __init__(self, robot, dt: float, horizon: float | None = None, joints=None, name="joint_limits"):
+        super().__init__(robot, name)
+        self.dt = positive("dt", dt)
+        self.horizon = DEFAULT_HORIZON_STEPS * self.dt if horizon is None else positive("horizon", horizon)
+        if self.horizon < self.dt:
+            raise ValueError(f"horizon ({self.horizon}) must be at least dt ({self.dt})")
+        actuated, self._idx_q, self._idx_v = actuated_joints(robot, joints)
+        self.joints = [robot.actuated_joint_names[i] for i in actuated]
+        self.lower_position = np.asarray(robot.lower_position_limit, dtype=float)[actuated]
+        self.upper_position = np.asarray(robot.upper_position_limit, dtype=float)[actuated]
+        velocity_limit = np.asarray(robot.velocity_limit, dtype=float)[actuated]
+        self.velocity_limit = np.where(velocity_limit > 0, velocity_limit, np.inf)
+        selection = np.zeros((len(actuated), robot.nv))
+        selection[np.arange(len(actuated)), self._idx_v] = 1.0
+        selection.flags.writeable = False
+        self._selection = selection
+
+    def bounds(self, q_joints: np.ndarray, v_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) on q̈ of the selected joints at positions/velocities q, v."""
+        h = self.horizon
+        position_lower = 2.0 * (self.lower_position - q_joints - v_joints * h) / (h * h)
+        position_upper = 2.0 * (self.upper_position - q_joints - v_joints * h) / (h * h)
+        velocity_lower = (-self.velocity_limit - v_joints) / self.dt
+        velocity_upper = (self.velocity_limit - v_joints) / self.dt
+        lower = np.clip(position_lower, velocity_lower, velocity_upper)
+        upper = np.clip(position_upper, velocity_lower, velocity_upper)
+        return lower, upper
+
+    def error(self, robot, t: float) -> np.ndarray:
+        """Signed position-limit violation per joint (q − q_u above, q − q_l below, else 0)."""
+        q = robot.q[self._idx_q]
+        return np.maximum(q - self.upper_position, 0.0) + np.minimum(q - self.lower_position, 0.0)
+
+    def compute(self, robot, contacts, t: float) -> TaskRows:
+        lower, upper = self.bounds(robot.q[self._idx_q], robot.v[self._idx_v])
+        return TaskRows.unchecked(E_qdd=self._selection, lower=lower, upper=upper)

@@ -1,0 +1,80 @@
+"""Joint posture: actuated joint positions towards a reference."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynstack.tasks._common import actuated_joints, gain, is_trajectory
+from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.trajectories import Constant
+
+
+class PostureTask(Task):
+    """Rows on q̈ of the selected actuated joints (one-angle joints)::
+
+        q̈_j = a_ref + kd (v_ref − v_j) + kp (q_ref − q_j)
+
+    Args:
+        robot: the Robot.
+        q_ref: the reference: a full configuration (nq,) (e.g. ``robot.q_ref``), the
+            actuated positions (na,), the positions of ``joints`` (len(joints),), or a
+            trajectory ``sample(t) -> (q, v, a)`` of the positions of ``joints``.
+        kp, kd: non-negative gains, scalars or per joint.
+        joints: actuated joint names (default: all of them, in velocity order).
+        name: default ``"posture"``.
+    """
+
+    def __init__(self, robot, q_ref, kp=1.0, kd=None, joints=None, name="posture"):
+        super().__init__(robot, name)
+        self._actuated, self._idx_q, self._idx_v = actuated_joints(robot, joints)
+        self.joints = [robot.actuated_joint_names[i] for i in self._actuated]
+        n = len(self.joints)
+        self.kp = gain("kp", kp, n)
+        self.kd = gain("kd", 2.0 * np.sqrt(self.kp) if kd is None else kd, n)
+        self._nq, self._na = robot.nq, robot.na
+        selection = np.zeros((n, robot.nv))
+        selection[np.arange(n), self._idx_v] = 1.0
+        selection.flags.writeable = False
+        self._selection = selection
+        self.q_ref = q_ref
+
+    @property
+    def q_ref(self):
+        """The reference trajectory of the selected joints' positions."""
+        return self._q_ref
+
+    @q_ref.setter
+    def q_ref(self, value):
+        if not is_trajectory(value):
+            value = Constant(self._selected_positions(value))
+        self._q_ref = value
+
+    def _selected_positions(self, value) -> np.ndarray:
+        value = np.array(value, dtype=float)
+        n = len(self.joints)
+        if value.shape == (self._nq,):
+            value = value[self._idx_q]
+        elif value.shape == (self._na,) and n != self._na:
+            value = value[self._actuated]
+        elif value.shape != (n,):
+            raise ValueError(
+                f"q_ref has shape {value.shape}, expected ({self._nq},) a configuration, "
+                f"({self._na},) the actuated positions or ({n},) the selected joints"
+            )
+        if not np.isfinite(value).all():
+            raise ValueError("q_ref contains NaN or inf")
+        return value
+
+    def error(self, robot, t: float) -> np.ndarray:
+        """q_ref − q on the selected joints."""
+        position_ref, _, _ = self._q_ref.sample(t)
+        return position_ref - robot.q[self._idx_q]
+
+    def compute(self, robot, contacts, t: float) -> TaskRows:
+        position_ref, velocity_ref, acceleration_ref = self._q_ref.sample(t)
+        desired = (
+            acceleration_ref
+            + self.kd * (velocity_ref - robot.v[self._idx_v])
+            + self.kp * (position_ref - robot.q[self._idx_q])
+        )
+        return TaskRows.unchecked(E_qdd=self._selection, lower=desired, upper=desired)

@@ -1,0 +1,86 @@
+"""Placement of a frame: position and orientation, with an axis mask."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from dynstack.contacts import placement_error
+from dynstack.tasks._common import gain, is_trajectory
+from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.trajectories import Constant
+
+AXES = ("x", "y", "z", "rx", "ry", "rz")
+
+
+class SE3Task(Task):
+    """Drive a frame's placement to a reference, on the selected world axes.
+
+    With J6, J̇6 q̇ (``Robot.jacobian``/``Robot.drift``, LOCAL_WORLD_ALIGNED) and v6 the
+    frame velocity, the rows are eq. (3) with the PD law as ë*::
+
+        J6[mask] q̈ = a*[mask] − (J̇6 q̇)[mask]
+        a* = a_ref + kd (v_ref − v6) + kp e,   e = (p_ref − p, log3(R_ref Rᵀ))
+
+    everything in world axes, (linear, angular). The rotation error is the world-axes
+    rotation vector taking the current orientation to the reference.
+
+    Args:
+        robot: the Robot.
+        frame: the controlled frame.
+        reference: a ``pin.SE3`` (constant) or a trajectory ``sample(t) -> (SE3, vel6,
+            acc6)`` (see ``dynstack.tasks.trajectories``); default: the current placement.
+        kp, kd: non-negative gains, scalars or (6,) per axis.
+        mask: 6 booleans on (x, y, z, rx, ry, rz), world-aligned; default all True.
+            E.g. ``(1, 1, 1, 0, 0, 0)`` position only, ``(1, 1, 1, 1, 0, 0)`` position and
+            rotation about x.
+        name: default ``"se3_<frame>"``.
+    """
+
+    def __init__(self, robot, frame: str, reference=None, kp=10.0, kd=None, mask=None, name=None):
+        super().__init__(robot, name or f"se3_{frame}", (frame,))
+        self.frame = frame
+        self.kp = gain("kp", kp, 6)
+        self.kd = gain("kd", 2.0 * np.sqrt(self.kp) if kd is None else kd, 6)
+        if mask is None:
+            mask = (True,) * 6
+        mask = np.array(mask)
+        if mask.shape != (6,) or not np.isin(mask, (0, 1)).all():
+            raise ValueError(f"mask must be 6 booleans on {AXES}, got {mask!r}")
+        if not mask.any():
+            raise ValueError("mask selects no axis")
+        self.mask = mask.astype(bool)
+        self._rows = np.flatnonzero(self.mask)
+        self.reference = robot.placement(frame) if reference is None else reference
+
+    @property
+    def reference(self):
+        """The reference trajectory (a constant pin.SE3 is wrapped in ``Constant``)."""
+        return self._reference
+
+    @reference.setter
+    def reference(self, value):
+        if isinstance(value, pin.SE3):
+            value = Constant(value)
+        elif not is_trajectory(value):
+            raise ValueError(
+                f"reference must be a pin.SE3 or a trajectory with sample(t), got {type(value).__name__}"
+            )
+        self._reference = value
+
+    def error(self, robot, t: float) -> np.ndarray:
+        """The masked placement error (p_ref − p, log3(R_ref Rᵀ))[mask], world axes."""
+        placement_ref, _, _ = self._reference.sample(t)
+        return placement_error(placement_ref, robot.placement(self.frame))[self._rows]
+
+    def compute(self, robot, contacts, t: float) -> TaskRows:
+        placement_ref, velocity_ref, acceleration_ref = self._reference.sample(t)
+        rows = self._rows
+        error = placement_error(placement_ref, robot.placement(self.frame))
+        desired = (
+            acceleration_ref
+            + self.kd * (velocity_ref - robot.velocity(self.frame))
+            + self.kp * error
+            - robot.drift(self.frame)
+        )[rows]
+        return TaskRows.unchecked(E_qdd=robot.jacobian(self.frame)[rows], lower=desired, upper=desired)
