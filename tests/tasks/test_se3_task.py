@@ -1,0 +1,115 @@
+"""SE3Task rows against finite differences of Pinocchio placements."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import (
+    along,
+    assert_close,
+    first_derivative,
+    jacobian_fd,
+    random_state,
+    rotation_difference,
+    second_derivative,
+)
+
+from dynstack.tasks import SE3Task
+from dynstack.tasks.trajectories import MinJerkSE3
+
+
+@pytest.mark.parametrize("role", ["left_hand", "right_foot", "head"])
+def test_rows_are_the_jacobian_and_drift(robot, reference, role):
+    rng = np.random.default_rng(1)
+    q, v = random_state(robot, rng)
+    frame = robot.frames[role]
+    robot.update(q, v)
+    task = SE3Task(robot, frame, kp=0.0, kd=0.0)
+    rows = task.compute(robot, {}, 0.0)
+    assert rows.is_equality and rows.E_tau is None and rows.E_f is None
+
+    linear = jacobian_fd(robot, q, lambda qq: reference.placement(qq, frame).translation)
+    angular = jacobian_fd(robot, q, lambda qq: reference.placement(qq, frame).rotation, rotation_difference)
+    assert_close(rows.E_qdd, np.vstack((linear, angular)), what="E_qdd")
+
+    linear_drift = second_derivative(lambda s: reference.placement(along(robot, q, v, s), frame).translation)
+    angular_drift = first_derivative(lambda s: reference.velocity(along(robot, q, v, s), v, frame)[3:])
+    # rows: E q̈ = −drift when the gains and the reference acceleration are zero.
+    assert_close(-rows.lower, np.concatenate((linear_drift, angular_drift)), what="drift")
+
+
+def test_gains_and_mask(robot, reference):
+    rng = np.random.default_rng(2)
+    q, v = random_state(robot, rng)
+    frame = robot.frames["right_hand"]
+    robot.update(q, v)
+    current = reference.placement(q, frame)
+    target = pin.SE3(pin.exp3(np.array([0.1, -0.2, 0.3])) @ current.rotation, current.translation + [0.05, 0, -0.02])
+    mask = (True, True, False, False, False, True)
+    free = SE3Task(robot, frame, target, kp=0.0, kd=0.0, mask=mask).compute(robot, {}, 0.0)
+    task = SE3Task(robot, frame, target, kp=7.0, kd=3.0, mask=mask)
+    rows = task.compute(robot, {}, 0.0)
+    error = np.concatenate(
+        (target.translation - current.translation, pin.log3(target.rotation @ current.rotation.T))
+    )
+    selected = np.array(mask)
+    assert rows.n_rows == 3
+    assert_close(rows.E_qdd, free.E_qdd, what="E_qdd independent of gains")
+    expected = 7.0 * error - 3.0 * reference.velocity(q, v, frame)
+    assert_close(rows.lower - free.lower, expected[selected], what="PD terms")
+    assert_close(task.error(robot, 0.0), error[selected], what="error")
+
+
+def test_trajectory_feed_forward(robot):
+    q, v = random_state(robot, np.random.default_rng(3))
+    frame = robot.frames["left_hand"]
+    robot.update(q, v)
+    start = robot.placement(frame)
+    goal = pin.SE3(pin.exp3(np.array([0.0, 0.0, 0.5])) @ start.rotation, start.translation + [0.1, 0.1, 0.0])
+    trajectory = MinJerkSE3([0.0, 1.0], [start, goal])
+    placement_ref, velocity_ref, acceleration_ref = trajectory.sample(0.4)
+    without = SE3Task(robot, frame, placement_ref, kp=5.0, kd=2.0).compute(robot, {}, 0.4)
+    task = SE3Task(robot, frame, robot.placement(frame), kp=5.0, kd=2.0)
+    task.reference = trajectory
+    rows = task.compute(robot, {}, 0.4)
+    assert_close(rows.lower - without.lower, acceleration_ref + 2.0 * velocity_ref, what="feed-forward")
+
+
+def test_closed_loop_converges(robot):
+    """Following the rows (least squares on a kinematic double integrator) reaches the target."""
+    q, v = robot.q_ref.copy(), np.zeros(robot.nv)
+    frame = robot.frames["right_hand"]
+    robot.update(q, v)
+    start = robot.placement(frame)
+    target = pin.SE3(pin.exp3(np.array([0.2, 0.0, -0.2])) @ start.rotation, start.translation + [0.05, -0.03, 0.04])
+    task = SE3Task(robot, frame, target, kp=25.0, kd=10.0)
+    initial = np.linalg.norm(task.error(robot, 0.0))
+    dt = 0.01
+    for _ in range(150):
+        robot.update(q, v)
+        rows = task.compute(robot, {}, 0.0)
+        qdd = np.linalg.lstsq(rows.E_qdd, rows.lower, rcond=None)[0]
+        v = v + dt * qdd
+        q = pin.integrate(robot.model, q, dt * v)
+    robot.update(q, v)
+    assert np.linalg.norm(task.error(robot, 0.0)) < 0.02 * initial
+
+
+def test_bad_inputs(robot):
+    frame = robot.frames["left_hand"]
+    with pytest.raises(ValueError, match="kp"):
+        SE3Task(robot, frame, kp=-1.0)
+    with pytest.raises(ValueError, match="kd"):
+        SE3Task(robot, frame, kd=[1.0, 2.0])
+    with pytest.raises(ValueError, match="kp"):
+        SE3Task(robot, frame, kp=np.nan)
+    with pytest.raises(ValueError, match="mask"):
+        SE3Task(robot, frame, mask=(1, 1, 1))
+    with pytest.raises(ValueError, match="mask"):
+        SE3Task(robot, frame, mask=(0,) * 6)
+    with pytest.raises(ValueError, match="reference"):
+        SE3Task(robot, frame, reference=np.eye(4))
+    misspelt = frame[:-1] + ("x" if frame[-1] != "x" else "y")
+    with pytest.raises(ValueError, match=frame):
+        SE3Task(robot, misspelt)
