@@ -95,6 +95,8 @@ class CatalogueEntry:
         posture: joint name -> value applied on top of the SRDF/neutral posture.
         added_frames: frames built on top of the URDF ones.
         position_limits: joint name -> (lower, upper) replacing the URDF limits.
+        camera_on: when set, a frame named "camera" is added on this frame: an optical
+            frame looking along world +x at ``q_ref`` (the URDF has no usable camera).
         notes: what was adjusted and why.
     """
 
@@ -108,6 +110,7 @@ class CatalogueEntry:
     posture: dict[str, float] = field(default_factory=dict)
     added_frames: tuple[AddedFrame, ...] = ()
     position_limits: dict[str, tuple[float, float]] = field(default_factory=dict)
+    camera_on: str | None = None
     notes: str = ""
 
 
@@ -122,11 +125,111 @@ CATALOGUE: dict[str, CatalogueEntry] = {
                 "camera": "rgbd_rgb_optical_frame"},
         soles=("left_sole_link", "right_sole_link"),
         sole_size=SoleSize(0.10, 0.11, 0.069, 0.069,
-                           "TSID/inria_wbc Talos contact constants lxp, lxn, lyp, lyn"),
+                           "TSID/inria_wbc Talos contact constants lxp, lxn, lyp, lyn; the "
+                           "collision mesh ankle_X_collision.stl spans x in [-0.116, 0.105], "
+                           "y in [-0.067, 0.067] around the sole frame"),
         hand_normals=((0.0, 0.0, -1.0), (0.0, 0.0, -1.0)),
         posture={"leg_left_6_joint": 0.0, "leg_right_6_joint": 0.0},
         notes="The SRDF half_sitting sets the ankle rolls leg_*_6_joint to -0.001708, "
               "which rolls both soles by 1.7e-3 rad; they are set to 0 (feet flat).",
+    ),
+    "romeo": CatalogueEntry(
+        urdf="romeo_description/urdf/romeo.urdf",
+        srdf="romeo_description/srdf/romeo.srdf",
+        free_flyer=True,
+        frames={"left_foot": "l_sole", "right_foot": "r_sole",
+                "left_hand": "l_gripper", "right_hand": "r_gripper",
+                "waist": "body", "chest": "torso", "head": "HeadRollLink",
+                "camera": "camera"},
+        soles=("l_sole", "r_sole"),
+        sole_size=SoleSize(0.14, 0.08, 0.055, 0.055,
+                           "rectangle inscribed in the collision mesh LAnkleRoll.dae, whose "
+                           "footprint spans x in [-0.089, 0.155], y in [-0.056, 0.071] "
+                           "(left foot; mirrored for the right) around the sole frame"),
+        hand_normals=((1.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
+        camera_on="gaze",
+    ),
+    "g1": CatalogueEntry(
+        urdf="g1_description/urdf/g1_29dof_rev_1_0.urdf",
+        srdf=None,
+        free_flyer=True,
+        frames={"left_foot": "left_sole", "right_foot": "right_sole",
+                "left_hand": "left_rubber_hand", "right_hand": "right_rubber_hand",
+                "waist": "pelvis", "chest": "torso_link", "head": "head_link",
+                "camera": "camera"},
+        soles=("left_sole", "right_sole"),
+        sole_size=SoleSize(0.12, 0.05, 0.025, 0.025,
+                           "the four 5 mm collision spheres under *_ankle_roll_link at "
+                           "x = -0.05 (y = +-0.025) and x = 0.12 (y = +-0.03), z = -0.03; "
+                           "the rectangle keeps the narrower heel width"),
+        hand_normals=((1.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
+        added_frames=(AddedFrame("left_sole", "left_ankle_roll_link", (0.0, 0.0, -0.035)),
+                      AddedFrame("right_sole", "right_ankle_roll_link", (0.0, 0.0, -0.035))),
+        posture={"left_hip_pitch_joint": -0.1, "left_knee_joint": 0.3,
+                 "left_ankle_pitch_joint": -0.2, "right_hip_pitch_joint": -0.1,
+                 "right_knee_joint": 0.3, "right_ankle_pitch_joint": -0.2,
+                 "left_shoulder_roll_joint": 0.15, "right_shoulder_roll_joint": -0.15,
+                 "left_elbow_joint": 0.6, "right_elbow_joint": 0.6},
+        camera_on="head_link",
+        notes="No SRDF: standing posture with slightly bent knees (hip pitch -0.1, knee "
+              "0.3, ankle pitch -0.2 rad: the pitches sum to 0 so the soles stay level) "
+              "and the arms slightly away from the body. The URDF has no sole frame: "
+              "left_sole/right_sole are added 0.035 m under the ankle roll links, on the "
+              "bottom of the foot collision spheres.",
+    ),
+    "icub": CatalogueEntry(
+        urdf="icub_description/robots/icub_reduced.urdf",
+        srdf="icub_description/srdf/icub.srdf",
+        free_flyer=True,
+        frames={"left_foot": "l_sole", "right_foot": "r_sole",
+                "left_hand": "l_gripper", "right_hand": "r_gripper",
+                "waist": "base_link", "chest": "chest", "head": "head", "camera": "camera"},
+        soles=("l_sole", "r_sole"),
+        sole_size=SoleSize(0.125, 0.025, 0.028, 0.028,
+                           "rectangle inscribed in the footprint of the collision mesh "
+                           "icub_simple_collision_l_foot.dae: x in [-0.029, 0.127], "
+                           "y in [-0.030, 0.031] around the sole frame"),
+        hand_normals=((1.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
+        camera_on="head",
+        notes="The SRDF half_sitting has the whole robot pitched by 0.063 rad and turned "
+              "by pi about z (base quaternion (0, 0, 1, 0)); the base is levelled and "
+              "turned to face +x.",
+    ),
+    "simple_humanoid": CatalogueEntry(
+        urdf="simple_humanoid_description/urdf/simple_humanoid.urdf",
+        srdf="simple_humanoid_description/srdf/simple_humanoid.srdf",
+        free_flyer=True,
+        frames={"left_foot": "l_sole", "right_foot": "r_sole",
+                "left_hand": "l_wrist", "right_hand": "r_wrist",
+                "waist": "BODY", "chest": "torso", "head": "head", "camera": "camera"},
+        soles=("l_sole", "r_sole"),
+        sole_size=SoleSize(0.13, 0.10, 0.075, 0.055,
+                           "the URDF has no geometry: HRP-2-like sole of 0.23 m x 0.13 m, "
+                           "centred 1 cm outwards, chosen by dynstack"),
+        hand_normals=((0.0, 0.0, -1.0), (0.0, 0.0, -1.0)),
+        added_frames=(AddedFrame("l_sole", "l_ankle", (0.0, 0.0, 0.0)),
+                      AddedFrame("r_sole", "r_ankle", (0.0, 0.0, 0.0)),
+                      AddedFrame("head", "torso", (0.0, 0.0, 0.3))),
+        position_limits={joint: (-np.pi, np.pi) for joint in (
+            "LLEG_HIP_R", "LLEG_HIP_P", "LLEG_HIP_Y", "LLEG_KNEE", "LLEG_ANKLE_P", "LLEG_ANKLE_R",
+            "RLEG_HIP_R", "RLEG_HIP_P", "RLEG_HIP_Y", "RLEG_KNEE", "RLEG_ANKLE_P", "RLEG_ANKLE_R")},
+        camera_on="head",
+        notes="A toy model without geometry. Its URDF leg limits are shuffled between "
+              "joints (e.g. LLEG_KNEE upper 0.7, ANKLE_P lower 0) and exclude its own "
+              "half_sitting; the leg position limits are replaced by [-pi, pi]. The soles "
+              "are at the ankle frames (no foot geometry); 'head' is a frame added 0.3 m "
+              "above the torso joint.",
+    ),
+    "ur5": CatalogueEntry(
+        urdf="ur_description/urdf/ur5_robot.urdf",
+        srdf=None,
+        free_flyer=False,
+        frames={"tool": "tool0", "waist": "base_link"},
+        posture={"shoulder_lift_joint": -np.pi / 2, "elbow_joint": np.pi / 2,
+                 "wrist_1_joint": -np.pi / 2, "wrist_2_joint": -np.pi / 2},
+        notes="Fixed-base arm, no contact surface. q_ref is the usual 'up' posture "
+              "(0, -pi/2, pi/2, -pi/2, -pi/2, 0): upper arm vertical, forearm horizontal, "
+              "tool pointing down.",
     ),
 }
 
@@ -154,6 +257,8 @@ def load_robot(name: str) -> Robot:
         _add_frame(model, added)
     _replace_position_limits(model, entry.position_limits)
     q_ref = _reference_posture(model, entry, folder)
+    if entry.camera_on is not None:
+        _add_forward_camera(model, q_ref, entry.camera_on)
     surfaces = _surfaces(model, entry, q_ref)
     robot = Robot(name, model, q_ref, entry.frames, surfaces)
     robot.urdf_path = urdf_path
@@ -208,6 +313,15 @@ def _add_frame(model: pin.Model, added: AddedFrame) -> None:
                                            np.asarray(added.translation, dtype=float))
     model.addFrame(pin.Frame(added.name, parent.parentJoint, model.getFrameId(added.parent),
                              placement, pin.FrameType.OP_FRAME))
+
+
+def _add_forward_camera(model: pin.Model, q_ref: np.ndarray, parent: str) -> None:
+    """Add the optical frame "camera" on ``parent``, looking along world +x at q_ref."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q_ref)
+    parent_rotation = data.oMf[model.getFrameId(parent)].rotation
+    _add_frame(model, AddedFrame("camera", parent, (0.0, 0.0, 0.0),
+                                 parent_rotation.T @ OPTICAL_FROM_FORWARD))
 
 
 def _replace_position_limits(model: pin.Model, limits: dict[str, tuple[float, float]]) -> None:

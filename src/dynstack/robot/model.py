@@ -95,7 +95,8 @@ class Robot:
             right_hand, waist, chest, head, camera; tool for arms).
         surfaces: name -> :class:`ContactSurface`.
         lower_position_limit, upper_position_limit, velocity_limit, effort_limit:
-            (na,) limits of the actuated joints, in velocity order.
+            (na,) limits of the actuated joints, in velocity order. A velocity or effort
+            limit the URDF leaves at 0 (unspecified, e.g. romeo's fingers) is +inf.
         actuated_joint_names: names of the actuated joints, in velocity order.
         q, v: state of the last update.
         A: (nv, nv) symmetric joint-space inertia. b: (nv,) gravity + Coriolis,
@@ -124,8 +125,8 @@ class Robot:
                                      for _ in range(model.joints[j].nv)]
         self.lower_position_limit = np.array(model.lowerPositionLimit[root_nq:])
         self.upper_position_limit = np.array(model.upperPositionLimit[root_nq:])
-        self.velocity_limit = np.array(model.velocityLimit[root_nv:])
-        self.effort_limit = np.array(model.effortLimit[root_nv:])
+        self.velocity_limit = _unspecified_as_infinite(model.velocityLimit[root_nv:])
+        self.effort_limit = _unspecified_as_infinite(model.effortLimit[root_nv:])
         self._zero_acceleration = np.zeros(self.nv)
         self._lower_indices = np.tril_indices(self.nv, -1)
         self._frame_cache: dict[str, _FrameCache] = {}
@@ -248,3 +249,10 @@ class Robot:
         if odd:
             raise ValueError(f"{self.name} has joints with nq != nv ({', '.join(odd)}); "
                              "per-joint limits in velocity order need nq == nv")
+
+
+def _unspecified_as_infinite(limits: np.ndarray) -> np.ndarray:
+    """URDF velocity/effort limits with 0 meaning "not given" (Pinocchio's default)."""
+    limits = np.array(limits, dtype=float)
+    limits[limits == 0.0] = np.inf
+    return limits
