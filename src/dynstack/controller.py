@@ -1,0 +1,185 @@
+"""The control loop's entry point: state in, torques (and all the rest) out.
+
+``Controller.step(q, v, t)`` does, once per cycle:
+
+1. ``robot.update(q, v)`` (Pinocchio: A, b, Jacobians, drifts, COM);
+2. the rows of every task level and of the active contacts, on (q̈, τ, f);
+3. the formulation's maps and hard levels, and the projection of the task rows;
+4. the solver call (timed apart: the paper's "solver" cost);
+5. decoding into q̈, τ, point forces, wrenches, CoP/ZMP and per-level violations.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from dynstack.command import Command, LevelReport, Timings
+from dynstack.contacts import zmp as ground_zmp
+from dynstack.formulations import ContactSet, make_formulation, project_rows
+from dynstack.hqp import Level
+from dynstack.stack import Stack, _close_matches
+
+
+class _StackedRows:
+    """The rows of a level's tasks, one under the other, on (q̈, τ, f)."""
+
+    __slots__ = ("E_qdd", "E_tau", "E_f", "lower", "upper")
+
+    def __init__(self, parts, nv: int, na: int):
+        sizes = [p.lower.shape[0] for p in parts]
+        m = sum(sizes)
+        self.lower = np.concatenate([p.lower for p in parts])
+        self.upper = np.concatenate([p.upper for p in parts])
+        self.E_qdd = self._stack([p.E_qdd for p in parts], sizes, m, nv)
+        self.E_tau = self._stack([p.E_tau for p in parts], sizes, m, na)
+        self.E_f = None
+        if any(p.E_f for p in parts):
+            self.E_f = {}
+            row = 0
+            for p, size in zip(parts, sizes):
+                for name, block in (p.E_f or {}).items():
+                    full = self.E_f.setdefault(name, np.zeros((m, block.shape[1])))
+                    full[row : row + size] = block
+                row += size
+
+    @staticmethod
+    def _stack(blocks, sizes, m, n):
+        if all(block is None for block in blocks):
+            return None
+        if len(blocks) == 1:
+            return blocks[0]
+        out = np.zeros((m, n))
+        row = 0
+        for block, size in zip(blocks, sizes):
+            if block is not None:
+                out[row : row + size] = block
+            row += size
+        return out
+
+    def evaluate(self, qdd, tau, forces_by_contact) -> np.ndarray:
+        value = np.zeros(self.lower.shape[0])
+        if self.E_qdd is not None:
+            value += self.E_qdd @ qdd
+        if self.E_tau is not None:
+            value += self.E_tau @ tau
+        if self.E_f:
+            for name, block in self.E_f.items():
+                value += block @ forces_by_contact[name].ravel()
+        return value
+
+
+def _violation(value, lower, upper) -> np.ndarray:
+    """Signed row violation: value − upper above, value − lower below, 0 inside."""
+    return np.where(value > upper, value - upper, np.where(value < lower, value - lower, 0.0))
+
+
+class Controller:
+    """Whole-body inverse dynamics of ``robot`` as a strict hierarchy of task levels.
+
+    Args:
+        robot: a :class:`dynstack.Robot`.
+        formulation: ``"red"`` (Sec. III), ``"hqp"`` (Sec. II-C) or ``"pinv"`` (Sec. II-B).
+        solver: the HQP backend (``"active_set"``, ``"daqp"``, ``"cascade"``); ignored by pinv.
+        stack: an optional :class:`Stack` to start from.
+        warm_start: reuse the last cycle's active set when the problem keeps its shape.
+        **formulation_options: passed to the formulation (e.g. ``rank_threshold``,
+            ``drop_inequalities`` for pinv, ``minimize_torque`` for hqp).
+    """
+
+    def __init__(self, robot, formulation: str = "red", solver: str = "active_set",
+                 stack: Stack | None = None, warm_start: bool = True, **formulation_options):
+        self.robot = robot
+        self.formulation = make_formulation(formulation, **formulation_options)
+        self.solver = solver
+        self.stack = stack if stack is not None else Stack()
+        self.contacts: dict = {}
+        self.warm_start = warm_start
+        self._warm = None
+        self._warm_shape = None
+        self._new_contacts: list = []
+
+    # -- contacts -------------------------------------------------------------------------
+    def add_contact(self, contact, keep_reference: bool = False) -> None:
+        """Activate ``contact`` from the next step on.
+
+        The placement its corrector holds is taken at that step (the contact is made
+        where the body is), unless ``keep_reference`` keeps the one it already has.
+        """
+        if contact.name in self.contacts:
+            raise ValueError(f"a contact named {contact.name!r} is already active")
+        self.contacts[contact.name] = contact
+        if not keep_reference:
+            self._new_contacts.append(contact)
+
+    def remove_contact(self, name: str):
+        """Deactivate and return the contact called ``name``."""
+        if name not in self.contacts:
+            raise ValueError(f"no active contact named {name!r}{_close_matches(name, self.contacts)}")
+        return self.contacts.pop(name)
+
+    # -- stack ----------------------------------------------------------------------------
+    def push_level(self, name: str, tasks):
+        """Append a task level of lowest priority (a task or a list of tasks)."""
+        return self.stack.push(name, tasks)
+
+    def remove_level(self, name: str):
+        return self.stack.remove(name)
+
+    # -- the cycle ------------------------------------------------------------------------
+    def step(self, q, v, t: float = 0.0) -> Command:
+        """One control cycle at state (q, v), time t. See the module docstring."""
+        if len(self.stack) == 0:
+            raise ValueError("the stack is empty: push at least one task level before step()")
+        start = time.perf_counter()
+        robot = self.robot
+        robot.update(q, v)
+        for contact in self._new_contacts:
+            if contact.name in self.contacts:
+                contact.set_reference(robot)
+        self._new_contacts.clear()
+        nv, na = robot.nv, robot.na
+        contact_list = list(self.contacts.values())
+        task_rows = [
+            _StackedRows([task.compute(robot, self.contacts, t) for task in level.tasks], nv, na)
+            for level in self.stack
+        ]
+        needs_tau = any(rows.E_tau is not None for rows in task_rows)
+        needs_forces = any(rows.E_f for rows in task_rows)
+        contact_set = ContactSet(robot, contact_list)
+        problem = self.formulation.build(robot, contact_set, needs_tau, needs_forces)
+        levels = list(problem.hard_levels)
+        for level, rows in zip(self.stack, task_rows):
+            A_x, lower, upper = project_rows(rows, problem.maps, contact_set.force_slices)
+            levels.append(Level(A_x, lower, upper, name=level.name))
+        levels.extend(self.formulation.trailing_levels(problem))
+
+        shape = (problem.maps.n_x, tuple(level.A.shape[0] for level in levels))
+        warm = self._warm if (self.warm_start and shape == self._warm_shape) else None
+        solver_start = time.perf_counter()
+        solution = self.formulation.solve(levels, self.solver, warm)
+        solver_time = time.perf_counter() - solver_start
+        self._warm, self._warm_shape = solution.active_set, shape
+
+        qdd, tau, f = self.formulation.decode(problem, solution.x)
+        forces = contact_set.split(f)
+        wrenches = {c.name: c.wrench(robot, forces[c.name]) for c in contact_list}
+        cops = {c.name: c.cop(robot, forces[c.name]) for c in contact_list}
+        zmp = ground_zmp(robot, contact_list, forces) if contact_list else None
+        reports = [
+            LevelReport(level.name, _violation(rows.evaluate(qdd, tau, forces), rows.lower, rows.upper))
+            for level, rows in zip(self.stack, task_rows)
+        ]
+        hard_reports = [
+            LevelReport(level.name, _violation(level.A @ solution.x, level.lower, level.upper))
+            for level in problem.hard_levels
+        ]
+        total = time.perf_counter() - start
+        return Command(
+            t=t, qdd=qdd, tau=tau, forces=forces, wrenches=wrenches, cops=cops, zmp=zmp,
+            levels=reports, hard_levels=hard_reports,
+            timings=Timings(formulation=total - solver_time, solver=solver_time),
+            status=solution.status, iterations=solution.iterations, ok=solution.ok,
+            formulation=self.formulation.name, skipped=solution.skipped, x=solution.x,
+        )

@@ -1,0 +1,71 @@
+"""What every formulation provides (DESIGN.md, "the one idea").
+
+A formulation chooses its decision variable x, computes the affine maps from x to
+(q̈, τ, f) for the current state and contact set, adds its hard levels (what must
+hold whatever the tasks ask: dynamics, contact, unilaterality) and solves the
+stacked levels. Tasks are projected by the generic :func:`project_rows`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dynstack.hqp import Level, solve as hqp_solve
+from dynstack.formulations.contact_set import ContactSet
+from dynstack.formulations.maps import PhysicalMaps
+
+
+@dataclass
+class Problem:
+    """One cycle's formulation: maps, the hard levels to put first, and bookkeeping."""
+
+    maps: PhysicalMaps
+    hard_levels: list[Level]
+    contact_set: ContactSet
+    info: dict = field(default_factory=dict)
+
+
+@dataclass
+class Solution:
+    """The formulation-level outcome of a solve."""
+
+    x: np.ndarray
+    status: str
+    iterations: int
+    active_set: object = None
+    ok: bool = True
+    skipped: list[str] = field(default_factory=list)
+
+
+class Formulation(ABC):
+    """Base class. Subclasses implement :meth:`build` (and :meth:`solve` if not an HQP)."""
+
+    name: str = ""
+    accepts_inequalities: bool = True
+
+    @abstractmethod
+    def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
+        """Compute the maps and hard levels for the state last given to ``robot.update``."""
+
+    def trailing_levels(self, problem: Problem) -> list[Level]:
+        """Levels put after the user's tasks (none by default; the explicit HQP adds τ = 0)."""
+        return []
+
+    @abstractmethod
+    def decode(self, problem: Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q̈, τ, f) from the solution x."""
+
+    def solve(self, levels: list[Level], solver: str, warm_start=None) -> Solution:
+        """Solve the stacked hierarchy with the HQP backend ``solver``."""
+        sol = hqp_solve(levels, solver=solver, warm_start=warm_start)
+        status = getattr(sol.status, "name", str(sol.status))
+        return Solution(
+            x=sol.x,
+            status=status,
+            iterations=int(sol.iterations),
+            active_set=sol.active_set,
+            ok=status in ("OPTIMAL",),
+        )

@@ -1,0 +1,54 @@
+"""The active contacts of one control cycle, stacked.
+
+With m contacts of k_j points each (K = Σ k_j points): the 6D contact Jacobians J6
+(6m × nv, LOCAL_WORLD_ALIGNED), their motion right-hand sides (J6 q̈ = rhs), the
+block-diagonal point map X (3K × 6m, paper III-E, J_points = X J6), the point
+Jacobian J = X J6 and the unilateral/friction rows C f ≥ c_lower (eq. 19 / 40).
+
+Sign convention: f is the force applied BY the environment ON the robot, so the
+dynamics read A q̈ + b = Sᵀ τ + Jᵀ f (the paper's eq. 9 with the sign of f flipped).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class ContactSet:
+    """Stacked quantities of the ordered active contacts, evaluated on ``robot``."""
+
+    def __init__(self, robot, contacts):
+        self.contacts = list(contacts)
+        nv = robot.nv
+        self.n_contacts = len(self.contacts)
+        self.n_forces = sum(c.n_forces for c in self.contacts)
+        self.force_slices: dict[str, slice] = {}
+        self.J6 = np.zeros((6 * self.n_contacts, nv))
+        self.rhs6 = np.zeros(6 * self.n_contacts)
+        self.X = np.zeros((self.n_forces, 6 * self.n_contacts))
+        inequality_blocks = []
+        offset = 0
+        for j, contact in enumerate(self.contacts):
+            rows6 = slice(6 * j, 6 * j + 6)
+            block = slice(offset, offset + contact.n_forces)
+            self.force_slices[contact.name] = block
+            J6, rhs = contact.motion_rows(robot)
+            self.J6[rows6] = J6
+            self.rhs6[rows6] = rhs
+            self.X[block, rows6] = contact.X(robot)
+            C, lower = contact.force_inequality(robot)
+            inequality_blocks.append((block, C, lower))
+            offset += contact.n_forces
+        self.J = self.X @ self.J6
+        n_rows = sum(C.shape[0] for _, C, _ in inequality_blocks)
+        self.C = np.zeros((n_rows, self.n_forces))
+        self.c_lower = np.zeros(n_rows)
+        row = 0
+        for block, C, lower in inequality_blocks:
+            self.C[row : row + C.shape[0], block] = C
+            self.c_lower[row : row + C.shape[0]] = lower
+            row += C.shape[0]
+
+    def split(self, f: np.ndarray) -> dict[str, np.ndarray]:
+        """Per-contact point forces, each (k_j, 3), from the stacked vector f."""
+        return {c.name: f[self.force_slices[c.name]].reshape(-1, 3) for c in self.contacts}

@@ -1,0 +1,131 @@
+"""Projected inverse dynamics with recursive pseudo-inverses (paper Sec. II-B, eq. 11-16).
+
+The decision variable is x = τ. The contact forces are eliminated first (11):
+
+    (J6 A⁻¹ J6ᵀ) f6 = rhs6 − J6 A⁻¹ (Sᵀ τ − b),
+
+which projects the dynamics in the null space of the contact (12):
+
+    q̈ = N A⁻¹ (Sᵀ τ − b) + J̄ rhs6,   N A⁻¹ = (I − J̄ J6) A⁻¹,   J̄ = A⁻¹ J6ᵀ Λc,
+
+with Λc = (J6 A⁻¹ J6ᵀ)⁺ and rhs6 = −J̇6 q̇ (+ corrector). So q̈ and the contact wrench
+are affine in τ; the point forces are the minimum-norm split f = (Xᵀ)⁺ f6. Each
+equality level k is then solved in the freedom the levels above left (15-16):
+
+    τ ← τ + Z (A_k Z)⁺ (b_k − A_k τ),   Z ← Z · basis of ker(A_k Z),
+
+starting from τ = 0 and Z = I, so the last freedom is spent on the smallest ‖τ‖
+(the pseudo-inverse, W = I, in eq. 14; eq. 7 for a robot without contact).
+
+The method cannot take inequalities (no unilaterality, no ZMP, no joint limits):
+they raise unless ``drop_inequalities=True``, in which case the inequality rows are
+skipped and listed in the Command, as the paper did to compare the costs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve
+
+from dynstack.formulations.base import Formulation, Problem, Solution
+from dynstack.formulations.contact_set import ContactSet
+from dynstack.formulations.maps import AffineMap, PhysicalMaps
+
+DEFAULT_RANK_THRESHOLD = 1e-8
+"""Relative singular-value threshold of every pseudo-inverse of this formulation."""
+
+
+def _pinv(M: np.ndarray, threshold: float) -> np.ndarray:
+    """Moore-Penrose pseudo-inverse with a relative singular-value threshold."""
+    U, s, Wt = np.linalg.svd(M, full_matrices=False)
+    if s.size == 0 or s[0] == 0.0:
+        return np.zeros(M.T.shape)
+    rank = int(np.count_nonzero(s > threshold * s[0]))
+    return (Wt[:rank].T / s[:rank]) @ U[:, :rank].T
+
+
+class ProjectedPseudoInverse(Formulation):
+    """Paper Sec. II-B (PINV)."""
+
+    name = "pinv"
+    accepts_inequalities = False
+
+    def __init__(self, drop_inequalities: bool = False, rank_threshold: float = DEFAULT_RANK_THRESHOLD):
+        if not rank_threshold > 0:
+            raise ValueError(f"rank_threshold must be > 0, got {rank_threshold!r}")
+        self.drop_inequalities = drop_inequalities
+        self.rank_threshold = rank_threshold
+
+    def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
+        nv, na = robot.nv, robot.na
+        factor = cho_factor(robot.A, lower=True, check_finite=False)
+        actuated = slice(nv - na, nv)
+        Ainv_St = cho_solve(factor, np.eye(nv)[:, actuated], check_finite=False)
+        Ainv_b = cho_solve(factor, robot.b, check_finite=False)
+        forces = None
+        if contact_set.n_contacts:
+            J6 = contact_set.J6
+            Ainv_J6t = cho_solve(factor, J6.T, check_finite=False)
+            Lambda_c = _pinv(J6 @ Ainv_J6t, self.rank_threshold)  # eq. (11)
+            J6_Ainv_St = J6 @ Ainv_St
+            J6_Ainv_b = J6 @ Ainv_b
+            J_bar = Ainv_J6t @ Lambda_c
+            qdd_matrix = Ainv_St - J_bar @ J6_Ainv_St  # N A⁻¹ Sᵀ, eq. (12)
+            qdd_offset = J_bar @ contact_set.rhs6 - (Ainv_b - J_bar @ J6_Ainv_b)
+            wrench_matrix = -Lambda_c @ J6_Ainv_St
+            wrench_offset = Lambda_c @ (contact_set.rhs6 + J6_Ainv_b)
+            split = _pinv(contact_set.X.T, self.rank_threshold)
+            forces = AffineMap(split @ wrench_matrix, split @ wrench_offset, slice(0, na))
+        else:
+            qdd_matrix, qdd_offset = Ainv_St, -Ainv_b
+        maps = PhysicalMaps(
+            n_x=na,
+            qdd=AffineMap(qdd_matrix, qdd_offset, slice(0, na)),
+            tau=AffineMap(None, np.zeros(na), slice(0, na)),
+            forces=forces,
+        )
+        return Problem(maps=maps, hard_levels=[], contact_set=contact_set)
+
+    def _equality_rows(self, level):
+        """The equality rows of a level; inequality rows raise, or are dropped and counted."""
+        equal = level.lower == level.upper
+        n_dropped = int(equal.size - np.count_nonzero(equal))
+        if n_dropped and not self.drop_inequalities:
+            raise ValueError(
+                f"the pinv formulation cannot take inequalities: level {level.name!r} has "
+                f"{n_dropped} inequality rows (pass drop_inequalities=True to skip them)"
+            )
+        if n_dropped == 0:
+            return level.A, level.lower, 0
+        return level.A[equal], level.lower[equal], n_dropped
+
+    def solve(self, levels, solver: str = "pinv", warm_start=None) -> Solution:
+        """Recursive pseudo-inverses (15-16) over the equality rows of the levels.
+
+        ``solver`` and ``warm_start`` are ignored: the pseudo-inverse recursion is the solver.
+        """
+        n = levels[0].A.shape[1] if levels else 0
+        tau = np.zeros(n)
+        Z = np.eye(n)
+        skipped = []
+        for level in levels:
+            A_k, b_k, n_dropped = self._equality_rows(level)
+            if n_dropped:
+                skipped.append(f"{level.name}: {n_dropped} inequality rows")
+            if Z.shape[1] == 0 or A_k.shape[0] == 0:
+                continue
+            AZ = A_k @ Z
+            U, s, Wt = np.linalg.svd(AZ, full_matrices=True)
+            rank = int(np.count_nonzero(s > self.rank_threshold * s[0])) if s.size and s[0] > 0 else 0
+            if rank:
+                z = Wt[:rank].T @ ((U[:, :rank].T @ (b_k - A_k @ tau)) / s[:rank])
+                tau = tau + Z @ z
+            Z = Z @ Wt[rank:].T
+        return Solution(
+            x=tau, status="OPTIMAL", iterations=len(levels), active_set=None, ok=True, skipped=skipped
+        )
+
+    def decode(self, problem: Problem, x: np.ndarray):
+        maps = problem.maps
+        f = maps.forces.apply(x) if maps.forces is not None else np.zeros(0)
+        return maps.qdd.apply(x), x.copy(), f

@@ -1,0 +1,156 @@
+"""Reduced HQP on x = (u, ψ) (paper Sec. III, eq. 21-40).
+
+Motion and actuation are separated before the solver sees the problem:
+
+* A = L Lᵀ (Cholesky, L lower); the paper's B with A⁻¹ = B Bᵀ (21) is B = L⁻ᵀ, upper
+  triangular, never formed: products with B and Bᵀ are triangular solves.
+* G = J6 B, i.e. Gᵀ = L⁻¹ J6ᵀ. A rank-revealing QR of Gᵀ, with the named relative
+  ``rank_threshold`` (the paper's "explicit and arbitrary condition threshold"),
+  gives V, an orthonormal basis of ker G, and δc = G⁺ rhs6 (= −G⁺ J̇ q̇ with no
+  corrector, eq. 28).
+* Reduced motion dynamics (29): B⁻¹ q̈ = V u + δc, so q̈ = B V u + B δc.
+* Forces (36-38): the 6 free-flyer rows of the dynamics fix the contact wrench. With
+  L lower triangular, the base rows of B⁻ᵀ = L are [L11 0], so (36) reduces to
+  D f = V[:6] u + δc[:6] + L11⁻¹ b[:6], with D = L11⁻¹ S̄ Jᵀ (6 × 3K); then
+  f = D⁺ (V[:6] u + w0) + K ψ with K an orthonormal basis of ker D (the internal
+  forces). Our f is the force ON the robot, hence the sign opposite to (38).
+* Torques (32): τ = S (L (V u + δc) + b − Jᵀ f).
+
+The only hard level is the force inequality (40), C f ≥ c_lower, written on (u, ψ):
+dynamics and contact hold by construction. If the contacts cannot balance the base
+(no contact, or D of rank < 6), the unbalanced directions become a first equality
+level ("underactuation") on u.
+
+The solver's last freedom is spent on min ‖(u, ψ)‖; ‖u‖ = ‖B⁻¹ q̈‖ = ‖q̈‖_A, so with no
+contact RED picks the inertia-weighted solution of eq. (8).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import qr, solve_triangular
+
+from dynstack.hqp import Level
+from dynstack.formulations.base import Formulation, Problem
+from dynstack.formulations.contact_set import ContactSet
+from dynstack.formulations.maps import AffineMap, PhysicalMaps
+
+DEFAULT_RANK_THRESHOLD = 1e-8
+"""Relative threshold on the diagonal of the QR of Gᵀ (and the singular values of D)
+below which a direction counts as null: the paper's explicit condition threshold."""
+
+
+class ReducedHQP(Formulation):
+    """Paper Sec. III (RED)."""
+
+    name = "red"
+
+    def __init__(self, rank_threshold: float = DEFAULT_RANK_THRESHOLD):
+        if not rank_threshold > 0:
+            raise ValueError(f"rank_threshold must be > 0, got {rank_threshold!r}")
+        self.rank_threshold = rank_threshold
+
+    def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
+        L = np.linalg.cholesky(robot.A)
+        V, delta_c, rank_G = self._motion_basis(L, contact_set)
+        n_u = V.shape[1]
+        BV = solve_triangular(L, V, trans="T", lower=True, check_finite=False)
+        B_delta_c = solve_triangular(L, delta_c, trans="T", lower=True, check_finite=False)
+
+        force_matrix, force_offset, underactuation = self._force_map(robot, L, V, delta_c, contact_set)
+        n_psi = force_matrix.shape[1] - n_u if contact_set.n_forces else 0
+        n_x = n_u + n_psi
+        all_cols = slice(0, n_x)
+        forces = None
+        if contact_set.n_forces:
+            forces = AffineMap(force_matrix, force_offset, all_cols)
+        tau = None
+        if needs_tau:
+            tau = self._torque_map(robot, L, V, delta_c, contact_set, forces, n_x)
+        maps = PhysicalMaps(n_x=n_x, qdd=AffineMap(BV, B_delta_c, slice(0, n_u)), tau=tau, forces=forces)
+
+        levels = []
+        if underactuation is not None:
+            rows_u, rhs = underactuation
+            A_x = np.zeros((rows_u.shape[0], n_x))
+            A_x[:, :n_u] = rows_u
+            levels.append(Level(A_x, rhs, rhs, name="underactuation"))
+        if contact_set.n_forces:
+            C_x = contact_set.C @ force_matrix
+            lower = contact_set.c_lower - contact_set.C @ force_offset
+            levels.append(
+                Level(C_x, lower, np.full(lower.shape[0], np.inf), name="force inequality (40)")
+            )
+        info = {
+            "L": L, "V": V, "delta_c": delta_c, "b": robot.b, "na": robot.na,
+            "rank_G": rank_G, "n_u": n_u, "n_psi": n_psi,
+        }
+        return Problem(maps=maps, hard_levels=levels, contact_set=contact_set, info=info)
+
+    def _motion_basis(self, L: np.ndarray, contact_set: ContactSet):
+        """V (basis of ker G) and δc = G⁺ rhs6 from a pivoted QR of Gᵀ = L⁻¹ J6ᵀ (eq. 28-29)."""
+        nv = L.shape[0]
+        if contact_set.n_contacts == 0:
+            return np.eye(nv), np.zeros(nv), 0
+        Gt = solve_triangular(L, contact_set.J6.T, lower=True, check_finite=False)
+        Q, R, piv = qr(Gt, pivoting=True, check_finite=False)
+        diagonal = np.abs(np.diag(R))
+        rank = int(np.count_nonzero(diagonal > self.rank_threshold * diagonal[0]))
+        # Gᵀ Π = Q R  =>  G = Π Rᵀ Qᵀ; the min-norm solution of G y = rhs lies in span Q[:, :rank].
+        z = solve_triangular(R[:rank, :rank], contact_set.rhs6[piv][:rank], trans="T", check_finite=False)
+        delta_c = Q[:, :rank] @ z
+        return Q[:, rank:], delta_c, rank
+
+    def _force_map(self, robot, L, V, delta_c, contact_set: ContactSet):
+        """f = D⁺ (V[:6] u + w0) + K ψ (eq. 36-38) and the unbalanced base rows, if any."""
+        n_u = V.shape[1]
+        nf = contact_set.n_forces
+        if not robot.has_free_flyer:
+            # Full actuation: any force is compatible with the dynamics; f = ψ.
+            return np.hstack([np.zeros((nf, n_u)), np.eye(nf)]), np.zeros(nf), None
+        L11 = L[:6, :6]
+        w0 = delta_c[:6] + solve_triangular(L11, robot.b[:6], lower=True, check_finite=False)
+        W = V[:6]
+        if nf == 0:
+            return np.zeros((0, n_u)), np.zeros(0), (W, -w0)
+        D = solve_triangular(L11, contact_set.J[:, :6].T, lower=True, check_finite=False)
+        U, s, Wt = np.linalg.svd(D)
+        rank = int(np.count_nonzero(s > self.rank_threshold * s[0]))
+        D_pinv = (Wt[:rank].T / s[:rank]) @ U[:, :rank].T
+        K = Wt[rank:].T
+        force_matrix = np.hstack([D_pinv @ W, K])
+        force_offset = D_pinv @ w0
+        underactuation = None
+        if rank < 6:
+            Uc = U[:, rank:].T
+            underactuation = (Uc @ W, -(Uc @ w0))
+        return force_matrix, force_offset, underactuation
+
+    @staticmethod
+    def _torque_map(robot, L, V, delta_c, contact_set: ContactSet, forces, n_x):
+        """τ = S (L (V u + δc) + b − Jᵀ f) (eq. 32) as an affine map of x."""
+        na, n_u = robot.na, V.shape[1]
+        actuated = slice(robot.nv - na, robot.nv)
+        L_act = L[actuated]
+        matrix = np.zeros((na, n_x))
+        matrix[:, :n_u] = L_act @ V
+        offset = L_act @ delta_c + robot.b[actuated]
+        if forces is not None:
+            Jt_act = contact_set.J[:, actuated].T
+            matrix -= Jt_act @ forces.matrix
+            offset -= Jt_act @ forces.offset
+        return AffineMap(matrix, offset, slice(0, n_x))
+
+    def decode(self, problem: Problem, x: np.ndarray):
+        maps = problem.maps
+        qdd = maps.qdd.apply(x)
+        info = problem.info
+        contact_set = problem.contact_set
+        f = maps.forces.apply(x) if maps.forces is not None else np.zeros(0)
+        if maps.tau is not None:
+            return qdd, maps.tau.apply(x), f
+        # eq. (32): τ = S (L (V u + δc) + b − Jᵀ f)
+        generalized = info["L"] @ (info["V"] @ x[: info["n_u"]] + info["delta_c"]) + info["b"]
+        if contact_set.n_forces:
+            generalized -= contact_set.J.T @ f
+        return qdd, generalized[generalized.shape[0] - info["na"] :], f

@@ -1,0 +1,73 @@
+"""The ordered stack of task levels (priority order, highest first)."""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+
+
+@dataclass
+class TaskLevel:
+    """One priority level: the tasks whose rows are solved together, with equal weight."""
+
+    name: str
+    tasks: list = field(default_factory=list)
+
+
+class Stack:
+    """An ordered list of named :class:`TaskLevel`, the first one with the highest priority."""
+
+    def __init__(self, levels=()):
+        self.levels: list[TaskLevel] = []
+        for level in levels:
+            if isinstance(level, TaskLevel):
+                self.push(level.name, level.tasks)
+            else:
+                name, tasks = level
+                self.push(name, tasks)
+
+    def push(self, name: str, tasks) -> TaskLevel:
+        """Append a level of lowest priority. ``tasks`` is a task or a list of tasks."""
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"level name must be a non-empty string, got {name!r}")
+        if name in self.names:
+            raise ValueError(f"a level named {name!r} is already in the stack: {self.names}")
+        task_list = list(tasks) if isinstance(tasks, (list, tuple)) else [tasks]
+        if not task_list:
+            raise ValueError(f"level {name!r} has no task")
+        for task in task_list:
+            if not hasattr(task, "compute"):
+                raise ValueError(f"level {name!r}: {task!r} is not a task (no compute method)")
+        level = TaskLevel(name, task_list)
+        self.levels.append(level)
+        return level
+
+    def remove(self, name: str) -> TaskLevel:
+        """Remove and return the level called ``name``."""
+        for i, level in enumerate(self.levels):
+            if level.name == name:
+                return self.levels.pop(i)
+        raise ValueError(f"no level named {name!r}{_close_matches(name, self.names)}")
+
+    def __getitem__(self, name: str) -> TaskLevel:
+        for level in self.levels:
+            if level.name == name:
+                return level
+        raise KeyError(f"no level named {name!r}{_close_matches(name, self.names)}")
+
+    @property
+    def names(self) -> list[str]:
+        return [level.name for level in self.levels]
+
+    def __iter__(self):
+        return iter(self.levels)
+
+    def __len__(self) -> int:
+        return len(self.levels)
+
+
+def _close_matches(name: str, candidates) -> str:
+    matches = difflib.get_close_matches(name, list(candidates), n=3)
+    if matches:
+        return f"; did you mean {', '.join(map(repr, matches))}?"
+    return f"; known: {list(candidates)}"
