@@ -202,9 +202,9 @@ class Contact:
         X = np.zeros((k, 3, 6))
         X[:, 0, 0] = X[:, 1, 1] = X[:, 2, 2] = 1.0
         # −[r]× = [[0, r_z, −r_y], [−r_z, 0, r_x], [r_y, −r_x, 0]]
-        X[:, 0, 4], X[:, 0, 5] = -offsets[:, 2], offsets[:, 1]
-        X[:, 1, 3], X[:, 1, 5] = offsets[:, 2], -offsets[:, 0]
-        X[:, 2, 3], X[:, 2, 4] = -offsets[:, 1], offsets[:, 0]
+        X[:, 0, 4], X[:, 0, 5] = offsets[:, 2], -offsets[:, 1]
+        X[:, 1, 3], X[:, 1, 5] = -offsets[:, 2], offsets[:, 0]
+        X[:, 2, 3], X[:, 2, 4] = offsets[:, 1], -offsets[:, 0]
         return X.reshape(3 * k, 6)
 
     def jacobian(self, robot) -> np.ndarray:
