@@ -5,15 +5,16 @@ tasks, contacts and formulations read (interfaces.md, section 2):
 
 1. ``forwardKinematics(q, v, 0)``: joint placements, spatial velocities and the spatial
    accelerations at q̈ = 0 (the drift terms J̇q̇ and the COM drift come from them);
-2. ``crba(q, Convention.WORLD)``: the joint-space inertia A (upper triangle) and, as a
-   by-product of the WORLD convention, the joint Jacobians ``data.J``, so no separate
-   ``computeJointJacobians`` pass is needed;
+2. ``crba(q, Convention.WORLD)``: the joint-space inertia A and, as a by-product of the
+   WORLD convention, the joint Jacobians ``data.J``, so no separate
+   ``computeJointJacobians`` pass is needed. Unlike the LOCAL convention (upper
+   triangle only), the WORLD variant fills the whole symmetric matrix (checked by the
+   tests), so no symmetrisation pass is needed;
 3. ``rnea(q, v, 0)``: b = gravity + Coriolis. Pinocchio's RNEA works on ``data.a_gf``
    (accelerations including gravity) and leaves ``data.a`` from step 1 untouched;
-4. ``centerOfMass(ACCELERATION)`` on the stored kinematics: COM position, velocity and
-   drift. With a free flyer the COM Jacobian is read from A itself: the first three
-   rows of A map q̇ to the linear momentum in the base frame, so
-   J_com = R_base A[:3, :] / m. A fixed base uses ``jacobianCenterOfMass``.
+4. ``centerOfMass(ACCELERATION)`` and ``jacobianCenterOfMass`` on the stored
+   kinematics: COM position, velocity, drift and Jacobian (the latter reads
+   ``data.oMi`` and leaves ``data.J`` untouched).
 
 Frame quantities (placement, LOCAL_WORLD_ALIGNED Jacobian, velocity and classical
 acceleration at q̈ = 0) are then read from ``data`` for the registered frames only.
@@ -22,6 +23,7 @@ acceleration at q̈ = 0) are then read from ``data`` for the registered frames o
 from __future__ import annotations
 
 import difflib
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -128,7 +130,6 @@ class Robot:
         self.velocity_limit = _unspecified_as_infinite(model.velocityLimit[root_nv:])
         self.effort_limit = _unspecified_as_infinite(model.effortLimit[root_nv:])
         self._zero_acceleration = np.zeros(self.nv)
-        self._lower_indices = np.tril_indices(self.nv, -1)
         self._frame_cache: dict[str, _FrameCache] = {}
         for frame in list(self.frames.values()) + [s.frame for s in self.surfaces.values()]:
             self._require_frame(frame)
@@ -186,33 +187,30 @@ class Robot:
         q = self._checked(q, "q", self.nq)
         v = self._checked(v, "v", self.nv)
         if self.has_free_flyer:
-            norm = float(np.linalg.norm(q[3:7]))
+            quaternion = q[3:7]
+            norm = math.sqrt(quaternion @ quaternion)
             if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
                 raise ValueError(f"q[3:7] is the free-flyer quaternion, its norm is {norm!r}, "
                                  f"expected 1 within {QUATERNION_NORM_TOLERANCE} for {self.name}")
         self.q, self.v = q, v
         model, data, zero = self.model, self.data, self._zero_acceleration
         pin.forwardKinematics(model, data, q, v, zero)
-        inertia = pin.crba(model, data, q, pin.Convention.WORLD)
-        inertia[self._lower_indices] = inertia.T[self._lower_indices]
-        self.A = inertia.copy()
+        self.A = pin.crba(model, data, q, pin.Convention.WORLD).copy()
         self.b = pin.rnea(model, data, q, v, zero).copy()
         self.com = pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False).copy()
         self.com_velocity = data.vcom[0].copy()
         self.com_drift = data.acom[0].copy()
-        if self.has_free_flyer:
-            self.J_com = data.oMi[1].rotation @ self.A[:3] / self.mass
-        else:
-            self.J_com = pin.jacobianCenterOfMass(model, data, False).copy()
+        self.J_com = pin.jacobianCenterOfMass(model, data, False).copy()
         for cache in self._frame_cache.values():
             self._compute_frame(cache)
 
     # ------------------------------------------------------------------ internals
     def _compute_frame(self, cache: _FrameCache) -> None:
         model, data, frame_id = self.model, self.data, cache.frame_id
-        cache.placement = pin.SE3(pin.updateFramePlacement(model, data, frame_id))
+        cache.placement = pin.updateFramePlacement(model, data, frame_id)  # a copy
         cache.jacobian = pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
-        cache.velocity = pin.getFrameVelocity(model, data, frame_id, LOCAL_WORLD_ALIGNED).vector.copy()
+        cache.velocity = pin.getFrameVelocity(model, data, frame_id,
+                                              LOCAL_WORLD_ALIGNED).vector.copy()
         cache.drift = pin.getFrameClassicalAcceleration(model, data, frame_id,
                                                         LOCAL_WORLD_ALIGNED).vector.copy()
 
@@ -238,7 +236,8 @@ class Robot:
         array = np.array(value, dtype=float)
         if array.shape != (size,):
             raise ValueError(f"{label} has shape {array.shape}, expected ({size},) for {self.name}")
-        if not np.all(np.isfinite(array)):
+        # One dot product screens the common case; NaN/inf always make it non-finite.
+        if not math.isfinite(array @ array) and not np.all(np.isfinite(array)):
             raise ValueError(f"{label} contains NaN or inf for {self.name}: {array}")
         return array
 
