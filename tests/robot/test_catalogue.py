@@ -1,5 +1,7 @@
 """The robot catalogue: every entry loads, stands flat, and describes itself consistently."""
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -29,7 +31,7 @@ def test_robots_folder_and_package_dirs_resolve_the_urdf_package_uris(robots):
     text = robot.urdf_path.read_text()
     uri = text[text.index("package://"):].split('"')[0]
     relative = uri.removeprefix("package://")
-    assert any((__import__("pathlib").Path(folder) / relative).is_file()
+    assert any((Path(folder) / relative).is_file()
                for folder in robot.package_dirs), uri
 
 
@@ -38,7 +40,7 @@ def test_humanoid_structure(robots, name):
     robot = robots(name)
     assert robot.has_free_flyer
     assert (robot.nq, robot.na) == (robot.nv + 1, robot.nv - 6)
-    assert set(robot.frames) <= ROLES and set(robot.frames) == ROLES
+    assert set(robot.frames) == ROLES
     assert {"left_sole", "right_sole", "left_hand", "right_hand"} <= set(robot.surfaces)
     for role in robot.frames.values():
         assert robot.model.existFrame(role)

@@ -72,7 +72,7 @@ class SoleSize:
 
 @dataclass(frozen=True)
 class AddedFrame:
-    """A frame the URDF lacks, fixed on the parent frame ``parent`` at ``offset``."""
+    """A frame the URDF lacks, fixed on frame ``parent`` at (rotation, translation)."""
 
     name: str
     parent: str
@@ -259,7 +259,7 @@ def load_robot(name: str) -> Robot:
     q_ref = _reference_posture(model, entry, folder)
     if entry.camera_on is not None:
         _add_forward_camera(model, q_ref, entry.camera_on)
-    surfaces = _surfaces(model, entry, q_ref)
+    surfaces = _surfaces(entry)
     robot = Robot(name, model, q_ref, entry.frames, surfaces)
     robot.urdf_path = urdf_path
     robot.package_dirs = package_dirs()
@@ -332,7 +332,7 @@ def _replace_position_limits(model: pin.Model, limits: dict[str, tuple[float, fl
     model.lowerPositionLimit, model.upperPositionLimit = lower, upper
 
 
-def _surfaces(model: pin.Model, entry: CatalogueEntry, q_ref: np.ndarray) -> dict[str, ContactSurface]:
+def _surfaces(entry: CatalogueEntry) -> dict[str, ContactSurface]:
     surfaces: dict[str, ContactSurface] = {}
     if entry.sole_size is not None:
         for side, sole in zip(("left", "right"), entry.soles):

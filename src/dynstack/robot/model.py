@@ -85,6 +85,8 @@ class Robot:
 
     Build one with :func:`dynstack.load_robot`. After construction the state is
     ``(q_ref, 0)``, already evaluated, so accessors work before the first control cycle.
+    Every update allocates fresh arrays, so values kept from an earlier cycle stay
+    valid; the returned arrays are shared with other readers and must not be mutated.
 
     Attributes:
         name: catalogue name.
@@ -114,7 +116,8 @@ class Robot:
         self.data = model.createData()
         self.nq = model.nq
         self.nv = model.nv
-        self.has_free_flyer = model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
+        self.has_free_flyer = (model.njoints > 1
+                               and model.joints[1].shortname() == "JointModelFreeFlyer")
         root_nq, root_nv = (7, 6) if self.has_free_flyer else (0, 0)
         self.na = self.nv - root_nv
         self._check_no_continuous_joints(root_nv)
