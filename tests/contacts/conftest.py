@@ -1,9 +1,7 @@
-"""Robots at random states and Pinocchio references for the contact tests."""
+"""Fixtures of the contact tests: the robots (talos, g1)."""
 
 from __future__ import annotations
 
-import numpy as np
-import pinocchio as pin
 import pytest
 
 from dynstack.robot import load_robot, robot_names
@@ -16,35 +14,3 @@ def robot(request):
     if request.param not in robot_names():
         pytest.skip(f"{request.param} is not in the robot catalogue yet")
     return load_robot(request.param)
-
-
-def random_state(robot, rng, joint_noise=0.3, velocity_noise=0.7):
-    """q near the reference posture (joints within limits, random base), random v."""
-    q = robot.q_ref.copy()
-    nq_base = robot.nq - robot.na
-    joints = q[nq_base:] + joint_noise * rng.standard_normal(robot.na)
-    q[nq_base:] = np.clip(joints, robot.lower_position_limit + 1e-3, robot.upper_position_limit - 1e-3)
-    base = pin.SE3(pin.exp3(0.3 * rng.standard_normal(3)), q[:3] + 0.1 * rng.standard_normal(3))
-    q[:7] = pin.SE3ToXYZQUAT(base)
-    return q, velocity_noise * rng.standard_normal(robot.nv)
-
-
-def frame_placement(robot, q, frame) -> pin.SE3:
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, q)
-    return data.oMf[robot.model.getFrameId(frame)].copy()
-
-
-def frame_velocity(robot, q, v, frame) -> np.ndarray:
-    data = robot.model.createData()
-    pin.forwardKinematics(robot.model, data, q, v)
-    frame_id = robot.model.getFrameId(frame)
-    return pin.getFrameVelocity(robot.model, data, frame_id, pin.LOCAL_WORLD_ALIGNED).vector.copy()
-
-
-def assert_close(actual, expected, rtol=1e-4, atol=1e-6, what=""):
-    actual, expected = np.asarray(actual), np.asarray(expected)
-    assert actual.shape == expected.shape, f"{what}: shape {actual.shape} != {expected.shape}"
-    scale = max(np.abs(expected).max(initial=0.0), 1.0)
-    error = np.abs(actual - expected).max(initial=0.0)
-    assert error <= atol + rtol * scale, f"{what}: max error {error:.3g} (scale {scale:.3g})"

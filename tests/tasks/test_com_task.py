@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import along, assert_close, jacobian_fd, random_state, second_derivative
+from task_references import along, assert_close, jacobian_fd, random_state, second_derivative
 
 from dynstack.tasks import ComTask
 

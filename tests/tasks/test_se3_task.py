@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import (
+from task_references import (
     along,
     assert_close,
     first_derivative,

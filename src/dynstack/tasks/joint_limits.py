@@ -19,6 +19,14 @@ class JointLimits(Task):
 
         2 (q_l − q − v h) / h²  <=  q̈  <=  2 (q_u − q − v h) / h²
 
+    The end-of-horizon prediction alone lets a fast joint overshoot the limit inside the
+    horizon (the parabola's apex lies before h when the distance to the limit d is below
+    v h / 2); there the bound becomes the braking deceleration that stops the joint
+    exactly at the limit, q̈ <= −v² / (2 d) (resp. q̈ >= v² / (2 d) towards q_l). Both
+    expressions agree at d = v h / 2, so the bound is continuous. While braking, the
+    opposite limit's prediction (which extrapolates the motion past the stop) yields to
+    the braking bound.
+
     Velocity: one control step keeps |v + q̈ dt| <= v_max, i.e.
     (−v_max − v)/dt <= q̈ <= (v_max − v)/dt.
 
@@ -60,8 +68,18 @@ class JointLimits(Task):
     def bounds(self, q_joints: np.ndarray, v_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) on q̈ of the selected joints at positions/velocities q, v."""
         h = self.horizon
-        position_lower = 2.0 * (self.lower_position - q_joints - v_joints * h) / (h * h)
-        position_upper = 2.0 * (self.upper_position - q_joints - v_joints * h) / (h * h)
+        to_upper = self.upper_position - q_joints
+        to_lower = self.lower_position - q_joints
+        position_upper = 2.0 * (to_upper - v_joints * h) / (h * h)
+        position_lower = 2.0 * (to_lower - v_joints * h) / (h * h)
+        braking_up = (to_upper > 0) & (v_joints * h > 2.0 * to_upper)
+        braking_down = (to_lower < 0) & (v_joints * h < 2.0 * to_lower)
+        position_upper[braking_up] = -v_joints[braking_up] ** 2 / (2.0 * to_upper[braking_up])
+        position_lower[braking_down] = -v_joints[braking_down] ** 2 / (2.0 * to_lower[braking_down])
+        # A hard brake stops the joint before h; the other limit's prediction at h then
+        # extrapolates a motion past the stop and yields to the brake.
+        position_lower = np.where(braking_up, np.minimum(position_lower, position_upper), position_lower)
+        position_upper = np.where(braking_down, np.maximum(position_upper, position_lower), position_upper)
         velocity_lower = (-self.velocity_limit - v_joints) / self.dt
         velocity_upper = (self.velocity_limit - v_joints) / self.dt
         lower = np.clip(position_lower, velocity_lower, velocity_upper)

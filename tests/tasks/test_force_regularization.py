@@ -1,0 +1,43 @@
+"""ForceRegularization rows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from task_references import assert_close
+
+from dynstack.contacts import Contact
+from dynstack.tasks import ForceRegularization
+
+
+def _feet(robot):
+    robot.update(robot.q_ref, np.zeros(robot.nv))
+    return {name: Contact.from_surface(robot, name) for name in ("left_sole", "right_sole")}
+
+
+def test_default_reference_shares_the_weight(robot):
+    contacts = _feet(robot)
+    rows = ForceRegularization(robot, weight=2.0).compute(robot, contacts, 0.0)
+    n_forces = sum(c.n_forces for c in contacts.values())
+    assert rows.E_qdd is None and rows.E_tau is None and set(rows.E_f) == set(contacts)
+    stacked = np.hstack([rows.E_f[name] for name in contacts])
+    assert_close(stacked, 2.0 * np.eye(n_forces))
+    forces = rows.lower.reshape(-1, 3) / 2.0
+    assert_close(forces.sum(axis=0), -robot.mass * robot.gravity, what="the reference carries the weight")
+    assert_close(forces, np.tile(forces[0], (len(forces), 1)), what="equal shares")
+    assert rows.is_equality
+
+
+def test_zero_and_explicit_references(robot):
+    contacts = _feet(robot)
+    zero = ForceRegularization(robot, reference="zero").compute(robot, contacts, 0.0)
+    assert_close(zero.lower, np.zeros(zero.n_rows))
+    left = np.arange(contacts["left_sole"].n_forces, dtype=float)
+    rows = ForceRegularization(robot, reference={"left_sole": left}).compute(robot, contacts, 0.0)
+    assert_close(rows.lower[: left.size], left)
+    with pytest.raises(ValueError, match="left_sole"):
+        ForceRegularization(robot, reference={"left_sole": left[:3]}).compute(robot, contacts, 0.0)
+    with pytest.raises(ValueError, match="weight"):
+        ForceRegularization(robot, weight=0.0)
+    with pytest.raises(ValueError, match="reference"):
+        ForceRegularization(robot, reference=3.0)
