@@ -158,3 +158,10 @@ def test_state_after_loading_is_q_ref_at_rest(robots):
     np.testing.assert_array_equal(robot.q, robot.q_ref)
     np.testing.assert_array_equal(robot.v, np.zeros(robot.nv))
     np.testing.assert_allclose(robot.com_velocity, 0.0)
+
+
+@pytest.mark.parametrize("name", HUMANOIDS + ["ur5"])
+def test_inertia_is_positive_definite_at_q_ref(robots, name):
+    robot = robots(name)
+    robot.update(robot.q_ref, np.zeros(robot.nv))
+    assert np.linalg.eigvalsh(robot.A).min() > 1e-5

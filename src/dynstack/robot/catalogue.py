@@ -97,6 +97,8 @@ class CatalogueEntry:
         position_limits: joint name -> (lower, upper) replacing the URDF limits.
         camera_on: when set, a frame named "camera" is added on this frame: an optical
             frame looking along world +x at ``q_ref`` (the URDF has no usable camera).
+        locked_joints: joints removed from the model (``pin.buildReducedModel``), fixed at
+            their ``q_ref`` value.
         notes: what was adjusted and why.
     """
 
@@ -111,6 +113,7 @@ class CatalogueEntry:
     added_frames: tuple[AddedFrame, ...] = ()
     position_limits: dict[str, tuple[float, float]] = field(default_factory=dict)
     camera_on: str | None = None
+    locked_joints: tuple[str, ...] = ()
     notes: str = ""
 
 
@@ -148,6 +151,12 @@ CATALOGUE: dict[str, CatalogueEntry] = {
                            "(left foot; mirrored for the right) around the sole frame"),
         hand_normals=((1.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
         camera_on="gaze",
+        locked_joints=tuple(f"{side}{joint}" for side in "LR" for joint in (
+            "Hand", "Thumb1", "Thumb2", "Thumb3", "Finger12", "Finger13", "Finger21",
+            "Finger22", "Finger23", "Finger31", "Finger32", "Finger33")),
+        notes="The 24 hand joints (LHand, thumbs, fingers) carry massless links and have "
+              "no velocity/effort limits: they make A singular, so they are locked at "
+              "their half_sitting value (nv 61 -> 37).",
     ),
     "g1": CatalogueEntry(
         urdf="g1_description/urdf/g1_29dof_rev_1_0.urdf",
@@ -259,6 +268,8 @@ def load_robot(name: str) -> Robot:
     q_ref = _reference_posture(model, entry, folder)
     if entry.camera_on is not None:
         _add_forward_camera(model, q_ref, entry.camera_on)
+    if entry.locked_joints:
+        model, q_ref = _lock_joints(model, q_ref, entry.locked_joints)
     surfaces = _surfaces(entry)
     robot = Robot(name, model, q_ref, entry.frames, surfaces)
     robot.urdf_path = urdf_path
@@ -322,6 +333,18 @@ def _add_forward_camera(model: pin.Model, q_ref: np.ndarray, parent: str) -> Non
     parent_rotation = data.oMf[model.getFrameId(parent)].rotation
     _add_frame(model, AddedFrame("camera", parent, (0.0, 0.0, 0.0),
                                  parent_rotation.T @ OPTICAL_FROM_FORWARD))
+
+
+def _lock_joints(model: pin.Model, q: np.ndarray,
+                 joints: tuple[str, ...]) -> tuple[pin.Model, np.ndarray]:
+    """The model without ``joints`` (fixed at their value in q) and q without them."""
+    reduced = pin.buildReducedModel(model, [model.getJointId(joint) for joint in joints], q)
+    reduced_q = np.empty(reduced.nq)
+    for joint_id in range(1, reduced.njoints):
+        joint = reduced.joints[joint_id]
+        source = model.joints[model.getJointId(reduced.names[joint_id])]
+        reduced_q[joint.idx_q:joint.idx_q + joint.nq] = q[source.idx_q:source.idx_q + source.nq]
+    return reduced, reduced_q
 
 
 def _replace_position_limits(model: pin.Model, limits: dict[str, tuple[float, float]]) -> None:
