@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from dynstack.command import Command, LevelReport, Timings
 from dynstack.contacts import zmp as ground_zmp
@@ -75,6 +76,17 @@ def _violation(value, lower, upper) -> np.ndarray:
     return np.where(value > upper, value - upper, np.where(value < lower, value - lower, 0.0))
 
 
+def pin_blas_to_one_thread() -> None:
+    """Limit every BLAS of the process (numpy's and scipy's OpenBLAS) to one thread.
+
+    The matrices of a control cycle are small (tens of rows): a second BLAS thread
+    only adds synchronisation, and on a loaded 2-core machine a 38 × 38 triangular
+    solve was seen to take 7 ms instead of tens of µs. Called by the Controller unless
+    ``single_thread_blas=False``.
+    """
+    threadpool_limits(limits=1, user_api="blas")
+
+
 class Controller:
     """Whole-body inverse dynamics of ``robot`` as a strict hierarchy of task levels.
 
@@ -84,12 +96,16 @@ class Controller:
         solver: the HQP backend (``"active_set"``, ``"daqp"``, ``"cascade"``); ignored by pinv.
         stack: an optional :class:`Stack` to start from.
         warm_start: reuse the last cycle's active set when the problem keeps its shape.
+        single_thread_blas: pin BLAS to one thread (see :func:`pin_blas_to_one_thread`).
         **formulation_options: passed to the formulation (e.g. ``rank_threshold``,
             ``drop_inequalities`` for pinv, ``minimize_torque`` for hqp).
     """
 
     def __init__(self, robot, formulation: str = "red", solver: str = "active_set",
-                 stack: Stack | None = None, warm_start: bool = True, **formulation_options):
+                 stack: Stack | None = None, warm_start: bool = True,
+                 single_thread_blas: bool = True, **formulation_options):
+        if single_thread_blas:
+            pin_blas_to_one_thread()
         self.robot = robot
         self.formulation = make_formulation(formulation, **formulation_options)
         self.solver = solver

@@ -1,0 +1,104 @@
+"""The record of a run, one row per control cycle, saved as a compressed NPZ.
+
+Columns (N cycles; ``<name>`` a contact, task or level name):
+
+=========================  =============  ================================================
+key                        shape          meaning
+=========================  =============  ================================================
+``t``                      (N,)           time, s
+``q``, ``v``               (N, nq/nv)     state at the start of the cycle
+``qdd``                    (N, nv)        commanded accelerations
+``tau``                    (N, na)        commanded joint torques, N·m
+``com``                    (N, 3)         centre of mass, m (world)
+``zmp``                    (N, 3)         global ZMP on the ground, m (NaN without contact)
+``force/<contact>``        (N, k, 3)      point forces on the robot, N (NaN when inactive)
+``cop/<contact>``          (N, 3)         centre of pressure of the contact (NaN when inactive)
+``error/<task>``           (N, m)         task error (reference − current)
+``violation/<level>``      (N,)           ‖violation‖ of the level's rows by the command
+``formulation_time``       (N,)           s, the paper's formulation cost (all but the solver)
+``solver_time``            (N,)           s, the solver call
+``iterations``             (N,)           solver iterations
+``status``                 (N,)           solver status (str)
+``phase``                  (N,)           scenario phase name (str)
+=========================  =============  ================================================
+
+``meta`` (a JSON string in the file) holds the scenario, robot, formulation, solver,
+dt, the support polygons and the phase table.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+class Log:
+    """Columns of a run, filled cycle by cycle (:meth:`append`) then frozen (:meth:`finish`)."""
+
+    def __init__(self, meta: dict | None = None):
+        self.meta = dict(meta or {})
+        self._rows: dict[str, list] = {}
+        self._shapes: dict[str, tuple] = {}
+        self.columns: dict[str, np.ndarray] = {}
+        self._n = 0
+
+    def append(self, **values) -> None:
+        """Add one cycle. Columns missing from this cycle are filled with NaN later."""
+        for key, value in values.items():
+            column = self._rows.get(key)
+            if column is None:
+                column = self._rows[key] = [None] * self._n
+            value = np.asarray(value)
+            self._shapes.setdefault(key, value.shape)
+            column.append(value)
+        self._n += 1
+        for column in self._rows.values():
+            if len(column) < self._n:
+                column.append(None)
+
+    def finish(self) -> "Log":
+        """Stack the rows into arrays (missing cells NaN for numbers, '' for strings)."""
+        for key, column in self._rows.items():
+            shape = self._shapes[key]
+            sample = next(value for value in column if value is not None)
+            if sample.dtype.kind in "US":
+                self.columns[key] = np.array(["" if value is None else str(value) for value in column])
+            else:
+                array = np.full((len(column),) + shape, np.nan)
+                for i, value in enumerate(column):
+                    if value is not None:
+                        array[i] = value
+                self.columns[key] = array
+        self._rows.clear()
+        return self
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.columns[key]
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.columns
+
+    def keys(self, prefix: str = "") -> list[str]:
+        return sorted(k for k in self.columns if k.startswith(prefix))
+
+    def names(self, prefix: str) -> list[str]:
+        """The names after ``prefix/`` of the columns ``prefix/<name>``."""
+        return [k.split("/", 1)[1] for k in self.keys(prefix + "/")]
+
+    def __len__(self) -> int:
+        return len(self.columns.get("t", ()))
+
+    def save(self, path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, __meta__=np.array(json.dumps(self.meta)), **self.columns)
+        return path
+
+    @classmethod
+    def load(cls, path) -> "Log":
+        with np.load(Path(path), allow_pickle=False) as data:
+            log = cls(json.loads(str(data["__meta__"])))
+            log.columns = {key: data[key] for key in data.files if key != "__meta__"}
+        return log

@@ -1,0 +1,32 @@
+"""The paper's three experiments (Sec. IV) on Talos, one file each.
+
+``make(name, robot="talos", formulation="red", solver=..., dt=...) -> Scenario``;
+``scenario.run(progress=...) -> Log``.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+
+from dynstack.scenarios.base import Phase, Scenario
+
+SCENARIOS = {
+    "waist": "dynstack.scenarios.waist:WaistScenario",
+    "lotus": "dynstack.scenarios.lotus:LotusScenario",
+    "arm_step": "dynstack.scenarios.arm_step:ArmStepScenario",
+}
+
+
+def scenario_names() -> list[str]:
+    return list(SCENARIOS)
+
+
+def make(name: str, **options) -> Scenario:
+    """The scenario ``name`` (one of :func:`scenario_names`) built with ``options``."""
+    if name not in SCENARIOS:
+        raise ValueError(f"unknown scenario {name!r}; expected one of {scenario_names()}")
+    module, cls = SCENARIOS[name].split(":")
+    return getattr(import_module(module), cls)(**options)
+
+
+__all__ = ["Phase", "Scenario", "make", "scenario_names", "SCENARIOS"]

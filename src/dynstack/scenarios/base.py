@@ -1,0 +1,135 @@
+"""What a scenario of the paper's Sec. IV is made of, and the loop that runs it.
+
+A scenario owns a robot, a :class:`Controller` with its contacts and task stack, an
+initial state, a duration and a table of phases. Each cycle it may change its
+contacts and references (:meth:`Scenario.on_cycle`), asks the controller for a
+command, records it and integrates the commanded accelerations with the contacts
+enforced (:class:`RigidContactIntegrator`), as the paper did in simulation.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dynstack.controller import Controller
+from dynstack.log import Log
+from dynstack.robot import load_robot
+from dynstack.sim import RigidContactIntegrator
+
+
+@dataclass
+class Phase:
+    """A named time interval; ``goals`` maps task names to the largest error norm
+    allowed at the end of the phase (the "every phase reaches its goal" check)."""
+
+    name: str
+    start: float
+    end: float
+    goals: dict[str, float] = field(default_factory=dict)
+
+
+class Scenario(ABC):
+    """Base class of the experiments. Subclasses implement :meth:`build`.
+
+    Args:
+        robot: robot name (see ``dynstack.robot_names()``) or a loaded Robot.
+        formulation: ``"red"``, ``"hqp"`` or ``"pinv"``. For pinv the inequalities are
+            dropped (``drop_inequalities=True``) as the paper did (Sec. IV).
+        solver: HQP backend.
+        dt: control and integration period, s (the paper ran at 5 ms; default 1 ms).
+        duration: simulated time, s (default: the scenario's own).
+        **formulation_options: passed to the formulation.
+    """
+
+    name: str = ""
+    default_duration: float = 1.0
+
+    def __init__(self, robot="talos", formulation: str = "red", solver: str = "active_set",
+                 dt: float = 1e-3, duration: float | None = None, **formulation_options):
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        if duration is not None and not (math.isfinite(duration) and duration > 0):
+            raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+        self.robot = load_robot(robot) if isinstance(robot, str) else robot
+        self.dt = float(dt)
+        if formulation == "pinv":
+            formulation_options.setdefault("drop_inequalities", True)
+        self.controller = Controller(self.robot, formulation=formulation, solver=solver,
+                                     **formulation_options)
+        self.q0 = self.robot.q_ref.copy()
+        self.v0 = np.zeros(self.robot.nv)
+        self.robot.update(self.q0, self.v0)
+        self.phases: list[Phase] = []
+        self.tracked_tasks: list = []
+        self.build()
+        self.duration = float(duration) if duration is not None else self.default_duration
+        self.integrator = RigidContactIntegrator(self.robot, self.dt)
+
+    @abstractmethod
+    def build(self) -> None:
+        """Add the contacts and the task levels; fill ``phases`` and ``tracked_tasks``."""
+
+    def on_cycle(self, t: float) -> None:
+        """Change contacts and references before the cycle at time ``t`` (default: nothing)."""
+
+    def phase_at(self, t: float) -> str:
+        for phase in self.phases:
+            if phase.start <= t < phase.end:
+                return phase.name
+        return self.phases[-1].name if self.phases else ""
+
+    def meta(self) -> dict:
+        return {
+            "scenario": self.name,
+            "robot": self.robot.name,
+            "formulation": self.controller.formulation.name,
+            "solver": self.controller.solver if self.controller.formulation.name != "pinv" else "pinv",
+            "dt": self.dt,
+            "duration": self.duration,
+            "mass": self.robot.mass,
+            "phases": [
+                {"name": p.name, "start": p.start, "end": p.end, "goals": p.goals} for p in self.phases
+            ],
+        }
+
+    def run(self, progress=None) -> Log:
+        """Simulate ``duration`` seconds; ``progress(fraction)`` is called now and then."""
+        log = Log(self.meta())
+        robot, controller = self.robot, self.controller
+        q, v = self.q0.copy(), self.v0.copy()
+        n_cycles = int(round(self.duration / self.dt))
+        report_every = max(1, n_cycles // 100)
+        for i in range(n_cycles):
+            t = i * self.dt
+            self.on_cycle(t)
+            command = controller.step(q, v, t)
+            self.record(log, t, q, v, command)
+            q, v = self.integrator.step(q, v, command.qdd, controller.contacts.values())
+            if progress is not None and (i % report_every == 0 or i == n_cycles - 1):
+                progress((i + 1) / n_cycles)
+        return log.finish()
+
+    def record(self, log: Log, t: float, q, v, command) -> None:
+        """One row of the log (the robot still holds the state of this cycle)."""
+        robot, controller = self.robot, self.controller
+        row = {
+            "t": t, "q": q, "v": v, "qdd": command.qdd, "tau": command.tau, "com": robot.com,
+            "zmp": command.zmp if command.zmp is not None else np.full(3, np.nan),
+            "formulation_time": command.timings.formulation, "solver_time": command.timings.solver,
+            "iterations": command.iterations, "status": command.status, "phase": self.phase_at(t),
+        }
+        for name, contact in controller.contacts.items():
+            row[f"force/{name}"] = command.forces[name]
+            row[f"cop/{name}"] = command.cops[name]
+            row[f"support/{name}"] = contact.point_positions(robot)
+        for task in self.tracked_tasks:
+            error = task.error(robot, t)
+            if error is not None:
+                row[f"error/{task.name}"] = error
+        for report in command.levels:
+            row[f"violation/{report.name}"] = report.norm
+        log.append(**row)

@@ -1,0 +1,110 @@
+"""Experiment A of the paper (Sec. IV-A), "waist motion", on Talos.
+
+Both feet flat on the ground for the whole motion; each support polygon is a tight
+5 cm × 3 cm rectangle centred under the ankle (the paper's allowance for the ankle
+flexibility), so the ZMP must stay close to the ankles. The hands reach a fixed point
+in front of the shoulders and hold it, keeping their rotation about the robot's forward
+axis; the COM is kept on the segment between the feet (one row); the waist is driven
+through the four corners of a rectangle in the lateral–vertical plane; the damping
+("friction") task closes the stack:
+
+    (40) ≺ joint limits ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ damping
+
+Distances scaled from HRP-2 to Talos (both in metres, world frame, robot facing +x):
+
+* waist rectangle: y = ±WAIST_HALF_WIDTH (paper: ±0.10 on HRP-2), z from the
+  half-sitting height − WAIST_TOP_DROP down to − WAIST_BOTTOM_DROP (paper: a 0.30 m
+  stroke from 0.65 to 0.35 on HRP-2; Talos' ankle range allows the 0.16 m used here
+  with the tight ZMP rectangle);
+* hands: HAND_OFFSET in front of and below each shoulder (arm_*_1_link).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from dynstack.contacts import Contact
+from dynstack.scenarios.base import Phase, Scenario
+from dynstack.tasks import ComTask, DampingTask, JointLimits, SE3Task
+from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
+
+SUPPORT_HALF_LENGTH = 0.025  # m, along the foot (x): the paper's 5 cm
+SUPPORT_HALF_WIDTH = 0.015  # m, across the foot (y): the paper's 3 cm
+WAIST_HALF_WIDTH = 0.10  # m
+WAIST_TOP_DROP = 0.02  # m below the half-sitting waist height
+WAIST_BOTTOM_DROP = 0.18  # m below the half-sitting waist height
+HAND_OFFSET = np.array([0.30, 0.05, -0.25])  # m from the shoulder (y mirrored for the right)
+REACH_TIME = 1.0  # s, hands to their fixed point
+CORNER_TIME = 1.0  # s, per edge of the rectangle
+HOLD_TIME = 0.5  # s at the first corner before going round
+SHOULDER_FRAMES = {"left_hand": "arm_left_1_link", "right_hand": "arm_right_1_link"}
+SOLE_SURFACES = ("left_sole", "right_sole")
+
+
+def ankle_support(robot, surface_name: str, **contact_options) -> Contact:
+    """The sole contact reduced to the paper's 5 cm × 3 cm rectangle under the ankle."""
+    surface = robot.surfaces[surface_name]
+    points = np.array([[sx * SUPPORT_HALF_LENGTH, sy * SUPPORT_HALF_WIDTH, 0.0]
+                       for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))])
+    return Contact(surface_name, surface.frame, points, **contact_options)
+
+
+class WaistScenario(Scenario):
+    """Exp. A. Phases: reach (hands to their point), then the four edges of the rectangle."""
+
+    name = "waist"
+
+    def build(self) -> None:
+        robot, controller, dt = self.robot, self.controller, self.dt
+        for surface in SOLE_SURFACES:
+            controller.add_contact(ankle_support(robot, surface, kp=0.0, kd=0.0))
+
+        hands = {}
+        for side, shoulder in SHOULDER_FRAMES.items():
+            frame = robot.frames[side]
+            robot.register_frame(shoulder)
+            start = robot.placement(frame)
+            offset = HAND_OFFSET * np.array([1.0, 1.0 if side == "left_hand" else -1.0, 1.0])
+            target = pin.SE3(start.rotation, robot.placement(shoulder).translation + offset)
+            trajectory = MinJerkSE3([0.0, REACH_TIME], [start, target])
+            hands[side] = SE3Task(robot, frame, reference=trajectory, kp=100.0,
+                                  mask=(1, 1, 1, 1, 0, 0), name=side)
+
+        left, right = (robot.placement(robot.surfaces[s].frame).translation for s in SOLE_SURFACES)
+        com = ComTask.on_segment(robot, left, right, kp=50.0, name="com")
+
+        waist_frame = robot.frames["waist"]
+        start = robot.placement(waist_frame)
+        top = start.translation[2] - WAIST_TOP_DROP
+        bottom = start.translation[2] - WAIST_BOTTOM_DROP
+        x = start.translation[0]
+        corners = [
+            start.translation,
+            [x, WAIST_HALF_WIDTH, top],
+            [x, -WAIST_HALF_WIDTH, top],
+            [x, -WAIST_HALF_WIDTH, bottom],
+            [x, WAIST_HALF_WIDTH, bottom],
+            [x, WAIST_HALF_WIDTH, top],
+        ]
+        t_first = REACH_TIME + HOLD_TIME
+        times = [0.0] + [t_first + i * CORNER_TIME for i in range(len(corners) - 1)]
+        waist_path = MinJerkSE3(times, [pin.SE3(start.rotation, np.asarray(c, float)) for c in corners])
+        waist = SE3Task(robot, waist_frame, reference=waist_path, kp=50.0,
+                        mask=(0, 1, 1, 1, 1, 1), name="waist")
+
+        controller.push_level("joint_limits", JointLimits(robot, dt=dt))
+        controller.push_level("right_hand", hands["right_hand"])
+        controller.push_level("left_hand", hands["left_hand"])
+        controller.push_level("com", com)
+        controller.push_level("waist", waist)
+        controller.push_level("damping", DampingTask(robot, kd=10.0))
+        self.tracked_tasks = [hands["right_hand"], hands["left_hand"], com, waist]
+
+        hand_goal = {"right_hand": 5e-3, "left_hand": 5e-3}
+        self.phases = [Phase("reach", 0.0, t_first, goals=dict(hand_goal))]
+        edge_names = ["to top-left", "to top-right", "to bottom-right", "to bottom-left", "to top-left again"]
+        for i, edge in enumerate(edge_names[1:]):
+            start_t, end_t = times[i + 1], times[i + 2]
+            self.phases.append(Phase(edge, start_t, end_t, goals={**hand_goal, "waist": 1e-2}))
+        self.default_duration = times[-1] + HOLD_TIME

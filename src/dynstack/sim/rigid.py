@@ -1,0 +1,49 @@
+"""Integration of the commanded accelerations with the contacts enforced (paper Sec. IV).
+
+The paper compared its solvers in simulation by integrating the commanded q̈ with the
+foot contacts held rigid. :class:`RigidContactIntegrator` does the same on the
+configuration manifold:
+
+    v⁺ = v + dt q̈,      q⁺ = q ⊕ dt (v + ½ dt q̈)      (pinocchio ``integrate``),
+
+then enforces the contacts on the velocity: v⁺ is replaced by its projection, in the
+metric of the inertia A, on the velocities that do not move the active contact frames
+(J6 v = 0). This is the inelastic impact law: it leaves v⁺ untouched when the command
+already satisfies the contact, and it absorbs the impact when a contact is made.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import cho_factor, cho_solve
+
+
+class RigidContactIntegrator:
+    """Semi-implicit Euler on the manifold, with rigid contacts enforced on the velocity."""
+
+    def __init__(self, robot, dt: float):
+        if not dt > 0:
+            raise ValueError(f"dt must be > 0, got {dt!r}")
+        self.robot = robot
+        self.dt = float(dt)
+
+    def step(self, q: np.ndarray, v: np.ndarray, qdd: np.ndarray, contacts) -> tuple[np.ndarray, np.ndarray]:
+        """(q⁺, v⁺) after one step of the commanded ``qdd`` with ``contacts`` held."""
+        dt = self.dt
+        v_next = v + dt * qdd
+        q_next = pin.integrate(self.robot.model, q, dt * (v + 0.5 * dt * qdd))
+        contacts = list(contacts)
+        if contacts:
+            v_next = self.project_on_contacts(q_next, v_next, contacts)
+        return q_next, v_next
+
+    def project_on_contacts(self, q, v, contacts) -> np.ndarray:
+        """The A-metric projection of v on {v : J6 v = 0} (inelastic impact)."""
+        robot = self.robot
+        robot.update(q, v)
+        J6 = np.vstack([robot.jacobian(c.frame) for c in contacts])
+        factor = cho_factor(robot.A, lower=True, check_finite=False)
+        Ainv_Jt = cho_solve(factor, J6.T, check_finite=False)
+        impulse = np.linalg.lstsq(J6 @ Ainv_Jt, J6 @ v, rcond=None)[0]
+        return v - Ainv_Jt @ impulse
