@@ -140,7 +140,15 @@ class Controller:
         """Append a task level of lowest priority (a task or a list of tasks)."""
         return self.stack.push(name, tasks)
 
+    def insert_level(self, name: str, tasks, before: str | None = None, after: str | None = None):
+        """Insert a task level just before or just after the level called ``before``/``after``."""
+        if (before is None) == (after is None):
+            raise ValueError("give exactly one of before= or after=")
+        position = self.stack.index(before) if before is not None else self.stack.index(after) + 1
+        return self.stack.insert(position, name, tasks)
+
     def remove_level(self, name: str):
+        """Remove and return the task level called ``name``."""
         return self.stack.remove(name)
 
     # -- the cycle ------------------------------------------------------------------------

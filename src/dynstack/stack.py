@@ -28,6 +28,12 @@ class Stack:
 
     def push(self, name: str, tasks) -> TaskLevel:
         """Append a level of lowest priority. ``tasks`` is a task or a list of tasks."""
+        return self.insert(len(self.levels), name, tasks)
+
+    def insert(self, position: int, name: str, tasks) -> TaskLevel:
+        """Insert a level at ``position`` (0: highest priority; len(stack): lowest)."""
+        if not 0 <= position <= len(self.levels):
+            raise ValueError(f"position must be in [0, {len(self.levels)}], got {position}")
         if not isinstance(name, str) or not name:
             raise ValueError(f"level name must be a non-empty string, got {name!r}")
         if name in self.names:
@@ -39,15 +45,19 @@ class Stack:
             if not hasattr(task, "compute"):
                 raise ValueError(f"level {name!r}: {task!r} is not a task (no compute method)")
         level = TaskLevel(name, task_list)
-        self.levels.append(level)
+        self.levels.insert(position, level)
         return level
+
+    def index(self, name: str) -> int:
+        """Priority position of the level called ``name``."""
+        for i, level in enumerate(self.levels):
+            if level.name == name:
+                return i
+        raise ValueError(f"no level named {name!r}{_close_matches(name, self.names)}")
 
     def remove(self, name: str) -> TaskLevel:
         """Remove and return the level called ``name``."""
-        for i, level in enumerate(self.levels):
-            if level.name == name:
-                return self.levels.pop(i)
-        raise ValueError(f"no level named {name!r}{_close_matches(name, self.names)}")
+        return self.levels.pop(self.index(name))
 
     def __getitem__(self, name: str) -> TaskLevel:
         for level in self.levels:
