@@ -41,3 +41,15 @@ def test_zero_and_explicit_references(robot):
         ForceRegularization(robot, weight=0.0)
     with pytest.raises(ValueError, match="reference"):
         ForceRegularization(robot, reference=3.0)
+
+
+def test_changing_the_weight_or_the_contact_set_rebuilds_the_rows(robot):
+    contacts = _feet(robot)
+    task = ForceRegularization(robot, weight=1.0)
+    task.compute(robot, contacts, 0.0)
+    task.weight = 3.0
+    rows = task.compute(robot, contacts, 0.0)
+    assert_close(rows.E_f["left_sole"][:3, :3], 3.0 * np.eye(3))
+    single = task.compute(robot, {"right_sole": contacts["right_sole"]}, 0.0)
+    assert set(single.E_f) == {"right_sole"} and single.n_rows == contacts["right_sole"].n_forces
+    assert_close(single.lower.reshape(-1, 3).sum(axis=0) / 3.0, -robot.mass * robot.gravity)

@@ -28,11 +28,21 @@ class ForceRegularization(Task):
 
     def __init__(self, robot, weight: float = 1.0, reference=None, name="force_regularization"):
         super().__init__(robot, name)
-        self.weight = positive("weight", weight)
+        self._layout, self._blocks = None, None
+        self.weight = weight
         if reference is not None and reference != "zero" and not isinstance(reference, Mapping):
             raise ValueError(f"reference must be None, 'zero' or a dict name -> forces, got {reference!r}")
         self.reference = reference
         self._weight_force = -robot.mass * np.asarray(robot.gravity, dtype=float)
+
+    @property
+    def weight(self) -> float:
+        return self._weight
+
+    @weight.setter
+    def weight(self, value) -> None:
+        self._weight = positive("weight", value)
+        self._layout = None
 
     def reference_forces(self, contacts: Mapping) -> dict[str, np.ndarray]:
         """The reference point forces of each active contact, name -> (3k,)."""
@@ -56,14 +66,21 @@ class ForceRegularization(Task):
     def compute(self, robot, contacts: Mapping, t: float) -> TaskRows:
         if not contacts:
             raise ValueError("ForceRegularization needs at least one active contact")
+        layout = tuple((name, contact.n_forces) for name, contact in contacts.items())
+        if layout != self._layout:
+            self._layout, self._blocks = layout, self._identity_blocks(layout)
         reference = self.reference_forces(contacts)
-        n_rows = sum(contact.n_forces for contact in contacts.values())
-        E_f = {}
-        start = 0
-        for name, contact in contacts.items():
-            block = np.zeros((n_rows, contact.n_forces))
-            block[start : start + contact.n_forces] = self.weight * np.eye(contact.n_forces)
-            E_f[name] = block
-            start += contact.n_forces
         target = self.weight * np.concatenate([reference[name] for name in contacts])
-        return TaskRows.unchecked(E_f=E_f, lower=target, upper=target)
+        return TaskRows.unchecked(E_f=self._blocks, lower=target, upper=target)
+
+    def _identity_blocks(self, layout) -> dict[str, np.ndarray]:
+        """E_f = w I split by contact: the block of contact c holds its columns of w I."""
+        n_rows = sum(n_forces for _, n_forces in layout)
+        blocks, start = {}, 0
+        for name, n_forces in layout:
+            block = np.zeros((n_rows, n_forces))
+            block[start : start + n_forces] = self.weight * np.eye(n_forces)
+            block.flags.writeable = False
+            blocks[name] = block
+            start += n_forces
+        return blocks

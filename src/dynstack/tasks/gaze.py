@@ -19,7 +19,9 @@ def _camera_basis(axis: np.ndarray) -> np.ndarray:
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+    """[r]× such that [r]× y = r × y."""
+    x, y, z = r
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 class GazeTask(Task):
@@ -99,14 +101,16 @@ class GazeTask(Task):
         y = offset_rate + offset_skew @ angular
         camera = to_camera @ offset
         camera_rate = to_camera @ y
-        y_drift = target_acceleration - drift[:3] + offset_skew @ drift[3:] + np.cross(offset_rate, angular)
-        camera_drift = to_camera @ (y_drift - np.cross(angular, y))
-        x, y_c, z = camera
-        image = np.array([[1.0 / z, 0.0, -x / (z * z)], [0.0, 1.0 / z, -y_c / (z * z)]])
+        angular_skew = _skew(angular)
+        y_drift = target_acceleration - drift[:3] + offset_skew @ drift[3:] - angular_skew @ offset_rate
+        camera_drift = to_camera @ (y_drift - angular_skew @ y)
+        z = camera[2]
         feature = camera[:2] / z
+        image = np.array([[1.0, 0.0, -feature[0]], [0.0, 1.0, -feature[1]]]) / z
         feature_rate = image @ camera_rate
         feature_drift = image @ camera_drift - 2.0 * (camera_rate[2] / z) * feature_rate
         jacobian = robot.jacobian(self.frame)
-        camera_jacobian = to_camera @ (offset_skew @ jacobian[3:] - jacobian[:3])
+        to_image = image @ to_camera
+        E_qdd = (to_image @ offset_skew) @ jacobian[3:] - to_image @ jacobian[:3]
         desired = -self.kp * feature - self.kd * feature_rate - feature_drift
-        return TaskRows.unchecked(E_qdd=image @ camera_jacobian, lower=desired, upper=desired)
+        return TaskRows.unchecked(E_qdd=E_qdd, lower=desired, upper=desired)

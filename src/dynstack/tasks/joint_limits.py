@@ -74,16 +74,19 @@ class JointLimits(Task):
         position_lower = 2.0 * (to_lower - v_joints * h) / (h * h)
         braking_up = (to_upper > 0) & (v_joints * h > 2.0 * to_upper)
         braking_down = (to_lower < 0) & (v_joints * h < 2.0 * to_lower)
-        position_upper[braking_up] = -v_joints[braking_up] ** 2 / (2.0 * to_upper[braking_up])
-        position_lower[braking_down] = -v_joints[braking_down] ** 2 / (2.0 * to_lower[braking_down])
-        # A hard brake stops the joint before h; the other limit's prediction at h then
-        # extrapolates a motion past the stop and yields to the brake.
-        position_lower = np.where(braking_up, np.minimum(position_lower, position_upper), position_lower)
-        position_upper = np.where(braking_down, np.maximum(position_upper, position_lower), position_upper)
+        if braking_up.any() or braking_down.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                braking = -v_joints * v_joints * 0.5
+                position_upper = np.where(braking_up, braking / to_upper, position_upper)
+                position_lower = np.where(braking_down, braking / to_lower, position_lower)
+            # A hard brake stops the joint before h; the other limit's prediction at h
+            # then extrapolates a motion past the stop and yields to the brake.
+            position_lower = np.where(braking_up, np.minimum(position_lower, position_upper), position_lower)
+            position_upper = np.where(braking_down, np.maximum(position_upper, position_lower), position_upper)
         velocity_lower = (-self.velocity_limit - v_joints) / self.dt
         velocity_upper = (self.velocity_limit - v_joints) / self.dt
-        lower = np.clip(position_lower, velocity_lower, velocity_upper)
-        upper = np.clip(position_upper, velocity_lower, velocity_upper)
+        lower = np.minimum(np.maximum(position_lower, velocity_lower), velocity_upper)
+        upper = np.minimum(np.maximum(position_upper, velocity_lower), velocity_upper)
         return lower, upper
 
     def error(self, robot, t: float) -> np.ndarray:
