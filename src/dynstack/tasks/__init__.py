@@ -10,6 +10,7 @@ from dynstack.tasks.damping import DampingTask
 from dynstack.tasks.force_regularization import ForceRegularization
 from dynstack.tasks.gaze import GazeTask
 from dynstack.tasks.joint_limits import JointLimits
+from dynstack.tasks.momentum import MomentumTask
 from dynstack.tasks.posture import PostureTask
 from dynstack.tasks.se3 import SE3Task
 from dynstack.tasks.torque_limits import TorqueLimits
@@ -20,6 +21,7 @@ __all__ = [
     "ForceRegularization",
     "GazeTask",
     "JointLimits",
+    "MomentumTask",
     "PostureTask",
     "SE3Task",
     "Task",
