@@ -45,7 +45,10 @@ def _nonnegative(argname: str, value) -> float:
 def placement_error(reference: pin.SE3, placement: pin.SE3) -> np.ndarray:
     """e = (p_ref − p, log3(R_ref Rᵀ)) in world axes (linear, angular): reference minus current."""
     return np.concatenate(
-        (reference.translation - placement.translation, pin.log3(reference.rotation @ placement.rotation.T))
+        (
+            reference.translation - placement.translation,
+            pin.log3(reference.rotation @ placement.rotation.T),
+        )
     )
 
 
@@ -65,6 +68,9 @@ class Contact:
         reference: the placement (pin.SE3) the kp-corrector holds; default: the frame's
             placement when :meth:`set_reference` is called (by :meth:`from_surface`, or
             at the first :meth:`motion_rows`).
+
+    Attributes (besides the arguments): ``normal`` (unit, world), ``tangents`` (2, 3)
+    the two unit tangents of the friction pyramid, ``reference`` the held placement.
 
     The frame name is checked against the robot when the contact first meets it
     (:meth:`set_reference`, :meth:`from_surface`, or the first accessor), through
@@ -119,7 +125,7 @@ class Contact:
         self._registered_on = None
 
     @classmethod
-    def from_surface(cls, robot, surface_name: str, name: str | None = None, **kwargs) -> "Contact":
+    def from_surface(cls, robot, surface_name: str, name: str | None = None, **kwargs) -> Contact:
         """A contact on one of ``robot.surfaces`` (its frame, points and normal).
 
         The surface normal (given in the frame) is rotated to the world at the current
@@ -143,7 +149,9 @@ class Contact:
         if "normal" not in kwargs:
             rotation = robot.placement(surface.frame).rotation
             kwargs["normal"] = rotation @ np.asarray(surface.normal_in_frame, dtype=float)
-        contact = cls(surface_name if name is None else name, surface.frame, surface.points, **kwargs)
+        contact = cls(
+            surface_name if name is None else name, surface.frame, surface.points, **kwargs
+        )
         if contact.reference is None:
             contact.set_reference(robot)
         else:
@@ -319,7 +327,9 @@ def _stacked_forces(contacts: Sequence[Contact], forces) -> list[np.ndarray]:
     forces = np.asarray(forces, dtype=float).ravel()
     expected = sum(c.n_forces for c in contacts)
     if forces.shape[0] != expected:
-        raise ValueError(f"forces has {forces.shape[0]} entries, expected {expected} (3 per contact point)")
+        raise ValueError(
+            f"forces has {forces.shape[0]} entries, expected {expected} (3 per contact point)"
+        )
     split = np.cumsum([c.n_forces for c in contacts])[:-1]
     return np.split(forces, split)
 

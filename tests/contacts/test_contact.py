@@ -38,7 +38,10 @@ def test_jacobian_is_the_derivative_of_the_point_positions(robot):
 
     step = 1e-5
     columns = [
-        (points(pin.integrate(robot.model, q, step * e)) - points(pin.integrate(robot.model, q, -step * e)))
+        (
+            points(pin.integrate(robot.model, q, step * e))
+            - points(pin.integrate(robot.model, q, -step * e))
+        )
         / (2 * step)
         for e in np.eye(robot.nv)
     ]
@@ -62,18 +65,26 @@ def test_motion_rows_drift_and_corrector(robot):
     assert_close(rhs, -derivative, what="J6 q̈ = −J̇6 q̇")
     assert_close(J6 @ v, frame_velocity(robot, q, v, frame), what="J6 v = v6")
 
-    drifted = pin.SE3(pin.exp3(np.array([0.01, -0.02, 0.03])) @ reference.rotation, reference.translation + [0.01, 0.0, -0.005])
+    drifted = pin.SE3(
+        pin.exp3(np.array([0.01, -0.02, 0.03])) @ reference.rotation,
+        reference.translation + [0.01, 0.0, -0.005],
+    )
     corrected = Contact.from_surface(robot, "left_sole", kp=30.0, kd=4.0, reference=drifted)
     _, rhs_corrected = corrected.motion_rows(robot)
     error = np.concatenate(
-        (drifted.translation - reference.translation, pin.log3(drifted.rotation @ reference.rotation.T))
+        (
+            drifted.translation - reference.translation,
+            pin.log3(drifted.rotation @ reference.rotation.T),
+        )
     )
     expected = rhs + 30.0 * error - 4.0 * frame_velocity(robot, q, v, frame)
     assert_close(rhs_corrected, expected, what="PD corrector")
 
 
 def test_force_inequality_normal_and_friction_pyramid():
-    contact = Contact("c", "frame", [[0, 0, 0], [1, 0, 0]], mu=0.5, normal=(0, 0, 2), f_min=3.0, friction=True)
+    contact = Contact(
+        "c", "frame", [[0, 0, 0], [1, 0, 0]], mu=0.5, normal=(0, 0, 2), f_min=3.0, friction=True
+    )
     C, lower = contact.force_inequality()
     assert C.shape == (10, 6) and lower.shape == (10,)
     assert_close(contact.normal, [0, 0, 1])
@@ -82,13 +93,19 @@ def test_force_inequality_normal_and_friction_pyramid():
     too_light = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 5.0])
     assert not (C @ too_light >= lower).all()
     tangent = contact.tangents[0]
-    sliding = np.concatenate((10.0 * contact.normal + 1.01 * 0.5 * INNER_PYRAMID_FACTOR * 10.0 * tangent, inside[3:]))
+    sliding = np.concatenate(
+        (10.0 * contact.normal + 1.01 * 0.5 * INNER_PYRAMID_FACTOR * 10.0 * tangent, inside[3:])
+    )
     assert not (C @ sliding >= lower).all()
     rng = np.random.default_rng(14)
     for force in rng.standard_normal((2000, 3)) * [3, 3, 1] + [0, 0, 5]:
         if (C[:5, :3] @ force >= lower[:5]).all():
-            assert np.linalg.norm(force[:2]) <= 0.5 * force[2] + 1e-12, "the pyramid is inside the cone"
-    plain, plain_lower = Contact("c", "frame", [[0, 0, 0]], normal=(1, 0, 0), f_min=1.0).force_inequality()
+            assert np.linalg.norm(force[:2]) <= 0.5 * force[2] + 1e-12, (
+                "the pyramid is inside the cone"
+            )
+    plain, plain_lower = Contact(
+        "c", "frame", [[0, 0, 0]], normal=(1, 0, 0), f_min=1.0
+    ).force_inequality()
     assert_close(plain, [[1, 0, 0]])
     assert_close(plain_lower, [1.0])
 
@@ -106,7 +123,11 @@ def test_cop_and_zmp_closed_forms(robot):
     assert_close(left.cop(robot, corner), left.point_positions(robot)[0], what="one loaded corner")
     assert np.isnan(left.cop(robot, np.zeros(left.n_forces))).all()
     midpoint = 0.5 * (left_centre + right_centre)
-    assert_close(zmp(robot, contacts, {"left_sole": equal, "right_sole": equal})[:2], midpoint[:2], what="ZMP mid")
+    assert_close(
+        zmp(robot, contacts, {"left_sole": equal, "right_sole": equal})[:2],
+        midpoint[:2],
+        what="ZMP mid",
+    )
 
     rng = np.random.default_rng(15)
     forces = rng.uniform(0.0, 1.0, (left.n_points + right.n_points, 3)) * [20, 20, 100]

@@ -22,7 +22,9 @@ def random_state(robot, rng, joint_noise=0.3, velocity_noise=0.7):
     q = robot.q_ref.copy()
     nq_base = robot.nq - robot.na
     joints = q[nq_base:] + joint_noise * rng.standard_normal(robot.na)
-    q[nq_base:] = np.clip(joints, robot.lower_position_limit + 1e-3, robot.upper_position_limit - 1e-3)
+    q[nq_base:] = np.clip(
+        joints, robot.lower_position_limit + 1e-3, robot.upper_position_limit - 1e-3
+    )
     if robot.has_free_flyer:
         base = pin.SE3(pin.exp3(0.3 * rng.standard_normal(3)), q[:3] + 0.1 * rng.standard_normal(3))
         q[:7] = pin.SE3ToXYZQUAT(base)
@@ -45,7 +47,9 @@ class Reference:
         """LOCAL_WORLD_ALIGNED frame velocity (linear, angular)."""
         pin.forwardKinematics(self.model, self.data, q, v)
         frame_id = self.model.getFrameId(frame)
-        return pin.getFrameVelocity(self.model, self.data, frame_id, pin.LOCAL_WORLD_ALIGNED).vector.copy()
+        return pin.getFrameVelocity(
+            self.model, self.data, frame_id, pin.LOCAL_WORLD_ALIGNED
+        ).vector.copy()
 
     def com(self, q) -> np.ndarray:
         return pin.centerOfMass(self.model, self.data, q).copy()

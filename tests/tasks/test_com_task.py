@@ -15,8 +15,12 @@ def test_rows_are_the_com_jacobian_and_drift(robot, reference):
     robot.update(q, v)
     rows = ComTask(robot, kp=0.0, kd=0.0).compute(robot, {}, 0.0)
     data = robot.model.createData()
-    assert_close(rows.E_qdd, pin.jacobianCenterOfMass(robot.model, data, q), what="J_com vs pinocchio")
-    assert_close(rows.E_qdd, jacobian_fd(robot, q, reference.com), what="J_com vs finite differences")
+    assert_close(
+        rows.E_qdd, pin.jacobianCenterOfMass(robot.model, data, q), what="J_com vs pinocchio"
+    )
+    assert_close(
+        rows.E_qdd, jacobian_fd(robot, q, reference.com), what="J_com vs finite differences"
+    )
     drift = second_derivative(lambda s: reference.com(along(robot, q, v, s)))
     assert_close(-rows.lower, drift, what="COM drift")
 
@@ -36,7 +40,9 @@ def test_gains_mask_and_rows(robot, reference):
     selection = np.array([[1.0, 1.0, 0.0]])
     rows = ComTask(robot, target, kp=4.0, kd=0.0, rows=selection).compute(robot, {}, 0.0)
     assert_close(rows.E_qdd, selection @ free.E_qdd, what="row selection")
-    assert_close(rows.lower - selection @ free.lower, selection @ (4.0 * (target - com)), what="selected PD")
+    assert_close(
+        rows.lower - selection @ free.lower, selection @ (4.0 * (target - com)), what="selected PD"
+    )
 
 
 def test_on_segment_keeps_the_com_on_the_vertical_plane(robot):
@@ -51,7 +57,9 @@ def test_on_segment_keeps_the_com_on_the_vertical_plane(robot):
     assert_close(task.error(robot, 0.0), [-offset], what="distance to the plane")
     feet = ComTask.on_segment(robot, robot.frames["left_foot"], robot.frames["right_foot"])
     left = robot.placement(robot.frames["left_foot"]).translation
-    assert_close(feet.rows @ (robot.placement(robot.frames["right_foot"]).translation - left), [0.0])
+    assert_close(
+        feet.rows @ (robot.placement(robot.frames["right_foot"]).translation - left), [0.0]
+    )
     with pytest.raises(ValueError, match="segment"):
         ComTask.on_segment(robot, p_a, p_a + [0, 0, 1])
 

@@ -23,7 +23,9 @@ def test_default_reference_shares_the_weight(robot):
     stacked = np.hstack([rows.E_f[name] for name in contacts])
     assert_close(stacked, 2.0 * np.eye(n_forces))
     forces = rows.lower.reshape(-1, 3) / 2.0
-    assert_close(forces.sum(axis=0), -robot.mass * robot.gravity, what="the reference carries the weight")
+    assert_close(
+        forces.sum(axis=0), -robot.mass * robot.gravity, what="the reference carries the weight"
+    )
     assert_close(forces, np.tile(forces[0], (len(forces), 1)), what="equal shares")
     assert rows.is_equality
 

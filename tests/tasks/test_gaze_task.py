@@ -18,7 +18,9 @@ def _camera(robot):
 
 
 def _target_in_front(placement, rng):
-    return placement.translation + placement.rotation @ (AXIS + 0.3 * rng.standard_normal(3) * [1, 1, 0])
+    return placement.translation + placement.rotation @ (
+        AXIS + 0.3 * rng.standard_normal(3) * [1, 1, 0]
+    )
 
 
 def test_feature_is_the_tangent_of_the_gaze_angle(robot, reference):

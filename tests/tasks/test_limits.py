@@ -18,8 +18,12 @@ def test_bounds_far_from_the_limits_are_the_horizon_prediction(robot):
     v = np.full(len(limits.joints), 0.01)
     lower, upper = limits.bounds(middle, v)
     h = limits.horizon
-    expected_lower = np.maximum(2 * (limits.lower_position - middle - v * h) / h**2, (-limits.velocity_limit - v) / dt)
-    expected_upper = np.minimum(2 * (limits.upper_position - middle - v * h) / h**2, (limits.velocity_limit - v) / dt)
+    expected_lower = np.maximum(
+        2 * (limits.lower_position - middle - v * h) / h**2, (-limits.velocity_limit - v) / dt
+    )
+    expected_upper = np.minimum(
+        2 * (limits.upper_position - middle - v * h) / h**2, (limits.velocity_limit - v) / dt
+    )
     assert_close(lower, expected_lower)
     assert_close(upper, expected_upper)
 
@@ -87,6 +91,8 @@ def test_torque_limits_are_the_effort_limits(robot):
     effort = np.where(robot.effort_limit > 0, robot.effort_limit, np.inf)
     np.testing.assert_array_equal(rows.upper, effort)
     np.testing.assert_array_equal(rows.lower, -effort)
-    np.testing.assert_array_equal(TorqueLimits(robot, scale=0.5).compute(robot, {}, 0.0).upper, 0.5 * effort)
+    np.testing.assert_array_equal(
+        TorqueLimits(robot, scale=0.5).compute(robot, {}, 0.0).upper, 0.5 * effort
+    )
     with pytest.raises(ValueError, match="scale"):
         TorqueLimits(robot, scale=-1.0)

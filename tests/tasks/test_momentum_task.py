@@ -33,7 +33,9 @@ def test_drift_is_the_momentum_rate_along_constant_velocity(robot):
     data = robot.model.createData()
 
     def momentum(s):
-        return pin.computeCentroidalMomentum(robot.model, data, along(robot, q, v, s), v).vector.copy()
+        return pin.computeCentroidalMomentum(
+            robot.model, data, along(robot, q, v, s), v
+        ).vector.copy()
 
     assert_close(-rows.lower, first_derivative(momentum), what="ḣ_G at q̈ = 0")
     assert_close(rows.E_qdd[:3], robot.mass * robot.J_com, what="linear rows = m J_com")

@@ -30,11 +30,17 @@ def test_rows_are_the_jacobian_and_drift(robot, reference, role):
     assert rows.is_equality and rows.E_tau is None and rows.E_f is None
 
     linear = jacobian_fd(robot, q, lambda qq: reference.placement(qq, frame).translation)
-    angular = jacobian_fd(robot, q, lambda qq: reference.placement(qq, frame).rotation, rotation_difference)
+    angular = jacobian_fd(
+        robot, q, lambda qq: reference.placement(qq, frame).rotation, rotation_difference
+    )
     assert_close(rows.E_qdd, np.vstack((linear, angular)), what="E_qdd")
 
-    linear_drift = second_derivative(lambda s: reference.placement(along(robot, q, v, s), frame).translation)
-    angular_drift = first_derivative(lambda s: reference.velocity(along(robot, q, v, s), v, frame)[3:])
+    linear_drift = second_derivative(
+        lambda s: reference.placement(along(robot, q, v, s), frame).translation
+    )
+    angular_drift = first_derivative(
+        lambda s: reference.velocity(along(robot, q, v, s), v, frame)[3:]
+    )
     # rows: E q̈ = −drift when the gains and the reference acceleration are zero.
     assert_close(-rows.lower, np.concatenate((linear_drift, angular_drift)), what="drift")
 
@@ -45,7 +51,10 @@ def test_gains_and_mask(robot, reference):
     frame = robot.frames["right_hand"]
     robot.update(q, v)
     current = reference.placement(q, frame)
-    target = pin.SE3(pin.exp3(np.array([0.1, -0.2, 0.3])) @ current.rotation, current.translation + [0.05, 0, -0.02])
+    target = pin.SE3(
+        pin.exp3(np.array([0.1, -0.2, 0.3])) @ current.rotation,
+        current.translation + [0.05, 0, -0.02],
+    )
     mask = (True, True, False, False, False, True)
     free = SE3Task(robot, frame, target, kp=0.0, kd=0.0, mask=mask).compute(robot, {}, 0.0)
     task = SE3Task(robot, frame, target, kp=7.0, kd=3.0, mask=mask)
@@ -66,14 +75,18 @@ def test_trajectory_feed_forward(robot):
     frame = robot.frames["left_hand"]
     robot.update(q, v)
     start = robot.placement(frame)
-    goal = pin.SE3(pin.exp3(np.array([0.0, 0.0, 0.5])) @ start.rotation, start.translation + [0.1, 0.1, 0.0])
+    goal = pin.SE3(
+        pin.exp3(np.array([0.0, 0.0, 0.5])) @ start.rotation, start.translation + [0.1, 0.1, 0.0]
+    )
     trajectory = MinJerkSE3([0.0, 1.0], [start, goal])
     placement_ref, velocity_ref, acceleration_ref = trajectory.sample(0.4)
     without = SE3Task(robot, frame, placement_ref, kp=5.0, kd=2.0).compute(robot, {}, 0.4)
     task = SE3Task(robot, frame, robot.placement(frame), kp=5.0, kd=2.0)
     task.reference = trajectory
     rows = task.compute(robot, {}, 0.4)
-    assert_close(rows.lower - without.lower, acceleration_ref + 2.0 * velocity_ref, what="feed-forward")
+    assert_close(
+        rows.lower - without.lower, acceleration_ref + 2.0 * velocity_ref, what="feed-forward"
+    )
 
 
 def test_closed_loop_converges(robot):
@@ -82,7 +95,10 @@ def test_closed_loop_converges(robot):
     frame = robot.frames["right_hand"]
     robot.update(q, v)
     start = robot.placement(frame)
-    target = pin.SE3(pin.exp3(np.array([0.2, 0.0, -0.2])) @ start.rotation, start.translation + [0.05, -0.03, 0.04])
+    target = pin.SE3(
+        pin.exp3(np.array([0.2, 0.0, -0.2])) @ start.rotation,
+        start.translation + [0.05, -0.03, 0.04],
+    )
     task = SE3Task(robot, frame, target, kp=25.0, kd=10.0)
     initial = np.linalg.norm(task.error(robot, 0.0))
     dt = 0.01

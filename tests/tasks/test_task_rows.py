@@ -12,7 +12,9 @@ def test_valid_rows():
     rows = TaskRows(E_qdd=np.eye(3), lower=[0, 1, 2], upper=[0, 1, 2])
     assert rows.n_rows == 3 and rows.is_equality
     rows.check(nv=3, na=0)
-    inequality = TaskRows(E_tau=np.ones((1, 2)), E_f={"c": np.ones((1, 6))}, lower=[-np.inf], upper=[1.0])
+    inequality = TaskRows(
+        E_tau=np.ones((1, 2)), E_f={"c": np.ones((1, 6))}, lower=[-np.inf], upper=[1.0]
+    )
     assert not inequality.is_equality
     inequality.check(nv=8, na=2)
 

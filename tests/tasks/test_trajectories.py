@@ -73,7 +73,12 @@ def test_min_jerk_se3_geodesic_and_derivatives():
 
 @pytest.mark.parametrize(
     "times, message",
-    [([0.0, 0.0, 1.0], "strictly increasing"), ([0.0, 2.0, 1.0], "strictly increasing"), ([0.0, 1.0], "times"), ([0.0, np.nan, 1.0], "times")],
+    [
+        ([0.0, 0.0, 1.0], "strictly increasing"),
+        ([0.0, 2.0, 1.0], "strictly increasing"),
+        ([0.0, 1.0], "times"),
+        ([0.0, np.nan, 1.0], "times"),
+    ],
 )
 def test_bad_times(times, message):
     with pytest.raises(ValueError, match=message):

@@ -9,6 +9,18 @@ with q̈ the generalized accelerations (nv), τ the actuated torques (na) and f_
 stacked 3D point forces of contact ``c`` (3k, world frame, applied by the environment on
 the robot). Equality rows have ``lower == upper``. Each formulation projects these rows
 on its own variable by its affine maps; a task never knows which formulation runs it.
+
+Conventions shared by the tasks:
+
+- A task feature e(q) with Jacobian J and drift J̇ q̇ (the feature's second derivative
+  at q̈ = 0) gives the rows of eq. (3) with a PD reference acceleration::
+
+      J q̈ = ë* − J̇ q̇,   ë* = ë_ref + kd (ė_ref − ė) + kp (e_ref − e)
+
+- ``Task.error`` returns reference minus current (so ``kp * error`` is the
+  proportional term). Spatial quantities are in world axes, (linear, angular), as the
+  Robot's LOCAL_WORLD_ALIGNED Jacobians.
+- Tasks read the Robot's cache only (no Pinocchio algorithm is called in a task).
 """
 
 from __future__ import annotations
@@ -63,7 +75,9 @@ class TaskRows:
             blocks[argname] = None if block is None else _as_row_block(argname, block, m)
         if E_f is not None:
             if not isinstance(E_f, Mapping):
-                raise ValueError(f"E_f must be a dict contact name -> block, got {type(E_f).__name__}")
+                raise ValueError(
+                    f"E_f must be a dict contact name -> block, got {type(E_f).__name__}"
+                )
             E_f = {name: _as_row_block(f"E_f[{name!r}]", block, m) for name, block in E_f.items()}
             if not E_f:
                 E_f = None
@@ -76,7 +90,7 @@ class TaskRows:
         self.upper = upper
 
     @classmethod
-    def unchecked(cls, E_qdd=None, E_tau=None, E_f=None, lower=None, upper=None) -> "TaskRows":
+    def unchecked(cls, E_qdd=None, E_tau=None, E_f=None, lower=None, upper=None) -> TaskRows:
         """Rows built by a task that guarantees their consistency (no validation, no copy)."""
         rows = cls.__new__(cls)
         rows.E_qdd = E_qdd
@@ -137,7 +151,9 @@ class TaskRows:
 def _as_row_block(argname: str, block, m: int) -> np.ndarray:
     block = np.array(block, dtype=float)
     if block.ndim != 2 or block.shape[0] != m:
-        raise ValueError(f"{argname} has shape {block.shape}, expected ({m}, n) with m = len(lower)")
+        raise ValueError(
+            f"{argname} has shape {block.shape}, expected ({m}, n) with m = len(lower)"
+        )
     if not np.isfinite(block).all():
         raise ValueError(f"{argname} contains NaN or inf")
     return block

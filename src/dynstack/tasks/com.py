@@ -20,7 +20,7 @@ class ComTask(Task):
         robot: the Robot.
         reference: (3,) constant COM position or a trajectory ``sample(t) -> (c, ċ, c̈)``;
             default: the current COM.
-        kp, kd: non-negative gains, scalars or (3,) per world axis.
+        kp, kd: non-negative gains, scalars or (3,) per world axis; kd defaults to 2√kp.
         mask: 3 booleans on (x, y, z): R = the selected rows of I₃.
         rows: (m, 3) arbitrary selection matrix R instead of a mask (not both).
         name: default ``"com"``.
@@ -51,7 +51,7 @@ class ComTask(Task):
         self.reference = robot.com.copy() if reference is None else reference
 
     @classmethod
-    def on_segment(cls, robot, p_a, p_b, kp=10.0, kd=None, name="com_on_segment") -> "ComTask":
+    def on_segment(cls, robot, p_a, p_b, kp=10.0, kd=None, name="com_on_segment") -> ComTask:
         """Keep the COM on the vertical plane through the segment [p_a, p_b].
 
         One row: n · (p_a − c) = 0 with n the horizontal unit normal of the segment,
@@ -69,7 +69,9 @@ class ComTask(Task):
         direction = ends[1][:2] - ends[0][:2]
         length = np.linalg.norm(direction)
         if length < 1e-9:
-            raise ValueError("p_a and p_b have the same horizontal position: the segment has no normal")
+            raise ValueError(
+                "p_a and p_b have the same horizontal position: the segment has no normal"
+            )
         normal = np.array([-direction[1], direction[0], 0.0]) / length
         return cls(robot, reference=ends[0], kp=kp, kd=kd, rows=normal[None, :], name=name)
 

@@ -31,7 +31,9 @@ class ForceRegularization(Task):
         self._layout, self._blocks = None, None
         self.weight = weight
         if reference is not None and reference != "zero" and not isinstance(reference, Mapping):
-            raise ValueError(f"reference must be None, 'zero' or a dict name -> forces, got {reference!r}")
+            raise ValueError(
+                f"reference must be None, 'zero' or a dict name -> forces, got {reference!r}"
+            )
         self.reference = reference
         self._weight_force = -robot.mass * np.asarray(robot.gravity, dtype=float)
 
@@ -56,7 +58,8 @@ class ForceRegularization(Task):
                 force = np.asarray(self.reference[name], dtype=float).ravel()
                 if force.shape != (contact.n_forces,):
                     raise ValueError(
-                        f"reference[{name!r}] has shape {force.shape}, expected ({contact.n_forces},)"
+                        f"reference[{name!r}] has shape {force.shape}, "
+                        f"expected ({contact.n_forces},)"
                     )
                 forces[name] = force
             else:

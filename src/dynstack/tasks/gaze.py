@@ -50,11 +50,13 @@ class GazeTask(Task):
         frame: the camera frame.
         target: (3,) world point or a trajectory ``sample(t) -> (p, ṗ, p̈)``.
         axis: the optical axis in the frame's coordinates (normalised), default z.
-        kp, kd: non-negative gains (scalars or (2,)).
+        kp, kd: non-negative gains (scalars or (2,)); kd defaults to 2√kp.
         name: default ``"gaze_<frame>"``.
     """
 
-    def __init__(self, robot, frame: str, target, axis=(0.0, 0.0, 1.0), kp=10.0, kd=None, name=None):
+    def __init__(
+        self, robot, frame: str, target, axis=(0.0, 0.0, 1.0), kp=10.0, kd=None, name=None
+    ):
         super().__init__(robot, name or f"gaze_{frame}", (frame,))
         self.frame = frame
         axis = vector("axis", axis, 3)
@@ -102,7 +104,9 @@ class GazeTask(Task):
         camera = to_camera @ offset
         camera_rate = to_camera @ y
         angular_skew = _skew(angular)
-        y_drift = target_acceleration - drift[:3] + offset_skew @ drift[3:] - angular_skew @ offset_rate
+        y_drift = (
+            target_acceleration - drift[:3] + offset_skew @ drift[3:] - angular_skew @ offset_rate
+        )
         camera_drift = to_camera @ (y_drift - angular_skew @ y)
         z = camera[2]
         feature = camera[:2] / z

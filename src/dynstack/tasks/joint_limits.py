@@ -48,10 +48,14 @@ class JointLimits(Task):
         name: default ``"joint_limits"``.
     """
 
-    def __init__(self, robot, dt: float, horizon: float | None = None, joints=None, name="joint_limits"):
+    def __init__(
+        self, robot, dt: float, horizon: float | None = None, joints=None, name="joint_limits"
+    ):
         super().__init__(robot, name)
         self.dt = positive("dt", dt)
-        self.horizon = DEFAULT_HORIZON_STEPS * self.dt if horizon is None else positive("horizon", horizon)
+        self.horizon = (
+            DEFAULT_HORIZON_STEPS * self.dt if horizon is None else positive("horizon", horizon)
+        )
         if self.horizon < self.dt:
             raise ValueError(f"horizon ({self.horizon}) must be at least dt ({self.dt})")
         actuated, self._idx_q, self._idx_v = actuated_joints(robot, joints)
@@ -81,8 +85,12 @@ class JointLimits(Task):
                 position_lower = np.where(braking_down, braking / to_lower, position_lower)
             # A hard brake stops the joint before h; the other limit's prediction at h
             # then extrapolates a motion past the stop and yields to the brake.
-            position_lower = np.where(braking_up, np.minimum(position_lower, position_upper), position_lower)
-            position_upper = np.where(braking_down, np.maximum(position_upper, position_lower), position_upper)
+            position_lower = np.where(
+                braking_up, np.minimum(position_lower, position_upper), position_lower
+            )
+            position_upper = np.where(
+                braking_down, np.maximum(position_upper, position_lower), position_upper
+            )
         velocity_lower = (-self.velocity_limit - v_joints) / self.dt
         velocity_upper = (self.velocity_limit - v_joints) / self.dt
         lower = np.minimum(np.maximum(position_lower, velocity_lower), velocity_upper)

@@ -41,7 +41,9 @@ class MomentumTask(Task):
 
     def __init__(self, robot, reference=None, kd=1.0, mask=None, name="momentum"):
         if not robot.has_free_flyer:
-            raise ValueError(f"MomentumTask needs a free-flyer robot; {robot.name} has a fixed base")
+            raise ValueError(
+                f"MomentumTask needs a free-flyer robot; {robot.name} has a fixed base"
+            )
         self.base_frame = robot.model.names[1]
         super().__init__(robot, name, (self.base_frame,))
         self.kd = gain("kd", kd, 6)
@@ -51,7 +53,9 @@ class MomentumTask(Task):
         if not mask.any():
             raise ValueError("mask selects no axis")
         self._rows = np.flatnonzero(mask)
-        self._gravity_wrench = np.concatenate((robot.mass * np.asarray(robot.gravity, dtype=float), np.zeros(3)))
+        self._gravity_wrench = np.concatenate(
+            (robot.mass * np.asarray(robot.gravity, dtype=float), np.zeros(3))
+        )
         self.reference = np.zeros(6) if reference is None else reference
 
     @property

@@ -19,7 +19,7 @@ class PostureTask(Task):
         q_ref: the reference: a full configuration (nq,) (e.g. ``robot.q_ref``), the
             actuated positions (na,), the positions of ``joints`` (len(joints),), or a
             trajectory ``sample(t) -> (q, v, a)`` of the positions of ``joints``.
-        kp, kd: non-negative gains, scalars or per joint.
+        kp, kd: non-negative gains, scalars or per joint; kd defaults to 2√kp.
         joints: actuated joint names (default: all of them, in velocity order).
         name: default ``"posture"``.
     """

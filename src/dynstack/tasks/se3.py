@@ -30,7 +30,8 @@ class SE3Task(Task):
         frame: the controlled frame.
         reference: a ``pin.SE3`` (constant) or a trajectory ``sample(t) -> (SE3, vel6,
             acc6)`` (see ``dynstack.tasks.trajectories``); default: the current placement.
-        kp, kd: non-negative gains, scalars or (6,) per axis.
+        kp, kd: non-negative gains, scalars or (6,) per axis; kd defaults to 2√kp
+            (critical damping of the unit-mass error dynamics ë = −kp e − kd ė).
         mask: 6 booleans on (x, y, z, rx, ry, rz), world-aligned; default all True.
             E.g. ``(1, 1, 1, 0, 0, 0)`` position only, ``(1, 1, 1, 1, 0, 0)`` position and
             rotation about x.
@@ -64,7 +65,8 @@ class SE3Task(Task):
             value = Constant(value)
         elif not is_trajectory(value):
             raise ValueError(
-                f"reference must be a pin.SE3 or a trajectory with sample(t), got {type(value).__name__}"
+                "reference must be a pin.SE3 or a trajectory with sample(t), "
+                f"got {type(value).__name__}"
             )
         self._reference = value
 
@@ -83,4 +85,6 @@ class SE3Task(Task):
             + self.kp * error
             - robot.drift(self.frame)
         )[rows]
-        return TaskRows.unchecked(E_qdd=robot.jacobian(self.frame)[rows], lower=desired, upper=desired)
+        return TaskRows.unchecked(
+            E_qdd=robot.jacobian(self.frame)[rows], lower=desired, upper=desired
+        )

@@ -34,7 +34,9 @@ def _keyframe_times(times, n_keyframes: int) -> np.ndarray:
     if times.ndim != 1 or times.shape[0] < 2:
         raise ValueError(f"times has shape {times.shape}, expected (n,) with n >= 2")
     if times.shape[0] != n_keyframes:
-        raise ValueError(f"times has {times.shape[0]} entries but there are {n_keyframes} keyframes")
+        raise ValueError(
+            f"times has {times.shape[0]} entries but there are {n_keyframes} keyframes"
+        )
     if not np.isfinite(times).all():
         raise ValueError("times contains NaN or inf")
     if (np.diff(times) <= 0).any():
@@ -143,7 +145,9 @@ class MinJerkSE3:
         placements = list(placements)
         for i, placement in enumerate(placements):
             if not isinstance(placement, pin.SE3):
-                raise ValueError(f"placements[{i}] is a {type(placement).__name__}, expected pin.SE3")
+                raise ValueError(
+                    f"placements[{i}] is a {type(placement).__name__}, expected pin.SE3"
+                )
         self._segments = _Segments(_keyframe_times(times, len(placements)))
         self.times = self._segments.times
         self.placements = [placement.copy() for placement in placements]
