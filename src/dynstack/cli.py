@@ -1,0 +1,197 @@
+"""The ``dynstack`` command line: run the paper's experiments, plot them, summarize them.
+
+    dynstack run SCENARIO [--formulation red] [--solver active_set] [--robot talos]
+                          [--dt 0.001] [--duration S] [--out DIR] [--check-torques]
+    dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
+    dynstack demo [--out out]            # compare waist into out/
+
+Every option is checked, and every scenario built, before anything runs; the output
+directory is created only once the runs are done. A bad input prints one line
+``dynstack: error: ...`` on stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+FORMULATIONS = ("red", "hqp", "pinv")
+SOLVERS = ("active_set", "daqp", "cascade")
+EXIT_USAGE = 2
+PROGRESS_DELAY = 1.0  # s: runs shorter than this show no progress bar
+PROGRESS_WIDTH = 30
+
+
+class UsageError(Exception):
+    """A bad command line or option value: one line on stderr, exit 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, no usage block
+        raise UsageError(message)
+
+
+def _positive(kind: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number of seconds, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{kind} must be a positive number of seconds, got {text!r}")
+        return value
+    return parse
+
+
+def _formulation_list(text: str) -> list[str]:
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in FORMULATIONS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(
+            f"unknown formulation(s) {unknown or [text]}; expected a comma-separated subset of {list(FORMULATIONS)}")
+    return list(dict.fromkeys(names))
+
+
+def _scenario_names() -> list[str]:
+    from dynstack.scenarios import scenario_names
+    return scenario_names()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="dynstack", description="Whole-body inverse dynamics as a strict hierarchy "
+                     "of tasks (Mansard, ICRA 2012): run and compare the paper's experiments.")
+    commands = parser.add_subparsers(dest="command", metavar="{run,compare,demo}")
+    commands.required = True
+
+    def common(sub, default_out):
+        sub.add_argument("--solver", choices=SOLVERS, default="active_set", help="HQP backend")
+        sub.add_argument("--robot", default="talos", help="robot name (default talos)")
+        sub.add_argument("--dt", type=_positive("dt"), default=1e-3, help="control period, s")
+        sub.add_argument("--duration", type=_positive("duration"), default=None,
+                         help="simulated time, s (default: the scenario's)")
+        sub.add_argument("--out", default=default_out, help=f"output directory (default {default_out})")
+        sub.add_argument("--check-torques", action="store_true",
+                         help="log ‖q̈(τ) − q̈_cmd‖ from Pinocchio's rigid-contact dynamics")
+        sub.add_argument("--log-scale", action="store_true", help="log scale on the timing figure")
+        sub.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    scenarios = _scenario_names()
+    run = commands.add_parser("run", help="run one scenario with one formulation")
+    run.add_argument("scenario", choices=scenarios)
+    run.add_argument("--formulation", choices=FORMULATIONS, default="red")
+    common(run, "out")
+    compare = commands.add_parser("compare", help="run one scenario with several formulations")
+    compare.add_argument("scenario", choices=scenarios)
+    compare.add_argument("--formulations", type=_formulation_list, default=list(FORMULATIONS),
+                         help="comma-separated, default red,hqp,pinv")
+    common(compare, "out")
+    demo = commands.add_parser("demo", help="what `make demo` runs: compare waist into --out")
+    common(demo, "out")
+    return parser
+
+
+class ProgressBar:
+    """``waist/red [#####.....] 52%`` on stderr, shown once a run has lasted PROGRESS_DELAY."""
+
+    def __init__(self, label: str, stream=None, delay: float = PROGRESS_DELAY):
+        self.label, self.stream, self.delay = label, stream or sys.stderr, delay
+        self.start = time.perf_counter()
+        self.shown = False
+
+    def __call__(self, fraction: float) -> None:
+        if not self.shown and time.perf_counter() - self.start < self.delay:
+            return
+        self.shown = True
+        filled = int(round(PROGRESS_WIDTH * min(max(fraction, 0.0), 1.0)))
+        bar = "#" * filled + "." * (PROGRESS_WIDTH - filled)
+        self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:3.0f}%")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.shown:
+            self.stream.write(f"  ({time.perf_counter() - self.start:.1f} s)\n")
+            self.stream.flush()
+
+
+def _build(args, formulations: list[str]) -> list:
+    """Every scenario of the command, built (so that a bad option fails before any run)."""
+    from dynstack.scenarios import make
+    try:
+        return [make(args.scenario, robot=args.robot, formulation=f, solver=args.solver,
+                     dt=args.dt, duration=args.duration) for f in formulations]
+    except ImportError as error:  # a scenario listed but not written yet
+        raise ValueError(f"scenario {args.scenario!r} is not available: {error}") from None
+
+
+def _run_all(args, scenarios) -> list:
+    from dynstack.sim import run_with_torque_check
+    logs = []
+    for scenario in scenarios:
+        bar = None if args.quiet else ProgressBar(f"{scenario.name}/{scenario.controller.formulation.name}")
+        try:
+            if args.check_torques:
+                logs.append(run_with_torque_check(scenario, progress=bar))
+            else:
+                logs.append(scenario.run(progress=bar))
+        finally:
+            if bar is not None:
+                bar.close()
+    return logs
+
+
+def _write(args, logs) -> list[Path]:
+    from dynstack import plots
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    scenario = args.scenario
+    for log in logs:
+        stem = f"{scenario}_{log.meta['formulation']}"
+        written.append(log.save(out / f"{stem}.npz"))
+        written.append(plots.plot_com_zmp(log, out / f"{stem}_com_zmp.png"))
+        written.append(plots.plot_forces(log, out / f"{stem}_forces.png"))
+        written.append(plots.plot_task_errors(log, out / f"{stem}_task_errors.png"))
+    timing_stem = f"{scenario}_{logs[0].meta['formulation']}" if len(logs) == 1 else scenario
+    written.append(plots.plot_timings(logs, out / f"{timing_stem}_timings.png", log_scale=args.log_scale))
+    if args.check_torques:
+        written.append(plots.plot_torque_check(logs, out / f"{timing_stem}_torque_check.png"))
+    return written
+
+
+def _execute(args, formulations: list[str]) -> int:
+    from dynstack.summary import format_table, summarize
+    scenarios = _build(args, formulations)
+    logs = _run_all(args, scenarios)
+    written = _write(args, logs)
+    print(format_table([summarize(log) for log in logs]))
+    print(f"\nwrote {len(written)} files to {Path(args.out).resolve()}:")
+    for path in written:
+        print(f"  {path}")
+    return 0
+
+
+def main(argv=None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command == "run":
+            formulations = [args.formulation]
+        elif args.command == "compare":
+            formulations = args.formulations
+        else:
+            args.scenario = "waist"
+            formulations = list(FORMULATIONS)
+        return _execute(args, formulations)
+    except (UsageError, ValueError) as error:
+        message = " ".join(str(error).split())
+        print(f"dynstack: error: {message}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("dynstack: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
