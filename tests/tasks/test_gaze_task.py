@@ -17,10 +17,11 @@ def _camera(robot):
     return robot.frames["camera"]
 
 
-def _target_in_front(placement, rng):
-    return placement.translation + placement.rotation @ (
-        AXIS + 0.3 * rng.standard_normal(3) * [1, 1, 0]
-    )
+def _target_in_front(placement, rng, axis=AXIS):
+    """A world point about 1 m along the camera axis, off the axis by up to ~0.3 m."""
+    sideways = 0.3 * rng.standard_normal(3)
+    sideways -= (sideways @ axis) * axis
+    return placement.translation + placement.rotation @ (axis + sideways)
 
 
 def test_feature_is_the_tangent_of_the_gaze_angle(robot, reference):
@@ -38,15 +39,16 @@ def test_feature_is_the_tangent_of_the_gaze_angle(robot, reference):
 
 
 @pytest.mark.parametrize("moving_target", [False, True])
-def test_rows_are_the_feature_jacobian_and_drift(robot, moving_target):
+@pytest.mark.parametrize("axis", [AXIS, np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0)])
+def test_rows_are_the_feature_jacobian_and_drift(robot, moving_target, axis):
     rng = np.random.default_rng(10)
     q, v = random_state(robot, rng)
     robot.update(q, v)
     camera = _camera(robot)
-    start = _target_in_front(robot.placement(camera), rng)
+    start = _target_in_front(robot.placement(camera), rng, axis)
     target = MinJerk([0.0, 1.0], [start, start + [0.3, -0.2, 0.1]]) if moving_target else start
     t0 = 0.4
-    task = GazeTask(robot, camera, target, axis=AXIS, kp=0.0, kd=0.0)
+    task = GazeTask(robot, camera, target, axis=axis, kp=0.0, kd=0.0)
     rows = task.compute(robot, {}, t0)
 
     def feature_at(qq, t=t0):
@@ -65,7 +67,7 @@ def test_rows_are_the_feature_jacobian_and_drift(robot, moving_target):
     assert_close(-rows.lower, second, rtol=3e-4, what="gaze drift")
     first = (path[2] - path[0]) / (2 * h)
     robot.update(q, v)
-    damped = GazeTask(robot, camera, target, axis=AXIS, kp=2.0, kd=3.0).compute(robot, {}, t0)
+    damped = GazeTask(robot, camera, target, axis=axis, kp=2.0, kd=3.0).compute(robot, {}, t0)
     assert_close(damped.lower - rows.lower, -2.0 * path[1] - 3.0 * first, what="PD on the feature")
 
 

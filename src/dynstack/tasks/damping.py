@@ -26,7 +26,12 @@ class DampingTask(PostureTask):
         if posture is None and np.any(np.asarray(kp, dtype=float) != 0):
             raise ValueError("kp > 0 needs a posture reference (posture=...)")
         super().__init__(
-            robot, robot.q if posture is None else posture, kp=kp, kd=kd, joints=joints, name=name
+            robot,
+            robot.q_ref if posture is None else posture,
+            kp=kp,
+            kd=kd,
+            joints=joints,
+            name=name,
         )
 
     def error(self, robot, t: float) -> np.ndarray:

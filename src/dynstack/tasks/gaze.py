@@ -10,8 +10,12 @@ from dynstack.tasks.trajectories import Constant
 
 
 def _camera_basis(axis: np.ndarray) -> np.ndarray:
-    """Rows (u1, u2, axis): a right-handed orthonormal basis whose third vector is axis."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    """Rows (u1, u2, axis): a right-handed orthonormal basis whose third vector is axis.
+
+    u1 = normalised(y × axis) (z × axis when axis is close to y): for axis = z the basis
+    is the frame's own (x, y, z), the pinhole convention of an optical frame.
+    """
+    helper = np.array([0.0, 1.0, 0.0]) if abs(axis[1]) < 0.9 else np.array([0.0, 0.0, 1.0])
     u1 = np.cross(helper, axis)
     u1 /= np.linalg.norm(u1)
     u2 = np.cross(axis, u1)
