@@ -71,6 +71,8 @@ class Contact:
 
     Attributes (besides the arguments): ``normal`` (unit, world), ``tangents`` (2, 3)
     the two unit tangents of the friction pyramid, ``reference`` the held placement.
+    ``mu``, ``normal``, ``f_min`` and ``friction`` are validated when set and the force
+    rows follow them; ``kp``, ``kd`` and ``reference`` are read at every call.
 
     The frame name is checked against the robot when the contact first meets it
     (:meth:`set_reference`, :meth:`from_surface`, or the first accessor), through
@@ -100,28 +102,16 @@ class Contact:
         if not np.isfinite(points).all():
             raise ValueError("points contains NaN or inf")
         self.points = points
-        try:
-            mu = float(mu)
-        except (TypeError, ValueError):
-            raise ValueError(f"mu must be a positive number, got {mu!r}") from None
-        if not np.isfinite(mu) or mu <= 0:
-            raise ValueError(f"mu must be a positive finite number, got {mu!r}")
+        self._force_rows = self._force_lower = None
         self.mu = mu
-        normal = np.array(normal, dtype=float)
-        if normal.shape != (3,) or not np.isfinite(normal).all():
-            raise ValueError(f"normal must be a finite 3-vector, got {normal!r}")
-        norm = np.linalg.norm(normal)
-        if norm < 1e-12:
-            raise ValueError("normal must be non-zero")
-        self.normal = normal / norm
-        self.f_min = _nonnegative("f_min", f_min)
+        self.normal = normal
+        self.f_min = f_min
         self.kp = _nonnegative("kp", kp)
         self.kd = _nonnegative("kd", kd)
-        self.friction = bool(friction)
+        self.friction = friction
         if reference is not None and not isinstance(reference, pin.SE3):
             raise ValueError(f"reference must be a pin.SE3, got {type(reference).__name__}")
         self.reference = None if reference is None else reference.copy()
-        self._force_rows, self._force_lower = self._build_force_inequality()
         self._registered_on = None
 
     @classmethod
@@ -168,6 +158,66 @@ class Contact:
     def n_forces(self) -> int:
         """Size of this contact's block of f: 3 k."""
         return 3 * self.points.shape[0]
+
+    # -- force-row parameters (setting one rebuilds the force rows) -------------------------
+
+    @property
+    def mu(self) -> float:
+        return self._mu
+
+    @mu.setter
+    def mu(self, value) -> None:
+        try:
+            mu = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"mu must be a positive number, got {value!r}") from None
+        if not np.isfinite(mu) or mu <= 0:
+            raise ValueError(f"mu must be a positive finite number, got {value!r}")
+        self._mu = mu
+        self._force_rows = None
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Unit contact normal, world frame (read-only array; assign to change it)."""
+        return self._normal
+
+    @normal.setter
+    def normal(self, value) -> None:
+        normal = np.array(value, dtype=float)
+        if normal.shape != (3,) or not np.isfinite(normal).all():
+            raise ValueError(f"normal must be a finite 3-vector, got {value!r}")
+        norm = np.linalg.norm(normal)
+        if norm < 1e-12:
+            raise ValueError("normal must be non-zero")
+        normal /= norm
+        normal.flags.writeable = False
+        self._normal = normal
+        self._force_rows = None
+
+    @property
+    def f_min(self) -> float:
+        return self._f_min
+
+    @f_min.setter
+    def f_min(self, value) -> None:
+        self._f_min = _nonnegative("f_min", value)
+        self._force_rows = None
+
+    @property
+    def friction(self) -> bool:
+        return self._friction
+
+    @friction.setter
+    def friction(self, value) -> None:
+        self._friction = bool(value)
+        self._force_rows = None
+
+    @property
+    def tangents(self) -> np.ndarray:
+        """(2, 3) orthonormal tangents of the friction pyramid, orthogonal to the normal."""
+        if self._force_rows is None:
+            self._build_force_inequality()
+        return self._tangents
 
     # -- robot-dependent quantities --------------------------------------------------------
 
@@ -243,7 +293,7 @@ class Contact:
             rhs = rhs + self.kp * self.error(robot)
         return robot.jacobian(self.frame), rhs
 
-    def _build_force_inequality(self) -> tuple[np.ndarray, np.ndarray]:
+    def _build_force_inequality(self) -> None:
         normal = self.normal
         k = self.n_points
         rows_per_point = 5 if self.friction else 1
@@ -253,7 +303,7 @@ class Contact:
         tangent_1 = np.cross(normal, helper)
         tangent_1 /= np.linalg.norm(tangent_1)
         tangent_2 = np.cross(normal, tangent_1)
-        self.tangents = np.array([tangent_1, tangent_2])
+        self._tangents = np.array([tangent_1, tangent_2])
         if self.friction:
             mu_pyramid = self.mu * INNER_PYRAMID_FACTOR
             point_rows = np.array(
@@ -272,7 +322,7 @@ class Contact:
             lower[rows_per_point * i] = self.f_min
         C.flags.writeable = False
         lower.flags.writeable = False
-        return C, lower
+        self._force_rows, self._force_lower = C, lower
 
     def force_inequality(self, robot=None) -> tuple[np.ndarray, np.ndarray]:
         """Rows C f >= lower on this contact's point forces (eq. (19)).
@@ -284,6 +334,8 @@ class Contact:
         Returns:
             (C (m, 3k), lower (m,)), read-only, m = k (5k with friction).
         """
+        if self._force_rows is None:
+            self._build_force_inequality()
         return self._force_rows, self._force_lower
 
     def wrench(self, robot, f) -> np.ndarray:

@@ -181,3 +181,26 @@ def test_from_surface_uses_the_world_normal(robot):
     assert_close(contact.normal, rotation @ surface.normal_in_frame, what="world normal")
     assert_close(contact.points, surface.points)
     assert contact.n_forces == 3 * len(surface.points)
+
+
+def test_force_rows_follow_their_parameters():
+    contact = Contact("c", "frame", [[0.0, 0.0, 0.0]], mu=0.5, friction=True)
+    rows, _ = contact.force_inequality()
+    contact.mu = 1.0
+    wider, _ = contact.force_inequality()
+    assert_close(
+        wider[1],
+        [0.0, 0.0, 0.0] + (1.0 * INNER_PYRAMID_FACTOR) * contact.normal - contact.tangents[0],
+    )
+    assert not np.allclose(rows, wider)
+    contact.f_min = 2.0
+    contact.friction = False
+    C, lower = contact.force_inequality()
+    assert C.shape == (1, 3) and lower[0] == 2.0
+    contact.normal = (1.0, 0.0, 1.0)
+    assert_close(contact.force_inequality()[0], [np.array([1.0, 0.0, 1.0]) / np.sqrt(2.0)])
+    assert abs(contact.tangents @ contact.normal).max() < 1e-12
+    with pytest.raises(ValueError, match="mu"):
+        contact.mu = -1.0
+    with pytest.raises(ValueError, match="f_min"):
+        contact.f_min = np.nan
