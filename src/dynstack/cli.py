@@ -107,7 +107,7 @@ class ProgressBar:
         self.shown = True
         filled = int(round(PROGRESS_WIDTH * min(max(fraction, 0.0), 1.0)))
         bar = "#" * filled + "." * (PROGRESS_WIDTH - filled)
-        self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:3.0f}%")
+        self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:.0f}%")
         self.stream.flush()
 
     def close(self) -> None:
