@@ -39,9 +39,11 @@ def _positive(kind: str):
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number of seconds, got {text!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"{kind} must be a number of seconds, got {text!r}") from None
         if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{kind} must be a positive number of seconds, got {text!r}")
+            raise argparse.ArgumentTypeError(
+                f"{kind} must be a positive number of seconds, got {text!r}")
         return value
     return parse
 
@@ -51,7 +53,8 @@ def _formulation_list(text: str) -> list[str]:
     unknown = [name for name in names if name not in FORMULATIONS]
     if unknown or not names:
         raise argparse.ArgumentTypeError(
-            f"unknown formulation(s) {unknown or [text]}; expected a comma-separated subset of {list(FORMULATIONS)}")
+            f"unknown formulation(s) {unknown or [text]}; "
+            f"expected a comma-separated subset of {list(FORMULATIONS)}")
     return list(dict.fromkeys(names))
 
 
@@ -61,8 +64,9 @@ def _scenario_names() -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="dynstack", description="Whole-body inverse dynamics as a strict hierarchy "
-                     "of tasks (Mansard, ICRA 2012): run and compare the paper's experiments.")
+    parser = _Parser(prog="dynstack",
+                     description="Whole-body inverse dynamics as a strict hierarchy of tasks "
+                     "(Mansard, ICRA 2012): run and compare the paper's experiments.")
     commands = parser.add_subparsers(dest="command", metavar="{run,compare,demo}")
     commands.required = True
 
@@ -72,9 +76,10 @@ def build_parser() -> argparse.ArgumentParser:
         sub.add_argument("--dt", type=_positive("dt"), default=1e-3, help="control period, s")
         sub.add_argument("--duration", type=_positive("duration"), default=None,
                          help="simulated time, s (default: the scenario's)")
-        sub.add_argument("--out", default=default_out, help=f"output directory (default {default_out})")
+        sub.add_argument("--out", default=default_out,
+                         help=f"output directory (default {default_out})")
         sub.add_argument("--check-torques", action="store_true",
-                         help="log ‖q̈(τ) − q̈_cmd‖ from Pinocchio's rigid-contact dynamics")
+                         help="log |qdd(tau) - qdd_cmd| (Pinocchio's rigid-contact dynamics)")
         sub.add_argument("--log-scale", action="store_true", help="log scale on the timing figure")
         sub.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -130,7 +135,8 @@ def _run_all(args, scenarios) -> list:
     from dynstack.sim import run_with_torque_check
     logs = []
     for scenario in scenarios:
-        bar = None if args.quiet else ProgressBar(f"{scenario.name}/{scenario.controller.formulation.name}")
+        label = f"{scenario.name}/{scenario.controller.formulation.name}"
+        bar = None if args.quiet else ProgressBar(label)
         try:
             if args.check_torques:
                 logs.append(run_with_torque_check(scenario, progress=bar))
@@ -155,7 +161,8 @@ def _write(args, logs) -> list[Path]:
         written.append(plots.plot_forces(log, out / f"{stem}_forces.png"))
         written.append(plots.plot_task_errors(log, out / f"{stem}_task_errors.png"))
     timing_stem = f"{scenario}_{logs[0].meta['formulation']}" if len(logs) == 1 else scenario
-    written.append(plots.plot_timings(logs, out / f"{timing_stem}_timings.png", log_scale=args.log_scale))
+    written.append(plots.plot_timings(logs, out / f"{timing_stem}_timings.png",
+                                      log_scale=args.log_scale))
     if args.check_torques:
         written.append(plots.plot_torque_check(logs, out / f"{timing_stem}_torque_check.png"))
     return written

@@ -158,7 +158,8 @@ def plot_torque_check(logs, path) -> Path:
     fig, ax = plt.subplots(figsize=(8, 4))
     for i, log in enumerate(logs):
         name = log.meta.get("formulation", f"run {i}")
-        ax.plot(log["t"], np.maximum(log["torque_check"], 1e-18), color=_colour(name, i), lw=1.0, label=name)
+        ax.plot(log["t"], np.maximum(log["torque_check"], 1e-18), color=_colour(name, i), lw=1.0,
+                label=name)
     ax.set_yscale("log")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("‖q̈(τ) − q̈ commanded‖ (rad/s²)")

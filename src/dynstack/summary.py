@@ -65,7 +65,8 @@ def signed_distance(point, hull) -> float:
     edges = [(hull[i], hull[(i + 1) % len(hull)]) for i in range(len(hull) if len(hull) > 2 else 1)]
     distance = min(_segment_distance(p, a, b) for a, b in edges)
     if len(hull) > 2:
-        inside = all((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0 for a, b in edges)
+        inside = all((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0
+                     for a, b in edges)
         if inside:
             return -distance
     return distance
@@ -127,6 +128,10 @@ def _nanmin(values) -> float:
     return float(values.min()) if values.size else float("nan")
 
 
+def _percentile(values, q: float) -> float:
+    return float(np.percentile(values, q)) if len(values) else float("nan")
+
+
 def phase_goals(log) -> list[dict]:
     """For each phase of ``meta["phases"]`` and each of its goals: the error norm of the
     task at the last cycle of the phase, the threshold and ``passed`` (None when the run
@@ -141,8 +146,8 @@ def phase_goals(log) -> list[dict]:
         inside = np.nonzero((t >= start - 1e-9) & (t < end - 1e-9))[0]
         complete = len(inside) > 0 and t[-1] + dt >= end - 1e-9
         for task, goal in phase.get("goals", {}).items():
-            entry = {"phase": phase["name"], "task": task, "goal": float(goal), "error": float("nan"),
-                     "passed": None}
+            entry = {"phase": phase["name"], "task": task, "goal": float(goal),
+                     "error": float("nan"), "passed": None}
             column = f"error/{task}"
             if complete and column in log:
                 error = float(np.linalg.norm(log[column][inside[-1]]))
@@ -160,23 +165,25 @@ def summarize(log) -> dict:
     distances = zmp_distances(log)
     defined = np.isfinite(distances)
     contacts = log.names("force")
-    min_normal = _nanmin([_nanmin(_normal_forces(log, c)) for c in contacts]) if contacts else float("nan")
-    max_force = (_nanmax([_nanmax(np.linalg.norm(np.nansum(log[f"force/{c}"], axis=1), axis=1)
-                                  * np.where(np.isfinite(log[f"force/{c}"]).all(axis=(1, 2)), 1, np.nan))
-                          for c in contacts]) if contacts else float("nan"))
+    # per point normal forces (the unilaterality rows) and per contact resultant norms;
+    # NaN (inactive contact) cells are skipped.
+    min_normal = _nanmin([_nanmin(_normal_forces(log, c)) for c in contacts] or [np.nan])
+    max_force = _nanmax([_nanmax(np.linalg.norm(log[f"force/{c}"].sum(axis=1), axis=1))
+                         for c in contacts] or [np.nan])
     goals = phase_goals(log)
     statuses = Counter(str(s) for s in log["status"]) if "status" in log else Counter()
-    nan_columns = [k for k in STATE_COLUMNS if k in log and np.isnan(np.asarray(log[k], dtype=float)).any()]
+    nan_columns = [k for k in STATE_COLUMNS
+                   if k in log and np.isnan(np.asarray(log[k], dtype=float)).any()]
     summary = {
         "scenario": meta.get("scenario", ""),
         "formulation": meta.get("formulation", ""),
         "solver": meta.get("solver", ""),
         "robot": meta.get("robot", ""),
         "cycles": len(log),
-        "formulation_us_median": float(np.median(formulation_us)) if len(log) else float("nan"),
-        "formulation_us_p90": float(np.percentile(formulation_us, 90)) if len(log) else float("nan"),
-        "solver_us_median": float(np.median(solver_us)) if len(log) else float("nan"),
-        "solver_us_p90": float(np.percentile(solver_us, 90)) if len(log) else float("nan"),
+        "formulation_us_median": _percentile(formulation_us, 50),
+        "formulation_us_p90": _percentile(formulation_us, 90),
+        "solver_us_median": _percentile(solver_us, 50),
+        "solver_us_p90": _percentile(solver_us, 90),
         # max(0, ·): a ZMP inside the polygon is 0 mm outside.
         "zmp_outside_mm": max(0.0, _nanmax(distances) * 1e3) if defined.any() else float("nan"),
         "zmp_defined_cycles": int(defined.sum()),
@@ -206,8 +213,9 @@ def format_table(summaries) -> str:
     """A plain-text table, one row per run, then the goals that failed."""
     summaries = list(summaries)
     with_check = any("torque_check_max" in s for s in summaries)
-    header = ["scenario", "formulation", "solver", "cycles", "form. med/p90 µs", "solver med/p90 µs",
-              "ZMP out mm", "min fn N", "max |f| N", "goals", "NaN", "statuses"]
+    header = ["scenario", "formulation", "solver", "cycles", "form. med/p90 µs",
+              "solver med/p90 µs", "ZMP out mm", "min fn N", "max |f| N", "goals", "NaN",
+              "statuses"]
     if with_check:
         header.insert(-1, "torque chk")
     rows = []
@@ -228,7 +236,7 @@ def format_table(summaries) -> str:
             value = s.get("torque_check_max")
             row.insert(-1, "-" if value is None else f"{value:.1e}")
         rows.append(row)
-    widths = [max(len(h), *(len(r[j]) for r in rows)) if rows else len(h) for j, h in enumerate(header)]
+    widths = [max([len(h)] + [len(r[j]) for r in rows]) for j, h in enumerate(header)]
     lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths)),
              "  ".join("-" * w for w in widths)]
     lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]

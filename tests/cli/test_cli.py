@@ -5,7 +5,6 @@ import io
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from dynstack.cli import ProgressBar, main

@@ -26,7 +26,7 @@ CYCLES = [
     (True, True, False, (0.0, 0.0), -0.05),             # centre of the hull: 5 cm from x = ±0.05
     (True, True, False, (0.08, 0.0), 0.03),             # 3 cm in front of the front edge
     (True, True, False, (0.08, 0.19), math.hypot(0.03, 0.04)),  # off the corner: 5 cm
-    (True, False, False, (0.0, 0.01), 0.04),            # single support: 4 cm right of the left foot
+    (True, False, False, (0.0, 0.01), 0.04),            # single support: 4 cm off the left foot
     (True, True, True, (5.0, 5.0), None),               # hand on the table: ZMP undefined
     (True, True, False, (0.05, 0.1), 0.0),              # on the edge
 ]
@@ -39,16 +39,19 @@ def hand_made_log(cycles=CYCLES, forces=None) -> Log:
                    {"name": "second", "start": 0.03, "end": 0.06, "goals": {"hand": 0.01}},
                    {"name": "third", "start": 0.06, "end": 1.0, "goals": {"hand": 0.01}}]})
     for i, (left, right, hand, zmp, _) in enumerate(cycles):
-        row = {"t": 0.01 * i, "q": np.zeros(3), "v": np.zeros(2), "qdd": np.zeros(2), "tau": np.zeros(1),
+        row = {"t": 0.01 * i, "q": np.zeros(3), "v": np.zeros(2), "qdd": np.zeros(2),
+               "tau": np.zeros(1),
                "com": np.zeros(3), "zmp": np.array([zmp[0], zmp[1], 0.0]),
                "formulation_time": 1e-4 * (i + 1), "solver_time": 2e-4, "iterations": 1,
                "status": "OPTIMAL" if i else "ITERATION_LIMIT", "phase": "p",
                # the hand task error: 0.02 at the end of phase 1 (fail), 0.001 at the end of phase 2
                "error/hand": np.array([0.02 if i < 3 else 0.001, 0.0])}
-        for name, active, points in (("left", left, LEFT), ("right", right, RIGHT), ("hand", hand, HAND)):
+        contacts = (("left", left, LEFT), ("right", right, RIGHT), ("hand", hand, HAND))
+        for name, active, points in contacts:
             if active:
                 row[f"support/{name}"] = points
-                row[f"force/{name}"] = np.tile([0.0, 0.0, 10.0], (4, 1)) if forces is None else forces[i][name]
+                row[f"force/{name}"] = (np.tile([0.0, 0.0, 10.0], (4, 1)) if forces is None
+                                        else forces[i][name])
         log.append(**row)
     return log.finish()
 
@@ -75,7 +78,8 @@ def test_summary_zmp_inside_is_zero_outside():
 
 
 def test_summary_forces_timings_statuses_goals():
-    forces = [{"left": np.tile([3.0, 4.0, 10.0], (4, 1)), "right": np.tile([0.0, 0.0, -1.0], (4, 1)),
+    forces = [{"left": np.tile([3.0, 4.0, 10.0], (4, 1)),
+               "right": np.tile([0.0, 0.0, -1.0], (4, 1)),
                "hand": np.tile([0.0, 0.0, 2.0], (4, 1))} for _ in CYCLES]
     summary = summarize(hand_made_log(forces=forces))
     assert summary["min_normal_force"] == -1.0

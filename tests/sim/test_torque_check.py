@@ -31,7 +31,8 @@ def test_perturbed_torque_is_detected(waist_run):
     robot, contacts = scenario.robot, list(scenario.controller.contacts.values())
     i = 30
     q, v, tau, qdd = log["q"][i], log["v"][i], log["tau"][i], log["qdd"][i]
-    assert torque_check(robot, q, v, tau, contacts, qdd) <= RELATIVE_TOLERANCE * max(1, np.linalg.norm(qdd))
+    tolerance = RELATIVE_TOLERANCE * max(1.0, np.linalg.norm(qdd))
+    assert torque_check(robot, q, v, tau, contacts, qdd) <= tolerance
     perturbed = tau.copy()
     perturbed[robot.na // 2] += 1.0  # one N·m on one joint
     assert torque_check(robot, q, v, perturbed, contacts, qdd) > 1e-2
@@ -46,7 +47,8 @@ def test_wrenches_match_the_command():
         command = controller.step(q, v, i * scenario.dt)
         q, v = scenario.integrator.step(q, v, command.qdd, controller.contacts.values())
     command = controller.step(q, v, 5 * scenario.dt)
-    qdd, wrenches = ConstrainedDynamics(robot).accelerations(q, v, command.tau, controller.contacts.values())
+    dynamics = ConstrainedDynamics(robot)
+    qdd, wrenches = dynamics.accelerations(q, v, command.tau, controller.contacts.values())
     np.testing.assert_allclose(qdd, command.qdd, atol=1e-8)
     assert set(wrenches) == set(command.wrenches)
     for name, wrench in wrenches.items():
@@ -56,7 +58,8 @@ def test_wrenches_match_the_command():
 def test_free_fall_without_contacts():
     scenario = make("waist", duration=0.01)
     robot = scenario.robot
-    qdd, wrenches = ConstrainedDynamics(robot).accelerations(scenario.q0, scenario.v0, np.zeros(robot.na), [])
+    dynamics = ConstrainedDynamics(robot)
+    qdd, wrenches = dynamics.accelerations(scenario.q0, scenario.v0, np.zeros(robot.na), [])
     assert wrenches == {}
     np.testing.assert_allclose(qdd[:3], robot.gravity, atol=1e-9)  # the base falls with g
 

@@ -2,7 +2,7 @@
 
 The controller returns (q̈, τ, f) satisfying, up to its solver's accuracy,
 
-    A q̈ + b = Sᵀ τ + J6ᵀ w,      J6 q̈ = −J̇6 q̇ − kd v6 + kp e      (one block per contact),
+    A q̈ + b = Sᵀ τ + J6ᵀ w,    J6 q̈ = −J̇6 q̇ − kd v6 + kp e    (one block per contact),
 
 with w the contact wrenches (interfaces.md, the sign of f flipped from the paper). This
 module forgets q̈ and f and asks Pinocchio's own rigid-contact forward dynamics
@@ -51,7 +51,8 @@ class ConstrainedDynamics:
 
     def _constraints(self, contacts):
         key = tuple(
-            (c.name, c.frame, c.kp, c.kd, None if c.reference is None else c.reference.homogeneous.tobytes())
+            (c.name, c.frame, c.kp, c.kd,
+             None if c.reference is None else c.reference.homogeneous.tobytes())
             for c in contacts
         )
         if key == self._key:
@@ -61,7 +62,8 @@ class ConstrainedDynamics:
         datas = pin.StdVec_RigidConstraintData()
         for contact in contacts:
             if not model.existFrame(contact.frame):
-                raise ValueError(f"contact {contact.name!r}: no frame {contact.frame!r} in {self.robot.name}")
+                raise ValueError(f"contact {contact.name!r}: no frame {contact.frame!r} "
+                                 f"in {self.robot.name}")
             frame = model.frames[model.getFrameId(contact.frame)]
             # The reference only matters to the kp-corrector; without one, hold where it is.
             reference = contact.reference if contact.reference is not None else pin.SE3.Identity()
@@ -69,8 +71,9 @@ class ConstrainedDynamics:
                 pin.ContactType.CONTACT_6D, model, frame.parentJoint, frame.placement,
                 0, reference, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
             constraint.name = contact.name
-            constraint.m_baumgarte_parameters.Kp = float(contact.kp if contact.reference is not None else 0.0)
-            constraint.m_baumgarte_parameters.Kd = float(contact.kd)
+            corrector = constraint.m_baumgarte_parameters
+            corrector.Kp = float(contact.kp) if contact.reference is not None else 0.0
+            corrector.Kd = float(contact.kd)
             models.append(constraint)
             datas.append(constraint.createData())
         pin.initConstraintDynamics(model, self.data, models, datas)
@@ -107,7 +110,8 @@ class ConstrainedDynamics:
         if not contacts:
             return pin.aba(self.model, self.data, q, v, generalized), {}
         models, datas = self._constraints(contacts)
-        qdd = pin.constraintDynamics(self.model, self.data, q, v, generalized, models, datas, self.settings)
+        qdd = pin.constraintDynamics(self.model, self.data, q, v, generalized, models, datas,
+                                     self.settings)
         wrenches = {name: np.array(d.contact_force.vector) for name, d in zip(self._names, datas)}
         return np.array(qdd), wrenches
 
@@ -149,7 +153,8 @@ def run_with_torque_check(scenario, progress=None):
     record = scenario.record
 
     def record_with_check(log, t, q, v, command):
-        residual = dynamics.check(q, v, command.tau, scenario.controller.contacts.values(), command.qdd)
+        contacts = scenario.controller.contacts.values()
+        residual = dynamics.check(q, v, command.tau, contacts, command.qdd)
         record(_RowWithExtras(log, {"torque_check": residual}), t, q, v, command)
 
     scenario.record = record_with_check
