@@ -1,0 +1,173 @@
+"""Experiment B of the paper (Sec. IV-B), "standing lotus", on Talos.
+
+From double support the robot moves its COM over the left foot, lifts the right foot
+(the right sole contact is removed and replaced by a 6D task on the sole, placed at the
+highest task priority, right after the contact-force inequality (40)), brings it near
+the left knee while both hands come close to contact in front of the chest, holds the
+pose 2 s, then goes back: hands home, right foot above its initial placement, landing,
+re-contact and COM back between the feet. The stack is the paper's, with the foot task
+on top during single support:
+
+    (40) ≺ [right foot] ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ gaze ≺ damping
+
+The paper tracked motion-capture trajectories; none is available here, so every
+reference is a piecewise minimum-jerk interpolation of keyframes (velocity and
+acceleration zero at each keyframe). Both feet use the full Talos soles (21 cm × 13.8 cm,
+``robot.surfaces``) without corrector (the rigid integrator holds them); in single
+support the inequality (40) keeps the ZMP in the left sole, and the COM reference stays
+at the centre of that sole, reached by a slow shift, so that (40) remains feasible.
+
+Values (metres, seconds, world frame, robot facing +x; HRP-2 distances scaled to Talos,
+which is about 1.14 times taller):
+
+* COM: horizontal task (x, y) from its half-sitting position to the centre of the left
+  sole polygon in SHIFT_TIME, and back in the same time after the re-contact;
+* right sole: up FOOT_LIFT in LIFTOFF_TIME (flat, straight up), then to
+  FOOT_FROM_KNEE from the left knee (``leg_left_4_link`` at half-sitting, minus the COM
+  shift of the robot's upper body is not applied: the stance leg barely moves), yawed
+  FOOT_YAW (toes out), level; back to FOOT_LIFT above its initial placement, then
+  down to LANDING_CLEARANCE above it, where the contact is made again;
+* hands: to HAND_FROM_CHEST from the chest (``torso_2_link`` at half-sitting, shifted
+  sideways with the COM), ±y for left/right, i.e. 2 × HAND_FROM_CHEST[1] apart,
+  position only;
+* waist (``base_link``): orientation and height held;
+* gaze: the camera's optical axis on GAZE_TARGET, a point ahead at eye height.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from dynstack.contacts import Contact
+from dynstack.scenarios.base import Phase, Scenario
+from dynstack.tasks import ComTask, DampingTask, GazeTask, SE3Task
+from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
+
+SHIFT_TIME = 1.5  # s, COM over the left sole (and back)
+LIFTOFF_TIME = 0.5  # s, right sole straight up
+KNEE_TIME = 1.5  # s, right sole from lift-off to near the left knee
+HANDS_START = 3.0  # s, hands leave their initial placement
+HANDS_TIME = 1.5  # s, hands to their point in front of the chest
+HOLD_TIME = 2.0  # s, the standing-lotus pose (paper: 2 s)
+RETURN_TIME = 1.75  # s, hands home and right sole back above its placement
+LANDING_TIME = 0.5  # s, right sole down to LANDING_CLEARANCE
+SETTLE_TIME = 0.5  # s, at the end
+FOOT_LIFT = 0.05  # m
+FOOT_FROM_KNEE = np.array([0.0, -0.13, -0.15])  # m, right sole centre from the left knee
+FOOT_YAW = -0.35  # rad, about z (toes out)
+LANDING_CLEARANCE = 1e-3  # m above the initial sole placement when the contact is made
+HAND_FROM_CHEST = np.array([0.27, 0.06, 0.05])  # m (y mirrored for the right hand)
+HAND_VIA_FROM_CHEST = np.array([0.35, 0.30, -0.15])  # m, halfway, out in front (mirrored)
+GAZE_TARGET = np.array([2.0, 0.0, 1.6])  # m
+KNEE_FRAME = "leg_left_4_link"
+DAMPING_KD = 10.0  # 1/s, the "friction" level
+POSTURE_KP = 25.0  # 1/s², its pull to the reference posture
+TRUNK_KP = 400.0  # 1/s², the same on the torso and head joints (kd = 2√kp there)
+TRUNK_JOINTS = ("torso_1_joint", "torso_2_joint", "head_1_joint", "head_2_joint")
+ARM_LOTUS_ANGLES = (-0.46, 0.56, -0.6, -2.0)  # rad, left arm joints 1-4 in the pose (right: mirrored)
+
+
+class LotusScenario(Scenario):
+    """Exp. B. Phases: shift, lift, hands, hold, return, land, shift back."""
+
+    name = "lotus"
+
+    def build(self) -> None:
+        robot, controller = self.robot, self.controller
+        self.left_sole = Contact.from_surface(robot, "left_sole")
+        self.right_sole = Contact.from_surface(robot, "right_sole")
+        controller.add_contact(self.left_sole)
+        controller.add_contact(self.right_sole)
+
+        t_lift = SHIFT_TIME
+        t_liftoff = t_lift + LIFTOFF_TIME
+        t_knee = t_liftoff + KNEE_TIME
+        t_hands = HANDS_START + HANDS_TIME
+        t_release = t_hands + HOLD_TIME
+        t_hands_via = HANDS_START + HANDS_TIME / 2
+        t_hands_home = t_release + RETURN_TIME - 0.25
+        t_release_via = (t_release + t_hands_home) / 2
+        t_back = t_release + RETURN_TIME
+        t_contact = t_back + LANDING_TIME
+        t_centred = t_contact + SHIFT_TIME
+        self.lift_time, self.contact_time = t_lift, t_contact
+
+        com_start = robot.com.copy()
+        over_left = self.left_sole.point_positions(robot).mean(axis=0)
+        com_left = np.array([over_left[0], over_left[1], com_start[2]])
+        com_path = MinJerk([0.0, t_lift, t_contact, t_centred], [com_start, com_left, com_left, com_start])
+        com = ComTask(robot, reference=com_path, kp=50.0, mask=(1, 1, 0), name="com")
+
+        foot_frame = self.right_sole.frame
+        foot_start = robot.placement(foot_frame)
+        robot.register_frame(KNEE_FRAME)
+        lifted = pin.SE3(foot_start.rotation, foot_start.translation + [0.0, 0.0, FOOT_LIFT])
+        near_knee = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, FOOT_YAW) @ foot_start.rotation,
+                            robot.placement(KNEE_FRAME).translation + FOOT_FROM_KNEE)
+        landing = pin.SE3(foot_start.rotation, foot_start.translation + [0.0, 0.0, LANDING_CLEARANCE])
+        foot_path = MinJerkSE3([t_lift, t_liftoff, t_knee, t_release, t_back, t_contact],
+                               [foot_start, lifted, near_knee, near_knee, lifted, landing])
+        self.foot_task = SE3Task(robot, foot_frame, reference=foot_path, kp=200.0, name="right_foot")
+
+        shift = com_left - com_start
+        chest = robot.placement(robot.frames["chest"]).translation + shift
+        hands = {}
+        for side, sign in (("left_hand", 1.0), ("right_hand", -1.0)):
+            frame = robot.frames[side]
+            start = robot.placement(frame)
+            shifted = pin.SE3(start.rotation, start.translation + shift)
+            mirror = np.array([1.0, sign, 1.0])
+            via = pin.SE3(start.rotation, chest + HAND_VIA_FROM_CHEST * mirror)
+            target = pin.SE3(start.rotation, chest + HAND_FROM_CHEST * mirror)
+            path = MinJerkSE3(
+                [0.0, t_lift, HANDS_START, t_hands_via, t_hands, t_release, t_release_via, t_hands_home,
+                 t_contact, t_centred],
+                [start, shifted, shifted, via, target, target, via, shifted, shifted, start])
+            hands[side] = SE3Task(robot, frame, reference=path, kp=100.0,
+                                  mask=(1, 1, 1, 0, 0, 0), name=side)
+
+        rest = robot.q_ref[7:]
+        lotus = rest.copy()
+        for side, sign in (("left", 1.0), ("right", -1.0)):
+            for joint, angle in enumerate(ARM_LOTUS_ANGLES):
+                lotus[robot.actuated_joint_names.index(f"arm_{side}_{joint + 1}_joint")] = angle * (
+                    sign if joint < 3 else 1.0)
+        posture = MinJerk([0.0, HANDS_START, t_hands, t_release, t_hands_home], [rest, rest, lotus, lotus, rest])
+
+        waist = SE3Task(robot, robot.frames["waist"], kp=50.0, mask=(0, 0, 1, 1, 1, 1), name="waist")
+        gaze = GazeTask(robot, robot.frames["camera"], GAZE_TARGET, kp=20.0, name="gaze")
+
+        controller.push_level("right_hand", hands["right_hand"])
+        controller.push_level("left_hand", hands["left_hand"])
+        controller.push_level("com", com)
+        controller.push_level("waist", waist)
+        controller.push_level("gaze", gaze)
+        trunk = np.isin(robot.actuated_joint_names, TRUNK_JOINTS)
+        kp = np.where(trunk, TRUNK_KP, POSTURE_KP)
+        kd = np.where(trunk, 2.0 * np.sqrt(TRUNK_KP), DAMPING_KD)
+        controller.push_level("damping", DampingTask(robot, kd=kd, posture=posture, kp=kp))
+        self.tracked_tasks = [self.foot_task, hands["right_hand"], hands["left_hand"], com, waist, gaze]
+
+        hand_goal = {"right_hand": 5e-3, "left_hand": 5e-3}
+        com_goal = {"com": 5e-3}
+        self.phases = [
+            Phase("shift", 0.0, t_lift, goals={**hand_goal, **com_goal}),
+            Phase("lift", t_lift, t_knee, goals={"right_foot": 1e-2, **com_goal}),
+            Phase("hands", t_knee, t_hands, goals={"right_foot": 1e-2, **hand_goal, **com_goal}),
+            Phase("hold", t_hands, t_release, goals={"right_foot": 1e-2, **hand_goal, **com_goal}),
+            Phase("return", t_release, t_back, goals={"right_foot": 1e-2, **hand_goal, **com_goal}),
+            Phase("land", t_back, t_contact, goals={"right_foot": 5e-3, **hand_goal, **com_goal}),
+            Phase("shift back", t_contact, t_centred + SETTLE_TIME, goals={**hand_goal, **com_goal}),
+        ]
+        self.default_duration = t_centred + SETTLE_TIME
+
+    def on_cycle(self, t: float) -> None:
+        """Swap the right sole contact for the foot task at lift-off, and back at landing."""
+        controller = self.controller
+        if self.lift_time <= t < self.contact_time and self.right_sole.name in controller.contacts:
+            controller.remove_contact(self.right_sole.name)
+            controller.insert_level("right_foot", self.foot_task, before="right_hand")
+        elif t >= self.contact_time and self.right_sole.name not in controller.contacts:
+            controller.remove_level("right_foot")
+            controller.add_contact(self.right_sole)
