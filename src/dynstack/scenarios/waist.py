@@ -3,8 +3,10 @@
 Both feet flat on the ground for the whole motion; each support polygon is a tight
 5 cm × 3 cm rectangle centred under the ankle (the paper's allowance for the ankle
 flexibility), so the ZMP must stay close to the ankles. The hands reach a fixed point
-in front of the shoulders and hold it, keeping their rotation about the robot's forward
-axis; the COM is kept on the segment between the feet (one row); the waist is driven
+in front of the shoulders (position task), then hold their whole placement, which keeps
+their rotation about the robot's forward axis (a 1-D rotation feature about a fixed axis
+is not well defined once the other two rotations are free: holding all three is the
+well-defined version of the paper's task); the COM is kept on the segment between the feet (one row); the waist is driven
 through the four corners of a rectangle in the lateral–vertical plane; the damping
 ("friction") task closes the stack:
 
@@ -31,13 +33,14 @@ from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 SUPPORT_HALF_LENGTH = 0.025  # m, along the foot (x): the paper's 5 cm
 SUPPORT_HALF_WIDTH = 0.015  # m, across the foot (y): the paper's 3 cm
-WAIST_HALF_WIDTH = 0.10  # m
+WAIST_HALF_WIDTH = 0.07  # m
 WAIST_TOP_DROP = 0.02  # m below the half-sitting waist height
 WAIST_BOTTOM_DROP = 0.18  # m below the half-sitting waist height
-HAND_OFFSET = np.array([0.30, 0.05, -0.25])  # m from the shoulder (y mirrored for the right)
-REACH_TIME = 1.0  # s, hands to their fixed point
-CORNER_TIME = 1.0  # s, per edge of the rectangle
-HOLD_TIME = 0.5  # s at the first corner before going round
+HAND_OFFSET = np.array([0.30, 0.12, -0.35])  # m from the shoulder (y mirrored for the right)
+REACH_TIME = 2.0  # s, hands to their fixed point
+HAND_GAIN = 100.0  # 1/s², hand tasks' kp (kd = 2 √kp)
+CORNER_TIME = 1.5  # s, per edge of the rectangle
+HOLD_TIME = 0.5  # s of stillness after the reach and at the end
 SHOULDER_FRAMES = {"left_hand": "arm_left_1_link", "right_hand": "arm_right_1_link"}
 SOLE_SURFACES = ("left_sole", "right_sole")
 
@@ -60,7 +63,7 @@ class WaistScenario(Scenario):
         for surface in SOLE_SURFACES:
             controller.add_contact(ankle_support(robot, surface, kp=0.0, kd=0.0))
 
-        hands = {}
+        self.reach_tasks, self.hold_tasks = {}, {}
         for side, shoulder in SHOULDER_FRAMES.items():
             frame = robot.frames[side]
             robot.register_frame(shoulder)
@@ -68,11 +71,13 @@ class WaistScenario(Scenario):
             offset = HAND_OFFSET * np.array([1.0, 1.0 if side == "left_hand" else -1.0, 1.0])
             target = pin.SE3(start.rotation, robot.placement(shoulder).translation + offset)
             trajectory = MinJerkSE3([0.0, REACH_TIME], [start, target])
-            hands[side] = SE3Task(robot, frame, reference=trajectory, kp=100.0,
-                                  mask=(1, 1, 1, 1, 0, 0), name=side)
+            self.reach_tasks[side] = SE3Task(robot, frame, reference=trajectory, kp=HAND_GAIN,
+                                             mask=(1, 1, 1, 0, 0, 0), name=f"{side}_reach")
+            self.hold_tasks[side] = SE3Task(robot, frame, kp=HAND_GAIN, name=side)
+        hands = self.reach_tasks
 
         left, right = (robot.placement(robot.surfaces[s].frame).translation for s in SOLE_SURFACES)
-        com = ComTask.on_segment(robot, left, right, kp=50.0, name="com")
+        com = ComTask.on_segment(robot, left, right, kp=10.0, name="com")
 
         waist_frame = robot.frames["waist"]
         start = robot.placement(waist_frame)
@@ -80,6 +85,7 @@ class WaistScenario(Scenario):
         bottom = start.translation[2] - WAIST_BOTTOM_DROP
         x = start.translation[0]
         corners = [
+            start.translation,
             start.translation,
             [x, WAIST_HALF_WIDTH, top],
             [x, -WAIST_HALF_WIDTH, top],
@@ -99,12 +105,24 @@ class WaistScenario(Scenario):
         controller.push_level("com", com)
         controller.push_level("waist", waist)
         controller.push_level("damping", DampingTask(robot, kd=10.0))
-        self.tracked_tasks = [hands["right_hand"], hands["left_hand"], com, waist]
+        self.tracked_tasks = [*self.reach_tasks.values(), *self.hold_tasks.values(), com, waist]
+        self._holding = False
 
+        reach_goal = {"right_hand_reach": 5e-3, "left_hand_reach": 5e-3}
         hand_goal = {"right_hand": 5e-3, "left_hand": 5e-3}
-        self.phases = [Phase("reach", 0.0, t_first, goals=dict(hand_goal))]
+        self.phases = [Phase("reach", 0.0, t_first, goals=reach_goal)]
         edge_names = ["to top-left", "to top-right", "to bottom-right", "to bottom-left", "to top-left again"]
-        for i, edge in enumerate(edge_names[1:]):
+        for i, edge in enumerate(edge_names):
             start_t, end_t = times[i + 1], times[i + 2]
             self.phases.append(Phase(edge, start_t, end_t, goals={**hand_goal, "waist": 1e-2}))
         self.default_duration = times[-1] + HOLD_TIME
+
+    def on_cycle(self, t: float) -> None:
+        """At the end of the reach, the hands hold their whole placement (position and
+        rotation, so the rotation about the forward axis is kept, as in the paper)."""
+        if self._holding or t < REACH_TIME:
+            return
+        for side, task in self.hold_tasks.items():
+            task.reference = self.robot.placement(task.frame)
+            self.controller.stack[side].tasks = [task]
+        self._holding = True
