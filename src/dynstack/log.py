@@ -23,7 +23,8 @@ key                        shape          meaning
 =========================  =============  ================================================
 
 ``meta`` (a JSON string in the file) holds the scenario, robot, formulation, solver,
-dt, the support polygons and the phase table.
+dt, mass, the phase table and ``normals`` (the world normal of every contact that was
+active, for the support-polygon and ZMP computations).
 """
 
 from __future__ import annotations

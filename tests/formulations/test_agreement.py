@@ -16,7 +16,7 @@ import pytest
 from dynstack import Contact, Controller
 from dynstack.tasks import ComTask, DampingTask, SE3Task
 
-from conftest import FEET, offset_placement, random_state, seven_level_controller
+from formulation_cases import FEET, offset_placement, random_state, seven_level_controller
 
 
 def assert_physically_consistent(robot, controller, command, unilateral=True):

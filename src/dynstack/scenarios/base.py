@@ -122,7 +122,10 @@ class Scenario(ABC):
             "formulation_time": command.timings.formulation, "solver_time": command.timings.solver,
             "iterations": command.iterations, "status": command.status, "phase": self.phase_at(t),
         }
+        normals = log.meta.setdefault("normals", {})
         for name, contact in controller.contacts.items():
+            if name not in normals:
+                normals[name] = contact.normal.tolist()
             row[f"force/{name}"] = command.forces[name]
             row[f"cop/{name}"] = command.cops[name]
             row[f"support/{name}"] = contact.point_positions(robot)
