@@ -1,0 +1,53 @@
+"""Experiment A (waist motion) on a short horizon: the properties of issue 5's "done when".
+
+The reach phase (hands to their point, 2.5 s) at dt = 2 ms, with RED and the explicit
+HQP: no NaN, ZMP inside the tight ankle rectangles (≤ 1 mm outside), normal forces ≥ 0,
+the reach goals met; PINV runs with its inequalities dropped and the feet enforced.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dynstack.scenarios import make
+from dynstack.summary import summarize
+
+REACH_HORIZON = 2.5  # s: the reach phase and its hold
+
+
+@pytest.fixture(scope="module")
+def reach_logs():
+    return {
+        formulation: make("waist", formulation=formulation, dt=0.002, duration=REACH_HORIZON).run()
+        for formulation in ("red", "hqp")
+    }
+
+
+@pytest.mark.parametrize("formulation", ["red", "hqp"])
+def test_waist_reach_keeps_balance_and_meets_its_goals(reach_logs, formulation):
+    log = reach_logs[formulation]
+    summary = summarize(log)
+    assert not summary["nan"], summary["nan_columns"]
+    assert summary["zmp_defined_cycles"] == len(log)
+    assert summary["zmp_outside_mm"] <= 1.0
+    assert summary["min_normal_force"] >= -1e-6
+    reach_goals = [g for g in summary["goals"] if g["phase"] == "reach"]
+    assert reach_goals and all(g["passed"] for g in reach_goals), reach_goals
+    # the feet carry the robot's weight (no free fall, no jump)
+    total_fz = sum(log[f"force/{c}"][..., 2].sum(axis=1) for c in log.names("force"))
+    weight = log.meta["mass"] * 9.81
+    assert np.all(np.abs(total_fz - weight) < 0.3 * weight)
+
+
+def test_red_and_hqp_make_the_same_motion(reach_logs):
+    """Same hierarchy, same optimum: the two formulations integrate to the same motion."""
+    red, hqp = reach_logs["red"], reach_logs["hqp"]
+    assert np.abs(red["com"] - hqp["com"]).max() < 1e-4
+    assert np.abs(red["q"] - hqp["q"]).max() < 1e-3
+
+
+def test_pinv_runs_with_the_inequalities_dropped():
+    log = make("waist", formulation="pinv", dt=0.002, duration=0.5).run()
+    assert not summarize(log)["nan"]
+    assert np.isfinite(log["tau"]).all()
