@@ -44,7 +44,8 @@ class Command:
     moment) at the contact frame origin in world axes; ``cops`` the centre of pressure
     of each contact and ``zmp`` the global ZMP (None without contact). ``levels``
     reports the task levels in priority order, ``hard_levels`` those the formulation
-    added (dynamics, contact, force inequality).
+    added (dynamics, contact, force inequality). ``ok`` is False when the solver failed;
+    ``fallback`` then says which safe command was returned (see :class:`Controller`).
     """
 
     t: float
@@ -63,6 +64,7 @@ class Command:
     formulation: str
     skipped: list[str] = field(default_factory=list)
     x: np.ndarray | None = None
+    fallback: str | None = None
 
     @property
     def f(self) -> np.ndarray:

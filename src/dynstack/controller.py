@@ -71,6 +71,18 @@ class _StackedRows:
         return value
 
 
+class _DampingRows:
+    """Equality rows E_qdd q̈ = target (the fallback's damping level)."""
+
+    def __init__(self, E_qdd, target):
+        self.E_qdd, self.E_tau, self.E_f = E_qdd, None, None
+        self.lower = self.upper = target
+
+
+class SolverFailure(RuntimeError):
+    """The solver failed and no safe fallback exists (or the controller is strict)."""
+
+
 def _violation(value, lower, upper) -> np.ndarray:
     """Signed row violation: value − upper above, value − lower below, 0 inside."""
     return np.where(value > upper, value - upper, np.where(value < lower, value - lower, 0.0))
@@ -97,15 +109,31 @@ class Controller:
         stack: an optional :class:`Stack` to start from.
         warm_start: reuse the last cycle's active set when the problem keeps its shape.
         single_thread_blas: pin BLAS to one thread (see :func:`pin_blas_to_one_thread`).
+        strict: raise :class:`SolverFailure` when the solver fails, instead of falling back.
+        fallback_damping: gain K of the safe fallback's damping level q̈ = −K q̇.
+
+    Solver failures (iteration cap, numerical breakdown, non-finite x) never raise in
+    the loop unless ``strict``. The command is then flagged (``ok=False``, ``fallback``
+    set) and is, in this order of preference: ``"damping"``, the hard levels alone (the
+    formulation's dynamics, contact and force inequality) followed by q̈ = −K q̇ on the
+    actuated joints, solved cold; ``"best_point"``, the solver's best point when it is
+    finite; ``"previous_command"``, the last command returned. With none of these
+    (a failure on the first cycle) :class:`SolverFailure` is raised.
         **formulation_options: passed to the formulation (e.g. ``rank_threshold``,
             ``drop_inequalities`` for pinv, ``minimize_torque`` for hqp).
     """
 
     def __init__(self, robot, formulation: str = "red", solver: str = "active_set",
                  stack: Stack | None = None, warm_start: bool = True,
-                 single_thread_blas: bool = True, **formulation_options):
+                 single_thread_blas: bool = True, strict: bool = False,
+                 fallback_damping: float = 10.0, **formulation_options):
         if single_thread_blas:
             pin_blas_to_one_thread()
+        if not fallback_damping >= 0:
+            raise ValueError(f"fallback_damping must be >= 0, got {fallback_damping!r}")
+        self.strict = strict
+        self.fallback_damping = float(fallback_damping)
+        self._previous: Command | None = None
         self.robot = robot
         self.formulation = make_formulation(formulation, **formulation_options)
         self.solver = solver
@@ -183,8 +211,13 @@ class Controller:
         warm = self._warm if (self.warm_start and shape == self._warm_shape) else None
         solver_start = time.perf_counter()
         solution = self.formulation.solve(levels, self.solver, warm)
+        fallback = None
+        if not (solution.ok and np.isfinite(solution.x).all()):
+            solution, fallback = self._fallback(problem, solution)
         solver_time = time.perf_counter() - solver_start
-        self._warm, self._warm_shape = solution.active_set, shape
+        self._warm, self._warm_shape = (solution.active_set, shape) if fallback is None else (None, None)
+        if fallback == "previous_command":
+            return self._repeat_previous(t, solution.status, solver_time, time.perf_counter() - start)
 
         qdd, tau, f = self.formulation.decode(problem, solution.x)
         forces = contact_set.split(f)
@@ -200,10 +233,45 @@ class Controller:
             for level in problem.hard_levels
         ]
         total = time.perf_counter() - start
-        return Command(
+        command = Command(
             t=t, qdd=qdd, tau=tau, forces=forces, wrenches=wrenches, cops=cops, zmp=zmp,
             levels=reports, hard_levels=hard_reports,
             timings=Timings(formulation=total - solver_time, solver=solver_time),
-            status=solution.status, iterations=solution.iterations, ok=solution.ok,
-            formulation=self.formulation.name, skipped=solution.skipped, x=solution.x,
+            status=solution.status, iterations=solution.iterations,
+            ok=solution.ok and fallback is None, formulation=self.formulation.name,
+            skipped=solution.skipped, x=solution.x, fallback=fallback,
+        )
+        self._previous = command
+        return command
+
+    def _fallback(self, problem, failed):
+        """A safe substitute for a failed solution (see the class docstring)."""
+        status = failed.status
+        if self.strict:
+            raise SolverFailure(f"{self.formulation.name}/{self.solver} failed: {status}")
+        robot = self.robot
+        actuated = np.zeros((robot.na, robot.nv))
+        actuated[:, robot.nv - robot.na :] = np.eye(robot.na)
+        damping = _DampingRows(actuated, -self.fallback_damping * robot.v[robot.nv - robot.na :])
+        A_x, lower, upper = project_rows(damping, problem.maps, problem.contact_set.force_slices)
+        safe_levels = list(problem.hard_levels) + [Level(A_x, lower, upper, name="fallback damping")]
+        safe = self.formulation.solve(safe_levels, self.solver, None)
+        if safe.ok and np.isfinite(safe.x).all():
+            safe.status = status
+            return safe, "damping"
+        if np.isfinite(failed.x).all():
+            return failed, "best_point"
+        if self._previous is not None:
+            return failed, "previous_command"
+        raise SolverFailure(f"{self.formulation.name}/{self.solver} failed on the first cycle: {status}")
+
+    def _repeat_previous(self, t, status, solver_time, total) -> Command:
+        previous = self._previous
+        return Command(
+            t=t, qdd=previous.qdd, tau=previous.tau, forces=previous.forces,
+            wrenches=previous.wrenches, cops=previous.cops, zmp=previous.zmp,
+            levels=previous.levels, hard_levels=previous.hard_levels,
+            timings=Timings(formulation=total - solver_time, solver=solver_time),
+            status=status, iterations=0, ok=False, formulation=self.formulation.name,
+            skipped=previous.skipped, x=previous.x, fallback="previous_command",
         )
