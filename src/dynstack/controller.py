@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -71,6 +72,20 @@ class _StackedRows:
         return value
 
 
+CONTACT_TRANSITION_TIME = 0.1
+"""Default duration (s) of a smooth contact release (:meth:`Controller.release_contact`)."""
+
+
+@dataclass
+class _Transition:
+    """A contact being released ("release") or made ("make") with a force ramp."""
+
+    kind: str
+    duration: float
+    start: float | None = None
+    initial: float = 0.0
+
+
 class _DampingRows:
     """Equality rows E_qdd q̈ = target (the fallback's damping level)."""
 
@@ -112,6 +127,9 @@ class Controller:
         strict: raise :class:`SolverFailure` when the solver fails, instead of falling back.
         fallback_damping: gain K of the safe fallback's damping level q̈ = −K q̇.
 
+        **formulation_options: passed to the formulation (e.g. ``rank_threshold``,
+            ``drop_inequalities`` for pinv, ``minimize_torque`` for hqp).
+
     Solver failures (iteration cap, numerical breakdown, non-finite x) never raise in
     the loop unless ``strict``. The command is then flagged (``ok=False``, ``fallback``
     set) and is, in this order of preference: ``"damping"``, the hard levels alone (the
@@ -119,8 +137,12 @@ class Controller:
     actuated joints, solved cold; ``"best_point"``, the solver's best point when it is
     finite; ``"previous_command"``, the last command returned. With none of these
     (a failure on the first cycle) :class:`SolverFailure` is raised.
-        **formulation_options: passed to the formulation (e.g. ``rank_threshold``,
-            ``drop_inequalities`` for pinv, ``minimize_torque`` for hqp).
+
+    Contacts can be switched abruptly (:meth:`add_contact`, :meth:`remove_contact`) or
+    smoothly: :meth:`release_contact` bounds the contact's total normal force by a
+    ramp from its current value down to 0 over ``duration`` and removes the contact at
+    the end; ``add_contact(..., ramp=duration)`` bounds it by a ramp from 0 up to the
+    robot's weight. The bound is a row of the force inequality (a hard level).
     """
 
     def __init__(self, robot, formulation: str = "red", solver: str = "active_set",
@@ -143,25 +165,66 @@ class Controller:
         self._warm = None
         self._warm_shape = None
         self._new_contacts: list = []
+        self._transitions: dict[str, _Transition] = {}
 
     # -- contacts -------------------------------------------------------------------------
-    def add_contact(self, contact, keep_reference: bool = False) -> None:
+    def add_contact(self, contact, keep_reference: bool = False, ramp: float = 0.0) -> None:
         """Activate ``contact`` from the next step on.
 
         The placement its corrector holds is taken at that step (the contact is made
         where the body is), unless ``keep_reference`` keeps the one it already has.
+        With ``ramp`` > 0 (seconds) the contact's normal force is bounded by a ramp from
+        0 to the robot's weight over that time (no force jump when the contact is made).
         """
         if contact.name in self.contacts:
             raise ValueError(f"a contact named {contact.name!r} is already active")
+        if not ramp >= 0:
+            raise ValueError(f"ramp must be >= 0 seconds, got {ramp!r}")
         self.contacts[contact.name] = contact
         if not keep_reference:
             self._new_contacts.append(contact)
+        if ramp > 0:
+            self._transitions[contact.name] = _Transition("make", float(ramp))
 
-    def remove_contact(self, name: str):
-        """Deactivate and return the contact called ``name``."""
+    def release_contact(self, name: str, duration: float = CONTACT_TRANSITION_TIME) -> None:
+        """Drive the contact's normal force to zero over ``duration`` s, then remove it."""
         if name not in self.contacts:
             raise ValueError(f"no active contact named {name!r}{_close_matches(name, self.contacts)}")
+        if not duration > 0:
+            raise ValueError(f"duration must be > 0 seconds, got {duration!r} (use remove_contact)")
+        self._transitions[name] = _Transition("release", float(duration))
+
+    def remove_contact(self, name: str):
+        """Deactivate and return the contact called ``name`` (abruptly)."""
+        if name not in self.contacts:
+            raise ValueError(f"no active contact named {name!r}{_close_matches(name, self.contacts)}")
+        self._transitions.pop(name, None)
         return self.contacts.pop(name)
+
+    def _normal_force_bounds(self, t: float) -> dict[str, float]:
+        """The ramps of the contacts in transition at time t (removing released ones)."""
+        bounds = {}
+        weight = self.robot.mass * float(np.linalg.norm(self.robot.gravity))
+        for name, transition in list(self._transitions.items()):
+            if transition.start is None:
+                transition.start = t
+                previous = self._previous
+                if previous is not None and name in previous.forces:
+                    contact = self.contacts[name]
+                    transition.initial = float((previous.forces[name] @ contact.normal).sum())
+                else:
+                    transition.initial = weight
+            fraction = (t - transition.start) / transition.duration
+            if fraction >= 1.0:
+                del self._transitions[name]
+                if transition.kind == "release":
+                    self.contacts.pop(name)
+                continue
+            if transition.kind == "release":
+                bounds[name] = max(transition.initial, 0.0) * (1.0 - fraction)
+            else:
+                bounds[name] = weight * fraction
+        return bounds
 
     # -- stack ----------------------------------------------------------------------------
     def push_level(self, name: str, tasks):
@@ -192,6 +255,7 @@ class Controller:
                 contact.set_reference(robot)
         self._new_contacts.clear()
         nv, na = robot.nv, robot.na
+        force_bounds = self._normal_force_bounds(t) if self._transitions else None
         contact_list = list(self.contacts.values())
         task_rows = [
             _StackedRows([task.compute(robot, self.contacts, t) for task in level.tasks], nv, na)
@@ -199,7 +263,7 @@ class Controller:
         ]
         needs_tau = any(rows.E_tau is not None for rows in task_rows)
         needs_forces = any(rows.E_f for rows in task_rows)
-        contact_set = ContactSet(robot, contact_list)
+        contact_set = ContactSet(robot, contact_list, force_bounds)
         problem = self.formulation.build(robot, contact_set, needs_tau, needs_forces)
         levels = list(problem.hard_levels)
         for level, rows in zip(self.stack, task_rows):

@@ -5,6 +5,9 @@ With m contacts of k_j points each (K = Σ k_j points): the 6D contact Jacobians
 block-diagonal point map X (3K × 6m, paper III-E, J_points = X J6), the point
 Jacobian J = X J6 and the unilateral/friction rows C f ≥ c_lower (eq. 19 / 40).
 
+A contact in transition (being released or being made, see ``Controller``) also gets
+an upper bound on its total normal force, −Σ_i n·f_i ≥ −F_max, one more row of C.
+
 Sign convention: f is the force applied BY the environment ON the robot, so the
 dynamics read A q̈ + b = Sᵀ τ + Jᵀ f (the paper's eq. 9 with the sign of f flipped).
 """
@@ -17,8 +20,9 @@ import numpy as np
 class ContactSet:
     """Stacked quantities of the ordered active contacts, evaluated on ``robot``."""
 
-    def __init__(self, robot, contacts):
+    def __init__(self, robot, contacts, normal_force_bounds: dict[str, float] | None = None):
         self.contacts = list(contacts)
+        bounds = normal_force_bounds or {}
         nv = robot.nv
         self.n_contacts = len(self.contacts)
         self.n_forces = sum(c.n_forces for c in self.contacts)
@@ -38,6 +42,9 @@ class ContactSet:
             self.X[block, rows6] = contact.X(robot)
             C, lower = contact.force_inequality(robot)
             inequality_blocks.append((block, C, lower))
+            if contact.name in bounds:
+                total_normal = -np.tile(contact.normal, contact.n_points)[None, :]
+                inequality_blocks.append((block, total_normal, np.array([-bounds[contact.name]])))
             offset += contact.n_forces
         self.J = self.X @ self.J6
         n_rows = sum(C.shape[0] for _, C, _ in inequality_blocks)
