@@ -1,0 +1,143 @@
+"""HQP backends on the real problems of a scenario: capture, replay, compare.
+
+:func:`capture` runs a scenario and keeps a copy of the ``hqp.Level`` list of every
+cycle (an attribute hook on the controller's ``formulation.solve``; the copies are made
+outside the replays' timings). :func:`replay` solves the captured sequence again with
+one backend: ``active_set`` cold (``warm_start=None``), ``active_set`` warm (the previous
+cycle's ``active_set``), ``daqp`` (no warm start), ``cascade`` (reference), and times
+each ``dynstack.hqp.solve`` call. :func:`agreement` compares the per-level violation
+norms of two replays.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from dynstack.bench.common import stats
+from dynstack.hqp import Level, solve
+
+VARIANTS = (("active_set", False), ("active_set", True), ("daqp", False))
+
+
+def capture(scenario_name: str, formulation: str, cycles: int, skip: int = 0,
+            solver: str = "daqp", robot: str = "talos", dt: float = 1e-3) -> list[list[Level]]:
+    """The level lists of cycles ``skip`` .. ``skip + cycles`` of the scenario's run
+    (driven by ``solver``)."""
+    from dynstack.scenarios import make
+
+    scenario = make(scenario_name, robot=robot, formulation=formulation, solver=solver, dt=dt)
+    n = min(skip + cycles, int(round(scenario.duration / dt)))
+    scenario.duration = n * dt
+    formulation_object = scenario.controller.formulation
+    original = formulation_object.solve
+    problems: list[list[Level]] = []
+    counter = [0]
+
+    def capturing(levels, solver, warm_start=None):
+        if counter[0] >= skip:
+            problems.append([Level(lv.A.copy(), lv.lower.copy(), lv.upper.copy(), lv.name)
+                             for lv in levels])
+        counter[0] += 1
+        return original(levels, solver, warm_start)
+
+    formulation_object.solve = capturing
+    scenario.run()
+    return problems
+
+
+def replay(problems: list[list[Level]], solver: str, warm: bool) -> dict:
+    """Solve every captured problem in order; times (µs), iterations, statuses and
+    the per-level violation norms of every solution."""
+    times, iterations, statuses, violations = [], [], {}, []
+    previous = None
+    for levels in problems:
+        start = time.perf_counter()
+        solution = solve(levels, solver=solver, warm_start=previous if warm else None)
+        times.append((time.perf_counter() - start) * 1e6)
+        previous = solution.active_set
+        iterations.append(solution.iterations)
+        status = getattr(solution.status, "name", str(solution.status))
+        statuses[status] = statuses.get(status, 0) + 1
+        violations.append([float(np.linalg.norm(w)) for w in solution.violations])
+    return {"solver_us": np.array(times), "iterations": np.array(iterations, float),
+            "statuses": statuses, "violations": violations}
+
+
+FEASIBLE = 1e-6
+"""A level whose violation norm is below this is taken as met."""
+
+
+def agreement(a: dict, b: dict, problems=None) -> dict:
+    """Largest difference of per-level violation norms between two replays, absolute
+    and relative to 1 + the norm, over all problems and levels.
+
+    With ``problems``, only the levels where the two answers must agree whatever the
+    row scaling are compared (DAQP minimises a row-normalised violation): levels met by
+    both replays, or whose rows have equal norms. ``compared`` counts the levels kept.
+    """
+    worst_abs = worst_rel = 0.0
+    compared = total = 0
+    for index, (va, vb) in enumerate(zip(a["violations"], b["violations"])):
+        for k, (x, y) in enumerate(zip(va, vb)):
+            total += 1
+            if problems is not None and max(x, y) > FEASIBLE \
+                    and not equal_norm_rows([problems[index][k]]):
+                continue
+            compared += 1
+            worst_abs = max(worst_abs, abs(x - y))
+            worst_rel = max(worst_rel, abs(x - y) / (1.0 + max(x, y)))
+    return {"max_abs": worst_abs, "max_rel": worst_rel, "levels_compared": compared,
+            "levels": total}
+
+
+def equal_norm_rows(levels: list[Level]) -> bool:
+    """True when every level's rows have equal norms (DAQP's row normalisation then does
+    not change the answer of an infeasible level)."""
+    for level in levels:
+        norms = np.linalg.norm(level.A, axis=1)
+        if norms.size and np.ptp(norms) > 1e-9 * max(1.0, norms.max()):
+            return False
+    return True
+
+
+def benchmark(scenario_name: str, formulations=("red", "hqp"), cycles: int = 200,
+              skip: int = 0, variants=VARIANTS, reference: str = "cascade",
+              log=print) -> list[dict]:
+    """Rows (the bench JSON schema, ``formulation_us`` zero) of every backend variant on
+    the captured problems, with the agreement to the ``reference`` replay."""
+    rows = []
+    for formulation in formulations:
+        problems = capture(scenario_name, formulation, cycles, skip=skip)
+        if not problems:
+            continue
+        results = {}
+        for solver, warm in variants:
+            results[solver, warm] = replay(problems, solver, warm)
+        ref = replay(problems, reference, False) if reference else None
+        shape = problems[0]
+        for (solver, warm), result in results.items():
+            solver_us = result["solver_us"]
+            row = {
+                "scenario": scenario_name, "robot": "talos", "formulation": formulation,
+                "solver": solver, "warm": warm, "cycles": len(problems),
+                "formulation_us": stats(np.zeros_like(solver_us)),
+                "solver_us": stats(solver_us), "cycle_us": stats(solver_us),
+                "iterations": stats(result["iterations"]),
+                "max_task_error": stats(np.zeros(1)) | {"note": "replay: no motion"},
+                "statuses": result["statuses"], "kind": "backend_replay",
+                "problem": {"n_x": int(shape[0].A.shape[1]), "levels": len(shape),
+                            "rows": int(sum(lv.A.shape[0] for lv in shape))},
+            }
+            if ref is not None:
+                # daqp's row normalisation: compare it only where the answers must agree
+                row["agreement_vs_" + reference] = agreement(
+                    result, ref, problems if solver == "daqp" else None)
+            if (solver, warm) != ("daqp", False) and ("daqp", False) in results:
+                row["agreement_vs_daqp"] = agreement(result, results["daqp", False], problems)
+            rows.append(row)
+            log(f"  backends {scenario_name}/{formulation:<4} {solver:<10} "
+                f"{'warm' if warm else 'cold':<4} median {row['solver_us']['median']:8.1f} µs "
+                f"p90 {row['solver_us']['p90']:8.1f} µs  iterations {row['iterations']['median']:.0f}")
+    return rows

@@ -1,0 +1,104 @@
+"""The paper's cost comparison (Sec. IV): per scenario and formulation, the formulation
+and solver time of every control cycle, from the run log's ``formulation_time`` and
+``solver_time`` columns (the controller's own split: solver = the HQP or
+pseudo-inverse call; formulation = the rest of the cycle, Pinocchio included)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynstack.bench.common import WARMUP_CYCLES, stats
+
+
+def _hook_active_tasks(scenario) -> list:
+    """Record, per cycle, the names of the tasks in the stack (attribute hook on
+    ``scenario.record``, outside the timed part of the cycle)."""
+    active: list = []
+    record = scenario.record
+
+    def recording(log, t, q, v, command):
+        record(log, t, q, v, command)
+        active.append({task.name for level in scenario.controller.stack for task in level.tasks})
+
+    scenario.record = recording
+    return active
+
+
+def task_error_figures(log, active: list | None, keep: slice) -> tuple[dict, np.ndarray]:
+    """Per task, stats of ||error|| over the cycles where the task was in the stack; and
+    the per-cycle max over the active tasks (the ``max_task_error`` samples)."""
+    names = log.names("error")
+    n = len(log)
+    per_task, worst = {}, np.full(n, np.nan)
+    for name in names:
+        norms = np.linalg.norm(np.atleast_2d(log[f"error/{name}"].reshape(n, -1)), axis=1)
+        mask = np.ones(n, bool) if active is None else np.array([name in a for a in active])
+        norms = np.where(mask, norms, np.nan)
+        if np.isfinite(norms[keep]).any():
+            per_task[name] = stats(norms[keep])
+        worst = np.fmax(worst, norms)
+    return per_task, worst[keep]
+
+
+def row_from_log(log, active=None, warm: bool = True, warmup: int = WARMUP_CYCLES) -> dict:
+    meta = log.meta
+    keep = slice(min(warmup, max(len(log) - 1, 0)), None)
+    formulation_us = log["formulation_time"][keep] * 1e6
+    solver_us = log["solver_time"][keep] * 1e6
+    statuses, counts = np.unique(log["status"][keep], return_counts=True)
+    per_task, worst = task_error_figures(log, active, keep)
+    solver = meta["solver"]
+    return {
+        "scenario": meta["scenario"], "robot": meta["robot"],
+        "formulation": meta["formulation"], "solver": solver,
+        "warm": bool(warm and solver == "active_set"),
+        "cycles": int(formulation_us.size), "dt": meta["dt"],
+        "formulation_us": stats(formulation_us), "solver_us": stats(solver_us),
+        "cycle_us": stats(formulation_us + solver_us),
+        "iterations": stats(log["iterations"][keep]),
+        "max_task_error": stats(worst), "task_errors": per_task,
+        "statuses": {str(s): int(c) for s, c in zip(statuses, counts)},
+    }
+
+
+def run_case(scenario_name: str, formulation: str, solver: str, cycles: int,
+             robot: str = "talos", dt: float = 1e-3, warmup: int = WARMUP_CYCLES):
+    """Run ``cycles`` (+ warm-up) cycles of a scenario; return (row, log)."""
+    from dynstack.scenarios import make
+
+    scenario = make(scenario_name, robot=robot, formulation=formulation,
+                    solver=solver if formulation != "pinv" else "active_set", dt=dt)
+    n = min(cycles + warmup, int(round(scenario.duration / dt)))
+    scenario.duration = n * dt
+    active = _hook_active_tasks(scenario)
+    log = scenario.run()
+    return row_from_log(log, active, warm=scenario.controller.warm_start, warmup=warmup), log
+
+
+def ratios(rows: list[dict]) -> list[dict]:
+    """The paper's ratios per scenario and backend, from the median times."""
+    out = []
+    by = {(r["scenario"], r["formulation"], r["solver"]): r for r in rows if "error" not in r}
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    backends = list(dict.fromkeys(r["solver"] for r in rows if r["formulation"] != "pinv"))
+    for scenario in scenarios:
+        pinv = by.get((scenario, "pinv", "pinv"))
+        for backend in backends:
+            hqp, red = by.get((scenario, "hqp", backend)), by.get((scenario, "red", backend))
+            entry = {"scenario": scenario, "solver": backend}
+
+            def ratio(a, b, key="solver_us"):
+                return a[key]["median"] / b[key]["median"] if a and b else float("nan")
+
+            entry["hqp_solver_over_pinv_solver"] = ratio(hqp, pinv)
+            entry["red_solver_over_hqp_solver"] = ratio(red, hqp)
+            entry["red_formulation_over_red_solver"] = (
+                red["formulation_us"]["median"] / red["solver_us"]["median"] if red else float("nan"))
+            entry["pinv_formulation_over_pinv_solver"] = (
+                pinv["formulation_us"]["median"] / pinv["solver_us"]["median"]
+                if pinv else float("nan"))
+            entry["hqp_formulation_over_hqp_solver"] = (
+                hqp["formulation_us"]["median"] / hqp["solver_us"]["median"]
+                if hqp else float("nan"))
+            out.append(entry)
+    return out

@@ -1,0 +1,283 @@
+"""docs/benchmarks.md and docs/img/bench_*.png from the result of :func:`dynstack.bench.main`."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from dynstack.bench.tsid_env import repo_root
+
+
+def _f(value, digits=0):
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "–"
+    return f"{value:.{digits}f}"
+
+
+def _table(header, lines) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join(" --- " for _ in header) + "|"]
+    out += ["| " + " | ".join(str(c) for c in line) + " |" for line in lines]
+    return out
+
+
+def _timing_cells(r):
+    return [_f(r["formulation_us"]["median"]), _f(r["formulation_us"]["p90"]),
+            _f(r["solver_us"]["median"]), _f(r["solver_us"]["p90"]),
+            _f(r["cycle_us"]["median"]), _f(r["cycle_us"]["p90"])]
+
+
+def _plots(result, folder: Path) -> dict[str, Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    folder.mkdir(parents=True, exist_ok=True)
+    cases = [r for r in result["cases"] if "error" not in r]
+    written = {}
+
+    paper = [r for r in cases if r.get("kind") == "paper"]
+    scenarios = list(dict.fromkeys(r["scenario"] for r in paper))
+    if paper:
+        fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 3.8),
+                                 squeeze=False)
+        for ax, scenario in zip(axes[0], scenarios):
+            rows = [r for r in paper if r["scenario"] == scenario]
+            labels = [f"{r['formulation']}\n{r['solver'].replace('active_set', 'a.set')}"
+                      for r in rows]
+            x = np.arange(len(rows))
+            form = [r["formulation_us"]["median"] for r in rows]
+            solv = [r["solver_us"]["median"] for r in rows]
+            ax.bar(x - 0.2, form, 0.4, label="formulation", color="tab:blue")
+            ax.bar(x + 0.2, solv, 0.4, label="solver", color="tab:orange")
+            ax.errorbar(x - 0.2, form, yerr=[np.zeros(len(rows)),
+                        [r["formulation_us"]["p90"] - r["formulation_us"]["median"] for r in rows]],
+                        fmt="none", ecolor="k", capsize=3)
+            ax.errorbar(x + 0.2, solv, yerr=[np.zeros(len(rows)),
+                        [r["solver_us"]["p90"] - r["solver_us"]["median"] for r in rows]],
+                        fmt="none", ecolor="k", capsize=3)
+            ax.set_xticks(x, labels, fontsize=8)
+            ax.set_yscale("log")
+            ax.set_title(f"{scenario} (median, bar to p90)")
+            ax.set_ylabel("µs per cycle")
+        axes[0][0].legend(fontsize=8)
+        fig.tight_layout()
+        written["paper"] = folder / "bench_paper.png"
+        fig.savefig(written["paper"], dpi=110)
+        plt.close(fig)
+
+    backends = [r for r in cases if r.get("kind") == "backend_replay"]
+    if backends:
+        groups = list(dict.fromkeys((r["scenario"], r["formulation"]) for r in backends))
+        fig, ax = plt.subplots(figsize=(7, 3.8))
+        variants = list(dict.fromkeys((r["solver"], r["warm"]) for r in backends))
+        width = 0.8 / len(variants)
+        for j, (solver, warm) in enumerate(variants):
+            values = []
+            for group in groups:
+                match = [r for r in backends if (r["scenario"], r["formulation"]) == group
+                         and (r["solver"], r["warm"]) == (solver, warm)]
+                values.append(match[0]["solver_us"]["median"] if match else np.nan)
+            ax.bar(np.arange(len(groups)) + (j - (len(variants) - 1) / 2) * width, values, width,
+                   label=f"{solver} {'warm' if warm else 'cold'}")
+        ax.set_xticks(np.arange(len(groups)), [f"{s}/{f}" for s, f in groups])
+        ax.set_yscale("log")
+        ax.set_ylabel("µs per solve (median)")
+        ax.set_title("HQP backends on the captured problems")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        written["backends"] = folder / "bench_backends.png"
+        fig.savefig(written["backends"], dpi=110)
+        plt.close(fig)
+
+    tsid = [r for r in cases if r.get("kind") == "tsid"]
+    red = [r for r in paper if r["scenario"] == "waist" and r["formulation"] == "red"]
+    if tsid and red:
+        rows = red + tsid
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+        labels = [f"{r['formulation']}\n{r['solver'][:10]}" for r in rows]
+        x = np.arange(len(rows))
+        ax1.bar(x, [r["formulation_us"]["median"] for r in rows], 0.5, label="formulation / problem data")
+        ax1.bar(x, [r["solver_us"]["median"] for r in rows], 0.5,
+                bottom=[r["formulation_us"]["median"] for r in rows], label="solver")
+        ax1.plot(x, [r["cycle_us"]["p90"] for r in rows], "k_", markersize=20, label="cycle p90")
+        ax1.set_xticks(x, labels, fontsize=8)
+        ax1.set_ylabel("µs per cycle (median)")
+        ax1.set_title("waist stack: dynstack RED vs TSID")
+        ax1.legend(fontsize=8)
+        names = sorted({n for r in rows for n in r["task_errors"]})
+        width = 0.8 / len(rows)
+        for j, r in enumerate(rows):
+            ax2.bar(np.arange(len(names)) + (j - (len(rows) - 1) / 2) * width,
+                    [r["task_errors"].get(n, {}).get("max", np.nan) * 1e3 for n in names], width,
+                    label=f"{r['formulation']} {r['solver'][:10]}")
+        ax2.set_xticks(np.arange(len(names)), names, rotation=30, fontsize=8)
+        ax2.set_yscale("log")
+        ax2.set_ylabel("max task error (×1e-3: m or rad)")
+        ax2.legend(fontsize=8)
+        fig.tight_layout()
+        written["tsid"] = folder / "bench_tsid.png"
+        fig.savefig(written["tsid"], dpi=110)
+        plt.close(fig)
+
+    growth = [r for r in cases if r.get("kind") == "growth"]
+    if growth:
+        sweeps = list(dict.fromkeys(r["sweep"] for r in growth))
+        fig, axes = plt.subplots(1, len(sweeps), figsize=(4.5 * len(sweeps), 3.6), squeeze=False)
+        for ax, sweep in zip(axes[0], sweeps):
+            rows = [r for r in growth if r["sweep"] == sweep]
+            for formulation in dict.fromkeys(r["formulation"] for r in rows):
+                sub = [r for r in rows if r["formulation"] == formulation]
+                if sweep == "robot":
+                    sub = sorted(sub, key=lambda r: r["nv"])
+                    xs = [r["nv"] for r in sub]
+                    for r in sub:
+                        ax.annotate(r["robot"], (r["nv"], r["cycle_us"]["median"]), fontsize=6)
+                else:
+                    xs = [r[sweep] for r in sub]
+                ax.plot(xs, [r["cycle_us"]["median"] for r in sub], "o-", label=f"{formulation} cycle")
+                ax.plot(xs, [r["solver_us"]["median"] for r in sub], "x--", label=f"{formulation} solver")
+            ax.set_xlabel({"robot": "nv (robot)", "levels": "task levels (talos)",
+                           "contacts": "contacts (talos)"}[sweep])
+            ax.set_ylabel("µs (median)")
+            ax.set_yscale("log")
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        written["growth"] = folder / "bench_growth.png"
+        fig.savefig(written["growth"], dpi=110)
+        plt.close(fig)
+    return written
+
+
+def markdown(result, images: dict[str, Path], docs: Path) -> str:
+    m = result["machine"]
+    cases = result["cases"]
+    lines = [
+        "# Benchmarks",
+        "",
+        "Produced by `dynstack bench --docs --json out/bench.json` (`make bench`); every figure "
+        "below comes from one run on one machine. Do not edit by hand.",
+        "",
+        f"- machine: {m['cpu']}, {m['cores']} cores, load average (1 min) at the start "
+        f"{m.get('load_average_1min')}",
+        f"- BLAS threads: {m['blas_threads']} (OMP/OPENBLAS/MKL/NUMBA_NUM_THREADS=1 and "
+        "threadpoolctl)",
+        f"- date: {m['date']}; Python {m['python']}; "
+        + ", ".join(f"{k} {v}" for k, v in m.get("versions", {}).items()),
+        f"- run: {'quick' if result.get('quick') else 'full'}, {result.get('elapsed_s', 0):.0f} s",
+        "",
+        "Times are µs per control cycle, median and 90th percentile, after "
+        "20 warm-up cycles. Absolute times on a shared machine drift; the ratios of one run hold.",
+        "",
+        "## Goals (issue 6)",
+        "",
+    ]
+    lines += _table(["goal", "value", "target", "verdict", "detail"],
+                    [[g["goal"], _f(g["value"], 2), f"≤ {g['target']}",
+                      {True: "met", False: "**MISSED**", None: "not measured"}[g["met"]],
+                      g["detail"]] for g in result["goals"]])
+    lines += ["", "## 1. The paper's comparison (Sec. IV)", "",
+              "Formulation = the whole cycle but the solver call (Pinocchio included); solver = "
+              "the HQP call (HQP, RED) or the pseudo-inverse (PINV). Talos, dt = 1 ms; waist: "
+              "the whole scenario, lotus and arm_step: their first cycles (see `cycles`).", ""]
+    paper = [r for r in cases if r.get("kind") == "paper"]
+    lines += _table(["scenario", "formulation", "solver", "cycles", "form. med", "form. p90",
+                     "solver med", "solver p90", "cycle med", "cycle p90", "iterations med",
+                     "statuses"],
+                    [[r["scenario"], r["formulation"], r["solver"], r.get("cycles", "–"),
+                      *(_timing_cells(r) if "error" not in r else ["–"] * 6),
+                      _f(r["iterations"]["median"]) if "error" not in r else "–",
+                      ", ".join(f"{k} {v}" for k, v in r.get("statuses", {}).items())
+                      if "error" not in r else f"FAILED: {r['error']}"] for r in paper])
+    lines += ["", "Ratios of medians (paper: HQP solver ≈ 1.3 × PINV; RED solver ≈ 0.25 × HQP; "
+              "formulation ≈ solver for RED and PINV, ≈ 0 for HQP):", ""]
+    lines += _table(["scenario", "backend", "HQP/PINV solver", "RED/HQP solver",
+                     "RED form./solver", "PINV form./solver", "HQP form./solver"],
+                    [[e["scenario"], e["solver"], _f(e["hqp_solver_over_pinv_solver"], 2),
+                      _f(e["red_solver_over_hqp_solver"], 2),
+                      _f(e["red_formulation_over_red_solver"], 2),
+                      _f(e["pinv_formulation_over_pinv_solver"], 2),
+                      _f(e["hqp_formulation_over_hqp_solver"], 2)] for e in result["ratios"]])
+    if "paper" in images:
+        lines += ["", f"![paper comparison]({images['paper'].relative_to(docs)})"]
+    backends = [r for r in cases if r.get("kind") == "backend_replay"]
+    lines += ["", "## 2. HQP backends on the problems of the scenarios", "",
+              "The `hqp.Level` lists of consecutive cycles, captured from a run (driven by daqp), "
+              "replayed through `dynstack.hqp.solve`: active_set cold (`warm_start=None`), warm "
+              "(the previous cycle's active set), daqp. Agreement: the largest difference of "
+              "per-level violation norms vs the cascade reference, and vs daqp on the levels "
+              "where both must agree (met by both, or rows of equal norms: daqp minimises a "
+              "row-normalised violation).", ""]
+    lines += _table(["problems", "n_x × rows (levels)", "backend", "warm", "solves", "median",
+                     "p90", "iterations med", "Δviolation vs cascade", "Δ vs daqp (levels)"],
+                    [[f"{r['scenario']}/{r['formulation']}",
+                      f"{r['problem']['n_x']} × {r['problem']['rows']} ({r['problem']['levels']})",
+                      r["solver"], "yes" if r["warm"] else "no", r["cycles"],
+                      _f(r["solver_us"]["median"]), _f(r["solver_us"]["p90"]),
+                      _f(r["iterations"]["median"]),
+                      f"{r.get('agreement_vs_cascade', {}).get('max_abs', float('nan')):.1e}",
+                      (f"{r['agreement_vs_daqp']['max_abs']:.1e} "
+                       f"({r['agreement_vs_daqp']['levels_compared']}/{r['agreement_vs_daqp']['levels']})"
+                       if "agreement_vs_daqp" in r else "–")] for r in backends])
+    if "backends" in images:
+        lines += ["", f"![backends]({images['backends'].relative_to(docs)})"]
+    tsid = [r for r in cases if r.get("kind") == "tsid"]
+    lines += ["", "## 3. TSID on the same stack", ""]
+    if tsid:
+        t = tsid[0]
+        red = [r for r in paper if r["scenario"] == "waist" and r["formulation"] == "red"
+               and "error" not in r]
+        lines += [
+            f"TSID {t['tsid']['versions']['tsid']} (pin {t['tsid']['versions']['pin']}, its own "
+            "venv `.venv-tsid`), the waist scenario's Talos stack: two Contact6d soles on the "
+            "same 5 cm × 3 cm rectangles, joint bounds "
+            f"({t['tsid']['joint_bounds']}), then one weighted level: right hand "
+            f"{t['weights']['right_hand_reach']:g}, left hand {t['weights']['left_hand_reach']:g}, "
+            f"COM {t['weights']['com']:g}, waist {t['weights']['waist']:g}, damping (posture, kp = 0) "
+            f"{t['weights']['damping']:g}; same gains, references (sampled per cycle), dt, "
+            "duration and integrator. TSID's cycle = setting the references + "
+            "`computeProblemData` (Pinocchio included) + `solver.solve` + reading q̈; its "
+            f"QP: {t['tsid']['n_var']} variables, {t['tsid']['n_eq']} equalities, "
+            f"{t['tsid']['n_in']} inequalities. TSID solves a 2-level weighted QP, dynstack the "
+            "strict hierarchy: both the cost and the tracking are shown.", ""]
+        lines += _table(["", "solver", "cycles", "form./data med", "p90", "solver med", "p90",
+                         "cycle med", "cycle p90", "max task error med", "max task error max"],
+                        [[r["formulation"], r["solver"], r["cycles"], *_timing_cells(r),
+                          _f(r["max_task_error"]["median"], 5), _f(r["max_task_error"]["max"], 5)]
+                         for r in red + tsid])
+        names = sorted({n for r in red + tsid for n in r["task_errors"]})
+        lines += ["", "Largest error per task (m or rad; reach tasks: before the hold, hold "
+                  "tasks: after):", ""]
+        lines += _table(["task", *[f"{r['formulation']} {r['solver'][:10]}" for r in red + tsid]],
+                        [[n, *[_f(r["task_errors"].get(n, {}).get("max", float("nan")) , 5)
+                               for r in red + tsid]] for n in names])
+        if "tsid" in images:
+            lines += ["", f"![TSID]({images['tsid'].relative_to(docs)})"]
+    else:
+        lines += [f"TSID was not run: {result.get('tsid', {}).get('reason', 'unknown')}"]
+    growth = [r for r in cases if r.get("kind") == "growth"]
+    lines += ["", "## 4. Growth of the cost", "",
+              "A generic stack from each robot's roles (joint limits ≺ right hand ≺ left hand "
+              "≺ COM ≺ waist ≺ damping, both soles), the waist going down 3 cm; sweeps over the "
+              "robots, the number of levels and the contacts (talos; a hand in contact has no "
+              "task).", ""]
+    lines += _table(["sweep", "robot", "nv", "levels", "contacts", "formulation", "solver",
+                     "form. med", "form. p90", "solver med", "solver p90", "cycle med",
+                     "cycle p90"],
+                    [[r["sweep"], r["robot"], r["nv"], r["levels"], r["contacts"],
+                      r["formulation"], r["solver"], *_timing_cells(r)] for r in growth])
+    if "growth" in images:
+        lines += ["", f"![growth]({images['growth'].relative_to(docs)})"]
+    if result.get("notes"):
+        lines += ["", "## Where the time goes", "", *result["notes"]]
+    return "\n".join(lines) + "\n"
+
+
+def write_docs(result, root: Path | None = None) -> list[Path]:
+    root = root or repo_root()
+    docs = root / "docs"
+    images = _plots(result, docs / "img")
+    path = docs / "benchmarks.md"
+    path.write_text(markdown(result, images, docs))
+    return [path, *images.values()]

@@ -1,0 +1,233 @@
+"""``dynstack bench``: every figure of the benchmark suite, measured in one run.
+
+Sections (each prints its table as it goes; ``--json`` writes every row):
+
+1. the paper's comparison (Sec. IV): scenario × formulation × HQP backend;
+2. HQP backends replayed on the problems captured from the scenarios;
+3. TSID on the same Talos stack as the waist scenario, next to dynstack RED;
+4. growth of the cycle cost with the robot, the levels and the contacts;
+
+then the goals of issue 6, each said met or MISSED.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+from dynstack.bench.common import machine, pin_blas
+
+FORMULATIONS = ("pinv", "hqp", "red")
+FULL = {
+    "paper_cycles": {"waist": None, "lotus": 3000, "arm_step": 3000},  # None: whole scenario
+    "paper_solvers": ("active_set", "daqp"),
+    "backend_captures": [("waist", 500, 1900), ("lotus", 300, 1400)],  # scenario, cycles, skip
+    "growth_cycles": 200, "growth_formulations": ("red", "hqp", "pinv"),
+    "growth_levels": True, "growth_contacts": True,
+}
+QUICK = {
+    "paper_cycles": {"waist": 150},
+    "paper_solvers": ("active_set",),
+    "backend_captures": [("waist", 30, 100)],
+    "growth_cycles": 15, "growth_formulations": ("red",),
+    "growth_levels": False, "growth_contacts": False,
+}
+
+
+def _fmt(value, digits=0):
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "–"
+    return f"{value:.{digits}f}"
+
+
+def print_rows(rows, log=print) -> None:
+    log(f"  {'scenario':<9}{'formulation':<12}{'solver':<12}{'warm':<5}{'cycles':>7}"
+        f"{'form med':>10}{'p90':>8}{'solv med':>10}{'p90':>8}{'cycle med':>10}{'p90':>8}"
+        f"{'iter':>6}{'max err med':>12}")
+    for r in rows:
+        if "error" in r:
+            log(f"  {r['scenario']:<9}{r['formulation']:<12}{r['solver']:<12} FAILED: {r['error']}")
+            continue
+        log(f"  {r['scenario']:<9}{r['formulation']:<12}{r['solver'][:11]:<12}"
+            f"{'yes' if r['warm'] else 'no':<5}{r['cycles']:>7}"
+            f"{_fmt(r['formulation_us']['median']):>10}{_fmt(r['formulation_us']['p90']):>8}"
+            f"{_fmt(r['solver_us']['median']):>10}{_fmt(r['solver_us']['p90']):>8}"
+            f"{_fmt(r['cycle_us']['median']):>10}{_fmt(r['cycle_us']['p90']):>8}"
+            f"{_fmt(r['iterations']['median']):>6}{_fmt(r['max_task_error']['median'], 4):>12}")
+
+
+def paper_section(config, log) -> tuple[list, list]:
+    from dynstack.bench.paper import ratios, run_case
+
+    rows = []
+    for scenario, cycles in config["paper_cycles"].items():
+        for formulation in FORMULATIONS:
+            solvers = ("pinv",) if formulation == "pinv" else config["paper_solvers"]
+            for solver in solvers:
+                start = time.perf_counter()
+                try:
+                    n = cycles if cycles is not None else 10**9
+                    row, _ = run_case(scenario, formulation, solver, n)
+                except Exception as error:  # noqa: BLE001 - one case failing must not stop the bench
+                    row = {"scenario": scenario, "robot": "talos", "formulation": formulation,
+                           "solver": solver, "error": f"{type(error).__name__}: {error}"}
+                rows.append(row)
+                log(f"  ran {scenario}/{formulation}/{solver} in "
+                    f"{time.perf_counter() - start:.1f} s")
+    return rows, ratios(rows)
+
+
+def tsid_section(paper_rows, create_venv: bool, log) -> tuple[list, dict]:
+    from dynstack.bench import tsid_env
+    from dynstack.bench.common import WARMUP_CYCLES
+    from dynstack.bench.tsid_compare import make_input, run_tsid, tsid_row
+
+    python, why = tsid_env.ensure(create=create_venv, log=log)
+    if python is None:
+        log(f"  TSID: not run: {why}. The bench goes on without TSID rows.")
+        return [], {"ran": False, "reason": why}
+    waist = [r for r in paper_rows if r["scenario"] == "waist" and r["formulation"] == "red"
+             and "error" not in r]
+    cycles = (waist[0]["cycles"] if waist else 150) + WARMUP_CYCLES
+    start = time.perf_counter()
+    try:
+        output = run_tsid(python, make_input(cycles))
+    except Exception as error:  # noqa: BLE001
+        log(f"  TSID: the runner failed: {error}. The bench goes on without TSID rows.")
+        return [], {"ran": False, "reason": str(error)}
+    row = tsid_row(output)
+    log(f"  ran TSID waist stack, {cycles} cycles, in {time.perf_counter() - start:.1f} s")
+    return [row], {"ran": True, "venv": why, "python": str(python)}
+
+
+def goals(rows, ratio_rows) -> list[dict]:
+    """The goals of issue 6 on this run (ratios of one run)."""
+    out = []
+
+    def find(**keys):
+        for r in rows:
+            if "error" not in r and all(r.get(k) == v for k, v in keys.items()):
+                return r
+        return None
+
+    def add(name, value, target, detail):
+        met = value <= target if math.isfinite(value) else None
+        out.append({"goal": name, "value": value, "target": target, "met": met, "detail": detail})
+
+    tsid = find(formulation="tsid")
+    red = find(scenario="waist", formulation="red", solver="active_set", kind="paper")
+    if tsid and red:
+        add("RED cycle median / TSID cycle median (waist stack)",
+            red["cycle_us"]["median"] / tsid["cycle_us"]["median"], 0.6,
+            f"{red['cycle_us']['median']:.0f} µs vs {tsid['cycle_us']['median']:.0f} µs")
+        add("RED cycle p90 / TSID cycle p90 (waist stack)",
+            red["cycle_us"]["p90"] / tsid["cycle_us"]["p90"], 1.0,
+            f"{red['cycle_us']['p90']:.0f} µs vs {tsid['cycle_us']['p90']:.0f} µs")
+    for entry in ratio_rows:
+        if entry["scenario"] == "waist":
+            add(f"RED solver / explicit-HQP solver (waist, {entry['solver']})",
+                entry["red_solver_over_hqp_solver"], 0.25, "medians, same backend")
+    for formulation in ("red", "hqp"):
+        as_cold = find(kind="backend_replay", scenario="waist", formulation=formulation,
+                       solver="active_set", warm=False)
+        as_warm = find(kind="backend_replay", scenario="waist", formulation=formulation,
+                       solver="active_set", warm=True)
+        dq = find(kind="backend_replay", scenario="waist", formulation=formulation, solver="daqp")
+        if formulation == "red" and as_warm and dq:
+            add("active_set (warm) / daqp on the RED problems (waist)",
+                as_warm["solver_us"]["median"] / dq["solver_us"]["median"], 0.7, "medians")
+        if as_cold and as_warm:
+            add(f"active_set warm / cold on the {formulation.upper()} problems (waist)",
+                as_warm["solver_us"]["median"] / as_cold["solver_us"]["median"], 0.5, "medians")
+    return out
+
+
+def main(quick: bool = False, json_path=None, docs: bool = False, create_tsid_venv: bool = True,
+         log=print, config: dict | None = None) -> dict:
+    """Run the whole benchmark; return the result object (also written to ``json_path``)."""
+    blas_threads = pin_blas()
+    config = dict(config or (QUICK if quick else FULL))
+    began = time.perf_counter()
+    info = machine(blas_threads)
+    log(f"dynstack bench ({'quick' if quick else 'full'}) on {info['cpu']}, "
+        f"{info['cores']} cores, {info['date']}")
+    log(f"BLAS threads: {blas_threads} (OMP/OPENBLAS/MKL/NUMBA_NUM_THREADS=1 and threadpoolctl)")
+
+    log("\n1. The paper's comparison (Sec. IV), µs per cycle")
+    paper_rows, ratio_rows = paper_section(config, log)
+    print_rows(paper_rows, log)
+    for entry in ratio_rows:
+        log(f"  {entry['scenario']}/{entry['solver']}: HQP solver / PINV solver = "
+            f"{_fmt(entry['hqp_solver_over_pinv_solver'], 2)} (paper ≈ 1.3); RED solver / HQP "
+            f"solver = {_fmt(entry['red_solver_over_hqp_solver'], 2)} (paper ≈ 0.25); "
+            f"formulation / solver: RED {_fmt(entry['red_formulation_over_red_solver'], 2)}, "
+            f"PINV {_fmt(entry['pinv_formulation_over_pinv_solver'], 2)} (paper ≈ 1), "
+            f"HQP {_fmt(entry['hqp_formulation_over_hqp_solver'], 2)} (paper ≈ 0)")
+
+    log("\n2. HQP backends on the captured problems, µs per solve")
+    from dynstack.bench.backends import benchmark
+
+    backend_rows = []
+    for scenario, cycles, skip in config["backend_captures"]:
+        try:
+            backend_rows += benchmark(scenario, cycles=cycles, skip=skip, log=log)
+        except Exception as error:  # noqa: BLE001
+            log(f"  backends on {scenario}: FAILED: {type(error).__name__}: {error}")
+    for r in backend_rows:
+        a = r.get("agreement_vs_cascade", {})
+        d = r.get("agreement_vs_daqp")
+        log(f"  {r['scenario']}/{r['formulation']} {r['solver']} {'warm' if r['warm'] else 'cold'}: "
+            f"level violations vs cascade max diff {a.get('max_abs', float('nan')):.1e}"
+            + (f", vs daqp {d['max_abs']:.1e} on {d['levels_compared']}/{d['levels']} comparable "
+               f"levels" if d else ""))
+
+    log("\n3. TSID on the waist stack, next to dynstack RED")
+    tsid_rows, tsid_info = tsid_section(paper_rows, create_tsid_venv, log)
+    red_rows = [r for r in paper_rows if r["scenario"] == "waist" and r["formulation"] == "red"
+                and "error" not in r]
+    print_rows(red_rows + tsid_rows, log)
+    for r in red_rows + tsid_rows:
+        errors = ", ".join(f"{k} {v['max'] * 1e3:.2f}" for k, v in sorted(r["task_errors"].items()))
+        log(f"  {r['formulation']}/{r['solver'][:10]} max task errors (×1e-3): {errors}")
+
+    log("\n4. Growth of the cycle cost")
+    from dynstack.bench.growth import sweeps
+
+    growth_rows = sweeps(config["growth_formulations"], "active_set", config["growth_cycles"],
+                         levels=config["growth_levels"], contacts=config["growth_contacts"],
+                         log=log)
+
+    for kind, group in (("paper", paper_rows), ("tsid", tsid_rows), ("growth", growth_rows)):
+        for r in group:
+            r.setdefault("kind", kind)
+    rows = paper_rows + backend_rows + tsid_rows + growth_rows
+    goal_rows = goals(rows, ratio_rows)
+    log("\nGoals of issue 6 (ratios of this run)")
+    for g in goal_rows:
+        verdict = {True: "met", False: "MISSED", None: "not measured"}[g["met"]]
+        log(f"  {g['goal']}: {_fmt(g['value'], 2)} (goal ≤ {g['target']}) {verdict} — {g['detail']}")
+
+    result = {"machine": info, "quick": quick, "config": {k: v for k, v in config.items()},
+              "cases": rows, "ratios": ratio_rows, "goals": goal_rows, "tsid": tsid_info,
+              "elapsed_s": time.perf_counter() - began}
+    log(f"\nbench done in {result['elapsed_s']:.0f} s")
+    if json_path:
+        path = Path(json_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(result, indent=1, default=_json_default, allow_nan=True))
+        log(f"wrote {path}")
+    if docs:
+        from dynstack.bench.report import write_docs
+
+        for path in write_docs(result):
+            log(f"wrote {path}")
+    return result
+
+
+def _json_default(value):
+    try:
+        return value.tolist()
+    except AttributeError:
+        return str(value)

@@ -1,0 +1,238 @@
+"""TSID side of the benchmark: the waist stack (Exp. A) in TSID, one JSON in, one JSON out.
+
+A standalone script, run with the TSID venv's Python (``.venv-tsid``, made by
+:mod:`dynstack.bench.tsid_env`); it imports nothing of dynstack::
+
+    .venv-tsid/bin/python tsid_runner.py INPUT.json > OUTPUT.json
+
+The input (written by :mod:`dynstack.bench.tsid_compare`) holds the URDF, the initial
+state, dt, the number of cycles, the two sole contacts (frames, support points, normal,
+friction, force bounds), every task with its gains, mask, TSID weight and its reference
+sampled per cycle (placement, velocity, acceleration, world axes), the joint bounds and
+the time at which the hand tasks switch from "reach" (position) to "hold" (whole
+placement held where the hand is).
+
+TSID solves a 2-level weighted QP: the contacts (and joint bounds) are hard (priority 0);
+the tasks are one weighted sum (priority 1), weights a decade apart in the order of the
+dynstack hierarchy. The state is integrated as dynstack's RigidContactIntegrator does:
+semi-implicit Euler on the manifold, then the A-metric projection of v onto the contact
+constraints.
+
+The per-cycle time is what TSID spends on a control cycle: setting the references,
+``computeProblemData`` (Pinocchio's computeAllTerms and every task and contact) and
+``solver.solve``, plus reading back q̈. Printed: a JSON object with the per-cycle times
+(problem data, solver, cycle, in µs), the task errors (same definitions as dynstack's:
+reference − current, world axes, masked), the solver statuses and the versions.
+"""
+
+import json
+import sys
+import time
+
+import numpy as np
+import pinocchio as pin
+from tsid import tsid_pywrap as tsid
+
+
+def se3(entry):
+    return pin.SE3(np.array(entry["rotation"], dtype=float), np.array(entry["translation"], float))
+
+
+def placement_error(reference, placement):
+    return np.concatenate((reference.translation - placement.translation,
+                           pin.log3(reference.rotation @ placement.rotation.T)))
+
+
+def se3_sample(placement, velocity, acceleration):
+    sample = tsid.TrajectorySample(12, 6)
+    sample.pos(tsid.SE3ToVector(placement))
+    sample.vel(np.asarray(velocity, dtype=float))
+    sample.acc(np.asarray(acceleration, dtype=float))
+    return sample
+
+
+def vector_sample(value, velocity, acceleration):
+    n = len(value)
+    sample = tsid.TrajectorySample(n, n)
+    sample.pos(np.asarray(value, dtype=float))
+    sample.vel(np.asarray(velocity, dtype=float))
+    sample.acc(np.asarray(acceleration, dtype=float))
+    return sample
+
+
+class Integrator:
+    """dynstack's RigidContactIntegrator, on Pinocchio 3 (same equations)."""
+
+    def __init__(self, model, frames, dt):
+        self.model, self.data, self.dt = model, model.createData(), dt
+        self.frame_ids = [model.getFrameId(f) for f in frames]
+
+    def step(self, q, v, qdd):
+        dt, model, data = self.dt, self.model, self.data
+        v_next = v + dt * qdd
+        q_next = pin.integrate(model, q, dt * (v + 0.5 * dt * qdd))
+        pin.computeJointJacobians(model, data, q_next)
+        pin.updateFramePlacements(model, data)
+        A = pin.crba(model, data, q_next)
+        A = np.triu(A) + np.triu(A, 1).T
+        J6 = np.vstack([pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)
+                        for i in self.frame_ids])
+        Ainv_Jt = np.linalg.solve(A, J6.T)
+        impulse = np.linalg.lstsq(J6 @ Ainv_Jt, J6 @ v_next, rcond=None)[0]
+        return q_next, v_next - Ainv_Jt @ impulse
+
+
+def build_robot(spec):
+    model = pin.buildModelFromUrdf(spec["urdf"], pin.JointModelFreeFlyer())
+    robot = tsid.RobotWrapper(model, False)
+    if robot.nq != len(spec["q0"]):
+        raise SystemExit(f"model has nq={robot.nq}, input q0 has {len(spec['q0'])} entries")
+    return model, robot
+
+
+def main(path):
+    with open(path) as handle:
+        spec = json.load(handle)
+    model, robot = build_robot(spec)
+    dt, cycles = float(spec["dt"]), int(spec["cycles"])
+    q, v = np.array(spec["q0"], float), np.array(spec["v0"], float)
+    invdyn = tsid.InverseDynamicsFormulationAccForce("tsid", robot, False)
+    invdyn.computeProblemData(0.0, q, v)
+    data = invdyn.data()
+
+    contacts = []
+    for c in spec["contacts"]:
+        contact = tsid.Contact6d(c["name"], robot, c["frame"], np.array(c["points"], float).T,
+                                 np.array(c["normal"], float), c["mu"], c["f_min"], c["f_max"])
+        contact.setKp(c["kp"] * np.ones(6))
+        contact.setKd(c["kd"] * np.ones(6))
+        contact.setReference(robot.framePosition(data, model.getFrameId(c["frame"])))
+        invdyn.addRigidContact(contact, spec["force_regularization_weight"], 1.0, 0)
+        contacts.append(contact)
+
+    bounds_kind = ""
+    if spec.get("joint_bounds"):
+        jb = spec["joint_bounds"]
+        try:
+            bounds = tsid.TaskJointPosVelAccBounds("joint_bounds", robot, dt, False)
+            bounds.setPositionBounds(np.array(jb["q_min"]), np.array(jb["q_max"]))
+            bounds.setVelocityBounds(np.array(jb["v_max"]))
+            bounds.setAccelerationBounds(np.array(jb["a_max"]))
+            bounds.setImposeBounds(True, True, True, False)
+            bounds_kind = "TaskJointPosVelAccBounds"
+        except Exception:  # noqa: BLE001 - fall back to the velocity-only bounds
+            bounds = tsid.TaskJointBounds("joint_bounds", robot, dt)
+            bounds.setVelocityBounds(-np.array(jb["v_max"]), np.array(jb["v_max"]))
+            bounds_kind = "TaskJointBounds"
+        invdyn.addMotionTask(bounds, 1.0, 0, 0.0)
+
+    tasks = []  # (spec, tsid task)
+    for t in spec["tasks"]:
+        if t["kind"] == "se3":
+            task = tsid.TaskSE3Equality(t["name"], robot, t["frame"])
+            task.useLocalFrame(False)
+            task.setKp(np.array(t["kp"], float))
+            task.setKd(np.array(t["kd"], float))
+            task.setMask(np.array(t["mask"], float))
+        elif t["kind"] == "com":
+            task = tsid.TaskComEquality(t["name"], robot)
+            task.setKp(np.array(t["kp"], float))
+            task.setKd(np.array(t["kd"], float))
+            task.setMask(np.array(t["mask"], float))
+        elif t["kind"] == "posture":
+            task = tsid.TaskJointPosture(t["name"], robot)
+            task.setKp(t["kp"] * np.ones(robot.na))
+            task.setKd(t["kd"] * np.ones(robot.na))
+            task.setReference(vector_sample(q[7:], np.zeros(robot.na), np.zeros(robot.na)))
+        else:
+            raise SystemExit(f"unknown task kind {t['kind']!r}")
+        invdyn.addMotionTask(task, float(t["weight"]), 1, 0.0)
+        tasks.append((t, task))
+
+    solver = tsid.SolverHQuadProgFast("qp")
+    solver.resize(invdyn.nVar, invdyn.nEq, invdyn.nIn)
+
+    hold_time = spec.get("hold", {}).get("time")
+    hold_names = spec.get("hold", {}).get("tasks", {})
+    held = {}  # task name -> held placement
+    frame_ids = {t["name"]: model.getFrameId(t["frame"]) for t, _ in tasks if t["kind"] == "se3"}
+    integrator = Integrator(model, [c["frame"] for c in spec["contacts"]], dt)
+    pin_data = model.createData()
+
+    times = {"problem_data_us": [], "solver_us": [], "cycle_us": []}
+    errors = {}
+    worst = []  # per cycle, the largest error norm over the tasks tracked in that cycle
+    statuses = {}
+    for i in range(cycles):
+        t_now = i * dt
+        # task errors of the state at the start of the cycle (as dynstack logs them)
+        pin.forwardKinematics(model, pin_data, q)
+        pin.updateFramePlacements(model, pin_data)
+        com = pin.centerOfMass(model, pin_data, q)
+        if hold_time is not None and t_now >= hold_time and not held:
+            for name in hold_names:
+                held[name] = pin.SE3(pin_data.oMf[frame_ids[name]])
+        cycle_errors = []
+        for t, _ in tasks:
+            if t["kind"] == "se3":
+                if t["name"] in held:
+                    label, ref = hold_names[t["name"]], held[t["name"]]
+                else:
+                    label, ref = t["name"], se3(t["references"][i])
+                e = placement_error(ref, pin_data.oMf[frame_ids[t["name"]]])
+                mask = np.array(t["mask"], bool) if t["name"] not in held else np.ones(6, bool)
+                cycle_errors.append(float(np.linalg.norm(e[mask])))
+                errors.setdefault(label, []).append(cycle_errors[-1])
+            elif t["kind"] == "com":
+                ref = np.array(t["references"][i]["value"], float)
+                row = np.array(t["row"], float)
+                cycle_errors.append(float(abs(row @ (ref - com))))
+                errors.setdefault(t["name"], []).append(cycle_errors[-1])
+        worst.append(max(cycle_errors, default=float("nan")))
+
+        start = time.perf_counter()
+        for t, task in tasks:
+            if t["kind"] == "se3":
+                if t["name"] in held:
+                    if not t.get("_switched"):
+                        task.setMask(np.ones(6))
+                        t["_switched"] = True
+                    task.setReference(se3_sample(held[t["name"]], np.zeros(6), np.zeros(6)))
+                else:
+                    r = t["references"][i]
+                    task.setReference(se3_sample(se3(r), r["velocity"], r["acceleration"]))
+            elif t["kind"] == "com":
+                r = t["references"][i]
+                task.setReference(vector_sample(r["value"], r["velocity"], r["acceleration"]))
+        data_start = time.perf_counter()
+        hqp_data = invdyn.computeProblemData(t_now, q, v)
+        solver_start = time.perf_counter()
+        solution = solver.solve(hqp_data)
+        solver_end = time.perf_counter()
+        qdd = invdyn.getAccelerations(solution)
+        end = time.perf_counter()
+        times["problem_data_us"].append((solver_start - data_start) * 1e6)
+        times["solver_us"].append((solver_end - solver_start) * 1e6)
+        times["cycle_us"].append((end - start) * 1e6)
+        statuses[str(solution.status)] = statuses.get(str(solution.status), 0) + 1
+        if solution.status != 0 or not np.all(np.isfinite(qdd)):
+            break
+        q, v = integrator.step(q, v, qdd)
+
+    import importlib.metadata as metadata
+
+    json.dump({
+        "cycles": len(times["cycle_us"]),
+        "times": times,
+        "errors": errors,
+        "max_task_error": worst,
+        "statuses": statuses,
+        "joint_bounds": bounds_kind,
+        "n_var": invdyn.nVar, "n_eq": invdyn.nEq, "n_in": invdyn.nIn,
+        "versions": {p: metadata.version(p) for p in ("tsid", "pin", "numpy")},
+        "python": sys.version.split()[0],
+    }, sys.stdout)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
