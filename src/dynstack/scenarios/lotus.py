@@ -1,37 +1,53 @@
 """Experiment B of the paper (Sec. IV-B), "standing lotus", on Talos.
 
 From double support the robot moves its COM over the left foot, lifts the right foot
-(the right sole contact is removed and replaced by a 6D task on the sole, placed at the
-highest task priority, right after the contact-force inequality (40)), brings it near
-the left knee while both hands come close to contact in front of the chest, holds the
-pose 2 s, then goes back: hands home, right foot above its initial placement, landing,
-re-contact and COM back between the feet. The stack is the paper's, with the foot task
+(the right sole contact is removed and replaced by a 6D task on the sole, inserted at
+the highest task priority, right after the contact-force inequality (40)), brings it
+near the left knee while both hands come close to contact in front of the chest, holds
+the pose 2 s, then goes back: hands home, right sole above its initial placement,
+landing, re-contact, COM back between the feet. The paper's stack, with the foot task
 on top during single support:
 
-    (40) ≺ [right foot] ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ gaze ≺ damping
+    (40) ≺ [right foot] ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ gaze ≺ friction
 
-The paper tracked motion-capture trajectories; none is available here, so every
-reference is a piecewise minimum-jerk interpolation of keyframes (velocity and
-acceleration zero at each keyframe). Both feet use the full Talos soles (21 cm × 13.8 cm,
-``robot.surfaces``) without corrector (the rigid integrator holds them); in single
-support the inequality (40) keeps the ZMP in the left sole, and the COM reference stays
-at the centre of that sole, reached by a slow shift, so that (40) remains feasible.
+The paper tracked motion-capture trajectories of the arms, of the right leg and of the
+"overall posture" [18]; none is available here, so every reference is a piecewise
+minimum-jerk interpolation of keyframes (velocity and acceleration zero at each
+keyframe), and the overall posture is a joint-space keyframe trajectory tracked by the
+last ("friction") level: joint damping plus a pull towards that posture. Both feet use
+the full Talos soles (21 cm × 13.8 cm, ``robot.surfaces``), no corrector (the rigid
+integrator holds them). In single support (40) keeps the ZMP in the left sole; the COM
+reference is the centre of that sole, reached by a slow shift with both feet down, so
+that (40) stays feasible (the measured ZMP stays about 6 cm inside the sole edges).
 
-Values (metres, seconds, world frame, robot facing +x; HRP-2 distances scaled to Talos,
-which is about 1.14 times taller):
+Values used (metres, seconds, radians; world frame, robot facing +x, half-sitting
+start). The paper gives no distances for this experiment (motion capture on HRP-2,
+1.54 m); these are chosen for Talos (1.75 m, 90 kg) within its joint limits:
 
-* COM: horizontal task (x, y) from its half-sitting position to the centre of the left
-  sole polygon in SHIFT_TIME, and back in the same time after the re-contact;
-* right sole: up FOOT_LIFT in LIFTOFF_TIME (flat, straight up), then to
-  FOOT_FROM_KNEE from the left knee (``leg_left_4_link`` at half-sitting, minus the COM
-  shift of the robot's upper body is not applied: the stance leg barely moves), yawed
-  FOOT_YAW (toes out), level; back to FOOT_LIFT above its initial placement, then
-  down to LANDING_CLEARANCE above it, where the contact is made again;
-* hands: to HAND_FROM_CHEST from the chest (``torso_2_link`` at half-sitting, shifted
-  sideways with the COM), ±y for left/right, i.e. 2 × HAND_FROM_CHEST[1] apart,
-  position only;
-* waist (``base_link``): orientation and height held;
-* gaze: the camera's optical axis on GAZE_TARGET, a point ahead at eye height.
+* timeline: COM shift SHIFT_TIME = 1.5; right sole straight up FOOT_LIFT = 0.05 in
+  LIFTOFF_TIME = 0.5, then to the knee in KNEE_TIME = 1.5; hands start HANDS_LEAD = 0.5
+  before the foot arrives and take HANDS_TIME = 1.5 (through a halfway point); hold
+  HOLD_TIME = 2.0; return RETURN_TIME = 1.75 (hands home HANDS_HOME_LEAD = 0.25
+  earlier); landing
+  LANDING_TIME = 0.5; COM shift back 1.5; settle 0.5; 11.25 s in all, single support
+  from 1.5 to 8.75 s;
+* COM: horizontal (x, y) task, to the centre of the left sole polygon (a 0.08 m shift);
+* right sole: near the left knee at FOOT_FROM_KNEE = (0, −0.13, −0.15) from the left
+  knee frame (``leg_left_4_link`` at half-sitting, 0.40 m above the ground: the sole
+  at 0.25 m), level, yawed FOOT_YAW = −0.35 (toes out); it lands back at LANDING_CLEARANCE = 1 mm
+  above its initial placement, where the contact is made again;
+* hands (position only): HAND_FROM_CHEST = (0.27, ±0.06, 0.05) from the chest
+  (``torso_2_link`` at half-sitting, moved with the COM shift), i.e. 0.12 apart, through
+  HAND_VIA_FROM_CHEST = (0.35, ±0.30, −0.15) (out in front, where the joint-space path
+  of the arms passes); while the COM shifts, the hands' references move with it;
+* posture (last level): half-sitting, with the arm joints 1–4 at ARM_LOTUS_ANGLES =
+  (−0.46, 0.56, −0.6, −2.0) (left; right mirrored) in the pose; gains kp = 25, kd = 10,
+  stiffer on the torso and head (kp = 400, kd = 40) so that the trunk stays upright and
+  the arms, not the trunk, reach for the hands' points;
+* waist (``base_link``): orientation and height held (kp = 50); COM kp = 50; hands
+  kp = 100; right sole kp = 200 (kd = 2√kp everywhere but the posture);
+* gaze: the camera's optical axis on GAZE_TARGET = (2, 0, 1.6), ahead at eye height
+  (kp = 20).
 """
 
 from __future__ import annotations
@@ -47,10 +63,11 @@ from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 SHIFT_TIME = 1.5  # s, COM over the left sole (and back)
 LIFTOFF_TIME = 0.5  # s, right sole straight up
 KNEE_TIME = 1.5  # s, right sole from lift-off to near the left knee
-HANDS_START = 3.0  # s, hands leave their initial placement
+HANDS_LEAD = 0.5  # s, the hands leave before the right sole reaches the knee
 HANDS_TIME = 1.5  # s, hands to their point in front of the chest
 HOLD_TIME = 2.0  # s, the standing-lotus pose (paper: 2 s)
 RETURN_TIME = 1.75  # s, hands home and right sole back above its placement
+HANDS_HOME_LEAD = 0.25  # s, the hands are home before the right sole is back above its place
 LANDING_TIME = 0.5  # s, right sole down to LANDING_CLEARANCE
 SETTLE_TIME = 0.5  # s, at the end
 FOOT_LIFT = 0.05  # m
@@ -65,7 +82,7 @@ DAMPING_KD = 10.0  # 1/s, the "friction" level
 POSTURE_KP = 25.0  # 1/s², its pull to the reference posture
 TRUNK_KP = 400.0  # 1/s², the same on the torso and head joints (kd = 2√kp there)
 TRUNK_JOINTS = ("torso_1_joint", "torso_2_joint", "head_1_joint", "head_2_joint")
-ARM_LOTUS_ANGLES = (-0.46, 0.56, -0.6, -2.0)  # rad, left arm joints 1-4 in the pose (right: mirrored)
+ARM_LOTUS_ANGLES = (-0.46, 0.56, -0.6, -2.0)  # rad, left arm joints 1-4 in the pose
 
 
 class LotusScenario(Scenario):
@@ -83,10 +100,11 @@ class LotusScenario(Scenario):
         t_lift = SHIFT_TIME
         t_liftoff = t_lift + LIFTOFF_TIME
         t_knee = t_liftoff + KNEE_TIME
-        t_hands = HANDS_START + HANDS_TIME
+        hands_start = t_knee - HANDS_LEAD
+        t_hands = hands_start + HANDS_TIME
         t_release = t_hands + HOLD_TIME
-        t_hands_via = HANDS_START + HANDS_TIME / 2
-        t_hands_home = t_release + RETURN_TIME - 0.25
+        t_hands_via = hands_start + HANDS_TIME / 2
+        t_hands_home = t_release + RETURN_TIME - HANDS_HOME_LEAD
         t_release_via = (t_release + t_hands_home) / 2
         t_back = t_release + RETURN_TIME
         t_contact = t_back + LANDING_TIME
@@ -96,7 +114,8 @@ class LotusScenario(Scenario):
         com_start = robot.com.copy()
         over_left = self.left_sole.point_positions(robot).mean(axis=0)
         com_left = np.array([over_left[0], over_left[1], com_start[2]])
-        com_path = MinJerk([0.0, t_lift, t_contact, t_centred], [com_start, com_left, com_left, com_start])
+        com_path = MinJerk([0.0, t_lift, t_contact, t_centred],
+                           [com_start, com_left, com_left, com_start])
         com = ComTask(robot, reference=com_path, kp=50.0, mask=(1, 1, 0), name="com")
 
         foot_frame = self.right_sole.frame
@@ -105,10 +124,12 @@ class LotusScenario(Scenario):
         lifted = pin.SE3(foot_start.rotation, foot_start.translation + [0.0, 0.0, FOOT_LIFT])
         near_knee = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, FOOT_YAW) @ foot_start.rotation,
                             robot.placement(KNEE_FRAME).translation + FOOT_FROM_KNEE)
-        landing = pin.SE3(foot_start.rotation, foot_start.translation + [0.0, 0.0, LANDING_CLEARANCE])
+        landing = pin.SE3(foot_start.rotation,
+                          foot_start.translation + [0.0, 0.0, LANDING_CLEARANCE])
         foot_path = MinJerkSE3([t_lift, t_liftoff, t_knee, t_release, t_back, t_contact],
                                [foot_start, lifted, near_knee, near_knee, lifted, landing])
-        self.foot_task = SE3Task(robot, foot_frame, reference=foot_path, kp=200.0, name="right_foot")
+        self.foot_task = SE3Task(robot, foot_frame, reference=foot_path, kp=200.0,
+                                 name="right_foot")
 
         shift = com_left - com_start
         chest = robot.placement(robot.frames["chest"]).translation + shift
@@ -121,21 +142,22 @@ class LotusScenario(Scenario):
             via = pin.SE3(start.rotation, chest + HAND_VIA_FROM_CHEST * mirror)
             target = pin.SE3(start.rotation, chest + HAND_FROM_CHEST * mirror)
             path = MinJerkSE3(
-                [0.0, t_lift, HANDS_START, t_hands_via, t_hands, t_release, t_release_via, t_hands_home,
-                 t_contact, t_centred],
+                [0.0, t_lift, hands_start, t_hands_via, t_hands, t_release, t_release_via,
+                 t_hands_home, t_contact, t_centred],
                 [start, shifted, shifted, via, target, target, via, shifted, shifted, start])
             hands[side] = SE3Task(robot, frame, reference=path, kp=100.0,
                                   mask=(1, 1, 1, 0, 0, 0), name=side)
 
         rest = robot.q_ref[7:]
         lotus = rest.copy()
-        for side, sign in (("left", 1.0), ("right", -1.0)):
-            for joint, angle in enumerate(ARM_LOTUS_ANGLES):
-                lotus[robot.actuated_joint_names.index(f"arm_{side}_{joint + 1}_joint")] = angle * (
-                    sign if joint < 3 else 1.0)
-        posture = MinJerk([0.0, HANDS_START, t_hands, t_release, t_hands_home], [rest, rest, lotus, lotus, rest])
+        for side, mirror in (("left", (1, 1, 1, 1)), ("right", (-1, -1, -1, 1))):  # elbows alike
+            for joint, (angle, sign) in enumerate(zip(ARM_LOTUS_ANGLES, mirror), start=1):
+                lotus[robot.actuated_joint_names.index(f"arm_{side}_{joint}_joint")] = sign * angle
+        posture = MinJerk([0.0, hands_start, t_hands, t_release, t_hands_home],
+                          [rest, rest, lotus, lotus, rest])
 
-        waist = SE3Task(robot, robot.frames["waist"], kp=50.0, mask=(0, 0, 1, 1, 1, 1), name="waist")
+        waist = SE3Task(robot, robot.frames["waist"], kp=50.0, mask=(0, 0, 1, 1, 1, 1),
+                        name="waist")
         gaze = GazeTask(robot, robot.frames["camera"], GAZE_TARGET, kp=20.0, name="gaze")
 
         controller.push_level("right_hand", hands["right_hand"])
@@ -147,18 +169,22 @@ class LotusScenario(Scenario):
         kp = np.where(trunk, TRUNK_KP, POSTURE_KP)
         kd = np.where(trunk, 2.0 * np.sqrt(TRUNK_KP), DAMPING_KD)
         controller.push_level("damping", DampingTask(robot, kd=kd, posture=posture, kp=kp))
-        self.tracked_tasks = [self.foot_task, hands["right_hand"], hands["left_hand"], com, waist, gaze]
+        self.tracked_tasks = [self.foot_task, hands["right_hand"], hands["left_hand"], com, waist,
+                              gaze]
 
-        hand_goal = {"right_hand": 5e-3, "left_hand": 5e-3}
-        com_goal = {"com": 5e-3}
+        # Goals (error norms at the phase end): 2 mm for the hands and the COM, 1 mm /
+        # 1 mrad for the waist, 1e-3 on the image plane for the gaze; the foot's 6D error
+        # (m and rad mixed) 5e-3, 2e-3 at the landing.
+        common = {"right_hand": 2e-3, "left_hand": 2e-3, "com": 2e-3, "waist": 1e-3, "gaze": 1e-3}
+        foot = {**common, "right_foot": 5e-3}
         self.phases = [
-            Phase("shift", 0.0, t_lift, goals={**hand_goal, **com_goal}),
-            Phase("lift", t_lift, t_knee, goals={"right_foot": 1e-2, **com_goal}),
-            Phase("hands", t_knee, t_hands, goals={"right_foot": 1e-2, **hand_goal, **com_goal}),
-            Phase("hold", t_hands, t_release, goals={"right_foot": 1e-2, **hand_goal, **com_goal}),
-            Phase("return", t_release, t_back, goals={"right_foot": 1e-2, **hand_goal, **com_goal}),
-            Phase("land", t_back, t_contact, goals={"right_foot": 5e-3, **hand_goal, **com_goal}),
-            Phase("shift back", t_contact, t_centred + SETTLE_TIME, goals={**hand_goal, **com_goal}),
+            Phase("shift", 0.0, t_lift, goals=common),
+            Phase("lift", t_lift, t_knee, goals=foot),
+            Phase("hands", t_knee, t_hands, goals=foot),
+            Phase("hold", t_hands, t_release, goals=foot),
+            Phase("return", t_release, t_back, goals=foot),
+            Phase("land", t_back, t_contact, goals={**common, "right_foot": 2e-3}),
+            Phase("shift back", t_contact, t_centred + SETTLE_TIME, goals=common),
         ]
         self.default_duration = t_centred + SETTLE_TIME
 
