@@ -4,6 +4,7 @@
                           [--dt 0.001] [--duration S] [--out DIR] [--check-torques]
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
+    dynstack bench [--quick] [--json FILE] [--docs]   # the benchmark suite (dynstack.bench)
 
 Every option is checked, and every scenario built, before anything runs; the output
 directory is created only once the runs are done. A bad input prints one line
@@ -67,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="dynstack",
                      description="Whole-body inverse dynamics as a strict hierarchy of tasks "
                      "(Mansard, ICRA 2012): run and compare the paper's experiments.")
-    commands = parser.add_subparsers(dest="command", metavar="{run,compare,demo}")
+    commands = parser.add_subparsers(dest="command", metavar="{run,compare,demo,bench}")
     commands.required = True
 
     def common(sub, default_out):
@@ -95,6 +96,13 @@ def build_parser() -> argparse.ArgumentParser:
     common(compare, "out")
     demo = commands.add_parser("demo", help="what `make demo` runs: compare waist into --out")
     common(demo, "out")
+    bench = commands.add_parser("bench", help="the benchmark suite (docs/benchmarks.md)")
+    bench.add_argument("--quick", action="store_true", help="a small run, under a minute")
+    bench.add_argument("--json", metavar="FILE", help="write every figure to FILE")
+    bench.add_argument("--docs", action="store_true",
+                       help="write docs/benchmarks.md and docs/img/bench_*.png")
+    bench.add_argument("--no-tsid-venv", action="store_true",
+                       help="do not create .venv-tsid when missing (no TSID rows then)")
     return parser
 
 
@@ -183,6 +191,11 @@ def _execute(args, formulations: list[str]) -> int:
 def main(argv=None) -> int:
     try:
         args = build_parser().parse_args(argv)
+        if args.command == "bench":
+            from dynstack.bench import main as bench_main
+            bench_main(quick=args.quick, json_path=args.json, docs=args.docs,
+                       create_tsid_venv=not args.no_tsid_venv)
+            return 0
         if args.command == "run":
             formulations = [args.formulation]
         elif args.command == "compare":

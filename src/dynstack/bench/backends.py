@@ -125,7 +125,9 @@ def benchmark(scenario_name: str, formulations=("red", "hqp"), cycles: int = 200
                 "formulation_us": stats(np.zeros_like(solver_us)),
                 "solver_us": stats(solver_us), "cycle_us": stats(solver_us),
                 "iterations": stats(result["iterations"]),
-                "max_task_error": stats(np.zeros(1)) | {"note": "replay: no motion"},
+                # no motion in a replay: the largest level violation norm of each solve
+                "max_task_error": stats([max(v) for v in result["violations"]]),
+                "max_task_error_is": "largest level violation norm of the solve",
                 "statuses": result["statuses"], "kind": "backend_replay",
                 "problem": {"n_x": int(shape[0].A.shape[1]), "levels": len(shape),
                             "rows": int(sum(lv.A.shape[0] for lv in shape))},

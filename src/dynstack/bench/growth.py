@@ -71,7 +71,9 @@ def measure(robot_name: str, formulation: str, solver: str, cycles: int, dt: flo
     robot, controller = build(robot_name, formulation, solver, dt=dt, **build_options)
     integrator = RigidContactIntegrator(robot, dt)
     q, v = robot.q_ref.copy(), np.zeros(robot.nv)
-    formulation_us, solver_us, iterations, statuses = [], [], [], {}
+    formulation_us, solver_us, iterations, statuses, errors = [], [], [], {}, []
+    tracked = [task for level in controller.stack for task in level.tasks
+               if level.name not in ("joint_limits", "damping")]
     for i in range(cycles + warmup):
         command = controller.step(q, v, i * dt)
         if i >= warmup:
@@ -79,6 +81,8 @@ def measure(robot_name: str, formulation: str, solver: str, cycles: int, dt: flo
             solver_us.append(command.timings.solver * 1e6)
             iterations.append(command.iterations)
             statuses[command.status] = statuses.get(command.status, 0) + 1
+            norms = [np.linalg.norm(task.error(robot, i * dt)) for task in tracked]
+            errors.append(max(norms) if norms else np.nan)
         q, v = integrator.step(q, v, command.qdd, controller.contacts.values())
     formulation_us, solver_us = np.array(formulation_us), np.array(solver_us)
     return {
@@ -87,7 +91,7 @@ def measure(robot_name: str, formulation: str, solver: str, cycles: int, dt: flo
         "warm": solver == "active_set" and formulation != "pinv", "cycles": cycles,
         "formulation_us": stats(formulation_us), "solver_us": stats(solver_us),
         "cycle_us": stats(formulation_us + solver_us), "iterations": stats(iterations),
-        "max_task_error": stats([np.nan]), "statuses": statuses,
+        "max_task_error": stats(errors), "statuses": statuses,
         "nv": robot.nv, "levels": len(controller.stack), "contacts": len(controller.contacts),
         "contact_names": list(controller.contacts),
     }

@@ -1,0 +1,127 @@
+"""The benchmark machinery on tiny runs: JSON schema, finite positive figures, replay
+agreement between backends, and the TSID runner when its venv exists."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from dynstack.bench import backends, tsid_env
+from dynstack.bench.run import main
+
+TINY = {
+    "paper_cycles": {"waist": 20},
+    "paper_solvers": ("active_set",),
+    "backend_captures": [("waist", 4, 30)],
+    "growth_cycles": 3, "growth_formulations": ("red",),
+    "growth_levels": False, "growth_contacts": False,
+}
+ROW_KEYS = {"scenario", "robot", "formulation", "solver", "warm", "cycles", "formulation_us",
+            "solver_us", "cycle_us", "iterations", "max_task_error"}
+STAT_KEYS = {"median", "p90"}
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    path = tmp_path_factory.mktemp("bench") / "bench.json"
+    main(json_path=path, config=TINY, create_tsid_venv=False, log=lambda *a: None)
+    return json.loads(path.read_text())
+
+
+def test_machine_description(result):
+    machine = result["machine"]
+    assert {"cpu", "cores", "blas_threads", "date"} <= set(machine)
+    assert machine["blas_threads"] == 1
+    assert machine["cores"] >= 1 and machine["cpu"]
+
+
+def test_rows_have_the_schema_and_finite_positive_times(result):
+    cases = result["cases"]
+    paper = [r for r in cases if r["kind"] == "paper"]
+    assert {(r["scenario"], r["formulation"]) for r in paper} == {
+        ("waist", "pinv"), ("waist", "hqp"), ("waist", "red")}
+    assert any(r["kind"] == "backend_replay" for r in cases)
+    assert any(r["kind"] == "growth" for r in cases)
+    for row in cases:
+        assert "error" not in row, row.get("error")
+        assert ROW_KEYS <= set(row), ROW_KEYS - set(row)
+        assert row["cycles"] > 0
+        for key in ("solver_us", "cycle_us"):
+            assert STAT_KEYS <= set(row[key])
+            assert all(math.isfinite(row[key][k]) and row[key][k] > 0 for k in STAT_KEYS), row
+        assert all(math.isfinite(row["formulation_us"][k]) and row["formulation_us"][k] >= 0
+                   for k in STAT_KEYS)
+        if row["formulation"] != "tsid":
+            assert all(math.isfinite(row["iterations"][k]) for k in STAT_KEYS)
+        assert all(math.isfinite(row["max_task_error"][k]) and row["max_task_error"][k] >= 0
+                   for k in STAT_KEYS)
+    for row in paper:
+        assert row["cycles"] == 20
+
+
+def test_ratios_and_goals_are_reported(result):
+    entry = next(e for e in result["ratios"] if e["scenario"] == "waist")
+    assert entry["red_solver_over_hqp_solver"] > 0
+    assert entry["hqp_solver_over_pinv_solver"] > 0
+    names = [g["goal"] for g in result["goals"]]
+    assert any("RED solver / explicit-HQP solver" in n for n in names)
+    assert any("warm / cold" in n for n in names)
+    for goal in result["goals"]:
+        assert goal["met"] in (True, False, None)
+
+
+@pytest.fixture(scope="module")
+def red_problems():
+    return backends.capture("waist", "red", cycles=6, skip=40)
+
+
+def test_capture_keeps_the_level_lists(red_problems):
+    assert len(red_problems) == 6
+    assert all(len(levels) == len(red_problems[0]) for levels in red_problems)
+    assert red_problems[0][0].A.shape[1] == red_problems[-1][0].A.shape[1]
+
+
+def test_active_set_replays_agree_with_the_cascade(red_problems):
+    reference = backends.replay(red_problems, "cascade", False)
+    for warm in (False, True):
+        replay = backends.replay(red_problems, "active_set", warm)
+        assert backends.agreement(replay, reference)["max_abs"] < 1e-6
+
+
+def test_daqp_agrees_on_comparable_levels(red_problems):
+    """daqp minimises a row-normalised violation: it must agree where the level is met
+    by both answers or its rows have equal norms."""
+    active = backends.replay(red_problems, "active_set", False)
+    daqp = backends.replay(red_problems, "daqp", False)
+    agreement = backends.agreement(active, daqp, red_problems)
+    assert agreement["levels_compared"] > 0
+    assert agreement["max_abs"] < 1e-4
+
+
+def test_equal_norm_rows():
+    from dynstack.hqp import Level
+
+    equal = Level(np.array([[1.0, 0.0], [0.0, 2.0]]) / [[1.0], [2.0]], np.zeros(2), np.zeros(2))
+    unequal = Level(np.array([[1.0, 0.0], [0.0, 2.0]]), np.zeros(2), np.zeros(2))
+    assert backends.equal_norm_rows([equal])
+    assert not backends.equal_norm_rows([unequal])
+
+
+TSID_PYTHON = tsid_env.venv_python()
+
+
+@pytest.mark.skipif(not tsid_env.works(TSID_PYTHON),
+                    reason=".venv-tsid is missing (made by `dynstack bench`)")
+def test_tsid_runner_tracks_the_waist_stack():
+    from dynstack.bench.tsid_compare import make_input, run_tsid, tsid_row
+
+    output = run_tsid(TSID_PYTHON, make_input(30))
+    assert output["cycles"] == 30
+    row = tsid_row(output, warmup=5)
+    assert row["formulation"] == "tsid" and row["ok"]
+    assert row["cycle_us"]["median"] > 0 and row["solver_us"]["median"] > 0
+    assert {"right_hand_reach", "left_hand_reach", "com", "waist"} <= set(row["task_errors"])
+    assert row["max_task_error"]["max"] < 0.02  # the hands, COM and waist start on their references
