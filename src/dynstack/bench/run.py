@@ -26,6 +26,7 @@ FULL = {
     "backend_captures": [("waist", 500, 1900), ("lotus", 300, 1400)],  # scenario, cycles, skip
     "growth_cycles": 200, "growth_formulations": ("red", "hqp", "pinv"),
     "growth_levels": True, "growth_contacts": True,
+    "profile": [("red", "active_set", 300), ("red", "daqp", 300)],
 }
 QUICK = {
     "paper_cycles": {"waist": 150},
@@ -33,6 +34,7 @@ QUICK = {
     "backend_captures": [("waist", 30, 100)],
     "growth_cycles": 15, "growth_formulations": ("red",),
     "growth_levels": False, "growth_contacts": False,
+    "profile": [],
 }
 
 
@@ -144,6 +146,31 @@ def goals(rows, ratio_rows) -> list[dict]:
     return out
 
 
+def time_notes(rows, profiles) -> list[str]:
+    """Markdown lines: where the time of a RED cycle goes, next to TSID's."""
+    notes = []
+    red = next((r for r in rows if r.get("kind") == "paper" and r["scenario"] == "waist"
+                and r["formulation"] == "red" and r["solver"] == "active_set"
+                and "error" not in r), None)
+    tsid = next((r for r in rows if r.get("kind") == "tsid"), None)
+    if red and tsid:
+        notes.append(
+            f"- Waist stack, medians: dynstack RED spends {red['formulation_us']['median']:.0f} µs "
+            f"outside the solver and {red['solver_us']['median']:.0f} µs in it; TSID spends "
+            f"{tsid['formulation_us']['median']:.0f} µs in `computeProblemData` (C++, Pinocchio "
+            f"included) and {tsid['solver_us']['median']:.0f} µs in eiquadprog-fast.")
+    for entry in profiles:
+        if entry.get("ran"):
+            shares = ", ".join(f"{name} {100 * share:.0f} %"
+                               for name, share in entry["shares"].items())
+            notes.append(f"- py-spy profile of `Controller.step`, {entry['formulation']} with "
+                         f"{entry['solver']} ({entry['samples']} samples): {shares}.")
+        elif entry:
+            notes.append(f"- no profile for {entry.get('formulation')}/{entry.get('solver')}: "
+                         f"{entry.get('reason')}")
+    return notes
+
+
 def main(quick: bool = False, json_path=None, docs: bool = False, create_tsid_venv: bool = True,
          log=print, config: dict | None = None) -> dict:
     """Run the whole benchmark; return the result object (also written to ``json_path``)."""
@@ -204,6 +231,21 @@ def main(quick: bool = False, json_path=None, docs: bool = False, create_tsid_ve
             r.setdefault("kind", kind)
     rows = paper_rows + backend_rows + tsid_rows + growth_rows
     goal_rows = goals(rows, ratio_rows)
+
+    profiles = []
+    if config.get("profile"):
+        log("\n5. Where the time goes (py-spy, samples inside Controller.step)")
+        from dynstack.bench.profile import profile
+
+        for formulation, solver, cycles in config["profile"]:
+            entry = profile(formulation, solver, cycles)
+            profiles.append(entry)
+            if not entry["ran"]:
+                log(f"  {formulation}/{solver}: no profile: {entry.get('reason')}")
+                continue
+            log(f"  {formulation}/{solver} ({entry['samples']} samples): " + ", ".join(
+                f"{name} {100 * share:.0f}%" for name, share in entry["shares"].items()))
+    notes = time_notes(rows, profiles)
     log("\nGoals of issue 6 (ratios of this run)")
     for g in goal_rows:
         verdict = {True: "met", False: "MISSED", None: "not measured"}[g["met"]]
@@ -211,6 +253,7 @@ def main(quick: bool = False, json_path=None, docs: bool = False, create_tsid_ve
 
     result = {"machine": info, "quick": quick, "config": {k: v for k, v in config.items()},
               "cases": rows, "ratios": ratio_rows, "goals": goal_rows, "tsid": tsid_info,
+              "profiles": profiles, "notes": notes,
               "elapsed_s": time.perf_counter() - began}
     log(f"\nbench done in {result['elapsed_s']:.0f} s")
     if json_path:
