@@ -4,10 +4,12 @@
                           [--dt 0.001] [--duration S] [--out DIR] [--check-torques]
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
+    dynstack report RUN_DIR [--no-replay]  # RUN_DIR/index.html and the 3D replays
     dynstack bench [--quick] [--json FILE] [--docs]   # the benchmark suite (dynstack.bench)
 
 Every option is checked, and every scenario built, before anything runs; the output
-directory is created only once the runs are done. A bad input prints one line
+directory is created only once the runs are done; run/compare/demo end by writing the
+report of the output directory (``--no-report`` to skip). A bad input prints one line
 ``dynstack: error: ...`` on stderr and exits with status 2.
 """
 
@@ -68,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="dynstack",
                      description="Whole-body inverse dynamics as a strict hierarchy of tasks "
                      "(Mansard, ICRA 2012): run and compare the paper's experiments.")
-    commands = parser.add_subparsers(dest="command", metavar="{run,compare,demo,bench}")
+    commands = parser.add_subparsers(dest="command", metavar="{run,compare,demo,report,bench}")
     commands.required = True
 
     def common(sub, default_out):
@@ -83,6 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
                          help="log |qdd(tau) - qdd_cmd| (Pinocchio's rigid-contact dynamics)")
         sub.add_argument("--log-scale", action="store_true", help="log scale on the timing figure")
         sub.add_argument("--quiet", action="store_true", help="no progress bar")
+        sub.add_argument("--no-report", action="store_true",
+                         help="no index.html and 3D replays in the output directory")
 
     scenarios = _scenario_names()
     run = commands.add_parser("run", help="run one scenario with one formulation")
@@ -96,6 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
     common(compare, "out")
     demo = commands.add_parser("demo", help="what `make demo` runs: compare waist into --out")
     common(demo, "out")
+    report = commands.add_parser("report", help="write RUN_DIR/index.html and the 3D replays")
+    report.add_argument("run_dir", help="a directory written by run/compare/demo")
+    report.add_argument("--no-replay", action="store_true", help="no 3D replay pages")
     bench = commands.add_parser("bench", help="the benchmark suite (docs/benchmarks.md)")
     bench.add_argument("--quick", action="store_true", help="a small run, under a minute")
     bench.add_argument("--json", metavar="FILE", help="write every figure to FILE")
@@ -182,6 +189,9 @@ def _execute(args, formulations: list[str]) -> int:
     logs = _run_all(args, scenarios)
     written = _write(args, logs)
     print(format_table([summarize(log) for log in logs]))
+    if not args.no_report:
+        from dynstack.report import write_report
+        written.append(write_report(args.out))
     print(f"\nwrote {len(written)} files to {Path(args.out).resolve()}:")
     for path in written:
         print(f"  {path}")
@@ -195,6 +205,10 @@ def main(argv=None) -> int:
             from dynstack.bench import main as bench_main
             bench_main(quick=args.quick, json_path=args.json, docs=args.docs,
                        create_tsid_venv=not args.no_tsid_venv)
+            return 0
+        if args.command == "report":
+            from dynstack.report import write_report
+            print(write_report(args.run_dir, replays=not args.no_replay))
             return 0
         if args.command == "run":
             formulations = [args.formulation]

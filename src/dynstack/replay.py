@@ -29,12 +29,11 @@ from __future__ import annotations
 import base64
 import html
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
 import umsgpack
-
-from meshcat.animation import js_quaternion
 
 from dynstack.summary import GROUND_TOLERANCE, convex_hull_2d
 
@@ -242,7 +241,7 @@ def _rotation_y_to(direction) -> list[float]:
 def _visual_model(robot):
     import pinocchio as pin
     return pin.buildGeomFromUrdf(robot.model, str(robot.urdf_path), pin.GeometryType.VISUAL,
-                                 robot.package_dirs)
+                                 package_dirs=robot.package_dirs)
 
 
 def _legend(log, fps: float, n_frames: int) -> str:
@@ -285,7 +284,9 @@ _SCRIPT = """
 
 def build_replay(log, fps: float = DEFAULT_FPS):
     """The ``meshcat.Visualizer`` (on a :class:`StaticWindow`) holding the replay of ``log``."""
-    import meshcat
+    with warnings.catch_warnings():  # meshcat imports its server: zmq.eventloop deprecation
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
     import meshcat.geometry as g
     import pinocchio as pin
     from meshcat.animation import Animation
@@ -393,12 +394,13 @@ def build_replay(log, fps: float = DEFAULT_FPS):
     vis.set_animation(animation, play=True, repetitions=1)
 
     target = com[rows[0]] if np.isfinite(com[rows[0]]).all() else np.array([0.0, 0.0, 0.8])
-    window.title = f"dynstack replay — {log.meta.get('scenario', '')} {log.meta.get('formulation', '')}"
+    meta = log.meta
+    window.title = f"dynstack replay — {meta.get('scenario', '')} {meta.get('formulation', '')}"
     window.header = _legend(log, fps, len(rows))
     window.script = _SCRIPT.format(target_x=float(target[0]), target_z=0.7 * float(target[2]),
                                    target_minus_y=-float(target[1]))
     # the camera, in meshcat's y-up camera frame (x, z, -y of the world): front-left, 1.3 m up
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.5, 1.15, 1.05])
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.3, 1.05, 0.95])
     viz.setBackgroundColor("gray")
     return vis
 
@@ -412,6 +414,7 @@ def _pose_as_three(T: np.ndarray, scale: np.ndarray) -> tuple[list, list]:
     s = np.linalg.norm(A, axis=0)
     if np.linalg.det(A) < 0:
         s[0] = -s[0]
+    from meshcat.animation import js_quaternion
     R = np.eye(4)
     R[:3, :3] = A / s
     q = js_quaternion(R)

@@ -50,7 +50,8 @@ def test_python_dash_m_exit_status(tmp_path):
 
 def test_run_writes_log_figures_and_table(tmp_path, capsys):
     out = tmp_path / "tmp"
-    status = main(["run", "waist", "--duration", "0.02", "--out", str(out), "--quiet"])
+    status = main(["run", "waist", "--duration", "0.02", "--out", str(out), "--quiet",
+                   "--no-report"])  # the report and replay: tests/report
     captured = capsys.readouterr()
     assert status == 0, captured.err
     names = sorted(p.name for p in out.iterdir())
