@@ -1,0 +1,257 @@
+"""Experiment C of the paper (Sec. IV-C), "arm-contact step", on Talos.
+
+The robot puts its left hand on a table, then makes a step with the right leg that is
+too long to be made on the left foot alone under the ZMP and joint limits: "When the
+arm is in contact with the table, the ZMP is not defined anymore, but the constraint
+(40) is still valid." The contact set varies between 1 and 3 bodies (Sec. IV-C). World
+frame: the robot faces +x, z up, the soles start at y = ±0.085 on z = 0.
+
+Phases (``PHASE_TIMES``, s) and contact sets:
+
+1. *reach* [0, 1.8]: the COM crouches by ``CROUCH`` and the left hand goes, min-jerk,
+   to ``HAND_APPROACH`` above the table, then down onto it, its plate turned flat
+   (frame z axis vertical); 2 contacts (soles).
+2. *shift* [1.8, 2.8]: the hand contact is added (4 points, the catalogue's 6 cm × 3 cm
+   ``left_hand`` surface, normal +z world: the table pushes up) and its task removed;
+   the COM moves forward-left, between the left sole and the hand (``COM_ON_HAND``);
+   3 contacts.
+3. *step* [2.8, 4.4]: the right sole contact is removed and a 6D task of the right sole
+   is inserted at the highest task priority (just below the joint limits); the foot
+   goes up ``STEP_HEIGHT``, forward ``STEP_LENGTH``, and down to ``LANDING_CLEARANCE``
+   above the ground, min-jerk (zero velocity at the end); 2 contacts (left sole, hand).
+4. *land* [4.4, 4.6]: the foot task holds the landing placement while the velocity
+   vanishes; at the end the task is removed and the right sole contact added back;
+   3 contacts.
+5. *triple* [4.6, 5.6]: the COM goes to the middle of the feet (triple contact, the
+   ill-conditioned phase of the paper for the explicit HQP).
+6. *release* [5.6, 6.6]: the hand contact is removed and the hand task inserted again,
+   raising the hand by ``HAND_RELEASE_LIFT``; the COM goes over the right sole;
+   2 contacts (soles).
+7. *left step* [6.6, 8.0]: the left sole contact is removed and its 6D task inserted
+   at the highest task priority; the left foot comes forward next to the right one
+   and down to ``LANDING_CLEARANCE``; 1 contact (right sole).
+8. *left land* [8.0, 8.2]: hold, then the left sole contact is added back; 2 contacts.
+9. *stand* [8.2, 9.5]: the COM goes back to the middle of the feet at the initial
+   height.
+
+Stack (the paper's (40) is the formulation's hard level, always first)::
+
+    (40) ≺ joint limits ≺ foot in flight ≺ left hand ≺ COM ≺ waist orientation ≺ posture
+
+Talos replaces HRP-2; the numbers (metres, world frame):
+
+* table top at ``TABLE_HEIGHT`` = 0.70 (a table Talos reaches when crouching), hand
+  contact centred at ``HAND_ON_TABLE`` = (0.40, 0.35), i.e. forward-left;
+* step: the right sole goes ``STEP_LENGTH`` = 0.60 straight forward (to x = 0.60,
+  y = −0.085). On the left foot alone the hip-to-ankle reach of the leg (0.70 m) and
+  a COM above the left sole do not allow it (see :func:`without_hand`);
+* the COM goes ``CROUCH`` = 0.12 down during the reach and stays there until *stand*.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from dynstack.contacts import Contact
+from dynstack.scenarios.base import Phase, Scenario
+from dynstack.tasks import ComTask, JointLimits, PostureTask, SE3Task
+from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
+
+TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
+HAND_ON_TABLE = np.array([0.38, 0.32])  # m, (x, y) of the hand contact centre
+HAND_APPROACH = 0.05  # m above the table before going down onto it
+HAND_RELEASE_LIFT = 0.10  # m, hand raised when it leaves the table
+STEP_LENGTH = 0.50  # m, forward displacement of the right sole
+STEP_HEIGHT = 0.08  # m, sole lift during a step
+TOE_OFF_PITCH = 0.4  # rad, toe-down pitch of the lifted rear foot (its ankle's dorsiflexion limit)
+LANDING_CLEARANCE = 0.0015  # m, sole height when the contact is made back
+CROUCH = 0.12  # m, COM drop during the reach
+COM_ON_HAND = np.array([0.16, 0.14])  # m, (x, y) of the COM on the left sole + hand support
+COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.06, 0.01])  # m, COM (x, y) from the right sole centre
+KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
+KP_POSTURE, KD_POSTURE = 10.0, 10.0
+
+#: Key times (s) of the phases, see the module docstring.
+PHASE_TIMES = {
+    "above_table": 1.2, "touch": 1.7, "contact": 1.8, "lift": 2.8, "step_up": 3.2,
+    "step_over": 4.0, "step_down": 4.4, "right_contact": 4.6, "release": 5.6,
+    "hand_free": 6.1, "left_lift": 7.0, "left_up": 7.3, "left_over": 7.9, "left_down": 8.3,
+    "left_contact": 8.5, "standing": 9.5, "end": 9.8,
+}
+
+
+def _flat_hand_rotation(rotation: np.ndarray) -> np.ndarray:
+    """``rotation`` turned by the smallest rotation that brings its z axis to the world's +z.
+
+    The hand surface's normal is the frame's −z (pressing down): the plate then lies flat
+    on the table.
+    """
+    z_axis = rotation[:, 2]
+    axis = np.cross(z_axis, [0.0, 0.0, 1.0])
+    sin_angle = np.linalg.norm(axis)
+    angle = np.arctan2(sin_angle, z_axis[2])
+    return pin.exp3(axis / sin_angle * angle) @ rotation if sin_angle > 1e-12 else rotation
+
+
+def _sole_step(start: pin.SE3, target: np.ndarray, times) -> MinJerkSE3:
+    """Up ``STEP_HEIGHT`` with the toe pitched down by ``TOE_OFF_PITCH``, over to above
+    ``target`` flat again, down to it (min-jerk, zero velocity at each keyframe)."""
+    lift = np.array([0.0, 0.0, STEP_HEIGHT])
+    toe_down = pin.exp3(np.array([0.0, TOE_OFF_PITCH, 0.0])) @ start.rotation
+    return MinJerkSE3(times, [pin.SE3(start.rotation, start.translation),
+                              pin.SE3(toe_down, start.translation + lift),
+                              pin.SE3(start.rotation, np.asarray(target + lift, float)),
+                              pin.SE3(start.rotation, np.asarray(target, float))])
+
+
+class ArmStepScenario(Scenario):
+    """Exp. C. See the module docstring for the phases, distances and stack.
+
+    Args:
+        hand_contact: make the hand contact with the table (default). With ``False`` the
+            hand still goes onto the table but no contact is made (it touches without
+            pushing) and the COM is kept over the left sole during the right step, the
+            only support then: the step fails (:func:`without_hand`).
+        **options: the :class:`Scenario` arguments.
+    """
+
+    name = "arm_step"
+
+    def __init__(self, robot="talos", hand_contact: bool = True, **options):
+        self.hand_contact = bool(hand_contact)
+        super().__init__(robot, **options)
+
+    def build(self) -> None:
+        robot, controller, T = self.robot, self.controller, PHASE_TIMES
+        soles = {side: robot.surfaces[f"{side}_sole"] for side in ("left", "right")}
+        self.sole_contacts = {
+            side: Contact(f"{side}_sole", s.frame, s.points) for side, s in soles.items()
+        }
+        for contact in self.sole_contacts.values():
+            controller.add_contact(contact)
+        hand_surface = robot.surfaces["left_hand"]
+        self.hand_contact_model = Contact("left_hand", hand_surface.frame, hand_surface.points,
+                                          normal=(0.0, 0.0, 1.0))
+
+        start = {side: robot.placement(s.frame) for side, s in soles.items()}
+        right_landing = start["right"].translation + [STEP_LENGTH, 0.0, LANDING_CLEARANCE]
+        left_landing = start["left"].translation + [STEP_LENGTH, 0.0, LANDING_CLEARANCE]
+        self.feet = {
+            "right": SE3Task(robot, soles["right"].frame, kp=KP_FOOT, name="right_foot",
+                             reference=_sole_step(start["right"], right_landing,
+                                                  [T["lift"], T["step_up"], T["step_over"],
+                                                   T["step_down"]])),
+            "left": SE3Task(robot, soles["left"].frame, kp=KP_FOOT, name="left_foot",
+                            reference=_sole_step(start["left"], left_landing,
+                                                 [T["left_lift"], T["left_up"], T["left_over"],
+                                                  T["left_down"]])),
+        }
+
+        hand_start = robot.placement(hand_surface.frame)
+        flat = _flat_hand_rotation(hand_start.rotation)
+        on_table = np.array([*HAND_ON_TABLE, TABLE_HEIGHT])
+        above = on_table + [0.0, 0.0, HAND_APPROACH]
+        released = on_table + [0.0, 0.0, HAND_RELEASE_LIFT]
+        hand_path = MinJerkSE3(
+            [0.0, T["above_table"], T["touch"], T["release"], T["hand_free"]],
+            [hand_start, pin.SE3(flat, above), pin.SE3(flat, on_table), pin.SE3(flat, on_table),
+             pin.SE3(flat, released)])
+        self.hand = SE3Task(robot, hand_surface.frame, reference=hand_path, kp=KP_HAND,
+                            mask=(1, 1, 1, 0, 0, 0), name="left_hand")
+
+        com0 = robot.com.copy()
+        low = com0[2] - CROUCH
+        between_feet = (start["left"].translation[:2] + right_landing[:2]) / 2
+        middle_end = (left_landing[:2] + right_landing[:2]) / 2
+        over_left = start["left"].translation[:2] + [soles["left"].points[:, 0].mean(), 0.0]
+        single = COM_ON_HAND if self.hand_contact else over_left
+        over_right = right_landing[:2] + COM_ON_RIGHT_FOOT_OFFSET
+        com_keyframes = [
+            (0.0, [*com0[:2], com0[2]]),
+            (T["touch"], [*com0[:2], low]),
+            (T["lift"], [*single, low]),
+            (T["right_contact"], [*single, low]),
+            (T["release"], [*between_feet, low]),
+            (T["left_lift"], [*over_right, low]),
+            (T["left_contact"], [*over_right, low]),
+            (T["standing"], [*middle_end, com0[2]]),
+        ]
+        com = ComTask(robot, kp=KP_COM, name="com",
+                      reference=MinJerk([k[0] for k in com_keyframes], [k[1] for k in com_keyframes]))
+        waist = SE3Task(robot, robot.frames["waist"], kp=KP_WAIST, mask=(0, 0, 0, 1, 1, 1),
+                        name="waist")
+
+        controller.push_level("joint_limits", JointLimits(robot, dt=self.dt))
+        controller.push_level("left_hand", self.hand)
+        controller.push_level("com", com)
+        controller.push_level("waist", waist)
+        controller.push_level("posture", PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE))
+        self.tracked_tasks = [self.hand, self.feet["right"], self.feet["left"], com, waist]
+
+        self._events = sorted([
+            (T["contact"], self._put_hand),
+            (T["lift"], lambda: self._lift("right")),
+            (T["right_contact"], lambda: self._land("right")),
+            (T["release"], self._release_hand),
+            (T["hand_free"], self._free_hand),
+            (T["left_lift"], lambda: self._lift("left")),
+            (T["left_contact"], lambda: self._land("left")),
+        ], key=lambda event: event[0])
+        self._next_event = 0
+
+        com_goal, foot_goal, hand_goal = 1e-2, 5e-3, 5e-3
+        self.phases = [
+            Phase("reach", 0.0, T["contact"], goals={"left_hand": hand_goal, "com": com_goal}),
+            Phase("shift", T["contact"], T["lift"], goals={"com": com_goal}),
+            Phase("step", T["lift"], T["step_down"], goals={"right_foot": foot_goal, "com": com_goal}),
+            Phase("land", T["step_down"], T["right_contact"], goals={"right_foot": foot_goal}),
+            Phase("triple", T["right_contact"], T["release"], goals={"com": com_goal}),
+            Phase("release", T["release"], T["hand_free"], goals={"left_hand": hand_goal}),
+            Phase("to right foot", T["hand_free"], T["left_lift"], goals={"com": com_goal}),
+            Phase("left step", T["left_lift"], T["left_down"], goals={"left_foot": foot_goal,
+                                                                       "com": com_goal}),
+            Phase("left land", T["left_down"], T["left_contact"], goals={"left_foot": foot_goal}),
+            Phase("stand", T["left_contact"], T["end"], goals={"com": com_goal}),
+        ]
+        self.default_duration = T["end"]
+
+    # -- contact switches (on_cycle events) -------------------------------------------------
+    def on_cycle(self, t: float) -> None:
+        """Run the contact/level switches whose time has come (see the module docstring)."""
+        while self._next_event < len(self._events) and self._events[self._next_event][0] <= t + self.dt / 2:
+            self._events[self._next_event][1]()
+            self._next_event += 1
+
+    def _put_hand(self) -> None:
+        if self.hand_contact:
+            self.controller.remove_level("left_hand")
+            self.controller.add_contact(self.hand_contact_model)
+
+    def _release_hand(self) -> None:
+        if self.hand_contact:
+            self.controller.remove_contact("left_hand")
+            self.controller.insert_level("left_hand", self.hand, before="com")
+
+    def _free_hand(self) -> None:
+        self.controller.remove_level("left_hand")
+
+    def _lift(self, side: str) -> None:
+        self.controller.remove_contact(f"{side}_sole")
+        self.controller.insert_level(f"{side}_foot", self.feet[side], after="joint_limits")
+
+    def _land(self, side: str) -> None:
+        self.controller.remove_level(f"{side}_foot")
+        self.controller.add_contact(self.sole_contacts[side])
+
+
+def without_hand(**options) -> ArmStepScenario:
+    """The same scenario with the hand contact disabled (``hand_contact=False``).
+
+    The hand touches the table without pushing; during the right step the COM is kept
+    over the left sole, the only support. The 0.60 m step then cannot be made: the
+    right foot (highest task priority) does not reach its landing placement and the COM
+    task is violated, since the ZMP must stay in the left sole (constraint (40)) and the
+    leg and ankle joints hit their limits (Sec. IV-C).
+    """
+    return ArmStepScenario(hand_contact=False, **options)
