@@ -69,6 +69,7 @@ LANDING_CLEARANCE = 0.0015  # m, sole height when the contact is made back
 CROUCH = 0.12  # m, COM drop during the reach
 COM_ON_HAND = np.array([0.16, 0.14])  # m, (x, y) of the COM on the left sole + hand support
 COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.06, 0.01])  # m, COM (x, y) from the right sole centre
+MU = 0.7  # friction coefficient of every contact (inner pyramid, see Contact)
 KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
 KP_POSTURE, KD_POSTURE = 10.0, 10.0
 
@@ -126,13 +127,14 @@ class ArmStepScenario(Scenario):
         robot, controller, T = self.robot, self.controller, PHASE_TIMES
         soles = {side: robot.surfaces[f"{side}_sole"] for side in ("left", "right")}
         self.sole_contacts = {
-            side: Contact(f"{side}_sole", s.frame, s.points) for side, s in soles.items()
+            side: Contact(f"{side}_sole", s.frame, s.points, mu=MU, friction=True)
+            for side, s in soles.items()
         }
         for contact in self.sole_contacts.values():
             controller.add_contact(contact)
         hand_surface = robot.surfaces["left_hand"]
         self.hand_contact_model = Contact("left_hand", hand_surface.frame, hand_surface.points,
-                                          normal=(0.0, 0.0, 1.0))
+                                          mu=MU, normal=(0.0, 0.0, 1.0), friction=True)
 
         start = {side: robot.placement(s.frame) for side, s in soles.items()}
         right_landing = start["right"].translation + [STEP_LENGTH, 0.0, LANDING_CLEARANCE]
