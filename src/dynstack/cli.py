@@ -2,6 +2,7 @@
 
     dynstack run SCENARIO [--formulation red] [--solver active_set] [--robot talos]
                           [--dt 0.001] [--duration S] [--out DIR] [--check-torques]
+                          [--sim rigid|mujoco]   # mujoco: the torques drive MuJoCo
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
     dynstack report RUN_DIR [--no-replay]  # RUN_DIR/index.html and the 3D replays
@@ -23,6 +24,7 @@ from pathlib import Path
 
 FORMULATIONS = ("red", "hqp", "pinv")
 SOLVERS = ("active_set", "daqp", "cascade")
+SIMULATORS = ("rigid", "mujoco")
 EXIT_USAGE = 2
 PROGRESS_DELAY = 1.0  # s: runs shorter than this show no progress bar
 PROGRESS_WIDTH = 30
@@ -92,6 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run one scenario with one formulation")
     run.add_argument("scenario", choices=scenarios)
     run.add_argument("--formulation", choices=FORMULATIONS, default="red")
+    run.add_argument("--sim", choices=SIMULATORS, default="rigid",
+                     help="rigid: the commanded accelerations integrated with rigid contacts; "
+                     "mujoco: the torques drive MuJoCo (docs/mujoco.md)")
     common(run, "out")
     compare = commands.add_parser("compare", help="run one scenario with several formulations")
     compare.add_argument("scenario", choices=scenarios)
@@ -153,7 +158,10 @@ def _run_all(args, scenarios) -> list:
         label = f"{scenario.name}/{scenario.controller.formulation.name}"
         bar = None if args.quiet else ProgressBar(label)
         try:
-            if args.check_torques:
+            if getattr(args, "sim", "rigid") == "mujoco":
+                from dynstack.sim.mujoco import run_in_mujoco
+                logs.append(run_in_mujoco(scenario, progress=bar))
+            elif args.check_torques:
                 logs.append(run_with_torque_check(scenario, progress=bar))
             else:
                 logs.append(scenario.run(progress=bar))
@@ -171,11 +179,16 @@ def _write(args, logs) -> list[Path]:
     scenario = args.scenario
     for log in logs:
         stem = f"{scenario}_{log.meta['formulation']}"
+        if log.meta.get("sim") == "mujoco":
+            stem += "_mujoco"
+            written.append(plots.plot_mujoco_check(log, out / f"{stem}_zmp_slip.png"))
         written.append(log.save(out / f"{stem}.npz"))
         written.append(plots.plot_com_zmp(log, out / f"{stem}_com_zmp.png"))
         written.append(plots.plot_forces(log, out / f"{stem}_forces.png"))
         written.append(plots.plot_task_errors(log, out / f"{stem}_task_errors.png"))
     timing_stem = f"{scenario}_{logs[0].meta['formulation']}" if len(logs) == 1 else scenario
+    if logs[0].meta.get("sim") == "mujoco":
+        timing_stem += "_mujoco"
     written.append(plots.plot_timings(logs, out / f"{timing_stem}_timings.png",
                                       log_scale=args.log_scale))
     if args.check_torques:
@@ -185,10 +198,15 @@ def _write(args, logs) -> list[Path]:
 
 def _execute(args, formulations: list[str]) -> int:
     from dynstack.summary import format_table, summarize
+    if getattr(args, "sim", "rigid") == "mujoco" and args.check_torques:
+        raise ValueError("--check-torques checks the rigid simulation; it cannot go with --sim mujoco")
     scenarios = _build(args, formulations)
     logs = _run_all(args, scenarios)
     written = _write(args, logs)
     print(format_table([summarize(log) for log in logs]))
+    if getattr(args, "sim", "rigid") == "mujoco":
+        from dynstack.sim.mujoco import format_mujoco_summary
+        print(format_mujoco_summary(logs))
     if not args.no_report:
         from dynstack.report import write_report
         written.append(write_report(args.out))

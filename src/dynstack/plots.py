@@ -5,7 +5,8 @@
   per cycle, one colour per formulation;
 * :func:`plot_forces` — normal force of each contact and their sum against m g;
 * :func:`plot_task_errors` — ‖error‖ of each tracked task, log scale, phase boundaries;
-* :func:`plot_torque_check` — ‖q̈(τ) − q̈_cmd‖ per cycle (``--check-torques``).
+* :func:`plot_torque_check` — ‖q̈(τ) − q̈_cmd‖ per cycle (``--check-torques``);
+* :func:`plot_mujoco_check` — measured vs predicted ZMP, foot slip, base height (``--sim mujoco``).
 """
 
 from __future__ import annotations
@@ -167,5 +168,36 @@ def plot_torque_check(logs, path) -> Path:
     ax.grid(alpha=0.3, which="both")
     if logs:
         ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_mujoco_check(log, path, rigid=None) -> Path:
+    """A MuJoCo run (``--sim mujoco``): the ZMP of MuJoCo's contact forces next to the one
+    the controller predicted (x, y), the foot slip of each contact and the base height
+    (against the rigid simulation's when its log ``rigid`` is given)."""
+    t = log["t"]
+    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 8.5))
+    for ax, axis in ((axes[0], 0), (axes[1], 1)):
+        ax.plot(t, log["zmp"][:, axis], color="tab:orange", lw=1.6, label="ZMP predicted")
+        ax.plot(t, log["zmp_measured"][:, axis], color="k", lw=0.8, ls="--",
+                label="ZMP measured (MuJoCo forces)")
+        ax.set_ylabel(f"ZMP {'xy'[axis]} (m)")
+    for name in log.names("foot_slip"):
+        axes[2].plot(t, 1e3 * log[f"foot_slip/{name}"], lw=1.2, label=name)
+    axes[2].set_ylabel("foot slip (mm)")
+    axes[3].plot(t, log["base_height"], color="tab:blue", lw=1.4, label="MuJoCo")
+    if rigid is not None:
+        n = min(len(rigid), len(log))
+        axes[3].plot(rigid["t"][:n], rigid["q"][:n, 2], color="tab:red", lw=0.9, ls="--",
+                     label="rigid simulation")
+    axes[3].set_ylabel("base height (m)")
+    axes[3].set_xlabel("time (s)")
+    for ax in axes:
+        _phase_lines(ax, log)
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, loc="upper right")
+    axes[0].set_title(_title(log, "MuJoCo: measured vs predicted ZMP, foot slip, base height"))
     fig.tight_layout()
     return _save(fig, path)

@@ -429,3 +429,49 @@ def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = No
         if progress is not None and (i % report_every == 0 or i == n_cycles - 1):
             progress((i + 1) / n_cycles)
     return log.finish()
+
+
+def mujoco_summary(log, rigid=None) -> dict:
+    """The figures of a MuJoCo run (and, with the rigid run's log, the base-height deviation).
+
+    ``zmp_error_*``: ‖measured − predicted ZMP‖ (x, y) over the cycles where both exist
+    (a contact with the ground, no table contact); ``max_slip``: the largest foot slip of
+    any contact; ``base_drop``: base height at t = 0 minus the lowest one.
+    """
+    slips = [np.nanmax(log[f"foot_slip/{n}"]) for n in log.names("foot_slip")
+             if np.isfinite(log[f"foot_slip/{n}"]).any()]
+    zmp_error = np.linalg.norm(log["zmp_measured"][:, :2] - log["zmp"][:, :2], axis=1)
+    zmp_error = zmp_error[np.isfinite(zmp_error)]
+    height = log["base_height"]
+    out = {
+        "scenario": log.meta.get("scenario", ""), "formulation": log.meta.get("formulation", ""),
+        "solver": log.meta.get("solver", ""), "cycles": len(log),
+        "max_slip": float(max(slips)) if slips else float("nan"),
+        "zmp_error_median": float(np.median(zmp_error)) if zmp_error.size else float("nan"),
+        "zmp_error_p90": float(np.percentile(zmp_error, 90)) if zmp_error.size else float("nan"),
+        "zmp_error_max": float(zmp_error.max()) if zmp_error.size else float("nan"),
+        "zmp_cycles": int(zmp_error.size),
+        "max_penetration": float(np.nanmax(log["penetration"])),
+        "base_drop": float(height[0] - np.nanmin(height)),
+    }
+    if rigid is not None:
+        n = min(len(rigid), len(log))
+        out["base_height_deviation"] = float(np.max(np.abs(height[:n] - rigid["q"][:n, 2])))
+    return out
+
+
+def format_mujoco_summary(logs, rigid_logs=None) -> str:
+    """One line per MuJoCo run: slip, ZMP agreement, penetration (mm)."""
+    lines = ["mujoco check: scenario/formulation  max foot slip  ZMP |measured - predicted| "
+             "median / p90 / max  max penetration  base drop"]
+    for i, log in enumerate(logs):
+        rigid = rigid_logs[i] if rigid_logs else None
+        s = mujoco_summary(log, rigid)
+        line = (f"  {s['scenario']}/{s['formulation']}  {1e3 * s['max_slip']:.2f} mm  "
+                f"{1e3 * s['zmp_error_median']:.2f} / {1e3 * s['zmp_error_p90']:.2f} / "
+                f"{1e3 * s['zmp_error_max']:.2f} mm ({s['zmp_cycles']} cycles)  "
+                f"{1e3 * s['max_penetration']:.2f} mm  {1e3 * s['base_drop']:.1f} mm")
+        if "base_height_deviation" in s:
+            line += f"  |base z - rigid| max {1e3 * s['base_height_deviation']:.2f} mm"
+        lines.append(line)
+    return "\n".join(lines)
