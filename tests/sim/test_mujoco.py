@@ -1,0 +1,126 @@
+"""The MuJoCo check (dynstack.sim.mujoco): the same Talos in MuJoCo, and 2 s of the waist
+scenario driven by the controller's torques against the rigid simulation.
+
+The controller runs with solver="daqp": the project's active_set returned OPTIMAL with
+|τ| ~ 1e5 N·m at t = 0.729 s of waist from MuJoCo's state (being fixed; docs/mujoco.md).
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from dynstack.robot import load_robot  # noqa: E402
+from dynstack.scenarios import make  # noqa: E402
+from dynstack.sim.mujoco import build_mujoco_model, mujoco_summary, run_in_mujoco  # noqa: E402
+
+SOLVER = "daqp"
+DURATION = 2.0  # s simulated of waist (the hands' reach)
+
+
+@pytest.fixture(scope="module")
+def talos():
+    robot = load_robot("talos")
+    return robot, build_mujoco_model(robot)
+
+
+def _random_state(robot, rng):
+    model = robot.model
+    lower = np.clip(model.lowerPositionLimit, -3.0, 3.0)
+    upper = np.clip(model.upperPositionLimit, -3.0, 3.0)
+    q = pin.randomConfiguration(model, lower, upper)
+    q[:3] = rng.normal(size=3)
+    return q, rng.normal(size=robot.nv)
+
+
+def test_mass_and_joint_order(talos):
+    robot, mj = talos
+    model = mj.model
+    assert model.nq == robot.nq and model.nv == robot.nv and model.nu == robot.na
+    assert np.isclose(model.body_mass.sum(), robot.mass, rtol=1e-12)
+    assert model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
+    # MuJoCo orders the URDF's joints differently (torso first): the maps are permutations
+    hinges = [model.joint(j).name for j in range(1, model.njnt)]
+    assert sorted(hinges) == sorted(robot.actuated_joint_names)
+    assert hinges != robot.actuated_joint_names
+    assert sorted(mj.qvel_index) == list(range(6, robot.nv))
+    assert sorted(mj.qpos_index) == list(range(7, robot.nq))
+    for k, name in enumerate(robot.actuated_joint_names):
+        joint = model.joint(name)
+        assert model.jnt_dofadr[joint.id] == mj.qvel_index[k]
+        assert model.jnt_qposadr[joint.id] == mj.qpos_index[k]
+        np.testing.assert_allclose(model.jnt_range[joint.id], [robot.lower_position_limit[k],
+                                                               robot.upper_position_limit[k]])
+    assert [model.actuator(i).name for i in mj.actuator_index] == [
+        f"motor_{n}" for n in robot.actuated_joint_names]
+    np.testing.assert_allclose(model.actuator_ctrlrange[mj.actuator_index, 1], robot.effort_limit)
+    assert not model.dof_damping.any() and not model.dof_armature.any()
+    assert not model.dof_frictionloss.any()
+
+
+def test_state_maps_round_trip_and_base_velocity(talos):
+    robot, mj = talos
+    rng = np.random.default_rng(1)
+    q, v = _random_state(robot, rng)
+    qpos, qvel = mj.from_pinocchio(q, v)
+    q2, v2 = mj.to_pinocchio(qpos, qvel)
+    np.testing.assert_allclose(q2, q, atol=1e-15)
+    np.testing.assert_allclose(v2, v, atol=1e-14)
+    # the base's spatial velocity, MuJoCo (local) against Pinocchio (local)
+    mj.set_state(q, v)
+    velocity = np.zeros(6)  # (angular, linear) of the body frame, local axes
+    body = mj.model.jnt_bodyid[0]
+    mujoco.mj_objectVelocity(mj.model, mj.data, mujoco.mjtObj.mjOBJ_XBODY, body, velocity, 1)
+    np.testing.assert_allclose(velocity[3:], v[:3], atol=1e-12)
+    np.testing.assert_allclose(velocity[:3], v[3:6], atol=1e-12)
+
+
+def test_inertia_and_bias_agree_with_pinocchio(talos):
+    robot, mj = talos
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q, v = _random_state(robot, rng)
+        A, b = mj.dynamics(q, v)
+        robot.update(q, v)
+        assert np.abs(A - robot.A).max() <= 1e-6 * np.abs(robot.A).max()
+        assert np.linalg.norm(b - robot.b) <= 1e-6 * np.linalg.norm(robot.b)
+
+
+def test_sole_boxes_under_the_sole_frames(talos):
+    robot, mj = talos
+    mj.set_state(robot.q_ref, np.zeros(robot.nv))
+    robot.update(robot.q_ref, np.zeros(robot.nv))
+    for name in ("left_sole", "right_sole"):
+        geom = mj.surface_geoms[name]
+        rotation = mj.data.geom_xmat[geom].reshape(3, 3)
+        bottom = mj.data.geom_xpos[geom][2] - mj.model.geom_size[geom][2]
+        assert np.isclose(bottom, -mj.settings.sink, atol=1e-12)
+        np.testing.assert_allclose(rotation[:, 2], [0.0, 0.0, 1.0], atol=1e-12)
+        sole = robot.placement(robot.surfaces[name].frame).translation
+        assert abs(sole[2]) < 1e-12
+
+
+@pytest.fixture(scope="module")
+def waist_runs():
+    mujoco_log = run_in_mujoco(make("waist", solver=SOLVER, duration=DURATION))
+    rigid_log = make("waist", solver=SOLVER, duration=DURATION).run()
+    return mujoco_log, rigid_log
+
+
+def test_waist_in_mujoco_stays_balanced(waist_runs):
+    log, rigid = waist_runs
+    assert len(log) == len(rigid) == int(round(DURATION / 1e-3))
+    assert log.meta["sim"] == "mujoco" and log.meta["mujoco"]["cone"] == "elliptic"
+    assert np.all(np.isfinite(log["q"])) and np.all(log["status"] == "OPTIMAL")
+    summary = mujoco_summary(log, rigid)
+    # no fall: the base height follows the rigid simulation's
+    assert summary["base_height_deviation"] <= 0.05
+    # the feet hold: no contact frame moves more than 1 cm horizontally
+    assert summary["max_slip"] <= 0.01
+    # MuJoCo's own contact forces put the ZMP where the controller predicted it
+    assert summary["zmp_cycles"] >= 0.9 * len(log)
+    assert summary["zmp_error_median"] <= 0.01
+    # the torques stay within the URDF efforts (the actuators' force range)
+    robot = load_robot("talos")
+    assert np.all(np.abs(log["tau"]) <= robot.effort_limit + 1e-9)
