@@ -301,10 +301,12 @@ def build_mujoco_model(robot, settings: ContactSettings | None = None,
         e1 = _in_plane_axis(points, normal)
         e2 = np.cross(normal, e1)
         half = 0.5 * np.array([np.ptp(points @ e1), np.ptp(points @ e2), settings.box_thickness])
-        # the box lies on the robot's side of the surface (against the normal), its face on
-        # the surface plane lowered by `sink`
-        box_centre = centre + (0.5 * settings.box_thickness - settings.sink) * normal
-        rotation = np.column_stack([e1, e2, normal])
+        # the box lies on the robot's side of the surface plane, its face on that plane
+        # lowered by `sink`. The catalogue's sole normals point into the robot (the ground
+        # pushes along them), its hand normals out of it (the hand presses along them)
+        inward = normal if surface.name.endswith("sole") else -normal
+        box_centre = centre + (0.5 * settings.box_thickness - settings.sink) * inward
+        rotation = np.column_stack([e1, np.cross(inward, e1), inward])
         placement = frame.placement * pin.SE3(rotation, box_centre)
         quat = pin.Quaternion(placement.rotation)
         body.add_geom(name=f"box_{surface.name}", type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -378,9 +380,11 @@ def environment_of(scenario) -> list[EnvironmentBox]:
         return []
     from dynstack.scenarios import arm_step
 
-    half = (0.3, 0.4, 0.5 * arm_step.TABLE_HEIGHT)
+    # a 0.4 m x 0.4 m table whose top is at TABLE_HEIGHT, the hand contact 0.1 m from its
+    # near corner, clear of the feet (y >= 0.25, the left sole reaches y = 0.154)
     x, y = arm_step.HAND_ON_TABLE
-    return [EnvironmentBox("table", (x + 0.15, y + 0.15, 0.5 * arm_step.TABLE_HEIGHT), half)]
+    half = (0.2, 0.2, 0.5 * arm_step.TABLE_HEIGHT)
+    return [EnvironmentBox("table", (x + 0.1, y + 0.1, 0.5 * arm_step.TABLE_HEIGHT), half)]
 
 
 def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = None,
@@ -475,3 +479,51 @@ def format_mujoco_summary(logs, rigid_logs=None) -> str:
             line += f"  |base z - rigid| max {1e3 * s['base_height_deviation']:.2f} mm"
         lines.append(line)
     return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """``python -m dynstack.sim.mujoco [SCENARIO ...] [--solver daqp] [--out docs/img]``:
+    each scenario in MuJoCo and in the rigid simulation (RED), the figure
+    ``OUT/mujoco_<scenario>.png`` and the figures of :func:`mujoco_summary` in
+    ``OUT/mujoco_figures.json`` (what docs/mujoco.md shows)."""
+    import argparse
+    import json
+    from pathlib import Path
+
+    from dynstack import plots
+    from dynstack.scenarios import make
+
+    parser = argparse.ArgumentParser(prog="python -m dynstack.sim.mujoco")
+    parser.add_argument("scenarios", nargs="*", default=["waist", "lotus", "arm_step"])
+    parser.add_argument("--solver", default="daqp")
+    parser.add_argument("--formulation", default="red")
+    parser.add_argument("--duration", type=float, default=None)
+    parser.add_argument("--out", default="docs/img")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    figures_path = out / "mujoco_figures.json"
+    figures = json.loads(figures_path.read_text()) if figures_path.exists() else {}
+    for name in args.scenarios:
+        options = dict(formulation=args.formulation, solver=args.solver, duration=args.duration)
+        try:
+            log = run_in_mujoco(make(name, **options))
+            error = None
+        except FloatingPointError as failure:  # MuJoCo diverged: report it
+            log, error = None, str(failure)
+        rigid = make(name, **options).run()
+        if log is None:
+            figures[name] = {"error": error}
+            print(f"{name}: {error}")
+            continue
+        plots.plot_mujoco_check(log, out / f"mujoco_{name}.png", rigid=rigid)
+        summary = mujoco_summary(log, rigid)
+        summary["statuses"] = dict(zip(*[a.tolist() for a in np.unique(log["status"], return_counts=True)]))
+        figures[name] = summary
+        print(format_mujoco_summary([log], [rigid]))
+    figures_path.write_text(json.dumps(figures, indent=1, sort_keys=True) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
