@@ -1,0 +1,52 @@
+"""Strict hierarchical quadratic programming (lexicographic least squares with inequalities).
+
+>>> from dynstack.hqp import Level, solve
+>>> sol = solve([Level(A0, l0, u0, name="contact"), Level(A1, l1, u1, name="hands")])
+
+Level k minimises the squared norm of its row violations subject to every higher level
+keeping its optimal violation; the remaining freedom is spent on min ||x||. See
+:mod:`dynstack.hqp.level` for the exact definitions and each backend module for what it
+supports. ``dynstack.hqp`` imports nothing else of dynstack.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from .level import HQPSolution, HQPStatus, Level, row_violation, validate_levels
+
+SOLVERS = ("active_set", "daqp", "cascade")
+
+
+def solve(levels: Sequence[Level], solver: str = "active_set", warm_start=None, **options):
+    """Solve the strict hierarchy ``levels`` (highest priority first).
+
+    Args:
+        levels: the levels, all with the same number of columns.
+        solver: ``"active_set"`` (default, the project's solver), ``"daqp"`` or ``"cascade"``.
+        warm_start: the ``active_set`` of a previous solution (``active_set`` backend only).
+        **options: backend options (see the backend functions).
+
+    Returns:
+        HQPSolution.
+
+    Raises:
+        ValueError: bad levels (naming level and row) or unknown solver.
+    """
+    problem = validate_levels(levels)
+    if solver == "active_set":
+        from .active_set import solve_active_set
+
+        return solve_active_set(problem, warm_start=warm_start, **options)
+    if solver == "daqp":
+        from .daqp_backend import solve_daqp
+
+        return solve_daqp(problem, warm_start=warm_start, **options)
+    if solver == "cascade":
+        from .cascade import solve_cascade
+
+        return solve_cascade(problem, warm_start=warm_start, **options)
+    raise ValueError(f"solver {solver!r} is unknown, expected one of {SOLVERS}")
+
+
+__all__ = ["Level", "solve", "HQPSolution", "HQPStatus", "row_violation", "SOLVERS"]

@@ -1,0 +1,296 @@
+"""numba kernels of the ``active_set`` backend (nopython, cached).
+
+The hierarchy is solved level after level (the cascade form of the lexicographic primal
+active set of Escande, Mansard and Wieber, IJRR 2014). Before level k the state is
+
+* x, optimal for levels 0..k-1;
+* Z, an orthonormal basis (columns) of the null space of the *fixed* rows: rows of higher
+  levels whose value is pinned, a_i x = a_i x* (equality rows, and inequality rows violated
+  at their level's optimum);
+* the *hard* rows: the other rows of higher levels, kept in the relaxed interval
+  [min(l_i, a_i x*), max(u_i, a_i x*)], i.e. they may not get worse than at their own level.
+
+Because the optimal violation of a level is unique, {fixed rows pinned} ∩ {hard rows in
+their intervals} is exactly the set of points that keep every higher level optimal.
+
+Level k is a primal active-set search on
+
+.. math:: \\min_x \\tfrac12 \\sum_{i \\in k} \\operatorname{dist}(a_i x, [l_i, u_i])^2
+          \\quad \\text{s.t. fixed rows pinned, hard rows in their intervals.}
+
+Working set: soft rows S of level k with a target b_i (u_i, l_i, or the equality value)
+and hard rows H held at one bound. Each iteration solves the equality-constrained
+least squares (eHQP step)
+
+.. math:: p = B y, \\; y = \\arg\\min \\|A_S B y - (b_S - A_S x)\\|, \\; \\min \\|y\\|,
+          \\qquad B = Z \\, \\ker(A_H Z),
+
+with a rank-revealing SVD (singular values below ``rank_threshold`` × the largest row norm
+count as zero), then takes the longest step α ≤ 1 keeping the inactive rows in their
+intervals (a blocking hard row joins H, a blocking soft row joins S at the bound it hits).
+After a full step the dual is checked: a soft row whose residual a_i x - b_i has the wrong
+sign (its level multiplier) leaves S (or is retargeted to the other bound when it crossed
+the whole interval), and a hard row whose multiplier μ, from (A_H Z)ᵀ μ = -Zᵀ A_Sᵀ(A_S x - b_S),
+has the wrong sign leaves H. When neither happens the level is optimal; its pinned rows are
+added to the fixed set (Z ← Z ker(A_F Z)) and the others become hard rows.
+"""
+
+import numpy as np
+from numba import njit
+
+INACTIVE = 0
+AT_UPPER = 1
+AT_LOWER = -1
+EQUALITY = 2
+
+PENDING = 0
+HARD = 1
+FIXED = 2
+
+STATUS_OPTIMAL = 0
+STATUS_ITERATION_LIMIT = 1
+STATUS_NUMERICAL_FAILURE = 2
+
+DIRECTION_THRESHOLD = 1e-12
+"""|a_i p| below this × ||a_i|| ||p|| means the step does not move row i (it cannot block)."""
+
+
+@njit(cache=True)
+def null_space_basis(M, scale, rank_threshold):
+    """Orthonormal basis (columns) of ker M; singular values <= rank_threshold·scale are zero."""
+    h, r = M.shape
+    if h == 0 or r == 0:
+        return np.eye(r)
+    _, s, Vt = np.linalg.svd(M)
+    rank = 0
+    for value in s:
+        if value > rank_threshold * scale:
+            rank += 1
+    return np.ascontiguousarray(Vt[rank:].T)
+
+
+@njit(cache=True)
+def min_norm_least_squares(G, t, scale, rank_threshold):
+    """y = G⁺ t, the minimum-norm least-squares solution, with the truncated SVD of G."""
+    s_rows, r = G.shape
+    y = np.zeros(r)
+    if s_rows == 0 or r == 0:
+        return y
+    U, s, Vt = np.linalg.svd(G, full_matrices=False)
+    coefficients = U.T @ t
+    for j in range(s.shape[0]):
+        if s[j] > rank_threshold * scale:
+            y += (coefficients[j] / s[j]) * Vt[j]
+    return y
+
+
+@njit(cache=True)
+def independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold):
+    """Keep the candidate rows whose projections A_i Z are independent (modified Gram-Schmidt).
+
+    Returns the kept row indices; dependent rows can be dropped from the working set safely
+    because any direction in the kernel of the kept rows leaves them unchanged too.
+    """
+    r = Z.shape[1]
+    basis = np.zeros((count, r))
+    kept = np.empty(count, dtype=np.int64)
+    n_kept = 0
+    for c in range(count):
+        i = candidates[c]
+        v = A[i] @ Z
+        for j in range(n_kept):
+            v -= (basis[j] @ v) * basis[j]
+        norm = np.sqrt(v @ v)
+        if norm > rank_threshold * max(row_norm[i], 1.0) and r > 0:
+            basis[n_kept] = v / norm
+            kept[n_kept] = i
+            n_kept += 1
+    return kept[:n_kept]
+
+
+@njit(cache=True)
+def solve_hierarchy(
+    A,
+    lower,
+    upper,
+    ends,
+    warm_activity,
+    use_warm,
+    rank_threshold,
+    feasibility_tolerance,
+    dual_tolerance,
+    max_iterations,
+):
+    """Solve the stacked hierarchy (module docstring).
+
+    Returns (x, activity, iterations, status): activity[k, i] is the working-set side of row i
+    at the end of level k (±1 at upper/lower, 2 equality, 0 inactive), the warm start of
+    the next call.
+    """
+    m, n = A.shape
+    n_levels = ends.shape[0] - 1
+    row_norm = np.sqrt(np.sum(A * A, axis=1))
+    tolerance = feasibility_tolerance * np.maximum(row_norm, 1.0)
+    x = np.zeros(n)
+    Z = np.eye(n)
+    role = np.zeros(m, dtype=np.int8)
+    side = np.zeros(m, dtype=np.int8)
+    hard_lower = lower.copy()
+    hard_upper = upper.copy()
+    activity = np.zeros((n_levels, m), dtype=np.int8)
+    iterations = 0
+    status = STATUS_OPTIMAL
+    candidates = np.empty(m, dtype=np.int64)
+    soft = np.empty(m, dtype=np.int64)
+    target = np.empty(m)
+
+    for k in range(n_levels):
+        first, last = ends[k], ends[k + 1]
+        Ax = A @ x
+        for i in range(first, last):
+            if lower[i] == upper[i]:
+                side[i] = EQUALITY
+            elif Ax[i] > upper[i] + tolerance[i]:
+                side[i] = AT_UPPER
+            elif Ax[i] < lower[i] - tolerance[i]:
+                side[i] = AT_LOWER
+            elif use_warm and (warm_activity[k, i] == AT_UPPER or warm_activity[k, i] == AT_LOWER):
+                side[i] = warm_activity[k, i]
+            else:
+                side[i] = INACTIVE
+        if use_warm:
+            for i in range(first):
+                if role[i] == HARD and side[i] == INACTIVE and warm_activity[k, i] != INACTIVE:
+                    bound = hard_upper[i] if warm_activity[k, i] == AT_UPPER else hard_lower[i]
+                    if abs(Ax[i] - bound) <= tolerance[i]:
+                        side[i] = warm_activity[k, i]
+
+        while True:
+            count = 0
+            for i in range(first):
+                if role[i] == HARD and side[i] != INACTIVE:
+                    candidates[count] = i
+                    count += 1
+            hard = independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold)
+            if hard.shape[0] < count:
+                kept_side = side[hard].copy()
+                for c in range(count):
+                    side[candidates[c]] = INACTIVE
+                side[hard] = kept_side
+            M = A[hard] @ Z
+            hard_scale = 1.0
+            for i in hard:
+                hard_scale = max(hard_scale, row_norm[i])
+            B = Z @ null_space_basis(M, hard_scale, rank_threshold)
+
+            n_soft = 0
+            soft_scale = 1.0
+            for i in range(first, last):
+                if side[i] != INACTIVE:
+                    soft[n_soft] = i
+                    target[n_soft] = lower[i] if side[i] == AT_LOWER else upper[i]
+                    soft_scale = max(soft_scale, row_norm[i])
+                    n_soft += 1
+            S = soft[:n_soft]
+            G = A[S] @ B
+            y = min_norm_least_squares(G, target[:n_soft] - Ax[S], soft_scale, rank_threshold)
+            p = B @ y
+            Ap = A[:last] @ p
+            p_norm = np.sqrt(p @ p)
+
+            alpha = 1.0
+            blocking = -1
+            blocking_side = INACTIVE
+            for i in range(last):
+                if side[i] != INACTIVE or (i < first and role[i] != HARD):
+                    continue
+                lo = hard_lower[i] if i < first else lower[i]
+                up = hard_upper[i] if i < first else upper[i]
+                d = Ap[i]
+                if abs(d) <= DIRECTION_THRESHOLD * row_norm[i] * p_norm:
+                    continue
+                if d > 0.0 and up < np.inf:
+                    step = max((up - Ax[i]) / d, 0.0)
+                    if step < alpha:
+                        alpha, blocking, blocking_side = step, i, AT_UPPER
+                elif d < 0.0 and lo > -np.inf:
+                    step = max((lo - Ax[i]) / d, 0.0)
+                    if step < alpha:
+                        alpha, blocking, blocking_side = step, i, AT_LOWER
+
+            if blocking >= 0:
+                x += alpha * p
+                Ax = A @ x
+                side[blocking] = blocking_side
+                iterations += 1
+                if iterations >= max_iterations:
+                    status = STATUS_ITERATION_LIMIT
+                    break
+                continue
+
+            x += p
+            Ax = A @ x
+            changed = False
+            for c in range(n_soft):
+                i = S[c]
+                if side[i] == AT_UPPER and Ax[i] - upper[i] < -tolerance[i]:
+                    side[i] = AT_LOWER if Ax[i] < lower[i] - tolerance[i] else INACTIVE
+                    changed = True
+                elif side[i] == AT_LOWER and Ax[i] - lower[i] > tolerance[i]:
+                    side[i] = AT_UPPER if Ax[i] > upper[i] + tolerance[i] else INACTIVE
+                    changed = True
+            if not changed and hard.shape[0] > 0:
+                residual = Ax[S] - target[:n_soft]
+                gradient = A[S].T @ residual
+                c_vec = -(Z.T @ gradient)
+                U, sv, Vt = np.linalg.svd(M, full_matrices=False)
+                mu = U @ ((Vt @ c_vec) / sv)
+                threshold = dual_tolerance * (1.0 + np.sqrt(gradient @ gradient))
+                worst = -1
+                worst_value = threshold
+                for c in range(hard.shape[0]):
+                    wrongness = -side[hard[c]] * mu[c]
+                    if wrongness > worst_value:
+                        worst, worst_value = hard[c], wrongness
+                if worst >= 0:
+                    side[worst] = INACTIVE
+                    changed = True
+            if changed:
+                iterations += 1
+                if iterations >= max_iterations:
+                    status = STATUS_ITERATION_LIMIT
+                    break
+                continue
+            break
+
+        for i in range(last):
+            if role[i] != FIXED:
+                activity[k, i] = side[i]
+        if status != STATUS_OPTIMAL:
+            break
+
+        n_fixed = 0
+        fixed_scale = 1.0
+        for i in range(first, last):
+            violation = 0.0
+            if Ax[i] > upper[i]:
+                violation = Ax[i] - upper[i]
+            elif Ax[i] < lower[i]:
+                violation = Ax[i] - lower[i]
+            if side[i] == EQUALITY or (side[i] != INACTIVE and abs(violation) > tolerance[i]):
+                role[i] = FIXED
+                side[i] = INACTIVE
+                candidates[n_fixed] = i
+                fixed_scale = max(fixed_scale, row_norm[i])
+                n_fixed += 1
+            else:
+                role[i] = HARD
+                hard_lower[i] = min(lower[i], Ax[i])
+                hard_upper[i] = max(upper[i], Ax[i])
+        if n_fixed > 0:
+            F = candidates[:n_fixed]
+            Z = Z @ null_space_basis(A[F] @ Z, fixed_scale, rank_threshold)
+    for v in x:
+        if not np.isfinite(v):
+            status = STATUS_NUMERICAL_FAILURE
+    return x, activity, iterations, status

@@ -1,0 +1,107 @@
+"""``active_set`` backend: the project's own strict hierarchical solver.
+
+Supports: equalities and inequalities (one- or two-sided, ±inf) at every level, rank
+deficiency, conflicting levels, warm start from the previous solution's ``active_set``.
+
+Algorithm (details in :mod:`dynstack.hqp._hcod_kernels`): a lexicographic primal active
+set solved level after level over nested null-space bases (each level's pinned rows are
+factored by a rank-revealing SVD with the explicit threshold ``rank_threshold``). Level k
+minimises :math:`\\|w_k\\|^2` subject to every higher level keeping its optimal violation,
+imposed exactly as: rows of higher levels that are equalities or violated at their optimum
+are pinned to their optimal value; the other rows stay in their intervals. The last
+freedom is spent on :math:`\\min \\|x\\|^2`: an extra level of rows I x = 0 solved with the
+same search, i.e. x is the minimum-norm point of the lexicographically optimal set
+(inequalities of higher levels included, whether active or not), to the tolerances below.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _hcod_kernels as kernels
+from .level import HQPSolution, HQPStatus, StackedProblem
+
+RANK_THRESHOLD = 1e-9
+"""Explicit condition threshold: singular values of a projected block below this × the
+largest row norm of the block (at least 1) count as zero."""
+FEASIBILITY_TOLERANCE = 1e-10
+"""Row i counts as outside its interval beyond this × max(1, ||a_i||)."""
+DUAL_TOLERANCE = 1e-10
+"""A multiplier has the wrong sign beyond this × (1 + ||gradient||)."""
+
+_STATUS = {
+    kernels.STATUS_OPTIMAL: HQPStatus.OPTIMAL,
+    kernels.STATUS_ITERATION_LIMIT: HQPStatus.ITERATION_LIMIT,
+    kernels.STATUS_NUMERICAL_FAILURE: HQPStatus.NUMERICAL_FAILURE,
+}
+
+
+@dataclass(frozen=True)
+class ActiveSet:
+    """Working sets at the end of every level (opaque; pass back as ``warm_start``)."""
+
+    ends: tuple[int, ...]
+    activity: np.ndarray
+
+
+def solve_active_set(
+    problem: StackedProblem,
+    warm_start: ActiveSet | None = None,
+    rank_threshold: float = RANK_THRESHOLD,
+    feasibility_tolerance: float = FEASIBILITY_TOLERANCE,
+    dual_tolerance: float = DUAL_TOLERANCE,
+    max_iterations: int | None = None,
+    min_norm: bool = True,
+) -> HQPSolution:
+    """Solve the hierarchy with the primal active set.
+
+    Args:
+        problem: the validated stacked levels.
+        warm_start: ``active_set`` of a previous solution; ignored (cold start) when the
+            level sizes differ.
+        rank_threshold: see :data:`RANK_THRESHOLD`.
+        feasibility_tolerance: see :data:`FEASIBILITY_TOLERANCE`.
+        dual_tolerance: see :data:`DUAL_TOLERANCE`.
+        max_iterations: cap on active-set changes (default 10 (m + n) + 100); reaching it
+            returns ``ITERATION_LIMIT`` and the best point so far (feasible for the levels
+            already solved).
+        min_norm: spend the last freedom on min ||x|| (else x is the point where the last
+            level's search stopped).
+
+    Returns:
+        HQPSolution with ``iterations`` = number of active-set changes.
+    """
+    n = problem.n
+    A, lower, upper, ends = problem.A, problem.lower, problem.upper, problem.ends
+    if min_norm:
+        A = np.vstack([A, np.eye(n)])
+        lower = np.concatenate([lower, np.zeros(n)])
+        upper = np.concatenate([upper, np.zeros(n)])
+        ends = np.append(ends, ends[-1] + n)
+    key = tuple(int(e) for e in ends)
+    use_warm = warm_start is not None and warm_start.ends == key
+    warm = warm_start.activity if use_warm else np.zeros((1, 1), dtype=np.int8)
+    if max_iterations is None:
+        max_iterations = 10 * (A.shape[0] + n) + 100
+    x, activity, iterations, status = kernels.solve_hierarchy(
+        np.ascontiguousarray(A),
+        lower,
+        upper,
+        ends,
+        warm,
+        use_warm,
+        rank_threshold,
+        feasibility_tolerance,
+        dual_tolerance,
+        max_iterations,
+    )
+    return HQPSolution(
+        x=x,
+        violations=problem.violations(x),
+        status=_STATUS[int(status)],
+        iterations=int(iterations),
+        active_set=ActiveSet(key, activity),
+        solver="active_set",
+    )

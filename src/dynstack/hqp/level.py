@@ -1,0 +1,178 @@
+"""Levels of a strict hierarchy, their validation, and the solution returned by every backend.
+
+A level k holds rows :math:`l_k \\le A_k x \\le u_k` (``lower == upper`` marks an
+equality row, ``±inf`` a missing bound). Its violation is the signed distance of each row
+value to its interval,
+
+.. math:: w_{k,i} = \\begin{cases} a_i x - u_i & a_i x > u_i \\\\
+                                    a_i x - l_i & a_i x < l_i \\\\
+                                    0 & \\text{otherwise,} \\end{cases}
+
+and the strict hierarchy is the lexicographic problem
+
+.. math:: \\operatorname{lexmin}_x \\; (\\|w_1\\|^2, \\|w_2\\|^2, \\dots, \\|w_K\\|^2, \\|x\\|^2),
+
+rows as given (no normalisation, no weighting). The optimal violation of each level is
+unique (the squared distance is strictly convex outside the interval), so that is what the
+backends are compared on, not x.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+
+class Level:
+    """One priority level: rows ``lower <= A x <= upper``.
+
+    Args:
+        A: (m, n) row matrix, finite.
+        lower: (m,) lower bounds, ``-inf`` allowed.
+        upper: (m,) upper bounds, ``+inf`` allowed; ``lower == upper`` is an equality row.
+        name: label used in error messages and reports.
+    """
+
+    def __init__(self, A, lower, upper, name: str = ""):
+        self.name = name
+        self.A = np.atleast_2d(np.asarray(A, dtype=float))
+        self.lower = np.atleast_1d(np.asarray(lower, dtype=float)).ravel()
+        self.upper = np.atleast_1d(np.asarray(upper, dtype=float)).ravel()
+
+    @property
+    def n_rows(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def n_cols(self) -> int:
+        return self.A.shape[1]
+
+    def violation(self, x: np.ndarray) -> np.ndarray:
+        """Signed row violation w (module docstring) at x."""
+        return row_violation(self.A @ x, self.lower, self.upper)
+
+    def __repr__(self) -> str:
+        return f"Level(name={self.name!r}, rows={self.n_rows}, cols={self.n_cols})"
+
+
+def row_violation(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """w = values - upper above the interval, values - lower below it, 0 inside."""
+    return np.where(values > upper, values - upper, np.where(values < lower, values - lower, 0.0))
+
+
+class HQPStatus(enum.Enum):
+    """Outcome of a hierarchical solve."""
+
+    OPTIMAL = "optimal"
+    ITERATION_LIMIT = "iteration_limit"  # best point so far returned; levels may be suboptimal
+    LEVEL_FAILURE = "level_failure"  # a backend gave up on some level (e.g. DAQP exit 3)
+    NUMERICAL_FAILURE = "numerical_failure"
+
+
+@dataclass
+class HQPSolution:
+    """Result of :func:`dynstack.hqp.solve`.
+
+    Attributes:
+        x: (n,) the solution.
+        violations: one (m_k,) array per level, the signed row violation w_k at x.
+        status: :class:`HQPStatus`.
+        iterations: backend-specific count (active-set changes for ``active_set``).
+        active_set: opaque warm-start object, pass back as ``warm_start`` (None if unsupported).
+        solver: name of the backend.
+    """
+
+    x: np.ndarray
+    violations: list[np.ndarray]
+    status: HQPStatus
+    iterations: int
+    active_set: Any = None
+    solver: str = ""
+    info: dict = field(default_factory=dict)
+
+    @property
+    def level_costs(self) -> np.ndarray:
+        """Squared violation norm per level, ||w_k||^2."""
+        return np.array([float(w @ w) for w in self.violations])
+
+
+@dataclass(frozen=True)
+class StackedProblem:
+    """The levels stacked: rows ``ends[k]:ends[k+1]`` of A belong to level k."""
+
+    A: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    ends: np.ndarray
+    names: tuple[str, ...]
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[1]
+
+    def level_rows(self, k: int) -> slice:
+        return slice(int(self.ends[k]), int(self.ends[k + 1]))
+
+    def violations(self, x: np.ndarray) -> list[np.ndarray]:
+        w = row_violation(self.A @ x, self.lower, self.upper)
+        return [w[self.level_rows(k)].copy() for k in range(len(self.names))]
+
+
+def _label(k: int, level: Level) -> str:
+    return f"level {k} ({level.name!r})" if level.name else f"level {k}"
+
+
+def validate_levels(levels: Sequence[Level]) -> StackedProblem:
+    """Check the levels and stack them.
+
+    Raises:
+        ValueError: empty list, non-Level entries, shapes that disagree, column counts that
+            differ between levels, NaN/inf in A, NaN bounds, ``lower > upper``; the message
+            names the level and the row.
+    """
+    levels = list(levels)
+    if not levels:
+        raise ValueError("levels is empty: expected at least one Level")
+    n = None
+    for k, level in enumerate(levels):
+        if not isinstance(level, Level):
+            raise ValueError(f"levels[{k}] is {type(level).__name__}, expected Level")
+        label = _label(k, level)
+        A, lo, up = level.A, level.lower, level.upper
+        if A.ndim != 2:
+            raise ValueError(f"{label}: A has {A.ndim} dimensions, expected 2")
+        m = A.shape[0]
+        if n is None:
+            n = A.shape[1]
+        elif A.shape[1] != n:
+            raise ValueError(f"{label}: A has {A.shape[1]} columns, expected {n} like level 0")
+        if lo.shape != (m,) or up.shape != (m,):
+            raise ValueError(
+                f"{label}: lower has shape {lo.shape} and upper {up.shape}, expected ({m},)"
+            )
+        bad = ~np.isfinite(A)
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            raise ValueError(f"{label} row {i}: A[{i}, {j}] = {A[i, j]}, expected a finite number")
+        for what, b in (("lower", lo), ("upper", up)):
+            if np.isnan(b).any():
+                i = int(np.flatnonzero(np.isnan(b))[0])
+                raise ValueError(f"{label} row {i}: {what} is NaN")
+        if (lo == np.inf).any() or (up == -np.inf).any():
+            i = int(np.flatnonzero((lo == np.inf) | (up == -np.inf))[0])
+            raise ValueError(f"{label} row {i}: bounds [{lo[i]}, {up[i]}] admit no value")
+        if (lo > up).any():
+            i = int(np.flatnonzero(lo > up)[0])
+            raise ValueError(f"{label} row {i}: lower ({lo[i]}) > upper ({up[i]})")
+    ends = np.zeros(len(levels) + 1, dtype=np.int64)
+    ends[1:] = np.cumsum([level.n_rows for level in levels])
+    return StackedProblem(
+        A=np.ascontiguousarray(np.vstack([level.A for level in levels]).reshape(-1, n)),
+        lower=np.concatenate([level.lower for level in levels]),
+        upper=np.concatenate([level.upper for level in levels]),
+        ends=ends,
+        names=tuple(level.name for level in levels),
+    )

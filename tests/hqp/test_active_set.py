@@ -1,0 +1,108 @@
+"""active_set against the cascade reference and closed forms, family by family."""
+
+import numpy as np
+import pytest
+
+from dynstack.hqp import HQPStatus, Level, solve
+
+from .generators import (
+    KINDS,
+    assert_same_violations,
+    ROBOT_44,
+    ROBOT_94,
+    random_hierarchy,
+    robot_like_hierarchy,
+)
+
+
+def truncated_pinv(M, threshold):
+    """Pseudo-inverse keeping the singular values above an absolute threshold."""
+    U, s, Vt = np.linalg.svd(M, full_matrices=False)
+    keep = s > threshold
+    return (Vt[keep].T / s[keep]) @ U[:, keep].T
+
+
+def recursive_null_space_solution(levels, threshold=1e-9):
+    """Closed form of an equality-only hierarchy: x_k = x_{k-1} + (A_k P)⁺ (b_k - A_k x_{k-1}),
+    P ← P - (A_k P)⁺ A_k P, starting from x = 0, P = I (minimum-norm at every level)."""
+    n = levels[0].n_cols
+    x, P = np.zeros(n), np.eye(n)
+    for level in levels:
+        AP = level.A @ P
+        AP_pinv = truncated_pinv(AP, threshold * max(1.0, np.abs(level.A).max()))
+        x = x + AP_pinv @ (level.upper - level.A @ x)
+        P = P - AP_pinv @ AP
+    return x
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("n", [2, 5, 10])
+def test_equality_only_matches_recursive_null_space(seed, n):
+    rng = np.random.default_rng(seed)
+    sizes = rng.integers(1, n + 1, 4)
+    levels = random_hierarchy(rng, n, sizes, kind="equality")
+    solution = solve(levels)
+    x_ref = recursive_null_space_solution(levels)
+    assert solution.status == HQPStatus.OPTIMAL
+    for level, w in zip(levels, solution.violations):
+        np.testing.assert_allclose(w, level.violation(x_ref), atol=1e-8)
+    np.testing.assert_allclose(solution.x, x_ref, atol=1e-8)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("seed", range(5))
+def test_small_families_match_cascade(kind, seed):
+    rng = np.random.default_rng(1000 + seed)
+    n = int(rng.integers(2, 11))
+    sizes = rng.integers(1, n + 2, int(rng.integers(1, 5)))
+    levels = random_hierarchy(rng, n, sizes, kind=kind)
+    assert_same_violations(solve(levels), solve(levels, solver="cascade"), levels)
+
+
+@pytest.mark.parametrize("kind", ["mixed", "inequality_only", "scaled", "rank_deficient"])
+@pytest.mark.parametrize("shape", [ROBOT_44, ROBOT_94], ids=["n44", "n94"])
+def test_robot_sized_random_matches_cascade(kind, shape):
+    n, sizes = shape
+    levels = random_hierarchy(np.random.default_rng(7), n, sizes, kind=kind)
+    assert_same_violations(solve(levels), solve(levels, solver="cascade"), levels)
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("shape", [ROBOT_44, ROBOT_94], ids=["n44", "n94"])
+def test_robot_like_matches_cascade(seed, shape):
+    n, sizes = shape
+    levels = robot_like_hierarchy(np.random.default_rng(seed), n, sizes)
+    assert_same_violations(solve(levels), solve(levels, solver="cascade"), levels)
+
+
+def test_min_norm_is_the_minimum_norm_optimum():
+    """One equality row in 3D, an inactive box: x is the projection of 0 on the plane."""
+    a = np.array([[1.0, 2.0, 2.0]])
+    levels = [Level(a, [3.0], [3.0]), Level(np.eye(3), -np.full(3, 10.0), np.full(3, 10.0))]
+    np.testing.assert_allclose(solve(levels).x, a[0] / 3.0, atol=1e-12)
+
+
+def test_min_norm_with_active_inequality():
+    """x1 + x2 = 2 with x1 <= 0.5: min ||x|| on the optimal set is (0.5, 1.5)."""
+    levels = [
+        Level([[1.0, 0.0]], [-np.inf], [0.5]),
+        Level([[1.0, 1.0]], [2.0], [2.0]),
+    ]
+    np.testing.assert_allclose(solve(levels).x, [0.5, 1.5], atol=1e-12)
+    np.testing.assert_allclose(solve(levels, solver="cascade").x, [0.5, 1.5], atol=1e-7)
+
+
+def test_conflicting_level_keeps_higher_level_exact():
+    """Level 0: x <= 1; level 1: x = 3 cannot be met, violation 2 and level 0 exact."""
+    levels = [Level([[1.0]], [-np.inf], [1.0]), Level([[1.0]], [3.0], [3.0])]
+    solution = solve(levels)
+    np.testing.assert_allclose(solution.x, [1.0])
+    np.testing.assert_allclose(solution.violations[1], [-2.0])
+
+
+def test_iteration_limit_is_reported():
+    levels = random_hierarchy(np.random.default_rng(3), 10, [12, 8, 8], kind="inequality_only")
+    capped = solve(levels, max_iterations=1)
+    assert capped.status == HQPStatus.ITERATION_LIMIT
+    assert np.all(np.isfinite(capped.x))
+    assert solve(levels).status == HQPStatus.OPTIMAL
