@@ -103,6 +103,20 @@ def _violation(value, lower, upper) -> np.ndarray:
     return np.where(value > upper, value - upper, np.where(value < lower, value - lower, 0.0))
 
 
+HARD_LEVEL_TOLERANCE = 1e-6
+"""Relative violation below which a failed solve's best point counts as meeting a hard level."""
+
+
+def _meets(levels, x) -> bool:
+    """True when x violates none of ``levels`` by more than HARD_LEVEL_TOLERANCE."""
+    for level in levels:
+        value = level.A @ x
+        scale = 1.0 + np.abs(np.where(np.isfinite(level.lower), level.lower, 0.0)).max(initial=0.0)
+        if np.abs(_violation(value, level.lower, level.upper)).max(initial=0.0) > HARD_LEVEL_TOLERANCE * scale:
+            return False
+    return True
+
+
 def pin_blas_to_one_thread() -> None:
     """Limit every BLAS of the process (numpy's and scipy's OpenBLAS) to one thread.
 
@@ -132,10 +146,11 @@ class Controller:
 
     Solver failures (iteration cap, numerical breakdown, non-finite x) never raise in
     the loop unless ``strict``. The command is then flagged (``ok=False``, ``fallback``
-    set) and is, in this order of preference: ``"damping"``, the hard levels alone (the
-    formulation's dynamics, contact and force inequality) followed by q̈ = −K q̇ on the
-    actuated joints, solved cold; ``"best_point"``, the solver's best point when it is
-    finite; ``"previous_command"``, the last command returned. With none of these
+    set) and is, in this order of preference: ``"best_point"``, the solver's best point
+    when it is finite and meets the hard levels (the formulation's dynamics, contact and
+    force inequality; e.g. a cap hit in the explicit HQP's trailing τ = 0 level);
+    ``"damping"``, the hard levels alone followed by q̈ = −K q̇ on the actuated joints,
+    solved cold; ``"previous_command"``, the last command returned. With none of these
     (a failure on the first cycle) :class:`SolverFailure` is raised.
 
     Contacts can be switched abruptly (:meth:`add_contact`, :meth:`remove_contact`) or
@@ -313,6 +328,8 @@ class Controller:
         status = failed.status
         if self.strict:
             raise SolverFailure(f"{self.formulation.name}/{self.solver} failed: {status}")
+        if np.isfinite(failed.x).all() and _meets(problem.hard_levels, failed.x):
+            return failed, "best_point"
         robot = self.robot
         actuated = np.zeros((robot.na, robot.nv))
         actuated[:, robot.nv - robot.na :] = np.eye(robot.na)
@@ -322,9 +339,8 @@ class Controller:
         safe = self.formulation.solve(safe_levels, self.solver, None)
         if safe.ok and np.isfinite(safe.x).all():
             safe.status = status
+            safe.iterations += failed.iterations
             return safe, "damping"
-        if np.isfinite(failed.x).all():
-            return failed, "best_point"
         if self._previous is not None:
             return failed, "previous_command"
         raise SolverFailure(f"{self.formulation.name}/{self.solver} failed on the first cycle: {status}")

@@ -33,14 +33,18 @@ def standing_controller(robot, **options):
     return controller, robot.q_ref.copy(), v
 
 
-def failing_first_calls(controller, n_failures):
-    """Make the formulation's first ``n_failures`` solves fail with a NaN point."""
+def failing_first_calls(controller, n_failures, keep_point=False):
+    """Make the formulation's first ``n_failures`` solves fail: with a NaN point, or
+    (``keep_point``) with the true solution flagged as an iteration-cap failure."""
     real_solve = controller.formulation.solve
     calls = {"n": 0}
 
     def solve(levels, solver, warm_start=None):
         calls["n"] += 1
         if calls["n"] <= n_failures:
+            if keep_point:
+                x = real_solve(levels, solver, warm_start).x
+                return Solution(x=x, status="ITERATION_LIMIT", iterations=50, ok=False)
             x = np.full(levels[0].A.shape[1], np.nan)
             return Solution(x=x, status="NUMERICAL_FAILURE", iterations=0, ok=False)
         return real_solve(levels, solver, warm_start)
@@ -61,6 +65,16 @@ def test_failure_falls_back_on_the_damping_command(talos):
     for name, contact in controller.contacts.items():
         residual -= contact.jacobian(talos).T @ command.forces[name].ravel()
     assert np.linalg.norm(residual) < 1e-6 * (1 + np.linalg.norm(talos.b))
+
+
+def test_a_best_point_that_meets_the_hard_levels_is_kept(talos):
+    controller, q, v = standing_controller(talos)
+    reference = controller.step(q, v, 0.0)
+    failing_first_calls(controller, 1, keep_point=True)
+    command = controller.step(q, v, 0.0)
+    assert command.fallback == "best_point" and not command.ok
+    assert command.status == "ITERATION_LIMIT"
+    assert np.allclose(command.tau, reference.tau)
 
 
 def test_repeated_failure_repeats_the_previous_command(talos):
