@@ -109,6 +109,18 @@ def independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold):
 
 
 @njit(cache=True)
+def target_violated_rows(Ax, lower, upper, tolerance, first, last, side):
+    """Put the inactive rows first..last-1 that violate their interval at the bound they cross
+    (the primal search needs every inactive row inside its interval)."""
+    for i in range(first, last):
+        if side[i] == INACTIVE:
+            if Ax[i] > upper[i] + tolerance[i]:
+                side[i] = AT_UPPER
+            elif Ax[i] < lower[i] - tolerance[i]:
+                side[i] = AT_LOWER
+
+
+@njit(cache=True)
 def solve_hierarchy(
     A,
     lower,
@@ -150,20 +162,19 @@ def solve_hierarchy(
         for i in range(first, last):
             if lower[i] == upper[i]:
                 side[i] = EQUALITY
-            elif Ax[i] > upper[i] + tolerance[i]:
-                side[i] = AT_UPPER
-            elif Ax[i] < lower[i] - tolerance[i]:
-                side[i] = AT_LOWER
-            elif use_warm and (warm_activity[k, i] == AT_UPPER or warm_activity[k, i] == AT_LOWER):
+            elif use_warm:
                 side[i] = warm_activity[k, i]
             else:
                 side[i] = INACTIVE
+        if not use_warm:
+            target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
+        trial = use_warm
         if use_warm:
             for i in range(first):
-                if role[i] == HARD and side[i] == INACTIVE and warm_activity[k, i] != INACTIVE:
-                    bound = hard_upper[i] if warm_activity[k, i] == AT_UPPER else hard_lower[i]
-                    if abs(Ax[i] - bound) <= tolerance[i]:
-                        side[i] = warm_activity[k, i]
+                if role[i] == HARD and warm_activity[k, i] != INACTIVE:
+                    side[i] = warm_activity[k, i]
+                elif role[i] == HARD:
+                    side[i] = INACTIVE
 
         while True:
             count = 0
@@ -178,10 +189,23 @@ def solve_hierarchy(
                     side[candidates[c]] = INACTIVE
                 side[hard] = kept_side
             M = A[hard] @ Z
-            hard_scale = 1.0
-            for i in hard:
-                hard_scale = max(hard_scale, row_norm[i])
-            B = Z @ null_space_basis(M, hard_scale, rank_threshold)
+            n_hard = hard.shape[0]
+            offset = np.zeros(n)
+            if n_hard == 0:
+                B = Z
+            else:
+                # A_H (x + p) = bound_H: the offset is ~0 once x sits on the bounds, and the
+                # whole move to the guessed working set on a warm-start trial.
+                U_h, s_h, Vt_h = np.linalg.svd(M)
+                B = Z @ np.ascontiguousarray(Vt_h[n_hard:].T)
+                gap = np.zeros(n_hard)
+                for c in range(n_hard):
+                    i = hard[c]
+                    bound = hard_upper[i] if side[i] == AT_UPPER else hard_lower[i]
+                    if abs(bound - Ax[i]) > tolerance[i]:
+                        gap[c] = bound - Ax[i]
+                if np.any(gap != 0.0):
+                    offset = Z @ (np.ascontiguousarray(Vt_h[:n_hard].T) @ ((U_h.T @ gap) / s_h))
 
             n_soft = 0
             soft_scale = 1.0
@@ -193,15 +217,41 @@ def solve_hierarchy(
                     n_soft += 1
             S = soft[:n_soft]
             G = A[S] @ B
-            y = min_norm_least_squares(G, target[:n_soft] - Ax[S], soft_scale, rank_threshold)
-            p = B @ y
+            t = target[:n_soft] - Ax[S] - A[S] @ offset
+            p = offset + B @ min_norm_least_squares(G, t, soft_scale, rank_threshold)
             Ap = A[:last] @ p
             p_norm = np.sqrt(p @ p)
+
+            if trial:
+                # warm start: accept the guessed working set's solution if it is feasible,
+                # else fall back to the primal search from x with the hard rows active at x
+                trial = False
+                feasible = True
+                for i in range(last):
+                    if side[i] != INACTIVE or (i < first and role[i] != HARD):
+                        continue
+                    lo = hard_lower[i] if i < first else lower[i]
+                    up = hard_upper[i] if i < first else upper[i]
+                    value = Ax[i] + Ap[i]
+                    if value > up + tolerance[i] or value < lo - tolerance[i]:
+                        feasible = False
+                        break
+                if not feasible:
+                    target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
+                    for i in range(first):
+                        if role[i] == HARD and side[i] != INACTIVE:
+                            bound = hard_upper[i] if side[i] == AT_UPPER else hard_lower[i]
+                            if abs(Ax[i] - bound) > tolerance[i]:
+                                side[i] = INACTIVE
+                    continue
+                accepted = True
+            else:
+                accepted = False
 
             alpha = 1.0
             blocking = -1
             blocking_side = INACTIVE
-            for i in range(last):
+            for i in range(0 if accepted else last):  # an accepted trial takes the full step
                 if side[i] != INACTIVE or (i < first and role[i] != HARD):
                     continue
                 lo = hard_lower[i] if i < first else lower[i]
@@ -243,8 +293,7 @@ def solve_hierarchy(
                 residual = Ax[S] - target[:n_soft]
                 gradient = A[S].T @ residual
                 c_vec = -(Z.T @ gradient)
-                U, sv, Vt = np.linalg.svd(M, full_matrices=False)
-                mu = U @ ((Vt @ c_vec) / sv)
+                mu = U_h @ ((Vt_h[:n_hard] @ c_vec) / s_h)
                 threshold = dual_tolerance * (1.0 + np.sqrt(gradient @ gradient))
                 worst = -1
                 worst_value = threshold

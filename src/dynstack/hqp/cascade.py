@@ -44,7 +44,7 @@ def _independent_rows(E: np.ndarray, rank_threshold: float = 1e-9) -> np.ndarray
     return np.sort(order[:rank])
 
 
-def _proxqp(H, g, E, e, C, lo, up, eps_abs, max_iterations=20000):
+def _proxqp(H, g, E, e, C, lo, up, eps_abs, max_iterations=100000):
     """One ProxQP solve; returns (x, iterations, solved)."""
     if E.shape[0] == 0:
         E, e = None, None

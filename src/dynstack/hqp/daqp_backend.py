@@ -12,7 +12,8 @@ optimal" (normal when a level cannot be met exactly), 3 a lower level failed
 Semantics differ from ours at levels that cannot be met exactly: DAQP normalises every
 row, so it minimises a row-weighted violation Σ (w_i / ||a_i||)² instead of Σ w_i². The
 answers agree when the level is feasible or its rows have equal norms, not otherwise.
-It also has no final minimum-norm step.
+It also has no final minimum-norm step. Seen here: a hierarchy of one level made only of
+conflicting equality rows returns exit −6 and x = 1e30 (``NUMERICAL_FAILURE``).
 """
 
 from __future__ import annotations
