@@ -199,7 +199,8 @@ def _write(args, logs) -> list[Path]:
 def _execute(args, formulations: list[str]) -> int:
     from dynstack.summary import format_table, summarize
     if getattr(args, "sim", "rigid") == "mujoco" and args.check_torques:
-        raise ValueError("--check-torques checks the rigid simulation; it cannot go with --sim mujoco")
+        raise ValueError("--check-torques checks the rigid simulation; "
+                         "it cannot go with --sim mujoco")
     scenarios = _build(args, formulations)
     logs = _run_all(args, scenarios)
     written = _write(args, logs)

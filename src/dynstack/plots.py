@@ -6,7 +6,8 @@
 * :func:`plot_forces` — normal force of each contact and their sum against m g;
 * :func:`plot_task_errors` — ‖error‖ of each tracked task, log scale, phase boundaries;
 * :func:`plot_torque_check` — ‖q̈(τ) − q̈_cmd‖ per cycle (``--check-torques``);
-* :func:`plot_mujoco_check` — measured vs predicted ZMP, foot slip, base height (``--sim mujoco``).
+* :func:`plot_mujoco_check` — measured vs predicted ZMP, foot slip, base height
+  (``--sim mujoco``).
 """
 
 from __future__ import annotations

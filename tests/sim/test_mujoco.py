@@ -124,3 +124,33 @@ def test_waist_in_mujoco_stays_balanced(waist_runs):
     # the torques stay within the URDF efforts (the actuators' force range)
     robot = load_robot("talos")
     assert np.all(np.abs(log["tau"]) <= robot.effort_limit + 1e-9)
+
+
+def test_cli_run_sim_mujoco_writes_log_and_figures(tmp_path, capsys):
+    from dynstack.cli import main
+    from dynstack.log import Log
+
+    out = tmp_path / "out"
+    status = main(["run", "waist", "--sim", "mujoco", "--solver", SOLVER, "--duration", "0.02",
+                   "--out", str(out), "--quiet", "--no-report"])
+    captured = capsys.readouterr()
+    assert status == 0, captured.err
+    names = sorted(p.name for p in out.iterdir())
+    stem = "waist_red_mujoco"
+    assert names == sorted(f"{stem}{suffix}" for suffix in (
+        ".npz", "_com_zmp.png", "_forces.png", "_task_errors.png", "_timings.png",
+        "_zmp_slip.png"))
+    log = Log.load(out / f"{stem}.npz")
+    assert log.meta["sim"] == "mujoco" and len(log) == 20
+    assert {"zmp_measured", "base_height", "foot_slip/left_sole"} <= set(log.keys())
+    assert "mujoco check" in captured.out
+
+
+def test_cli_sim_mujoco_refuses_check_torques(tmp_path, capsys):
+    from dynstack.cli import main
+
+    out = tmp_path / "out"
+    status = main(["run", "waist", "--sim", "mujoco", "--check-torques", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and err[0].startswith("dynstack: error: ")
+    assert not out.exists()

@@ -101,7 +101,8 @@ def _import():
     try:
         import mujoco
     except ImportError as error:  # pragma: no cover - mujoco is a dependency
-        raise ImportError("dynstack.sim.mujoco needs the `mujoco` package (pip install mujoco)") from error
+        raise ImportError("dynstack.sim.mujoco needs the `mujoco` package "
+                          "(pip install mujoco)") from error
     return mujoco
 
 
@@ -316,8 +317,9 @@ def build_mujoco_model(robot, settings: ContactSettings | None = None,
     model = spec.compile()
     data = mujoco.MjData(model)
 
-    qpos_index = np.array([model.jnt_qposadr[model.joint(n).id] for n in robot.actuated_joint_names])
-    qvel_index = np.array([model.jnt_dofadr[model.joint(n).id] for n in robot.actuated_joint_names])
+    names = robot.actuated_joint_names
+    qpos_index = np.array([model.jnt_qposadr[model.joint(n).id] for n in names])
+    qvel_index = np.array([model.jnt_dofadr[model.joint(n).id] for n in names])
     actuator_index = np.array([model.actuator(f"motor_{n}").id for n in robot.actuated_joint_names])
     surface_geoms = {s: model.geom(f"box_{s}").id for s in robot.surfaces}
     environment_geoms = {"floor": model.geom("floor").id}
@@ -358,9 +360,10 @@ class _RowLog(Log):
 
 
 def measured_zmp(contacts, ground_height: float = 0.0) -> np.ndarray:
-    """ZMP on z = ``ground_height`` of the foot-ground contacts of :meth:`MujocoRobot.contact_forces`
+    """ZMP on z = ``ground_height`` of the foot-ground contacts (:meth:`MujocoRobot.contact_forces`)
     (NaN when there is none, or when the robot touches anything but the floor)."""
-    ground = [(p, f) for surface, env, p, f, _ in contacts if surface is not None and env == "floor"]
+    ground = [(p, f) for surface, env, p, f, _ in contacts
+              if surface is not None and env == "floor"]
     if not ground or any(env != "floor" for surface, env, *_ in contacts if surface is not None):
         return np.full(3, np.nan)
     positions = np.array([p for p, _ in ground])
@@ -398,7 +401,8 @@ def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = No
     robot, controller = scenario.robot, scenario.controller
     settings = settings or ContactSettings(timestep=scenario.dt)
     if abs(settings.timestep - scenario.dt) > 1e-12:
-        raise ValueError(f"MuJoCo timestep {settings.timestep} must equal the scenario's dt {scenario.dt}")
+        raise ValueError(f"MuJoCo timestep {settings.timestep} must equal the scenario's "
+                         f"dt {scenario.dt}")
     mj = mujoco_robot or build_mujoco_model(robot, settings, environment_of(scenario))
     mj.set_state(scenario.q0, scenario.v0)
     meta = scenario.meta()
@@ -518,7 +522,8 @@ def main(argv=None) -> int:
             continue
         plots.plot_mujoco_check(log, out / f"mujoco_{name}.png", rigid=rigid)
         summary = mujoco_summary(log, rigid)
-        summary["statuses"] = dict(zip(*[a.tolist() for a in np.unique(log["status"], return_counts=True)]))
+        statuses, counts = np.unique(log["status"], return_counts=True)
+        summary["statuses"] = dict(zip(statuses.tolist(), counts.tolist()))
         figures[name] = summary
         print(format_mujoco_summary([log], [rigid]))
     figures_path.write_text(json.dumps(figures, indent=1, sort_keys=True) + "\n")
