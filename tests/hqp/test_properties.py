@@ -60,6 +60,6 @@ def test_each_level_satisfies_kkt(levels):
             assert np.linalg.norm(gradient) <= 1e-7 * scale
             continue
         fit = scipy.optimize.lsq_linear(
-            np.array(columns).T, -gradient, bounds=(lower, upper), tol=1e-12, lsmr_tol="auto"
+            np.array(columns).T, -gradient, bounds=(lower, upper), method="bvls", tol=1e-12
         )
         assert np.linalg.norm(np.array(columns).T @ fit.x + gradient) <= 1e-6 * scale, k

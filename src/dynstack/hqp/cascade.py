@@ -13,7 +13,9 @@ for the rows i of the higher levels j < k, x_j* the optimum of level j: a row is
 when it is an equality or its optimal violation exceeds ``pin_tolerance`` (relative to
 its size). Since the optimal violation of a level is unique, these constraints are exactly
 "every higher level keeps its optimum". A last QP min ½||x||² under the same constraints
-gives the minimum-norm point. Every row is divided by its norm before ProxQP sees it
+gives the minimum-norm point (ProxQP's ``primal_infeasibility_solving`` mode absorbs the
+rounding inconsistency of pinned values; a solve that stalls is retried at 10× eps_abs).
+Every row is divided by its norm before ProxQP sees it
 (the level-k slacks then carry the weights ||a_i||², so the objective is unchanged). Pinned rows that depend on other pinned rows (duplicated or
 rank-deficient levels) are dropped (column-pivoted QR), so ProxQP sees consistent,
 independent equalities.
@@ -52,15 +54,20 @@ def _proxqp(H, g, E, e, C, lo, up, eps_abs, max_iterations=100000):
         C, lo, up = None, None, None
     else:
         lo, up = _finite(lo), _finite(up)
-    result = proxsuite.proxqp.dense.solve(
-        H, g, E, e, C, lo, up, eps_abs=eps_abs, eps_rel=0.0, max_iter=max_iterations,
-        primal_infeasibility_solving=True,
-    )
-    solved = result.info.status in (
+    accepted = (
         proxsuite.proxqp.PROXQP_SOLVED,
         proxsuite.proxqp.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE,
     )
-    return result.x, int(result.info.iter), solved
+    iterations = 0
+    for tolerance in (eps_abs, 10.0 * eps_abs):  # ProxQP sometimes stalls just short of eps
+        result = proxsuite.proxqp.dense.solve(
+            H, g, E, e, C, lo, up, eps_abs=tolerance, eps_rel=0.0, max_iter=max_iterations,
+            primal_infeasibility_solving=True,
+        )
+        iterations += int(result.info.iter)
+        if result.info.status in accepted:
+            return result.x, iterations, True
+    return result.x, iterations, False
 
 
 def solve_cascade(
