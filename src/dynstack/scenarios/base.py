@@ -65,6 +65,8 @@ class Scenario(ABC):
         self.robot.update(self.q0, self.v0)
         self.phases: list[Phase] = []
         self.tracked_tasks: list = []
+        self.column_hooks: list = []
+        """Callables ``(t, q, v, command) -> dict`` of extra log columns, per cycle."""
         self.build()
         self.duration = float(duration) if duration is not None else self.default_duration
         self.integrator = RigidContactIntegrator(self.robot, self.dt)
@@ -135,4 +137,6 @@ class Scenario(ABC):
                 row[f"error/{task.name}"] = error
         for report in command.levels:
             row[f"violation/{report.name}"] = report.norm
+        for hook in self.column_hooks:
+            row.update(hook(t, q, v, command))
         log.append(**row)

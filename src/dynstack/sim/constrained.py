@@ -131,34 +131,22 @@ def torque_check(robot, q, v, tau, contacts, qdd_commanded) -> float:
     return ConstrainedDynamics(robot).check(q, v, tau, contacts, qdd_commanded)
 
 
-class _RowWithExtras:
-    """A Log stand-in for ``Scenario.record``: appends the row with extra columns."""
-
-    def __init__(self, log, extras: dict):
-        self._log, self._extras = log, extras
-
-    def append(self, **row) -> None:
-        self._log.append(**row, **self._extras)
-
-
 def run_with_torque_check(scenario, progress=None):
     """``scenario.run(progress)`` with the column ``torque_check`` (N,) in the log.
 
     Each cycle, before the row is recorded, the commanded τ is fed to
     :class:`ConstrainedDynamics` with the controller's active contacts and the result
-    compared with the commanded q̈. The scenario's own loop is used unchanged (only its
-    ``record`` is wrapped for the duration of the run).
+    compared with the commanded q̈. The scenario's own loop is used unchanged, with one
+    more column hook (``Scenario.column_hooks``) for the duration of the run.
     """
     dynamics = ConstrainedDynamics(scenario.robot)
-    record = scenario.record
 
-    def record_with_check(log, t, q, v, command):
+    def torque_check_column(t, q, v, command):
         contacts = scenario.controller.contacts.values()
-        residual = dynamics.check(q, v, command.tau, contacts, command.qdd)
-        record(_RowWithExtras(log, {"torque_check": residual}), t, q, v, command)
+        return {"torque_check": dynamics.check(q, v, command.tau, contacts, command.qdd)}
 
-    scenario.record = record_with_check
+    scenario.column_hooks.append(torque_check_column)
     try:
         return scenario.run(progress=progress)
     finally:
-        del scenario.record
+        scenario.column_hooks.remove(torque_check_column)
