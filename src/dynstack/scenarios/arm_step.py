@@ -6,46 +6,50 @@ arm is in contact with the table, the ZMP is not defined anymore, but the constr
 (40) is still valid." The contact set varies between 1 and 3 bodies (Sec. IV-C). World
 frame: the robot faces +x, z up, the soles start at y = ±0.085 on z = 0.
 
-Phases (``PHASE_TIMES``, s) and contact sets:
+Phases (``PHASE_TIMES``, s) and the number of contact bodies:
 
-1. *reach* [0, 1.8]: the COM crouches by ``CROUCH`` and the left hand goes, min-jerk,
-   to ``HAND_APPROACH`` above the table, then down onto it, its plate turned flat
-   (frame z axis vertical); 2 contacts (soles).
-2. *shift* [1.8, 2.8]: the hand contact is added (4 points, the catalogue's 6 cm × 3 cm
-   ``left_hand`` surface, normal +z world: the table pushes up) and its task removed;
-   the COM moves forward-left, between the left sole and the hand (``COM_ON_HAND``);
-   3 contacts.
-3. *step* [2.8, 4.4]: the right sole contact is removed and a 6D task of the right sole
-   is inserted at the highest task priority (just below the joint limits); the foot
-   goes up ``STEP_HEIGHT``, forward ``STEP_LENGTH``, and down to ``LANDING_CLEARANCE``
-   above the ground, min-jerk (zero velocity at the end); 2 contacts (left sole, hand).
-4. *land* [4.4, 4.6]: the foot task holds the landing placement while the velocity
-   vanishes; at the end the task is removed and the right sole contact added back;
-   3 contacts.
-5. *triple* [4.6, 5.6]: the COM goes to the middle of the feet (triple contact, the
-   ill-conditioned phase of the paper for the explicit HQP).
-6. *release* [5.6, 6.6]: the hand contact is removed and the hand task inserted again,
-   raising the hand by ``HAND_RELEASE_LIFT``; the COM goes over the right sole;
-   2 contacts (soles).
-7. *left step* [6.6, 8.0]: the left sole contact is removed and its 6D task inserted
-   at the highest task priority; the left foot comes forward next to the right one
-   and down to ``LANDING_CLEARANCE``; 1 contact (right sole).
-8. *left land* [8.0, 8.2]: hold, then the left sole contact is added back; 2 contacts.
-9. *stand* [8.2, 9.5]: the COM goes back to the middle of the feet at the initial
-   height.
+1. *reach* [0, 1.8] (2): the COM crouches by ``CROUCH`` while the left hand goes,
+   min-jerk, ``HAND_APPROACH`` above its table point, then down onto it (position
+   task; the hand keeps the orientation the arm gives it).
+2. *shift* [1.8, 2.8] (3): the hand contact is added (the catalogue's 6 cm × 3 cm
+   ``left_hand`` rectangle, 4 points, normal +z world: the table pushes up) and the hand
+   task removed; the COM moves forward-left to ``COM_ON_HAND``, outside the left sole
+   but inside the support of the left sole and the hand.
+3. *step* [2.8, 4.4] (2: left sole, hand): the right sole contact is removed and a 6D
+   task of the right sole inserted at the highest task priority (just below the joint
+   limits); min-jerk: up ``STEP_HEIGHT`` with the toe pitched down ``TOE_OFF_PITCH``,
+   forward ``STEP_LENGTH`` flat, down to ``LANDING_CLEARANCE`` above the ground.
+4. *land* [4.4, 4.6] (2): the foot task holds the landing placement while the
+   velocity vanishes; at the end the task is removed and the right sole contact added.
+5. *triple* [4.6, 5.6] (3): the COM goes to the middle of the feet (the triple
+   contact, ill-conditioned for the explicit HQP in the paper).
+6. *release* [5.6, 6.1] (2: soles): the hand contact is removed and the hand task
+   inserted again, raising the hand ``HAND_RELEASE_LIFT``; then the hand task is removed
+   (the posture takes the arm).
+7. *to right foot* [6.1, 7.0] (2): the COM goes over the back half of the right sole
+   (``COM_ON_RIGHT_FOOT_OFFSET``).
+8. *left step* [7.0, 8.3] (1: right sole): the left sole contact is removed and its 6D
+   task inserted at the highest task priority; the left foot comes forward next to the
+   right one (same toe-off profile).
+9. *left land* [8.3, 8.5] (1 → 2): hold, then the left sole contact is added back.
+10. *stand* [8.5, 9.8] (2): the COM goes up to its initial height between the feet.
 
-Stack (the paper's (40) is the formulation's hard level, always first)::
+Stack (the paper's (40), on the point forces with a friction pyramid of ``MU``, is the
+formulation's hard level)::
 
     (40) ≺ joint limits ≺ foot in flight ≺ left hand ≺ COM ≺ waist orientation ≺ posture
 
 Talos replaces HRP-2; the numbers (metres, world frame):
 
-* table top at ``TABLE_HEIGHT`` = 0.70 (a table Talos reaches when crouching), hand
-  contact centred at ``HAND_ON_TABLE`` = (0.40, 0.35), i.e. forward-left;
-* step: the right sole goes ``STEP_LENGTH`` = 0.60 straight forward (to x = 0.60,
-  y = −0.085). On the left foot alone the hip-to-ankle reach of the leg (0.70 m) and
-  a COM above the left sole do not allow it (see :func:`without_hand`);
+* table top at ``TABLE_HEIGHT`` = 0.75, hand contact centred at ``HAND_ON_TABLE`` =
+  (0.38, 0.32): forward-left, within reach of the crouched robot's left arm;
+* step: the right sole goes ``STEP_LENGTH`` = 0.70 straight forward (to x = 0.70,
+  y = −0.085), then the left sole follows to x = 0.70, y = 0.085. On the left foot alone
+  the step pulls the COM away from the stance sole (:func:`without_hand`);
 * the COM goes ``CROUCH`` = 0.12 down during the reach and stays there until *stand*.
+
+Goals (``Phase.goals``, error norms at the end of each phase): hand position 5 mm,
+sole placement 5 mm (mixed m/rad norm of the 6D error), COM 1 cm.
 """
 
 from __future__ import annotations
@@ -82,19 +86,6 @@ PHASE_TIMES = {
 }
 
 
-def _flat_hand_rotation(rotation: np.ndarray) -> np.ndarray:
-    """``rotation`` turned by the smallest rotation that brings its z axis to the world's +z.
-
-    The hand surface's normal is the frame's −z (pressing down): the plate then lies flat
-    on the table.
-    """
-    z_axis = rotation[:, 2]
-    axis = np.cross(z_axis, [0.0, 0.0, 1.0])
-    sin_angle = np.linalg.norm(axis)
-    angle = np.arctan2(sin_angle, z_axis[2])
-    return pin.exp3(axis / sin_angle * angle) @ rotation if sin_angle > 1e-12 else rotation
-
-
 def _sole_step(start: pin.SE3, target: np.ndarray, times) -> MinJerkSE3:
     """Up ``STEP_HEIGHT`` with the toe pitched down by ``TOE_OFF_PITCH``, over to above
     ``target`` flat again, down to it (min-jerk, zero velocity at each keyframe)."""
@@ -113,7 +104,7 @@ class ArmStepScenario(Scenario):
         hand_contact: make the hand contact with the table (default). With ``False`` the
             hand still goes onto the table but no contact is made (it touches without
             pushing) and the COM is kept over the left sole during the right step, the
-            only support then: the step fails (:func:`without_hand`).
+            only support then: the COM task fails (:func:`without_hand`).
         **options: the :class:`Scenario` arguments.
     """
 
@@ -151,14 +142,13 @@ class ArmStepScenario(Scenario):
         }
 
         hand_start = robot.placement(hand_surface.frame)
-        flat = _flat_hand_rotation(hand_start.rotation)
+        rotation = hand_start.rotation
         on_table = np.array([*HAND_ON_TABLE, TABLE_HEIGHT])
         above = on_table + [0.0, 0.0, HAND_APPROACH]
         released = on_table + [0.0, 0.0, HAND_RELEASE_LIFT]
         hand_path = MinJerkSE3(
             [0.0, T["above_table"], T["touch"], T["release"], T["hand_free"]],
-            [hand_start, pin.SE3(flat, above), pin.SE3(flat, on_table), pin.SE3(flat, on_table),
-             pin.SE3(flat, released)])
+            [hand_start] + [pin.SE3(rotation, p) for p in (above, on_table, on_table, released)])
         self.hand = SE3Task(robot, hand_surface.frame, reference=hand_path, kp=KP_HAND,
                             mask=(1, 1, 1, 0, 0, 0), name="left_hand")
 
@@ -251,9 +241,11 @@ def without_hand(**options) -> ArmStepScenario:
     """The same scenario with the hand contact disabled (``hand_contact=False``).
 
     The hand touches the table without pushing; during the right step the COM is kept
-    over the left sole, the only support. The 0.60 m step then cannot be made: the
-    right foot (highest task priority) does not reach its landing placement and the COM
-    task is violated, since the ZMP must stay in the left sole (constraint (40)) and the
-    leg and ankle joints hit their limits (Sec. IV-C).
+    over the left sole, the only support. The right foot (highest task priority) still
+    reaches its landing placement, but the 0.70 m reach drags the body forward: the ZMP
+    is pushed onto the edge of the left sole (constraint (40) saturated, joint limits
+    active) and the COM task, below, is violated by several centimetres when the foot
+    arrives (the COM falls forward and down towards the right foot): the step is not
+    feasible as a balanced motion without the hand (Sec. IV-C).
     """
     return ArmStepScenario(hand_contact=False, **options)

@@ -1,0 +1,70 @@
+"""Experiment C (arm-contact step, paper Sec. IV-C) on Talos: short horizons.
+
+The scenario is run at dt = 4 ms (the paper ran at 5 ms) to keep the suite short.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dynstack.scenarios import make
+from dynstack.scenarios.arm_step import PHASE_TIMES, without_hand
+from dynstack.summary import phase_goals, summarize, zmp_distances
+
+DT = 0.004
+
+
+def active_contact_counts(log) -> list[int]:
+    """The successive numbers of active contacts (consecutive duplicates merged)."""
+    active = np.zeros(len(log), dtype=int)
+    for name in log.names("force"):
+        active += np.isfinite(log[f"force/{name}"]).all(axis=(1, 2))
+    return [int(n) for i, n in enumerate(active) if i == 0 or n != active[i - 1]]
+
+
+def goals_by_phase(log) -> dict:
+    """(phase, task) -> passed (None when the phase is not complete in the log)."""
+    return {(g["phase"], g["task"]): g["passed"] for g in phase_goals(log)}
+
+
+@pytest.fixture(scope="module")
+def step_log():
+    """RED through the end of the right step (hand contact, lift, flight, landing placement)."""
+    return make("arm_step", formulation="red", dt=DT, duration=PHASE_TIMES["step_down"]).run()
+
+
+def check_run(log, expected_counts, complete_phases):
+    summary = summarize(log)
+    assert not summary["nan"], summary["nan_columns"]
+    assert summary["min_normal_force"] >= -1e-6
+    assert set(summary["statuses"]) == {"OPTIMAL"}, summary["statuses"]
+    assert summary["zmp_outside_mm"] <= 1.0
+    assert active_contact_counts(log) == expected_counts
+    goals = goals_by_phase(log)
+    for phase in complete_phases:
+        phase_results = {task: passed for (p, task), passed in goals.items() if p == phase}
+        assert phase_results and all(phase_results.values()), (phase, phase_results)
+
+
+def test_red_hand_contact_and_long_step(step_log):
+    """2 soles -> + hand (3) -> right sole lifted (2); reach, shift and step goals met."""
+    check_run(step_log, [2, 3, 2], ["reach", "shift", "step"])
+
+
+def test_hqp_hand_contact_and_lift():
+    """The explicit HQP through the hand contact and the first cycles of the lift."""
+    log = make("arm_step", formulation="hqp", dt=DT, duration=PHASE_TIMES["lift"] + 0.1).run()
+    check_run(log, [2, 3, 2], ["reach", "shift"])
+
+
+def test_the_step_is_not_feasible_without_the_hand(step_log):
+    """Same references, no hand contact, COM over the left sole: the step drags the ZMP
+    onto the edge of the sole and the COM off its reference (Sec. IV-C)."""
+    log = without_hand(formulation="red", dt=DT, duration=PHASE_TIMES["step_down"]).run()
+    assert active_contact_counts(log) == [2, 1]
+    with_hand, no_hand = goals_by_phase(step_log), goals_by_phase(log)
+    assert with_hand[("step", "right_foot")] and with_hand[("step", "com")]
+    assert no_hand[("step", "com")] is False
+    in_flight = log["phase"] == "step"
+    assert np.nanmax(zmp_distances(log)[in_flight]) > -1e-3  # the ZMP reaches the sole's edge
