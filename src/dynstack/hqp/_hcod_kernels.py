@@ -25,8 +25,8 @@ least squares (eHQP step)
 .. math:: p = B y, \\; y = \\arg\\min \\|A_S B y - (b_S - A_S x)\\|, \\; \\min \\|y\\|,
           \\qquad B = Z \\, \\ker(A_H Z),
 
-with a rank-revealing SVD (singular values below ``rank_threshold`` × the largest row norm
-count as zero), then takes the longest step α ≤ 1 keeping the inactive rows in their
+with rank-revealing (column-pivoted Householder) QR factorisations: a pivot of norm below
+``rank_threshold`` × the largest row norm counts as zero, then takes the longest step α ≤ 1 keeping the inactive rows in their
 intervals (a blocking hard row joins H, a blocking soft row joins S at the bound it hits).
 After a full step the dual is checked: a soft row whose residual a_i x - b_i has the wrong
 sign (its level multiplier) leaves S (or is retargeted to the other bound when it crossed
@@ -55,33 +55,98 @@ DIRECTION_THRESHOLD = 1e-12
 """|a_i p| below this × ||a_i|| ||p|| means the step does not move row i (it cannot block)."""
 
 
+@njit(cache=True, fastmath=True)
+def apply_reflector_left(R, v, beta, j):
+    """R[j:, j:] ← (I - β v vᵀ) R[j:, j:]."""
+    rows, columns = R.shape
+    for c in range(j, columns):
+        dot = 0.0
+        for i in range(j, rows):
+            dot += v[i - j] * R[i, c]
+        dot *= beta
+        for i in range(j, rows):
+            R[i, c] -= dot * v[i - j]
+
+
+@njit(cache=True, fastmath=True)
+def apply_reflector_right(Q, v, beta, j):
+    """Q[:, j:] ← Q[:, j:] (I - β v vᵀ)."""
+    rows, columns = Q.shape
+    for i in range(rows):
+        dot = 0.0
+        for c in range(j, columns):
+            dot += Q[i, c] * v[c - j]
+        dot *= beta
+        for c in range(j, columns):
+            Q[i, c] -= dot * v[c - j]
+
+
+@njit(cache=True)
+def pivoted_qr(M, scale, rank_threshold):
+    """Householder QR with column pivoting, M[:, perm] = Q R, Q (r, r) complete.
+
+    Stops at the first pivot column of norm <= rank_threshold·scale: that count is the rank,
+    and R[:rank] (rank, h) is the upper-trapezoidal factor.
+    """
+    r, h = M.shape
+    R = M.copy()
+    Q = np.eye(r)
+    perm = np.arange(h)
+    norms = np.zeros(h)
+    for c in range(h):
+        norms[c] = R[:, c] @ R[:, c]
+    rank = 0
+    for j in range(min(r, h)):
+        pivot = j + np.argmax(norms[j:])
+        if np.sqrt(norms[pivot]) <= rank_threshold * scale:
+            break
+        if pivot != j:
+            column = R[:, j].copy()
+            R[:, j] = R[:, pivot]
+            R[:, pivot] = column
+            perm[j], perm[pivot] = perm[pivot], perm[j]
+            norms[j], norms[pivot] = norms[pivot], norms[j]
+        v = R[j:, j].copy()
+        length = np.sqrt(v @ v)
+        v[0] += length if v[0] >= 0.0 else -length
+        v_squared = v @ v
+        if v_squared > 0.0:
+            beta = 2.0 / v_squared
+            apply_reflector_left(R, v, beta, j)
+            apply_reflector_right(Q, v, beta, j)
+        rank += 1
+        for c in range(j + 1, h):
+            norms[c] = R[j + 1 :, c] @ R[j + 1 :, c]
+    return Q, R[:rank], perm, rank
+
+
 @njit(cache=True)
 def null_space_basis(M, scale, rank_threshold):
-    """Orthonormal basis (columns) of ker M; singular values <= rank_threshold·scale are zero."""
+    """Orthonormal basis (columns) of ker M from the pivoted QR of Mᵀ (explicit threshold)."""
     h, r = M.shape
     if h == 0 or r == 0:
         return np.eye(r)
-    _, s, Vt = np.linalg.svd(M)
-    rank = 0
-    for value in s:
-        if value > rank_threshold * scale:
-            rank += 1
-    return np.ascontiguousarray(Vt[rank:].T)
+    Q, _, _, rank = pivoted_qr(np.ascontiguousarray(M.T), scale, rank_threshold)
+    return np.ascontiguousarray(Q[:, rank:])
 
 
 @njit(cache=True)
 def min_norm_least_squares(G, t, scale, rank_threshold):
-    """y = G⁺ t, the minimum-norm least-squares solution, with the truncated SVD of G."""
+    """y = G⁺ t, the minimum-norm least-squares solution, by a complete orthogonal
+    decomposition: Gᵀ P = Q₁ R₁ (pivoted QR), y = Q₁ u, u = argmin ||R₁ᵀ u - Pᵀ t||."""
     s_rows, r = G.shape
-    y = np.zeros(r)
     if s_rows == 0 or r == 0:
-        return y
-    U, s, Vt = np.linalg.svd(G, full_matrices=False)
-    coefficients = U.T @ t
-    for j in range(s.shape[0]):
-        if s[j] > rank_threshold * scale:
-            y += (coefficients[j] / s[j]) * Vt[j]
-    return y
+        return np.zeros(r)
+    Q, R, perm, rank = pivoted_qr(np.ascontiguousarray(G.T), scale, rank_threshold)
+    if rank == 0:
+        return np.zeros(r)
+    permuted_t = t[perm]
+    Rt = np.ascontiguousarray(R.T)  # (s, rank), lower trapezoidal
+    if rank == s_rows:
+        u = np.linalg.solve(Rt, permuted_t)
+    else:
+        u = np.linalg.lstsq(Rt, permuted_t)[0]
+    return np.ascontiguousarray(Q[:, :rank]) @ u
 
 
 @njit(cache=True)
@@ -196,8 +261,10 @@ def solve_hierarchy(
             else:
                 # A_H (x + p) = bound_H: the offset is ~0 once x sits on the bounds, and the
                 # whole move to the guessed working set on a warm-start trial.
-                U_h, s_h, Vt_h = np.linalg.svd(M)
-                B = Z @ np.ascontiguousarray(Vt_h[n_hard:].T)
+                # Mᵀ P = Q_h R_h: hard rows independent, so R_h is square (no rank cut)
+                Q_h, R_h, perm_h, _ = pivoted_qr(np.ascontiguousarray(M.T), 1.0, 0.0)
+                B = Z @ np.ascontiguousarray(Q_h[:, n_hard:])
+                range_h = np.ascontiguousarray(Q_h[:, :n_hard])
                 gap = np.zeros(n_hard)
                 for c in range(n_hard):
                     i = hard[c]
@@ -205,7 +272,9 @@ def solve_hierarchy(
                     if abs(bound - Ax[i]) > tolerance[i]:
                         gap[c] = bound - Ax[i]
                 if np.any(gap != 0.0):
-                    offset = Z @ (np.ascontiguousarray(Vt_h[:n_hard].T) @ ((U_h.T @ gap) / s_h))
+                    # M q = gap with q = Q_h u: R_hᵀ u = Pᵀ gap
+                    u = np.linalg.solve(np.ascontiguousarray(R_h.T), gap[perm_h])
+                    offset = Z @ (range_h @ u)
 
             n_soft = 0
             soft_scale = 1.0
@@ -293,7 +362,9 @@ def solve_hierarchy(
                 residual = Ax[S] - target[:n_soft]
                 gradient = A[S].T @ residual
                 c_vec = -(Z.T @ gradient)
-                mu = U_h @ ((Vt_h[:n_hard] @ c_vec) / s_h)
+                # Mᵀ μ = c: R_h (Pᵀ μ) = Q_hᵀ c
+                mu = np.zeros(n_hard)
+                mu[perm_h] = np.linalg.solve(R_h, range_h.T @ c_vec)
                 threshold = dual_tolerance * (1.0 + np.sqrt(gradient @ gradient))
                 worst = -1
                 worst_value = threshold
