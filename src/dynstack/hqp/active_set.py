@@ -5,7 +5,10 @@ deficiency, conflicting levels, warm start from the previous solution's ``active
 
 Algorithm (details in :mod:`dynstack.hqp._hcod_kernels`): a lexicographic primal active
 set solved level after level over nested null-space bases (each level's pinned rows are
-factored by a rank-revealing SVD with the explicit threshold ``rank_threshold``). Level k
+factored by a column-pivoted Householder QR with the explicit threshold ``rank_threshold``).
+It is the cascade form of the IJRR 2014 eHQP primal active set, not the single HCOD with
+lexicographic multipliers of soth: every level is refactored from its projected rows, no
+rank-one updates yet. Level k
 minimises :math:`\\|w_k\\|^2` subject to every higher level keeping its optimal violation,
 imposed exactly as: rows of higher levels that are equalities or violated at their optimum
 are pinned to their optimal value; the other rows stay in their intervals. The last
@@ -24,8 +27,8 @@ from . import _hcod_kernels as kernels
 from .level import HQPSolution, HQPStatus, StackedProblem
 
 RANK_THRESHOLD = 1e-9
-"""Explicit condition threshold: singular values of a projected block below this × the
-largest row norm of the block (at least 1) count as zero."""
+"""Explicit condition threshold: a QR pivot of a projected block below this × the largest
+row norm of the block (at least 1) counts as zero."""
 FEASIBILITY_TOLERANCE = 1e-10
 """Row i counts as outside its interval beyond this × max(1, ||a_i||)."""
 DUAL_TOLERANCE = 1e-10
