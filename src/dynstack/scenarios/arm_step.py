@@ -10,10 +10,11 @@ Phases (``PHASE_TIMES``, s) and the number of contact bodies:
 
 1. *reach* [0, 1.8] (2): the COM crouches by ``CROUCH`` while the left hand goes,
    min-jerk, ``HAND_APPROACH`` above its table point, then down onto it (position
-   task; the hand keeps the orientation the arm gives it).
+   task); a tilt task (rotation about the world x and y axes, one level below the COM)
+   turns the hand plate flat, its yaw left free.
 2. *shift* [1.8, 2.8] (3): the hand contact is added (the catalogue's 6 cm × 3 cm
    ``left_hand`` rectangle, 4 points, normal +z world: the table pushes up) and the hand
-   task removed; the COM moves forward-left to ``COM_ON_HAND``, outside the left sole
+   tasks removed; the COM moves forward-left to ``COM_ON_HAND``, outside the left sole
    but inside the support of the left sole and the hand.
 3. *step* [2.8, 4.4] (2: left sole, hand): the right sole contact is removed and a 6D
    task of the right sole inserted at the highest task priority (just below the joint
@@ -37,7 +38,8 @@ Phases (``PHASE_TIMES``, s) and the number of contact bodies:
 Stack (the paper's (40), on the point forces with a friction pyramid of ``MU``, is the
 formulation's hard level)::
 
-    (40) ≺ joint limits ≺ foot in flight ≺ left hand ≺ COM ≺ waist orientation ≺ posture
+    (40) ≺ joint limits ≺ foot in flight ≺ left hand ≺ COM ≺ hand tilt ≺ waist orientation
+         ≺ posture
 
 Talos replaces HRP-2; the numbers (metres, world frame):
 
@@ -49,7 +51,7 @@ Talos replaces HRP-2; the numbers (metres, world frame):
 * the COM goes ``CROUCH`` = 0.12 down during the reach and stays there until *stand*.
 
 Goals (``Phase.goals``, error norms at the end of each phase): hand position 5 mm,
-sole placement 5 mm (mixed m/rad norm of the 6D error), COM 1 cm.
+hand tilt 0.01 rad, sole placement 5 mm (mixed m/rad norm of the 6D error), COM 1 cm.
 """
 
 from __future__ import annotations
@@ -84,6 +86,15 @@ PHASE_TIMES = {
     "hand_free": 6.1, "left_lift": 7.0, "left_up": 7.3, "left_over": 7.9, "left_down": 8.3,
     "left_contact": 8.5, "standing": 9.5, "end": 9.8,
 }
+
+
+def _flat_rotation(rotation: np.ndarray) -> np.ndarray:
+    """``rotation`` turned by the smallest rotation taking its z axis to the world's +z:
+    the hand surface (normal −z of the frame) then lies flat on the table."""
+    z_axis = rotation[:, 2]
+    axis = np.cross(z_axis, [0.0, 0.0, 1.0])
+    angle = np.arctan2(np.linalg.norm(axis), z_axis[2])
+    return pin.exp3(axis / np.linalg.norm(axis) * angle) @ rotation
 
 
 def _sole_step(start: pin.SE3, target: np.ndarray, times) -> MinJerkSE3:
@@ -151,6 +162,10 @@ class ArmStepScenario(Scenario):
             [hand_start] + [pin.SE3(rotation, p) for p in (above, on_table, on_table, released)])
         self.hand = SE3Task(robot, hand_surface.frame, reference=hand_path, kp=KP_HAND,
                             mask=(1, 1, 1, 0, 0, 0), name="left_hand")
+        flat = pin.SE3(_flat_rotation(rotation), hand_start.translation)
+        self.hand_tilt = SE3Task(robot, hand_surface.frame, kp=KP_HAND, mask=(0, 0, 0, 1, 1, 0),
+                                 reference=MinJerkSE3([0.0, T["above_table"]], [hand_start, flat]),
+                                 name="left_hand_tilt")
 
         com0 = robot.com.copy()
         low = com0[2] - CROUCH
@@ -177,9 +192,11 @@ class ArmStepScenario(Scenario):
         controller.push_level("joint_limits", JointLimits(robot, dt=self.dt))
         controller.push_level("left_hand", self.hand)
         controller.push_level("com", com)
+        controller.push_level("left_hand_tilt", self.hand_tilt)
         controller.push_level("waist", waist)
         controller.push_level("posture", PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE))
-        self.tracked_tasks = [self.hand, self.feet["right"], self.feet["left"], com, waist]
+        self.tracked_tasks = [self.hand, self.hand_tilt, self.feet["right"], self.feet["left"], com,
+                              waist]
 
         self._events = sorted([
             (T["contact"], self._put_hand),
@@ -192,9 +209,10 @@ class ArmStepScenario(Scenario):
         ], key=lambda event: event[0])
         self._next_event = 0
 
-        com_goal, foot_goal, hand_goal = 1e-2, 5e-3, 5e-3
+        com_goal, foot_goal, hand_goal, tilt_goal = 1e-2, 5e-3, 5e-3, 1e-2
         self.phases = [
-            Phase("reach", 0.0, T["contact"], goals={"left_hand": hand_goal, "com": com_goal}),
+            Phase("reach", 0.0, T["contact"], goals={"left_hand": hand_goal, "com": com_goal,
+                                                     "left_hand_tilt": tilt_goal}),
             Phase("shift", T["contact"], T["lift"], goals={"com": com_goal}),
             Phase("step", T["lift"], T["step_down"], goals={"right_foot": foot_goal, "com": com_goal}),
             Phase("land", T["step_down"], T["right_contact"], goals={"right_foot": foot_goal}),
@@ -218,6 +236,7 @@ class ArmStepScenario(Scenario):
     def _put_hand(self) -> None:
         if self.hand_contact:
             self.controller.remove_level("left_hand")
+            self.controller.remove_level("left_hand_tilt")
             self.controller.add_contact(self.hand_contact_model)
 
     def _release_hand(self) -> None:
