@@ -59,13 +59,14 @@ DIRECTION_THRESHOLD = 1e-12
 def apply_reflector_left(R, v, beta, j):
     """R[j:, j:] ← (I - β v vᵀ) R[j:, j:]."""
     rows, columns = R.shape
-    for c in range(j, columns):
-        dot = 0.0
-        for i in range(j, rows):
-            dot += v[i - j] * R[i, c]
-        dot *= beta
-        for i in range(j, rows):
-            R[i, c] -= dot * v[i - j]
+    dot = np.zeros(columns)
+    for i in range(j, rows):
+        for c in range(j, columns):
+            dot[c] += v[i - j] * R[i, c]
+    for i in range(j, rows):
+        scaled = beta * v[i - j]
+        for c in range(j, columns):
+            R[i, c] -= scaled * dot[c]
 
 
 @njit(cache=True, fastmath=True)
@@ -81,6 +82,17 @@ def apply_reflector_right(Q, v, beta, j):
             Q[i, c] -= dot * v[c - j]
 
 
+@njit(cache=True, fastmath=True)
+def column_norms_below(R, j, norms):
+    """norms[c] = ||R[j:, c]||² for the columns c >= j (explicit loops: row-major R)."""
+    rows, columns = R.shape
+    for c in range(j, columns):
+        norms[c] = 0.0
+    for i in range(j, rows):
+        for c in range(j, columns):
+            norms[c] += R[i, c] * R[i, c]
+
+
 @njit(cache=True)
 def pivoted_qr(M, scale, rank_threshold):
     """Householder QR with column pivoting, M[:, perm] = Q R, Q (r, r) complete.
@@ -93,17 +105,15 @@ def pivoted_qr(M, scale, rank_threshold):
     Q = np.eye(r)
     perm = np.arange(h)
     norms = np.zeros(h)
-    for c in range(h):
-        norms[c] = R[:, c] @ R[:, c]
+    column_norms_below(R, 0, norms)
     rank = 0
     for j in range(min(r, h)):
         pivot = j + np.argmax(norms[j:])
         if np.sqrt(norms[pivot]) <= rank_threshold * scale:
             break
         if pivot != j:
-            column = R[:, j].copy()
-            R[:, j] = R[:, pivot]
-            R[:, pivot] = column
+            for i in range(r):
+                R[i, j], R[i, pivot] = R[i, pivot], R[i, j]
             perm[j], perm[pivot] = perm[pivot], perm[j]
             norms[j], norms[pivot] = norms[pivot], norms[j]
         v = R[j:, j].copy()
@@ -115,8 +125,7 @@ def pivoted_qr(M, scale, rank_threshold):
             apply_reflector_left(R, v, beta, j)
             apply_reflector_right(Q, v, beta, j)
         rank += 1
-        for c in range(j + 1, h):
-            norms[c] = R[j + 1 :, c] @ R[j + 1 :, c]
+        column_norms_below(R, j + 1, norms)
     return Q, R[:rank], perm, rank
 
 
