@@ -102,7 +102,13 @@ def sweeps(formulations, solver: str, cycles: int, robots=ROBOTS, levels=True,
     """Rows of the three sweeps (``sweep``: robot, levels or contacts)."""
     rows = []
 
-    def add(row, sweep):
+    def add(make_row, sweep, robot="talos", formulation=""):
+        try:
+            row = make_row()
+        except Exception as error:  # noqa: BLE001 - one case failing must not stop the bench
+            log(f"  growth {sweep:<8} {robot:<16} {formulation:<4} FAILED: "
+                f"{type(error).__name__}: {error}")
+            return
         row["sweep"] = sweep
         rows.append(row)
         log(f"  growth {sweep:<8} {row['robot']:<16} {row['formulation']:<4} "
@@ -111,12 +117,13 @@ def sweeps(formulations, solver: str, cycles: int, robots=ROBOTS, levels=True,
 
     for formulation in formulations:
         for robot in robots:
-            add(measure(robot, formulation, solver, cycles), "robot")
+            add(lambda: measure(robot, formulation, solver, cycles), "robot", robot, formulation)
         if levels:
             for k in range(1, len(LEVELS) + 1):
-                add(measure("talos", formulation, solver, cycles, levels=LEVELS[:k]), "levels")
+                add(lambda: measure("talos", formulation, solver, cycles, levels=LEVELS[:k]),
+                    "levels", "talos", formulation)
         if contacts:
             for contact_set in CONTACT_SETS:
-                add(measure("talos", formulation, solver, cycles, contacts=contact_set),
-                    "contacts")
+                add(lambda: measure("talos", formulation, solver, cycles, contacts=contact_set),
+                    "contacts", "talos", formulation)
     return rows

@@ -96,7 +96,7 @@ def _plots(result, folder: Path) -> dict[str, Path]:
     if tsid and red:
         rows = red + tsid
         fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
-        labels = [f"{r['formulation']}\n{r['solver'][:10]}" for r in rows]
+        labels = [f"{r['formulation']}\n{r.get('variant', r['solver'])[:12]}" for r in rows]
         x = np.arange(len(rows))
         ax1.bar(x, [r["formulation_us"]["median"] for r in rows], 0.5, label="formulation / problem data")
         ax1.bar(x, [r["solver_us"]["median"] for r in rows], 0.5,
@@ -111,7 +111,7 @@ def _plots(result, folder: Path) -> dict[str, Path]:
         for j, r in enumerate(rows):
             ax2.bar(np.arange(len(names)) + (j - (len(rows) - 1) / 2) * width,
                     [r["task_errors"].get(n, {}).get("max", np.nan) * 1e3 for n in names], width,
-                    label=f"{r['formulation']} {r['solver'][:10]}")
+                    label=f"{r['formulation']} {r.get('variant', r['solver'])[:12]}")
         ax2.set_xticks(np.arange(len(names)), names, rotation=30, fontsize=8)
         ax2.set_yscale("log")
         ax2.set_ylabel("max task error (×1e-3: m or rad)")
@@ -241,15 +241,25 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
             f"QP: {t['tsid']['n_var']} variables, {t['tsid']['n_eq']} equalities, "
             f"{t['tsid']['n_in']} inequalities. TSID solves a 2-level weighted QP, dynstack the "
             "strict hierarchy: both the cost and the tracking are shown.", ""]
-        lines += _table(["", "solver", "cycles", "form./data med", "p90", "solver med", "p90",
+        lines += [
+            "TSID loses the exact stack: once the hands are held in 6D (t = 2 s) and the waist "
+            "moves sideways, the weighted QP trades the hand and waist tasks against the "
+            "contacts and the joint bounds, the right foot unloads, and eiquadprog reports the "
+            "QP infeasible; the run stops there (`cycles` counts what was run). The strict "
+            "hierarchy keeps every task to a fraction of a millimetre. The second TSID row "
+            "keeps the hands' position-only reach tasks instead of the 6D hold: it runs the "
+            "whole motion and gives the cost over the same cycles.", ""]
+        lines += _table(["", "variant / solver", "cycles", "form./data med", "p90", "solver med", "p90",
                          "cycle med", "cycle p90", "max task error med", "max task error max"],
-                        [[r["formulation"], r["solver"], r["cycles"], *_timing_cells(r),
+                        [[r["formulation"], r.get("variant", r["solver"]), r["cycles"],
+                          *_timing_cells(r),
                           _f(r["max_task_error"]["median"], 5), _f(r["max_task_error"]["max"], 5)]
                          for r in red + tsid])
         names = sorted({n for r in red + tsid for n in r["task_errors"]})
         lines += ["", "Largest error per task (m or rad; reach tasks: before the hold, hold "
                   "tasks: after):", ""]
-        lines += _table(["task", *[f"{r['formulation']} {r['solver'][:10]}" for r in red + tsid]],
+        lines += _table(["task", *[f"{r['formulation']} {r.get('variant', r['solver'])}"
+                                   for r in red + tsid]],
                         [[n, *[_f(r["task_errors"].get(n, {}).get("max", float("nan")) , 5)
                                for r in red + tsid]] for n in names])
         if "tsid" in images:

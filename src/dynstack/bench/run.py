@@ -21,7 +21,7 @@ from dynstack.bench.common import machine, pin_blas
 
 FORMULATIONS = ("pinv", "hqp", "red")
 FULL = {
-    "paper_cycles": {"waist": None, "lotus": 3000, "arm_step": 3000},  # None: whole scenario
+    "paper_cycles": {"waist": None, "lotus": 2000, "arm_step": 2000},  # None: whole scenario
     "paper_solvers": ("active_set", "daqp"),
     "backend_captures": [("waist", 500, 1900), ("lotus", 300, 1400)],  # scenario, cycles, skip
     "growth_cycles": 200, "growth_formulations": ("red", "hqp", "pinv"),
@@ -81,6 +81,12 @@ def paper_section(config, log) -> tuple[list, list]:
     return rows, ratios(rows)
 
 
+VARIANTS = ("same_stack", "hands_position_hold")
+"""TSID runs: the waist stack as dynstack runs it (hands held in 6D after the reach), and
+a relaxed one where the hands keep their position-only reach task (TSID loses the
+6D-hold stack, see docs/benchmarks.md)."""
+
+
 def tsid_section(paper_rows, create_venv: bool, log) -> tuple[list, dict]:
     from dynstack.bench import tsid_env
     from dynstack.bench.common import WARMUP_CYCLES
@@ -93,15 +99,29 @@ def tsid_section(paper_rows, create_venv: bool, log) -> tuple[list, dict]:
     waist = [r for r in paper_rows if r["scenario"] == "waist" and r["formulation"] == "red"
              and "error" not in r]
     cycles = (waist[0]["cycles"] if waist else 150) + WARMUP_CYCLES
-    start = time.perf_counter()
-    try:
-        output = run_tsid(python, make_input(cycles))
-    except Exception as error:  # noqa: BLE001
-        log(f"  TSID: the runner failed: {error}. The bench goes on without TSID rows.")
-        return [], {"ran": False, "reason": str(error)}
-    row = tsid_row(output)
-    log(f"  ran TSID waist stack, {cycles} cycles, in {time.perf_counter() - start:.1f} s")
-    return [row], {"ran": True, "venv": why, "python": str(python)}
+    spec = make_input(cycles)
+    rows = []
+    for variant in VARIANTS:
+        start = time.perf_counter()
+        this = dict(spec)
+        if variant == "hands_position_hold":
+            this["hold"] = {}  # the reach tasks (position only) keep their final target
+        try:
+            output = run_tsid(python, this)
+        except Exception as error:  # noqa: BLE001
+            log(f"  TSID ({variant}): the runner failed: {error}. No TSID row for it.")
+            continue
+        row = tsid_row(output)
+        row["variant"] = variant
+        row["completed"] = output["cycles"] == cycles
+        rows.append(row)
+        log(f"  ran TSID waist stack ({variant}), {output['cycles']}/{cycles} cycles"
+            + ("" if row["completed"] else f" (stopped at t = {output['cycles'] * 1e-3:.3f} s: "
+               f"solver status {[k for k in output['statuses'] if k != '0']})")
+            + f", in {time.perf_counter() - start:.1f} s")
+    if not rows:
+        return [], {"ran": False, "reason": "every TSID run failed"}
+    return rows, {"ran": True, "venv": why, "python": str(python)}
 
 
 def goals(rows, ratio_rows) -> list[dict]:
@@ -118,7 +138,7 @@ def goals(rows, ratio_rows) -> list[dict]:
         met = value <= target if math.isfinite(value) else None
         out.append({"goal": name, "value": value, "target": target, "met": met, "detail": detail})
 
-    tsid = find(formulation="tsid")
+    tsid = find(formulation="tsid", variant="same_stack")
     red = find(scenario="waist", formulation="red", solver="active_set", kind="paper")
     if tsid and red:
         add("RED cycle median / TSID cycle median (waist stack)",
@@ -217,7 +237,7 @@ def main(quick: bool = False, json_path=None, docs: bool = False, create_tsid_ve
     print_rows(red_rows + tsid_rows, log)
     for r in red_rows + tsid_rows:
         errors = ", ".join(f"{k} {v['max'] * 1e3:.2f}" for k, v in sorted(r["task_errors"].items()))
-        log(f"  {r['formulation']}/{r['solver'][:10]} max task errors (×1e-3): {errors}")
+        log(f"  {r['formulation']}/{r.get('variant', r['solver'])} max task errors (×1e-3): {errors}")
 
     log("\n4. Growth of the cycle cost")
     from dynstack.bench.growth import sweeps

@@ -131,6 +131,7 @@ def tsid_row(output: dict, warmup: int = WARMUP_CYCLES) -> dict:
         "scenario": "waist", "robot": "talos", "formulation": "tsid",
         "solver": "eiquadprog-fast (SolverHQuadProgFast)", "warm": False,
         "cycles": int(times["cycle_us"][keep].size), "dt": None,
+        "cycles_run": int(n),
         "formulation_us": stats(times["problem_data_us"][keep]),
         "solver_us": stats(times["solver_us"][keep]),
         "cycle_us": stats(times["cycle_us"][keep]),

@@ -114,13 +114,15 @@ def main(path):
     if spec.get("joint_bounds"):
         jb = spec["joint_bounds"]
         try:
+            if jb.get("kind") == "TaskJointBounds":
+                raise ValueError("velocity bounds asked")
             bounds = tsid.TaskJointPosVelAccBounds("joint_bounds", robot, dt, False)
             bounds.setPositionBounds(np.array(jb["q_min"]), np.array(jb["q_max"]))
             bounds.setVelocityBounds(np.array(jb["v_max"]))
             bounds.setAccelerationBounds(np.array(jb["a_max"]))
             bounds.setImposeBounds(True, True, True, False)
             bounds_kind = "TaskJointPosVelAccBounds"
-        except Exception:  # noqa: BLE001 - fall back to the velocity-only bounds
+        except Exception:  # noqa: BLE001 - the velocity-only bounds
             bounds = tsid.TaskJointBounds("joint_bounds", robot, dt)
             bounds.setVelocityBounds(-np.array(jb["v_max"]), np.array(jb["v_max"]))
             bounds_kind = "TaskJointBounds"
@@ -130,7 +132,7 @@ def main(path):
     for t in spec["tasks"]:
         if t["kind"] == "se3":
             task = tsid.TaskSE3Equality(t["name"], robot, t["frame"])
-            task.useLocalFrame(False)
+            task.useLocalFrame(bool(t.get("local_frame", False)))
             task.setKp(np.array(t["kp"], float))
             task.setKd(np.array(t["kd"], float))
             task.setMask(np.array(t["mask"], float))
@@ -160,6 +162,7 @@ def main(path):
     pin_data = model.createData()
 
     times = {"problem_data_us": [], "solver_us": [], "cycle_us": []}
+    states = []  # (t, q) every "record_states" cycles, when asked
     errors = {}
     worst = []  # per cycle, the largest error norm over the tasks tracked in that cycle
     statuses = {}
@@ -217,6 +220,9 @@ def main(path):
         statuses[str(solution.status)] = statuses.get(str(solution.status), 0) + 1
         if solution.status != 0 or not np.all(np.isfinite(qdd)):
             break
+        if spec.get("record_states") and i % int(spec["record_states"]) == 0:
+            forces = [invdyn.getContactForce(c.name, solution).tolist() for c in contacts]
+            states.append({"t": t_now, "q": q.tolist(), "v": v.tolist(), "forces": forces})
         q, v = integrator.step(q, v, qdd)
 
     import importlib.metadata as metadata
@@ -226,6 +232,7 @@ def main(path):
         "times": times,
         "errors": errors,
         "max_task_error": worst,
+        "states": states,
         "statuses": statuses,
         "joint_bounds": bounds_kind,
         "n_var": invdyn.nVar, "n_eq": invdyn.nEq, "n_in": invdyn.nIn,
