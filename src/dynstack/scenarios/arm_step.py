@@ -184,8 +184,8 @@ class ArmStepScenario(Scenario):
             (T["left_contact"], [*over_right, low]),
             (T["standing"], [*middle_end, com0[2]]),
         ]
-        com = ComTask(robot, kp=KP_COM, name="com",
-                      reference=MinJerk([k[0] for k in com_keyframes], [k[1] for k in com_keyframes]))
+        com_path = MinJerk([k[0] for k in com_keyframes], [k[1] for k in com_keyframes])
+        com = ComTask(robot, kp=KP_COM, reference=com_path, name="com")
         waist = SE3Task(robot, robot.frames["waist"], kp=KP_WAIST, mask=(0, 0, 0, 1, 1, 1),
                         name="waist")
 
@@ -194,7 +194,8 @@ class ArmStepScenario(Scenario):
         controller.push_level("com", com)
         controller.push_level("left_hand_tilt", self.hand_tilt)
         controller.push_level("waist", waist)
-        controller.push_level("posture", PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE))
+        posture = PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE)
+        controller.push_level("posture", posture)
         self.tracked_tasks = [self.hand, self.hand_tilt, self.feet["right"], self.feet["left"], com,
                               waist]
 
@@ -214,7 +215,8 @@ class ArmStepScenario(Scenario):
             Phase("reach", 0.0, T["contact"], goals={"left_hand": hand_goal, "com": com_goal,
                                                      "left_hand_tilt": tilt_goal}),
             Phase("shift", T["contact"], T["lift"], goals={"com": com_goal}),
-            Phase("step", T["lift"], T["step_down"], goals={"right_foot": foot_goal, "com": com_goal}),
+            Phase("step", T["lift"], T["step_down"],
+                  goals={"right_foot": foot_goal, "com": com_goal}),
             Phase("land", T["step_down"], T["right_contact"], goals={"right_foot": foot_goal}),
             Phase("triple", T["right_contact"], T["release"], goals={"com": com_goal}),
             Phase("release", T["release"], T["hand_free"], goals={"left_hand": hand_goal}),
@@ -229,8 +231,9 @@ class ArmStepScenario(Scenario):
     # -- contact switches (on_cycle events) -------------------------------------------------
     def on_cycle(self, t: float) -> None:
         """Run the contact/level switches whose time has come (see the module docstring)."""
-        while self._next_event < len(self._events) and self._events[self._next_event][0] <= t + self.dt / 2:
-            self._events[self._next_event][1]()
+        events = self._events
+        while self._next_event < len(events) and events[self._next_event][0] <= t + self.dt / 2:
+            events[self._next_event][1]()
             self._next_event += 1
 
     def _put_hand(self) -> None:
