@@ -1,0 +1,100 @@
+"""Capture-and-replay benchmark of the hqp backends on the real problems of the waist scenario.
+
+    python benchmarks/bench_hqp_real.py [--duration 1.0] [--repeats 3] [--cache DIR]
+
+Runs ``make('waist', formulation=f, duration=...)`` for f in (red, hqp), captures the
+``levels`` of every control cycle (by wrapping the hqp solve the formulations call), then
+replays them: active_set cold, active_set warm (warm_start = previous cycle's active_set),
+and daqp. Prints median and p90 µs (best of ``repeats`` per problem) and the ratios
+active_set/daqp and warm/cold. BLAS pinned to one thread.
+"""
+
+import os
+
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_variable] = "1"
+
+import argparse  # noqa: E402
+import pickle  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+import dynstack.hqp as hqp  # noqa: E402
+
+
+def capture(formulation, duration, scenario="waist"):
+    """The levels list of every cycle of the scenario run."""
+    import dynstack.formulations.base as base
+    from dynstack.scenarios import make
+
+    captured = []
+    original = base.hqp_solve
+
+    def wrapper(levels, *args, **kwargs):
+        captured.append([hqp.Level(l.A.copy(), l.lower.copy(), l.upper.copy(), l.name) for l in levels])
+        return original(levels, *args, **kwargs)
+
+    base.hqp_solve = wrapper
+    try:
+        make(scenario, formulation=formulation, duration=duration, solver="daqp").run()
+    finally:
+        base.hqp_solve = original
+    return captured
+
+
+def replay(problems, solver, warm, repeats):
+    times, iterations, statuses, previous = [], [], [], None
+    for levels in problems:
+        best = np.inf
+        for _ in range(repeats):
+            start = time.perf_counter()
+            solution = hqp.solve(levels, solver=solver, warm_start=previous if warm else None)
+            best = min(best, time.perf_counter() - start)
+        previous = solution.active_set
+        times.append(best * 1e6)
+        iterations.append(solution.iterations)
+        statuses.append(solution.status)
+    return np.array(times), np.array(iterations), statuses
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--duration", type=float, default=1.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--cache", default=None, help="directory to store/load the captures")
+    parser.add_argument("--scenario", default="waist")
+    args = parser.parse_args()
+    print("BLAS pinned to one thread: OMP/OPENBLAS/MKL_NUM_THREADS=1")
+    for formulation in ("red", "hqp"):
+        path = Path(args.cache) / f"{args.scenario}_{formulation}_{args.duration}.pkl" if args.cache else None
+        if path is not None and path.exists():
+            problems = pickle.loads(path.read_bytes())
+        else:
+            problems = capture(formulation, args.duration, args.scenario)
+            if path is not None:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_bytes(pickle.dumps(problems))
+        hqp.solve(problems[0])  # numba compilation / cache load
+        sizes = [l.n_rows for l in problems[0]]
+        print(f"\n{args.scenario} {formulation}: {len(problems)} problems, n = {problems[0][0].n_cols}, levels {sizes}")
+        print(f"{'backend':18s} {'median µs':>10s} {'p90 µs':>10s} {'iter med':>9s} {'iter max':>9s} {'not optimal':>12s}")
+        medians = {}
+        for solver, warm in (("active_set", False), ("active_set", True), ("daqp", False)):
+            times, iterations, statuses = replay(problems, solver, warm, args.repeats)
+            label = solver + (" warm" if warm else " cold" if solver == "active_set" else "")
+            medians[label] = (np.median(times), np.percentile(times, 90))
+            bad = sum(s != hqp.HQPStatus.OPTIMAL for s in statuses)
+            print(f"{label:18s} {np.median(times):10.0f} {np.percentile(times, 90):10.0f} "
+                  f"{np.median(iterations):9.0f} {iterations.max():9d} {bad:12d}")
+        cold, warm, daqp = medians["active_set cold"], medians["active_set warm"], medians["daqp"]
+        print(f"ratios (median / p90): cold/daqp {cold[0] / daqp[0]:.2f} / {cold[1] / daqp[1]:.2f}, "
+              f"warm/daqp {warm[0] / daqp[0]:.2f} / {warm[1] / daqp[1]:.2f}, "
+              f"warm/cold {warm[0] / cold[0]:.2f} / {warm[1] / cold[1]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
