@@ -25,8 +25,8 @@ skipped and listed in the Command, as the paper did to compare the costs.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
 
+from dynstack.formulations._lapack import cholesky_lower, solve_lower, solve_lower_transposed
 from dynstack.formulations.base import Formulation, Problem, Solution
 from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.maps import AffineMap, PhysicalMaps
@@ -58,14 +58,18 @@ class ProjectedPseudoInverse(Formulation):
 
     def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
         nv, na = robot.nv, robot.na
-        factor = cho_factor(robot.A, lower=True, check_finite=False)
+        L = cholesky_lower(robot.A)
+
+        def A_inverse_times(B):
+            return solve_lower_transposed(L, solve_lower(L, B))
+
         actuated = slice(nv - na, nv)
-        Ainv_St = cho_solve(factor, np.eye(nv)[:, actuated], check_finite=False)
-        Ainv_b = cho_solve(factor, robot.b, check_finite=False)
+        Ainv_St = A_inverse_times(np.eye(nv)[:, actuated])
+        Ainv_b = A_inverse_times(robot.b)
         forces = None
         if contact_set.n_contacts:
             J6 = contact_set.J6
-            Ainv_J6t = cho_solve(factor, J6.T, check_finite=False)
+            Ainv_J6t = A_inverse_times(J6.T)
             Lambda_c = _pinv(J6 @ Ainv_J6t, self.rank_threshold)  # eq. (11)
             J6_Ainv_St = J6 @ Ainv_St
             J6_Ainv_b = J6 @ Ainv_b

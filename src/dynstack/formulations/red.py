@@ -28,9 +28,11 @@ contact RED picks the inertia-weighted solution of eq. (8).
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import qr, solve_triangular
 
 from dynstack.hqp import Level
+from dynstack.formulations._lapack import (
+    cholesky_lower, pivoted_qr, solve_lower, solve_lower_transposed,
+)
 from dynstack.formulations.base import Formulation, Problem
 from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.maps import AffineMap, PhysicalMaps
@@ -51,11 +53,11 @@ class ReducedHQP(Formulation):
         self.rank_threshold = rank_threshold
 
     def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
-        L = np.linalg.cholesky(robot.A)
+        L = cholesky_lower(robot.A)
         V, delta_c, rank_G = self._motion_basis(L, contact_set)
         n_u = V.shape[1]
-        BV = solve_triangular(L, V, trans="T", lower=True, check_finite=False)
-        B_delta_c = solve_triangular(L, delta_c, trans="T", lower=True, check_finite=False)
+        BV = solve_lower_transposed(L, V)
+        B_delta_c = solve_lower_transposed(L, delta_c)
 
         force_matrix, force_offset, underactuation = self._force_map(robot, L, V, delta_c, contact_set)
         n_psi = force_matrix.shape[1] - n_u if contact_set.n_forces else 0
@@ -92,12 +94,13 @@ class ReducedHQP(Formulation):
         nv = L.shape[0]
         if contact_set.n_contacts == 0:
             return np.eye(nv), np.zeros(nv), 0
-        Gt = solve_triangular(L, contact_set.J6.T, lower=True, check_finite=False)
-        Q, R, piv = qr(Gt, pivoting=True, check_finite=False)
+        Gt = solve_lower(L, contact_set.J6.T)
+        Q, R, piv = pivoted_qr(Gt)
         diagonal = np.abs(np.diag(R))
         rank = int(np.count_nonzero(diagonal > self.rank_threshold * diagonal[0]))
-        # Gᵀ Π = Q R  =>  G = Π Rᵀ Qᵀ; the min-norm solution of G y = rhs lies in span Q[:, :rank].
-        z = solve_triangular(R[:rank, :rank], contact_set.rhs6[piv][:rank], trans="T", check_finite=False)
+        # Gᵀ Π = Q R  =>  G = Π Rᵀ Qᵀ; the min-norm solution of G y = rhs lies in span Q[:, :rank]:
+        # Rᵀ z = Πᵀ rhs (R[:rank, :rank]ᵀ is lower triangular).
+        z = solve_lower(np.ascontiguousarray(R[:rank, :rank].T), contact_set.rhs6[piv[:rank]])
         delta_c = Q[:, :rank] @ z
         return Q[:, rank:], delta_c, rank
 
@@ -109,11 +112,11 @@ class ReducedHQP(Formulation):
             # Full actuation: any force is compatible with the dynamics; f = ψ.
             return np.hstack([np.zeros((nf, n_u)), np.eye(nf)]), np.zeros(nf), None
         L11 = L[:6, :6]
-        w0 = delta_c[:6] + solve_triangular(L11, robot.b[:6], lower=True, check_finite=False)
+        w0 = delta_c[:6] + solve_lower(L11, robot.b[:6])
         W = V[:6]
         if nf == 0:
             return np.zeros((0, n_u)), np.zeros(0), (W, -w0)
-        D = solve_triangular(L11, contact_set.J[:, :6].T, lower=True, check_finite=False)
+        D = solve_lower(L11, contact_set.J[:, :6].T)
         U, s, Wt = np.linalg.svd(D)
         rank = int(np.count_nonzero(s > self.rank_threshold * s[0]))
         D_pinv = (Wt[:rank].T / s[:rank]) @ U[:, :rank].T
