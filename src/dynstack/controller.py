@@ -18,7 +18,6 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from dynstack.command import Command, LevelReport, Timings
-from dynstack.contacts import zmp as ground_zmp
 from dynstack.formulations import ContactSet, make_formulation, project_rows
 from dynstack.hqp import Level
 from dynstack.stack import Stack, _close_matches
@@ -300,9 +299,10 @@ class Controller:
 
         qdd, tau, f = self.formulation.decode(problem, solution.x)
         forces = contact_set.split(f)
-        wrenches = {c.name: c.wrench(robot, forces[c.name]) for c in contact_list}
-        cops = {c.name: c.cop(robot, forces[c.name]) for c in contact_list}
-        zmp = ground_zmp(robot, contact_list, forces) if contact_list else None
+        names = [c.name for c in contact_list]
+        wrenches = dict(zip(names, contact_set.wrenches(f))) if contact_list else {}
+        cops = dict(zip(names, contact_set.cops(f))) if contact_list else {}
+        zmp = contact_set.zmp(f) if contact_list else None
         reports = [
             LevelReport(level.name, _violation(rows.evaluate(qdd, tau, forces), rows.lower, rows.upper))
             for level, rows in zip(self.stack, task_rows)

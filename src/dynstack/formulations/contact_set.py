@@ -30,6 +30,9 @@ class ContactSet:
         self.J6 = np.zeros((6 * self.n_contacts, nv))
         self.rhs6 = np.zeros(6 * self.n_contacts)
         self.X = np.zeros((self.n_forces, 6 * self.n_contacts))
+        self.positions = np.zeros((self.n_forces // 3, 3))
+        self.normals = np.zeros((self.n_forces // 3, 3))
+        self.point_starts = np.zeros(self.n_contacts, dtype=int)
         inequality_blocks = []
         offset = 0
         for j, contact in enumerate(self.contacts):
@@ -40,6 +43,10 @@ class ContactSet:
             self.J6[rows6] = J6
             self.rhs6[rows6] = rhs
             self.X[block, rows6] = contact.X(robot)
+            points = slice(offset // 3, (offset + contact.n_forces) // 3)
+            self.point_starts[j] = points.start
+            self.positions[points] = contact.point_positions(robot)
+            self.normals[points] = contact.normal
             C, lower = contact.force_inequality(robot)
             inequality_blocks.append((block, C, lower))
             if contact.name in bounds:
@@ -55,6 +62,30 @@ class ContactSet:
             self.C[row : row + C.shape[0], block] = C
             self.c_lower[row : row + C.shape[0]] = lower
             row += C.shape[0]
+
+    def wrenches(self, f: np.ndarray) -> np.ndarray:
+        """(m, 6) wrench (Σ f_i, Σ r_i × f_i) of each contact at its frame origin: Xᵀ f."""
+        return (self.X.T @ f).reshape(self.n_contacts, 6)
+
+    def cops(self, f: np.ndarray) -> np.ndarray:
+        """(m, 3) centre of pressure of each contact, Σ (n·f_i) x_i / Σ n·f_i (NaN if ≤ 0)."""
+        pressures = (f.reshape(-1, 3) * self.normals).sum(axis=1)
+        totals = np.add.reduceat(pressures, self.point_starts)
+        weighted = np.add.reduceat(pressures[:, None] * self.positions, self.point_starts, axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(totals[:, None] > 0, weighted / totals[:, None], np.nan)
+
+    def zmp(self, f: np.ndarray, ground_height: float = 0.0) -> np.ndarray:
+        """The global ZMP on z = h (as :func:`dynstack.contacts.zmp`), NaN if F_z ≤ 0."""
+        forces = f.reshape(-1, 3)
+        P = self.positions
+        F = forces.sum(axis=0)
+        M_x = (P[:, 1] * forces[:, 2] - P[:, 2] * forces[:, 1]).sum()
+        M_y = (P[:, 2] * forces[:, 0] - P[:, 0] * forces[:, 2]).sum()
+        if F[2] <= 0:
+            return np.full(3, np.nan)
+        h = ground_height
+        return np.array([(h * F[0] - M_y) / F[2], (h * F[1] + M_x) / F[2], h])
 
     def split(self, f: np.ndarray) -> dict[str, np.ndarray]:
         """Per-contact point forces, each (k_j, 3), from the stacked vector f."""
