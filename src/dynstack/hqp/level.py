@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
+from numba import njit
 
 
 class Level:
@@ -125,6 +126,63 @@ def _label(k: int, level: Level) -> str:
     return f"level {k} ({level.name!r})" if level.name else f"level {k}"
 
 
+@njit(cache=True)
+def _stacked_values_valid(A, lower, upper):
+    """One pass: A finite, bounds not NaN, lower < +inf, upper > -inf, lower <= upper."""
+    for v in A.ravel():
+        if not np.isfinite(v):
+            return False
+    for i in range(lower.shape[0]):
+        lo, up = lower[i], upper[i]
+        if not (lo <= up) or lo == np.inf or up == -np.inf:  # NaN fails lo <= up
+            return False
+    return True
+
+
+def _stack_if_valid(levels: list) -> StackedProblem | None:
+    """Fast path of :func:`validate_levels`: per-level shape checks only, then one vectorised
+    check over the stacked arrays. Returns None when anything is wrong (the slow path then
+    names the level and row)."""
+    n = None
+    total = 0
+    for level in levels:
+        if type(level) is not Level and not isinstance(level, Level):
+            return None
+        A = level.A
+        if A.ndim != 2:
+            return None
+        m, columns = A.shape
+        if n is None:
+            n = columns
+        elif columns != n:
+            return None
+        if level.lower.shape != (m,) or level.upper.shape != (m,):
+            return None
+        total += m
+    if len(levels) == 1:
+        A = levels[0].A
+        if not (A.flags.c_contiguous and A.dtype == np.float64):
+            A = np.ascontiguousarray(A, dtype=np.float64)
+        lower, upper = levels[0].lower, levels[0].upper
+    else:
+        A = np.concatenate([level.A for level in levels], axis=0)
+        lower = np.concatenate([level.lower for level in levels])
+        upper = np.concatenate([level.upper for level in levels])
+    if A.dtype != np.float64 or lower.dtype != np.float64 or upper.dtype != np.float64:
+        return None
+    if not _stacked_values_valid(A, lower, upper):
+        return None
+    ends = np.empty(len(levels) + 1, dtype=np.int64)
+    end = 0
+    ends[0] = 0
+    for k, level in enumerate(levels):
+        end += level.A.shape[0]
+        ends[k + 1] = end
+    return StackedProblem(
+        A=A, lower=lower, upper=upper, ends=ends, names=tuple(level.name for level in levels)
+    )
+
+
 def validate_levels(levels: Sequence[Level]) -> StackedProblem:
     """Check the levels and stack them.
 
@@ -136,6 +194,10 @@ def validate_levels(levels: Sequence[Level]) -> StackedProblem:
     levels = list(levels)
     if not levels:
         raise ValueError("levels is empty: expected at least one Level")
+    problem = _stack_if_valid(levels)
+    if problem is not None:
+        return problem
+    # slow path: something is wrong, find the first offending level and row for the message
     n = None
     for k, level in enumerate(levels):
         if not isinstance(level, Level):
