@@ -59,16 +59,6 @@ class _StackedRows:
             row += size
         return out
 
-    def evaluate(self, qdd, tau, forces_by_contact) -> np.ndarray:
-        value = np.zeros(self.lower.shape[0])
-        if self.E_qdd is not None:
-            value += self.E_qdd @ qdd
-        if self.E_tau is not None:
-            value += self.E_tau @ tau
-        if self.E_f:
-            for name, block in self.E_f.items():
-                value += block @ forces_by_contact[name].ravel()
-        return value
 
 
 CONTACT_TRANSITION_TIME = 0.1
@@ -93,13 +83,33 @@ class _DampingRows:
         self.lower = self.upper = target
 
 
+def _level_rows(level, robot, contacts, t):
+    """The rows of one level: its task's own rows, or its tasks' rows stacked."""
+    if len(level.tasks) == 1:
+        return level.tasks[0].compute(robot, contacts, t)
+    return _StackedRows([task.compute(robot, contacts, t) for task in level.tasks], robot.nv, robot.na)
+
+
+def _evaluate(rows, qdd, tau, forces_by_contact) -> np.ndarray:
+    """E_qdd q̈ + E_tau τ + Σ E_f f of a level's rows at the decoded command."""
+    value = np.zeros(rows.lower.shape[0])
+    if rows.E_qdd is not None:
+        value += rows.E_qdd @ qdd
+    if rows.E_tau is not None:
+        value += rows.E_tau @ tau
+    if rows.E_f:
+        for name, block in rows.E_f.items():
+            value += block @ forces_by_contact[name].ravel()
+    return value
+
+
 class SolverFailure(RuntimeError):
     """The solver failed and no safe fallback exists (or the controller is strict)."""
 
 
 def _violation(value, lower, upper) -> np.ndarray:
     """Signed row violation: value − upper above, value − lower below, 0 inside."""
-    return np.where(value > upper, value - upper, np.where(value < lower, value - lower, 0.0))
+    return np.maximum(value - upper, 0.0) + np.minimum(value - lower, 0.0)
 
 
 HARD_LEVEL_TOLERANCE = 1e-6
@@ -271,10 +281,7 @@ class Controller:
         nv, na = robot.nv, robot.na
         force_bounds = self._normal_force_bounds(t) if self._transitions else None
         contact_list = list(self.contacts.values())
-        task_rows = [
-            _StackedRows([task.compute(robot, self.contacts, t) for task in level.tasks], nv, na)
-            for level in self.stack
-        ]
+        task_rows = [_level_rows(level, robot, self.contacts, t) for level in self.stack]
         needs_tau = any(rows.E_tau is not None for rows in task_rows)
         needs_forces = any(rows.E_f for rows in task_rows)
         contact_set = ContactSet(robot, contact_list, force_bounds)
@@ -304,7 +311,7 @@ class Controller:
         cops = dict(zip(names, contact_set.cops(f))) if contact_list else {}
         zmp = contact_set.zmp(f) if contact_list else None
         reports = [
-            LevelReport(level.name, _violation(rows.evaluate(qdd, tau, forces), rows.lower, rows.upper))
+            LevelReport(level.name, _violation(_evaluate(rows, qdd, tau, forces), rows.lower, rows.upper))
             for level, rows in zip(self.stack, task_rows)
         ]
         hard_reports = [
