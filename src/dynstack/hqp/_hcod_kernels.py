@@ -55,107 +55,228 @@ DIRECTION_THRESHOLD = 1e-12
 """|a_i p| below this × ||a_i|| ||p|| means the step does not move row i (it cannot block)."""
 
 
-@njit(cache=True, fastmath=True)
-def apply_reflector_left(R, v, beta, j):
-    """R[j:, j:] ← (I - β v vᵀ) R[j:, j:]."""
-    rows, columns = R.shape
-    dot = np.zeros(columns)
-    for i in range(j, rows):
-        for c in range(j, columns):
-            dot[c] += v[i - j] * R[i, c]
-    for i in range(j, rows):
-        scaled = beta * v[i - j]
-        for c in range(j, columns):
-            R[i, c] -= scaled * dot[c]
+NORM_RECOMPUTE = 0.05
+"""A downdated squared row norm that fell below this × its value when last computed is
+recomputed from scratch (cancellation guard of the pivoted factorisation, as in LAPACK)."""
 
 
 @njit(cache=True, fastmath=True)
-def apply_reflector_right(Q, v, beta, j):
-    """Q[:, j:] ← Q[:, j:] (I - β v vᵀ)."""
-    rows, columns = Q.shape
-    for i in range(rows):
-        dot = 0.0
-        for c in range(j, columns):
-            dot += Q[i, c] * v[c - j]
-        dot *= beta
-        for c in range(j, columns):
-            Q[i, c] -= dot * v[c - j]
+def pivoted_lq(M, scale, rank_threshold):
+    """Row-pivoted Householder LQ of M (h, r): the column-pivoted QR of Mᵀ, computed on the
+    contiguous rows of M.
 
-
-@njit(cache=True, fastmath=True)
-def column_norms_below(R, j, norms):
-    """norms[c] = ||R[j:, c]||² for the columns c >= j (explicit loops: row-major R)."""
-    rows, columns = R.shape
-    for c in range(j, columns):
-        norms[c] = 0.0
-    for i in range(j, rows):
-        for c in range(j, columns):
-            norms[c] += R[i, c] * R[i, c]
-
-
-@njit(cache=True)
-def pivoted_qr(M, scale, rank_threshold):
-    """Householder QR with column pivoting, M[:, perm] = Q R, Q (r, r) complete.
-
-    Stops at the first pivot column of norm <= rank_threshold·scale: that count is the rank,
-    and R[:rank] (rank, h) is the upper-trapezoidal factor.
+    ``Mᵀ[:, perm] = Q R`` with ``Q = H_0 ⋯ H_{rank-1}``, ``H_j = I - β_j v_j v_jᵀ`` (v_j zero
+    before entry j, stored in ``V[j]``). Stops at the first pivot row of norm
+    <= rank_threshold·scale: that count is the rank. Returns (W, V, beta, perm, rank) with
+    ``W = M[perm] Q``: ``W[:rank, :rank]`` is Rᵀ (lower triangular) and ``W[rank:, :rank]``
+    the rest of the first rank columns of M[perm] Q. Squared row norms are downdated, with
+    recomputation when cancellation exceeds :data:`NORM_RECOMPUTE`.
     """
-    r, h = M.shape
-    R = M.copy()
-    Q = np.eye(r)
+    h, r = M.shape
+    W = M.copy()
+    size = min(h, r)
+    V = np.zeros((size, r))
+    beta = np.zeros(size)
     perm = np.arange(h)
-    norms = np.zeros(h)
-    column_norms_below(R, 0, norms)
+    norms = np.empty(h)
+    reference = np.empty(h)
+    for c in range(h):
+        total = 0.0
+        for q in range(r):
+            total += W[c, q] * W[c, q]
+        norms[c] = total
+        reference[c] = total
+    limit = (rank_threshold * scale) ** 2
     rank = 0
-    for j in range(min(r, h)):
-        pivot = j + np.argmax(norms[j:])
-        if np.sqrt(norms[pivot]) <= rank_threshold * scale:
+    for j in range(size):
+        pivot = j
+        best = norms[j]
+        for c in range(j + 1, h):
+            if norms[c] > best:
+                best, pivot = norms[c], c
+        if best <= limit or not best > 0.0:
             break
         if pivot != j:
-            for i in range(r):
-                R[i, j], R[i, pivot] = R[i, pivot], R[i, j]
+            for q in range(r):
+                W[j, q], W[pivot, q] = W[pivot, q], W[j, q]
             perm[j], perm[pivot] = perm[pivot], perm[j]
-            norms[j], norms[pivot] = norms[pivot], norms[j]
-        v = R[j:, j].copy()
-        length = np.sqrt(v @ v)
-        v[0] += length if v[0] >= 0.0 else -length
-        v_squared = v @ v
-        if v_squared > 0.0:
-            beta = 2.0 / v_squared
-            apply_reflector_left(R, v, beta, j)
-            apply_reflector_right(Q, v, beta, j)
+            norms[pivot] = norms[j]
+            reference[pivot] = reference[j]
+        length = 0.0
+        for q in range(j, r):
+            length += W[j, q] * W[j, q]
+        length = np.sqrt(length)
+        if length <= np.sqrt(limit) or length == 0.0:
+            break
+        v = V[j]
+        for q in range(j, r):
+            v[q] = W[j, q]
+        head = length if v[j] >= 0.0 else -length
+        v[j] += head
+        v_squared = 0.0
+        for q in range(j, r):
+            v_squared += v[q] * v[q]
+        b = 2.0 / v_squared
+        beta[j] = b
+        W[j, j] = -head
+        for q in range(j + 1, r):
+            W[j, q] = 0.0
+        for c in range(j + 1, h):
+            dot = 0.0
+            for q in range(j, r):
+                dot += W[c, q] * v[q]
+            dot *= b
+            for q in range(j, r):
+                W[c, q] -= dot * v[q]
+            remaining = norms[c] - W[c, j] * W[c, j]
+            if remaining <= NORM_RECOMPUTE * reference[c]:
+                remaining = 0.0
+                for q in range(j + 1, r):
+                    remaining += W[c, q] * W[c, q]
+                reference[c] = remaining
+            norms[c] = remaining
         rank += 1
-        column_norms_below(R, j + 1, norms)
-    return Q, R[:rank], perm, rank
+    return W, V, beta, perm, rank
+
+
+@njit(cache=True, fastmath=True)
+def apply_reflectors_right(X, V, beta, count):
+    """X ← X H_0 ⋯ H_{count-1} in place (X (p, r), rows contiguous): X Q of :func:`pivoted_lq`."""
+    p, r = X.shape
+    for j in range(count):
+        v = V[j]
+        b = beta[j]
+        for i in range(p):
+            dot = 0.0
+            for q in range(j, r):
+                dot += X[i, q] * v[q]
+            dot *= b
+            for q in range(j, r):
+                X[i, q] -= dot * v[q]
+
+
+@njit(cache=True, fastmath=True)
+def apply_q(V, beta, count, z):
+    """Q z = H_0 ⋯ H_{count-1} z (returns a new vector)."""
+    y = z.copy()
+    r = y.shape[0]
+    for j in range(count - 1, -1, -1):
+        v = V[j]
+        dot = 0.0
+        for q in range(j, r):
+            dot += v[q] * y[q]
+        dot *= beta[j]
+        for q in range(j, r):
+            y[q] -= dot * v[q]
+    return y
+
+
+@njit(cache=True, fastmath=True)
+def solve_lower(W, count, b):
+    """u with W[:count, :count] u = b (lower triangular, forward substitution)."""
+    u = np.empty(count)
+    for i in range(count):
+        total = b[i]
+        for q in range(i):
+            total -= W[i, q] * u[q]
+        u[i] = total / W[i, i]
+    return u
+
+
+@njit(cache=True, fastmath=True)
+def solve_lower_transposed(W, count, b):
+    """u with W[:count, :count]ᵀ u = b (back substitution)."""
+    u = np.empty(count)
+    for i in range(count - 1, -1, -1):
+        total = b[i]
+        for q in range(i + 1, count):
+            total -= W[q, i] * u[q]
+        u[i] = total / W[i, i]
+    return u
+
+
+@njit(cache=True, fastmath=True)
+def full_column_rank_least_squares(W, rows, count, b):
+    """argmin_u ||W[:rows, :count] u - b|| for a full-column-rank block (Householder QR done
+    on the transposed copy so that every column of the block is contiguous)."""
+    T = np.ascontiguousarray(W[:rows, :count].T)  # (count, rows)
+    c = b.copy()
+    v = np.empty(rows)
+    for j in range(count):
+        length = 0.0
+        for q in range(j, rows):
+            length += T[j, q] * T[j, q]
+        length = np.sqrt(length)
+        if length == 0.0:
+            continue
+        for q in range(j, rows):
+            v[q] = T[j, q]
+        head = length if v[j] >= 0.0 else -length
+        v[j] += head
+        v_squared = 0.0
+        for q in range(j, rows):
+            v_squared += v[q] * v[q]
+        bb = 2.0 / v_squared
+        T[j, j] = -head
+        for q in range(j + 1, rows):
+            T[j, q] = 0.0
+        for col in range(j + 1, count):
+            dot = 0.0
+            for q in range(j, rows):
+                dot += T[col, q] * v[q]
+            dot *= bb
+            for q in range(j, rows):
+                T[col, q] -= dot * v[q]
+        dot = 0.0
+        for q in range(j, rows):
+            dot += c[q] * v[q]
+        dot *= bb
+        for q in range(j, rows):
+            c[q] -= dot * v[q]
+    u = np.zeros(count)
+    for i in range(count - 1, -1, -1):
+        if T[i, i] == 0.0:
+            continue
+        total = c[i]
+        for q in range(i + 1, count):
+            total -= T[q, i] * u[q]
+        u[i] = total / T[i, i]
+    return u
 
 
 @njit(cache=True)
-def null_space_basis(M, scale, rank_threshold):
-    """Orthonormal basis (columns) of ker M from the pivoted QR of Mᵀ (explicit threshold)."""
+def null_space_basis(M, Z, scale, rank_threshold):
+    """Z ker(M Z)... given M = A_F Z (h, r): the orthonormal basis Z Q[:, rank:] (columns)
+    of {Z y : M y = 0}, Q from the pivoted LQ of M (explicit threshold)."""
     h, r = M.shape
     if h == 0 or r == 0:
-        return np.eye(r)
-    Q, _, _, rank = pivoted_qr(np.ascontiguousarray(M.T), scale, rank_threshold)
-    return np.ascontiguousarray(Q[:, rank:])
+        return Z
+    _, V, beta, _, rank = pivoted_lq(M, scale, rank_threshold)
+    if rank == 0:
+        return Z
+    X = Z.copy()
+    apply_reflectors_right(X, V, beta, rank)
+    return np.ascontiguousarray(X[:, rank:])
 
 
 @njit(cache=True)
 def min_norm_least_squares(G, t, scale, rank_threshold):
     """y = G⁺ t, the minimum-norm least-squares solution, by a complete orthogonal
-    decomposition: Gᵀ P = Q₁ R₁ (pivoted QR), y = Q₁ u, u = argmin ||R₁ᵀ u - Pᵀ t||."""
+    decomposition: G[perm] Q = W (pivoted LQ), y = Q [u; 0], u = argmin ||W[:, :rank] u - t[perm]||."""
     s_rows, r = G.shape
     if s_rows == 0 or r == 0:
         return np.zeros(r)
-    Q, R, perm, rank = pivoted_qr(np.ascontiguousarray(G.T), scale, rank_threshold)
+    W, V, beta, perm, rank = pivoted_lq(G, scale, rank_threshold)
     if rank == 0:
         return np.zeros(r)
     permuted_t = t[perm]
-    Rt = np.ascontiguousarray(R.T)  # (s, rank), lower trapezoidal
     if rank == s_rows:
-        u = np.linalg.solve(Rt, permuted_t)
+        u = solve_lower(W, rank, permuted_t)
     else:
-        u = np.linalg.lstsq(Rt, permuted_t)[0]
-    return np.ascontiguousarray(Q[:, :rank]) @ u
+        u = full_column_rank_least_squares(W, s_rows, rank, permuted_t)
+    z = np.zeros(r)
+    z[:rank] = u
+    return apply_q(V, beta, rank, z)
 
 
 @njit(cache=True)
@@ -262,7 +383,6 @@ def solve_hierarchy(
                 for c in range(count):
                     side[candidates[c]] = INACTIVE
                 side[hard] = kept_side
-            M = A[hard] @ Z
             n_hard = hard.shape[0]
             offset = np.zeros(n)
             if n_hard == 0:
@@ -270,20 +390,26 @@ def solve_hierarchy(
             else:
                 # A_H (x + p) = bound_H: the offset is ~0 once x sits on the bounds, and the
                 # whole move to the guessed working set on a warm-start trial.
-                # Mᵀ P = Q_h R_h: hard rows independent, so R_h is square (no rank cut)
-                Q_h, R_h, perm_h, _ = pivoted_qr(np.ascontiguousarray(M.T), 1.0, 0.0)
-                B = Z @ np.ascontiguousarray(Q_h[:, n_hard:])
-                range_h = np.ascontiguousarray(Q_h[:, :n_hard])
+                # M = A_H Z, M[perm] Q = W (hard rows independent: W[:, :n_hard] = Rᵀ
+                # square, no rank cut); ZQ = Z Q = [range | B]
+                M = np.ascontiguousarray(A[hard]) @ Z
+                W_h, V_h, beta_h, perm_h, _ = pivoted_lq(M, 1.0, 0.0)
+                ZQ = Z.copy()
+                apply_reflectors_right(ZQ, V_h, beta_h, n_hard)
+                B = np.ascontiguousarray(ZQ[:, n_hard:])
+                range_h = np.ascontiguousarray(ZQ[:, :n_hard])
                 gap = np.zeros(n_hard)
+                any_gap = False
                 for c in range(n_hard):
-                    i = hard[c]
+                    i = hard[perm_h[c]]
                     bound = hard_upper[i] if side[i] == AT_UPPER else hard_lower[i]
                     if abs(bound - Ax[i]) > tolerance[i]:
                         gap[c] = bound - Ax[i]
-                if np.any(gap != 0.0):
-                    # M q = gap with q = Q_h u: R_hᵀ u = Pᵀ gap
-                    u = np.linalg.solve(np.ascontiguousarray(R_h.T), gap[perm_h])
-                    offset = Z @ (range_h @ u)
+                        any_gap = True
+                if any_gap:
+                    # M q = gap with q = Q [u; 0]: W[:n_hard, :n_hard] u = gap[perm]
+                    u = solve_lower(W_h, n_hard, gap)
+                    offset = range_h @ u
 
             n_soft = 0
             soft_scale = 1.0
@@ -369,11 +495,10 @@ def solve_hierarchy(
                     changed = True
             if not changed and hard.shape[0] > 0:
                 residual = Ax[S] - target[:n_soft]
-                gradient = A[S].T @ residual
-                c_vec = -(Z.T @ gradient)
-                # Mᵀ μ = c: R_h (Pᵀ μ) = Q_hᵀ c
+                gradient = np.ascontiguousarray(A[S]).T @ residual
+                # Mᵀ μ = -Zᵀ gradient: R_h (Pᵀ μ) = -(Z Q_h[:, :n_hard])ᵀ gradient
                 mu = np.zeros(n_hard)
-                mu[perm_h] = np.linalg.solve(R_h, range_h.T @ c_vec)
+                mu[perm_h] = solve_lower_transposed(W_h, n_hard, -(range_h.T @ gradient))
                 threshold = dual_tolerance * (1.0 + np.sqrt(gradient @ gradient))
                 worst = -1
                 worst_value = threshold
@@ -418,7 +543,7 @@ def solve_hierarchy(
                 hard_upper[i] = max(upper[i], Ax[i])
         if n_fixed > 0:
             F = candidates[:n_fixed]
-            Z = Z @ null_space_basis(A[F] @ Z, fixed_scale, rank_threshold)
+            Z = null_space_basis(np.ascontiguousarray(A[F]) @ Z, Z, fixed_scale, rank_threshold)
     for v in x:
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
