@@ -55,6 +55,8 @@ DIRECTION_THRESHOLD = 1e-12
 """|a_i p| below this × ||a_i|| ||p|| means the step does not move row i (it cannot block)."""
 
 
+NULL_PRODUCT = True
+REUSE = True
 NORM_RECOMPUTE = 0.05
 """A downdated squared row norm that fell below this × its value when last computed is
 recomputed from scratch (cancellation guard of the pivoted factorisation, as in LAPACK)."""
@@ -156,6 +158,49 @@ def apply_reflectors_right(X, V, beta, count):
 
 
 @njit(cache=True, fastmath=True)
+def null_columns(V, beta, rank, r):
+    """Q[:, rank:] (r, r - rank) of the reflectors H_0 ⋯ H_{rank-1}, formed by applying them
+    (last first) to the trailing columns of the identity."""
+    c = r - rank
+    Y = np.zeros((r, c))
+    for col in range(c):
+        Y[rank + col, col] = 1.0
+    d = np.empty(c)
+    for j in range(rank - 1, -1, -1):
+        v = V[j]
+        for col in range(c):
+            d[col] = 0.0
+        for q in range(j, r):
+            vq = v[q]
+            row = Y[q]
+            for col in range(c):
+                d[col] += vq * row[col]
+        b = beta[j]
+        for q in range(j, r):
+            scaled = b * v[q]
+            row = Y[q]
+            for col in range(c):
+                row[col] -= scaled * d[col]
+    return Y
+
+
+@njit(cache=True)
+def basis_times_null(Z, V, beta, rank):
+    """Z Q[:, rank:] (contiguous): reflectors applied to Z directly when few, else the thin
+    Q[:, rank:] formed and one matrix product (fewer operations when rank > r - rank)."""
+    n, r = Z.shape
+    if rank == 0:
+        return Z
+    if rank >= r:
+        return np.zeros((n, 0))
+    if NULL_PRODUCT and rank > r - rank:
+        return Z @ null_columns(V, beta, rank, r)
+    X = Z.copy()
+    apply_reflectors_right(X, V, beta, rank)
+    return np.ascontiguousarray(X[:, rank:])
+
+
+@njit(cache=True, fastmath=True)
 def apply_q(V, beta, count, z):
     """Q z = H_0 ⋯ H_{count-1} z (returns a new vector)."""
     y = z.copy()
@@ -252,23 +297,21 @@ def null_space_basis(M, Z, scale, rank_threshold):
     if h == 0 or r == 0:
         return Z
     _, V, beta, _, rank = pivoted_lq(M, scale, rank_threshold)
-    if rank == 0:
-        return Z
-    X = Z.copy()
-    apply_reflectors_right(X, V, beta, rank)
-    return np.ascontiguousarray(X[:, rank:])
+    return basis_times_null(Z, V, beta, rank)
 
 
 @njit(cache=True)
 def min_norm_least_squares(G, t, scale, rank_threshold):
     """y = G⁺ t, the minimum-norm least-squares solution, by a complete orthogonal
-    decomposition: G[perm] Q = W (pivoted LQ), y = Q [u; 0], u = argmin ||W[:, :rank] u - t[perm]||."""
+    decomposition: G[perm] Q = W (pivoted LQ), y = Q [u; 0], u = argmin ||W[:, :rank] u - t[perm]||.
+
+    Returns (y, V, beta, rank): the reflectors of Q too (G's null space is Q[:, rank:])."""
     s_rows, r = G.shape
     if s_rows == 0 or r == 0:
-        return np.zeros(r)
+        return np.zeros(r), np.zeros((0, r)), np.zeros(0), 0
     W, V, beta, perm, rank = pivoted_lq(G, scale, rank_threshold)
     if rank == 0:
-        return np.zeros(r)
+        return np.zeros(r), V, beta, 0
     permuted_t = t[perm]
     if rank == s_rows:
         u = solve_lower(W, rank, permuted_t)
@@ -276,7 +319,7 @@ def min_norm_least_squares(G, t, scale, rank_threshold):
         u = full_column_rank_least_squares(W, s_rows, rank, permuted_t)
     z = np.zeros(r)
     z[:rank] = u
-    return apply_q(V, beta, rank, z)
+    return apply_q(V, beta, rank, z), V, beta, rank
 
 
 @njit(cache=True)
@@ -327,10 +370,13 @@ def solve_hierarchy(
     feasibility_tolerance,
     dual_tolerance,
     max_iterations,
+    identity_last,
 ):
     """Solve the stacked hierarchy (module docstring).
 
-    Returns (x, activity, iterations, status): activity[k, i] is the working-set side of row i
+    ``identity_last``: the last level is the min-norm level, rows I x = 0 (all equality).
+
+    Returns (x, activity, iterations, status, trial_failures): activity[k, i] is the working-set side of row i
     at the end of level k (±1 at upper/lower, 2 equality, 0 inactive), the warm start of
     the next call.
     """
@@ -346,10 +392,16 @@ def solve_hierarchy(
     hard_upper = upper.copy()
     activity = np.zeros((n_levels, m), dtype=np.int8)
     iterations = 0
+    trial_failures = 0
     status = STATUS_OPTIMAL
     candidates = np.empty(m, dtype=np.int64)
     soft = np.empty(m, dtype=np.int64)
     target = np.empty(m)
+    soft_V = np.zeros((0, n))
+    soft_beta = np.zeros(0)
+    soft_rank = 0
+    reusable = False
+    n_soft = 0
 
     for k in range(n_levels):
         first, last = ends[k], ends[k + 1]
@@ -420,9 +472,22 @@ def solve_hierarchy(
                     soft_scale = max(soft_scale, row_norm[i])
                     n_soft += 1
             S = soft[:n_soft]
-            G = A[S] @ B
-            t = target[:n_soft] - Ax[S] - A[S] @ offset
-            p = offset + B @ min_norm_least_squares(G, t, soft_scale, rank_threshold)
+            if identity_last and k == n_levels - 1:
+                # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
+                # G⁺ t = Bᵀ t with t = -(x + offset)
+                p = offset - B @ (B.T @ (x + offset))
+                reusable = False
+            else:
+                A_S = np.ascontiguousarray(A[S])
+                G = A_S @ B
+                t = target[:n_soft] - Ax[S] - A_S @ offset
+                y, soft_V, soft_beta, soft_rank = min_norm_least_squares(
+                    G, t, soft_scale, rank_threshold
+                )
+                p = offset + B @ y
+                # with no hard row B = Z and G = A_S Z: if the level ends here and its
+                # pinned rows are exactly S, ker(A_F Z) is already factored
+                reusable = n_hard == 0 and REUSE
             Ap = A[:last] @ p
             p_norm = np.sqrt(p @ p)
 
@@ -441,6 +506,7 @@ def solve_hierarchy(
                         feasible = False
                         break
                 if not feasible:
+                    trial_failures += 1
                     target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
                     for i in range(first):
                         if role[i] == HARD and side[i] != INACTIVE:
@@ -520,8 +586,8 @@ def solve_hierarchy(
         for i in range(last):
             if role[i] != FIXED:
                 activity[k, i] = side[i]
-        if status != STATUS_OPTIMAL:
-            break
+        if status != STATUS_OPTIMAL or k == n_levels - 1:
+            break  # nothing below the last level: its rows need no fixing
 
         n_fixed = 0
         fixed_scale = 1.0
@@ -541,10 +607,21 @@ def solve_hierarchy(
                 role[i] = HARD
                 hard_lower[i] = min(lower[i], Ax[i])
                 hard_upper[i] = max(upper[i], Ax[i])
-        if n_fixed > 0:
+        same = reusable and n_fixed == n_soft
+        if same:
+            for c in range(n_fixed):
+                if candidates[c] != soft[c]:
+                    same = False
+                    break
+        if same and soft_rank > 0:
+            # Z ← Z ker(A_S Z) from the factorisation of the last step (identical inputs)
+            Z = basis_times_null(Z, soft_V, soft_beta, soft_rank)
+        elif same:
+            pass
+        elif n_fixed > 0:
             F = candidates[:n_fixed]
             Z = null_space_basis(np.ascontiguousarray(A[F]) @ Z, Z, fixed_scale, rank_threshold)
     for v in x:
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
-    return x, activity, iterations, status
+    return x, activity, iterations, status, trial_failures

@@ -88,7 +88,7 @@ def solve_active_set(
     warm = warm_start.activity if use_warm else np.zeros((1, 1), dtype=np.int8)
     if max_iterations is None:
         max_iterations = 10 * (A.shape[0] + n) + 100
-    x, activity, iterations, status = kernels.solve_hierarchy(
+    x, activity, iterations, status, trial_failures = kernels.solve_hierarchy(
         np.ascontiguousarray(A),
         lower,
         upper,
@@ -99,6 +99,7 @@ def solve_active_set(
         feasibility_tolerance,
         dual_tolerance,
         max_iterations,
+        min_norm,
     )
     return HQPSolution(
         x=x,
@@ -107,4 +108,5 @@ def solve_active_set(
         iterations=int(iterations),
         active_set=ActiveSet(key, activity),
         solver="active_set",
+        info={"warm_trial_failures": int(trial_failures)},
     )
