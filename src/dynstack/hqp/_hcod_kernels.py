@@ -395,6 +395,7 @@ def solve_hierarchy(
     trial_failures = 0
     status = STATUS_OPTIMAL
     candidates = np.empty(m, dtype=np.int64)
+    passive = np.zeros(m, dtype=np.bool_)
     soft = np.empty(m, dtype=np.int64)
     target = np.empty(m)
     soft_V = np.zeros((0, n))
@@ -426,15 +427,18 @@ def solve_hierarchy(
         while True:
             count = 0
             for i in range(first):
+                passive[i] = False
                 if role[i] == HARD and side[i] != INACTIVE:
                     candidates[count] = i
                     count += 1
             hard = independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold)
-            if hard.shape[0] < count:
-                kept_side = side[hard].copy()
-                for c in range(count):
-                    side[candidates[c]] = INACTIVE
-                side[hard] = kept_side
+            # rows of the working set whose projection depends on the kept ones stay in it
+            # (passive: not factored, no multiplier); dropping them made the ratio test
+            # re-add them at a zero step, forever (cycling on degenerate force bounds)
+            for c in range(count):
+                passive[candidates[c]] = True
+            for c in range(hard.shape[0]):
+                passive[hard[c]] = False
             n_hard = hard.shape[0]
             offset = np.zeros(n)
             if n_hard == 0:
@@ -497,7 +501,7 @@ def solve_hierarchy(
                 trial = False
                 feasible = True
                 for i in range(last):
-                    if side[i] != INACTIVE or (i < first and role[i] != HARD):
+                    if (side[i] != INACTIVE and not passive[i]) or (i < first and role[i] != HARD):
                         continue
                     lo = hard_lower[i] if i < first else lower[i]
                     up = hard_upper[i] if i < first else upper[i]
@@ -522,7 +526,7 @@ def solve_hierarchy(
             blocking = -1
             blocking_side = INACTIVE
             for i in range(0 if accepted else last):  # an accepted trial takes the full step
-                if side[i] != INACTIVE or (i < first and role[i] != HARD):
+                if (side[i] != INACTIVE and not passive[i]) or (i < first and role[i] != HARD):
                     continue
                 lo = hard_lower[i] if i < first else lower[i]
                 up = hard_upper[i] if i < first else upper[i]
@@ -530,10 +534,14 @@ def solve_hierarchy(
                 if abs(d) <= DIRECTION_THRESHOLD * row_norm[i] * p_norm:
                     continue
                 if d > 0.0 and up < np.inf:
+                    if passive[i] and Ax[i] >= up - tolerance[i]:
+                        continue  # held at its bound by the rows it depends on
                     step = max((up - Ax[i]) / d, 0.0)
                     if step < alpha:
                         alpha, blocking, blocking_side = step, i, AT_UPPER
                 elif d < 0.0 and lo > -np.inf:
+                    if passive[i] and Ax[i] <= lo + tolerance[i]:
+                        continue
                     step = max((lo - Ax[i]) / d, 0.0)
                     if step < alpha:
                         alpha, blocking, blocking_side = step, i, AT_LOWER
