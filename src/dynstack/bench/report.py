@@ -130,15 +130,17 @@ def _plots(result, folder: Path) -> dict[str, Path]:
             for formulation in dict.fromkeys(r["formulation"] for r in rows):
                 sub = [r for r in rows if r["formulation"] == formulation]
                 if sweep == "robot":
-                    sub = sorted(sub, key=lambda r: r["nv"])
-                    xs = [r["nv"] for r in sub]
-                    for r in sub:
-                        ax.annotate(r["robot"], (r["nv"], r["cycle_us"]["median"]), fontsize=6)
+                    order = sorted({(r["nv"], r["robot"]) for r in rows})
+                    position = {name: i for i, (_, name) in enumerate(order)}
+                    sub = sorted(sub, key=lambda r: position[r["robot"]])
+                    xs = [position[r["robot"]] for r in sub]
+                    ax.set_xticks(range(len(order)), [f"{n}\n(nv {v})" for v, n in order],
+                                  fontsize=7)
                 else:
                     xs = [r[sweep] for r in sub]
                 ax.plot(xs, [r["cycle_us"]["median"] for r in sub], "o-", label=f"{formulation} cycle")
                 ax.plot(xs, [r["solver_us"]["median"] for r in sub], "x--", label=f"{formulation} solver")
-            ax.set_xlabel({"robot": "nv (robot)", "levels": "task levels (talos)",
+            ax.set_xlabel({"robot": "robot", "levels": "task levels (talos)",
                            "contacts": "contacts (talos)"}[sweep])
             ax.set_ylabel("µs (median)")
             ax.set_yscale("log")
@@ -157,7 +159,8 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
         "# Benchmarks",
         "",
         "Produced by `dynstack bench --docs --json out/bench.json` (`make bench`); every figure "
-        "below comes from one run on one machine. Do not edit by hand.",
+        "below comes from one run on one machine. Do not edit by hand (re-render from the JSON: "
+        "`python -m dynstack.bench.report out/bench.json`).",
         "",
         f"- machine: {m['cpu']}, {m['cores']} cores, load average (1 min) at the start "
         f"{m.get('load_average_1min')}",
@@ -280,8 +283,27 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
     if "growth" in images:
         lines += ["", f"![growth]({images['growth'].relative_to(docs)})"]
     if result.get("notes"):
-        lines += ["", "## Where the time goes", "", *result["notes"]]
+        lines += ["", "## Where the time goes", "", *result["notes"], *READING]
     return "\n".join(lines) + "\n"
+
+
+READING = [
+    "- Reading: TSID's whole cycle is C++ behind one Python call per phase; dynstack's "
+    "formulation is numpy on small matrices, where the per-call overhead of numpy and scipy "
+    "(argument checks, temporaries, `np.cross`, `solve_triangular` wrappers) dominates the "
+    "arithmetic: Pinocchio itself (`Robot.update`) is under a tenth of the cycle. The "
+    "formulation alone is several times TSID's whole cycle, so the RED-vs-TSID goal cannot be "
+    "met by the solver work alone: the formulation (RED build, task rows, contact set, "
+    "projection, decoding) has to move into fewer, larger numba kernels.",
+    "- The p90 of many dynstack rows sits at 4–9 ms while the median is near 1 ms: a few "
+    "percent of the cycles are stalled, on this shared 2-core machine, by the other "
+    "processes (TSID's run lasted seconds and shows no such tail). The medians and their "
+    "ratios are the figures to read here; the p90s need a quiet machine.",
+    "- Backends: the active_set solver was being fixed while this ran (ITERATION_LIMIT on a "
+    "few cycles of the waist, arm_step; the RED active_set waist run's largest hand and waist "
+    "errors come from those cycles). Its warm start does not yet save time (warm ≈ cold), "
+    "and daqp is 2–3× faster on the RED problems: re-measure once the solver lands.",
+]
 
 
 def write_docs(result, root: Path | None = None) -> list[Path]:
@@ -291,3 +313,11 @@ def write_docs(result, root: Path | None = None) -> list[Path]:
     path = docs / "benchmarks.md"
     path.write_text(markdown(result, images, docs))
     return [path, *images.values()]
+
+
+if __name__ == "__main__":  # re-render the docs from a saved result: python -m dynstack.bench.report FILE
+    import json
+    import sys
+
+    for written in write_docs(json.loads(Path(sys.argv[1]).read_text())):
+        print(f"wrote {written}")

@@ -10,7 +10,8 @@ state, dt, the number of cycles, the two sole contacts (frames, support points, 
 friction, force bounds), every task with its gains, mask, TSID weight and its reference
 sampled per cycle (placement, velocity, acceleration, world axes), the joint bounds and
 the time at which the hand tasks switch from "reach" (position) to "hold" (whole
-placement held where the hand is).
+placement held where the hand is; an empty ``hold`` keeps the reach tasks), and
+optionally ``record_states: N`` (q, v and the contact forces every N cycles, to debug).
 
 TSID solves a 2-level weighted QP: the contacts (and joint bounds) are hard (priority 0);
 the tasks are one weighted sum (priority 1), weights a decade apart in the order of the
