@@ -9,11 +9,15 @@ run time with threadpoolctl and prints "BLAS threads: 1").
 import os
 import sys
 
-for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                  "NUMBA_NUM_THREADS"):
+for _variable in (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "NUMBA_NUM_THREADS",
+):
     os.environ[_variable] = "1"
 
-from dynstack.cli import main  # noqa: E402
+from dynstack.cli import main
 
 if __name__ == "__main__":
     arguments = sys.argv[1:] or ["--docs", "--json", "out/bench.json"]

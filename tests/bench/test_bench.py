@@ -16,11 +16,24 @@ TINY = {
     "paper_cycles": {"waist": 20},
     "paper_solvers": ("active_set",),
     "backend_captures": [("waist", 4, 30)],
-    "growth_cycles": 3, "growth_formulations": ("red",),
-    "growth_levels": False, "growth_contacts": False,
+    "growth_cycles": 3,
+    "growth_formulations": ("red",),
+    "growth_levels": False,
+    "growth_contacts": False,
 }
-ROW_KEYS = {"scenario", "robot", "formulation", "solver", "warm", "cycles", "formulation_us",
-            "solver_us", "cycle_us", "iterations", "max_task_error"}
+ROW_KEYS = {
+    "scenario",
+    "robot",
+    "formulation",
+    "solver",
+    "warm",
+    "cycles",
+    "formulation_us",
+    "solver_us",
+    "cycle_us",
+    "iterations",
+    "max_task_error",
+}
 STAT_KEYS = {"median", "p90"}
 
 
@@ -42,7 +55,10 @@ def test_rows_have_the_schema_and_finite_positive_times(result):
     cases = result["cases"]
     paper = [r for r in cases if r["kind"] == "paper"]
     assert {(r["scenario"], r["formulation"]) for r in paper} == {
-        ("waist", "pinv"), ("waist", "hqp"), ("waist", "red")}
+        ("waist", "pinv"),
+        ("waist", "hqp"),
+        ("waist", "red"),
+    }
     assert any(r["kind"] == "backend_replay" for r in cases)
     assert any(r["kind"] == "growth" for r in cases)
     for row in cases:
@@ -52,12 +68,16 @@ def test_rows_have_the_schema_and_finite_positive_times(result):
         for key in ("solver_us", "cycle_us"):
             assert STAT_KEYS <= set(row[key])
             assert all(math.isfinite(row[key][k]) and row[key][k] > 0 for k in STAT_KEYS), row
-        assert all(math.isfinite(row["formulation_us"][k]) and row["formulation_us"][k] >= 0
-                   for k in STAT_KEYS)
+        assert all(
+            math.isfinite(row["formulation_us"][k]) and row["formulation_us"][k] >= 0
+            for k in STAT_KEYS
+        )
         if row["formulation"] != "tsid":
             assert all(math.isfinite(row["iterations"][k]) for k in STAT_KEYS)
-        assert all(math.isfinite(row["max_task_error"][k]) and row["max_task_error"][k] >= 0
-                   for k in STAT_KEYS)
+        assert all(
+            math.isfinite(row["max_task_error"][k]) and row["max_task_error"][k] >= 0
+            for k in STAT_KEYS
+        )
     for row in paper:
         assert row["cycles"] == 20
 
@@ -113,8 +133,9 @@ def test_equal_norm_rows():
 TSID_PYTHON = tsid_env.venv_python()
 
 
-@pytest.mark.skipif(not tsid_env.works(TSID_PYTHON),
-                    reason=".venv-tsid is missing (made by `dynstack bench`)")
+@pytest.mark.skipif(
+    not tsid_env.works(TSID_PYTHON), reason=".venv-tsid is missing (made by `dynstack bench`)"
+)
 def test_tsid_runner_tracks_the_waist_stack():
     from dynstack.bench.tsid_compare import make_input, run_tsid, tsid_row
 

@@ -21,14 +21,21 @@ from dynstack.hqp import Level, solve
 VARIANTS = (("active_set", False), ("active_set", True), ("daqp", False))
 
 
-def capture(scenario_name: str, formulation: str, cycles: int, skip: int = 0,
-            solver: str = "daqp", robot: str = "talos", dt: float = 1e-3) -> list[list[Level]]:
+def capture(
+    scenario_name: str,
+    formulation: str,
+    cycles: int,
+    skip: int = 0,
+    solver: str = "daqp",
+    robot: str = "talos",
+    dt: float = 1e-3,
+) -> list[list[Level]]:
     """The level lists of cycles ``skip`` .. ``skip + cycles`` of the scenario's run
     (driven by ``solver``)."""
     from dynstack.scenarios import make
 
     scenario = make(scenario_name, robot=robot, formulation=formulation, solver=solver, dt=dt)
-    n = min(skip + cycles, int(round(scenario.duration / dt)))
+    n = min(skip + cycles, round(scenario.duration / dt))
     scenario.duration = n * dt
     formulation_object = scenario.controller.formulation
     original = formulation_object.solve
@@ -37,8 +44,9 @@ def capture(scenario_name: str, formulation: str, cycles: int, skip: int = 0,
 
     def capturing(levels, solver, warm_start=None):
         if counter[0] >= skip:
-            problems.append([Level(lv.A.copy(), lv.lower.copy(), lv.upper.copy(), lv.name)
-                             for lv in levels])
+            problems.append(
+                [Level(lv.A.copy(), lv.lower.copy(), lv.upper.copy(), lv.name) for lv in levels]
+            )
         counter[0] += 1
         return original(levels, solver, warm_start)
 
@@ -61,8 +69,12 @@ def replay(problems: list[list[Level]], solver: str, warm: bool) -> dict:
         status = getattr(solution.status, "name", str(solution.status))
         statuses[status] = statuses.get(status, 0) + 1
         violations.append([float(np.linalg.norm(w)) for w in solution.violations])
-    return {"solver_us": np.array(times), "iterations": np.array(iterations, float),
-            "statuses": statuses, "violations": violations}
+    return {
+        "solver_us": np.array(times),
+        "iterations": np.array(iterations, float),
+        "statuses": statuses,
+        "violations": violations,
+    }
 
 
 FEASIBLE = 1e-6
@@ -82,14 +94,21 @@ def agreement(a: dict, b: dict, problems=None) -> dict:
     for index, (va, vb) in enumerate(zip(a["violations"], b["violations"])):
         for k, (x, y) in enumerate(zip(va, vb)):
             total += 1
-            if problems is not None and max(x, y) > FEASIBLE \
-                    and not equal_norm_rows([problems[index][k]]):
+            if (
+                problems is not None
+                and max(x, y) > FEASIBLE
+                and not equal_norm_rows([problems[index][k]])
+            ):
                 continue
             compared += 1
             worst_abs = max(worst_abs, abs(x - y))
             worst_rel = max(worst_rel, abs(x - y) / (1.0 + max(x, y)))
-    return {"max_abs": worst_abs, "max_rel": worst_rel, "levels_compared": compared,
-            "levels": total}
+    return {
+        "max_abs": worst_abs,
+        "max_rel": worst_rel,
+        "levels_compared": compared,
+        "levels": total,
+    }
 
 
 def equal_norm_rows(levels: list[Level]) -> bool:
@@ -102,9 +121,15 @@ def equal_norm_rows(levels: list[Level]) -> bool:
     return True
 
 
-def benchmark(scenario_name: str, formulations=("red", "hqp"), cycles: int = 200,
-              skip: int = 0, variants=VARIANTS, reference: str = "cascade",
-              log=print) -> list[dict]:
+def benchmark(
+    scenario_name: str,
+    formulations=("red", "hqp"),
+    cycles: int = 200,
+    skip: int = 0,
+    variants=VARIANTS,
+    reference: str = "cascade",
+    log=print,
+) -> list[dict]:
     """Rows (the bench JSON schema, ``formulation_us`` zero) of every backend variant on
     the captured problems, with the agreement to the ``reference`` replay."""
     rows = []
@@ -120,26 +145,38 @@ def benchmark(scenario_name: str, formulations=("red", "hqp"), cycles: int = 200
         for (solver, warm), result in results.items():
             solver_us = result["solver_us"]
             row = {
-                "scenario": scenario_name, "robot": "talos", "formulation": formulation,
-                "solver": solver, "warm": warm, "cycles": len(problems),
+                "scenario": scenario_name,
+                "robot": "talos",
+                "formulation": formulation,
+                "solver": solver,
+                "warm": warm,
+                "cycles": len(problems),
                 "formulation_us": stats(np.zeros_like(solver_us)),
-                "solver_us": stats(solver_us), "cycle_us": stats(solver_us),
+                "solver_us": stats(solver_us),
+                "cycle_us": stats(solver_us),
                 "iterations": stats(result["iterations"]),
                 # no motion in a replay: the largest level violation norm of each solve
                 "max_task_error": stats([max(v) for v in result["violations"]]),
                 "max_task_error_is": "largest level violation norm of the solve",
-                "statuses": result["statuses"], "kind": "backend_replay",
-                "problem": {"n_x": int(shape[0].A.shape[1]), "levels": len(shape),
-                            "rows": int(sum(lv.A.shape[0] for lv in shape))},
+                "statuses": result["statuses"],
+                "kind": "backend_replay",
+                "problem": {
+                    "n_x": int(shape[0].A.shape[1]),
+                    "levels": len(shape),
+                    "rows": int(sum(lv.A.shape[0] for lv in shape)),
+                },
             }
             if ref is not None:
                 # daqp's row normalisation: compare it only where the answers must agree
                 row["agreement_vs_" + reference] = agreement(
-                    result, ref, problems if solver == "daqp" else None)
+                    result, ref, problems if solver == "daqp" else None
+                )
             if (solver, warm) != ("daqp", False) and ("daqp", False) in results:
                 row["agreement_vs_daqp"] = agreement(result, results["daqp", False], problems)
             rows.append(row)
-            log(f"  backends {scenario_name}/{formulation:<4} {solver:<10} "
+            log(
+                f"  backends {scenario_name}/{formulation:<4} {solver:<10} "
                 f"{'warm' if warm else 'cold':<4} median {row['solver_us']['median']:8.1f} µs "
-                f"p90 {row['solver_us']['p90']:8.1f} µs  iterations {row['iterations']['median']:.0f}")
+                f"p90 {row['solver_us']['p90']:8.1f} µs  iterations {row['iterations']['median']:.0f}"
+            )
     return rows

@@ -6,8 +6,7 @@ import datetime
 import os
 import platform
 
-BLAS_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                  "NUMBA_NUM_THREADS")
+BLAS_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 WARMUP_CYCLES = 20
 """Cycles left out of every timing (first calls: numba's cache load, allocations)."""
 
@@ -44,7 +43,7 @@ def machine(blas_threads: int) -> dict:
         load = os.getloadavg()[0]
     except OSError:
         load = float("nan")
-    import importlib.metadata as metadata
+    from importlib import metadata
 
     versions = {}
     for package in ("numpy", "scipy", "pin", "daqp", "numba"):
@@ -56,7 +55,7 @@ def machine(blas_threads: int) -> dict:
         "cpu": cpu,
         "cores": os.cpu_count(),
         "blas_threads": blas_threads,
-        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "python": platform.python_version(),
         "platform": platform.platform(),
         "load_average_1min": round(load, 2),
@@ -71,7 +70,15 @@ def stats(samples) -> dict:
     samples = np.asarray(samples, dtype=float)
     samples = samples[np.isfinite(samples)]
     if samples.size == 0:
-        return {"median": float("nan"), "p90": float("nan"), "mean": float("nan"),
-                "max": float("nan")}
-    return {"median": float(np.median(samples)), "p90": float(np.percentile(samples, 90)),
-            "mean": float(np.mean(samples)), "max": float(np.max(samples))}
+        return {
+            "median": float("nan"),
+            "p90": float("nan"),
+            "mean": float("nan"),
+            "max": float("nan"),
+        }
+    return {
+        "median": float(np.median(samples)),
+        "p90": float(np.percentile(samples, 90)),
+        "mean": float(np.mean(samples)),
+        "max": float(np.max(samples)),
+    }

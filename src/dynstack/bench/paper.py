@@ -49,26 +49,43 @@ def row_from_log(log, active=None, warm: bool = True, warmup: int = WARMUP_CYCLE
     per_task, worst = task_error_figures(log, active, keep)
     solver = meta["solver"]
     return {
-        "scenario": meta["scenario"], "robot": meta["robot"],
-        "formulation": meta["formulation"], "solver": solver,
+        "scenario": meta["scenario"],
+        "robot": meta["robot"],
+        "formulation": meta["formulation"],
+        "solver": solver,
         "warm": bool(warm and solver == "active_set"),
-        "cycles": int(formulation_us.size), "dt": meta["dt"],
-        "formulation_us": stats(formulation_us), "solver_us": stats(solver_us),
+        "cycles": int(formulation_us.size),
+        "dt": meta["dt"],
+        "formulation_us": stats(formulation_us),
+        "solver_us": stats(solver_us),
         "cycle_us": stats(formulation_us + solver_us),
         "iterations": stats(log["iterations"][keep]),
-        "max_task_error": stats(worst), "task_errors": per_task,
+        "max_task_error": stats(worst),
+        "task_errors": per_task,
         "statuses": {str(s): int(c) for s, c in zip(statuses, counts)},
     }
 
 
-def run_case(scenario_name: str, formulation: str, solver: str, cycles: int,
-             robot: str = "talos", dt: float = 1e-3, warmup: int = WARMUP_CYCLES):
+def run_case(
+    scenario_name: str,
+    formulation: str,
+    solver: str,
+    cycles: int,
+    robot: str = "talos",
+    dt: float = 1e-3,
+    warmup: int = WARMUP_CYCLES,
+):
     """Run ``cycles`` (+ warm-up) cycles of a scenario; return (row, log)."""
     from dynstack.scenarios import make
 
-    scenario = make(scenario_name, robot=robot, formulation=formulation,
-                    solver=solver if formulation != "pinv" else "active_set", dt=dt)
-    n = min(cycles + warmup, int(round(scenario.duration / dt)))
+    scenario = make(
+        scenario_name,
+        robot=robot,
+        formulation=formulation,
+        solver=solver if formulation != "pinv" else "active_set",
+        dt=dt,
+    )
+    n = min(cycles + warmup, round(scenario.duration / dt))
     scenario.duration = n * dt
     active = _hook_active_tasks(scenario)
     log = scenario.run()
@@ -93,12 +110,19 @@ def ratios(rows: list[dict]) -> list[dict]:
             entry["hqp_solver_over_pinv_solver"] = ratio(hqp, pinv)
             entry["red_solver_over_hqp_solver"] = ratio(red, hqp)
             entry["red_formulation_over_red_solver"] = (
-                red["formulation_us"]["median"] / red["solver_us"]["median"] if red else float("nan"))
+                red["formulation_us"]["median"] / red["solver_us"]["median"]
+                if red
+                else float("nan")
+            )
             entry["pinv_formulation_over_pinv_solver"] = (
                 pinv["formulation_us"]["median"] / pinv["solver_us"]["median"]
-                if pinv else float("nan"))
+                if pinv
+                else float("nan")
+            )
             entry["hqp_formulation_over_hqp_solver"] = (
                 hqp["formulation_us"]["median"] / hqp["solver_us"]["median"]
-                if hqp else float("nan"))
+                if hqp
+                else float("nan")
+            )
             out.append(entry)
     return out

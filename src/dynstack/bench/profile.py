@@ -68,10 +68,24 @@ def profile(formulation: str = "red", solver: str = "active_set", cycles: int = 
         return {"ran": False, "reason": "py-spy is not installed (pip install py-spy)"}
     with tempfile.TemporaryDirectory() as folder:
         raw = Path(folder) / "profile.txt"
-        command = [spy, "record", "-r", "500", "-f", "raw", "-o", str(raw), "--",
-                   sys.executable, "-m", "dynstack.bench.profile", formulation, solver,
-                   str(cycles)]
-        result = subprocess.run(command, capture_output=True, text=True)
+        command = [
+            spy,
+            "record",
+            "-r",
+            "500",
+            "-f",
+            "raw",
+            "-o",
+            str(raw),
+            "--",
+            sys.executable,
+            "-m",
+            "dynstack.bench.profile",
+            formulation,
+            solver,
+            str(cycles),
+        ]
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
         if result.returncode != 0 or not raw.exists():
             return {"ran": False, "reason": f"py-spy failed: {result.stderr.strip()[-300:]}"}
         lines = raw.read_text().splitlines()
@@ -86,7 +100,7 @@ def profile(formulation: str = "red", solver: str = "active_set", cycles: int = 
         if not inside:
             continue
         total += int(n)
-        below = frames[inside[0] + 1:]
+        below = frames[inside[0] + 1 :]
         phase = "the rest of Controller.step"
         for name, pattern in PHASES:
             if any(re.search(pattern, f) for f in below[:3]):
@@ -94,8 +108,14 @@ def profile(formulation: str = "red", solver: str = "active_set", cycles: int = 
                 break
         counts[phase] += int(n)
     shares = {k: v / total for k, v in counts.most_common()} if total else {}
-    return {"ran": bool(total), "formulation": formulation, "solver": solver,
-            "samples": total, "shares": shares, "tool": "py-spy record -r 500 (raw)"}
+    return {
+        "ran": bool(total),
+        "formulation": formulation,
+        "solver": solver,
+        "samples": total,
+        "shares": shares,
+        "tool": "py-spy record -r 500 (raw)",
+    }
 
 
 if __name__ == "__main__":

@@ -21,9 +21,14 @@ def _table(header, lines) -> list[str]:
 
 
 def _timing_cells(r):
-    return [_f(r["formulation_us"]["median"]), _f(r["formulation_us"]["p90"]),
-            _f(r["solver_us"]["median"]), _f(r["solver_us"]["p90"]),
-            _f(r["cycle_us"]["median"]), _f(r["cycle_us"]["p90"])]
+    return [
+        _f(r["formulation_us"]["median"]),
+        _f(r["formulation_us"]["p90"]),
+        _f(r["solver_us"]["median"]),
+        _f(r["solver_us"]["p90"]),
+        _f(r["cycle_us"]["median"]),
+        _f(r["cycle_us"]["p90"]),
+    ]
 
 
 def _plots(result, folder: Path) -> dict[str, Path]:
@@ -40,23 +45,41 @@ def _plots(result, folder: Path) -> dict[str, Path]:
     paper = [r for r in cases if r.get("kind") == "paper"]
     scenarios = list(dict.fromkeys(r["scenario"] for r in paper))
     if paper:
-        fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 3.8),
-                                 squeeze=False)
+        fig, axes = plt.subplots(
+            1, len(scenarios), figsize=(4.5 * len(scenarios), 3.8), squeeze=False
+        )
         for ax, scenario in zip(axes[0], scenarios):
             rows = [r for r in paper if r["scenario"] == scenario]
-            labels = [f"{r['formulation']}\n{r['solver'].replace('active_set', 'a.set')}"
-                      for r in rows]
+            labels = [
+                f"{r['formulation']}\n{r['solver'].replace('active_set', 'a.set')}" for r in rows
+            ]
             x = np.arange(len(rows))
             form = [r["formulation_us"]["median"] for r in rows]
             solv = [r["solver_us"]["median"] for r in rows]
             ax.bar(x - 0.2, form, 0.4, label="formulation", color="tab:blue")
             ax.bar(x + 0.2, solv, 0.4, label="solver", color="tab:orange")
-            ax.errorbar(x - 0.2, form, yerr=[np.zeros(len(rows)),
-                        [r["formulation_us"]["p90"] - r["formulation_us"]["median"] for r in rows]],
-                        fmt="none", ecolor="k", capsize=3)
-            ax.errorbar(x + 0.2, solv, yerr=[np.zeros(len(rows)),
-                        [r["solver_us"]["p90"] - r["solver_us"]["median"] for r in rows]],
-                        fmt="none", ecolor="k", capsize=3)
+            ax.errorbar(
+                x - 0.2,
+                form,
+                yerr=[
+                    np.zeros(len(rows)),
+                    [r["formulation_us"]["p90"] - r["formulation_us"]["median"] for r in rows],
+                ],
+                fmt="none",
+                ecolor="k",
+                capsize=3,
+            )
+            ax.errorbar(
+                x + 0.2,
+                solv,
+                yerr=[
+                    np.zeros(len(rows)),
+                    [r["solver_us"]["p90"] - r["solver_us"]["median"] for r in rows],
+                ],
+                fmt="none",
+                ecolor="k",
+                capsize=3,
+            )
             ax.set_xticks(x, labels, fontsize=8)
             ax.set_yscale("log")
             ax.set_title(f"{scenario} (median, bar to p90)")
@@ -76,11 +99,19 @@ def _plots(result, folder: Path) -> dict[str, Path]:
         for j, (solver, warm) in enumerate(variants):
             values = []
             for group in groups:
-                match = [r for r in backends if (r["scenario"], r["formulation"]) == group
-                         and (r["solver"], r["warm"]) == (solver, warm)]
+                match = [
+                    r
+                    for r in backends
+                    if (r["scenario"], r["formulation"]) == group
+                    and (r["solver"], r["warm"]) == (solver, warm)
+                ]
                 values.append(match[0]["solver_us"]["median"] if match else np.nan)
-            ax.bar(np.arange(len(groups)) + (j - (len(variants) - 1) / 2) * width, values, width,
-                   label=f"{solver} {'warm' if warm else 'cold'}")
+            ax.bar(
+                np.arange(len(groups)) + (j - (len(variants) - 1) / 2) * width,
+                values,
+                width,
+                label=f"{solver} {'warm' if warm else 'cold'}",
+            )
         ax.set_xticks(np.arange(len(groups)), [f"{s}/{f}" for s, f in groups])
         ax.set_yscale("log")
         ax.set_ylabel("µs per solve (median)")
@@ -98,9 +129,19 @@ def _plots(result, folder: Path) -> dict[str, Path]:
         fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
         labels = [f"{r['formulation']}\n{r.get('variant', r['solver'])[:12]}" for r in rows]
         x = np.arange(len(rows))
-        ax1.bar(x, [r["formulation_us"]["median"] for r in rows], 0.5, label="formulation / problem data")
-        ax1.bar(x, [r["solver_us"]["median"] for r in rows], 0.5,
-                bottom=[r["formulation_us"]["median"] for r in rows], label="solver")
+        ax1.bar(
+            x,
+            [r["formulation_us"]["median"] for r in rows],
+            0.5,
+            label="formulation / problem data",
+        )
+        ax1.bar(
+            x,
+            [r["solver_us"]["median"] for r in rows],
+            0.5,
+            bottom=[r["formulation_us"]["median"] for r in rows],
+            label="solver",
+        )
         ax1.plot(x, [r["cycle_us"]["p90"] for r in rows], "k_", markersize=20, label="cycle p90")
         ax1.set_xticks(x, labels, fontsize=8)
         ax1.set_ylabel("µs per cycle (median)")
@@ -109,9 +150,12 @@ def _plots(result, folder: Path) -> dict[str, Path]:
         names = sorted({n for r in rows for n in r["task_errors"]})
         width = 0.8 / len(rows)
         for j, r in enumerate(rows):
-            ax2.bar(np.arange(len(names)) + (j - (len(rows) - 1) / 2) * width,
-                    [r["task_errors"].get(n, {}).get("max", np.nan) * 1e3 for n in names], width,
-                    label=f"{r['formulation']} {r.get('variant', r['solver'])[:12]}")
+            ax2.bar(
+                np.arange(len(names)) + (j - (len(rows) - 1) / 2) * width,
+                [r["task_errors"].get(n, {}).get("max", np.nan) * 1e3 for n in names],
+                width,
+                label=f"{r['formulation']} {r.get('variant', r['solver'])[:12]}",
+            )
         ax2.set_xticks(np.arange(len(names)), names, rotation=30, fontsize=8)
         ax2.set_yscale("log")
         ax2.set_ylabel("max task error (×1e-3: m or rad)")
@@ -134,14 +178,25 @@ def _plots(result, folder: Path) -> dict[str, Path]:
                     position = {name: i for i, (_, name) in enumerate(order)}
                     sub = sorted(sub, key=lambda r: position[r["robot"]])
                     xs = [position[r["robot"]] for r in sub]
-                    ax.set_xticks(range(len(order)), [f"{n}\n(nv {v})" for v, n in order],
-                                  fontsize=7)
+                    ax.set_xticks(
+                        range(len(order)), [f"{n}\n(nv {v})" for v, n in order], fontsize=7
+                    )
                 else:
                     xs = [r[sweep] for r in sub]
-                ax.plot(xs, [r["cycle_us"]["median"] for r in sub], "o-", label=f"{formulation} cycle")
-                ax.plot(xs, [r["solver_us"]["median"] for r in sub], "x--", label=f"{formulation} solver")
-            ax.set_xlabel({"robot": "robot", "levels": "task levels (talos)",
-                           "contacts": "contacts (talos)"}[sweep])
+                ax.plot(
+                    xs, [r["cycle_us"]["median"] for r in sub], "o-", label=f"{formulation} cycle"
+                )
+                ax.plot(
+                    xs,
+                    [r["solver_us"]["median"] for r in sub],
+                    "x--",
+                    label=f"{formulation} solver",
+                )
+            ax.set_xlabel(
+                {"robot": "robot", "levels": "task levels (talos)", "contacts": "contacts (talos)"}[
+                    sweep
+                ]
+            )
             ax.set_ylabel("µs (median)")
             ax.set_yscale("log")
             ax.legend(fontsize=7)
@@ -158,128 +213,301 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
     lines = [
         "# Benchmarks",
         "",
-        "Produced by `dynstack bench --docs --json out/bench.json` (`make bench`); every figure "
-        "below comes from one run on one machine. Do not edit by hand (re-render from the JSON: "
-        "`python -m dynstack.bench.report out/bench.json`).",
+        (
+            "Produced by `dynstack bench --docs --json out/bench.json` (`make bench`); every figure "
+            "below comes from one run on one machine. Do not edit by hand (re-render from the JSON: "
+            "`python -m dynstack.bench.report out/bench.json`)."
+        ),
         "",
-        f"- machine: {m['cpu']}, {m['cores']} cores, load average (1 min) at the start "
-        f"{m.get('load_average_1min')}",
-        f"- BLAS threads: {m['blas_threads']} (OMP/OPENBLAS/MKL/NUMBA_NUM_THREADS=1 and "
-        "threadpoolctl)",
+        (
+            f"- machine: {m['cpu']}, {m['cores']} cores, load average (1 min) at the start "
+            f"{m.get('load_average_1min')}"
+        ),
+        (
+            f"- BLAS threads: {m['blas_threads']} (OMP/OPENBLAS/MKL/NUMBA_NUM_THREADS=1 and "
+            "threadpoolctl)"
+        ),
         f"- date: {m['date']}; Python {m['python']}; "
         + ", ".join(f"{k} {v}" for k, v in m.get("versions", {}).items()),
         f"- run: {'quick' if result.get('quick') else 'full'}, {result.get('elapsed_s', 0):.0f} s",
         "",
-        "Times are µs per control cycle, median and 90th percentile, after "
-        "20 warm-up cycles. Absolute times on a shared machine drift; the ratios of one run hold.",
+        (
+            "Times are µs per control cycle, median and 90th percentile, after "
+            "20 warm-up cycles. Absolute times on a shared machine drift; the ratios of one run hold."
+        ),
         "",
         "## Goals (issue 6)",
         "",
     ]
-    lines += _table(["goal", "value", "target", "verdict", "detail"],
-                    [[g["goal"], _f(g["value"], 2), f"≤ {g['target']}",
-                      {True: "met", False: "**MISSED**", None: "not measured"}[g["met"]],
-                      g["detail"]] for g in result["goals"]])
-    lines += ["", "## 1. The paper's comparison (Sec. IV)", "",
-              "Formulation = the whole cycle but the solver call (Pinocchio included); solver = "
-              "the HQP call (HQP, RED) or the pseudo-inverse (PINV). Talos, dt = 1 ms; waist: "
-              "the whole scenario, lotus and arm_step: their first cycles (see `cycles`).", ""]
+    lines += _table(
+        ["goal", "value", "target", "verdict", "detail"],
+        [
+            [
+                g["goal"],
+                _f(g["value"], 2),
+                f"≤ {g['target']}",
+                {True: "met", False: "**MISSED**", None: "not measured"}[g["met"]],
+                g["detail"],
+            ]
+            for g in result["goals"]
+        ],
+    )
+    lines += [
+        "",
+        "## 1. The paper's comparison (Sec. IV)",
+        "",
+        (
+            "Formulation = the whole cycle but the solver call (Pinocchio included); solver = "
+            "the HQP call (HQP, RED) or the pseudo-inverse (PINV). Talos, dt = 1 ms; waist: "
+            "the whole scenario, lotus and arm_step: their first cycles (see `cycles`)."
+        ),
+        "",
+    ]
     paper = [r for r in cases if r.get("kind") == "paper"]
-    lines += _table(["scenario", "formulation", "solver", "cycles", "form. med", "form. p90",
-                     "solver med", "solver p90", "cycle med", "cycle p90", "iterations med",
-                     "statuses"],
-                    [[r["scenario"], r["formulation"], r["solver"], r.get("cycles", "–"),
-                      *(_timing_cells(r) if "error" not in r else ["–"] * 6),
-                      _f(r["iterations"]["median"]) if "error" not in r else "–",
-                      ", ".join(f"{k} {v}" for k, v in r.get("statuses", {}).items())
-                      if "error" not in r else f"FAILED: {r['error']}"] for r in paper])
-    lines += ["", "Ratios of medians (paper: HQP solver ≈ 1.3 × PINV; RED solver ≈ 0.25 × HQP; "
-              "formulation ≈ solver for RED and PINV, ≈ 0 for HQP):", ""]
-    lines += _table(["scenario", "backend", "HQP/PINV solver", "RED/HQP solver",
-                     "RED form./solver", "PINV form./solver", "HQP form./solver"],
-                    [[e["scenario"], e["solver"], _f(e["hqp_solver_over_pinv_solver"], 2),
-                      _f(e["red_solver_over_hqp_solver"], 2),
-                      _f(e["red_formulation_over_red_solver"], 2),
-                      _f(e["pinv_formulation_over_pinv_solver"], 2),
-                      _f(e["hqp_formulation_over_hqp_solver"], 2)] for e in result["ratios"]])
+    lines += _table(
+        [
+            "scenario",
+            "formulation",
+            "solver",
+            "cycles",
+            "form. med",
+            "form. p90",
+            "solver med",
+            "solver p90",
+            "cycle med",
+            "cycle p90",
+            "iterations med",
+            "statuses",
+        ],
+        [
+            [
+                r["scenario"],
+                r["formulation"],
+                r["solver"],
+                r.get("cycles", "–"),
+                *(_timing_cells(r) if "error" not in r else ["–"] * 6),
+                _f(r["iterations"]["median"]) if "error" not in r else "–",
+                ", ".join(f"{k} {v}" for k, v in r.get("statuses", {}).items())
+                if "error" not in r
+                else f"FAILED: {r['error']}",
+            ]
+            for r in paper
+        ],
+    )
+    lines += [
+        "",
+        (
+            "Ratios of medians (paper: HQP solver ≈ 1.3 × PINV; RED solver ≈ 0.25 × HQP; "
+            "formulation ≈ solver for RED and PINV, ≈ 0 for HQP):"
+        ),
+        "",
+    ]
+    lines += _table(
+        [
+            "scenario",
+            "backend",
+            "HQP/PINV solver",
+            "RED/HQP solver",
+            "RED form./solver",
+            "PINV form./solver",
+            "HQP form./solver",
+        ],
+        [
+            [
+                e["scenario"],
+                e["solver"],
+                _f(e["hqp_solver_over_pinv_solver"], 2),
+                _f(e["red_solver_over_hqp_solver"], 2),
+                _f(e["red_formulation_over_red_solver"], 2),
+                _f(e["pinv_formulation_over_pinv_solver"], 2),
+                _f(e["hqp_formulation_over_hqp_solver"], 2),
+            ]
+            for e in result["ratios"]
+        ],
+    )
     if "paper" in images:
         lines += ["", f"![paper comparison]({images['paper'].relative_to(docs)})"]
     backends = [r for r in cases if r.get("kind") == "backend_replay"]
-    lines += ["", "## 2. HQP backends on the problems of the scenarios", "",
-              "The `hqp.Level` lists of consecutive cycles, captured from a run (driven by daqp), "
-              "replayed through `dynstack.hqp.solve`: active_set cold (`warm_start=None`), warm "
-              "(the previous cycle's active set), daqp. Agreement: the largest difference of "
-              "per-level violation norms vs the cascade reference, and vs daqp on the levels "
-              "where both must agree (met by both, or rows of equal norms: daqp minimises a "
-              "row-normalised violation).", ""]
-    lines += _table(["problems", "n_x × rows (levels)", "backend", "warm", "solves", "median",
-                     "p90", "iterations med", "Δviolation vs cascade", "Δ vs daqp (levels)"],
-                    [[f"{r['scenario']}/{r['formulation']}",
-                      f"{r['problem']['n_x']} × {r['problem']['rows']} ({r['problem']['levels']})",
-                      r["solver"], "yes" if r["warm"] else "no", r["cycles"],
-                      _f(r["solver_us"]["median"]), _f(r["solver_us"]["p90"]),
-                      _f(r["iterations"]["median"]),
-                      f"{r.get('agreement_vs_cascade', {}).get('max_abs', float('nan')):.1e}",
-                      (f"{r['agreement_vs_daqp']['max_abs']:.1e} "
-                       f"({r['agreement_vs_daqp']['levels_compared']}/{r['agreement_vs_daqp']['levels']})"
-                       if "agreement_vs_daqp" in r else "–")] for r in backends])
+    lines += [
+        "",
+        "## 2. HQP backends on the problems of the scenarios",
+        "",
+        (
+            "The `hqp.Level` lists of consecutive cycles, captured from a run (driven by daqp), "
+            "replayed through `dynstack.hqp.solve`: active_set cold (`warm_start=None`), warm "
+            "(the previous cycle's active set), daqp. Agreement: the largest difference of "
+            "per-level violation norms vs the cascade reference, and vs daqp on the levels "
+            "where both must agree (met by both, or rows of equal norms: daqp minimises a "
+            "row-normalised violation)."
+        ),
+        "",
+    ]
+    lines += _table(
+        [
+            "problems",
+            "n_x × rows (levels)",
+            "backend",
+            "warm",
+            "solves",
+            "median",
+            "p90",
+            "iterations med",
+            "Δviolation vs cascade",
+            "Δ vs daqp (levels)",
+        ],
+        [
+            [
+                f"{r['scenario']}/{r['formulation']}",
+                f"{r['problem']['n_x']} × {r['problem']['rows']} ({r['problem']['levels']})",
+                r["solver"],
+                "yes" if r["warm"] else "no",
+                r["cycles"],
+                _f(r["solver_us"]["median"]),
+                _f(r["solver_us"]["p90"]),
+                _f(r["iterations"]["median"]),
+                f"{r.get('agreement_vs_cascade', {}).get('max_abs', float('nan')):.1e}",
+                (
+                    f"{r['agreement_vs_daqp']['max_abs']:.1e} "
+                    f"({r['agreement_vs_daqp']['levels_compared']}/{r['agreement_vs_daqp']['levels']})"
+                    if "agreement_vs_daqp" in r
+                    else "–"
+                ),
+            ]
+            for r in backends
+        ],
+    )
     if "backends" in images:
         lines += ["", f"![backends]({images['backends'].relative_to(docs)})"]
     tsid = [r for r in cases if r.get("kind") == "tsid"]
     lines += ["", "## 3. TSID on the same stack", ""]
     if tsid:
         t = tsid[0]
-        red = [r for r in paper if r["scenario"] == "waist" and r["formulation"] == "red"
-               and "error" not in r]
+        red = [
+            r
+            for r in paper
+            if r["scenario"] == "waist" and r["formulation"] == "red" and "error" not in r
+        ]
         lines += [
-            f"TSID {t['tsid']['versions']['tsid']} (pin {t['tsid']['versions']['pin']}, its own "
-            "venv `.venv-tsid`), the waist scenario's Talos stack: two Contact6d soles on the "
-            "same 5 cm × 3 cm rectangles, joint bounds "
-            f"({t['tsid']['joint_bounds']}), then one weighted level: right hand "
-            f"{t['weights']['right_hand_reach']:g}, left hand {t['weights']['left_hand_reach']:g}, "
-            f"COM {t['weights']['com']:g}, waist {t['weights']['waist']:g}, damping (posture, kp = 0) "
-            f"{t['weights']['damping']:g}; same gains, references (sampled per cycle), dt, "
-            "duration and integrator. TSID's cycle = setting the references + "
-            "`computeProblemData` (Pinocchio included) + `solver.solve` + reading q̈; its "
-            f"QP: {t['tsid']['n_var']} variables, {t['tsid']['n_eq']} equalities, "
-            f"{t['tsid']['n_in']} inequalities. TSID solves a 2-level weighted QP, dynstack the "
-            "strict hierarchy: both the cost and the tracking are shown.", ""]
+            (
+                f"TSID {t['tsid']['versions']['tsid']} (pin {t['tsid']['versions']['pin']}, its own "
+                "venv `.venv-tsid`), the waist scenario's Talos stack: two Contact6d soles on the "
+                "same 5 cm × 3 cm rectangles, joint bounds "
+                f"({t['tsid']['joint_bounds']}), then one weighted level: right hand "
+                f"{t['weights']['right_hand_reach']:g}, left hand {t['weights']['left_hand_reach']:g}, "
+                f"COM {t['weights']['com']:g}, waist {t['weights']['waist']:g}, damping (posture, kp = 0) "
+                f"{t['weights']['damping']:g}; same gains, references (sampled per cycle), dt, "
+                "duration and integrator. TSID's cycle = setting the references + "
+                "`computeProblemData` (Pinocchio included) + `solver.solve` + reading q̈; its "
+                f"QP: {t['tsid']['n_var']} variables, {t['tsid']['n_eq']} equalities, "
+                f"{t['tsid']['n_in']} inequalities. TSID solves a 2-level weighted QP, dynstack the "
+                "strict hierarchy: both the cost and the tracking are shown."
+            ),
+            "",
+        ]
         lines += [
-            "TSID loses the exact stack: once the hands are held in 6D (t = 2 s) and the waist "
-            "moves sideways, the weighted QP trades the hand and waist tasks against the "
-            "contacts and the joint bounds, the right foot unloads, and eiquadprog reports the "
-            "QP infeasible; the run stops there (`cycles` counts what was run). The strict "
-            "hierarchy keeps every task to a fraction of a millimetre. The second TSID row "
-            "keeps the hands' position-only reach tasks instead of the 6D hold: it runs the "
-            "whole motion and gives the cost over the same cycles.", ""]
-        lines += _table(["", "variant / solver", "cycles", "form./data med", "p90", "solver med", "p90",
-                         "cycle med", "cycle p90", "max task error med", "max task error max"],
-                        [[r["formulation"], r.get("variant", r["solver"]), r["cycles"],
-                          *_timing_cells(r),
-                          _f(r["max_task_error"]["median"], 5), _f(r["max_task_error"]["max"], 5)]
-                         for r in red + tsid])
+            (
+                "TSID loses the exact stack: once the hands are held in 6D (t = 2 s) and the waist "
+                "moves sideways, the weighted QP trades the hand and waist tasks against the "
+                "contacts and the joint bounds, the right foot unloads, and eiquadprog reports the "
+                "QP infeasible; the run stops there (`cycles` counts what was run). The strict "
+                "hierarchy keeps every task to a fraction of a millimetre. The second TSID row "
+                "keeps the hands' position-only reach tasks instead of the 6D hold: it runs the "
+                "whole motion and gives the cost over the same cycles."
+            ),
+            "",
+        ]
+        lines += _table(
+            [
+                "",
+                "variant / solver",
+                "cycles",
+                "form./data med",
+                "p90",
+                "solver med",
+                "p90",
+                "cycle med",
+                "cycle p90",
+                "max task error med",
+                "max task error max",
+            ],
+            [
+                [
+                    r["formulation"],
+                    r.get("variant", r["solver"]),
+                    r["cycles"],
+                    *_timing_cells(r),
+                    _f(r["max_task_error"]["median"], 5),
+                    _f(r["max_task_error"]["max"], 5),
+                ]
+                for r in red + tsid
+            ],
+        )
         names = sorted({n for r in red + tsid for n in r["task_errors"]})
-        lines += ["", "Largest error per task (m or rad; reach tasks: before the hold, hold "
-                  "tasks: after):", ""]
-        lines += _table(["task", *[f"{r['formulation']} {r.get('variant', r['solver'])}"
-                                   for r in red + tsid]],
-                        [[n, *[_f(r["task_errors"].get(n, {}).get("max", float("nan")) , 5)
-                               for r in red + tsid]] for n in names])
+        lines += [
+            "",
+            "Largest error per task (m or rad; reach tasks: before the hold, hold tasks: after):",
+            "",
+        ]
+        lines += _table(
+            ["task", *[f"{r['formulation']} {r.get('variant', r['solver'])}" for r in red + tsid]],
+            [
+                [
+                    n,
+                    *[
+                        _f(r["task_errors"].get(n, {}).get("max", float("nan")), 5)
+                        for r in red + tsid
+                    ],
+                ]
+                for n in names
+            ],
+        )
         if "tsid" in images:
             lines += ["", f"![TSID]({images['tsid'].relative_to(docs)})"]
     else:
         lines += [f"TSID was not run: {result.get('tsid', {}).get('reason', 'unknown')}"]
     growth = [r for r in cases if r.get("kind") == "growth"]
-    lines += ["", "## 4. Growth of the cost", "",
-              "A generic stack from each robot's roles (joint limits ≺ right hand ≺ left hand "
-              "≺ COM ≺ waist ≺ damping, both soles), the waist going down 3 cm; sweeps over the "
-              "robots, the number of levels and the contacts (talos; a hand in contact has no "
-              "task).", ""]
-    lines += _table(["sweep", "robot", "nv", "levels", "contacts", "formulation", "solver",
-                     "form. med", "form. p90", "solver med", "solver p90", "cycle med",
-                     "cycle p90"],
-                    [[r["sweep"], r["robot"], r["nv"], r["levels"], r["contacts"],
-                      r["formulation"], r["solver"], *_timing_cells(r)] for r in growth])
+    lines += [
+        "",
+        "## 4. Growth of the cost",
+        "",
+        (
+            "A generic stack from each robot's roles (joint limits ≺ right hand ≺ left hand "
+            "≺ COM ≺ waist ≺ damping, both soles), the waist going down 3 cm; sweeps over the "
+            "robots, the number of levels and the contacts (talos; a hand in contact has no "
+            "task)."
+        ),
+        "",
+    ]
+    lines += _table(
+        [
+            "sweep",
+            "robot",
+            "nv",
+            "levels",
+            "contacts",
+            "formulation",
+            "solver",
+            "form. med",
+            "form. p90",
+            "solver med",
+            "solver p90",
+            "cycle med",
+            "cycle p90",
+        ],
+        [
+            [
+                r["sweep"],
+                r["robot"],
+                r["nv"],
+                r["levels"],
+                r["contacts"],
+                r["formulation"],
+                r["solver"],
+                *_timing_cells(r),
+            ]
+            for r in growth
+        ],
+    )
     if "growth" in images:
         lines += ["", f"![growth]({images['growth'].relative_to(docs)})"]
     if result.get("notes"):
@@ -288,21 +516,27 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
 
 
 READING = [
-    "- Reading: TSID's whole cycle is C++ behind one Python call per phase; dynstack's "
-    "formulation is numpy on small matrices, where the per-call overhead of numpy and scipy "
-    "(argument checks, temporaries, `np.cross`, `solve_triangular` wrappers) dominates the "
-    "arithmetic: Pinocchio itself (`Robot.update`) is under a tenth of the cycle. The "
-    "formulation alone is several times TSID's whole cycle, so the RED-vs-TSID goal cannot be "
-    "met by the solver work alone: the formulation (RED build, task rows, contact set, "
-    "projection, decoding) has to move into fewer, larger numba kernels.",
-    "- The p90 of many dynstack rows sits at 4–9 ms while the median is near 1 ms: a few "
-    "percent of the cycles are stalled, on this shared 2-core machine, by the other "
-    "processes (TSID's run lasted seconds and shows no such tail). The medians and their "
-    "ratios are the figures to read here; the p90s need a quiet machine.",
-    "- Backends: the active_set solver was being fixed while this ran (ITERATION_LIMIT on a "
-    "few cycles of the waist, arm_step; the RED active_set waist run's largest hand and waist "
-    "errors come from those cycles). Its warm start does not yet save time (warm ≈ cold), "
-    "and daqp is 2–3× faster on the RED problems: re-measure once the solver lands.",
+    (
+        "- Reading: TSID's whole cycle is C++ behind one Python call per phase; dynstack's "
+        "formulation is numpy on small matrices, where the per-call overhead of numpy and scipy "
+        "(argument checks, temporaries, `np.cross`, `solve_triangular` wrappers) dominates the "
+        "arithmetic: Pinocchio itself (`Robot.update`) is under a tenth of the cycle. The "
+        "formulation alone is several times TSID's whole cycle, so the RED-vs-TSID goal cannot be "
+        "met by the solver work alone: the formulation (RED build, task rows, contact set, "
+        "projection, decoding) has to move into fewer, larger numba kernels."
+    ),
+    (
+        "- The p90 of many dynstack rows sits at 4–9 ms while the median is near 1 ms: a few "
+        "percent of the cycles are stalled, on this shared 2-core machine, by the other "
+        "processes (TSID's run lasted seconds and shows no such tail). The medians and their "
+        "ratios are the figures to read here; the p90s need a quiet machine."
+    ),
+    (
+        "- Backends: the active_set solver was being fixed while this ran (ITERATION_LIMIT on a "
+        "few cycles of the waist, arm_step; the RED active_set waist run's largest hand and waist "
+        "errors come from those cycles). Its warm start does not yet save time (warm ≈ cold), "
+        "and daqp is 2–3× faster on the RED problems: re-measure once the solver lands."
+    ),
 ]
 
 
@@ -315,7 +549,9 @@ def write_docs(result, root: Path | None = None) -> list[Path]:
     return [path, *images.values()]
 
 
-if __name__ == "__main__":  # re-render the docs from a saved result: python -m dynstack.bench.report FILE
+if (
+    __name__ == "__main__"
+):  # re-render the docs from a saved result: python -m dynstack.bench.report FILE
     import json
     import sys
 

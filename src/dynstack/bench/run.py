@@ -24,16 +24,20 @@ FULL = {
     "paper_cycles": {"waist": None, "lotus": 2000, "arm_step": 2000},  # None: whole scenario
     "paper_solvers": ("active_set", "daqp"),
     "backend_captures": [("waist", 500, 1900), ("lotus", 300, 1400)],  # scenario, cycles, skip
-    "growth_cycles": 200, "growth_formulations": ("red", "hqp", "pinv"),
-    "growth_levels": True, "growth_contacts": True,
+    "growth_cycles": 200,
+    "growth_formulations": ("red", "hqp", "pinv"),
+    "growth_levels": True,
+    "growth_contacts": True,
     "profile": [("red", "active_set", 300), ("red", "daqp", 300)],
 }
 QUICK = {
     "paper_cycles": {"waist": 150},
     "paper_solvers": ("active_set",),
     "backend_captures": [("waist", 30, 100)],
-    "growth_cycles": 15, "growth_formulations": ("red",),
-    "growth_levels": False, "growth_contacts": False,
+    "growth_cycles": 15,
+    "growth_formulations": ("red",),
+    "growth_levels": False,
+    "growth_contacts": False,
     "profile": [],
 }
 
@@ -45,19 +49,23 @@ def _fmt(value, digits=0):
 
 
 def print_rows(rows, log=print) -> None:
-    log(f"  {'scenario':<9}{'formulation':<12}{'solver':<12}{'warm':<5}{'cycles':>7}"
+    log(
+        f"  {'scenario':<9}{'formulation':<12}{'solver':<12}{'warm':<5}{'cycles':>7}"
         f"{'form med':>10}{'p90':>8}{'solv med':>10}{'p90':>8}{'cycle med':>10}{'p90':>8}"
-        f"{'iter':>6}{'max err med':>12}")
+        f"{'iter':>6}{'max err med':>12}"
+    )
     for r in rows:
         if "error" in r:
             log(f"  {r['scenario']:<9}{r['formulation']:<12}{r['solver']:<12} FAILED: {r['error']}")
             continue
-        log(f"  {r['scenario']:<9}{r['formulation']:<12}{r['solver'][:11]:<12}"
+        log(
+            f"  {r['scenario']:<9}{r['formulation']:<12}{r['solver'][:11]:<12}"
             f"{'yes' if r['warm'] else 'no':<5}{r['cycles']:>7}"
             f"{_fmt(r['formulation_us']['median']):>10}{_fmt(r['formulation_us']['p90']):>8}"
             f"{_fmt(r['solver_us']['median']):>10}{_fmt(r['solver_us']['p90']):>8}"
             f"{_fmt(r['cycle_us']['median']):>10}{_fmt(r['cycle_us']['p90']):>8}"
-            f"{_fmt(r['iterations']['median']):>6}{_fmt(r['max_task_error']['median'], 4):>12}")
+            f"{_fmt(r['iterations']['median']):>6}{_fmt(r['max_task_error']['median'], 4):>12}"
+        )
 
 
 def paper_section(config, log) -> tuple[list, list]:
@@ -73,11 +81,18 @@ def paper_section(config, log) -> tuple[list, list]:
                     n = cycles if cycles is not None else 10**9
                     row, _ = run_case(scenario, formulation, solver, n)
                 except Exception as error:  # noqa: BLE001 - one case failing must not stop the bench
-                    row = {"scenario": scenario, "robot": "talos", "formulation": formulation,
-                           "solver": solver, "error": f"{type(error).__name__}: {error}"}
+                    row = {
+                        "scenario": scenario,
+                        "robot": "talos",
+                        "formulation": formulation,
+                        "solver": solver,
+                        "error": f"{type(error).__name__}: {error}",
+                    }
                 rows.append(row)
-                log(f"  ran {scenario}/{formulation}/{solver} in "
-                    f"{time.perf_counter() - start:.1f} s")
+                log(
+                    f"  ran {scenario}/{formulation}/{solver} in "
+                    f"{time.perf_counter() - start:.1f} s"
+                )
     return rows, ratios(rows)
 
 
@@ -96,8 +111,11 @@ def tsid_section(paper_rows, create_venv: bool, log) -> tuple[list, dict]:
     if python is None:
         log(f"  TSID: not run: {why}. The bench goes on without TSID rows.")
         return [], {"ran": False, "reason": why}
-    waist = [r for r in paper_rows if r["scenario"] == "waist" and r["formulation"] == "red"
-             and "error" not in r]
+    waist = [
+        r
+        for r in paper_rows
+        if r["scenario"] == "waist" and r["formulation"] == "red" and "error" not in r
+    ]
     cycles = (waist[0]["cycles"] if waist else 150) + WARMUP_CYCLES
     spec = make_input(cycles)
     rows = []
@@ -115,10 +133,16 @@ def tsid_section(paper_rows, create_venv: bool, log) -> tuple[list, dict]:
         row["variant"] = variant
         row["completed"] = output["cycles"] == cycles
         rows.append(row)
-        log(f"  ran TSID waist stack ({variant}), {output['cycles']}/{cycles} cycles"
-            + ("" if row["completed"] else f" (stopped at t = {output['cycles'] * 1e-3:.3f} s: "
-               f"solver status {[k for k in output['statuses'] if k != '0']})")
-            + f", in {time.perf_counter() - start:.1f} s")
+        log(
+            f"  ran TSID waist stack ({variant}), {output['cycles']}/{cycles} cycles"
+            + (
+                ""
+                if row["completed"]
+                else f" (stopped at t = {output['cycles'] * 1e-3:.3f} s: "
+                f"solver status {[k for k in output['statuses'] if k != '0']})"
+            )
+            + f", in {time.perf_counter() - start:.1f} s"
+        )
     if not rows:
         return [], {"ran": False, "reason": "every TSID run failed"}
     return rows, {"ran": True, "venv": why, "python": str(python)}
@@ -141,77 +165,130 @@ def goals(rows, ratio_rows) -> list[dict]:
     tsid = find(formulation="tsid", variant="same_stack")
     red = find(scenario="waist", formulation="red", solver="active_set", kind="paper")
     if tsid and red:
-        add("RED cycle median / TSID cycle median (waist stack)",
-            red["cycle_us"]["median"] / tsid["cycle_us"]["median"], 0.6,
-            f"{red['cycle_us']['median']:.0f} µs vs {tsid['cycle_us']['median']:.0f} µs")
-        add("RED cycle p90 / TSID cycle p90 (waist stack)",
-            red["cycle_us"]["p90"] / tsid["cycle_us"]["p90"], 1.0,
-            f"{red['cycle_us']['p90']:.0f} µs vs {tsid['cycle_us']['p90']:.0f} µs")
+        add(
+            "RED cycle median / TSID cycle median (waist stack)",
+            red["cycle_us"]["median"] / tsid["cycle_us"]["median"],
+            0.6,
+            f"{red['cycle_us']['median']:.0f} µs vs {tsid['cycle_us']['median']:.0f} µs",
+        )
+        add(
+            "RED cycle p90 / TSID cycle p90 (waist stack)",
+            red["cycle_us"]["p90"] / tsid["cycle_us"]["p90"],
+            1.0,
+            f"{red['cycle_us']['p90']:.0f} µs vs {tsid['cycle_us']['p90']:.0f} µs",
+        )
     for entry in ratio_rows:
         if entry["scenario"] == "waist":
-            add(f"RED solver / explicit-HQP solver (waist, {entry['solver']})",
-                entry["red_solver_over_hqp_solver"], 0.25, "medians, same backend")
+            add(
+                f"RED solver / explicit-HQP solver (waist, {entry['solver']})",
+                entry["red_solver_over_hqp_solver"],
+                0.25,
+                "medians, same backend",
+            )
     for formulation in ("red", "hqp"):
-        as_cold = find(kind="backend_replay", scenario="waist", formulation=formulation,
-                       solver="active_set", warm=False)
-        as_warm = find(kind="backend_replay", scenario="waist", formulation=formulation,
-                       solver="active_set", warm=True)
+        as_cold = find(
+            kind="backend_replay",
+            scenario="waist",
+            formulation=formulation,
+            solver="active_set",
+            warm=False,
+        )
+        as_warm = find(
+            kind="backend_replay",
+            scenario="waist",
+            formulation=formulation,
+            solver="active_set",
+            warm=True,
+        )
         dq = find(kind="backend_replay", scenario="waist", formulation=formulation, solver="daqp")
         if formulation == "red" and as_warm and dq:
-            add("active_set (warm) / daqp on the RED problems (waist)",
-                as_warm["solver_us"]["median"] / dq["solver_us"]["median"], 0.7, "medians")
+            add(
+                "active_set (warm) / daqp on the RED problems (waist)",
+                as_warm["solver_us"]["median"] / dq["solver_us"]["median"],
+                0.7,
+                "medians",
+            )
         if as_cold and as_warm:
-            add(f"active_set warm / cold on the {formulation.upper()} problems (waist)",
-                as_warm["solver_us"]["median"] / as_cold["solver_us"]["median"], 0.5, "medians")
+            add(
+                f"active_set warm / cold on the {formulation.upper()} problems (waist)",
+                as_warm["solver_us"]["median"] / as_cold["solver_us"]["median"],
+                0.5,
+                "medians",
+            )
     return out
 
 
 def time_notes(rows, profiles) -> list[str]:
     """Markdown lines: where the time of a RED cycle goes, next to TSID's."""
     notes = []
-    red = next((r for r in rows if r.get("kind") == "paper" and r["scenario"] == "waist"
-                and r["formulation"] == "red" and r["solver"] == "active_set"
-                and "error" not in r), None)
+    red = next(
+        (
+            r
+            for r in rows
+            if r.get("kind") == "paper"
+            and r["scenario"] == "waist"
+            and r["formulation"] == "red"
+            and r["solver"] == "active_set"
+            and "error" not in r
+        ),
+        None,
+    )
     tsid = next((r for r in rows if r.get("kind") == "tsid"), None)
     if red and tsid:
         notes.append(
             f"- Waist stack, medians: dynstack RED spends {red['formulation_us']['median']:.0f} µs "
             f"outside the solver and {red['solver_us']['median']:.0f} µs in it; TSID spends "
             f"{tsid['formulation_us']['median']:.0f} µs in `computeProblemData` (C++, Pinocchio "
-            f"included) and {tsid['solver_us']['median']:.0f} µs in eiquadprog-fast.")
+            f"included) and {tsid['solver_us']['median']:.0f} µs in eiquadprog-fast."
+        )
     for entry in profiles:
         if entry.get("ran"):
-            shares = ", ".join(f"{name} {100 * share:.0f} %"
-                               for name, share in entry["shares"].items())
-            notes.append(f"- py-spy profile of `Controller.step`, {entry['formulation']} with "
-                         f"{entry['solver']} ({entry['samples']} samples): {shares}.")
+            shares = ", ".join(
+                f"{name} {100 * share:.0f} %" for name, share in entry["shares"].items()
+            )
+            notes.append(
+                f"- py-spy profile of `Controller.step`, {entry['formulation']} with "
+                f"{entry['solver']} ({entry['samples']} samples): {shares}."
+            )
         elif entry:
-            notes.append(f"- no profile for {entry.get('formulation')}/{entry.get('solver')}: "
-                         f"{entry.get('reason')}")
+            notes.append(
+                f"- no profile for {entry.get('formulation')}/{entry.get('solver')}: "
+                f"{entry.get('reason')}"
+            )
     return notes
 
 
-def main(quick: bool = False, json_path=None, docs: bool = False, create_tsid_venv: bool = True,
-         log=print, config: dict | None = None) -> dict:
+def main(
+    quick: bool = False,
+    json_path=None,
+    docs: bool = False,
+    create_tsid_venv: bool = True,
+    log=print,
+    config: dict | None = None,
+) -> dict:
     """Run the whole benchmark; return the result object (also written to ``json_path``)."""
     blas_threads = pin_blas()
     config = dict(config or (QUICK if quick else FULL))
     began = time.perf_counter()
     info = machine(blas_threads)
-    log(f"dynstack bench ({'quick' if quick else 'full'}) on {info['cpu']}, "
-        f"{info['cores']} cores, {info['date']}")
+    log(
+        f"dynstack bench ({'quick' if quick else 'full'}) on {info['cpu']}, "
+        f"{info['cores']} cores, {info['date']}"
+    )
     log(f"BLAS threads: {blas_threads} (OMP/OPENBLAS/MKL/NUMBA_NUM_THREADS=1 and threadpoolctl)")
 
     log("\n1. The paper's comparison (Sec. IV), µs per cycle")
     paper_rows, ratio_rows = paper_section(config, log)
     print_rows(paper_rows, log)
     for entry in ratio_rows:
-        log(f"  {entry['scenario']}/{entry['solver']}: HQP solver / PINV solver = "
+        log(
+            f"  {entry['scenario']}/{entry['solver']}: HQP solver / PINV solver = "
             f"{_fmt(entry['hqp_solver_over_pinv_solver'], 2)} (paper ≈ 1.3); RED solver / HQP "
             f"solver = {_fmt(entry['red_solver_over_hqp_solver'], 2)} (paper ≈ 0.25); "
             f"formulation / solver: RED {_fmt(entry['red_formulation_over_red_solver'], 2)}, "
             f"PINV {_fmt(entry['pinv_formulation_over_pinv_solver'], 2)} (paper ≈ 1), "
-            f"HQP {_fmt(entry['hqp_formulation_over_hqp_solver'], 2)} (paper ≈ 0)")
+            f"HQP {_fmt(entry['hqp_formulation_over_hqp_solver'], 2)} (paper ≈ 0)"
+        )
 
     log("\n2. HQP backends on the captured problems, µs per solve")
     from dynstack.bench.backends import benchmark
@@ -225,26 +302,42 @@ def main(quick: bool = False, json_path=None, docs: bool = False, create_tsid_ve
     for r in backend_rows:
         a = r.get("agreement_vs_cascade", {})
         d = r.get("agreement_vs_daqp")
-        log(f"  {r['scenario']}/{r['formulation']} {r['solver']} {'warm' if r['warm'] else 'cold'}: "
+        log(
+            f"  {r['scenario']}/{r['formulation']} {r['solver']} {'warm' if r['warm'] else 'cold'}: "
             f"level violations vs cascade max diff {a.get('max_abs', float('nan')):.1e}"
-            + (f", vs daqp {d['max_abs']:.1e} on {d['levels_compared']}/{d['levels']} comparable "
-               f"levels" if d else ""))
+            + (
+                f", vs daqp {d['max_abs']:.1e} on {d['levels_compared']}/{d['levels']} comparable "
+                f"levels"
+                if d
+                else ""
+            )
+        )
 
     log("\n3. TSID on the waist stack, next to dynstack RED")
     tsid_rows, tsid_info = tsid_section(paper_rows, create_tsid_venv, log)
-    red_rows = [r for r in paper_rows if r["scenario"] == "waist" and r["formulation"] == "red"
-                and "error" not in r]
+    red_rows = [
+        r
+        for r in paper_rows
+        if r["scenario"] == "waist" and r["formulation"] == "red" and "error" not in r
+    ]
     print_rows(red_rows + tsid_rows, log)
     for r in red_rows + tsid_rows:
         errors = ", ".join(f"{k} {v['max'] * 1e3:.2f}" for k, v in sorted(r["task_errors"].items()))
-        log(f"  {r['formulation']}/{r.get('variant', r['solver'])} max task errors (×1e-3): {errors}")
+        log(
+            f"  {r['formulation']}/{r.get('variant', r['solver'])} max task errors (×1e-3): {errors}"
+        )
 
     log("\n4. Growth of the cycle cost")
     from dynstack.bench.growth import sweeps
 
-    growth_rows = sweeps(config["growth_formulations"], "active_set", config["growth_cycles"],
-                         levels=config["growth_levels"], contacts=config["growth_contacts"],
-                         log=log)
+    growth_rows = sweeps(
+        config["growth_formulations"],
+        "active_set",
+        config["growth_cycles"],
+        levels=config["growth_levels"],
+        contacts=config["growth_contacts"],
+        log=log,
+    )
 
     for kind, group in (("paper", paper_rows), ("tsid", tsid_rows), ("growth", growth_rows)):
         for r in group:
@@ -263,18 +356,30 @@ def main(quick: bool = False, json_path=None, docs: bool = False, create_tsid_ve
             if not entry["ran"]:
                 log(f"  {formulation}/{solver}: no profile: {entry.get('reason')}")
                 continue
-            log(f"  {formulation}/{solver} ({entry['samples']} samples): " + ", ".join(
-                f"{name} {100 * share:.0f}%" for name, share in entry["shares"].items()))
+            log(
+                f"  {formulation}/{solver} ({entry['samples']} samples): "
+                + ", ".join(f"{name} {100 * share:.0f}%" for name, share in entry["shares"].items())
+            )
     notes = time_notes(rows, profiles)
     log("\nGoals of issue 6 (ratios of this run)")
     for g in goal_rows:
         verdict = {True: "met", False: "MISSED", None: "not measured"}[g["met"]]
-        log(f"  {g['goal']}: {_fmt(g['value'], 2)} (goal ≤ {g['target']}) {verdict} — {g['detail']}")
+        log(
+            f"  {g['goal']}: {_fmt(g['value'], 2)} (goal ≤ {g['target']}) {verdict} — {g['detail']}"
+        )
 
-    result = {"machine": info, "quick": quick, "config": {k: v for k, v in config.items()},
-              "cases": rows, "ratios": ratio_rows, "goals": goal_rows, "tsid": tsid_info,
-              "profiles": profiles, "notes": notes,
-              "elapsed_s": time.perf_counter() - began}
+    result = {
+        "machine": info,
+        "quick": quick,
+        "config": {k: v for k, v in config.items()},
+        "cases": rows,
+        "ratios": ratio_rows,
+        "goals": goal_rows,
+        "tsid": tsid_info,
+        "profiles": profiles,
+        "notes": notes,
+        "elapsed_s": time.perf_counter() - began,
+    }
     log(f"\nbench done in {result['elapsed_s']:.0f} s")
     if json_path:
         path = Path(json_path)

@@ -26,8 +26,13 @@ import numpy as np
 
 from dynstack.bench.common import WARMUP_CYCLES, stats
 
-WEIGHTS = {"right_hand_reach": 1e4, "left_hand_reach": 1e3, "com": 1e2, "waist": 1e1,
-           "damping": 1e-1}
+WEIGHTS = {
+    "right_hand_reach": 1e4,
+    "left_hand_reach": 1e3,
+    "com": 1e2,
+    "waist": 1e1,
+    "damping": 1e-1,
+}
 FORCE_REGULARIZATION_WEIGHT = 1e-5
 MAX_NORMAL_FORCE = 1e4  # N, TSID needs one; far above Talos' weight
 ACCELERATION_BOUND = 1e3  # rad/s², TaskJointPosVelAccBounds needs one; never reached here
@@ -35,8 +40,12 @@ RUNNER = Path(__file__).with_name("tsid_runner.py")
 
 
 def _se3_entry(placement, velocity, acceleration) -> dict:
-    return {"translation": placement.translation.tolist(), "rotation": placement.rotation.tolist(),
-            "velocity": np.asarray(velocity).tolist(), "acceleration": np.asarray(acceleration).tolist()}
+    return {
+        "translation": placement.translation.tolist(),
+        "rotation": placement.rotation.tolist(),
+        "velocity": np.asarray(velocity).tolist(),
+        "acceleration": np.asarray(acceleration).tolist(),
+    }
 
 
 def make_input(cycles: int, dt: float = 1e-3) -> dict:
@@ -47,53 +56,110 @@ def make_input(cycles: int, dt: float = 1e-3) -> dict:
     scenario = make("waist", formulation="red", dt=dt)
     robot, controller = scenario.robot, scenario.controller
     times = [i * dt for i in range(cycles)]
-    contacts = [{
-        "name": c.name, "frame": c.frame, "points": np.asarray(c.points).tolist(),
-        "normal": np.asarray(c.normal).tolist(), "mu": float(c.mu), "f_min": float(c.f_min),
-        "f_max": MAX_NORMAL_FORCE, "kp": float(np.max(c.kp)), "kd": float(np.max(c.kd)),
-    } for c in controller.contacts.values()]
+    contacts = [
+        {
+            "name": c.name,
+            "frame": c.frame,
+            "points": np.asarray(c.points).tolist(),
+            "normal": np.asarray(c.normal).tolist(),
+            "mu": float(c.mu),
+            "f_min": float(c.f_min),
+            "f_max": MAX_NORMAL_FORCE,
+            "kp": float(np.max(c.kp)),
+            "kd": float(np.max(c.kd)),
+        }
+        for c in controller.contacts.values()
+    ]
     tasks = []
     for side in ("right_hand", "left_hand"):
         task = scenario.reach_tasks[side]
-        tasks.append({"kind": "se3", "name": task.name, "frame": task.frame,
-                      "kp": task.kp.tolist(), "kd": task.kd.tolist(),
-                      "mask": task.mask.astype(float).tolist(), "weight": WEIGHTS[task.name],
-                      "references": [_se3_entry(*task.reference.sample(t)) for t in times]})
+        tasks.append(
+            {
+                "kind": "se3",
+                "name": task.name,
+                "frame": task.frame,
+                "kp": task.kp.tolist(),
+                "kd": task.kd.tolist(),
+                "mask": task.mask.astype(float).tolist(),
+                "weight": WEIGHTS[task.name],
+                "references": [_se3_entry(*task.reference.sample(t)) for t in times],
+            }
+        )
     com = controller.stack["com"].tasks[0]
     row = np.asarray(com.rows, float).reshape(-1, 3)[0]
     axis = int(np.argmax(np.abs(row)))
     if not np.isclose(abs(row[axis]), 1.0):
-        raise ValueError(f"the COM row {row} is not along a world axis: TSID's mask cannot express it")
+        raise ValueError(
+            f"the COM row {row} is not along a world axis: TSID's mask cannot express it"
+        )
     com_refs = []
     for t in times:
         value, velocity, acceleration = com.reference.sample(t)
-        com_refs.append({"value": np.asarray(value).tolist(), "velocity": np.asarray(velocity).tolist(),
-                         "acceleration": np.asarray(acceleration).tolist()})
-    kp_c = float(np.max(com.kp)); kd_c = float(np.max(com.kd))
-    tasks.append({"kind": "com", "name": com.name, "kp": [kp_c] * 3, "kd": [kd_c] * 3,
-                  "mask": np.eye(3)[axis].tolist(), "row": row.tolist(), "weight": WEIGHTS["com"],
-                  "references": com_refs})
+        com_refs.append(
+            {
+                "value": np.asarray(value).tolist(),
+                "velocity": np.asarray(velocity).tolist(),
+                "acceleration": np.asarray(acceleration).tolist(),
+            }
+        )
+    kp_c = float(np.max(com.kp))
+    kd_c = float(np.max(com.kd))
+    tasks.append(
+        {
+            "kind": "com",
+            "name": com.name,
+            "kp": [kp_c] * 3,
+            "kd": [kd_c] * 3,
+            "mask": np.eye(3)[axis].tolist(),
+            "row": row.tolist(),
+            "weight": WEIGHTS["com"],
+            "references": com_refs,
+        }
+    )
     waist = controller.stack["waist"].tasks[0]
-    tasks.append({"kind": "se3", "name": waist.name, "frame": waist.frame,
-                  "kp": waist.kp.tolist(), "kd": waist.kd.tolist(),
-                  "mask": waist.mask.astype(float).tolist(), "weight": WEIGHTS["waist"],
-                  "references": [_se3_entry(*waist.reference.sample(t)) for t in times]})
+    tasks.append(
+        {
+            "kind": "se3",
+            "name": waist.name,
+            "frame": waist.frame,
+            "kp": waist.kp.tolist(),
+            "kd": waist.kd.tolist(),
+            "mask": waist.mask.astype(float).tolist(),
+            "weight": WEIGHTS["waist"],
+            "references": [_se3_entry(*waist.reference.sample(t)) for t in times],
+        }
+    )
     damping = controller.stack["damping"].tasks[0]
-    tasks.append({"kind": "posture", "name": damping.name, "kp": float(np.max(damping.kp)),
-                  "kd": float(np.max(damping.kd)), "weight": WEIGHTS["damping"]})
+    tasks.append(
+        {
+            "kind": "posture",
+            "name": damping.name,
+            "kp": float(np.max(damping.kp)),
+            "kd": float(np.max(damping.kd)),
+            "weight": WEIGHTS["damping"],
+        }
+    )
     limits = controller.stack["joint_limits"].tasks[0]
     velocity = np.where(np.isfinite(robot.velocity_limit), robot.velocity_limit, 1e3)
     return {
-        "urdf": str(robot.urdf_path), "dt": dt, "cycles": cycles,
-        "q0": scenario.q0.tolist(), "v0": scenario.v0.tolist(),
-        "contacts": contacts, "tasks": tasks,
-        "joint_bounds": {"q_min": robot.lower_position_limit.tolist(),
-                         "q_max": robot.upper_position_limit.tolist(),
-                         "v_max": velocity.tolist(),
-                         "a_max": [ACCELERATION_BOUND] * robot.na,
-                         "dynstack_horizon_s": float(limits.horizon)},
-        "hold": {"time": REACH_TIME,
-                 "tasks": {"right_hand_reach": "right_hand", "left_hand_reach": "left_hand"}},
+        "urdf": str(robot.urdf_path),
+        "dt": dt,
+        "cycles": cycles,
+        "q0": scenario.q0.tolist(),
+        "v0": scenario.v0.tolist(),
+        "contacts": contacts,
+        "tasks": tasks,
+        "joint_bounds": {
+            "q_min": robot.lower_position_limit.tolist(),
+            "q_max": robot.upper_position_limit.tolist(),
+            "v_max": velocity.tolist(),
+            "a_max": [ACCELERATION_BOUND] * robot.na,
+            "dynstack_horizon_s": float(limits.horizon),
+        },
+        "hold": {
+            "time": REACH_TIME,
+            "tasks": {"right_hand_reach": "right_hand", "left_hand_reach": "left_hand"},
+        },
         "force_regularization_weight": FORCE_REGULARIZATION_WEIGHT,
     }
 
@@ -107,8 +173,14 @@ def run_tsid(python: Path, spec: dict, timeout: float = 1800.0) -> dict:
         for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
             env[variable] = "1"
         env.pop("PYTHONPATH", None)
-        result = subprocess.run([str(python), str(RUNNER), str(path)], capture_output=True,
-                                text=True, timeout=timeout, env=env)
+        result = subprocess.run(
+            [str(python), str(RUNNER), str(path)],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            env=env,
+            check=False,
+        )
     if result.returncode != 0:
         raise RuntimeError(f"TSID runner failed: {result.stderr.strip()[-2000:]}")
     return json.loads(result.stdout)
@@ -124,21 +196,28 @@ def tsid_row(output: dict, warmup: int = WARMUP_CYCLES) -> dict:
     per_task = {}
     for name, e in output["errors"].items():
         e = np.asarray(e, float)
-        per_task[name] = stats(e[warmup:] if name.endswith("_reach") or name in ("com", "waist")
-                               else e)
+        per_task[name] = stats(
+            e[warmup:] if name.endswith("_reach") or name in ("com", "waist") else e
+        )
     status_ok = set(output["statuses"]) <= {"0"}
     return {
-        "scenario": "waist", "robot": "talos", "formulation": "tsid",
-        "solver": "eiquadprog-fast (SolverHQuadProgFast)", "warm": False,
-        "cycles": int(times["cycle_us"][keep].size), "dt": None,
+        "scenario": "waist",
+        "robot": "talos",
+        "formulation": "tsid",
+        "solver": "eiquadprog-fast (SolverHQuadProgFast)",
+        "warm": False,
+        "cycles": int(times["cycle_us"][keep].size),
+        "dt": None,
         "cycles_run": int(n),
         "formulation_us": stats(times["problem_data_us"][keep]),
         "solver_us": stats(times["solver_us"][keep]),
         "cycle_us": stats(times["cycle_us"][keep]),
         "iterations": stats([np.nan]),
-        "max_task_error": stats(worst[keep]), "task_errors": per_task,
-        "statuses": {("OPTIMAL" if k == "0" else f"status {k}"): v
-                     for k, v in output["statuses"].items()},
+        "max_task_error": stats(worst[keep]),
+        "task_errors": per_task,
+        "statuses": {
+            ("OPTIMAL" if k == "0" else f"status {k}"): v for k, v in output["statuses"].items()
+        },
         "ok": status_ok,
         "tsid": {k: output[k] for k in ("joint_bounds", "n_var", "n_eq", "n_in", "versions")},
         "weights": WEIGHTS,

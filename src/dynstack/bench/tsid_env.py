@@ -14,8 +14,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-PACKAGES = ("tsid==1.7.1", "pin==3.4.0", "cmeel-urdfdom<5", "cmeel-tinyxml2<11",
-            "example-robot-data")
+PACKAGES = (
+    "tsid==1.7.1",
+    "pin==3.4.0",
+    "cmeel-urdfdom<5",
+    "cmeel-tinyxml2<11",
+    "example-robot-data",
+)
 VENV_NAME = ".venv-tsid"
 
 
@@ -37,7 +42,9 @@ def works(python: Path) -> bool:
     if not python.exists():
         return False
     check = "from tsid import tsid_pywrap; import pinocchio"
-    return subprocess.run([str(python), "-c", check], capture_output=True).returncode == 0
+    return (
+        subprocess.run([str(python), "-c", check], capture_output=True, check=False).returncode == 0
+    )
 
 
 def ensure(create: bool = True, log=print) -> tuple[Path | None, str]:
@@ -50,10 +57,12 @@ def ensure(create: bool = True, log=print) -> tuple[Path | None, str]:
         return None, f"{VENV_NAME} is missing (run `dynstack bench` once to create it)"
     base = shutil.which("python3.11") or sys.executable
     log(f"creating {root / VENV_NAME} (TSID {PACKAGES[0]}), once ...")
-    commands = [[base, "-m", "venv", str(root / VENV_NAME)],
-                [str(python), "-m", "pip", "install", "--quiet", *PACKAGES]]
+    commands = [
+        [base, "-m", "venv", str(root / VENV_NAME)],
+        [str(python), "-m", "pip", "install", "--quiet", *PACKAGES],
+    ]
     for command in commands:
-        result = subprocess.run(command, capture_output=True, text=True)
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
         if result.returncode != 0:
             tail = " ".join((result.stderr or result.stdout).strip().splitlines()[-3:])
             return None, f"could not create {VENV_NAME} ({' '.join(command[:4])} ...): {tail}"

@@ -40,8 +40,12 @@ def se3(entry):
 
 
 def placement_error(reference, placement):
-    return np.concatenate((reference.translation - placement.translation,
-                           pin.log3(reference.rotation @ placement.rotation.T)))
+    return np.concatenate(
+        (
+            reference.translation - placement.translation,
+            pin.log3(reference.rotation @ placement.rotation.T),
+        )
+    )
 
 
 def se3_sample(placement, velocity, acceleration):
@@ -76,8 +80,9 @@ class Integrator:
         pin.updateFramePlacements(model, data)
         A = pin.crba(model, data, q_next)
         A = np.triu(A) + np.triu(A, 1).T
-        J6 = np.vstack([pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)
-                        for i in self.frame_ids])
+        J6 = np.vstack(
+            [pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED) for i in self.frame_ids]
+        )
         Ainv_Jt = np.linalg.solve(A, J6.T)
         impulse = np.linalg.lstsq(J6 @ Ainv_Jt, J6 @ v_next, rcond=None)[0]
         return q_next, v_next - Ainv_Jt @ impulse
@@ -103,8 +108,16 @@ def main(path):
 
     contacts = []
     for c in spec["contacts"]:
-        contact = tsid.Contact6d(c["name"], robot, c["frame"], np.array(c["points"], float).T,
-                                 np.array(c["normal"], float), c["mu"], c["f_min"], c["f_max"])
+        contact = tsid.Contact6d(
+            c["name"],
+            robot,
+            c["frame"],
+            np.array(c["points"], float).T,
+            np.array(c["normal"], float),
+            c["mu"],
+            c["f_min"],
+            c["f_max"],
+        )
         contact.setKp(c["kp"] * np.ones(6))
         contact.setKd(c["kd"] * np.ones(6))
         contact.setReference(robot.framePosition(data, model.getFrameId(c["frame"])))
@@ -226,20 +239,25 @@ def main(path):
             states.append({"t": t_now, "q": q.tolist(), "v": v.tolist(), "forces": forces})
         q, v = integrator.step(q, v, qdd)
 
-    import importlib.metadata as metadata
+    from importlib import metadata
 
-    json.dump({
-        "cycles": len(times["cycle_us"]),
-        "times": times,
-        "errors": errors,
-        "max_task_error": worst,
-        "states": states,
-        "statuses": statuses,
-        "joint_bounds": bounds_kind,
-        "n_var": invdyn.nVar, "n_eq": invdyn.nEq, "n_in": invdyn.nIn,
-        "versions": {p: metadata.version(p) for p in ("tsid", "pin", "numpy")},
-        "python": sys.version.split()[0],
-    }, sys.stdout)
+    json.dump(
+        {
+            "cycles": len(times["cycle_us"]),
+            "times": times,
+            "errors": errors,
+            "max_task_error": worst,
+            "states": states,
+            "statuses": statuses,
+            "joint_bounds": bounds_kind,
+            "n_var": invdyn.nVar,
+            "n_eq": invdyn.nEq,
+            "n_in": invdyn.nIn,
+            "versions": {p: metadata.version(p) for p in ("tsid", "pin", "numpy")},
+            "python": sys.version.split()[0],
+        },
+        sys.stdout,
+    )
 
 
 if __name__ == "__main__":
