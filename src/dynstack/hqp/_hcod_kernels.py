@@ -401,6 +401,9 @@ def solve_hierarchy(
     soft_V = np.zeros((0, n))
     soft_beta = np.zeros(0)
     soft_rank = 0
+    pending_V = np.zeros((0, n))
+    pending_beta = np.zeros(0)
+    pending_rank = 0
     reusable = False
     n_soft = 0
 
@@ -431,6 +434,9 @@ def solve_hierarchy(
                 if role[i] == HARD and side[i] != INACTIVE:
                     candidates[count] = i
                     count += 1
+            if pending_rank > 0 and count > 0:
+                Z = basis_times_null(Z, pending_V, pending_beta, pending_rank)
+                pending_rank = 0
             hard = independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold)
             # rows of the working set whose projection depends on the kept ones stay in it
             # (passive: not factored, no multiplier); dropping them made the ratio test
@@ -476,7 +482,23 @@ def solve_hierarchy(
                     soft_scale = max(soft_scale, row_norm[i])
                     n_soft += 1
             S = soft[:n_soft]
-            if identity_last and k == n_levels - 1:
+            if identity_last and k == n_levels - 1 and pending_rank > 0:
+                # no hard row: B = Z Q[:, rank:] (pending), p = -B Bᵀ x applied factor by
+                # factor: w = Qᵀ Zᵀ x, first rank entries dropped, p = -Z Q w
+                w = np.ascontiguousarray(Z.T) @ x
+                r_pending = w.shape[0]
+                for j in range(pending_rank):
+                    v = pending_V[j]
+                    dot = 0.0
+                    for q in range(j, r_pending):
+                        dot += v[q] * w[q]
+                    dot *= pending_beta[j]
+                    for q in range(j, r_pending):
+                        w[q] -= dot * v[q]
+                w[:pending_rank] = 0.0
+                p = -(Z @ apply_q(pending_V, pending_beta, pending_rank, w))
+                reusable = False
+            elif identity_last and k == n_levels - 1:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
                 # G⁺ t = Bᵀ t with t = -(x + offset)
                 p = offset - B @ (B.T @ (x + offset))
@@ -621,14 +643,21 @@ def solve_hierarchy(
                 if candidates[c] != soft[c]:
                     same = False
                     break
-        if same and soft_rank > 0:
-            # Z ← Z ker(A_S Z) from the factorisation of the last step (identical inputs)
-            Z = basis_times_null(Z, soft_V, soft_beta, soft_rank)
-        elif same:
-            pass
-        elif n_fixed > 0:
+        fix_rank = 0
+        if same:
+            fix_V, fix_beta, fix_rank = soft_V, soft_beta, soft_rank
+        elif n_fixed > 0 and Z.shape[1] > 0:
             F = candidates[:n_fixed]
-            Z = null_space_basis(np.ascontiguousarray(A[F]) @ Z, Z, fixed_scale, rank_threshold)
+            _, fix_V, fix_beta, _, fix_rank = pivoted_lq(
+                np.ascontiguousarray(A[F]) @ Z, fixed_scale, rank_threshold
+            )
+        if fix_rank > 0:
+            if identity_last and k == n_levels - 2:
+                # the next level is the min-norm one: keep Z ← Z Q[:, rank:] pending, it
+                # is only formed if a hard row enters (the projector is applied implicitly)
+                pending_V, pending_beta, pending_rank = fix_V, fix_beta, fix_rank
+            else:
+                Z = basis_times_null(Z, fix_V, fix_beta, fix_rank)
     for v in x:
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
