@@ -55,8 +55,6 @@ DIRECTION_THRESHOLD = 1e-12
 """|a_i p| below this × ||a_i|| ||p|| means the step does not move row i (it cannot block)."""
 
 
-NULL_PRODUCT = True
-REUSE = True
 NORM_RECOMPUTE = 0.05
 """A downdated squared row norm that fell below this × its value when last computed is
 recomputed from scratch (cancellation guard of the pivoted factorisation, as in LAPACK)."""
@@ -193,7 +191,7 @@ def basis_times_null(Z, V, beta, rank):
         return Z
     if rank >= r:
         return np.zeros((n, 0))
-    if NULL_PRODUCT and rank > r - rank:
+    if rank > r - rank:
         return Z @ null_columns(V, beta, rank, r)
     X = Z.copy()
     apply_reflectors_right(X, V, beta, rank)
@@ -513,7 +511,7 @@ def solve_hierarchy(
                 p = offset + B @ y
                 # with no hard row B = Z and G = A_S Z: if the level ends here and its
                 # pinned rows are exactly S, ker(A_F Z) is already factored
-                reusable = n_hard == 0 and REUSE
+                reusable = n_hard == 0
             Ap = A[:last] @ p
             p_norm = np.sqrt(p @ p)
 
@@ -662,3 +660,18 @@ def solve_hierarchy(
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
     return x, activity, iterations, status, trial_failures
+
+
+@njit(cache=True)
+def row_violations(A, x, lower, upper, rows):
+    """w of the first ``rows`` rows at x (see :func:`dynstack.hqp.level.row_violation`)."""
+    w = np.zeros(rows)
+    for i in range(rows):
+        value = 0.0
+        for j in range(x.shape[0]):
+            value += A[i, j] * x[j]
+        if value > upper[i]:
+            w[i] = value - upper[i]
+        elif value < lower[i]:
+            w[i] = value - lower[i]
+    return w

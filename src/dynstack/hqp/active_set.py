@@ -49,6 +49,12 @@ class ActiveSet:
     activity: np.ndarray
 
 
+def _split(w: np.ndarray, ends: np.ndarray) -> list[np.ndarray]:
+    """Per-level views of the fresh array w."""
+    bounds = ends.tolist()
+    return [w[bounds[k] : bounds[k + 1]] for k in range(len(bounds) - 1)]
+
+
 def solve_active_set(
     problem: StackedProblem,
     warm_start: ActiveSet | None = None,
@@ -103,7 +109,10 @@ def solve_active_set(
     )
     return HQPSolution(
         x=x,
-        violations=problem.violations(x),
+        violations=_split(
+            kernels.row_violations(problem.A, x, problem.lower, problem.upper, problem.A.shape[0]),
+            problem.ends,
+        ),
         status=_STATUS[int(status)],
         iterations=int(iterations),
         active_set=ActiveSet(key, activity),
