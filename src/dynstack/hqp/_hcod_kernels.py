@@ -199,6 +199,22 @@ def basis_times_null(Z, V, beta, rank):
 
 
 @njit(cache=True, fastmath=True)
+def apply_qt(V, beta, count, z):
+    """Qᵀ z = H_{count-1} ⋯ H_0 z (returns a new vector)."""
+    y = z.copy()
+    r = y.shape[0]
+    for j in range(count):
+        v = V[j]
+        dot = 0.0
+        for q in range(j, r):
+            dot += v[q] * y[q]
+        dot *= beta[j]
+        for q in range(j, r):
+            y[q] -= dot * v[q]
+    return y
+
+
+@njit(cache=True, fastmath=True)
 def apply_q(V, beta, count, z):
     """Q z = H_0 ⋯ H_{count-1} z (returns a new vector)."""
     y = z.copy()
@@ -445,19 +461,15 @@ def solve_hierarchy(
                 passive[hard[c]] = False
             n_hard = hard.shape[0]
             offset = np.zeros(n)
-            if n_hard == 0:
-                B = Z
-            else:
+            if n_hard > 0:
                 # A_H (x + p) = bound_H: the offset is ~0 once x sits on the bounds, and the
                 # whole move to the guessed working set on a warm-start trial.
                 # M = A_H Z, M[perm] Q = W (hard rows independent: W[:, :n_hard] = Rᵀ
                 # square, no rank cut); ZQ = Z Q = [range | B]
                 M = np.ascontiguousarray(A[hard]) @ Z
                 W_h, V_h, beta_h, perm_h, _ = pivoted_lq(M, 1.0, 0.0)
-                ZQ = Z.copy()
-                apply_reflectors_right(ZQ, V_h, beta_h, n_hard)
-                B = np.ascontiguousarray(ZQ[:, n_hard:])
-                range_h = np.ascontiguousarray(ZQ[:, :n_hard])
+                # B = Z Q[:, n_hard:] is never formed: products with it go through the
+                # n_hard reflectors on vectors and on the rows of A_S Z only
                 gap = np.zeros(n_hard)
                 any_gap = False
                 for c in range(n_hard):
@@ -468,8 +480,9 @@ def solve_hierarchy(
                         any_gap = True
                 if any_gap:
                     # M q = gap with q = Q [u; 0]: W[:n_hard, :n_hard] u = gap[perm]
-                    u = solve_lower(W_h, n_hard, gap)
-                    offset = range_h @ u
+                    z = np.zeros(Z.shape[1])
+                    z[:n_hard] = solve_lower(W_h, n_hard, gap)
+                    offset = Z @ apply_q(V_h, beta_h, n_hard, z)
 
             n_soft = 0
             soft_scale = 1.0
@@ -496,19 +509,35 @@ def solve_hierarchy(
                 w[:pending_rank] = 0.0
                 p = -(Z @ apply_q(pending_V, pending_beta, pending_rank, w))
                 reusable = False
-            elif identity_last and k == n_levels - 1:
+            elif identity_last and k == n_levels - 1 and n_hard == 0:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
                 # G⁺ t = Bᵀ t with t = -(x + offset)
-                p = offset - B @ (B.T @ (x + offset))
+                p = -(Z @ (np.ascontiguousarray(Z.T) @ x))
+                reusable = False
+            elif identity_last and k == n_levels - 1:
+                # same with B = Z Q[:, n_hard:]: B Bᵀ v = Z Q E Eᵀ Qᵀ Zᵀ v
+                w = apply_qt(V_h, beta_h, n_hard, np.ascontiguousarray(Z.T) @ (x + offset))
+                w[:n_hard] = 0.0
+                p = offset - Z @ apply_q(V_h, beta_h, n_hard, w)
                 reusable = False
             else:
                 A_S = np.ascontiguousarray(A[S])
-                G = A_S @ B
                 t = target[:n_soft] - Ax[S] - A_S @ offset
+                if n_hard == 0:
+                    G = A_S @ Z
+                else:
+                    G_full = A_S @ Z
+                    apply_reflectors_right(G_full, V_h, beta_h, n_hard)
+                    G = np.ascontiguousarray(G_full[:, n_hard:])
                 y, soft_V, soft_beta, soft_rank = min_norm_least_squares(
                     G, t, soft_scale, rank_threshold
                 )
-                p = offset + B @ y
+                if n_hard == 0:
+                    p = offset + Z @ y
+                else:
+                    z = np.zeros(Z.shape[1])
+                    z[n_hard:] = y
+                    p = offset + Z @ apply_q(V_h, beta_h, n_hard, z)
                 # with no hard row B = Z and G = A_S Z: if the level ends here and its
                 # pinned rows are exactly S, ker(A_F Z) is already factored
                 reusable = n_hard == 0
@@ -592,7 +621,8 @@ def solve_hierarchy(
                 gradient = np.ascontiguousarray(A[S]).T @ residual
                 # Mᵀ μ = -Zᵀ gradient: R_h (Pᵀ μ) = -(Z Q_h[:, :n_hard])ᵀ gradient
                 mu = np.zeros(n_hard)
-                mu[perm_h] = solve_lower_transposed(W_h, n_hard, -(range_h.T @ gradient))
+                projected = apply_qt(V_h, beta_h, n_hard, np.ascontiguousarray(Z.T) @ gradient)
+                mu[perm_h] = solve_lower_transposed(W_h, n_hard, -projected[:n_hard])
                 threshold = dual_tolerance * (1.0 + np.sqrt(gradient @ gradient))
                 worst = -1
                 worst_value = threshold
