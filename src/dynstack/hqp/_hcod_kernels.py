@@ -185,13 +185,15 @@ def null_columns(V, beta, rank, r):
 @njit(cache=True)
 def basis_times_null(Z, V, beta, rank):
     """Z Q[:, rank:] (contiguous): reflectors applied to Z directly when few, else the thin
-    Q[:, rank:] formed and one matrix product (fewer operations when rank > r - rank)."""
+    Q[:, rank:] formed and one matrix product."""
     n, r = Z.shape
     if rank == 0:
         return Z
     if rank >= r:
         return np.zeros((n, 0))
-    if rank > r - rank:
+    # operation counts: reflector loops n r rank; thin Q r (r - rank) rank plus a BLAS
+    # product n r (r - rank) that runs about four times faster per operation
+    if r * (r - rank) * rank + n * r * (r - rank) // 4 < n * r * rank:
         return Z @ null_columns(V, beta, rank, r)
     X = Z.copy()
     apply_reflectors_right(X, V, beta, rank)
