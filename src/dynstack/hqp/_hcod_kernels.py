@@ -342,24 +342,32 @@ def min_norm_least_squares(G, t, scale, rank_threshold):
 def independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold):
     """Keep the candidate rows whose projections A_i Z are independent (modified Gram-Schmidt).
 
-    Returns the kept row indices; dependent rows can be dropped from the working set safely
-    because any direction in the kernel of the kept rows leaves them unchanged too.
+    Returns (kept row indices, their projections A_kept Z). The dependent rows stay in the
+    working set as passive rows (the caller's docstring says why).
     """
     r = Z.shape[1]
+    projected = np.zeros((count, r))
+    if count == 0:
+        return np.empty(0, dtype=np.int64), projected
+    rows = np.empty((count, A.shape[1]))
+    for c in range(count):
+        rows[c] = A[candidates[c]]
+    all_projected = rows @ Z
     basis = np.zeros((count, r))
     kept = np.empty(count, dtype=np.int64)
     n_kept = 0
     for c in range(count):
         i = candidates[c]
-        v = A[i] @ Z
+        v = all_projected[c].copy()
         for j in range(n_kept):
             v -= (basis[j] @ v) * basis[j]
         norm = np.sqrt(v @ v)
         if norm > rank_threshold * max(row_norm[i], 1.0) and r > 0:
             basis[n_kept] = v / norm
+            projected[n_kept] = all_projected[c]
             kept[n_kept] = i
             n_kept += 1
-    return kept[:n_kept]
+    return kept[:n_kept], projected[:n_kept]
 
 
 @njit(cache=True)
@@ -453,7 +461,7 @@ def solve_hierarchy(
             if pending_rank > 0 and count > 0:
                 Z = basis_times_null(Z, pending_V, pending_beta, pending_rank)
                 pending_rank = 0
-            hard = independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold)
+            hard, M = independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold)
             # rows of the working set whose projection depends on the kept ones stay in it
             # (passive: not factored, no multiplier); dropping them made the ratio test
             # re-add them at a zero step, forever (cycling on degenerate force bounds)
@@ -468,7 +476,6 @@ def solve_hierarchy(
                 # whole move to the guessed working set on a warm-start trial.
                 # M = A_H Z, M[perm] Q = W (hard rows independent: W[:, :n_hard] = Rᵀ
                 # square, no rank cut); ZQ = Z Q = [range | B]
-                M = np.ascontiguousarray(A[hard]) @ Z
                 W_h, V_h, beta_h, perm_h, _ = pivoted_lq(M, 1.0, 0.0)
                 # B = Z Q[:, n_hard:] is never formed: products with it go through the
                 # n_hard reflectors on vectors and on the rows of A_S Z only
