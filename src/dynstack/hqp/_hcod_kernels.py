@@ -216,6 +216,25 @@ def apply_qt(V, beta, count, z):
     return y
 
 
+@njit(cache=True)
+def to_x(Z, V, beta, rank, y):
+    """Z Q [0; y]: coordinates y in the basis Z Q[:, rank:] (reflectors of Q pending)."""
+    if rank == 0:
+        return Z @ y
+    z = np.zeros(Z.shape[1])
+    z[rank:] = y
+    return Z @ apply_q(V, beta, rank, z)
+
+
+@njit(cache=True)
+def from_x(Z, V, beta, rank, g):
+    """(Z Q[:, rank:])ᵀ g, the transpose of :func:`to_x`."""
+    w = np.ascontiguousarray(Z.T) @ g
+    if rank == 0:
+        return w
+    return np.ascontiguousarray(apply_qt(V, beta, rank, w)[rank:])
+
+
 @njit(cache=True, fastmath=True)
 def apply_q(V, beta, count, z):
     """Q z = H_0 ⋯ H_{count-1} z (returns a new vector)."""
@@ -339,13 +358,15 @@ def min_norm_least_squares(G, t, scale, rank_threshold):
 
 
 @njit(cache=True)
-def independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold):
+def independent_hard_rows(A, Z, pending_V, pending_beta, pending_rank, candidates, count,
+                          row_norm, rank_threshold):
     """Keep the candidate rows whose projections A_i Z are independent (modified Gram-Schmidt).
 
+    The basis is Z Q_p[:, pending_rank:] (pending reflectors, see :func:`to_x`).
     Returns (kept row indices, their projections A_kept Z). The dependent rows stay in the
     working set as passive rows (the caller's docstring says why).
     """
-    r = Z.shape[1]
+    r = Z.shape[1] - pending_rank
     projected = np.zeros((count, r))
     if count == 0:
         return np.empty(0, dtype=np.int64), projected
@@ -353,6 +374,9 @@ def independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold):
     for c in range(count):
         rows[c] = A[candidates[c]]
     all_projected = rows @ Z
+    if pending_rank > 0:
+        apply_reflectors_right(all_projected, pending_V, pending_beta, pending_rank)
+        all_projected = np.ascontiguousarray(all_projected[:, pending_rank:])
     basis = np.zeros((count, r))
     kept = np.empty(count, dtype=np.int64)
     n_kept = 0
@@ -458,10 +482,10 @@ def solve_hierarchy(
                 if role[i] == HARD and side[i] != INACTIVE:
                     candidates[count] = i
                     count += 1
-            if pending_rank > 0 and count > 0:
-                Z = basis_times_null(Z, pending_V, pending_beta, pending_rank)
-                pending_rank = 0
-            hard, M = independent_hard_rows(A, Z, candidates, count, row_norm, rank_threshold)
+            hard, M = independent_hard_rows(
+                A, Z, pending_V, pending_beta, pending_rank, candidates, count, row_norm,
+                rank_threshold,
+            )
             # rows of the working set whose projection depends on the kept ones stay in it
             # (passive: not factored, no multiplier); dropping them made the ratio test
             # re-add them at a zero step, forever (cycling on degenerate force bounds)
@@ -489,9 +513,9 @@ def solve_hierarchy(
                         any_gap = True
                 if any_gap:
                     # M q = gap with q = Q [u; 0]: W[:n_hard, :n_hard] u = gap[perm]
-                    z = np.zeros(Z.shape[1])
+                    z = np.zeros(Z.shape[1] - pending_rank)
                     z[:n_hard] = solve_lower(W_h, n_hard, gap)
-                    offset = Z @ apply_q(V_h, beta_h, n_hard, z)
+                    offset = to_x(Z, pending_V, pending_beta, pending_rank, apply_q(V_h, beta_h, n_hard, z))
 
             n_soft = 0
             soft_scale = 1.0
@@ -502,32 +526,17 @@ def solve_hierarchy(
                     soft_scale = max(soft_scale, row_norm[i])
                     n_soft += 1
             S = soft[:n_soft]
-            if identity_last and k == n_levels - 1 and pending_rank > 0:
-                # no hard row: B = Z Q[:, rank:] (pending), p = -B Bᵀ x applied factor by
-                # factor: w = Qᵀ Zᵀ x, first rank entries dropped, p = -Z Q w
-                w = np.ascontiguousarray(Z.T) @ x
-                r_pending = w.shape[0]
-                for j in range(pending_rank):
-                    v = pending_V[j]
-                    dot = 0.0
-                    for q in range(j, r_pending):
-                        dot += v[q] * w[q]
-                    dot *= pending_beta[j]
-                    for q in range(j, r_pending):
-                        w[q] -= dot * v[q]
-                w[:pending_rank] = 0.0
-                p = -(Z @ apply_q(pending_V, pending_beta, pending_rank, w))
-                reusable = False
-            elif identity_last and k == n_levels - 1 and n_hard == 0:
+            if identity_last and k == n_levels - 1 and n_hard == 0:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
-                # G⁺ t = Bᵀ t with t = -(x + offset)
-                p = -(Z @ (np.ascontiguousarray(Z.T) @ x))
+                # G⁺ t = Bᵀ t with t = -x; B = Z Q_p[:, rank_p:] with the last fix pending
+                w = from_x(Z, pending_V, pending_beta, pending_rank, x)
+                p = -to_x(Z, pending_V, pending_beta, pending_rank, w)
                 reusable = False
             elif identity_last and k == n_levels - 1:
-                # same with B = Z Q[:, n_hard:]: B Bᵀ v = Z Q E Eᵀ Qᵀ Zᵀ v
-                w = apply_qt(V_h, beta_h, n_hard, np.ascontiguousarray(Z.T) @ (x + offset))
+                # same with B = Z_eff Q[:, n_hard:]: B Bᵀ v = Z_eff Q E Eᵀ Qᵀ Z_effᵀ v
+                w = apply_qt(V_h, beta_h, n_hard, from_x(Z, pending_V, pending_beta, pending_rank, x + offset))
                 w[:n_hard] = 0.0
-                p = offset - Z @ apply_q(V_h, beta_h, n_hard, w)
+                p = offset - to_x(Z, pending_V, pending_beta, pending_rank, apply_q(V_h, beta_h, n_hard, w))
                 reusable = False
             else:
                 A_S = np.ascontiguousarray(A[S])
@@ -630,7 +639,9 @@ def solve_hierarchy(
                 gradient = np.ascontiguousarray(A[S]).T @ residual
                 # Mᵀ μ = -Zᵀ gradient: R_h (Pᵀ μ) = -(Z Q_h[:, :n_hard])ᵀ gradient
                 mu = np.zeros(n_hard)
-                projected = apply_qt(V_h, beta_h, n_hard, np.ascontiguousarray(Z.T) @ gradient)
+                projected = apply_qt(
+                    V_h, beta_h, n_hard, from_x(Z, pending_V, pending_beta, pending_rank, gradient)
+                )
                 mu[perm_h] = solve_lower_transposed(W_h, n_hard, -projected[:n_hard])
                 threshold = dual_tolerance * (1.0 + np.sqrt(gradient @ gradient))
                 worst = -1
