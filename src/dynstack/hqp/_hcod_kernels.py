@@ -713,6 +713,24 @@ def solve_hierarchy(
 
 
 @njit(cache=True)
+def append_min_norm_level(A, lower, upper, ends):
+    """The stacked arrays with the min-norm level (rows I x = 0) appended, in one pass."""
+    m, n = A.shape
+    A_full = np.zeros((m + n, n))
+    A_full[:m] = A
+    for j in range(n):
+        A_full[m + j, j] = 1.0
+    lower_full = np.zeros(m + n)
+    lower_full[:m] = lower
+    upper_full = np.zeros(m + n)
+    upper_full[:m] = upper
+    ends_full = np.empty(ends.shape[0] + 1, dtype=np.int64)
+    ends_full[:-1] = ends
+    ends_full[-1] = ends[-1] + n
+    return A_full, lower_full, upper_full, ends_full
+
+
+@njit(cache=True)
 def row_violations(A, x, lower, upper, rows):
     """w of the first ``rows`` rows at x (see :func:`dynstack.hqp.level.row_violation`)."""
     w = np.zeros(rows)

@@ -85,17 +85,16 @@ def solve_active_set(
     n = problem.n
     A, lower, upper, ends = problem.A, problem.lower, problem.upper, problem.ends
     if min_norm:
-        A = np.vstack([A, np.eye(n)])
-        lower = np.concatenate([lower, np.zeros(n)])
-        upper = np.concatenate([upper, np.zeros(n)])
-        ends = np.append(ends, ends[-1] + n)
-    key = tuple(int(e) for e in ends)
+        A, lower, upper, ends = kernels.append_min_norm_level(A, lower, upper, ends)
+    elif not A.flags.c_contiguous:
+        A = np.ascontiguousarray(A)
+    key = tuple(ends.tolist())
     use_warm = warm_start is not None and warm_start.ends == key
     warm = warm_start.activity if use_warm else np.zeros((1, 1), dtype=np.int8)
     if max_iterations is None:
         max_iterations = 10 * (A.shape[0] + n) + 100
     x, activity, iterations, status, trial_failures = kernels.solve_hierarchy(
-        np.ascontiguousarray(A),
+        A,
         lower,
         upper,
         ends,
