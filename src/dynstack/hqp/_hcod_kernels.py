@@ -33,6 +33,20 @@ sign (its level multiplier) leaves S (or is retargeted to the other bound when i
 the whole interval), and a hard row whose multiplier μ, from (A_H Z)ᵀ μ = -Zᵀ A_Sᵀ(A_S x - b_S),
 has the wrong sign leaves H. When neither happens the level is optimal; its pinned rows are
 added to the fixed set (Z ← Z ker(A_F Z)) and the others become hard rows.
+
+Factorisations: every QR of a transposed block (Mᵀ) is done as a row-pivoted Householder
+LQ of M on its contiguous rows (:func:`pivoted_lq`), squared row norms downdated, Q kept
+as reflectors (never formed). B = Z ker(A_H Z) is never formed either: products with it go
+through the n_hard reflectors (on the rows of A_S Z and on vectors). A level whose pinned
+rows are its working set S with no hard row reuses the factorisation of its last step
+for Z ← Z ker(A_S Z); before the min-norm level that update stays pending (applied to
+vectors only, :func:`to_x`, :func:`from_x`).
+
+Anti-cycling: hard rows of the working set whose projection depends on the factored ones
+(:func:`independent_hard_rows`) stay in the working set as *passive* rows: not factored,
+no multiplier, checked by the warm trial like inactive rows and ignored by the ratio test
+while they sit at their bound. Dropping them instead (as before) let the ratio test re-add
+them at a zero step, forever (degenerate force bounds of double support).
 """
 
 import numpy as np

@@ -5,9 +5,10 @@ deficiency, conflicting levels, warm start from the previous solution's ``active
 
 Algorithm (details in :mod:`dynstack.hqp._hcod_kernels`): a lexicographic primal active
 set solved level after level over nested null-space bases (each level's pinned rows are
-factored by a column-pivoted Householder QR with the explicit threshold ``rank_threshold``).
+factored by a column-pivoted Householder QR (done as a row-pivoted LQ on contiguous rows)
+with the explicit threshold ``rank_threshold``).
 It is the cascade form of the IJRR 2014 eHQP primal active set, not the single HCOD with
-lexicographic multipliers of soth: every level is refactored from its projected rows, no
+lexicographic multipliers of soth: every iteration refactors its projected rows, no
 rank-one updates yet. Level k
 minimises :math:`\\|w_k\\|^2` subject to every higher level keeping its optimal violation,
 imposed exactly as: rows of higher levels that are equalities or violated at their optimum
