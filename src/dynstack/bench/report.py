@@ -526,16 +526,18 @@ READING = [
         "projection, decoding) has to move into fewer, larger numba kernels."
     ),
     (
-        "- The p90 of many dynstack rows sits at 4–9 ms while the median is near 1 ms: a few "
-        "percent of the cycles are stalled, on this shared 2-core machine, by the other "
+        "- Where a p90 sits at 4–9 ms while its median is under 1 ms, a few percent of the "
+        "cycles were stalled, on this shared 2-core machine, by the other "
         "processes (TSID's run lasted seconds and shows no such tail). The medians and their "
         "ratios are the figures to read here; the p90s need a quiet machine."
     ),
     (
-        "- Backends: the active_set solver was being fixed while this ran (ITERATION_LIMIT on a "
-        "few cycles of the waist, arm_step; the RED active_set waist run's largest hand and waist "
-        "errors come from those cycles). Its warm start does not yet save time (warm ≈ cold), "
-        "and daqp is 2–3× faster on the RED problems: re-measure once the solver lands."
+        "- Backends: measured after the active_set anti-cycling fix (every cycle OPTIMAL). Its "
+        "warm start does not yet save time (warm ≈ cold; both report 0 iterations as the "
+        "backend now counts them), "
+        "and daqp is 1.5–2× faster on the RED problems. In the closed loop the RED active_set "
+        "solver time is about 2.5× its replay time on the same kind of problems: worth a look "
+        "(cache effects, or work done per call outside the kernel)."
     ),
 ]
 
