@@ -6,19 +6,6 @@ import numpy as np
 import pinocchio as pin
 
 
-def random_state(robot, rng, joint_noise=0.3, velocity_noise=0.7):
-    """q near the reference posture (joints within limits, random base), random v."""
-    q = robot.q_ref.copy()
-    nq_base = robot.nq - robot.na
-    joints = q[nq_base:] + joint_noise * rng.standard_normal(robot.na)
-    q[nq_base:] = np.clip(
-        joints, robot.lower_position_limit + 1e-3, robot.upper_position_limit - 1e-3
-    )
-    base = pin.SE3(pin.exp3(0.3 * rng.standard_normal(3)), q[:3] + 0.1 * rng.standard_normal(3))
-    q[:7] = pin.SE3ToXYZQUAT(base)
-    return q, velocity_noise * rng.standard_normal(robot.nv)
-
-
 def frame_placement(robot, q, frame) -> pin.SE3:
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
@@ -30,11 +17,3 @@ def frame_velocity(robot, q, v, frame) -> np.ndarray:
     pin.forwardKinematics(robot.model, data, q, v)
     frame_id = robot.model.getFrameId(frame)
     return pin.getFrameVelocity(robot.model, data, frame_id, pin.LOCAL_WORLD_ALIGNED).vector.copy()
-
-
-def assert_close(actual, expected, rtol=1e-4, atol=1e-6, what=""):
-    actual, expected = np.asarray(actual), np.asarray(expected)
-    assert actual.shape == expected.shape, f"{what}: shape {actual.shape} != {expected.shape}"
-    scale = max(np.abs(expected).max(initial=0.0), 1.0)
-    error = np.abs(actual - expected).max(initial=0.0)
-    assert error <= atol + rtol * scale, f"{what}: max error {error:.3g} (scale {scale:.3g})"

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from contact_references import assert_close, frame_placement, frame_velocity, random_state
+from contact_references import frame_placement, frame_velocity
+from shared_references import assert_close, random_state
 
 from dynstack.contacts import INNER_PYRAMID_FACTOR, Contact, zmp
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from task_references import along, assert_close, jacobian_fd, random_state, second_derivative
+from task_references import along, jacobian_fd, second_derivative
+from shared_references import assert_close, random_state
 
 from dynstack.tasks import ComTask
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from task_references import assert_close
+from shared_references import assert_close
 
 from dynstack.contacts import Contact
 from dynstack.tasks import ForceRegularization

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from task_references import along, assert_close, random_state
+from task_references import along
+from shared_references import assert_close, random_state
 
 from dynstack.tasks import GazeTask
 from dynstack.tasks.trajectories import MinJerk

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from task_references import assert_close, random_state
+from shared_references import assert_close, random_state
 
 from dynstack.tasks import JointLimits, TorqueLimits
 from dynstack.tasks.joint_limits import DEFAULT_HORIZON_STEPS

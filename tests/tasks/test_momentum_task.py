@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from task_references import along, assert_close, first_derivative, random_state
+from task_references import along, first_derivative
+from shared_references import assert_close, random_state
 
 from dynstack.robot import load_robot
 from dynstack.tasks import MomentumTask

@@ -5,12 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from shared_references import assert_close, random_state
 from task_references import (
     along,
-    assert_close,
     first_derivative,
     jacobian_fd,
-    random_state,
     rotation_difference,
     second_derivative,
 )
