@@ -458,6 +458,8 @@ def solve_hierarchy(
     status = STATUS_OPTIMAL
     candidates = np.empty(m, dtype=np.int64)
     passive = np.zeros(m, dtype=np.bool_)
+    late = np.zeros(m, dtype=np.bool_)
+    released = -1
     soft = np.empty(m, dtype=np.int64)
     target = np.empty(m)
     soft_V = np.zeros((0, n))
@@ -471,6 +473,8 @@ def solve_hierarchy(
 
     for k in range(n_levels):
         first, last = ends[k], ends[k + 1]
+        late[:] = False
+        released = -1
         Ax = A @ x
         for i in range(first, last):
             if lower[i] == upper[i]:
@@ -493,7 +497,11 @@ def solve_hierarchy(
             count = 0
             for i in range(first):
                 passive[i] = False
-                if role[i] == HARD and side[i] != INACTIVE:
+                if role[i] == HARD and side[i] != INACTIVE and not late[i]:
+                    candidates[count] = i
+                    count += 1
+            for i in range(first):  # rows re-added right after their release: factored last
+                if role[i] == HARD and side[i] != INACTIVE and late[i]:
                     candidates[count] = i
                     count += 1
             hard, M = independent_hard_rows(
@@ -631,6 +639,12 @@ def solve_hierarchy(
                 x += alpha * p
                 Ax = A @ x
                 side[blocking] = blocking_side
+                if blocking == released and alpha == 0.0:
+                    # anti-cycling: the row just released blocks at a zero step, so its
+                    # multiplier was one of several (dependent rows): factor it after the
+                    # others, it turns passive if it depends on them
+                    late[blocking] = True
+                released = -1
                 iterations += 1
                 if iterations >= max_iterations:
                     status = STATUS_ITERATION_LIMIT
@@ -664,8 +678,10 @@ def solve_hierarchy(
                     wrongness = -side[hard[c]] * mu[c]
                     if wrongness > worst_value:
                         worst, worst_value = hard[c], wrongness
+                released = -1
                 if worst >= 0:
                     side[worst] = INACTIVE
+                    released = worst
                     changed = True
             if changed:
                 iterations += 1
