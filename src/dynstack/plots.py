@@ -87,6 +87,26 @@ def plot_com_zmp(log, path) -> Path:
     return _save(fig, path)
 
 
+TIMING_SCALE_PERCENTILE = 99.5
+"""The linear timing plots scale to this percentile (× 1.5) of every series, so that a
+few outliers (the first cycle compiles the numba kernels) do not flatten the figure."""
+
+
+def _clip_outliers(ax, series) -> None:
+    values = np.concatenate([np.asarray(s, dtype=float) for s in series])
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return
+    top = 1.5 * np.percentile(values, TIMING_SCALE_PERCENTILE)
+    off_scale = int(np.count_nonzero(values > top))
+    ax.set_ylim(0.0, top)
+    if off_scale:
+        ax.text(0.01, 0.01, f"{off_scale} samples above the scale (max {values.max():.0f} ms; "
+                "the first cycle includes the numba compilation)",
+                transform=ax.transAxes, fontsize=7, va="bottom",
+                bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
+
+
 def plot_timings(logs, path, log_scale: bool = False) -> Path:
     """Figs. 3-5: per-cycle formulation time (bold, solid) and solver time (thin, dashed), ms."""
     logs = list(logs)
@@ -103,10 +123,12 @@ def plot_timings(logs, path, log_scale: bool = False) -> Path:
         ax.set_title(f"{scenario} — formulation time (bold) and solver time (thin)".strip(" —"))
     if log_scale:
         ax.set_yscale("log")
+    elif logs:
+        _clip_outliers(ax, [1e3 * log[key] for log in logs for key in ("formulation_time", "solver_time")])
     ax.set_xlabel("time (s)")
     ax.set_ylabel("time per cycle (ms)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, ncol=max(1, len(logs)))
+    ax.legend(fontsize=8, ncol=max(1, len(logs)), loc="upper right", framealpha=0.9)
     fig.tight_layout()
     return _save(fig, path)
 
