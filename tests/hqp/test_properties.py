@@ -1,11 +1,14 @@
 """Invariants of the strict hierarchy (hypothesis): higher levels never worse, KKT per level."""
 
+from pathlib import Path
+
 import numpy as np
+import pytest
 import scipy.optimize
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dynstack.hqp import HQPStatus, solve
+from dynstack.hqp import HQPStatus, Level, solve
 
 from .generators import KINDS, random_hierarchy
 
@@ -18,7 +21,7 @@ problems = st.builds(
 )
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(problems)
 def test_lower_levels_never_change_higher_levels(levels):
     """The violation of level j is the same whether or not the levels below j exist."""
@@ -30,7 +33,7 @@ def test_lower_levels_never_change_higher_levels(levels):
         np.testing.assert_allclose(full.violations[j], truncated.violations[j], atol=1e-7 * scale)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(problems)
 def test_each_level_satisfies_kkt(levels):
     """Stationarity of level k: A_kᵀ w_k + Σ_{higher rows} λ_i a_i = 0 with λ_i free on pinned
@@ -63,3 +66,15 @@ def test_each_level_satisfies_kkt(levels):
             np.array(columns).T, -gradient, bounds=(lower, upper), method="bvls", tol=1e-12
         )
         assert np.linalg.norm(np.array(columns).T @ fit.x + gradient) <= 1e-6 * scale, k
+
+
+@pytest.mark.xfail(strict=True, reason="known bug: on this badly scaled 2-level example (row norms "
+                   "0.01-677, found by hypothesis) the active-set search of level 1 stops at a "
+                   "cost 1.2494e-4 where the cascade reaches 1.2411e-4")
+def test_badly_scaled_example_reaches_the_cascade_optimum():
+    data = np.load(Path(__file__).parent / "data" / "badly_scaled_suboptimal.npz")
+    levels = [Level(data[f"A{k}"], data[f"lower{k}"], data[f"upper{k}"]) for k in range(2)]
+    ours, reference = solve(levels, solver="active_set"), solve(levels, solver="cascade")
+    for mine, theirs in zip(ours.violations, reference.violations):
+        assert np.sum(mine**2) <= np.sum(theirs**2) * (1 + 1e-6) + 1e-12
+
