@@ -59,8 +59,19 @@ class Formulation(ABC):
         """(q̈, τ, f) from the solution x."""
 
     def solve(self, levels: list[Level], solver: str, warm_start=None) -> Solution:
-        """Solve the stacked hierarchy with the HQP backend ``solver``."""
-        sol = hqp_solve(levels, solver=solver, warm_start=warm_start)
+        """Solve the stacked hierarchy with the HQP backend ``solver``.
+
+        A numerical breakdown inside the solver (an ``ArithmeticError`` or
+        ``LinAlgError``) is returned as a failed solution with status
+        ``NUMERICAL_FAILURE``, for the Controller's fallback; bad input still raises.
+        """
+        try:
+            sol = hqp_solve(levels, solver=solver, warm_start=warm_start)
+        except (ArithmeticError, np.linalg.LinAlgError) as error:
+            # a numerical breakdown inside the solver: flagged, never raised in the loop
+            x = np.full(levels[0].A.shape[1], np.nan)
+            return Solution(x=x, status=f"NUMERICAL_FAILURE ({type(error).__name__})",
+                            iterations=0, ok=False)
         status = getattr(sol.status, "name", str(sol.status))
         return Solution(
             x=sol.x,

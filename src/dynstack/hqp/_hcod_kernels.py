@@ -522,7 +522,13 @@ def solve_hierarchy(
                 # whole move to the guessed working set on a warm-start trial.
                 # M = A_H Z, M[perm] Q = W (hard rows independent: W[:, :n_hard] = Rᵀ
                 # square, no rank cut); ZQ = Z Q = [range | B]
-                W_h, V_h, beta_h, perm_h, _ = pivoted_lq(M, 1.0, 0.0)
+                W_h, V_h, beta_h, perm_h, rank_h = pivoted_lq(M, 1.0, 0.0)
+                if rank_h < n_hard:
+                    # more "independent" hard rows than M can hold (seen on degenerate
+                    # triple-contact force bounds): stop, flagged, rather than index past
+                    # the reflectors or divide by a zero pivot
+                    status = STATUS_NUMERICAL_FAILURE
+                    break
                 # B = Z Q[:, n_hard:] is never formed: products with it go through the
                 # n_hard reflectors on vectors and on the rows of A_S Z only
                 gap = np.zeros(n_hard)
