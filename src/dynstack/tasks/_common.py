@@ -7,6 +7,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from dynstack.tasks.trajectories import Constant
+
 
 def gain(argname: str, value, size: int) -> np.ndarray:
     """A non-negative gain as a (size,) array (a scalar is broadcast)."""
@@ -87,3 +89,24 @@ def actuated_joints(robot, joints: Sequence[str] | None, argname: str = "joints"
 def is_trajectory(value) -> bool:
     """True for objects with ``sample(t) -> (value, velocity, acceleration)``."""
     return callable(getattr(value, "sample", None))
+
+
+class VectorReference:
+    """A task attribute holding a reference trajectory (``sample(t) -> (value, vel, acc)``);
+    a constant vector of ``size`` is validated and wrapped in ``Constant`` on assignment.
+    Stored as ``_<name>`` on the task."""
+
+    def __init__(self, size: int):
+        self.size = size
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name, self.private = name, "_" + name
+
+    def __get__(self, task, owner=None):
+        return self if task is None else getattr(task, self.private)
+
+    def __set__(self, task, value) -> None:
+        if not is_trajectory(value):
+            value = Constant(vector(self.name, value, self.size))
+        setattr(task, self.private, value)
+

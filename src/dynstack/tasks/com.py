@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks._common import gain, is_trajectory, vector
+from dynstack.tasks._common import VectorReference, gain, vector
 from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.trajectories import Constant
 
 
 class ComTask(Task):
@@ -25,6 +24,8 @@ class ComTask(Task):
         rows: (m, 3) arbitrary selection matrix R instead of a mask (not both).
         name: default ``"com"``.
     """
+
+    reference = VectorReference(3)
 
     def __init__(self, robot, reference=None, kp=10.0, kd=None, mask=None, rows=None, name="com"):
         super().__init__(robot, name)
@@ -75,15 +76,6 @@ class ComTask(Task):
         normal = np.array([-direction[1], direction[0], 0.0]) / length
         return cls(robot, reference=ends[0], kp=kp, kd=kd, rows=normal[None, :], name=name)
 
-    @property
-    def reference(self):
-        return self._reference
-
-    @reference.setter
-    def reference(self, value):
-        if not is_trajectory(value):
-            value = Constant(vector("reference", value, 3))
-        self._reference = value
 
     def error(self, robot, t: float) -> np.ndarray:
         """R (c_ref − c)."""

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks._common import gain, is_trajectory, vector
+from dynstack.tasks._common import VectorReference, gain, vector
 from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.trajectories import Constant
 
 
 def _camera_basis(axis: np.ndarray) -> np.ndarray:
@@ -58,6 +57,8 @@ class GazeTask(Task):
         name: default ``"gaze_<frame>"``.
     """
 
+    target = VectorReference(3)
+
     def __init__(
         self, robot, frame: str, target, axis=(0.0, 0.0, 1.0), kp=10.0, kd=None, name=None
     ):
@@ -73,15 +74,6 @@ class GazeTask(Task):
         self.kd = gain("kd", 2.0 * np.sqrt(self.kp) if kd is None else kd, 2)
         self.target = target
 
-    @property
-    def target(self):
-        return self._target
-
-    @target.setter
-    def target(self, value):
-        if not is_trajectory(value):
-            value = Constant(vector("target", value, 3))
-        self._target = value
 
     def feature(self, robot, t: float) -> np.ndarray:
         """s = (x/z, y/z) of the target in camera coordinates."""

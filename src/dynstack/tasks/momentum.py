@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks._common import gain, is_trajectory, vector
+from dynstack.tasks._common import VectorReference, gain
 from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.trajectories import Constant
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -39,6 +38,8 @@ class MomentumTask(Task):
         name: default ``"momentum"``.
     """
 
+    reference = VectorReference(6)
+
     def __init__(self, robot, reference=None, kd=1.0, mask=None, name="momentum"):
         if not robot.has_free_flyer:
             raise ValueError(
@@ -58,15 +59,6 @@ class MomentumTask(Task):
         )
         self.reference = np.zeros(6) if reference is None else reference
 
-    @property
-    def reference(self):
-        return self._reference
-
-    @reference.setter
-    def reference(self, value):
-        if not is_trajectory(value):
-            value = Constant(vector("reference", value, 6))
-        self._reference = value
 
     def _to_centroidal(self, robot) -> np.ndarray:
         """T: base-frame wrench -> world-axes wrench about the COM."""
