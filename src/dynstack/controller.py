@@ -64,6 +64,9 @@ class _StackedRows:
 CONTACT_TRANSITION_TIME = 0.1
 """Default duration (s) of a smooth contact release (:meth:`Controller.release_contact`)."""
 
+TRANSITION_TIME_TOLERANCE = 1e-9
+"""Relative slack on the end of a contact transition (control times i·dt are rounded)."""
+
 
 @dataclass
 class _Transition:
@@ -239,7 +242,7 @@ class Controller:
                 else:
                     transition.initial = weight
             fraction = (t - transition.start) / transition.duration
-            if fraction >= 1.0:
+            if fraction >= 1.0 - TRANSITION_TIME_TOLERANCE:  # sampled times: i·dt rounds
                 del self._transitions[name]
                 if transition.kind == "release":
                     self.contacts.pop(name)

@@ -69,6 +69,8 @@ HOLD_TIME = 2.0  # s, the standing-lotus pose (paper: 2 s)
 RETURN_TIME = 1.75  # s, hands home and right sole back above its placement
 HANDS_HOME_LEAD = 0.25  # s, the hands are home before the right sole is back above its place
 LANDING_TIME = 0.5  # s, right sole down to LANDING_CLEARANCE
+RELEASE_TIME = 0.2  # s, the right sole's normal force ramped to 0 before lift-off
+CONTACT_RAMP_TIME = 0.2  # s, its normal force bound ramped up after the re-contact
 SETTLE_TIME = 0.5  # s, at the end
 FOOT_LIFT = 0.05  # m
 FOOT_FROM_KNEE = np.array([0.0, -0.13, -0.15])  # m, right sole centre from the left knee
@@ -110,6 +112,7 @@ class LotusScenario(Scenario):
         t_contact = t_back + LANDING_TIME
         t_centred = t_contact + SHIFT_TIME
         self.lift_time, self.contact_time = t_lift, t_contact
+        self._released = self._foot_in_stack = False
 
         com_start = robot.com.copy()
         over_left = self.left_sole.point_positions(robot).mean(axis=0)
@@ -189,11 +192,22 @@ class LotusScenario(Scenario):
         self.default_duration = t_centred + SETTLE_TIME
 
     def on_cycle(self, t: float) -> None:
-        """Swap the right sole contact for the foot task at lift-off, and back at landing."""
+        """Swap the right sole contact for the foot task at lift-off, and back at landing.
+
+        The swaps are smooth (issue 8): the right sole's normal force is ramped down to 0
+        over RELEASE_TIME before lift-off (``Controller.release_contact``, which removes
+        the contact at lift-off), and ramped up over CONTACT_RAMP_TIME when it is made
+        again (``add_contact(ramp=...)``).
+        """
         controller = self.controller
-        if self.lift_time <= t < self.contact_time and self.right_sole.name in controller.contacts:
-            controller.remove_contact(self.right_sole.name)
+        name = self.right_sole.name
+        if not self._released and t >= self.lift_time - RELEASE_TIME:
+            controller.release_contact(name, RELEASE_TIME)
+            self._released = True
+        if not self._foot_in_stack and self.lift_time <= t < self.contact_time:
             controller.insert_level("right_foot", self.foot_task, before="right_hand")
-        elif t >= self.contact_time and self.right_sole.name not in controller.contacts:
+            self._foot_in_stack = True
+        elif self._foot_in_stack and t >= self.contact_time:
             controller.remove_level("right_foot")
-            controller.add_contact(self.right_sole)
+            controller.add_contact(self.right_sole, ramp=CONTACT_RAMP_TIME)
+            self._foot_in_stack = False
