@@ -8,6 +8,16 @@ from pathlib import Path
 from dynstack.bench.tsid_env import repo_root
 
 
+
+def _save(fig, path: Path) -> Path:
+    """Lay out, write (110 dpi) and close a figure; returns its path."""
+    import matplotlib.pyplot as plt  # already loaded (Agg) by _plots
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
 def _f(value, digits=0):
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
@@ -85,10 +95,7 @@ def _plots(result, folder: Path) -> dict[str, Path]:
             ax.set_title(f"{scenario} (median, bar to p90)")
             ax.set_ylabel("µs per cycle")
         axes[0][0].legend(fontsize=8)
-        fig.tight_layout()
-        written["paper"] = folder / "bench_paper.png"
-        fig.savefig(written["paper"], dpi=110)
-        plt.close(fig)
+        written["paper"] = _save(fig, folder / "bench_paper.png")
 
     backends = [r for r in cases if r.get("kind") == "backend_replay"]
     if backends:
@@ -117,10 +124,7 @@ def _plots(result, folder: Path) -> dict[str, Path]:
         ax.set_ylabel("µs per solve (median)")
         ax.set_title("HQP backends on the captured problems")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        written["backends"] = folder / "bench_backends.png"
-        fig.savefig(written["backends"], dpi=110)
-        plt.close(fig)
+        written["backends"] = _save(fig, folder / "bench_backends.png")
 
     tsid = [r for r in cases if r.get("kind") == "tsid"]
     red = [r for r in paper if r["scenario"] == "waist" and r["formulation"] == "red"]
@@ -160,10 +164,7 @@ def _plots(result, folder: Path) -> dict[str, Path]:
         ax2.set_yscale("log")
         ax2.set_ylabel("max task error (×1e-3: m or rad)")
         ax2.legend(fontsize=8)
-        fig.tight_layout()
-        written["tsid"] = folder / "bench_tsid.png"
-        fig.savefig(written["tsid"], dpi=110)
-        plt.close(fig)
+        written["tsid"] = _save(fig, folder / "bench_tsid.png")
 
     growth = [r for r in cases if r.get("kind") == "growth"]
     if growth:
@@ -200,10 +201,7 @@ def _plots(result, folder: Path) -> dict[str, Path]:
             ax.set_ylabel("µs (median)")
             ax.set_yscale("log")
             ax.legend(fontsize=7)
-        fig.tight_layout()
-        written["growth"] = folder / "bench_growth.png"
-        fig.savefig(written["growth"], dpi=110)
-        plt.close(fig)
+        written["growth"] = _save(fig, folder / "bench_growth.png")
     return written
 
 
