@@ -19,8 +19,9 @@ from threadpoolctl import threadpool_limits
 
 from dynstack.command import Command, LevelReport, Timings
 from dynstack.formulations import ContactSet, make_formulation, project_rows
-from dynstack.hqp import Level
+from dynstack.hqp import Level, row_violation
 from dynstack.stack import Stack, _close_matches
+from dynstack.tasks.base import TaskRows
 
 
 class _StackedRows:
@@ -60,7 +61,6 @@ class _StackedRows:
         return out
 
 
-
 CONTACT_TRANSITION_TIME = 0.1
 """Default duration (s) of a smooth contact release (:meth:`Controller.release_contact`)."""
 
@@ -76,14 +76,6 @@ class _Transition:
     duration: float
     start: float | None = None
     initial: float = 0.0
-
-
-class _DampingRows:
-    """Equality rows E_qdd q̈ = target (the fallback's damping level)."""
-
-    def __init__(self, E_qdd, target):
-        self.E_qdd, self.E_tau, self.E_f = E_qdd, None, None
-        self.lower = self.upper = target
 
 
 def _level_rows(level, robot, contacts, t):
@@ -110,11 +102,6 @@ class SolverFailure(RuntimeError):
     """The solver failed and no safe fallback exists (or the controller is strict)."""
 
 
-def _violation(value, lower, upper) -> np.ndarray:
-    """Signed row violation: value − upper above, value − lower below, 0 inside."""
-    return np.maximum(value - upper, 0.0) + np.minimum(value - lower, 0.0)
-
-
 HARD_LEVEL_TOLERANCE = 1e-6
 """Relative violation below which a failed solve's best point counts as meeting a hard level."""
 
@@ -124,7 +111,7 @@ def _meets(levels, x) -> bool:
     for level in levels:
         value = level.A @ x
         scale = 1.0 + np.abs(np.where(np.isfinite(level.lower), level.lower, 0.0)).max(initial=0.0)
-        if np.abs(_violation(value, level.lower, level.upper)).max(initial=0.0) > HARD_LEVEL_TOLERANCE * scale:
+        if np.abs(row_violation(value, level.lower, level.upper)).max(initial=0.0) > HARD_LEVEL_TOLERANCE * scale:
             return False
     return True
 
@@ -281,7 +268,6 @@ class Controller:
             if contact.name in self.contacts:
                 contact.set_reference(robot)
         self._new_contacts.clear()
-        nv, na = robot.nv, robot.na
         force_bounds = self._normal_force_bounds(t) if self._transitions else None
         contact_list = list(self.contacts.values())
         task_rows = [_level_rows(level, robot, self.contacts, t) for level in self.stack]
@@ -314,11 +300,11 @@ class Controller:
         cops = dict(zip(names, contact_set.cops(f))) if contact_list else {}
         zmp = contact_set.zmp(f) if contact_list else None
         reports = [
-            LevelReport(level.name, _violation(_evaluate(rows, qdd, tau, forces), rows.lower, rows.upper))
+            LevelReport(level.name, row_violation(_evaluate(rows, qdd, tau, forces), rows.lower, rows.upper))
             for level, rows in zip(self.stack, task_rows)
         ]
         hard_reports = [
-            LevelReport(level.name, _violation(level.A @ solution.x, level.lower, level.upper))
+            LevelReport(level.name, row_violation(level.A @ solution.x, level.lower, level.upper))
             for level in problem.hard_levels
         ]
         total = time.perf_counter() - start
@@ -343,7 +329,8 @@ class Controller:
         robot = self.robot
         actuated = np.zeros((robot.na, robot.nv))
         actuated[:, robot.nv - robot.na :] = np.eye(robot.na)
-        damping = _DampingRows(actuated, -self.fallback_damping * robot.v[robot.nv - robot.na :])
+        target = -self.fallback_damping * robot.v[robot.nv - robot.na :]
+        damping = TaskRows.unchecked(E_qdd=actuated, lower=target, upper=target)
         A_x, lower, upper = project_rows(damping, problem.maps, problem.contact_set.force_slices)
         safe_levels = list(problem.hard_levels) + [Level(A_x, lower, upper, name="fallback damping")]
         safe = self.formulation.solve(safe_levels, self.solver, None)

@@ -101,7 +101,7 @@ class Scenario(ABC):
     def run(self, progress=None) -> Log:
         """Simulate ``duration`` seconds; ``progress(fraction)`` is called now and then."""
         log = Log(self.meta())
-        robot, controller = self.robot, self.controller
+        controller = self.controller
         q, v = self.q0.copy(), self.v0.copy()
         n_cycles = int(round(self.duration / self.dt))
         report_every = max(1, n_cycles // 100)

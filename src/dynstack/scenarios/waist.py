@@ -29,7 +29,7 @@ import pinocchio as pin
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
 from dynstack.tasks import ComTask, DampingTask, JointLimits, SE3Task
-from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
+from dynstack.tasks.trajectories import MinJerkSE3
 
 SUPPORT_HALF_LENGTH = 0.025  # m, along the foot (x): the paper's 5 cm
 SUPPORT_HALF_WIDTH = 0.015  # m, across the foot (y): the paper's 3 cm
