@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from dynstack import hqp
 from dynstack.hqp import Level, solve
 
 
@@ -55,3 +56,24 @@ def test_nan_bound_and_empty_interval():
 def test_unknown_solver():
     with pytest.raises(ValueError, match="unknown"):
         solve([good()], solver="magic")
+
+
+def test_solve_stacked_matches_solve_and_names_bad_rows():
+    rng = np.random.default_rng(3)
+    levels = [
+        Level(rng.normal(size=(3, 5)), -np.ones(3), np.ones(3), name="box"),
+        Level(rng.normal(size=(4, 5)), np.zeros(4), np.zeros(4), name="target"),
+    ]
+    A = np.vstack([level.A for level in levels])
+    lower = np.concatenate([level.lower for level in levels])
+    upper = np.concatenate([level.upper for level in levels])
+    stacked = hqp.solve_stacked(A, lower, upper, [0, 3, 7], ("box", "target"))
+    reference = hqp.solve(levels)
+    np.testing.assert_allclose(stacked.x, reference.x, atol=1e-12)
+    for w_stacked, w_reference in zip(stacked.violations, reference.violations):
+        np.testing.assert_allclose(w_stacked, w_reference, atol=1e-12)
+    A[5, 2] = np.nan
+    with pytest.raises(ValueError, match=r"level 1 \('target'\) row 2"):
+        hqp.solve_stacked(A, lower, upper, [0, 3, 7], ("box", "target"))
+    with pytest.raises(ValueError, match="do not split"):
+        hqp.solve_stacked(A, lower, upper, [0, 3, 8], ("box", "target"))

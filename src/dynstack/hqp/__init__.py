@@ -13,7 +13,9 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from .level import HQPSolution, HQPStatus, Level, row_violation, validate_levels
+from .level import (
+    HQPSolution, HQPStatus, Level, StackedProblem, row_violation, validate_levels, validate_stacked,
+)
 
 SOLVERS = ("active_set", "daqp", "cascade")
 
@@ -33,7 +35,22 @@ def solve(levels: Sequence[Level], solver: str = "active_set", warm_start=None, 
     Raises:
         ValueError: bad levels (naming level and row) or unknown solver.
     """
-    problem = validate_levels(levels)
+    return solve_problem(validate_levels(levels), solver=solver, warm_start=warm_start, **options)
+
+
+def solve_stacked(A, lower, upper, ends, names: Sequence[str] = (), solver: str = "active_set",
+                  warm_start=None, **options):
+    """:func:`solve` for levels already stacked: rows ``ends[k]:ends[k+1]`` of A are level k.
+
+    The control loop's entry point (no per-level objects, no copy of a C-contiguous A);
+    same semantics, checks and errors as :func:`solve`.
+    """
+    problem = validate_stacked(A, lower, upper, ends, names)
+    return solve_problem(problem, solver=solver, warm_start=warm_start, **options)
+
+
+def solve_problem(problem: StackedProblem, solver: str = "active_set", warm_start=None, **options):
+    """Dispatch a validated :class:`StackedProblem` to the backend ``solver``."""
     if solver == "active_set":
         from .active_set import solve_active_set
 
@@ -49,4 +66,4 @@ def solve(levels: Sequence[Level], solver: str = "active_set", warm_start=None, 
     raise ValueError(f"solver {solver!r} is unknown, expected one of {SOLVERS}")
 
 
-__all__ = ["Level", "solve", "HQPSolution", "HQPStatus", "row_violation", "SOLVERS"]
+__all__ = ["Level", "solve", "solve_stacked", "solve_problem", "StackedProblem", "validate_stacked", "HQPSolution", "HQPStatus", "row_violation", "SOLVERS"]

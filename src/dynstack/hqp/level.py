@@ -183,6 +183,41 @@ def _stack_if_valid(levels: list) -> StackedProblem | None:
     )
 
 
+def validate_stacked(A, lower, upper, ends, names: Sequence[str] = ()) -> StackedProblem:
+    """Check levels given already stacked (rows ``ends[k]:ends[k+1]`` of A are level k).
+
+    The cheap entry point of a control loop that writes its levels into one array: one
+    compiled pass over the values, no copy when A is C-contiguous float64. On bad input
+    the levels are split and :func:`validate_levels` raises its ``ValueError`` naming the
+    level and row.
+    """
+    A = np.asarray(A)
+    lower, upper = np.asarray(lower), np.asarray(upper)
+    ends = np.asarray(ends, dtype=np.int64)
+    names = tuple(names) if names else tuple("" for _ in range(max(ends.shape[0] - 1, 0)))
+    shapes_ok = (
+        A.ndim == 2 and A.dtype == np.float64 and lower.dtype == np.float64
+        and upper.dtype == np.float64 and ends.ndim == 1 and ends.shape[0] >= 2
+        and ends[0] == 0 and ends[-1] == A.shape[0] and bool(np.all(np.diff(ends) >= 0))
+        and lower.shape == (A.shape[0],) and upper.shape == (A.shape[0],)
+        and len(names) == ends.shape[0] - 1
+    )
+    if shapes_ok and _stacked_values_valid(A, lower, upper):
+        if not A.flags.c_contiguous:
+            A = np.ascontiguousarray(A)
+        return StackedProblem(A=A, lower=lower, upper=upper, ends=ends, names=names)
+    if not (A.ndim == 2 and ends.ndim == 1 and ends.shape[0] >= 2 and ends[0] == 0
+            and ends[-1] == A.shape[0] and bool(np.all(np.diff(ends) >= 0))):
+        raise ValueError(f"ends {ends.tolist()} do not split the {A.shape[0] if A.ndim else 0} "
+                         "rows of A into consecutive levels")
+    if len(names) != ends.shape[0] - 1:
+        raise ValueError(f"{len(names)} names for {ends.shape[0] - 1} levels")
+    bounds = ends.tolist()
+    levels = [Level(A[bounds[k]:bounds[k + 1]], lower[bounds[k]:bounds[k + 1]],
+                    upper[bounds[k]:bounds[k + 1]], name=names[k]) for k in range(len(names))]
+    return validate_levels(levels)
+
+
 def validate_levels(levels: Sequence[Level]) -> StackedProblem:
     """Check the levels and stack them.
 
