@@ -39,16 +39,3 @@ def solve_lower_transposed(L: np.ndarray, B: np.ndarray) -> np.ndarray:
     X, info = lapack.dtrtrs(L, B, lower=1, trans=1)
     _checked("dtrtrs", info)
     return X
-
-
-def pivoted_qr(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Full Q (m × m), R (min(m, n) × n) and the 0-based pivots of M Π = Q R (dgeqp3, dorgqr)."""
-    m, n = M.shape
-    reflectors, pivots, tau, _, info = lapack.dgeqp3(M)
-    _checked("dgeqp3", info)
-    square = np.zeros((m, m), order="F")
-    k = min(m, n)
-    square[:, :k] = reflectors[:, :k]
-    Q, _, info = lapack.dorgqr(square, tau)
-    _checked("dorgqr", info)
-    return Q, np.triu(reflectors[:k]), pivots - 1

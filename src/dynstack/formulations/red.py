@@ -2,6 +2,9 @@
 
 Motion and actuation are separated before the solver sees the problem:
 
+The numerical core (Cholesky, QR, triangular solves, the full-rank force map) is one
+compiled pass, :mod:`dynstack.formulations._red_kernels`.
+
 * A = L Lᵀ (Cholesky, L lower); the paper's B with A⁻¹ = B Bᵀ (21) is B = L⁻ᵀ, upper
   triangular, never formed: products with B and Bᵀ are triangular solves.
 * G = J6 B, i.e. Gᵀ = L⁻¹ J6ᵀ. A rank-revealing QR of Gᵀ, with the named relative
@@ -30,9 +33,8 @@ from __future__ import annotations
 import numpy as np
 
 from dynstack.hqp import Level
-from dynstack.formulations._lapack import (
-    cholesky_lower, pivoted_qr, solve_lower, solve_lower_transposed,
-)
+from dynstack.formulations import _red_kernels as kernels
+from dynstack.formulations._lapack import FactorizationError, solve_lower
 from dynstack.formulations.base import Formulation, Problem
 from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.maps import AffineMap, PhysicalMaps
@@ -53,12 +55,12 @@ class ReducedHQP(Formulation):
         self.rank_threshold = rank_threshold
 
     def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
-        L = cholesky_lower(robot.A)
-        V, delta_c, rank_G = self._motion_basis(L, contact_set)
+        status, L, V, delta_c, BV, B_delta_c, rank_G = kernels.reduce_motion(
+            robot.A, contact_set.J6, contact_set.rhs6, self.rank_threshold
+        )
+        if status != kernels.OK:
+            raise FactorizationError("Cholesky of the inertia matrix failed: is A positive definite?")
         n_u = V.shape[1]
-        BV = solve_lower_transposed(L, V)
-        B_delta_c = solve_lower_transposed(L, delta_c)
-
         force_matrix, force_offset, underactuation = self._force_map(robot, L, V, delta_c, contact_set)
         n_psi = force_matrix.shape[1] - n_u if contact_set.n_forces else 0
         n_x = n_u + n_psi
@@ -89,23 +91,14 @@ class ReducedHQP(Formulation):
         }
         return Problem(maps=maps, hard_levels=levels, contact_set=contact_set, info=info)
 
-    def _motion_basis(self, L: np.ndarray, contact_set: ContactSet):
-        """V (basis of ker G) and δc = G⁺ rhs6 from a pivoted QR of Gᵀ = L⁻¹ J6ᵀ (eq. 28-29)."""
-        nv = L.shape[0]
-        if contact_set.n_contacts == 0:
-            return np.eye(nv), np.zeros(nv), 0
-        Gt = solve_lower(L, contact_set.J6.T)
-        Q, R, piv = pivoted_qr(Gt)
-        diagonal = np.abs(np.diag(R))
-        rank = int(np.count_nonzero(diagonal > self.rank_threshold * diagonal[0]))
-        # Gᵀ Π = Q R  =>  G = Π Rᵀ Qᵀ; the min-norm solution of G y = rhs lies in span Q[:, :rank]:
-        # Rᵀ z = Πᵀ rhs (R[:rank, :rank]ᵀ is lower triangular).
-        z = solve_lower(np.ascontiguousarray(R[:rank, :rank].T), contact_set.rhs6[piv[:rank]])
-        delta_c = Q[:, :rank] @ z
-        return Q[:, rank:], delta_c, rank
-
     def _force_map(self, robot, L, V, delta_c, contact_set: ContactSet):
-        """f = D⁺ (V[:6] u + w0) + K ψ (eq. 36-38) and the unbalanced base rows, if any."""
+        """f = D⁺ (V[:6] u + w0) + K ψ (eq. 36-38) and the unbalanced base rows, if any.
+
+        D = L11⁻¹ S̄ Jᵀ (6 × 3K). With D of full row rank (the usual case: the contacts
+        can balance any base wrench) the compiled QR path gives D⁺ and K; otherwise an
+        SVD gives them and the left null space of D, whose directions the contact
+        forces cannot produce, becomes the "underactuation" equality level on u.
+        """
         n_u = V.shape[1]
         nf = contact_set.n_forces
         if not robot.has_free_flyer:
@@ -116,7 +109,14 @@ class ReducedHQP(Formulation):
         W = V[:6]
         if nf == 0:
             return np.zeros((0, n_u)), np.zeros(0), (W, -w0)
-        D = solve_lower(L11, contact_set.J[:, :6].T)
+        J_base = np.ascontiguousarray(contact_set.J[:, :6])
+        if nf >= 6:
+            full_rank, force_matrix, force_offset = kernels.full_rank_force_map(
+                L11, J_base, np.ascontiguousarray(W), w0, self.rank_threshold
+            )
+            if full_rank:
+                return force_matrix, force_offset, None
+        D = solve_lower(L11, J_base.T)
         U, s, Wt = np.linalg.svd(D)
         rank = int(np.count_nonzero(s > self.rank_threshold * s[0]))
         D_pinv = (Wt[:rank].T / s[:rank]) @ U[:, :rank].T

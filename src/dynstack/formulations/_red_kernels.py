@@ -1,0 +1,266 @@
+"""numba kernels of the reduced formulation (paper Sec. III): one call builds its maps.
+
+The matrices of a control cycle are small (nv ≈ 40, a few contacts): calling LAPACK
+through Python for each of the dozen factorisations and products of :mod:`red` costs
+more in call overhead than in arithmetic. :func:`reduce_motion_and_forces` does it in
+one compiled pass, with plain loops on C-ordered rows:
+
+1. A = L Lᵀ (Cholesky); B = L⁻ᵀ is only ever applied by triangular solves (eq. 21);
+2. Gᵀ = L⁻¹ J6ᵀ and its column-pivoted Householder QR, Gᵀ Π = Q R, with the explicit
+   relative ``rank_threshold`` on the diagonal of R (eq. 24-28);
+3. V = Q[:, rank:] (basis of ker G) and δc = Q[:, :rank] R⁻ᵀ (Πᵀ rhs6)[:rank] (eq. 28);
+4. B V and B δc, so that q̈ = B V u + B δc (eq. 29);
+5. the force map of eq. (36-38) from the 6 base rows: D = L11⁻¹ S̄ Jᵀ; when D has full
+   row rank (6), the QR of Dᵀ gives D⁺ = Q1 R⁻ᵀ Πᵀ and K = Q2 (an orthonormal basis of
+   ker D, the internal forces); otherwise the caller takes the SVD path of :mod:`red`.
+
+Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINITE``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+OK = 0
+NOT_POSITIVE_DEFINITE = 1
+
+FAST = {"reassoc", "contract", "nsz", "arcp"}
+"""LLVM flags: reassociation (vectorised dot products) and fused multiply-adds; NaN and
+inf keep their IEEE meaning (no ``nnan``/``ninf``), so the positivity tests stay exact."""
+
+
+@njit(cache=True, fastmath=FAST)
+def cholesky_lower(A, L):
+    """L (lower, written in place, upper part zeroed) with A = L Lᵀ; False if A is not PD."""
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(i + 1, n):
+            L[i, j] = 0.0
+        for j in range(i + 1):
+            total = A[i, j]
+            for k in range(j):
+                total -= L[i, k] * L[j, k]
+            if i == j:
+                if not total > 0.0:
+                    return False
+                L[i, i] = np.sqrt(total)
+            else:
+                L[i, j] = total / L[j, j]
+    return True
+
+
+@njit(cache=True, fastmath=FAST)
+def solve_lower_inplace(L, B):
+    """B ← L⁻¹ B (forward substitution on the rows of B)."""
+    n, m = B.shape
+    for i in range(n):
+        for k in range(i):
+            factor = L[i, k]
+            if factor != 0.0:
+                for j in range(m):
+                    B[i, j] -= factor * B[k, j]
+        inverse = 1.0 / L[i, i]
+        for j in range(m):
+            B[i, j] *= inverse
+
+
+@njit(cache=True, fastmath=FAST)
+def solve_lower_transposed_inplace(L, B):
+    """B ← L⁻ᵀ B (back substitution on the rows of B)."""
+    n, m = B.shape
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            factor = L[k, i]
+            if factor != 0.0:
+                for j in range(m):
+                    B[i, j] -= factor * B[k, j]
+        inverse = 1.0 / L[i, i]
+        for j in range(m):
+            B[i, j] *= inverse
+
+
+@njit(cache=True, fastmath=FAST)
+def pivoted_householder_qr(M, rank_threshold):
+    """Column-pivoted Householder QR of M (n × c), M Π = Q R, stopped at the numerical rank.
+
+    A pivot column whose remaining norm is ≤ ``rank_threshold`` × the first pivot's norm
+    counts as zero (the rank is the number of pivots before it). Returns (reflectors
+    (rank, n) with H_j = I − β_j v_j v_jᵀ, v_j zero before entry j; beta (rank,);
+    R (rank, c) upper trapezoidal in pivoted column order; perm (c,); rank).
+    """
+    n, c = M.shape
+    W = M.T.copy()  # rows of W are the columns of M: contiguous column operations
+    size = min(n, c)
+    reflectors = np.zeros((size, n))
+    beta = np.zeros(size)
+    perm = np.arange(c)
+    norms = np.zeros(c)
+    for col in range(c):
+        total = 0.0
+        for i in range(n):
+            total += W[col, i] * W[col, i]
+        norms[col] = total
+    rank = 0
+    first = 0.0
+    for j in range(size):
+        pivot = j
+        for col in range(j + 1, c):
+            if norms[col] > norms[pivot]:
+                pivot = col
+        if pivot != j:
+            for i in range(n):
+                W[j, i], W[pivot, i] = W[pivot, i], W[j, i]
+            perm[j], perm[pivot] = perm[pivot], perm[j]
+            norms[j], norms[pivot] = norms[pivot], norms[j]
+        # recompute the pivot's remaining norm exactly (downdates lose accuracy)
+        length = 0.0
+        for i in range(j, n):
+            length += W[j, i] * W[j, i]
+        length = np.sqrt(length)
+        if j == 0:
+            first = length
+        if not length > rank_threshold * first or length == 0.0:
+            break
+        alpha = -length if W[j, j] >= 0.0 else length
+        v = reflectors[j]
+        v[j] = W[j, j] - alpha
+        for i in range(j + 1, n):
+            v[i] = W[j, i]
+        vnorm2 = 0.0
+        for i in range(j, n):
+            vnorm2 += v[i] * v[i]
+        beta[j] = 2.0 / vnorm2 if vnorm2 > 0.0 else 0.0
+        W[j, j] = alpha
+        for i in range(j + 1, n):
+            W[j, i] = 0.0
+        for col in range(j + 1, c):
+            dot = 0.0
+            for i in range(j, n):
+                dot += v[i] * W[col, i]
+            dot *= beta[j]
+            for i in range(j, n):
+                W[col, i] -= dot * v[i]
+            norms[col] -= W[col, j] * W[col, j]
+        rank = j + 1
+    R = np.zeros((rank, c))
+    for col in range(c):
+        for i in range(min(rank, col + 1)):
+            R[i, col] = W[col, i]
+    return reflectors[:rank], beta[:rank], R, perm, rank
+
+
+@njit(cache=True, fastmath=FAST)
+def apply_q(reflectors, beta, Y):
+    """Y ← Q Y with Q = H_0 ⋯ H_{r−1} (reflectors applied last to first), Y (n × m).
+
+    Row-oriented: w = vᵀ Y accumulated over the rows of Y, then Y[i] −= β v_i w.
+    """
+    rank = reflectors.shape[0]
+    n, m = Y.shape
+    w = np.empty(m)
+    for j in range(rank - 1, -1, -1):
+        v = reflectors[j]
+        w[:] = 0.0
+        for i in range(j, n):
+            vi = v[i]
+            for col in range(m):
+                w[col] += vi * Y[i, col]
+        for i in range(j, n):
+            factor = beta[j] * v[i]
+            for col in range(m):
+                Y[i, col] -= factor * w[col]
+
+
+@njit(cache=True, fastmath=FAST)
+def null_basis_and_particular(reflectors, beta, R, perm, rank, rhs, n):
+    """V = Q[:, rank:] and y = Q[:, :rank] R1⁻ᵀ (Πᵀ rhs)[:rank] (min-norm solution of the
+    pivoted first ``rank`` equations of (Q R Πᵀ)ᵀ y = rhs)."""
+    V = np.zeros((n, n - rank))
+    for i in range(n - rank):
+        V[rank + i, i] = 1.0
+    apply_q(reflectors, beta, V)
+    z = np.zeros((n, 1))
+    for i in range(rank):  # R1ᵀ z = (Πᵀ rhs)[:rank], R1ᵀ lower triangular
+        total = rhs[perm[i]]
+        for k in range(i):
+            total -= R[k, i] * z[k, 0]
+        z[i, 0] = total / R[i, i]
+    apply_q(reflectors, beta, z)
+    return V, z[:, 0].copy()
+
+
+@njit(cache=True, fastmath=FAST)
+def reduce_motion(A, J6, rhs6, rank_threshold):
+    """Steps 1-4 of the module docstring.
+
+    Returns (status, L, V, delta_c, BV, B_delta_c, rank_G).
+    """
+    nv = A.shape[0]
+    L = np.empty((nv, nv))
+    if not cholesky_lower(A, L):
+        empty = np.zeros((0, 0))
+        return NOT_POSITIVE_DEFINITE, L, empty, np.zeros(0), empty, np.zeros(0), 0
+    if J6.shape[0] == 0:
+        V = np.eye(nv)
+        delta_c = np.zeros(nv)
+        rank = 0
+    else:
+        Gt = J6.T.copy()
+        solve_lower_inplace(L, Gt)
+        reflectors, beta, R, perm, rank = pivoted_householder_qr(Gt, rank_threshold)
+        V, delta_c = null_basis_and_particular(reflectors, beta, R, perm, rank, rhs6, nv)
+    BV = V.copy()
+    solve_lower_transposed_inplace(L, BV)
+    B_delta_c = delta_c.reshape(nv, 1).copy()
+    solve_lower_transposed_inplace(L, B_delta_c)
+    return OK, L, V, delta_c, BV, B_delta_c[:, 0].copy(), rank
+
+
+@njit(cache=True, fastmath=FAST)
+def full_rank_force_map(L11, J_base, W, w0, rank_threshold):
+    """Step 5: f = D⁺ (W u + w0) + K ψ for D = L11⁻¹ J_baseᵀ (6 × 3K) of full row rank.
+
+    Returns (ok, matrix (3K × (n_u + 3K − 6)) = [D⁺ W, K], offset D⁺ w0); ok is False when
+    D has rank < 6 (the caller then takes the SVD path, which reports the unbalanced
+    directions).
+    """
+    nf = J_base.shape[0]
+    n_u = W.shape[1]
+    D = J_base.T.copy()  # (6, nf)
+    solve_lower_inplace(L11, D)
+    reflectors, beta, R, perm, rank = pivoted_householder_qr(D.T.copy(), rank_threshold)
+    if rank < 6:
+        return False, np.zeros((0, 0)), np.zeros(0)
+    # D = Π Rᵀ Q1ᵀ with R (6 × 6) upper, so D⁺ y = Q1 R⁻ᵀ Πᵀ y
+    rhs = np.zeros((nf, n_u + 1))
+    for i in range(6):  # rows Πᵀ [W, w0], then R⁻ᵀ in place (forward substitution)
+        source = perm[i]
+        for col in range(n_u):
+            rhs[i, col] = W[source, col]
+        rhs[i, n_u] = w0[source]
+    for i in range(6):
+        for k in range(i):
+            factor = R[k, i]
+            for col in range(n_u + 1):
+                rhs[i, col] -= factor * rhs[k, col]
+        inverse = 1.0 / R[i, i]
+        for col in range(n_u + 1):
+            rhs[i, col] *= inverse
+    apply_q(reflectors, beta, rhs)
+    n_psi = nf - 6
+    matrix = np.zeros((nf, n_u + n_psi))
+    for i in range(nf):
+        for col in range(n_u):
+            matrix[i, col] = rhs[i, col]
+    K = np.zeros((nf, n_psi))
+    for i in range(n_psi):
+        K[6 + i, i] = 1.0
+    apply_q(reflectors, beta, K)
+    for i in range(nf):
+        for col in range(n_psi):
+            matrix[i, n_u + col] = K[i, col]
+    offset = np.empty(nf)
+    for i in range(nf):
+        offset[i] = rhs[i, n_u]
+    return True, matrix, offset

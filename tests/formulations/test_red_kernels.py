@@ -1,0 +1,88 @@
+"""The compiled kernels of the reduced formulation against numpy's own factorisations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dynstack.formulations import _red_kernels as kernels
+
+
+def _spd(rng, n):
+    M = rng.standard_normal((n, n))
+    return M @ M.T + n * np.eye(n)
+
+
+def test_cholesky_matches_numpy_and_rejects_indefinite():
+    rng = np.random.default_rng(0)
+    A = _spd(rng, 12)
+    L = np.full((12, 12), np.nan)
+    assert kernels.cholesky_lower(A, L)
+    np.testing.assert_allclose(L, np.linalg.cholesky(A), atol=1e-12)
+    A[3, 3] = -1.0
+    assert not kernels.cholesky_lower(A, L)
+
+
+def test_triangular_solves():
+    rng = np.random.default_rng(1)
+    L = np.linalg.cholesky(_spd(rng, 9))
+    B = rng.standard_normal((9, 4))
+    X = B.copy()
+    kernels.solve_lower_inplace(L, X)
+    np.testing.assert_allclose(L @ X, B, atol=1e-12)
+    X = B.copy()
+    kernels.solve_lower_transposed_inplace(L, X)
+    np.testing.assert_allclose(L.T @ X, B, atol=1e-12)
+
+
+@pytest.mark.parametrize("rank", [5, 3])
+def test_pivoted_qr_reveals_the_rank_and_reconstructs(rank):
+    rng = np.random.default_rng(2)
+    M = rng.standard_normal((10, rank)) @ rng.standard_normal((rank, 5))
+    reflectors, beta, R, perm, found = kernels.pivoted_householder_qr(M, 1e-10)
+    assert found == rank
+    Q_times_R = np.zeros((10, 5))
+    Q_times_R[:rank] = R
+    kernels.apply_q(reflectors, beta, Q_times_R)
+    np.testing.assert_allclose(Q_times_R, M[:, perm], atol=1e-12)
+    diagonal = np.abs(np.diag(R[:, :rank]))
+    assert np.all(np.diff(diagonal) <= 1e-12)  # pivoting: non-increasing diagonal
+
+
+def test_null_basis_and_minimum_norm_solution():
+    rng = np.random.default_rng(3)
+    n = 11
+    G = rng.standard_normal((4, 2)) @ rng.standard_normal((2, n))  # rank 2, 4 rows
+    rhs = G @ rng.standard_normal(n)  # consistent
+    factors = kernels.pivoted_householder_qr(G.T.copy(), 1e-10)
+    V, y = kernels.null_basis_and_particular(*factors, rhs, n)
+    assert V.shape == (n, n - 2)
+    np.testing.assert_allclose(V.T @ V, np.eye(n - 2), atol=1e-12)
+    np.testing.assert_allclose(G @ V, 0.0, atol=1e-12)
+    np.testing.assert_allclose(y, np.linalg.pinv(G) @ rhs, atol=1e-12)
+
+
+def test_full_rank_force_map_is_the_pseudo_inverse_and_a_null_basis():
+    rng = np.random.default_rng(4)
+    L11 = np.linalg.cholesky(_spd(rng, 6))
+    J_base = rng.standard_normal((12, 6))
+    W = rng.standard_normal((6, 5))
+    w0 = rng.standard_normal(6)
+    ok, matrix, offset = kernels.full_rank_force_map(L11, J_base, W, w0, 1e-10)
+    assert ok
+    D = np.linalg.solve(L11, J_base.T)
+    D_pinv = np.linalg.pinv(D)
+    np.testing.assert_allclose(matrix[:, :5], D_pinv @ W, atol=1e-12)
+    np.testing.assert_allclose(offset, D_pinv @ w0, atol=1e-12)
+    K = matrix[:, 5:]
+    assert K.shape == (12, 6)
+    np.testing.assert_allclose(K.T @ K, np.eye(6), atol=1e-12)
+    np.testing.assert_allclose(D @ K, 0.0, atol=1e-12)
+
+
+def test_force_map_refuses_a_rank_deficient_D():
+    rng = np.random.default_rng(5)
+    L11 = np.linalg.cholesky(_spd(rng, 6))
+    J_base = rng.standard_normal((12, 4)) @ rng.standard_normal((4, 6))  # rank 4
+    ok, _, _ = kernels.full_rank_force_map(L11, J_base, np.zeros((6, 2)), np.zeros(6), 1e-10)
+    assert not ok
