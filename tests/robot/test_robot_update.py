@@ -179,3 +179,60 @@ def test_failed_update_keeps_the_previous_state(robots):
     with pytest.raises(ValueError):
         robot.update(np.full(robot.nq, np.nan), np.zeros(robot.nv))
     np.testing.assert_array_equal(robot.q, robot.q_ref)
+
+
+def _eager_frame_quantities(robot, q, v, frame):
+    """Placement, Jacobian, velocity and drift of ``frame`` evaluated right after the
+    update's algorithms on a separate Data (the eager reference of the lazy cache)."""
+    model, data = robot.model, robot.model.createData()
+    zero = np.zeros(robot.nv)
+    pin.forwardKinematics(model, data, q, v, zero)
+    pin.crba(model, data, q, pin.Convention.WORLD)
+    pin.rnea(model, data, q, v, zero)
+    pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
+    pin.jacobianCenterOfMass(model, data, False)
+    frame_id = model.getFrameId(frame)
+    return (pin.updateFramePlacement(model, data, frame_id).homogeneous,
+            pin.getFrameJacobian(model, data, frame_id, LWA),
+            pin.getFrameVelocity(model, data, frame_id, LWA).vector,
+            pin.getFrameClassicalAcceleration(model, data, frame_id, LWA).vector)
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_lazy_frame_quantities_equal_eager_ones_whatever_is_read_and_in_which_order(robots,
+                                                                                     name):
+    robot = robots(name)
+    frames = _frames_in_use(robot)
+    for frame in frames:
+        robot.register_frame(frame)
+    readers = (lambda f: robot.placement(f).homogeneous, robot.jacobian, robot.velocity,
+               robot.drift)
+    rng = np.random.default_rng(21)
+    for _ in range(6):
+        q, v = random_state(robot, rng)
+        robot.update(q, v)
+        for frame in frames:
+            expected = _eager_frame_quantities(robot, q, v, frame)
+            # A random subset in a random order: a quantity skipped at one update must be
+            # recomputed (not the stale value) at the next one that reads it.
+            for index in rng.permutation(4)[: rng.integers(1, 5)]:
+                np.testing.assert_array_equal(readers[index](frame), expected[index])
+                np.testing.assert_array_equal(readers[index](frame), expected[index])
+
+
+def test_frame_quantities_are_computed_at_first_read_only(robots, monkeypatch):
+    robot = robots("talos")
+    frame = robot.frames["left_hand"]
+    robot.register_frame(frame)
+    calls = []
+    original = pin.getFrameJacobian
+    monkeypatch.setattr(pin, "getFrameJacobian",
+                        lambda *args: calls.append(args[2]) or original(*args))
+    robot.update(*random_state(robot, np.random.default_rng(22)))
+    assert calls == []
+    jacobian = robot.jacobian(frame)
+    assert robot.jacobian(frame) is jacobian
+    assert len(calls) == 1
+    robot.update(*random_state(robot, np.random.default_rng(23)))
+    assert robot.jacobian(frame) is not jacobian
+    assert len(calls) == 2

@@ -17,7 +17,12 @@ tasks, contacts and formulations read (interfaces.md, section 2):
    ``data.oMi`` and leaves ``data.J`` untouched).
 
 Frame quantities (placement, LOCAL_WORLD_ALIGNED Jacobian, velocity and classical
-acceleration at q̈ = 0) are then read from ``data`` for the registered frames only.
+acceleration at q̈ = 0) are read from ``data`` lazily: each one at its first read after
+an update, so a cycle pays only for the quantities its tasks and contacts read (e.g. no
+velocity of a contact without damping, nothing for a frame read once while building a
+scenario). The values are those an eager evaluation right after the update gives, as
+long as no other code runs a Pinocchio algorithm on ``Robot.data`` (it is the Robot's
+own cache).
 """
 
 from __future__ import annotations
@@ -69,15 +74,39 @@ class ContactSurface:
         object.__setattr__(self, "normal_in_frame", normal)
 
 
-@dataclass
-class _FrameCache:
-    """Quantities of one registered frame at the last update."""
+def _frame_placement(model, data, frame_id):
+    return pin.updateFramePlacement(model, data, frame_id)  # a copy
 
-    frame_id: int
-    placement: pin.SE3 | None = None
-    jacobian: np.ndarray | None = None
-    velocity: np.ndarray | None = None
-    drift: np.ndarray | None = None
+
+def _frame_jacobian(model, data, frame_id):
+    return pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
+
+
+def _frame_velocity(model, data, frame_id):
+    return pin.getFrameVelocity(model, data, frame_id, LOCAL_WORLD_ALIGNED).vector.copy()
+
+
+def _frame_drift(model, data, frame_id):
+    return pin.getFrameClassicalAcceleration(model, data, frame_id,
+                                             LOCAL_WORLD_ALIGNED).vector.copy()
+
+
+_PLACEMENT, _JACOBIAN, _VELOCITY, _DRIFT = range(4)
+_FRAME_QUANTITIES = (_frame_placement, _frame_jacobian, _frame_velocity, _frame_drift)
+"""How each frame quantity is computed from ``data`` after an update, by index. Each
+returns a new object (never a view of ``data``), so kept values survive later updates."""
+
+
+class _FrameCache:
+    """Quantities of one registered frame: ``values[i]`` is valid for the update number
+    ``stamps[i]`` (index ``_PLACEMENT``, ``_JACOBIAN``, ``_VELOCITY`` or ``_DRIFT``)."""
+
+    __slots__ = ("frame_id", "values", "stamps")
+
+    def __init__(self, frame_id: int) -> None:
+        self.frame_id = frame_id
+        self.values = [None] * len(_FRAME_QUANTITIES)
+        self.stamps = [-1] * len(_FRAME_QUANTITIES)
 
 
 class Robot:
@@ -134,6 +163,7 @@ class Robot:
         self.effort_limit = _unspecified_as_infinite(model.effortLimit[root_nv:])
         self._zero_acceleration = np.zeros(self.nv)
         self._frame_cache: dict[str, _FrameCache] = {}
+        self._stamp = 0  # number of successful updates: frame values of older stamps are stale
         for frame in list(self.frames.values()) + [s.frame for s in self.surfaces.values()]:
             self._require_frame(frame)
         self.q_ref = self._checked(q_ref, "q_ref", self.nq)
@@ -145,32 +175,31 @@ class Robot:
 
     # ------------------------------------------------------------------ frames
     def register_frame(self, name: str) -> None:
-        """Mark frame ``name`` as in use: update() computes it every cycle.
+        """Mark frame ``name`` as in use: its quantities follow every update.
 
-        Registering is idempotent; the frame is evaluated on the spot at the current
-        state. Raises ValueError (with close matches) for an unknown frame.
+        Registering is idempotent; the quantities are those of the current state, each
+        computed at its first read (see the module docstring). Raises ValueError (with
+        close matches) for an unknown frame.
         """
-        if name in self._frame_cache:
-            return
-        self._frame_cache[name] = _FrameCache(self._frame_id(name))
-        self._compute_frame(self._frame_cache[name])
+        if name not in self._frame_cache:
+            self._frame_cache[name] = _FrameCache(self._frame_id(name))
 
     @property
     def registered_frames(self) -> list[str]:
-        """Names of the frames update() computes, in registration order."""
+        """Names of the frames in use, in registration order."""
         return list(self._frame_cache)
 
     def placement(self, frame: str) -> pin.SE3:
         """World placement of ``frame`` (do not mutate the returned object)."""
-        return self._cached(frame).placement
+        return self._frame_quantity(frame, _PLACEMENT)
 
     def jacobian(self, frame: str) -> np.ndarray:
         """(6, nv) LOCAL_WORLD_ALIGNED Jacobian of ``frame``, rows (linear, angular)."""
-        return self._cached(frame).jacobian
+        return self._frame_quantity(frame, _JACOBIAN)
 
     def velocity(self, frame: str) -> np.ndarray:
         """(6,) LOCAL_WORLD_ALIGNED spatial velocity (linear, angular) of ``frame``."""
-        return self._cached(frame).velocity
+        return self._frame_quantity(frame, _VELOCITY)
 
     def drift(self, frame: str) -> np.ndarray:
         """(6,) classical acceleration of ``frame`` at q̈ = 0, LOCAL_WORLD_ALIGNED: J̇q̇.
@@ -178,7 +207,7 @@ class Robot:
         The linear part is the second time derivative of the frame origin (not the
         spatial acceleration), so that d²p/dt² = J_lin q̈ + drift[:3].
         """
-        return self._cached(frame).drift
+        return self._frame_quantity(frame, _DRIFT)
 
     # ------------------------------------------------------------------ update
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -204,25 +233,19 @@ class Robot:
         self.com_velocity = data.vcom[0].copy()
         self.com_drift = data.acom[0].copy()
         self.J_com = pin.jacobianCenterOfMass(model, data, False).copy()
-        for cache in self._frame_cache.values():
-            self._compute_frame(cache)
+        self._stamp += 1
 
     # ------------------------------------------------------------------ internals
-    def _compute_frame(self, cache: _FrameCache) -> None:
-        model, data, frame_id = self.model, self.data, cache.frame_id
-        cache.placement = pin.updateFramePlacement(model, data, frame_id)  # a copy
-        cache.jacobian = pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
-        cache.velocity = pin.getFrameVelocity(model, data, frame_id,
-                                              LOCAL_WORLD_ALIGNED).vector.copy()
-        cache.drift = pin.getFrameClassicalAcceleration(model, data, frame_id,
-                                                        LOCAL_WORLD_ALIGNED).vector.copy()
-
-    def _cached(self, frame: str) -> _FrameCache:
+    def _frame_quantity(self, frame: str, index: int):
+        """Quantity ``index`` of ``frame`` at the last update (registering the frame)."""
         cache = self._frame_cache.get(frame)
         if cache is None:
             self.register_frame(frame)
             cache = self._frame_cache[frame]
-        return cache
+        if cache.stamps[index] != self._stamp:
+            cache.values[index] = _FRAME_QUANTITIES[index](self.model, self.data, cache.frame_id)
+            cache.stamps[index] = self._stamp
+        return cache.values[index]
 
     def _frame_id(self, name: str) -> int:
         self._require_frame(name)
