@@ -25,3 +25,30 @@ def test_wrenches_cops_and_zmp_match_the_contact_methods(robots):
     pulling = -np.abs(f)
     assert np.isnan(contact_set.zmp(pulling)).all()
     assert np.isnan(contact_set.cops(pulling)[:2]).all()  # the soles (normal +z) are pulled
+
+
+def test_stacked_rows_match_each_contact_and_survive_reuse(robots):
+    robot = robots("talos")
+    rng = np.random.default_rng(2)
+    q = robot.q_ref.copy()
+    q[7:] += 0.05 * rng.standard_normal(robot.nv - 6)
+    robot.update(q, 0.1 * rng.standard_normal(robot.nv))
+    contacts = [Contact.from_surface(robot, name) for name in ("left_sole", "right_sole", "left_hand")]
+    first = ContactSet(robot, contacts, {"right_sole": 120.0})
+    q[7:] += 0.05
+    robot.update(q, np.zeros(robot.nv))
+    reused = ContactSet(robot, contacts, {"right_sole": 80.0}, previous=first)
+    assert reused._layout is first._layout
+    fresh = ContactSet(robot, contacts, {"right_sole": 80.0})
+    for name in ("J6", "rhs6", "X", "J", "C", "c_lower", "positions"):
+        np.testing.assert_array_equal(getattr(reused, name), getattr(fresh, name))
+    for contact in contacts:
+        block = reused.force_slices[contact.name]
+        np.testing.assert_allclose(reused.J[block], contact.jacobian(robot), atol=1e-14)
+        np.testing.assert_allclose(reused.positions[block.start // 3 : block.stop // 3],
+                                   contact.point_positions(robot), atol=1e-14)
+    # the bound row: −Σ n·f ≥ −80 on the right sole only
+    assert reused.c_lower.min() == -80.0 and first.c_lower.min() == -120.0
+    without_bound = ContactSet(robot, contacts, previous=reused)
+    assert without_bound._layout is not reused._layout
+    assert without_bound.C.shape[0] == reused.C.shape[0] - 1
