@@ -75,6 +75,26 @@ recomputed from scratch (cancellation guard of the pivoted factorisation, as in 
 
 
 @njit(cache=True, fastmath=True)
+def dot(a, b):
+    """a · b of two 1-D arrays of the same length.
+
+    The loops of this module run over 1-D slices through :func:`dot` and :func:`axpy`:
+    LLVM vectorises them, not loops over a 2-D index with a variable start (measured 7×
+    slower on the 32 × 32 blocks of the waist problems)."""
+    total = 0.0
+    for q in range(a.shape[0]):
+        total += a[q] * b[q]
+    return total
+
+
+@njit(cache=True, fastmath=True)
+def axpy(alpha, x, y):
+    """y ← y + alpha x in place (1-D arrays of the same length)."""
+    for q in range(x.shape[0]):
+        y[q] += alpha * x[q]
+
+
+@njit(cache=True, fastmath=True)
 def pivoted_lq(M, scale, rank_threshold):
     """Row-pivoted Householder LQ of M (h, r): the column-pivoted QR of Mᵀ, computed on the
     contiguous rows of M.
@@ -95,9 +115,7 @@ def pivoted_lq(M, scale, rank_threshold):
     norms = np.empty(h)
     reference = np.empty(h)
     for c in range(h):
-        total = 0.0
-        for q in range(r):
-            total += W[c, q] * W[c, q]
+        total = dot(W[c], W[c])
         norms[c] = total
         reference[c] = total
     limit = (rank_threshold * scale) ** 2
@@ -116,37 +134,24 @@ def pivoted_lq(M, scale, rank_threshold):
             perm[j], perm[pivot] = perm[pivot], perm[j]
             norms[pivot] = norms[j]
             reference[pivot] = reference[j]
-        length = 0.0
-        for q in range(j, r):
-            length += W[j, q] * W[j, q]
-        length = np.sqrt(length)
+        head_row = W[j, j:]
+        length = np.sqrt(dot(head_row, head_row))
         if length <= np.sqrt(limit) or length == 0.0:
             break
-        v = V[j]
-        for q in range(j, r):
-            v[q] = W[j, q]
-        head = length if v[j] >= 0.0 else -length
-        v[j] += head
-        v_squared = 0.0
-        for q in range(j, r):
-            v_squared += v[q] * v[q]
-        b = 2.0 / v_squared
+        v = V[j, j:]
+        v[:] = head_row
+        head = length if v[0] >= 0.0 else -length
+        v[0] += head
+        b = 2.0 / dot(v, v)
         beta[j] = b
-        W[j, j] = -head
-        for q in range(j + 1, r):
-            W[j, q] = 0.0
+        head_row[0] = -head
+        head_row[1:] = 0.0
         for c in range(j + 1, h):
-            dot = 0.0
-            for q in range(j, r):
-                dot += W[c, q] * v[q]
-            dot *= b
-            for q in range(j, r):
-                W[c, q] -= dot * v[q]
-            remaining = norms[c] - W[c, j] * W[c, j]
+            row = W[c, j:]
+            axpy(-b * dot(row, v), v, row)
+            remaining = norms[c] - row[0] * row[0]
             if remaining <= NORM_RECOMPUTE * reference[c]:
-                remaining = 0.0
-                for q in range(j + 1, r):
-                    remaining += W[c, q] * W[c, q]
+                remaining = dot(row[1:], row[1:])
                 reference[c] = remaining
             norms[c] = remaining
         rank += 1
@@ -156,17 +161,13 @@ def pivoted_lq(M, scale, rank_threshold):
 @njit(cache=True, fastmath=True)
 def apply_reflectors_right(X, V, beta, count):
     """X ← X H_0 ⋯ H_{count-1} in place (X (p, r), rows contiguous): X Q of :func:`pivoted_lq`."""
-    p, r = X.shape
+    p = X.shape[0]
     for j in range(count):
-        v = V[j]
+        v = V[j, j:]
         b = beta[j]
         for i in range(p):
-            dot = 0.0
-            for q in range(j, r):
-                dot += X[i, q] * v[q]
-            dot *= b
-            for q in range(j, r):
-                X[i, q] -= dot * v[q]
+            row = X[i, j:]
+            axpy(-b * dot(row, v), v, row)
 
 
 @njit(cache=True, fastmath=True)
@@ -180,19 +181,12 @@ def null_columns(V, beta, rank, r):
     d = np.empty(c)
     for j in range(rank - 1, -1, -1):
         v = V[j]
-        for col in range(c):
-            d[col] = 0.0
+        d[:] = 0.0
         for q in range(j, r):
-            vq = v[q]
-            row = Y[q]
-            for col in range(c):
-                d[col] += vq * row[col]
+            axpy(v[q], Y[q], d)
         b = beta[j]
         for q in range(j, r):
-            scaled = b * v[q]
-            row = Y[q]
-            for col in range(c):
-                row[col] -= scaled * d[col]
+            axpy(-b * v[q], d, Y[q])
     return Y
 
 
@@ -218,15 +212,10 @@ def basis_times_null(Z, V, beta, rank):
 def apply_qt(V, beta, count, z):
     """Qᵀ z = H_{count-1} ⋯ H_0 z (returns a new vector)."""
     y = z.copy()
-    r = y.shape[0]
     for j in range(count):
-        v = V[j]
-        dot = 0.0
-        for q in range(j, r):
-            dot += v[q] * y[q]
-        dot *= beta[j]
-        for q in range(j, r):
-            y[q] -= dot * v[q]
+        v = V[j, j:]
+        tail = y[j:]
+        axpy(-beta[j] * dot(v, tail), v, tail)
     return y
 
 
@@ -253,15 +242,10 @@ def from_x(Z, V, beta, rank, g):
 def apply_q(V, beta, count, z):
     """Q z = H_0 ⋯ H_{count-1} z (returns a new vector)."""
     y = z.copy()
-    r = y.shape[0]
     for j in range(count - 1, -1, -1):
-        v = V[j]
-        dot = 0.0
-        for q in range(j, r):
-            dot += v[q] * y[q]
-        dot *= beta[j]
-        for q in range(j, r):
-            y[q] -= dot * v[q]
+        v = V[j, j:]
+        tail = y[j:]
+        axpy(-beta[j] * dot(v, tail), v, tail)
     return y
 
 
@@ -270,22 +254,18 @@ def solve_lower(W, count, b):
     """u with W[:count, :count] u = b (lower triangular, forward substitution)."""
     u = np.empty(count)
     for i in range(count):
-        total = b[i]
-        for q in range(i):
-            total -= W[i, q] * u[q]
-        u[i] = total / W[i, i]
+        u[i] = (b[i] - dot(W[i, :i], u[:i])) / W[i, i]
     return u
 
 
 @njit(cache=True, fastmath=True)
 def solve_lower_transposed(W, count, b):
-    """u with W[:count, :count]ᵀ u = b (back substitution)."""
-    u = np.empty(count)
+    """u with W[:count, :count]ᵀ u = b (back substitution, by columns: u_i is subtracted
+    from the rest of b once found, so that every loop runs over a contiguous row of W)."""
+    u = b[:count].copy()
     for i in range(count - 1, -1, -1):
-        total = b[i]
-        for q in range(i + 1, count):
-            total -= W[q, i] * u[q]
-        u[i] = total / W[i, i]
+        u[i] /= W[i, i]
+        axpy(-u[i], W[i, :i], u[:i])
     return u
 
 
@@ -295,46 +275,29 @@ def full_column_rank_least_squares(W, rows, count, b):
     on the transposed copy so that every column of the block is contiguous)."""
     T = np.ascontiguousarray(W[:rows, :count].T)  # (count, rows)
     c = b.copy()
-    v = np.empty(rows)
+    v_full = np.empty(rows)
     for j in range(count):
-        length = 0.0
-        for q in range(j, rows):
-            length += T[j, q] * T[j, q]
-        length = np.sqrt(length)
+        column = T[j, j:]
+        length = np.sqrt(dot(column, column))
         if length == 0.0:
             continue
-        for q in range(j, rows):
-            v[q] = T[j, q]
-        head = length if v[j] >= 0.0 else -length
-        v[j] += head
-        v_squared = 0.0
-        for q in range(j, rows):
-            v_squared += v[q] * v[q]
-        bb = 2.0 / v_squared
-        T[j, j] = -head
-        for q in range(j + 1, rows):
-            T[j, q] = 0.0
+        v = v_full[j:]
+        v[:] = column
+        head = length if v[0] >= 0.0 else -length
+        v[0] += head
+        bb = 2.0 / dot(v, v)
+        column[0] = -head
+        column[1:] = 0.0
         for col in range(j + 1, count):
-            dot = 0.0
-            for q in range(j, rows):
-                dot += T[col, q] * v[q]
-            dot *= bb
-            for q in range(j, rows):
-                T[col, q] -= dot * v[q]
-        dot = 0.0
-        for q in range(j, rows):
-            dot += c[q] * v[q]
-        dot *= bb
-        for q in range(j, rows):
-            c[q] -= dot * v[q]
+            other = T[col, j:]
+            axpy(-bb * dot(other, v), v, other)
+        tail = c[j:]
+        axpy(-bb * dot(tail, v), v, tail)
     u = np.zeros(count)
     for i in range(count - 1, -1, -1):
         if T[i, i] == 0.0:
             continue
-        total = c[i]
-        for q in range(i + 1, count):
-            total -= T[q, i] * u[q]
-        u[i] = total / T[i, i]
+        u[i] = (c[i] - dot(T[i + 1 : count, i], u[i + 1 : count])) / T[i, i]
     return u
 
 
