@@ -19,7 +19,7 @@ from threadpoolctl import threadpool_limits
 
 from dynstack.command import Command, LevelReport, Timings
 from dynstack.formulations import ContactSet, make_formulation, project_rows
-from dynstack.hqp import Level, row_violation
+from dynstack.hqp import Level, row_violation, validate_levels, validate_stacked
 from dynstack.stack import Stack, _close_matches
 from dynstack.tasks.base import TaskRows
 
@@ -85,17 +85,27 @@ def _level_rows(level, robot, contacts, t):
     return _StackedRows([task.compute(robot, contacts, t) for task in level.tasks], robot.nv, robot.na)
 
 
-def _evaluate(rows, qdd, tau, forces_by_contact) -> np.ndarray:
-    """E_qdd q̈ + E_tau τ + Σ E_f f of a level's rows at the decoded command."""
-    value = np.zeros(rows.lower.shape[0])
-    if rows.E_qdd is not None:
-        value += rows.E_qdd @ qdd
-    if rows.E_tau is not None:
-        value += rows.E_tau @ tau
-    if rows.E_f:
-        for name, block in rows.E_f.items():
-            value += block @ forces_by_contact[name].ravel()
-    return value
+def _stack_levels(problem, task_rows, task_names, trailing, nv, na):
+    """All levels of the cycle on x in one array: hard levels, task levels, trailing levels.
+
+    The task rows of every level are stacked first and projected by one
+    :func:`project_rows` (one product with each map instead of one per level).
+    """
+    rows = task_rows[0] if len(task_rows) == 1 else _StackedRows(task_rows, nv, na)
+    A_tasks, lower_tasks, upper_tasks = project_rows(rows, problem.maps, problem.contact_set.force_slices)
+    before, after = problem.hard_levels, trailing
+    sizes = [level.A.shape[0] for level in before] + [r.lower.shape[0] for r in task_rows] \
+        + [level.A.shape[0] for level in after]
+    ends = np.zeros(len(sizes) + 1, dtype=np.int64)
+    np.cumsum(sizes, out=ends[1:])
+    if before or after:
+        A = np.concatenate([level.A for level in before] + [A_tasks] + [level.A for level in after])
+        lower = np.concatenate([level.lower for level in before] + [lower_tasks] + [level.lower for level in after])
+        upper = np.concatenate([level.upper for level in before] + [upper_tasks] + [level.upper for level in after])
+    else:
+        A, lower, upper = A_tasks, lower_tasks, upper_tasks
+    names = [level.name for level in before] + list(task_names) + [level.name for level in after]
+    return validate_stacked(A, lower, upper, ends, names)
 
 
 class SolverFailure(RuntimeError):
@@ -178,6 +188,7 @@ class Controller:
         self.warm_start = warm_start
         self._warm = None
         self._warm_shape = None
+        self._contact_set: ContactSet | None = None
         self._new_contacts: list = []
         self._transitions: dict[str, _Transition] = {}
 
@@ -273,15 +284,13 @@ class Controller:
         task_rows = [_level_rows(level, robot, self.contacts, t) for level in self.stack]
         needs_tau = any(rows.E_tau is not None for rows in task_rows)
         needs_forces = any(rows.E_f for rows in task_rows)
-        contact_set = ContactSet(robot, contact_list, force_bounds)
+        contact_set = ContactSet(robot, contact_list, force_bounds, previous=self._contact_set)
+        self._contact_set = contact_set
         problem = self.formulation.build(robot, contact_set, needs_tau, needs_forces)
-        levels = list(problem.hard_levels)
-        for level, rows in zip(self.stack, task_rows):
-            A_x, lower, upper = project_rows(rows, problem.maps, contact_set.force_slices)
-            levels.append(Level(A_x, lower, upper, name=level.name))
-        levels.extend(self.formulation.trailing_levels(problem))
+        levels = _stack_levels(problem, task_rows, [level.name for level in self.stack],
+                               self.formulation.trailing_levels(problem), robot.nv, robot.na)
 
-        shape = (problem.maps.n_x, tuple(level.A.shape[0] for level in levels))
+        shape = (levels.n, levels.ends.tobytes())
         warm = self._warm if (self.warm_start and shape == self._warm_shape) else None
         solver_start = time.perf_counter()
         solution = self.formulation.solve(levels, self.solver, warm)
@@ -295,18 +304,22 @@ class Controller:
 
         qdd, tau, f = self.formulation.decode(problem, solution.x)
         forces = contact_set.split(f)
-        names = [c.name for c in contact_list]
-        wrenches = dict(zip(names, contact_set.wrenches(f))) if contact_list else {}
-        cops = dict(zip(names, contact_set.cops(f))) if contact_list else {}
-        zmp = contact_set.zmp(f) if contact_list else None
-        reports = [
-            LevelReport(level.name, row_violation(_evaluate(rows, qdd, tau, forces), rows.lower, rows.upper))
-            for level, rows in zip(self.stack, task_rows)
-        ]
-        hard_reports = [
-            LevelReport(level.name, row_violation(level.A @ solution.x, level.lower, level.upper))
-            for level in problem.hard_levels
-        ]
+        if contact_list:
+            names = [c.name for c in contact_list]
+            wrenches = dict(zip(names, contact_set.wrenches(f)))
+            cops = dict(zip(names, contact_set.cops(f)))
+            zmp = contact_set.zmp(f)
+        else:
+            wrenches, cops, zmp = {}, {}, None
+        # every level's rows at x: on x the rows of a task level are its physical rows
+        # E_qdd q̈ + E_tau τ + E_f f, shifted by the maps' offsets, so this is their violation
+        violation = row_violation(levels.A @ solution.x, levels.lower, levels.upper)
+        bounds = levels.ends.tolist()
+        n_hard = len(problem.hard_levels)
+        hard_reports = [LevelReport(levels.names[k], violation[bounds[k]:bounds[k + 1]])
+                        for k in range(n_hard)]
+        reports = [LevelReport(levels.names[k], violation[bounds[k]:bounds[k + 1]])
+                   for k in range(n_hard, n_hard + len(task_rows))]
         total = time.perf_counter() - start
         command = Command(
             t=t, qdd=qdd, tau=tau, forces=forces, wrenches=wrenches, cops=cops, zmp=zmp,
@@ -333,7 +346,7 @@ class Controller:
         damping = TaskRows.unchecked(E_qdd=actuated, lower=target, upper=target)
         A_x, lower, upper = project_rows(damping, problem.maps, problem.contact_set.force_slices)
         safe_levels = list(problem.hard_levels) + [Level(A_x, lower, upper, name="fallback damping")]
-        safe = self.formulation.solve(safe_levels, self.solver, None)
+        safe = self.formulation.solve(validate_levels(safe_levels), self.solver, None)
         if safe.ok and np.isfinite(safe.x).all():
             safe.status = status
             safe.iterations += failed.iterations

@@ -45,7 +45,7 @@ def failing_first_calls(controller, n_failures, keep_point=False):
             if keep_point:
                 x = real_solve(levels, solver, warm_start).x
                 return Solution(x=x, status="ITERATION_LIMIT", iterations=50, ok=False)
-            x = np.full(levels[0].A.shape[1], np.nan)
+            x = np.full(levels.n, np.nan)
             return Solution(x=x, status="NUMERICAL_FAILURE", iterations=0, ok=False)
         return real_solve(levels, solver, warm_start)
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dynstack.hqp import Level, solve as hqp_solve
+from dynstack.hqp import Level, StackedProblem, solve_problem
 from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.maps import PhysicalMaps
 
@@ -58,18 +58,18 @@ class Formulation(ABC):
     def decode(self, problem: Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q̈, τ, f) from the solution x."""
 
-    def solve(self, levels: list[Level], solver: str, warm_start=None) -> Solution:
-        """Solve the stacked hierarchy with the HQP backend ``solver``.
+    def solve(self, levels: StackedProblem, solver: str, warm_start=None) -> Solution:
+        """Solve the stacked hierarchy ``levels`` with the HQP backend ``solver``.
 
         A numerical breakdown inside the solver (an ``ArithmeticError`` or
         ``LinAlgError``) is returned as a failed solution with status
         ``NUMERICAL_FAILURE``, for the Controller's fallback; bad input still raises.
         """
         try:
-            sol = hqp_solve(levels, solver=solver, warm_start=warm_start)
+            sol = solve_problem(levels, solver=solver, warm_start=warm_start)
         except (ArithmeticError, np.linalg.LinAlgError) as error:
             # a numerical breakdown inside the solver: flagged, never raised in the loop
-            x = np.full(levels[0].A.shape[1], np.nan)
+            x = np.full(levels.n, np.nan)
             return Solution(x=x, status=f"NUMERICAL_FAILURE ({type(error).__name__})",
                             iterations=0, ok=False)
         status = getattr(sol.status, "name", str(sol.status))

@@ -90,32 +90,34 @@ class ProjectedPseudoInverse(Formulation):
         )
         return Problem(maps=maps, hard_levels=[], contact_set=contact_set)
 
-    def _equality_rows(self, level):
-        """The equality rows of a level; inequality rows raise, or are dropped and counted."""
-        equal = level.lower == level.upper
+    def _equality_rows(self, levels, k):
+        """The equality rows of level k; inequality rows raise, or are dropped and counted."""
+        rows = levels.level_rows(k)
+        A, lower, upper = levels.A[rows], levels.lower[rows], levels.upper[rows]
+        equal = lower == upper
         n_dropped = int(equal.size - np.count_nonzero(equal))
         if n_dropped and not self.drop_inequalities:
             raise ValueError(
-                f"the pinv formulation cannot take inequalities: level {level.name!r} has "
+                f"the pinv formulation cannot take inequalities: level {levels.names[k]!r} has "
                 f"{n_dropped} inequality rows (pass drop_inequalities=True to skip them)"
             )
         if n_dropped == 0:
-            return level.A, level.lower, 0
-        return level.A[equal], level.lower[equal], n_dropped
+            return A, lower, 0
+        return A[equal], lower[equal], n_dropped
 
     def solve(self, levels, solver: str = "pinv", warm_start=None) -> Solution:
-        """Recursive pseudo-inverses (15-16) over the equality rows of the levels.
+        """Recursive pseudo-inverses (15-16) over the equality rows of the stacked ``levels``.
 
         ``solver`` and ``warm_start`` are ignored: the pseudo-inverse recursion is the solver.
         """
-        n = levels[0].A.shape[1] if levels else 0
+        n = levels.n
         tau = np.zeros(n)
         Z = np.eye(n)
         skipped = []
-        for level in levels:
-            A_k, b_k, n_dropped = self._equality_rows(level)
+        for k, name in enumerate(levels.names):
+            A_k, b_k, n_dropped = self._equality_rows(levels, k)
             if n_dropped:
-                skipped.append(f"{level.name}: {n_dropped} inequality rows")
+                skipped.append(f"{name}: {n_dropped} inequality rows")
             if Z.shape[1] == 0 or A_k.shape[0] == 0:
                 continue
             AZ = A_k @ Z
@@ -126,7 +128,8 @@ class ProjectedPseudoInverse(Formulation):
                 tau = tau + Z @ z
             Z = Z @ Wt[rank:].T
         return Solution(
-            x=tau, status="OPTIMAL", iterations=len(levels), active_set=None, ok=True, skipped=skipped
+            x=tau, status="OPTIMAL", iterations=len(levels.names), active_set=None, ok=True,
+            skipped=skipped,
         )
 
     def decode(self, problem: Problem, x: np.ndarray):
