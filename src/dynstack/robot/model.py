@@ -101,7 +101,7 @@ class _FrameCache:
     """Quantities of one registered frame: ``values[i]`` is valid for the update number
     ``stamps[i]`` (index ``_PLACEMENT``, ``_JACOBIAN``, ``_VELOCITY`` or ``_DRIFT``)."""
 
-    __slots__ = ("frame_id", "values", "stamps")
+    __slots__ = ("frame_id", "stamps", "values")
 
     def __init__(self, frame_id: int) -> None:
         self.frame_id = frame_id

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from dynstack.tasks.trajectories import Constant
+from dynstack.tasks.trajectories import Constant, MinJerk
 
 
 def gain(argname: str, value, size: int) -> np.ndarray:
@@ -86,15 +86,38 @@ def actuated_joints(robot, joints: Sequence[str] | None, argname: str = "joints"
     return (np.array(positions, dtype=int), np.array(idx_q, dtype=int), np.array(idx_v, dtype=int))
 
 
+def compact_index(indices) -> slice | np.ndarray:
+    """Integer indices as a slice when they are consecutive and increasing (indexing then
+    gives a view instead of a copy), else as an index array."""
+    indices = np.asarray(indices, dtype=int)
+    if indices.size and (np.diff(indices) == 1).all():
+        return slice(int(indices[0]), int(indices[-1]) + 1)
+    return indices
+
+
 def is_trajectory(value) -> bool:
     """True for objects with ``sample(t) -> (value, velocity, acceleration)``."""
     return callable(getattr(value, "sample", None))
 
 
+def array_sampler(trajectory, size: int):
+    """``trajectory.sample`` when it returns float arrays of shape (size,) (``Constant``
+    and ``MinJerk`` of vectors), else a wrapper broadcasting its samples to such arrays:
+    what the numba kernels of the tasks take."""
+    if isinstance(trajectory, (Constant, MinJerk)) and np.shape(trajectory.sample(0.0)[0]) == (size,):
+        return trajectory.sample
+
+    def sample(t: float):
+        return tuple(np.broadcast_to(np.asarray(x, dtype=float), (size,))
+                     for x in trajectory.sample(t))
+
+    return sample
+
+
 class VectorReference:
     """A task attribute holding a reference trajectory (``sample(t) -> (value, vel, acc)``);
     a constant vector of ``size`` is validated and wrapped in ``Constant`` on assignment.
-    Stored as ``_<name>`` on the task."""
+    Stored as ``_<name>`` on the task, with ``_<name>_sample`` its :func:`array_sampler`."""
 
     def __init__(self, size: int):
         self.size = size
@@ -109,4 +132,5 @@ class VectorReference:
         if not is_trajectory(value):
             value = Constant(vector(self.name, value, self.size))
         setattr(task, self.private, value)
+        setattr(task, self.private + "_sample", array_sampler(value, self.size))
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks._common import VectorReference, gain, vector
+from dynstack.tasks._common import VectorReference, compact_index, gain, vector
+from dynstack.tasks._kernels import pd_desired, selected_rows
 from dynstack.tasks.base import Task, TaskRows
 
 
@@ -40,6 +41,8 @@ class ComTask(Task):
             if not mask.any():
                 raise ValueError("mask selects no axis")
             rows = np.eye(3)[mask.astype(bool)]
+            rows.flags.writeable = False
+            axes = compact_index(np.flatnonzero(mask))
         else:
             rows = np.array(rows, dtype=float)
             if rows.ndim == 1:
@@ -48,7 +51,9 @@ class ComTask(Task):
                 raise ValueError(f"rows has shape {rows.shape}, expected (m, 3)")
             if not np.isfinite(rows).all():
                 raise ValueError("rows contains NaN or inf")
+            axes = None
         self.rows = rows
+        self._mask_rows, self._axes = rows, axes
         self.reference = robot.com.copy() if reference is None else reference
 
     @classmethod
@@ -83,11 +88,14 @@ class ComTask(Task):
         return self.rows @ (com_ref - robot.com)
 
     def compute(self, robot, contacts, t: float) -> TaskRows:
-        com_ref, velocity_ref, acceleration_ref = self._reference.sample(t)
-        desired = self.rows @ (
-            acceleration_ref
-            + self.kd * (velocity_ref - robot.com_velocity)
-            + self.kp * (com_ref - robot.com)
-            - robot.com_drift
-        )
-        return TaskRows.unchecked(E_qdd=self.rows @ robot.J_com, lower=desired, upper=desired)
+        com_ref, velocity_ref, acceleration_ref = self._reference_sample(t)
+        desired = np.empty(3)
+        pd_desired(com_ref, velocity_ref, acceleration_ref, robot.com, robot.com_velocity,
+                   robot.com_drift, self.kp, self.kd, desired)
+        if self._axes is not None and self.rows is self._mask_rows:  # R: rows of I₃
+            desired = desired[self._axes]
+            return TaskRows.unchecked(E_qdd=robot.J_com[self._axes], lower=desired, upper=desired)
+        m = self.rows.shape[0]
+        E_qdd, selected = np.empty((m, robot.nv)), np.empty(m)
+        selected_rows(self.rows, robot.J_com, desired, E_qdd, selected)
+        return TaskRows.unchecked(E_qdd=E_qdd, lower=selected, upper=selected)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks._common import actuated_joints, positive
+from dynstack.tasks._common import actuated_joints, compact_index, positive
+from dynstack.tasks._kernels import joint_limit_bounds
 from dynstack.tasks.base import Task, TaskRows
 
 #: Default position-limit horizon, in control steps: h = DEFAULT_HORIZON_STEPS · dt.
@@ -58,43 +59,28 @@ class JointLimits(Task):
         )
         if self.horizon < self.dt:
             raise ValueError(f"horizon ({self.horizon}) must be at least dt ({self.dt})")
-        actuated, self._idx_q, self._idx_v = actuated_joints(robot, joints)
+        actuated, idx_q, idx_v = actuated_joints(robot, joints)
+        self._idx_q, self._idx_v = compact_index(idx_q), compact_index(idx_v)
         self.joints = [robot.actuated_joint_names[i] for i in actuated]
         self.lower_position = np.asarray(robot.lower_position_limit, dtype=float)[actuated]
         self.upper_position = np.asarray(robot.upper_position_limit, dtype=float)[actuated]
         velocity_limit = np.asarray(robot.velocity_limit, dtype=float)[actuated]
         self.velocity_limit = np.where(velocity_limit > 0, velocity_limit, np.inf)
         selection = np.zeros((len(actuated), robot.nv))
-        selection[np.arange(len(actuated)), self._idx_v] = 1.0
+        selection[np.arange(len(actuated)), idx_v] = 1.0
         selection.flags.writeable = False
         self._selection = selection
 
     def bounds(self, q_joints: np.ndarray, v_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper) on q̈ of the selected joints at positions/velocities q, v."""
-        h = self.horizon
-        to_upper = self.upper_position - q_joints
-        to_lower = self.lower_position - q_joints
-        position_upper = 2.0 * (to_upper - v_joints * h) / (h * h)
-        position_lower = 2.0 * (to_lower - v_joints * h) / (h * h)
-        braking_up = (to_upper > 0) & (v_joints * h > 2.0 * to_upper)
-        braking_down = (to_lower < 0) & (v_joints * h < 2.0 * to_lower)
-        if braking_up.any() or braking_down.any():
-            with np.errstate(divide="ignore", invalid="ignore"):
-                braking = -v_joints * v_joints * 0.5
-                position_upper = np.where(braking_up, braking / to_upper, position_upper)
-                position_lower = np.where(braking_down, braking / to_lower, position_lower)
-            # A hard brake stops the joint before h; the other limit's prediction at h
-            # then extrapolates a motion past the stop and yields to the brake.
-            position_lower = np.where(
-                braking_up, np.minimum(position_lower, position_upper), position_lower
-            )
-            position_upper = np.where(
-                braking_down, np.maximum(position_upper, position_lower), position_upper
-            )
-        velocity_lower = (-self.velocity_limit - v_joints) / self.dt
-        velocity_upper = (self.velocity_limit - v_joints) / self.dt
-        lower = np.minimum(np.maximum(position_lower, velocity_lower), velocity_upper)
-        upper = np.minimum(np.maximum(position_upper, velocity_lower), velocity_upper)
+        """(lower, upper) on q̈ of the selected joints at positions/velocities q, v.
+
+        Evaluated joint by joint by ``_kernels.joint_limit_bounds``.
+        """
+        q_joints = np.asarray(q_joints, dtype=float)
+        v_joints = np.asarray(v_joints, dtype=float)
+        lower, upper = np.empty(q_joints.shape[0]), np.empty(q_joints.shape[0])
+        joint_limit_bounds(q_joints, v_joints, self.horizon, self.dt, self.lower_position,
+                           self.upper_position, self.velocity_limit, lower, upper)
         return lower, upper
 
     def error(self, robot, t: float) -> np.ndarray:

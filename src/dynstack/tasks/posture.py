@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks._common import actuated_joints, gain, is_trajectory
+from dynstack.tasks._common import (
+    actuated_joints,
+    array_sampler,
+    compact_index,
+    gain,
+    is_trajectory,
+)
+from dynstack.tasks._kernels import pd_desired
 from dynstack.tasks.base import Task, TaskRows
 from dynstack.tasks.trajectories import Constant
 
@@ -26,14 +33,16 @@ class PostureTask(Task):
 
     def __init__(self, robot, q_ref, kp=1.0, kd=None, joints=None, name="posture"):
         super().__init__(robot, name)
-        self._actuated, self._idx_q, self._idx_v = actuated_joints(robot, joints)
+        self._actuated, idx_q, idx_v = actuated_joints(robot, joints)
+        self._idx_q, self._idx_v = compact_index(idx_q), compact_index(idx_v)
         self.joints = [robot.actuated_joint_names[i] for i in self._actuated]
         n = len(self.joints)
         self.kp = gain("kp", kp, n)
         self.kd = gain("kd", 2.0 * np.sqrt(self.kp) if kd is None else kd, n)
+        self._zero_drift = np.zeros(n)
         self._nq, self._na = robot.nq, robot.na
         selection = np.zeros((n, robot.nv))
-        selection[np.arange(n), self._idx_v] = 1.0
+        selection[np.arange(n), idx_v] = 1.0
         selection.flags.writeable = False
         self._selection = selection
         self.q_ref = q_ref
@@ -48,6 +57,7 @@ class PostureTask(Task):
         if not is_trajectory(value):
             value = Constant(self._selected_positions(value))
         self._q_ref = value
+        self._sample = array_sampler(value, len(self.joints))
 
     def _selected_positions(self, value) -> np.ndarray:
         value = np.array(value, dtype=float)
@@ -71,10 +81,8 @@ class PostureTask(Task):
         return position_ref - robot.q[self._idx_q]
 
     def compute(self, robot, contacts, t: float) -> TaskRows:
-        position_ref, velocity_ref, acceleration_ref = self._q_ref.sample(t)
-        desired = (
-            acceleration_ref
-            + self.kd * (velocity_ref - robot.v[self._idx_v])
-            + self.kp * (position_ref - robot.q[self._idx_q])
-        )
+        position_ref, velocity_ref, acceleration_ref = self._sample(t)
+        desired = np.empty(self.kp.shape[0])
+        pd_desired(position_ref, velocity_ref, acceleration_ref, robot.q[self._idx_q],
+                   robot.v[self._idx_v], self._zero_drift, self.kp, self.kd, desired)
         return TaskRows.unchecked(E_qdd=self._selection, lower=desired, upper=desired)

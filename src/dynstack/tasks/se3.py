@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.contacts import placement_error
-from dynstack.tasks._common import gain, is_trajectory
+from dynstack.tasks._common import compact_index, gain, is_trajectory
+from dynstack.tasks._kernels import se3_desired, se3_error
 from dynstack.tasks.base import Task, TaskRows
 from dynstack.tasks.trajectories import Constant
 
@@ -51,7 +51,7 @@ class SE3Task(Task):
         if not mask.any():
             raise ValueError("mask selects no axis")
         self.mask = mask.astype(bool)
-        self._rows = np.flatnonzero(self.mask)
+        self._rows = compact_index(np.flatnonzero(self.mask))
         self.reference = robot.placement(frame) if reference is None else reference
 
     @property
@@ -69,22 +69,31 @@ class SE3Task(Task):
                 f"got {type(value).__name__}"
             )
         self._reference = value
+        sampler = getattr(value, "sample_homogeneous", None)
+        self._sample = sampler if sampler is not None else _homogeneous_sampler(value)
 
     def error(self, robot, t: float) -> np.ndarray:
         """The masked placement error (p_ref − p, log3(R_ref Rᵀ))[mask], world axes."""
-        placement_ref, _, _ = self._reference.sample(t)
-        return placement_error(placement_ref, robot.placement(self.frame))[self._rows]
+        reference, _ = self._sample(t)
+        error = np.empty(6)
+        se3_error(reference, robot.placement(self.frame).homogeneous, error)
+        return error[self._rows]
 
     def compute(self, robot, contacts, t: float) -> TaskRows:
-        placement_ref, velocity_ref, acceleration_ref = self._reference.sample(t)
-        rows = self._rows
-        error = placement_error(placement_ref, robot.placement(self.frame))
-        desired = (
-            acceleration_ref
-            + self.kd * (velocity_ref - robot.velocity(self.frame))
-            + self.kp * error
-            - robot.drift(self.frame)
-        )[rows]
-        return TaskRows.unchecked(
-            E_qdd=robot.jacobian(self.frame)[rows], lower=desired, upper=desired
-        )
+        reference, reference_motion = self._sample(t)
+        frame, rows = self.frame, self._rows
+        desired = np.empty(6)
+        se3_desired(reference, reference_motion, robot.placement(frame).homogeneous,
+                    robot.velocity(frame), robot.drift(frame), self.kp, self.kd, desired)
+        desired = desired[rows]
+        return TaskRows.unchecked(E_qdd=robot.jacobian(frame)[rows], lower=desired, upper=desired)
+
+
+def _homogeneous_sampler(trajectory):
+    """``t -> (H (4, 4), motion (2, 6))`` of a trajectory that only has ``sample``."""
+
+    def sample(t: float):
+        placement, velocity, acceleration = trajectory.sample(t)
+        return placement.homogeneous, np.array((velocity, acceleration), dtype=float)
+
+    return sample

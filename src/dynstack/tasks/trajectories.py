@@ -8,25 +8,22 @@ convention of ``Robot.velocity``/``Robot.drift``).
 
 Before the first keyframe time the first keyframe is held, after the last the last one
 is held (zero velocity and acceleration).
+
+Placement trajectories (``MinJerkSE3``, ``Constant`` of a ``pin.SE3``) also offer
+``sample_homogeneous(t) -> (H (4, 4), motion (2, 6))``: the same sample as arrays, the
+homogeneous matrix of the placement and the rows (velocity, acceleration), without
+building a ``pin.SE3`` (what ``SE3Task`` reads every cycle). The sampling arithmetic
+runs in the numba kernels of ``dynstack.tasks._kernels``.
 """
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pinocchio as pin
 
-
-def _min_jerk_profile(tau: float) -> tuple[float, float, float]:
-    """s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and its first two derivatives in τ (τ in [0, 1]).
-
-    The quintic with s(0) = 0, s(1) = 1 and zero first and second derivatives at both
-    ends: the minimum-jerk time scaling.
-    """
-    tau2 = tau * tau
-    s = tau2 * tau * (10.0 - 15.0 * tau + 6.0 * tau2)
-    ds = 30.0 * tau2 * (1.0 - 2.0 * tau + tau2)
-    dds = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * tau2)
-    return s, ds, dds
+from dynstack.tasks._kernels import min_jerk_sample, min_jerk_se3_sample
 
 
 def _keyframe_times(times, n_keyframes: int) -> np.ndarray:
@@ -42,26 +39,6 @@ def _keyframe_times(times, n_keyframes: int) -> np.ndarray:
     if (np.diff(times) <= 0).any():
         raise ValueError(f"times must be strictly increasing, got {times.tolist()}")
     return times
-
-
-class _Segments:
-    """Locates t among keyframe times and returns the segment's time scaling."""
-
-    def __init__(self, times: np.ndarray):
-        self.times = times
-        self.durations = np.diff(times)
-
-    def locate(self, t: float) -> tuple[int, float, float, float]:
-        """(segment index, s, ds/dt, d²s/dt²) at time t, s clamped to [0, 1] outside."""
-        times = self.times
-        if t <= times[0]:
-            return 0, 0.0, 0.0, 0.0
-        if t >= times[-1]:
-            return len(self.durations) - 1, 1.0, 0.0, 0.0
-        segment = int(np.searchsorted(times, t, side="right")) - 1
-        duration = self.durations[segment]
-        s, ds, dds = _min_jerk_profile((t - times[segment]) / duration)
-        return segment, s, ds / duration, dds / (duration * duration)
 
 
 class Constant:
@@ -83,9 +60,22 @@ class Constant:
             zeros = np.zeros_like(self.value)
         zeros.flags.writeable = False
         self._zeros = zeros
+        motion = np.zeros((2, 6))
+        motion.flags.writeable = False
+        self._zero_motion = motion
 
     def sample(self, t: float):
         return self.value, self._zeros, self._zeros
+
+    def sample_homogeneous(self, t: float):
+        """(H (4, 4), zero motion (2, 6)) of a constant placement (see the module docstring).
+
+        Raises:
+            TypeError: the value is not a ``pin.SE3``.
+        """
+        if not isinstance(self.value, pin.SE3):
+            raise TypeError(f"sample_homogeneous needs a pin.SE3 value, got {type(self.value).__name__}")
+        return self.value.homogeneous, self._zero_motion
 
     def __repr__(self) -> str:
         return f"Constant({self.value!r})"
@@ -112,15 +102,17 @@ class MinJerk:
             raise ValueError(f"keyframes has shape {keyframes.shape}, expected (n, d) or (n,)")
         if not np.isfinite(keyframes).all():
             raise ValueError("keyframes contains NaN or inf")
-        self._segments = _Segments(_keyframe_times(times, keyframes.shape[0]))
-        self.times = self._segments.times
+        self.times = _keyframe_times(times, keyframes.shape[0])
         self.keyframes = keyframes
-        self._deltas = np.diff(keyframes, axis=0)
+        self._columns = keyframes.reshape(keyframes.shape[0], -1)
+        self._deltas = np.diff(self._columns, axis=0)
 
     def sample(self, t: float):
-        segment, s, ds, dds = self._segments.locate(t)
-        delta = self._deltas[segment]
-        return self.keyframes[segment] + s * delta, ds * delta, dds * delta
+        out = np.empty((3, self._columns.shape[1]))
+        min_jerk_sample(self.times, self._columns, self._deltas, float(t), out)
+        if self.keyframes.ndim == 1:
+            return out[0, 0], out[1, 0], out[2, 0]
+        return out[0], out[1], out[2]
 
 
 class MinJerkSE3:
@@ -148,19 +140,22 @@ class MinJerkSE3:
                 raise ValueError(
                     f"placements[{i}] is a {type(placement).__name__}, expected pin.SE3"
                 )
-        self._segments = _Segments(_keyframe_times(times, len(placements)))
-        self.times = self._segments.times
+        self.times = _keyframe_times(times, len(placements))
         self.placements = [placement.copy() for placement in placements]
-        self._translation = MinJerk(self.times, [p.translation for p in placements])
-        self._rotation_deltas = [
-            pin.log3(b.rotation @ a.rotation.T) for a, b in zip(placements[:-1], placements[1:])
-        ]
+        self._positions = np.array([p.translation for p in placements])
+        self._position_deltas = np.diff(self._positions, axis=0)
+        self._rotations = np.array([p.rotation for p in placements])
+        self._rotation_deltas = np.array(
+            [pin.log3(b.rotation @ a.rotation.T) for a, b in pairwise(placements)]
+        )
 
     def sample(self, t: float):
-        position, linear_velocity, linear_acceleration = self._translation.sample(t)
-        segment, s, ds, dds = self._segments.locate(t)
-        delta = self._rotation_deltas[segment]
-        rotation = pin.exp3(s * delta) @ self.placements[segment].rotation
-        velocity = np.concatenate((linear_velocity, ds * delta))
-        acceleration = np.concatenate((linear_acceleration, dds * delta))
-        return pin.SE3(rotation, position), velocity, acceleration
+        homogeneous, motion = self.sample_homogeneous(t)
+        return pin.SE3(homogeneous), motion[0], motion[1]
+
+    def sample_homogeneous(self, t: float):
+        """(H (4, 4), motion (2, 6)): :meth:`sample` as arrays (see the module docstring)."""
+        homogeneous, motion = np.empty((4, 4)), np.empty((2, 6))
+        min_jerk_se3_sample(self.times, self._positions, self._position_deltas, self._rotations,
+                            self._rotation_deltas, float(t), homogeneous, motion)
+        return homogeneous, motion

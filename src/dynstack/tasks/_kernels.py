@@ -1,0 +1,259 @@
+"""numba kernels of the task rows (nopython, cached): a task's per-cycle arithmetic in one call.
+
+Each kernel evaluates, element by element and in the same order of operations, the
+numpy expression documented by the task it serves, so the rows equal the plain numpy
+evaluation (bitwise for element-wise formulas; to rounding for the small matrix
+products, which BLAS may sum in another order). Outputs are written into arrays the
+caller allocates, which costs less than returning new arrays from a kernel.
+
+Rotations: :func:`log3` and :func:`exp3` are the rotation-vector logarithm and
+exponential of SO(3) (the conventions of ``pinocchio.log3``/``exp3``; the tests compare
+them on random rotations, near the identity and near a half turn).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+NEAR_HALF_TURN = 1e-2
+"""log3 switches to the symmetric-part formula for angles above π − NEAR_HALF_TURN, where
+the antisymmetric part (proportional to sin θ) no longer determines the axis accurately."""
+
+SMALL_ANGLE = 1e-5
+"""Below this angle θ / sin θ and the Rodrigues coefficients use their Taylor series."""
+
+
+@njit(cache=True)
+def _log3(R):
+    """(ωx, ωy, ωz) with exp3(ω) = R, |ω| <= π."""
+    wx = R[2, 1] - R[1, 2]
+    wy = R[0, 2] - R[2, 0]
+    wz = R[1, 0] - R[0, 1]
+    cosine = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    if cosine >= 1.0:
+        theta = 0.0
+    elif cosine <= -1.0:
+        theta = math.pi
+    else:
+        theta = math.acos(cosine)
+    if theta < math.pi - NEAR_HALF_TURN:
+        # R − Rᵀ = 2 sin θ [n]×, so ω = θ n = θ / (2 sin θ) · vee(R − Rᵀ).
+        if theta > SMALL_ANGLE:
+            half = 0.5 * theta / math.sin(theta)
+        else:
+            half = 0.5 * (1.0 + theta * theta / 6.0)
+        return half * wx, half * wy, half * wz
+    # Near a half turn: (R + Rᵀ)/2 − cos θ I = (1 − cos θ) n nᵀ. Its largest diagonal entry
+    # gives the best conditioned component n_k, its column k the others; the sign of n
+    # follows vee(R − Rᵀ) = 2 sin θ n (positive n_k at θ = π exactly).
+    one_minus = 1.0 - cosine
+    d0 = R[0, 0] - cosine
+    d1 = R[1, 1] - cosine
+    d2 = R[2, 2] - cosine
+    if d0 >= d1 and d0 >= d2:
+        nk = math.sqrt(d0 / one_minus)
+        if wx < 0.0:
+            nk = -nk
+        scale = 0.5 / (one_minus * nk)
+        n0, n1, n2 = nk, (R[0, 1] + R[1, 0]) * scale, (R[0, 2] + R[2, 0]) * scale
+    elif d1 >= d2:
+        nk = math.sqrt(d1 / one_minus)
+        if wy < 0.0:
+            nk = -nk
+        scale = 0.5 / (one_minus * nk)
+        n0, n1, n2 = (R[0, 1] + R[1, 0]) * scale, nk, (R[1, 2] + R[2, 1]) * scale
+    else:
+        nk = math.sqrt(d2 / one_minus)
+        if wz < 0.0:
+            nk = -nk
+        scale = 0.5 / (one_minus * nk)
+        n0, n1, n2 = (R[0, 2] + R[2, 0]) * scale, (R[1, 2] + R[2, 1]) * scale, nk
+    return theta * n0, theta * n1, theta * n2
+
+
+@njit(cache=True)
+def log3(R):
+    """The rotation vector ω (3,) of the rotation matrix R: exp3(ω) = R, |ω| <= π."""
+    out = np.empty(3)
+    out[0], out[1], out[2] = _log3(R)
+    return out
+
+
+@njit(cache=True)
+def _exp3_into(wx, wy, wz, R):
+    """R = exp([ω]×) (Rodrigues: I + a [ω]× + b [ω]×², a = sin θ / θ, b = (1 − cos θ) / θ²)."""
+    theta2 = wx * wx + wy * wy + wz * wz
+    theta = math.sqrt(theta2)
+    if theta > SMALL_ANGLE:
+        a = math.sin(theta) / theta
+        b = (1.0 - math.cos(theta)) / theta2
+    else:
+        a = 1.0 - theta2 / 6.0
+        b = 0.5 - theta2 / 24.0
+    R[0, 0] = 1.0 - b * (wy * wy + wz * wz)
+    R[1, 1] = 1.0 - b * (wx * wx + wz * wz)
+    R[2, 2] = 1.0 - b * (wx * wx + wy * wy)
+    R[0, 1] = b * wx * wy - a * wz
+    R[1, 0] = b * wx * wy + a * wz
+    R[0, 2] = b * wx * wz + a * wy
+    R[2, 0] = b * wx * wz - a * wy
+    R[1, 2] = b * wy * wz - a * wx
+    R[2, 1] = b * wy * wz + a * wx
+
+
+@njit(cache=True)
+def exp3(w):
+    """The rotation matrix (3, 3) exp([ω]×) of the rotation vector ω (3,)."""
+    R = np.empty((3, 3))
+    _exp3_into(w[0], w[1], w[2], R)
+    return R
+
+
+# ---------------------------------------------------------------- trajectories
+@njit(cache=True)
+def _min_jerk_locate(times, t):
+    """(segment, s, ds/dt, d²s/dt²) of the piecewise minimum-jerk time scaling at t.
+
+    The arithmetic of ``trajectories._Segments.locate`` and ``_min_jerk_profile``."""
+    n = times.shape[0]
+    if t <= times[0]:
+        return 0, 0.0, 0.0, 0.0
+    if t >= times[n - 1]:
+        return n - 2, 1.0, 0.0, 0.0
+    segment = 0
+    while times[segment + 1] <= t:
+        segment += 1
+    duration = times[segment + 1] - times[segment]
+    tau = (t - times[segment]) / duration
+    tau2 = tau * tau
+    s = tau2 * tau * (10.0 - 15.0 * tau + 6.0 * tau2)
+    ds = 30.0 * tau2 * (1.0 - 2.0 * tau + tau2)
+    dds = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * tau2)
+    return segment, s, ds / duration, dds / (duration * duration)
+
+
+@njit(cache=True)
+def min_jerk_sample(times, keyframes, deltas, t, out):
+    """out = (x, ẋ, ẍ) (3, d) of the minimum-jerk interpolation of ``keyframes`` (n, d)
+    at t; ``deltas`` (n − 1, d) are the keyframe differences."""
+    segment, s, ds, dds = _min_jerk_locate(times, t)
+    for i in range(keyframes.shape[1]):
+        delta = deltas[segment, i]
+        out[0, i] = keyframes[segment, i] + s * delta
+        out[1, i] = ds * delta
+        out[2, i] = dds * delta
+
+
+@njit(cache=True)
+def min_jerk_se3_sample(times, positions, position_deltas, rotations, rotation_deltas, t,
+                        placement, motion):
+    """The minimum-jerk placement at t: ``placement`` (4, 4) homogeneous, ``motion`` (2, 6)
+    the world velocity and acceleration (linear, angular).
+
+    R(t) = exp3(s ω_i) R_i, p(t) = p_i + s Δp_i, velocity (ṡ Δp_i, ṡ ω_i), acceleration
+    (s̈ Δp_i, s̈ ω_i) on segment i (``trajectories.MinJerkSE3``)."""
+    segment, s, ds, dds = _min_jerk_locate(times, t)
+    step = np.empty((3, 3))
+    _exp3_into(s * rotation_deltas[segment, 0], s * rotation_deltas[segment, 1],
+               s * rotation_deltas[segment, 2], step)
+    start = rotations[segment]
+    for i in range(3):
+        for j in range(3):
+            placement[i, j] = (step[i, 0] * start[0, j] + step[i, 1] * start[1, j]
+                               + step[i, 2] * start[2, j])
+        delta = position_deltas[segment, i]
+        placement[i, 3] = positions[segment, i] + s * delta
+        placement[3, i] = 0.0
+        motion[0, i] = ds * delta
+        motion[1, i] = dds * delta
+        motion[0, 3 + i] = ds * rotation_deltas[segment, i]
+        motion[1, 3 + i] = dds * rotation_deltas[segment, i]
+    placement[3, 3] = 1.0
+
+
+# ---------------------------------------------------------------- tasks
+@njit(cache=True)
+def se3_desired(reference, reference_motion, placement, velocity, drift, kp, kd, out):
+    """out (6,) = a_ref + kd (v_ref − v6) + kp e − J̇6 q̇ with e = (p_ref − p, log3(R_ref Rᵀ)).
+
+    ``reference``, ``placement``: (4, 4) homogeneous; ``reference_motion``: (2, 6) the
+    reference velocity and acceleration (``SE3Task``)."""
+    error = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            error[i, j] = (reference[i, 0] * placement[j, 0] + reference[i, 1] * placement[j, 1]
+                           + reference[i, 2] * placement[j, 2])
+    rx, ry, rz = _log3(error)
+    for i in range(3):
+        out[i] = (reference_motion[1, i] + kd[i] * (reference_motion[0, i] - velocity[i])
+                  + kp[i] * (reference[i, 3] - placement[i, 3]) - drift[i])
+    out[3] = (reference_motion[1, 3] + kd[3] * (reference_motion[0, 3] - velocity[3])
+              + kp[3] * rx - drift[3])
+    out[4] = (reference_motion[1, 4] + kd[4] * (reference_motion[0, 4] - velocity[4])
+              + kp[4] * ry - drift[4])
+    out[5] = (reference_motion[1, 5] + kd[5] * (reference_motion[0, 5] - velocity[5])
+              + kp[5] * rz - drift[5])
+
+
+@njit(cache=True)
+def se3_error(reference, placement, out):
+    """out (6,) = (p_ref − p, log3(R_ref Rᵀ)) of two (4, 4) homogeneous placements."""
+    error = np.empty((3, 3))
+    for i in range(3):
+        out[i] = reference[i, 3] - placement[i, 3]
+        for j in range(3):
+            error[i, j] = (reference[i, 0] * placement[j, 0] + reference[i, 1] * placement[j, 1]
+                           + reference[i, 2] * placement[j, 2])
+    out[3], out[4], out[5] = _log3(error)
+
+
+@njit(cache=True)
+def pd_desired(position_ref, velocity_ref, acceleration_ref, position, velocity, drift, kp, kd,
+               out):
+    """out = a_ref + kd (v_ref − v) + kp (x_ref − x) − drift, element-wise (the PD law of
+    eq. (3)); a zero drift leaves the sum bitwise unchanged (x − 0.0 = x)."""
+    for i in range(out.shape[0]):
+        out[i] = (acceleration_ref[i] + kd[i] * (velocity_ref[i] - velocity[i])
+                  + kp[i] * (position_ref[i] - position[i]) - drift[i])
+
+
+@njit(cache=True)
+def selected_rows(rows, jacobian, desired, E_out, desired_out):
+    """E_out = rows @ jacobian and desired_out = rows @ desired (rows (m, k), jacobian
+    (k, n), desired (k,)): a task's feature selected or combined by a constant matrix."""
+    for i in range(rows.shape[0]):
+        total = 0.0
+        for k in range(rows.shape[1]):
+            total += rows[i, k] * desired[k]
+        desired_out[i] = total
+        for j in range(jacobian.shape[1]):
+            total = 0.0
+            for k in range(rows.shape[1]):
+                total += rows[i, k] * jacobian[k, j]
+            E_out[i, j] = total
+
+
+@njit(cache=True)
+def joint_limit_bounds(q, v, horizon, dt, lower_position, upper_position, velocity_limit,
+                       lower, upper):
+    """The acceleration bounds of ``JointLimits.bounds``, joint by joint, into lower, upper."""
+    h2 = horizon * horizon
+    for i in range(q.shape[0]):
+        vi = v[i]
+        to_upper = upper_position[i] - q[i]
+        to_lower = lower_position[i] - q[i]
+        position_upper = 2.0 * (to_upper - vi * horizon) / h2
+        position_lower = 2.0 * (to_lower - vi * horizon) / h2
+        if to_upper > 0 and vi * horizon > 2.0 * to_upper:
+            position_upper = -vi * vi * 0.5 / to_upper
+            position_lower = min(position_lower, position_upper)
+        elif to_lower < 0 and vi * horizon < 2.0 * to_lower:
+            position_lower = -vi * vi * 0.5 / to_lower
+            position_upper = max(position_upper, position_lower)
+        velocity_lower = (-velocity_limit[i] - vi) / dt
+        velocity_upper = (velocity_limit[i] - vi) / dt
+        lower[i] = min(max(position_lower, velocity_lower), velocity_upper)
+        upper[i] = min(max(position_upper, velocity_lower), velocity_upper)
