@@ -74,7 +74,7 @@ NORM_RECOMPUTE = 0.05
 recomputed from scratch (cancellation guard of the pivoted factorisation, as in LAPACK)."""
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def dot(a, b):
     """a · b of two 1-D arrays of the same length.
 
@@ -87,7 +87,7 @@ def dot(a, b):
     return total
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def axpy(alpha, x, y):
     """y ← y + alpha x in place (1-D arrays of the same length)."""
     for q in range(x.shape[0]):
@@ -395,21 +395,31 @@ def solve_hierarchy(
     feasibility_tolerance,
     dual_tolerance,
     max_iterations,
-    identity_last,
+    min_norm,
 ):
     """Solve the stacked hierarchy (module docstring).
 
-    ``identity_last``: the last level is the min-norm level, rows I x = 0 (all equality).
+    ``min_norm``: after the levels of ``ends``, one more level spends the last freedom on
+    min ||x||: the rows I x = 0, never stored (its step is the projection of -x on the
+    current basis B, its gradient x).
 
-    Returns (x, activity, iterations, status, trial_failures): activity[k, i] is the working-set side of row i
-    at the end of level k (±1 at upper/lower, 2 equality, 0 inactive), the warm start of
-    the next call.
+    Returns (x, w, activity, iterations, status, trial_failures): w the signed row
+    violations at x, activity[k, i] the working-set side of row i at the end of level k
+    (±1 at upper/lower, 2 equality, 0 inactive), the warm start of the next call.
+
+    Cost: the row values Ax are kept by Ax += α A p (one product with A per step); a level
+    with no row in its working set and no hard row to move to (p = 0) costs no
+    factorisation and no product.
     """
     m, n = A.shape
-    n_levels = ends.shape[0] - 1
-    row_norm = np.sqrt(np.sum(A * A, axis=1))
+    n_real = ends.shape[0] - 1
+    n_levels = n_real + 1 if min_norm else n_real
+    row_norm = np.empty(m)
+    for i in range(m):
+        row_norm[i] = np.sqrt(dot(A[i], A[i]))
     tolerance = feasibility_tolerance * np.maximum(row_norm, 1.0)
     x = np.zeros(n)
+    Ax = np.zeros(m)
     Z = np.eye(n)
     role = np.zeros(m, dtype=np.int8)
     side = np.zeros(m, dtype=np.int8)
@@ -433,12 +443,15 @@ def solve_hierarchy(
     pending_rank = 0
     reusable = False
     n_soft = 0
+    zero_p = np.zeros(n)
+    zero_Ap = np.zeros(m)
 
     for k in range(n_levels):
-        first, last = ends[k], ends[k + 1]
+        norm_level = min_norm and k == n_real
+        first = ends[k] if k < n_real else m
+        last = ends[k + 1] if k < n_real else m
         late[:] = False
         released = -1
-        Ax = A @ x
         for i in range(first, last):
             if lower[i] == upper[i]:
                 side[i] = EQUALITY
@@ -457,6 +470,15 @@ def solve_hierarchy(
                     side[i] = INACTIVE
 
         while True:
+            n_soft = 0
+            soft_scale = 1.0
+            for i in range(first, last):
+                if side[i] != INACTIVE:
+                    soft[n_soft] = i
+                    target[n_soft] = lower[i] if side[i] == AT_LOWER else upper[i]
+                    soft_scale = max(soft_scale, row_norm[i])
+                    n_soft += 1
+            S = soft[:n_soft]
             count = 0
             for i in range(first):
                 passive[i] = False
@@ -467,10 +489,13 @@ def solve_hierarchy(
                 if role[i] == HARD and side[i] != INACTIVE and late[i]:
                     candidates[count] = i
                     count += 1
-            hard, M = independent_hard_rows(
-                A, Z, pending_V, pending_beta, pending_rank, candidates, count, row_norm,
-                rank_threshold,
-            )
+            if count == 0:
+                hard = candidates[:0]
+            else:
+                hard, M = independent_hard_rows(
+                    A, Z, pending_V, pending_beta, pending_rank, candidates, count, row_norm,
+                    rank_threshold,
+                )
             # rows of the working set whose projection depends on the kept ones stay in it
             # (passive: not factored, no multiplier); dropping them made the ratio test
             # re-add them at a zero step, forever (cycling on degenerate force bounds)
@@ -479,7 +504,8 @@ def solve_hierarchy(
             for c in range(hard.shape[0]):
                 passive[hard[c]] = False
             n_hard = hard.shape[0]
-            offset = np.zeros(n)
+            offset = zero_p
+            any_gap = False
             if n_hard > 0:
                 # A_H (x + p) = bound_H: the offset is ~0 once x sits on the bounds, and the
                 # whole move to the guessed working set on a warm-start trial.
@@ -495,7 +521,6 @@ def solve_hierarchy(
                 # B = Z Q[:, n_hard:] is never formed: products with it go through the
                 # n_hard reflectors on vectors and on the rows of A_S Z only
                 gap = np.zeros(n_hard)
-                any_gap = False
                 for c in range(n_hard):
                     i = hard[perm_h[c]]
                     bound = hard_upper[i] if side[i] == AT_UPPER else hard_lower[i]
@@ -508,41 +533,35 @@ def solve_hierarchy(
                     z[:n_hard] = solve_lower(W_h, n_hard, gap)
                     offset = to_x(Z, pending_V, pending_beta, pending_rank, apply_q(V_h, beta_h, n_hard, z))
 
-            n_soft = 0
-            soft_scale = 1.0
-            for i in range(first, last):
-                if side[i] != INACTIVE:
-                    soft[n_soft] = i
-                    target[n_soft] = lower[i] if side[i] == AT_LOWER else upper[i]
-                    soft_scale = max(soft_scale, row_norm[i])
-                    n_soft += 1
-            S = soft[:n_soft]
-            if identity_last and k == n_levels - 1 and n_hard == 0:
+            reusable = False
+            moving = True
+            if norm_level and n_hard == 0:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
                 # G⁺ t = Bᵀ t with t = -x; B = Z Q_p[:, rank_p:] with the last fix pending
                 w = from_x(Z, pending_V, pending_beta, pending_rank, x)
                 p = -to_x(Z, pending_V, pending_beta, pending_rank, w)
-                reusable = False
-            elif identity_last and k == n_levels - 1:
+            elif norm_level:
                 # same with B = Z_eff Q[:, n_hard:]: B Bᵀ v = Z_eff Q E Eᵀ Qᵀ Z_effᵀ v
                 w = apply_qt(V_h, beta_h, n_hard, from_x(Z, pending_V, pending_beta, pending_rank, x + offset))
                 w[:n_hard] = 0.0
                 p = offset - to_x(Z, pending_V, pending_beta, pending_rank, apply_q(V_h, beta_h, n_hard, w))
-                reusable = False
+            elif n_soft == 0:
+                p = offset  # min-norm solution of no row: y = 0
+                moving = any_gap
             else:
                 A_S = np.ascontiguousarray(A[S])
-                t = target[:n_soft] - Ax[S] - A_S @ offset
-                if n_hard == 0:
-                    G = A_S @ Z
-                else:
-                    G_full = A_S @ Z
-                    apply_reflectors_right(G_full, V_h, beta_h, n_hard)
-                    G = np.ascontiguousarray(G_full[:, n_hard:])
+                t = target[:n_soft] - Ax[S]
+                if n_hard > 0:
+                    t -= A_S @ offset
+                G = A_S @ Z
+                if n_hard > 0:
+                    apply_reflectors_right(G, V_h, beta_h, n_hard)
+                    G = np.ascontiguousarray(G[:, n_hard:])
                 y, soft_V, soft_beta, soft_rank = min_norm_least_squares(
                     G, t, soft_scale, rank_threshold
                 )
                 if n_hard == 0:
-                    p = offset + Z @ y
+                    p = Z @ y
                 else:
                     z = np.zeros(Z.shape[1])
                     z[n_hard:] = y
@@ -550,8 +569,12 @@ def solve_hierarchy(
                 # with no hard row B = Z and G = A_S Z: if the level ends here and its
                 # pinned rows are exactly S, ker(A_F Z) is already factored
                 reusable = n_hard == 0
-            Ap = A[:last] @ p
-            p_norm = np.sqrt(p @ p)
+            if moving:
+                Ap = A @ p
+                p_norm = np.sqrt(p @ p)
+            else:
+                Ap = zero_Ap
+                p_norm = 0.0
 
             if trial:
                 # warm start: accept the guessed working set's solution if it is feasible,
@@ -583,7 +606,8 @@ def solve_hierarchy(
             alpha = 1.0
             blocking = -1
             blocking_side = INACTIVE
-            for i in range(0 if accepted else last):  # an accepted trial takes the full step
+            # an accepted trial takes the full step; p = 0 blocks nothing
+            for i in range(0 if accepted or p_norm == 0.0 else last):
                 if (side[i] != INACTIVE and not passive[i]) or (i < first and role[i] != HARD):
                     continue
                 lo = hard_lower[i] if i < first else lower[i]
@@ -606,7 +630,7 @@ def solve_hierarchy(
 
             if blocking >= 0:
                 x += alpha * p
-                Ax = A @ x
+                axpy(alpha, Ap, Ax)
                 side[blocking] = blocking_side
                 if blocking == released and alpha == 0.0:
                     # anti-cycling: the row just released blocks at a zero step, so its
@@ -620,8 +644,9 @@ def solve_hierarchy(
                     break
                 continue
 
-            x += p
-            Ax = A @ x
+            if p_norm > 0.0:
+                x += p
+                axpy(1.0, Ap, Ax)
             changed = False
             for c in range(n_soft):
                 i = S[c]
@@ -631,9 +656,14 @@ def solve_hierarchy(
                 elif side[i] == AT_LOWER and Ax[i] - lower[i] > tolerance[i]:
                     side[i] = AT_UPPER if Ax[i] > upper[i] + tolerance[i] else INACTIVE
                     changed = True
-            if not changed and hard.shape[0] > 0:
-                residual = Ax[S] - target[:n_soft]
-                gradient = np.ascontiguousarray(A[S]).T @ residual
+            if not changed and n_hard > 0 and (n_soft > 0 or norm_level):
+                # gradient of the level's cost at x (x itself for the min-norm rows I x = 0);
+                # with no soft row it is 0, so are the multipliers
+                if norm_level:
+                    gradient = x.copy()
+                else:
+                    residual = Ax[S] - target[:n_soft]
+                    gradient = np.ascontiguousarray(A[S]).T @ residual
                 # Mᵀ μ = -Zᵀ gradient: R_h (Pᵀ μ) = -(Z Q_h[:, :n_hard])ᵀ gradient
                 mu = np.zeros(n_hard)
                 projected = apply_qt(
@@ -643,7 +673,7 @@ def solve_hierarchy(
                 threshold = dual_tolerance * (1.0 + np.sqrt(gradient @ gradient))
                 worst = -1
                 worst_value = threshold
-                for c in range(hard.shape[0]):
+                for c in range(n_hard):
                     wrongness = -side[hard[c]] * mu[c]
                     if wrongness > worst_value:
                         worst, worst_value = hard[c], wrongness
@@ -699,7 +729,7 @@ def solve_hierarchy(
                 np.ascontiguousarray(A[F]) @ Z, fixed_scale, rank_threshold
             )
         if fix_rank > 0:
-            if identity_last and k == n_levels - 2:
+            if min_norm and k == n_levels - 2:
                 # the next level is the min-norm one: keep Z ← Z Q[:, rank:] pending, it
                 # is only formed if a hard row enters (the projector is applied implicitly)
                 pending_V, pending_beta, pending_rank = fix_V, fix_beta, fix_rank
@@ -708,37 +738,11 @@ def solve_hierarchy(
     for v in x:
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
-    return x, activity, iterations, status, trial_failures
-
-
-@njit(cache=True)
-def append_min_norm_level(A, lower, upper, ends):
-    """The stacked arrays with the min-norm level (rows I x = 0) appended, in one pass."""
-    m, n = A.shape
-    A_full = np.zeros((m + n, n))
-    A_full[:m] = A
-    for j in range(n):
-        A_full[m + j, j] = 1.0
-    lower_full = np.zeros(m + n)
-    lower_full[:m] = lower
-    upper_full = np.zeros(m + n)
-    upper_full[:m] = upper
-    ends_full = np.empty(ends.shape[0] + 1, dtype=np.int64)
-    ends_full[:-1] = ends
-    ends_full[-1] = ends[-1] + n
-    return A_full, lower_full, upper_full, ends_full
-
-
-@njit(cache=True)
-def row_violations(A, x, lower, upper, rows):
-    """w of the first ``rows`` rows at x (see :func:`dynstack.hqp.level.row_violation`)."""
-    w = np.zeros(rows)
-    for i in range(rows):
-        value = 0.0
-        for j in range(x.shape[0]):
-            value += A[i, j] * x[j]
-        if value > upper[i]:
-            w[i] = value - upper[i]
-        elif value < lower[i]:
-            w[i] = value - lower[i]
-    return w
+    Ax = A @ x  # the reported violations from fresh row values, not the running ones
+    w = np.zeros(m)
+    for i in range(m):
+        if Ax[i] > upper[i]:
+            w[i] = Ax[i] - upper[i]
+        elif Ax[i] < lower[i]:
+            w[i] = Ax[i] - lower[i]
+    return x, w, activity, iterations, status, trial_failures

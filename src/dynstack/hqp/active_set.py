@@ -46,13 +46,16 @@ _STATUS = {
 class ActiveSet:
     """Working sets at the end of every level (opaque; pass back as ``warm_start``)."""
 
-    ends: tuple[int, ...]
+    key: tuple
+    """(level ends, min_norm): a warm start is used only for the same layout."""
     activity: np.ndarray
 
 
-def _split(w: np.ndarray, ends: np.ndarray) -> list[np.ndarray]:
+_NO_WARM_START = np.zeros((1, 1), dtype=np.int8)
+
+
+def _split(w: np.ndarray, bounds: tuple[int, ...]) -> list[np.ndarray]:
     """Per-level views of the fresh array w."""
-    bounds = ends.tolist()
     return [w[bounds[k] : bounds[k + 1]] for k in range(len(bounds) - 1)]
 
 
@@ -83,18 +86,13 @@ def solve_active_set(
     Returns:
         HQPSolution with ``iterations`` = number of active-set changes.
     """
-    n = problem.n
     A, lower, upper, ends = problem.A, problem.lower, problem.upper, problem.ends
-    if min_norm:
-        A, lower, upper, ends = kernels.append_min_norm_level(A, lower, upper, ends)
-    elif not A.flags.c_contiguous:
-        A = np.ascontiguousarray(A)
-    key = tuple(ends.tolist())
-    use_warm = warm_start is not None and warm_start.ends == key
-    warm = warm_start.activity if use_warm else np.zeros((1, 1), dtype=np.int8)
+    key = (tuple(ends.tolist()), min_norm)
+    use_warm = warm_start is not None and warm_start.key == key
+    warm = warm_start.activity if use_warm else _NO_WARM_START
     if max_iterations is None:
-        max_iterations = 10 * (A.shape[0] + n) + 100
-    x, activity, iterations, status, trial_failures = kernels.solve_hierarchy(
+        max_iterations = 10 * (A.shape[0] + problem.n) + 100
+    x, w, activity, iterations, status, trial_failures = kernels.solve_hierarchy(
         A,
         lower,
         upper,
@@ -109,13 +107,10 @@ def solve_active_set(
     )
     return HQPSolution(
         x=x,
-        violations=_split(
-            kernels.row_violations(problem.A, x, problem.lower, problem.upper, problem.A.shape[0]),
-            problem.ends,
-        ),
-        status=_STATUS[int(status)],
-        iterations=int(iterations),
+        violations=_split(w, key[0]),
+        status=_STATUS[status],
+        iterations=iterations,
         active_set=ActiveSet(key, activity),
         solver="active_set",
-        info={"warm_trial_failures": int(trial_failures)},
+        info={"warm_trial_failures": trial_failures},
     )
