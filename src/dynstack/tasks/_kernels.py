@@ -23,29 +23,27 @@ NEAR_HALF_TURN = 1e-2
 the antisymmetric part (proportional to sin θ) no longer determines the axis accurately."""
 
 SMALL_ANGLE = 1e-5
-"""Below this angle θ / sin θ and the Rodrigues coefficients use their Taylor series."""
+"""Below this angle the Rodrigues coefficients of exp3 use their Taylor series."""
 
 
 @njit(cache=True)
 def _log3(R):
-    """(ωx, ωy, ωz) with exp3(ω) = R, |ω| <= π."""
+    """(ωx, ωy, ωz) with exp3(ω) = R, |ω| <= π.
+
+    With w = vee(R − Rᵀ) = 2 sin θ n and cos θ = (tr R − 1) / 2, the angle is
+    θ = atan2(|w| / 2, cos θ), well conditioned at every angle (unlike acos near 0 and π).
+    """
     wx = R[2, 1] - R[1, 2]
     wy = R[0, 2] - R[2, 0]
     wz = R[1, 0] - R[0, 1]
     cosine = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    if cosine >= 1.0:
-        theta = 0.0
-    elif cosine <= -1.0:
-        theta = math.pi
-    else:
-        theta = math.acos(cosine)
+    norm = math.sqrt(wx * wx + wy * wy + wz * wz)
+    theta = math.atan2(0.5 * norm, cosine)
     if theta < math.pi - NEAR_HALF_TURN:
-        # R − Rᵀ = 2 sin θ [n]×, so ω = θ n = θ / (2 sin θ) · vee(R − Rᵀ).
-        if theta > SMALL_ANGLE:
-            half = 0.5 * theta / math.sin(theta)
-        else:
-            half = 0.5 * (1.0 + theta * theta / 6.0)
-        return half * wx, half * wy, half * wz
+        if norm == 0.0:
+            return 0.0, 0.0, 0.0
+        scale = theta / norm  # ω = θ n = θ w / |w|
+        return scale * wx, scale * wy, scale * wz
     # Near a half turn: (R + Rᵀ)/2 − cos θ I = (1 − cos θ) n nᵀ. Its largest diagonal entry
     # gives the best conditioned component n_k, its column k the others; the sign of n
     # follows vee(R − Rᵀ) = 2 sin θ n (positive n_k at θ = π exactly).
@@ -257,3 +255,66 @@ def joint_limit_bounds(q, v, horizon, dt, lower_position, upper_position, veloci
         velocity_upper = (velocity_limit[i] - vi) / dt
         lower[i] = min(max(position_lower, velocity_lower), velocity_upper)
         upper[i] = min(max(position_upper, velocity_lower), velocity_upper)
+
+
+@njit(cache=True)
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True)
+def gaze_rows(placement, velocity, drift, jacobian, basis, target, target_velocity,
+              target_acceleration, kp, kd, E_out, desired_out):
+    """The rows of ``GazeTask`` (its docstring has the formulas) into E_out (2, nv) and
+    desired_out (2,); ``placement`` (4, 4) homogeneous, ``basis`` the camera rows P."""
+    to_camera = np.empty((3, 3))  # P Rᵀ
+    for i in range(3):
+        for j in range(3):
+            to_camera[i, j] = (basis[i, 0] * placement[j, 0] + basis[i, 1] * placement[j, 1]
+                               + basis[i, 2] * placement[j, 2])
+    w = np.empty(3)
+    w_rate = np.empty(3)
+    for i in range(3):
+        w[i] = target[i] - placement[i, 3]
+        w_rate[i] = target_velocity[i] - velocity[i]
+    ax, ay, az = velocity[3], velocity[4], velocity[5]
+    c0, c1, c2 = _cross(w[0], w[1], w[2], ax, ay, az)
+    y = np.array([w_rate[0] + c0, w_rate[1] + c1, w_rate[2] + c2])
+    d0, d1, d2 = _cross(w[0], w[1], w[2], drift[3], drift[4], drift[5])
+    e0, e1, e2 = _cross(ax, ay, az, w_rate[0], w_rate[1], w_rate[2])
+    y_drift = np.array([target_acceleration[0] - drift[0] + d0 - e0,
+                        target_acceleration[1] - drift[1] + d1 - e1,
+                        target_acceleration[2] - drift[2] + d2 - e2])
+    f0, f1, f2 = _cross(ax, ay, az, y[0], y[1], y[2])
+    y_drift[0] -= f0
+    y_drift[1] -= f1
+    y_drift[2] -= f2
+    camera = np.zeros(3)
+    camera_rate = np.zeros(3)
+    camera_drift = np.zeros(3)
+    for i in range(3):
+        for k in range(3):
+            camera[i] += to_camera[i, k] * w[k]
+            camera_rate[i] += to_camera[i, k] * y[k]
+            camera_drift[i] += to_camera[i, k] * y_drift[k]
+    z = camera[2]
+    feature = np.array([camera[0] / z, camera[1] / z])
+    image = np.array([[1.0 / z, 0.0, -feature[0] / z], [0.0, 1.0 / z, -feature[1] / z]])
+    for r in range(2):
+        rate = 0.0
+        acceleration = 0.0
+        for k in range(3):
+            rate += image[r, k] * camera_rate[k]
+            acceleration += image[r, k] * camera_drift[k]
+        acceleration -= 2.0 * (camera_rate[2] / z) * rate
+        desired_out[r] = -kp[r] * feature[r] - kd[r] * rate - acceleration
+        # Row t of to_image = image P Rᵀ; E = t [w]× J_ang − t J_lin with t [w]× = (t × w)ᵀ.
+        t0, t1, t2 = 0.0, 0.0, 0.0
+        for k in range(3):
+            t0 += image[r, k] * to_camera[k, 0]
+            t1 += image[r, k] * to_camera[k, 1]
+            t2 += image[r, k] * to_camera[k, 2]
+        s0, s1, s2 = _cross(t0, t1, t2, w[0], w[1], w[2])
+        for j in range(jacobian.shape[1]):
+            E_out[r, j] = (s0 * jacobian[3, j] + s1 * jacobian[4, j] + s2 * jacobian[5, j]
+                           - (t0 * jacobian[0, j] + t1 * jacobian[1, j] + t2 * jacobian[2, j]))

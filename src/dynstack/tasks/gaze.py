@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from dynstack.tasks._common import VectorReference, gain, vector
+from dynstack.tasks._kernels import gaze_rows
 from dynstack.tasks.base import Task, TaskRows
 
 
@@ -19,12 +20,6 @@ def _camera_basis(axis: np.ndarray) -> np.ndarray:
     u1 /= np.linalg.norm(u1)
     u2 = np.cross(axis, u1)
     return np.array([u1, u2, axis])
-
-
-def _skew(r: np.ndarray) -> np.ndarray:
-    """[r]× such that [r]× y = r × y."""
-    x, y, z = r
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 class GazeTask(Task):
@@ -87,30 +82,10 @@ class GazeTask(Task):
         return -self.feature(robot, t)
 
     def compute(self, robot, contacts, t: float) -> TaskRows:
-        target, target_velocity, target_acceleration = self._target.sample(t)
-        placement = robot.placement(self.frame)
-        velocity = robot.velocity(self.frame)
-        drift = robot.drift(self.frame)
-        linear, angular = velocity[:3], velocity[3:]
-        to_camera = self._basis @ placement.rotation.T
-        offset = target - placement.translation
-        offset_rate = target_velocity - linear
-        offset_skew = _skew(offset)
-        y = offset_rate + offset_skew @ angular
-        camera = to_camera @ offset
-        camera_rate = to_camera @ y
-        angular_skew = _skew(angular)
-        y_drift = (
-            target_acceleration - drift[:3] + offset_skew @ drift[3:] - angular_skew @ offset_rate
-        )
-        camera_drift = to_camera @ (y_drift - angular_skew @ y)
-        z = camera[2]
-        feature = camera[:2] / z
-        image = np.array([[1.0, 0.0, -feature[0]], [0.0, 1.0, -feature[1]]]) / z
-        feature_rate = image @ camera_rate
-        feature_drift = image @ camera_drift - 2.0 * (camera_rate[2] / z) * feature_rate
-        jacobian = robot.jacobian(self.frame)
-        to_image = image @ to_camera
-        E_qdd = (to_image @ offset_skew) @ jacobian[3:] - to_image @ jacobian[:3]
-        desired = -self.kp * feature - self.kd * feature_rate - feature_drift
+        target, target_velocity, target_acceleration = self._target_sample(t)
+        frame = self.frame
+        E_qdd, desired = np.empty((2, robot.nv)), np.empty(2)
+        gaze_rows(robot.placement(frame).homogeneous, robot.velocity(frame), robot.drift(frame),
+                  robot.jacobian(frame), self._basis, target, target_velocity,
+                  target_acceleration, self.kp, self.kd, E_qdd, desired)
         return TaskRows.unchecked(E_qdd=E_qdd, lower=desired, upper=desired)
