@@ -384,6 +384,14 @@ def target_violated_rows(Ax, lower, upper, tolerance, first, last, side):
 
 
 @njit(cache=True)
+def warm_hard_sides(role, side, warm, first):
+    """The hard rows 0..first-1 take their side of the warm start's working set."""
+    for i in range(first):
+        if role[i] == HARD:
+            side[i] = warm[i]
+
+
+@njit(cache=True)
 def solve_hierarchy(
     A,
     lower,
@@ -463,11 +471,7 @@ def solve_hierarchy(
             target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
         trial = use_warm
         if use_warm:
-            for i in range(first):
-                if role[i] == HARD and warm_activity[k, i] != INACTIVE:
-                    side[i] = warm_activity[k, i]
-                elif role[i] == HARD:
-                    side[i] = INACTIVE
+            warm_hard_sides(role, side, warm_activity[k], first)
 
         while True:
             n_soft = 0
