@@ -55,3 +55,22 @@ def test_changing_the_weight_or_the_contact_set_rebuilds_the_rows(robot):
     single = task.compute(robot, {"right_sole": contacts["right_sole"]}, 0.0)
     assert set(single.E_f) == {"right_sole"} and single.n_rows == contacts["right_sole"].n_forces
     assert_close(single.lower.reshape(-1, 3).sum(axis=0) / 3.0, -robot.mass * robot.gravity)
+
+
+def test_targets_follow_the_weight_the_reference_and_the_contacts_between_calls(robot):
+    contacts = _feet(robot)
+    task = ForceRegularization(robot, weight=1.0)
+    shared = task.compute(robot, contacts, 0.0).lower.copy()
+    task.weight = 3.0
+    np.testing.assert_array_equal(task.compute(robot, contacts, 0.0).lower, 3.0 * shared)
+    task.reference = "zero"
+    np.testing.assert_array_equal(task.compute(robot, contacts, 0.0).lower, 0.0)
+    task.reference = None
+    one_foot = {"left_sole": contacts["left_sole"]}
+    alone = task.compute(robot, one_foot, 0.0).lower
+    assert_close(alone.reshape(-1, 3).sum(axis=0) / 3.0, -robot.mass * robot.gravity)
+    explicit = {"left_sole": np.ones(contacts["left_sole"].n_forces)}
+    task.reference = explicit
+    np.testing.assert_array_equal(task.compute(robot, one_foot, 0.0).lower, 3.0)
+    explicit["left_sole"] = 2.0 * explicit["left_sole"]  # a dict reference is read every call
+    np.testing.assert_array_equal(task.compute(robot, one_foot, 0.0).lower, 6.0)

@@ -7,13 +7,23 @@ element-wise formulas, to 1e-12 relative where small matrix products or log3/exp
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pinocchio as pin
 import pytest
 from shared_references import random_state
 
 from dynstack.contacts import placement_error
-from dynstack.tasks import ComTask, DampingTask, GazeTask, JointLimits, PostureTask, SE3Task
+from dynstack.tasks import (
+    ComTask,
+    DampingTask,
+    GazeTask,
+    JointLimits,
+    MomentumTask,
+    PostureTask,
+    SE3Task,
+)
 from dynstack.tasks._kernels import exp3, log3
 from dynstack.tasks.trajectories import Constant, MinJerk, MinJerkSE3
 
@@ -116,7 +126,7 @@ def test_min_jerk_se3_samples_are_the_pinocchio_formula():
                   for _ in TIMES]
     trajectory = MinJerkSE3(TIMES, placements)
     rotation_deltas = [pin.log3(b.rotation @ a.rotation.T)
-                       for a, b in zip(placements[:-1], placements[1:], strict=True)]
+                       for a, b in pairwise(placements)]
     for t in _sample_times():
         segment, s, ds, dds = _numpy_locate(TIMES, t)
         delta_p = placements[segment + 1].translation - placements[segment].translation
@@ -355,5 +365,35 @@ def test_gaze_rows_match_numpy(robot):
         for task in tasks:
             rows = task.compute(robot, {}, t)
             E_qdd, desired = numpy_gaze_rows(task, robot, t)
+            _close(rows.E_qdd, E_qdd)
+            _close(rows.lower, desired)
+
+
+def numpy_momentum_rows(task, robot, t, mask):
+    momentum_ref, rate_ref, _ = task.reference.sample(t)
+    base = robot.placement(task.base_frame)
+    transform = np.zeros((6, 6))
+    transform[:3, :3] = base.rotation
+    transform[3:, 3:] = base.rotation
+    transform[3:, :3] = -_skew(robot.com - base.translation) @ base.rotation
+    centroidal = transform @ robot.A[:6]
+    drift = transform @ robot.b[:6] + task._gravity_wrench
+    rows = np.flatnonzero(mask)
+    desired = (rate_ref + task.kd * (momentum_ref - centroidal @ robot.v) - drift)[rows]
+    return centroidal[rows], desired
+
+
+def test_momentum_rows_match_numpy(robot):
+    rng = np.random.default_rng(12)
+    path = MinJerk([0.0, 1.0], [np.zeros(6), rng.normal(size=6)])
+    masks = [np.ones(6), (0, 0, 0, 1, 1, 1), (1, 0, 1, 0, 1, 0)]
+    tasks = [MomentumTask(robot, kd=rng.uniform(0, 5, 6)),
+             MomentumTask(robot, reference=path, kd=2.0, mask=masks[1]),
+             MomentumTask(robot, reference=path, kd=2.0, mask=masks[2])]
+    for t in (0.0, 0.5, 2.0):
+        robot.update(*random_state(robot, rng))
+        for task, mask in zip(tasks, masks, strict=True):
+            rows = task.compute(robot, {}, t)
+            E_qdd, desired = numpy_momentum_rows(task, robot, t, mask)
             _close(rows.E_qdd, E_qdd)
             _close(rows.lower, desired)

@@ -318,3 +318,37 @@ def gaze_rows(placement, velocity, drift, jacobian, basis, target, target_veloci
         for j in range(jacobian.shape[1]):
             E_out[r, j] = (s0 * jacobian[3, j] + s1 * jacobian[4, j] + s2 * jacobian[5, j]
                            - (t0 * jacobian[0, j] + t1 * jacobian[1, j] + t2 * jacobian[2, j]))
+
+
+@njit(cache=True)
+def momentum_rows(base, com, A, b, v, gravity_wrench, momentum_ref, rate_ref, kd,
+                  centroidal, desired):
+    """The rows of ``MomentumTask`` (its docstring has the formulas): ``centroidal``
+    (6, nv) = A_G = T A[:6] and ``desired`` (6,) = ḣ_ref + kd (h_ref − A_G v) − T b[:6]
+    − (m g, 0), with T = [[R, 0], [−[c − o]× R, R]] and (R, o) = ``base`` (4, 4)."""
+    d0, d1, d2 = com[0] - base[0, 3], com[1] - base[1, 3], com[2] - base[2, 3]
+    drift = np.empty(6)
+    n = A.shape[1]
+    for j in range(n + 1):  # the columns of A[:6], then b[:6]
+        if j < n:
+            f0, f1, f2, m0, m1, m2 = A[0, j], A[1, j], A[2, j], A[3, j], A[4, j], A[5, j]
+        else:
+            f0, f1, f2, m0, m1, m2 = b[0], b[1], b[2], b[3], b[4], b[5]
+        l0 = base[0, 0] * f0 + base[0, 1] * f1 + base[0, 2] * f2
+        l1 = base[1, 0] * f0 + base[1, 1] * f1 + base[1, 2] * f2
+        l2 = base[2, 0] * f0 + base[2, 1] * f1 + base[2, 2] * f2
+        c0, c1, c2 = _cross(d0, d1, d2, l0, l1, l2)
+        a0 = base[0, 0] * m0 + base[0, 1] * m1 + base[0, 2] * m2 - c0
+        a1 = base[1, 0] * m0 + base[1, 1] * m1 + base[1, 2] * m2 - c1
+        a2 = base[2, 0] * m0 + base[2, 1] * m1 + base[2, 2] * m2 - c2
+        if j < n:
+            centroidal[0, j], centroidal[1, j], centroidal[2, j] = l0, l1, l2
+            centroidal[3, j], centroidal[4, j], centroidal[5, j] = a0, a1, a2
+        else:
+            drift[0], drift[1], drift[2], drift[3], drift[4], drift[5] = l0, l1, l2, a0, a1, a2
+    for i in range(6):
+        momentum = 0.0
+        for j in range(n):
+            momentum += centroidal[i, j] * v[j]
+        desired[i] = (rate_ref[i] + kd[i] * (momentum_ref[i] - momentum)
+                      - (drift[i] + gravity_wrench[i]))

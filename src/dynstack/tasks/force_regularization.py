@@ -28,7 +28,7 @@ class ForceRegularization(Task):
 
     def __init__(self, robot, weight: float = 1.0, reference=None, name="force_regularization"):
         super().__init__(robot, name)
-        self._layout, self._blocks = None, None
+        self._layout, self._blocks, self._targets = None, None, {}
         self.weight = weight
         if reference is not None and reference != "zero" and not isinstance(reference, Mapping):
             raise ValueError(
@@ -71,9 +71,18 @@ class ForceRegularization(Task):
             raise ValueError("ForceRegularization needs at least one active contact")
         layout = tuple((name, contact.n_forces) for name, contact in contacts.items())
         if layout != self._layout:
-            self._layout, self._blocks = layout, self._identity_blocks(layout)
-        reference = self.reference_forces(contacts)
-        target = self.weight * np.concatenate([reference[name] for name in contacts])
+            self._layout, self._blocks, self._targets = layout, self._identity_blocks(layout), {}
+        # The weight-sharing and zero targets depend on the layout and the weight only:
+        # built once per layout (read-only); a dict reference is read at every call.
+        cached = self.reference is None or (isinstance(self.reference, str)
+                                            and self.reference == "zero")
+        target = self._targets.get(self.reference) if cached else None
+        if target is None:
+            reference = self.reference_forces(contacts)
+            target = self.weight * np.concatenate([reference[name] for name in contacts])
+            if cached:
+                target.flags.writeable = False
+                self._targets[self.reference] = target
         return TaskRows.unchecked(E_f=self._blocks, lower=target, upper=target)
 
     def _identity_blocks(self, layout) -> dict[str, np.ndarray]:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks._common import VectorReference, gain
+from dynstack.tasks._common import VectorReference, compact_index, gain
+from dynstack.tasks._kernels import momentum_rows
 from dynstack.tasks.base import Task, TaskRows
 
 
@@ -53,7 +54,7 @@ class MomentumTask(Task):
             raise ValueError(f"mask must be 6 booleans on (linear, angular), got {mask!r}")
         if not mask.any():
             raise ValueError("mask selects no axis")
-        self._rows = np.flatnonzero(mask)
+        self._rows = compact_index(np.flatnonzero(mask))
         self._gravity_wrench = np.concatenate(
             (robot.mass * np.asarray(robot.gravity, dtype=float), np.zeros(3))
         )
@@ -88,9 +89,10 @@ class MomentumTask(Task):
         return (momentum_ref - self.momentum(robot))[self._rows]
 
     def compute(self, robot, contacts, t: float) -> TaskRows:
-        momentum_ref, rate_ref, _ = self._reference.sample(t)
-        transform = self._to_centroidal(robot)
-        centroidal = transform @ robot.A[:6]
-        drift = transform @ robot.b[:6] + self._gravity_wrench
-        desired = (rate_ref + self.kd * (momentum_ref - centroidal @ robot.v) - drift)[self._rows]
+        momentum_ref, rate_ref, _ = self._reference_sample(t)
+        centroidal, desired = np.empty((6, robot.nv)), np.empty(6)
+        momentum_rows(robot.placement(self.base_frame).homogeneous, robot.com, robot.A[:6],
+                      robot.b[:6], robot.v, self._gravity_wrench, momentum_ref, rate_ref,
+                      self.kd, centroidal, desired)
+        desired = desired[self._rows]
         return TaskRows.unchecked(E_qdd=centroidal[self._rows], lower=desired, upper=desired)
