@@ -18,7 +18,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from dynstack.command import Command, LevelReport, Timings
-from dynstack.formulations import ContactSet, make_formulation, project_rows
+from dynstack.formulations import ContactSet, make_formulation, project_rows, projection
 from dynstack.hqp import Level, row_violation, validate_levels, validate_stacked
 from dynstack.stack import Stack, _close_matches
 from dynstack.tasks.base import TaskRows
@@ -88,22 +88,49 @@ def _level_rows(level, robot, contacts, t):
 def _stack_levels(problem, task_rows, task_names, trailing, nv, na):
     """All levels of the cycle on x in one array: hard levels, task levels, trailing levels.
 
-    The task rows of every level are stacked first and projected by one
-    :func:`project_rows` (one product with each map instead of one per level).
+    The E_qdd blocks of every task level are stacked and projected by one product with
+    the q̈ map (A_x = E_qdd Mq, bounds shifted by E_qdd mq); the rarer E_tau and E_f
+    blocks go through :func:`projection` level by level.
     """
-    rows = task_rows[0] if len(task_rows) == 1 else _StackedRows(task_rows, nv, na)
-    A_tasks, lower_tasks, upper_tasks = project_rows(rows, problem.maps, problem.contact_set.force_slices)
+    maps = problem.maps
     before, after = problem.hard_levels, trailing
-    sizes = [level.A.shape[0] for level in before] + [r.lower.shape[0] for r in task_rows] \
+    sizes = [level.A.shape[0] for level in before] + [rows.lower.shape[0] for rows in task_rows] \
         + [level.A.shape[0] for level in after]
     ends = np.zeros(len(sizes) + 1, dtype=np.int64)
     np.cumsum(sizes, out=ends[1:])
-    if before or after:
-        A = np.concatenate([level.A for level in before] + [A_tasks] + [level.A for level in after])
-        lower = np.concatenate([level.lower for level in before] + [lower_tasks] + [level.lower for level in after])
-        upper = np.concatenate([level.upper for level in before] + [upper_tasks] + [level.upper for level in after])
-    else:
-        A, lower, upper = A_tasks, lower_tasks, upper_tasks
+    A = np.zeros((int(ends[-1]), maps.n_x))
+    lower = np.empty(A.shape[0])
+    upper = np.empty(A.shape[0])
+    for k, level in enumerate(before):
+        A[ends[k]:ends[k + 1]] = level.A
+        lower[ends[k]:ends[k + 1]] = level.lower
+        upper[ends[k]:ends[k + 1]] = level.upper
+    first, last = int(ends[len(before)]), int(ends[len(before) + len(task_rows)])
+    E_qdd = np.zeros((last - first, nv))
+    rest = []
+    for k, rows in enumerate(task_rows, start=len(before)):
+        block = slice(int(ends[k]) - first, int(ends[k + 1]) - first)
+        if rows.E_qdd is not None:
+            E_qdd[block] = rows.E_qdd
+        lower[ends[k]:ends[k + 1]] = rows.lower
+        upper[ends[k]:ends[k + 1]] = rows.upper
+        if rows.E_tau is not None or rows.E_f:
+            rest.append((k, rows))
+    task_block = A[first:last]
+    maps.qdd.add_left_product(E_qdd, task_block)
+    shift = E_qdd @ maps.qdd.offset
+    lower[first:last] -= shift
+    upper[first:last] -= shift
+    for k, rows in rest:
+        others = TaskRows.unchecked(E_tau=rows.E_tau, E_f=rows.E_f, lower=rows.lower, upper=rows.upper)
+        A_k, shift_k = projection(others, maps, problem.contact_set.force_slices)
+        A[ends[k]:ends[k + 1]] += A_k
+        lower[ends[k]:ends[k + 1]] -= shift_k
+        upper[ends[k]:ends[k + 1]] -= shift_k
+    for k, level in enumerate(after, start=len(before) + len(task_rows)):
+        A[ends[k]:ends[k + 1]] = level.A
+        lower[ends[k]:ends[k + 1]] = level.lower
+        upper[ends[k]:ends[k + 1]] = level.upper
     names = [level.name for level in before] + list(task_names) + [level.name for level in after]
     return validate_stacked(A, lower, upper, ends, names)
 
@@ -306,9 +333,9 @@ class Controller:
         forces = contact_set.split(f)
         if contact_list:
             names = [c.name for c in contact_list]
-            wrenches = dict(zip(names, contact_set.wrenches(f)))
-            cops = dict(zip(names, contact_set.cops(f)))
-            zmp = contact_set.zmp(f)
+            contact_wrenches, contact_cops, zmp = contact_set.diagnostics(f)
+            wrenches = dict(zip(names, contact_wrenches))
+            cops = dict(zip(names, contact_cops))
         else:
             wrenches, cops, zmp = {}, {}, None
         # every level's rows at x: on x the rows of a task level are its physical rows

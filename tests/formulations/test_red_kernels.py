@@ -64,15 +64,19 @@ def test_null_basis_and_minimum_norm_solution():
 
 def test_full_rank_force_map_is_the_pseudo_inverse_and_a_null_basis():
     rng = np.random.default_rng(4)
-    L11 = np.linalg.cholesky(_spd(rng, 6))
-    J_base = rng.standard_normal((12, 6))
-    W = rng.standard_normal((6, 5))
-    w0 = rng.standard_normal(6)
-    ok, matrix, offset = kernels.full_rank_force_map(L11, J_base, W, w0, 1e-10)
+    nv = 9
+    L = np.linalg.cholesky(_spd(rng, nv))
+    J = rng.standard_normal((12, nv))
+    V = rng.standard_normal((nv, 5))
+    delta_c = rng.standard_normal(nv)
+    b = rng.standard_normal(nv)
+    ok, matrix, offset = kernels.full_rank_force_map(L, J, V, delta_c, b, 1e-10)
     assert ok
-    D = np.linalg.solve(L11, J_base.T)
+    L11 = L[:6, :6]
+    D = np.linalg.solve(L11, J[:, :6].T)
     D_pinv = np.linalg.pinv(D)
-    np.testing.assert_allclose(matrix[:, :5], D_pinv @ W, atol=1e-12)
+    np.testing.assert_allclose(matrix[:, :5], D_pinv @ V[:6], atol=1e-12)
+    w0 = delta_c[:6] + np.linalg.solve(L11, b[:6])
     np.testing.assert_allclose(offset, D_pinv @ w0, atol=1e-12)
     K = matrix[:, 5:]
     assert K.shape == (12, 6)
@@ -82,7 +86,8 @@ def test_full_rank_force_map_is_the_pseudo_inverse_and_a_null_basis():
 
 def test_force_map_refuses_a_rank_deficient_D():
     rng = np.random.default_rng(5)
-    L11 = np.linalg.cholesky(_spd(rng, 6))
-    J_base = rng.standard_normal((12, 4)) @ rng.standard_normal((4, 6))  # rank 4
-    ok, _, _ = kernels.full_rank_force_map(L11, J_base, np.zeros((6, 2)), np.zeros(6), 1e-10)
+    L = np.linalg.cholesky(_spd(rng, 8))
+    J = np.zeros((12, 8))
+    J[:, :6] = rng.standard_normal((12, 4)) @ rng.standard_normal((4, 6))  # rank 4
+    ok, _, _ = kernels.full_rank_force_map(L, J, np.zeros((8, 2)), np.zeros(8), np.zeros(8), 1e-10)
     assert not ok

@@ -8,7 +8,7 @@
 from dynstack.formulations.base import Formulation, Problem, Solution
 from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.hqp import ExplicitHQP
-from dynstack.formulations.maps import AffineMap, PhysicalMaps, project_rows
+from dynstack.formulations.maps import AffineMap, PhysicalMaps, project_rows, projection
 from dynstack.formulations.pinv import ProjectedPseudoInverse
 from dynstack.formulations.red import ReducedHQP
 
@@ -29,5 +29,5 @@ def make_formulation(name: str, **options) -> Formulation:
 __all__ = [
     "AffineMap", "ContactSet", "ExplicitHQP", "FORMULATIONS", "Formulation", "PhysicalMaps",
     "Problem", "ProjectedPseudoInverse", "ReducedHQP", "Solution", "make_formulation",
-    "project_rows",
+    "project_rows", "projection",
 ]

@@ -218,16 +218,20 @@ def reduce_motion(A, J6, rhs6, rank_threshold):
 
 
 @njit(cache=True, fastmath=FAST)
-def full_rank_force_map(L11, J_base, W, w0, rank_threshold):
-    """Step 5: f = D⁺ (W u + w0) + K ψ for D = L11⁻¹ J_baseᵀ (6 × 3K) of full row rank.
+def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
+    """Step 5: f = D⁺ (W u + w0) + K ψ, D = L11⁻¹ S̄ Jᵀ (6 × 3K), when D has full row rank.
 
-    Returns (ok, matrix (3K × (n_u + 3K − 6)) = [D⁺ W, K], offset D⁺ w0); ok is False when
-    D has rank < 6 (the caller then takes the SVD path, which reports the unbalanced
-    directions).
+    W = V[:6] and w0 = δc[:6] + L11⁻¹ b[:6] are the base rows of eq. (36); L11 = L[:6, :6]
+    and J the (3K × nv) point Jacobian. Returns (ok, matrix (3K × (n_u + 3K − 6)) =
+    [D⁺ W, K], offset D⁺ w0); ok is False when D has rank < 6 (the caller then takes the
+    SVD path, which reports the unbalanced directions).
     """
-    nf = J_base.shape[0]
-    n_u = W.shape[1]
-    D = J_base.T.copy()  # (6, nf)
+    nf = J.shape[0]
+    n_u = V.shape[1]
+    L11 = L[:6, :6].copy()
+    w0 = b[:6].copy().reshape(6, 1)
+    solve_lower_inplace(L11, w0)
+    D = J[:, :6].T.copy()  # (6, nf)
     solve_lower_inplace(L11, D)
     reflectors, beta, R, perm, rank = pivoted_householder_qr(D.T.copy(), rank_threshold)
     if rank < 6:
@@ -237,8 +241,8 @@ def full_rank_force_map(L11, J_base, W, w0, rank_threshold):
     for i in range(6):  # rows Πᵀ [W, w0], then R⁻ᵀ in place (forward substitution)
         source = perm[i]
         for col in range(n_u):
-            rhs[i, col] = W[source, col]
-        rhs[i, n_u] = w0[source]
+            rhs[i, col] = V[source, col]
+        rhs[i, n_u] = w0[source, 0] + delta_c[source]
     for i in range(6):
         for k in range(i):
             factor = R[k, i]

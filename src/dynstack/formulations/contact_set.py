@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from dynstack.formulations._contact_kernels import force_diagnostics, write_point_rows
+
 
 class _Layout:
     """What a contact set keeps while its contacts and their force rows do not change:
@@ -95,53 +97,40 @@ class ContactSet:
         self.J6 = np.empty((6 * self.n_contacts, nv))
         self.rhs6 = np.empty(6 * self.n_contacts)
         self.X = np.zeros((self.n_forces, 6 * self.n_contacts))
+        self.J = np.empty((self.n_forces, nv))
         self.positions = np.empty((self.n_forces // 3, 3))
+        self.origins = np.empty((self.n_contacts, 3))
         for j, contact in enumerate(self.contacts):
             rows6 = slice(6 * j, 6 * j + 6)
             J6, rhs = contact.motion_rows(robot)
             self.J6[rows6] = J6
             self.rhs6[rows6] = rhs
             placement = robot.placement(contact.frame)
-            offsets = contact.points @ placement.rotation.T
-            first = layout.point_starts[j]
-            self.positions[first : first + offsets.shape[0]] = placement.translation + offsets
-            _write_point_map(self.X[3 * first : 3 * first + 3 * offsets.shape[0], 6 * j : 6 * j + 6], offsets)
-        self.J = self.X @ self.J6
+            translation = placement.translation
+            self.origins[j] = translation
+            first, k = layout.point_starts[j], contact.n_points
+            write_point_rows(contact.points, placement.rotation, translation, J6,
+                             self.X[3 * first : 3 * (first + k), 6 * j : 6 * j + 6],
+                             self.J[3 * first : 3 * (first + k)], self.positions[first : first + k])
+
+    def diagnostics(self, f: np.ndarray, ground_height: float = 0.0):
+        """(wrenches (m, 6), cops (m, 3), zmp (3,)) of f: see the three methods below."""
+        return force_diagnostics(np.ascontiguousarray(f, dtype=float), self.positions, self.normals,
+                                 self.point_starts, self.origins, float(ground_height))
 
     def wrenches(self, f: np.ndarray) -> np.ndarray:
         """(m, 6) wrench (Σ f_i, Σ r_i × f_i) of each contact at its frame origin: Xᵀ f."""
-        return (self.X.T @ f).reshape(self.n_contacts, 6)
+        return self.diagnostics(f)[0]
 
     def cops(self, f: np.ndarray) -> np.ndarray:
         """(m, 3) centre of pressure of each contact, Σ (n·f_i) x_i / Σ n·f_i (NaN if ≤ 0)."""
-        pressures = (f.reshape(-1, 3) * self.normals).sum(axis=1)
-        totals = np.add.reduceat(pressures, self.point_starts)
-        weighted = np.add.reduceat(pressures[:, None] * self.positions, self.point_starts, axis=0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(totals[:, None] > 0, weighted / totals[:, None], np.nan)
+        return self.diagnostics(f)[1]
 
     def zmp(self, f: np.ndarray, ground_height: float = 0.0) -> np.ndarray:
         """The global ZMP on z = h (as :func:`dynstack.contacts.zmp`), NaN if F_z ≤ 0."""
-        forces = f.reshape(-1, 3)
-        P = self.positions
-        F = forces.sum(axis=0)
-        M_x = (P[:, 1] * forces[:, 2] - P[:, 2] * forces[:, 1]).sum()
-        M_y = (P[:, 2] * forces[:, 0] - P[:, 0] * forces[:, 2]).sum()
-        if F[2] <= 0:
-            return np.full(3, np.nan)
-        h = ground_height
-        return np.array([(h * F[0] - M_y) / F[2], (h * F[1] + M_x) / F[2], h])
+        return self.diagnostics(f, ground_height)[2]
 
     def split(self, f: np.ndarray) -> dict[str, np.ndarray]:
         """Per-contact point forces, each (k_j, 3), from the stacked vector f."""
         return {c.name: f[self.force_slices[c.name]].reshape(-1, 3) for c in self.contacts}
 
-
-def _write_point_map(block: np.ndarray, offsets: np.ndarray) -> None:
-    """Fill the (3k, 6) zero block (a view) with X of Sec. III-E, point i rows [I₃, −[r_i]×]."""
-    x_rows, y_rows, z_rows = block[0::3], block[1::3], block[2::3]
-    x_rows[:, 0] = y_rows[:, 1] = z_rows[:, 2] = 1.0
-    # −[r]× = [[0, r_z, −r_y], [−r_z, 0, r_x], [r_y, −r_x, 0]]
-    x_rows[:, 4], x_rows[:, 5] = offsets[:, 2], -offsets[:, 1]
-    y_rows[:, 3], y_rows[:, 5] = -offsets[:, 2], offsets[:, 0]
-    z_rows[:, 3], z_rows[:, 4] = offsets[:, 1], -offsets[:, 0]

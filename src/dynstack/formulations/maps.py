@@ -48,6 +48,12 @@ def project_rows(rows, maps: "PhysicalMaps", force_slices: dict[str, slice]):
 
     Returns (A_x, lower_x, upper_x).
     """
+    A_x, shift = projection(rows, maps, force_slices)
+    return A_x, rows.lower - shift, rows.upper - shift
+
+
+def projection(rows, maps: "PhysicalMaps", force_slices: dict[str, slice]):
+    """(A_x, shift) of :func:`project_rows`: the rows on x are lower − shift ≤ A_x x ≤ upper − shift."""
     m = rows.lower.shape[0]
     A_x = np.zeros((m, maps.n_x))
     shift = np.zeros(m)
@@ -71,7 +77,7 @@ def project_rows(rows, maps: "PhysicalMaps", force_slices: dict[str, slice]):
             E_full[:, block] = E_block
             force_map.add_left_product(E_full, A_x)
             shift += E_full @ force_map.offset
-    return A_x, rows.lower - shift, rows.upper - shift
+    return A_x, shift
 
 
 @dataclass

@@ -104,18 +104,18 @@ class ReducedHQP(Formulation):
         if not robot.has_free_flyer:
             # Full actuation: any force is compatible with the dynamics; f = ψ.
             return np.hstack([np.zeros((nf, n_u)), np.eye(nf)]), np.zeros(nf), None
+        if nf >= 6:
+            full_rank, force_matrix, force_offset = kernels.full_rank_force_map(
+                L, contact_set.J, V, delta_c, robot.b, self.rank_threshold
+            )
+            if full_rank:
+                return force_matrix, force_offset, None
         L11 = L[:6, :6]
         w0 = delta_c[:6] + solve_lower(L11, robot.b[:6])
         W = V[:6]
         if nf == 0:
             return np.zeros((0, n_u)), np.zeros(0), (W, -w0)
-        J_base = np.ascontiguousarray(contact_set.J[:, :6])
-        if nf >= 6:
-            full_rank, force_matrix, force_offset = kernels.full_rank_force_map(
-                L11, J_base, np.ascontiguousarray(W), w0, self.rank_threshold
-            )
-            if full_rank:
-                return force_matrix, force_offset, None
+        J_base = contact_set.J[:, :6]
         D = solve_lower(L11, J_base.T)
         U, s, Wt = np.linalg.svd(D)
         rank = int(np.count_nonzero(s > self.rank_threshold * s[0]))

@@ -1,0 +1,90 @@
+"""numba kernels of the contact set: point maps per cycle, and the diagnostics of f.
+
+Both are tens of scalar operations per contact point: in numpy, the call overhead of
+the dozen small array operations each needs is most of their cost.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def write_point_rows(points, rotation, translation, J6, X, J, positions):
+    """One contact's rows of the stacked point quantities (paper Sec. III-E).
+
+    For point i at r_i = R p_i from the frame origin: positions[i] = t + r_i, the rows
+    X[3i:3i+3] = [I₃, −[r_i]×] of J_points = X J6, and J[3i:3i+3] = J6_lin − [r_i]× J6_ang
+    (the same product, without the zeros). ``X`` is the contact's (3k, 6) zero block.
+    """
+    k = points.shape[0]
+    nv = J6.shape[1]
+    for i in range(k):
+        r = np.empty(3)
+        for a in range(3):
+            r[a] = rotation[a, 0] * points[i, 0] + rotation[a, 1] * points[i, 1] + rotation[a, 2] * points[i, 2]
+            positions[i, a] = translation[a] + r[a]
+        row = 3 * i
+        X[row, 0] = X[row + 1, 1] = X[row + 2, 2] = 1.0
+        # −[r]× = [[0, r_z, −r_y], [−r_z, 0, r_x], [r_y, −r_x, 0]]
+        X[row, 4], X[row, 5] = r[2], -r[1]
+        X[row + 1, 3], X[row + 1, 5] = -r[2], r[0]
+        X[row + 2, 3], X[row + 2, 4] = r[1], -r[0]
+        for col in range(nv):
+            wx, wy, wz = J6[3, col], J6[4, col], J6[5, col]
+            J[row, col] = J6[0, col] + r[2] * wy - r[1] * wz
+            J[row + 1, col] = J6[1, col] - r[2] * wx + r[0] * wz
+            J[row + 2, col] = J6[2, col] + r[1] * wx - r[0] * wy
+
+
+@njit(cache=True)
+def force_diagnostics(f, positions, normals, point_starts, frame_origins, ground_height):
+    """Wrenches, centres of pressure and the ZMP of the stacked point forces f.
+
+    Returns (wrenches (m, 6): (Σ f_i, Σ r_i × f_i) at each contact frame origin, r_i the
+    offset of point i from it; cops (m, 3): Σ (n·f_i) x_i / Σ n·f_i, NaN when that sum is
+    ≤ 0; zmp (3,): the point of z = h where the moment of all the forces has no
+    horizontal component, NaN when F_z ≤ 0).
+    """
+    m = point_starts.shape[0]
+    n_points = positions.shape[0]
+    wrenches = np.zeros((m, 6))
+    cops = np.zeros((m, 3))
+    force = np.zeros(3)
+    moment_x = 0.0
+    moment_y = 0.0
+    for j in range(m):
+        first = point_starts[j]
+        last = point_starts[j + 1] if j + 1 < m else n_points
+        pressure_total = 0.0
+        for i in range(first, last):
+            fx, fy, fz = f[3 * i], f[3 * i + 1], f[3 * i + 2]
+            px, py, pz = positions[i, 0], positions[i, 1], positions[i, 2]
+            rx = px - frame_origins[j, 0]
+            ry = py - frame_origins[j, 1]
+            rz = pz - frame_origins[j, 2]
+            wrenches[j, 0] += fx
+            wrenches[j, 1] += fy
+            wrenches[j, 2] += fz
+            wrenches[j, 3] += ry * fz - rz * fy
+            wrenches[j, 4] += rz * fx - rx * fz
+            wrenches[j, 5] += rx * fy - ry * fx
+            pressure = normals[i, 0] * fx + normals[i, 1] * fy + normals[i, 2] * fz
+            pressure_total += pressure
+            cops[j, 0] += pressure * px
+            cops[j, 1] += pressure * py
+            cops[j, 2] += pressure * pz
+            force[0] += fx
+            force[1] += fy
+            force[2] += fz
+            moment_x += py * fz - pz * fy
+            moment_y += pz * fx - px * fz
+        for a in range(3):
+            cops[j, a] = cops[j, a] / pressure_total if pressure_total > 0.0 else np.nan
+    zmp = np.full(3, np.nan)
+    if force[2] > 0.0:
+        zmp[0] = (ground_height * force[0] - moment_y) / force[2]
+        zmp[1] = (ground_height * force[1] + moment_x) / force[2]
+        zmp[2] = ground_height
+    return wrenches, cops, zmp
