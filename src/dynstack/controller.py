@@ -96,20 +96,21 @@ def _stack_levels(problem, task_rows, task_names, trailing, nv, na):
     before, after = problem.hard_levels, trailing
     sizes = [level.A.shape[0] for level in before] + [rows.lower.shape[0] for rows in task_rows] \
         + [level.A.shape[0] for level in after]
-    ends = np.zeros(len(sizes) + 1, dtype=np.int64)
-    np.cumsum(sizes, out=ends[1:])
-    A = np.zeros((int(ends[-1]), maps.n_x))
+    ends = [0]
+    for size in sizes:
+        ends.append(ends[-1] + size)
+    A = np.zeros((ends[-1], maps.n_x))
     lower = np.empty(A.shape[0])
     upper = np.empty(A.shape[0])
     for k, level in enumerate(before):
         A[ends[k]:ends[k + 1]] = level.A
         lower[ends[k]:ends[k + 1]] = level.lower
         upper[ends[k]:ends[k + 1]] = level.upper
-    first, last = int(ends[len(before)]), int(ends[len(before) + len(task_rows)])
+    first, last = ends[len(before)], ends[len(before) + len(task_rows)]
     E_qdd = np.zeros((last - first, nv))
     rest = []
     for k, rows in enumerate(task_rows, start=len(before)):
-        block = slice(int(ends[k]) - first, int(ends[k + 1]) - first)
+        block = slice(ends[k] - first, ends[k + 1] - first)
         if rows.E_qdd is not None:
             E_qdd[block] = rows.E_qdd
         lower[ends[k]:ends[k + 1]] = rows.lower
@@ -117,7 +118,7 @@ def _stack_levels(problem, task_rows, task_names, trailing, nv, na):
         if rows.E_tau is not None or rows.E_f:
             rest.append((k, rows))
     task_block = A[first:last]
-    maps.qdd.add_left_product(E_qdd, task_block)
+    maps.qdd.write_left_product(E_qdd, task_block)
     shift = E_qdd @ maps.qdd.offset
     lower[first:last] -= shift
     upper[first:last] -= shift
@@ -132,7 +133,7 @@ def _stack_levels(problem, task_rows, task_names, trailing, nv, na):
         lower[ends[k]:ends[k + 1]] = level.lower
         upper[ends[k]:ends[k + 1]] = level.upper
     names = [level.name for level in before] + list(task_names) + [level.name for level in after]
-    return validate_stacked(A, lower, upper, ends, names)
+    return validate_stacked(A, lower, upper, np.array(ends, dtype=np.int64), names)
 
 
 class SolverFailure(RuntimeError):

@@ -33,6 +33,13 @@ class AffineMap:
         else:
             out[:, self.columns] += E @ self.matrix
 
+    def write_left_product(self, E: np.ndarray, out: np.ndarray) -> None:
+        """out[:, columns] = E M (overwrites; cheaper than the sum when out is zero)."""
+        if self.matrix is None:
+            out[:, self.columns] = E
+        else:
+            np.matmul(E, self.matrix, out=out[:, self.columns])
+
     def apply(self, x: np.ndarray) -> np.ndarray:
         """y = M x[columns] + offset."""
         if self.matrix is None:

@@ -139,6 +139,17 @@ def _stacked_values_valid(A, lower, upper):
     return True
 
 
+@njit(cache=True)
+def _ends_split(ends, rows):
+    """True when ``ends`` = [0, ..., rows] is non-decreasing (consecutive levels)."""
+    if ends.shape[0] < 2 or ends[0] != 0 or ends[-1] != rows:
+        return False
+    for k in range(ends.shape[0] - 1):
+        if ends[k + 1] < ends[k]:
+            return False
+    return True
+
+
 def _stack_if_valid(levels: list) -> StackedProblem | None:
     """Fast path of :func:`validate_levels`: per-level shape checks only, then one vectorised
     check over the stacked arrays. Returns None when anything is wrong (the slow path then
@@ -197,8 +208,7 @@ def validate_stacked(A, lower, upper, ends, names: Sequence[str] = ()) -> Stacke
     names = tuple(names) if names else tuple("" for _ in range(max(ends.shape[0] - 1, 0)))
     shapes_ok = (
         A.ndim == 2 and A.dtype == np.float64 and lower.dtype == np.float64
-        and upper.dtype == np.float64 and ends.ndim == 1 and ends.shape[0] >= 2
-        and ends[0] == 0 and ends[-1] == A.shape[0] and bool(np.all(np.diff(ends) >= 0))
+        and upper.dtype == np.float64 and ends.ndim == 1 and _ends_split(ends, A.shape[0])
         and lower.shape == (A.shape[0],) and upper.shape == (A.shape[0],)
         and len(names) == ends.shape[0] - 1
     )
@@ -206,8 +216,7 @@ def validate_stacked(A, lower, upper, ends, names: Sequence[str] = ()) -> Stacke
         if not A.flags.c_contiguous:
             A = np.ascontiguousarray(A)
         return StackedProblem(A=A, lower=lower, upper=upper, ends=ends, names=names)
-    if not (A.ndim == 2 and ends.ndim == 1 and ends.shape[0] >= 2 and ends[0] == 0
-            and ends[-1] == A.shape[0] and bool(np.all(np.diff(ends) >= 0))):
+    if not (A.ndim == 2 and ends.ndim == 1 and _ends_split(ends, A.shape[0])):
         raise ValueError(f"ends {ends.tolist()} do not split the {A.shape[0] if A.ndim else 0} "
                          "rows of A into consecutive levels")
     if len(names) != ends.shape[0] - 1:
