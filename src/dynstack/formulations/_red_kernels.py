@@ -15,12 +15,16 @@ one compiled pass, with plain loops on C-ordered rows:
    ker D, the internal forces); otherwise the caller takes the SVD path of :mod:`red`.
 
 Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINITE``.
+Inner loops run over 1-D row slices through the solver's ``dot``/``axpy`` so that LLVM
+vectorises them.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from dynstack.hqp._hcod_kernels import axpy, dot
 
 OK = 0
 NOT_POSITIVE_DEFINITE = 1
@@ -35,12 +39,9 @@ def cholesky_lower(A, L):
     """L (lower, written in place, upper part zeroed) with A = L Lᵀ; False if A is not PD."""
     n = A.shape[0]
     for i in range(n):
-        for j in range(i + 1, n):
-            L[i, j] = 0.0
+        L[i, i + 1 :] = 0.0
         for j in range(i + 1):
-            total = A[i, j]
-            for k in range(j):
-                total -= L[i, k] * L[j, k]
+            total = A[i, j] - dot(L[i, :j], L[j, :j])
             if i == j:
                 if not total > 0.0:
                     return False
@@ -53,31 +54,25 @@ def cholesky_lower(A, L):
 @njit(cache=True, fastmath=FAST)
 def solve_lower_inplace(L, B):
     """B ← L⁻¹ B (forward substitution on the rows of B)."""
-    n, m = B.shape
+    n = B.shape[0]
     for i in range(n):
+        row = B[i]
         for k in range(i):
-            factor = L[i, k]
-            if factor != 0.0:
-                for j in range(m):
-                    B[i, j] -= factor * B[k, j]
-        inverse = 1.0 / L[i, i]
-        for j in range(m):
-            B[i, j] *= inverse
+            if L[i, k] != 0.0:
+                axpy(-L[i, k], B[k], row)
+        row *= 1.0 / L[i, i]
 
 
 @njit(cache=True, fastmath=FAST)
 def solve_lower_transposed_inplace(L, B):
     """B ← L⁻ᵀ B (back substitution on the rows of B)."""
-    n, m = B.shape
+    n = B.shape[0]
     for i in range(n - 1, -1, -1):
+        row = B[i]
         for k in range(i + 1, n):
-            factor = L[k, i]
-            if factor != 0.0:
-                for j in range(m):
-                    B[i, j] -= factor * B[k, j]
-        inverse = 1.0 / L[i, i]
-        for j in range(m):
-            B[i, j] *= inverse
+            if L[k, i] != 0.0:
+                axpy(-L[k, i], B[k], row)
+        row *= 1.0 / L[i, i]
 
 
 @njit(cache=True, fastmath=FAST)
@@ -97,10 +92,7 @@ def pivoted_householder_qr(M, rank_threshold):
     perm = np.arange(c)
     norms = np.zeros(c)
     for col in range(c):
-        total = 0.0
-        for i in range(n):
-            total += W[col, i] * W[col, i]
-        norms[col] = total
+        norms[col] = dot(W[col], W[col])
     rank = 0
     first = 0.0
     for j in range(size):
@@ -114,33 +106,21 @@ def pivoted_householder_qr(M, rank_threshold):
             perm[j], perm[pivot] = perm[pivot], perm[j]
             norms[j], norms[pivot] = norms[pivot], norms[j]
         # recompute the pivot's remaining norm exactly (downdates lose accuracy)
-        length = 0.0
-        for i in range(j, n):
-            length += W[j, i] * W[j, i]
-        length = np.sqrt(length)
+        length = np.sqrt(dot(W[j, j:], W[j, j:]))
         if j == 0:
             first = length
         if not length > rank_threshold * first or length == 0.0:
             break
         alpha = -length if W[j, j] >= 0.0 else length
         v = reflectors[j]
-        v[j] = W[j, j] - alpha
-        for i in range(j + 1, n):
-            v[i] = W[j, i]
-        vnorm2 = 0.0
-        for i in range(j, n):
-            vnorm2 += v[i] * v[i]
+        v[j:] = W[j, j:]
+        v[j] -= alpha
+        vnorm2 = dot(v[j:], v[j:])
         beta[j] = 2.0 / vnorm2 if vnorm2 > 0.0 else 0.0
         W[j, j] = alpha
-        for i in range(j + 1, n):
-            W[j, i] = 0.0
+        W[j, j + 1 :] = 0.0
         for col in range(j + 1, c):
-            dot = 0.0
-            for i in range(j, n):
-                dot += v[i] * W[col, i]
-            dot *= beta[j]
-            for i in range(j, n):
-                W[col, i] -= dot * v[i]
+            axpy(-beta[j] * dot(v[j:], W[col, j:]), v[j:], W[col, j:])
             norms[col] -= W[col, j] * W[col, j]
         rank = j + 1
     R = np.zeros((rank, c))
@@ -163,13 +143,9 @@ def apply_q(reflectors, beta, Y):
         v = reflectors[j]
         w[:] = 0.0
         for i in range(j, n):
-            vi = v[i]
-            for col in range(m):
-                w[col] += vi * Y[i, col]
+            axpy(v[i], Y[i], w)
         for i in range(j, n):
-            factor = beta[j] * v[i]
-            for col in range(m):
-                Y[i, col] -= factor * w[col]
+            axpy(-beta[j] * v[i], w, Y[i])
 
 
 @njit(cache=True, fastmath=FAST)
