@@ -1,7 +1,8 @@
 """HQP backends on the real problems of a scenario: capture, replay, compare.
 
 :func:`capture` runs a scenario and keeps a copy of the ``hqp.Level`` list of every
-cycle (an attribute hook on the controller's ``formulation.solve``; the copies are made
+cycle (an attribute hook on the controller's ``formulation.solve``, which receives the
+stacked levels; the per-level copies are made
 outside the replays' timings). :func:`replay` solves the captured sequence again with
 one backend: ``active_set`` cold (``warm_start=None``), ``active_set`` warm (the previous
 cycle's ``active_set``), ``daqp`` (no warm start), ``cascade`` (reference), and times
@@ -44,9 +45,11 @@ def capture(
 
     def capturing(levels, solver, warm_start=None):
         if counter[0] >= skip:
-            problems.append(
-                [Level(lv.A.copy(), lv.lower.copy(), lv.upper.copy(), lv.name) for lv in levels]
-            )
+            bounds = levels.ends.tolist()
+            problems.append([
+                Level(levels.A[a:b].copy(), levels.lower[a:b].copy(), levels.upper[a:b].copy(), name)
+                for name, a, b in zip(levels.names, bounds, bounds[1:])
+            ])
         counter[0] += 1
         return original(levels, solver, warm_start)
 
