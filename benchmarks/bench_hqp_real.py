@@ -27,10 +27,23 @@ import dynstack.hqp as hqp  # noqa: E402
 
 
 def capture(formulation, duration, scenario="waist"):
-    """The levels list of every cycle of the scenario run (driven by daqp)."""
-    from dynstack.bench.backends import capture as capture_levels
+    """The levels list of every cycle of the scenario run."""
+    import dynstack.formulations.base as base
+    from dynstack.scenarios import make
 
-    return capture_levels(scenario, formulation, cycles=round(duration / 1e-3))
+    captured = []
+    original = base.hqp_solve
+
+    def wrapper(levels, *args, **kwargs):
+        captured.append([hqp.Level(l.A.copy(), l.lower.copy(), l.upper.copy(), l.name) for l in levels])
+        return original(levels, *args, **kwargs)
+
+    base.hqp_solve = wrapper
+    try:
+        make(scenario, formulation=formulation, duration=duration, solver="daqp").run()
+    finally:
+        base.hqp_solve = original
+    return captured
 
 
 def replay(problems, solver, warm, repeats):
