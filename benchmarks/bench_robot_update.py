@@ -1,9 +1,11 @@
 """Benchmark of Robot.update on talos with six frames in use (a script, not a test).
 
-Prints the median and 90th percentile of ``Robot.update`` over many calls at random
-states, next to a reference update built on ``pinocchio.computeAllTerms`` (plus the
-frame placements, the classical accelerations it does not compute, and the COM drift),
-which yields the same quantities.
+Prints the median and 90th percentile over many calls at random states of
+``Robot.update`` alone (frame quantities are computed lazily, at their first read), of
+``Robot.update`` followed by the reads of the four quantities of the six frames (what an
+eager update computed), and of a reference update built on ``pinocchio.computeAllTerms``
+(plus the frame placements, the classical accelerations it does not compute, and the COM
+drift) on its own ``Data``, which yields the same quantities.
 
     python benchmarks/bench_robot_update.py [--calls 2000]
 """
@@ -35,9 +37,9 @@ def random_states(robot, count, rng):
     return states
 
 
-def compute_all_terms_update(robot, q, v):
-    """The same quantities as Robot.update, from computeAllTerms (the reference)."""
-    model, data = robot.model, robot.data
+def compute_all_terms_update(robot, data, q, v):
+    """The same quantities as Robot.update, from computeAllTerms on ``data`` (the reference)."""
+    model = robot.model
     zero = np.zeros(robot.nv)
     pin.computeAllTerms(model, data, q, v)
     inertia = np.triu(data.M) + np.triu(data.M, 1).T
@@ -79,16 +81,30 @@ def main():
     print(f"robot: talos nq={robot.nq} nv={robot.nv}, frames in use: "
           f"{', '.join(robot.registered_frames)}")
     states = random_states(robot, arguments.calls, np.random.default_rng(0))
+    frames = robot.registered_frames
+
+    def update_and_read_frames(q, v):
+        robot.update(q, v)
+        for frame in frames:
+            robot.placement(frame)
+            robot.jacobian(frame)
+            robot.velocity(frame)
+            robot.drift(frame)
+
+    reference_data = robot.model.createData()
     results = {
         "Robot.update": time_calls(robot.update, states),
+        "Robot.update + frame reads": time_calls(update_and_read_frames, states),
         "computeAllTerms reference": time_calls(
-            lambda q, v: compute_all_terms_update(robot, q, v), states),
+            lambda q, v: compute_all_terms_update(robot, reference_data, q, v), states),
     }
     for label, times in results.items():
         print(f"{label:>28}: median {np.median(times):6.1f} µs, "
               f"p90 {np.percentile(times, 90):6.1f} µs over {len(times)} calls")
-    ratio = np.median(results["Robot.update"]) / np.median(results["computeAllTerms reference"])
-    print(f"{'ratio (update / reference)':>28}: {ratio:.2f}")
+    reference = np.median(results["computeAllTerms reference"])
+    for label in ("Robot.update", "Robot.update + frame reads"):
+        print(f"{'ratio ' + label + ' / reference':>44}: "
+              f"{np.median(results[label]) / reference:.2f}")
 
 
 if __name__ == "__main__":

@@ -119,7 +119,9 @@ class Robot:
 
     Attributes:
         name: catalogue name.
-        model, data: the Pinocchio model and its data (the cache of one evaluation).
+        model, data: the Pinocchio model and its data (the cache of one evaluation;
+            frame quantities are read from it lazily, so no other code may run a
+            Pinocchio algorithm on it).
         nq, nv, na: sizes of q, v and of the actuated velocities (the last ``na`` of v).
         has_free_flyer: whether the root joint is a free flyer (then ``na = nv - 6``).
         mass: total mass [kg]. gravity: (3,) gravity vector [m/s²], world frame.

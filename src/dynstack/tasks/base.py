@@ -45,6 +45,12 @@ class TaskRows:
     finite blocks, no NaN bound, ``lower <= upper``) and raises ``ValueError`` naming the
     argument; :meth:`check` adds the widths (nv, na, 3k). Tasks that build consistent
     rows every control cycle use :meth:`unchecked` to skip these checks.
+
+    The arrays of the rows a task returns may be shared, never to be modified in place:
+    views of the Robot's cache (e.g. the selected rows of a frame Jacobian), or
+    constant read-only arrays kept by the task (selection matrices, torque bounds). What
+    changes from cycle to cycle is a new array at every call, never a buffer
+    overwritten later, so rows stay valid when kept across cycles.
     """
 
     __slots__ = ("E_qdd", "E_tau", "E_f", "lower", "upper")
