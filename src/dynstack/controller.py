@@ -341,12 +341,12 @@ class Controller:
             wrenches, cops, zmp = {}, {}, None
         # every level's rows at x: on x the rows of a task level are its physical rows
         # E_qdd q̈ + E_tau τ + E_f f, shifted by the maps' offsets, so this is their violation
-        violation = row_violation(levels.A @ solution.x, levels.lower, levels.upper)
-        bounds = levels.ends.tolist()
+        violations = solution.violations if fallback is None else None
+        if violations is None:
+            violations = levels.violations(solution.x)
         n_hard = len(problem.hard_levels)
-        hard_reports = [LevelReport(levels.names[k], violation[bounds[k]:bounds[k + 1]])
-                        for k in range(n_hard)]
-        reports = [LevelReport(levels.names[k], violation[bounds[k]:bounds[k + 1]])
+        hard_reports = [LevelReport(levels.names[k], violations[k]) for k in range(n_hard)]
+        reports = [LevelReport(levels.names[k], violations[k])
                    for k in range(n_hard, n_hard + len(task_rows))]
         total = time.perf_counter() - start
         command = Command(

@@ -38,6 +38,8 @@ class Solution:
     active_set: object = None
     ok: bool = True
     skipped: list[str] = field(default_factory=list)
+    violations: list[np.ndarray] | None = None
+    """Per-level signed row violations at x, when the solver reports them."""
 
 
 class Formulation(ABC):
@@ -79,4 +81,5 @@ class Formulation(ABC):
             iterations=int(sol.iterations),
             active_set=sol.active_set,
             ok=status in ("OPTIMAL",),
+            violations=sol.violations,
         )
