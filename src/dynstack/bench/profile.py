@@ -23,11 +23,10 @@ PHASES = (  # (phase, pattern on the frames under Controller.step), first match 
     ("Robot.update (Pinocchio)", r"^Robot\.update \("),
     ("task rows (Task.compute)", r"\.compute \(dynstack/tasks/"),
     ("formulation build (B, V, K, maps)", r"^\w+\.build \(dynstack/formulations/"),
-    ("projection of the rows", r"^project_rows \("),
+    ("projection and stacking of the levels", r"^(_stack_levels|_StackedRows\.__init__) \("),
     ("contact set", r"^ContactSet\.__init__ \("),
-    ("wrenches, CoPs, ZMP", r"^(Contact\.wrench|Contact\.cop|zmp) \("),
-    ("level reports (violations)", r"^(_violation|_StackedRows\.evaluate) \("),
-    ("stacking rows, Level objects", r"^(_StackedRows\.__init__|Level\.__init__) \("),
+    ("wrenches, CoPs, ZMP", r"^ContactSet\.diagnostics \("),
+    ("level reports (violations)", r"^StackedProblem\.violations \("),
     ("decode", r"\.decode \("),
 )
 
