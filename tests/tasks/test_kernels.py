@@ -397,3 +397,24 @@ def test_momentum_rows_match_numpy(robot):
             E_qdd, desired = numpy_momentum_rows(task, robot, t, mask)
             _close(rows.E_qdd, E_qdd)
             _close(rows.lower, desired)
+
+
+def test_gains_assigned_between_cycles_are_validated_and_used(robot):
+    robot.update(*random_state(robot, np.random.default_rng(13)))
+    frame = robot.frames["left_hand"]
+    goal = pin.SE3(robot.placement(frame).rotation, robot.placement(frame).translation + 0.1)
+    tasks = [SE3Task(robot, frame, reference=goal), ComTask(robot, reference=robot.com + 0.1),
+             PostureTask(robot, robot.q_ref), MomentumTask(robot),
+             GazeTask(robot, robot.frames["head"], [2.0, 0.0, 1.0])]
+    for task in tasks:
+        task.kd = 0.0
+        if hasattr(task, "kp"):
+            task.kp = 3.0
+            assert task.kp.shape == task.kd.shape and (task.kp == 3.0).all()
+            with pytest.raises(ValueError, match="kp must be non-negative"):
+                task.kp = -1.0
+        before = task.compute(robot, {}, 0.0).lower.copy()
+        task.kd = 7.0  # a scalar, broadcast by the setter
+        assert (task.kd == 7.0).all()
+        after = task.compute(robot, {}, 0.0).lower
+        assert not np.array_equal(before, after)

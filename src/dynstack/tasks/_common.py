@@ -25,6 +25,28 @@ def gain(argname: str, value, size: int) -> np.ndarray:
     return np.broadcast_to(array, (size,)).copy()
 
 
+class Gain:
+    """A task's gain attribute (``kp``, ``kd``): every assignment is validated by
+    :func:`gain` and stored as a float array of the task's size (a scalar is broadcast),
+    the form the numba kernels read.
+
+    Args:
+        size: the number of rows the gain weighs, or a function task -> that number.
+
+    Only ``__set__`` is defined: reads come straight from the instance dictionary.
+    """
+
+    def __init__(self, size):
+        self.size = size
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name = name
+
+    def __set__(self, task, value) -> None:
+        size = self.size(task) if callable(self.size) else self.size
+        task.__dict__[self.name] = gain(self.name, value, size)
+
+
 def positive(argname: str, value) -> float:
     """A strictly positive finite float."""
     try:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks._common import VectorReference, compact_index, gain, vector
+from dynstack.tasks._common import Gain, VectorReference, compact_index, vector
 from dynstack.tasks._kernels import pd_desired, selected_rows
 from dynstack.tasks.base import Task, TaskRows
 
@@ -26,12 +26,15 @@ class ComTask(Task):
         name: default ``"com"``.
     """
 
+    kp = Gain(3)
+    kd = Gain(3)
+
     reference = VectorReference(3)
 
     def __init__(self, robot, reference=None, kp=10.0, kd=None, mask=None, rows=None, name="com"):
         super().__init__(robot, name)
-        self.kp = gain("kp", kp, 3)
-        self.kd = gain("kd", 2.0 * np.sqrt(self.kp) if kd is None else kd, 3)
+        self.kp = kp
+        self.kd = 2.0 * np.sqrt(self.kp) if kd is None else kd
         if mask is not None and rows is not None:
             raise ValueError("give either mask or rows, not both")
         if rows is None:

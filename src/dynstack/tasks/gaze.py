@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks._common import VectorReference, gain, vector
+from dynstack.tasks._common import Gain, VectorReference, vector
 from dynstack.tasks._kernels import gaze_rows
 from dynstack.tasks.base import Task, TaskRows
 
@@ -52,6 +52,9 @@ class GazeTask(Task):
         name: default ``"gaze_<frame>"``.
     """
 
+    kp = Gain(2)
+    kd = Gain(2)
+
     target = VectorReference(3)
 
     def __init__(
@@ -65,8 +68,8 @@ class GazeTask(Task):
             raise ValueError("axis must be non-zero")
         self.axis = axis / norm
         self._basis = _camera_basis(self.axis)
-        self.kp = gain("kp", kp, 2)
-        self.kd = gain("kd", 2.0 * np.sqrt(self.kp) if kd is None else kd, 2)
+        self.kp = kp
+        self.kd = 2.0 * np.sqrt(self.kp) if kd is None else kd
         self.target = target
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks._common import VectorReference, compact_index, gain
+from dynstack.tasks._common import Gain, VectorReference, compact_index
 from dynstack.tasks._kernels import momentum_rows
 from dynstack.tasks.base import Task, TaskRows
 
@@ -39,6 +39,8 @@ class MomentumTask(Task):
         name: default ``"momentum"``.
     """
 
+    kd = Gain(6)
+
     reference = VectorReference(6)
 
     def __init__(self, robot, reference=None, kd=1.0, mask=None, name="momentum"):
@@ -48,7 +50,7 @@ class MomentumTask(Task):
             )
         self.base_frame = robot.model.names[1]
         super().__init__(robot, name, (self.base_frame,))
-        self.kd = gain("kd", kd, 6)
+        self.kd = kd
         mask = np.ones(6, dtype=bool) if mask is None else np.array(mask)
         if mask.shape != (6,) or not np.isin(mask, (0, 1)).all():
             raise ValueError(f"mask must be 6 booleans on (linear, angular), got {mask!r}")

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from dynstack.tasks._common import (
+    Gain,
     actuated_joints,
     array_sampler,
     compact_index,
-    gain,
     is_trajectory,
 )
 from dynstack.tasks._kernels import pd_desired
@@ -31,14 +31,17 @@ class PostureTask(Task):
         name: default ``"posture"``.
     """
 
+    kp = Gain(lambda task: len(task.joints))
+    kd = Gain(lambda task: len(task.joints))
+
     def __init__(self, robot, q_ref, kp=1.0, kd=None, joints=None, name="posture"):
         super().__init__(robot, name)
         self._actuated, idx_q, idx_v = actuated_joints(robot, joints)
         self._idx_q, self._idx_v = compact_index(idx_q), compact_index(idx_v)
         self.joints = [robot.actuated_joint_names[i] for i in self._actuated]
         n = len(self.joints)
-        self.kp = gain("kp", kp, n)
-        self.kd = gain("kd", 2.0 * np.sqrt(self.kp) if kd is None else kd, n)
+        self.kp = kp
+        self.kd = 2.0 * np.sqrt(self.kp) if kd is None else kd
         self._zero_drift = np.zeros(n)
         self._nq, self._na = robot.nq, robot.na
         selection = np.zeros((n, robot.nv))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.tasks._common import compact_index, gain, is_trajectory
+from dynstack.tasks._common import Gain, compact_index, is_trajectory
 from dynstack.tasks._kernels import se3_desired, se3_error
 from dynstack.tasks.base import Task, TaskRows
 from dynstack.tasks.trajectories import Constant
@@ -38,11 +38,14 @@ class SE3Task(Task):
         name: default ``"se3_<frame>"``.
     """
 
+    kp = Gain(6)
+    kd = Gain(6)
+
     def __init__(self, robot, frame: str, reference=None, kp=10.0, kd=None, mask=None, name=None):
         super().__init__(robot, name or f"se3_{frame}", (frame,))
         self.frame = frame
-        self.kp = gain("kp", kp, 6)
-        self.kd = gain("kd", 2.0 * np.sqrt(self.kp) if kd is None else kd, 6)
+        self.kp = kp
+        self.kd = 2.0 * np.sqrt(self.kp) if kd is None else kd
         if mask is None:
             mask = (True,) * 6
         mask = np.array(mask)
