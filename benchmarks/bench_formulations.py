@@ -40,6 +40,10 @@ def measure(formulation: str, solver: str, cycles: int) -> dict:
         figures[key.replace("_time", "_us")] = {
             "median": float(np.median(samples)), "p90": float(np.percentile(samples, 90)),
         }
+    figures["phases_us"] = {
+        key.split("/", 1)[1]: float(np.median(log[key][keep]) * 1e6)
+        for key in log.columns if key.startswith("time/")
+    }
     cycle = (log["formulation_time"][keep] + log["solver_time"][keep]) * 1e6
     figures["cycle_us"] = {"median": float(np.median(cycle)), "p90": float(np.percentile(cycle, 90))}
     figures["iterations"] = {"median": float(np.median(log["iterations"][keep])),
@@ -64,6 +68,12 @@ def main() -> None:
               f"{r['solver_us']['median']:>11.1f}{r['solver_us']['p90']:>8.1f}"
               f"{r['cycle_us']['median']:>10.1f}{r['cycle_us']['p90']:>8.1f}"
               f"{r['iterations']['median']:>6.0f}")
+    phases = list(rows[0]["phases_us"])
+    print("\nmedian µs of the parts of the formulation time (Command.timings.phases)")
+    print(f"{'formulation':<12}{'solver':<12}" + "".join(f"{p:>13}" for p in phases))
+    for r in rows:
+        print(f"{r['formulation']:<12}{r['solver']:<12}"
+              + "".join(f"{r['phases_us'].get(p, float('nan')):>13.1f}" for p in phases))
     by_case = {(r["formulation"], r["solver"]): r for r in rows}
     print("\nratios of medians (paper, Sec. IV-A: HQP solver ≈ 1.3 × PINV, RED ≈ 0.25 × HQP)")
     pinv_solver = by_case["pinv", "pinv"]["solver_us"]["median"]

@@ -1,12 +1,15 @@
 """The control loop's entry point: state in, torques (and all the rest) out.
 
-``Controller.step(q, v, t)`` does, once per cycle:
+``Controller.step(q, v, t)`` does, once per cycle (the names are the keys of
+``Command.timings.phases``):
 
-1. ``robot.update(q, v)`` (Pinocchio: A, b, Jacobians, drifts, COM);
-2. the rows of every task level and of the active contacts, on (q̈, τ, f);
-3. the formulation's maps and hard levels, and the projection of the task rows;
-4. the solver call (timed apart: the paper's "solver" cost);
-5. decoding into q̈, τ, point forces, wrenches, CoP/ZMP and per-level violations.
+1. ``robot_update``: ``robot.update(q, v)`` (Pinocchio: A, b, Jacobians, drifts, COM);
+2. ``task_rows``: the rows of every task level on (q̈, τ, f);
+3. ``contacts``: the active contacts stacked (J6, corrector, point map X, C f ≥ c);
+4. ``build``: the formulation's maps and hard levels;
+5. ``stacking``: every level projected on x and stacked in one array;
+6. the solver call (timed apart: the paper's "solver" cost);
+7. ``decode``: q̈, τ, point forces, wrenches, CoP/ZMP and per-level violations.
 """
 
 from __future__ import annotations
@@ -300,35 +303,42 @@ class Controller:
         """One control cycle at state (q, v), time t. See the module docstring."""
         if len(self.stack) == 0:
             raise ValueError("the stack is empty: push at least one task level before step()")
-        start = time.perf_counter()
+        clock = time.perf_counter
+        start = clock()
         robot = self.robot
         robot.update(q, v)
         for contact in self._new_contacts:
             if contact.name in self.contacts:
                 contact.set_reference(robot)
         self._new_contacts.clear()
+        updated = clock()
         force_bounds = self._normal_force_bounds(t) if self._transitions else None
         contact_list = list(self.contacts.values())
         task_rows = [_level_rows(level, robot, self.contacts, t) for level in self.stack]
         needs_tau = any(rows.E_tau is not None for rows in task_rows)
         needs_forces = any(rows.E_f for rows in task_rows)
+        rows_done = clock()
         contact_set = ContactSet(robot, contact_list, force_bounds, previous=self._contact_set)
         self._contact_set = contact_set
+        contacts_done = clock()
         problem = self.formulation.build(robot, contact_set, needs_tau, needs_forces)
+        built = clock()
         levels = _stack_levels(problem, task_rows, [level.name for level in self.stack],
                                self.formulation.trailing_levels(problem), robot.nv, robot.na)
+        stacked = clock()
 
         shape = (levels.n, levels.ends.tobytes())
         warm = self._warm if (self.warm_start and shape == self._warm_shape) else None
-        solver_start = time.perf_counter()
+        solver_start = clock()
         solution = self.formulation.solve(levels, self.solver, warm)
         fallback = None
         if not (solution.ok and np.isfinite(solution.x).all()):
             solution, fallback = self._fallback(problem, solution)
-        solver_time = time.perf_counter() - solver_start
+        solver_end = clock()
+        solver_time = solver_end - solver_start
         self._warm, self._warm_shape = (solution.active_set, shape) if fallback is None else (None, None)
         if fallback == "previous_command":
-            return self._repeat_previous(t, solution.status, solver_time, time.perf_counter() - start)
+            return self._repeat_previous(t, solution.status, solver_time, clock() - start)
 
         qdd, tau, f = self.formulation.decode(problem, solution.x)
         forces = contact_set.split(f)
@@ -348,11 +358,17 @@ class Controller:
         hard_reports = [LevelReport(levels.names[k], violations[k]) for k in range(n_hard)]
         reports = [LevelReport(levels.names[k], violations[k])
                    for k in range(n_hard, n_hard + len(task_rows))]
-        total = time.perf_counter() - start
+        end = clock()
+        total = end - start
+        phases = {
+            "robot_update": updated - start, "task_rows": rows_done - updated,
+            "contacts": contacts_done - rows_done, "build": built - contacts_done,
+            "stacking": stacked - built, "decode": end - solver_end,
+        }
         command = Command(
             t=t, qdd=qdd, tau=tau, forces=forces, wrenches=wrenches, cops=cops, zmp=zmp,
             levels=reports, hard_levels=hard_reports,
-            timings=Timings(formulation=total - solver_time, solver=solver_time),
+            timings=Timings(formulation=total - solver_time, solver=solver_time, phases=phases),
             status=solution.status, iterations=solution.iterations,
             ok=solution.ok and fallback is None, formulation=self.formulation.name,
             skipped=solution.skipped, x=solution.x, fallback=fallback,

@@ -17,6 +17,7 @@ key                        shape          meaning
 ``violation/<level>``      (N,)           ‖violation‖ of the level's rows by the command
 ``formulation_time``       (N,)           s, the paper's formulation cost (all but the solver)
 ``solver_time``            (N,)           s, the solver call
+``time/<phase>``           (N,)           s, the parts of formulation_time (Timings.phases)
 ``iterations``             (N,)           solver iterations
 ``status``                 (N,)           solver status (str)
 ``phase``                  (N,)           scenario phase name (str)

@@ -91,3 +91,17 @@ def test_force_map_refuses_a_rank_deficient_D():
     J[:, :6] = rng.standard_normal((12, 4)) @ rng.standard_normal((4, 6))  # rank 4
     ok, _, _ = kernels.full_rank_force_map(L, J, np.zeros((8, 2)), np.zeros(8), np.zeros(8), 1e-10)
     assert not ok
+
+
+def test_decode_is_the_dynamics_on_the_actuated_rows():
+    rng = np.random.default_rng(6)
+    nv, na, n_u = 10, 7, 4
+    A = _spd(rng, nv)
+    b = rng.standard_normal(nv)
+    BV, B_delta_c = rng.standard_normal((nv, n_u)), rng.standard_normal(nv)
+    J, f = rng.standard_normal((9, nv)), rng.standard_normal(9)
+    x = rng.standard_normal(n_u + 3)
+    qdd, tau = kernels.decode_motion_and_torque(BV, B_delta_c, A, b, J, f, x, na)
+    expected_qdd = BV @ x[:n_u] + B_delta_c
+    np.testing.assert_allclose(qdd, expected_qdd, atol=1e-12)
+    np.testing.assert_allclose(tau, (A @ expected_qdd + b - J.T @ f)[nv - na :], atol=1e-12)

@@ -244,3 +244,20 @@ def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
     for i in range(nf):
         offset[i] = rhs[i, n_u]
     return True, matrix, offset
+
+
+@njit(cache=True, fastmath=FAST)
+def decode_motion_and_torque(BV, B_delta_c, A, b, J, f, x, na):
+    """q̈ = B V u + B δc and τ = S (A q̈ + b − Jᵀ f) (eq. 29 and 32), u = x[:n_u]."""
+    nv, n_u = BV.shape
+    qdd = B_delta_c.copy()
+    for i in range(nv):
+        qdd[i] += dot(BV[i], x[:n_u])
+    first = nv - na
+    tau = np.empty(na)
+    for i in range(na):
+        tau[i] = dot(A[first + i], qdd) + b[first + i]
+    for k in range(J.shape[0]):
+        if f[k] != 0.0:
+            axpy(-f[k], J[k, first:], tau)
+    return qdd, tau

@@ -86,7 +86,7 @@ class ReducedHQP(Formulation):
                 Level(C_x, lower, np.full(lower.shape[0], np.inf), name="force inequality (40)")
             )
         info = {
-            "L": L, "V": V, "delta_c": delta_c, "b": robot.b, "na": robot.na,
+            "L": L, "V": V, "delta_c": delta_c, "A": robot.A, "b": robot.b, "na": robot.na,
             "rank_G": rank_G, "n_u": n_u, "n_psi": n_psi,
         }
         return Problem(maps=maps, hard_levels=levels, contact_set=contact_set, info=info)
@@ -145,15 +145,18 @@ class ReducedHQP(Formulation):
         return AffineMap(matrix, offset, slice(0, n_x))
 
     def decode(self, problem: Problem, x: np.ndarray):
+        """q̈ = B V u + B δc, f = D⁺ (V[:6] u + w0) + K ψ and τ by eq. (32).
+
+        With B⁻¹ q̈ = V u + δc and B⁻¹ = Lᵀ, eq. (32) τ = S (L (V u + δc) + b − Jᵀ f) is
+        τ = S (A q̈ + b − Jᵀ f): one product with the actuated rows of A.
+        """
         maps = problem.maps
-        qdd = maps.qdd.apply(x)
         info = problem.info
-        contact_set = problem.contact_set
         f = maps.forces.apply(x) if maps.forces is not None else np.zeros(0)
         if maps.tau is not None:
-            return qdd, maps.tau.apply(x), f
-        # eq. (32): τ = S (L (V u + δc) + b − Jᵀ f)
-        generalized = info["L"] @ (info["V"] @ x[: info["n_u"]] + info["delta_c"]) + info["b"]
-        if contact_set.n_forces:
-            generalized -= contact_set.J.T @ f
-        return qdd, generalized[generalized.shape[0] - info["na"] :], f
+            return maps.qdd.apply(x), maps.tau.apply(x), f
+        J = problem.contact_set.J
+        qdd, tau = kernels.decode_motion_and_torque(
+            maps.qdd.matrix, maps.qdd.offset, info["A"], info["b"], J, f, x, info["na"]
+        )
+        return qdd, tau, f

@@ -124,6 +124,8 @@ class Scenario(ABC):
             "formulation_time": command.timings.formulation, "solver_time": command.timings.solver,
             "iterations": command.iterations, "status": command.status, "phase": self.phase_at(t),
         }
+        for phase, seconds in command.timings.phases.items():
+            row[f"time/{phase}"] = seconds
         normals = log.meta.setdefault("normals", {})
         for name, contact in controller.contacts.items():
             if name not in normals:
