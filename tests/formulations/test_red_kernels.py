@@ -105,3 +105,13 @@ def test_decode_is_the_dynamics_on_the_actuated_rows():
     expected_qdd = BV @ x[:n_u] + B_delta_c
     np.testing.assert_allclose(qdd, expected_qdd, atol=1e-12)
     np.testing.assert_allclose(tau, (A @ expected_qdd + b - J.T @ f)[nv - na :], atol=1e-12)
+
+
+def test_force_inequality_rows_are_C_times_the_force_map():
+    rng = np.random.default_rng(7)
+    C = rng.standard_normal((5, 9)) * (rng.random((5, 9)) < 0.3)
+    F, f0, c_lower = rng.standard_normal((9, 6)), rng.standard_normal(9), rng.standard_normal(5)
+    rows, lower, upper = kernels.force_inequality_rows(C, F, f0, c_lower)
+    np.testing.assert_allclose(rows, C @ F, atol=1e-12)
+    np.testing.assert_allclose(lower, c_lower - C @ f0, atol=1e-12)
+    assert np.all(upper == np.inf)

@@ -261,3 +261,21 @@ def decode_motion_and_torque(BV, B_delta_c, A, b, J, f, x, na):
         if f[k] != 0.0:
             axpy(-f[k], J[k, first:], tau)
     return qdd, tau
+
+
+@njit(cache=True, fastmath=FAST)
+def force_inequality_rows(C, F, f0, c_lower):
+    """The force inequality (40) on x: C F x ≥ c_lower − C f0, with upper bounds +inf.
+
+    C (rows on the point forces) is sparse, a few entries per row: its zeros are skipped.
+    Returns (C F, c_lower − C f0, +inf).
+    """
+    m, nf = C.shape
+    rows = np.zeros((m, F.shape[1]))
+    lower = c_lower.copy()
+    for i in range(m):
+        for k in range(nf):
+            if C[i, k] != 0.0:
+                axpy(C[i, k], F[k], rows[i])
+                lower[i] -= C[i, k] * f0[k]
+    return rows, lower, np.full(m, np.inf)

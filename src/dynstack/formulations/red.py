@@ -80,11 +80,10 @@ class ReducedHQP(Formulation):
             A_x[:, :n_u] = rows_u
             levels.append(Level(A_x, rhs, rhs, name="underactuation"))
         if contact_set.n_forces:
-            C_x = contact_set.C @ force_matrix
-            lower = contact_set.c_lower - contact_set.C @ force_offset
-            levels.append(
-                Level(C_x, lower, np.full(lower.shape[0], np.inf), name="force inequality (40)")
+            C_x, lower, upper = kernels.force_inequality_rows(
+                contact_set.C, force_matrix, force_offset, contact_set.c_lower
             )
+            levels.append(Level(C_x, lower, upper, name="force inequality (40)"))
         info = {
             "L": L, "V": V, "delta_c": delta_c, "A": robot.A, "b": robot.b, "na": robot.na,
             "rank_G": rank_G, "n_u": n_u, "n_psi": n_psi,
