@@ -244,3 +244,38 @@ def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
     for i in range(nf):
         offset[i] = rhs[i, n_u]
     return True, matrix, offset
+
+
+@njit(cache=True, fastmath=FAST)
+def decode_motion_and_torque(BV, B_delta_c, A, b, J, f, x, na):
+    """q̈ = B V u + B δc and τ = S (A q̈ + b − Jᵀ f) (eq. 29 and 32), u = x[:n_u]."""
+    nv, n_u = BV.shape
+    qdd = B_delta_c.copy()
+    for i in range(nv):
+        qdd[i] += dot(BV[i], x[:n_u])
+    first = nv - na
+    tau = np.empty(na)
+    for i in range(na):
+        tau[i] = dot(A[first + i], qdd) + b[first + i]
+    for k in range(J.shape[0]):
+        if f[k] != 0.0:
+            axpy(-f[k], J[k, first:], tau)
+    return qdd, tau
+
+
+@njit(cache=True, fastmath=FAST)
+def force_inequality_rows(C, F, f0, c_lower):
+    """The force inequality (40) on x: C F x ≥ c_lower − C f0, with upper bounds +inf.
+
+    C (rows on the point forces) is sparse, a few entries per row: its zeros are skipped.
+    Returns (C F, c_lower − C f0, +inf).
+    """
+    m, nf = C.shape
+    rows = np.zeros((m, F.shape[1]))
+    lower = c_lower.copy()
+    for i in range(m):
+        for k in range(nf):
+            if C[i, k] != 0.0:
+                axpy(C[i, k], F[k], rows[i])
+                lower[i] -= C[i, k] * f0[k]
+    return rows, lower, np.full(m, np.inf)
