@@ -139,7 +139,8 @@ def test_cached_quantities_do_not_alias_the_next_update(robots):
     frame = robot.frames["left_hand"]
     q, v = random_state(robot, np.random.default_rng(12))
     robot.update(q, v)
-    kept = (robot.A, robot.b, robot.J_com, robot.jacobian(frame), robot.drift(frame),
+    kept = (robot.A, robot.b, robot.J_com, robot.com, robot.com_velocity, robot.com_drift,
+            robot.jacobian(frame), robot.velocity(frame), robot.drift(frame),
             robot.placement(frame))
     snapshot = [np.array(x.homogeneous if isinstance(x, pin.SE3) else x) for x in kept]
     robot.update(*random_state(robot, np.random.default_rng(13)))
