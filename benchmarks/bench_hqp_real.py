@@ -5,7 +5,7 @@
 Runs ``make('waist', formulation=f, duration=...)`` for f in (red, hqp), captures the
 ``levels`` of every control cycle (by wrapping the hqp solve the formulations call), then
 replays them: active_set cold, active_set warm (warm_start = previous cycle's active_set),
-and daqp. Prints median and p90 µs (best of ``repeats`` per problem) and the ratios
+and daqp, timed back to back on each problem. Prints median and p90 µs (best of ``repeats`` per problem) and the ratios
 active_set/daqp and warm/cold. BLAS pinned to one thread.
 """
 
@@ -27,38 +27,38 @@ import dynstack.hqp as hqp  # noqa: E402
 
 
 def capture(formulation, duration, scenario="waist"):
-    """The levels list of every cycle of the scenario run."""
-    import dynstack.formulations.base as base
-    from dynstack.scenarios import make
+    """The levels list of every cycle of the scenario run (driven by daqp)."""
+    from dynstack.bench.backends import capture as capture_levels
 
-    captured = []
-    original = base.hqp_solve
-
-    def wrapper(levels, *args, **kwargs):
-        captured.append([hqp.Level(l.A.copy(), l.lower.copy(), l.upper.copy(), l.name) for l in levels])
-        return original(levels, *args, **kwargs)
-
-    base.hqp_solve = wrapper
-    try:
-        make(scenario, formulation=formulation, duration=duration, solver="daqp").run()
-    finally:
-        base.hqp_solve = original
-    return captured
+    return capture_levels(scenario, formulation, cycles=round(duration / 1e-3))
 
 
-def replay(problems, solver, warm, repeats):
-    times, iterations, statuses, previous = [], [], [], None
+CASES = (("active_set cold", "active_set", False), ("active_set warm", "active_set", True),
+         ("daqp", "daqp", False))
+
+
+def replay(problems, repeats):
+    """Per case: times (µs, best of ``repeats``), iterations, statuses. The cases are timed
+    back to back on each problem (interleaved), so that a change of the machine's load
+    between cases does not bias the ratios; warm starts from the previous warm solution."""
+    times = {label: [] for label, _, _ in CASES}
+    iterations = {label: [] for label, _, _ in CASES}
+    statuses = {label: [] for label, _, _ in CASES}
+    previous = None
     for levels in problems:
-        best = np.inf
-        for _ in range(repeats):
-            start = time.perf_counter()
-            solution = hqp.solve(levels, solver=solver, warm_start=previous if warm else None)
-            best = min(best, time.perf_counter() - start)
-        previous = solution.active_set
-        times.append(best * 1e6)
-        iterations.append(solution.iterations)
-        statuses.append(solution.status)
-    return np.array(times), np.array(iterations), statuses
+        for label, solver, warm in CASES:
+            best = np.inf
+            for _ in range(repeats):
+                start = time.perf_counter()
+                solution = hqp.solve(levels, solver=solver, warm_start=previous if warm else None)
+                best = min(best, time.perf_counter() - start)
+            if warm:
+                previous = solution.active_set
+            times[label].append(best * 1e6)
+            iterations[label].append(solution.iterations)
+            statuses[label].append(solution.status)
+    return ({label: np.array(times[label]) for label in times},
+            {label: np.array(iterations[label]) for label in iterations}, statuses)
 
 
 def main():
@@ -83,11 +83,11 @@ def main():
         print(f"\n{args.scenario} {formulation}: {len(problems)} problems, n = {problems[0][0].n_cols}, levels {sizes}")
         print(f"{'backend':18s} {'median µs':>10s} {'p90 µs':>10s} {'iter med':>9s} {'iter max':>9s} {'not optimal':>12s}")
         medians = {}
-        for solver, warm in (("active_set", False), ("active_set", True), ("daqp", False)):
-            times, iterations, statuses = replay(problems, solver, warm, args.repeats)
-            label = solver + (" warm" if warm else " cold" if solver == "active_set" else "")
+        all_times, all_iterations, all_statuses = replay(problems, args.repeats)
+        for label, _, _ in CASES:
+            times, iterations = all_times[label], all_iterations[label]
             medians[label] = (np.median(times), np.percentile(times, 90))
-            bad = sum(s != hqp.HQPStatus.OPTIMAL for s in statuses)
+            bad = sum(s != hqp.HQPStatus.OPTIMAL for s in all_statuses[label])
             print(f"{label:18s} {np.median(times):10.0f} {np.percentile(times, 90):10.0f} "
                   f"{np.median(iterations):9.0f} {iterations.max():9d} {bad:12d}")
         cold, warm, daqp = medians["active_set cold"], medians["active_set warm"], medians["daqp"]

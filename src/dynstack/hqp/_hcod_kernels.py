@@ -384,11 +384,47 @@ def target_violated_rows(Ax, lower, upper, tolerance, first, last, side):
 
 
 @njit(cache=True)
-def warm_hard_sides(role, side, warm, first):
-    """The hard rows 0..first-1 take their side of the warm start's working set."""
+def guess_sides(warm, first, last, lower, upper, role, side):
+    """The guessed working set of a level: its own inequality rows and the hard rows take
+    their side of the warm start (``warm``, the previous call's activity at this level).
+
+    A helper, not an inline loop: inline, LLVM compiled the whole warm path ~2 µs per
+    level slower than the cold one for the same work."""
+    for i in range(first, last):
+        side[i] = EQUALITY if lower[i] == upper[i] else warm[i]
     for i in range(first):
         if role[i] == HARD:
             side[i] = warm[i]
+
+
+@njit(cache=True)
+def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, tolerance,
+                        first, last):
+    """First warm trial: the guessed inequality rows that x is not on (a hard row off its
+    bound, a row of the level strictly inside its interval) are left out. Returns how many.
+
+    A level that can hold a row at its bound or not (zero multiplier) keeps whatever the
+    guess says; without this the guess of a degenerate row, once in, was passed on from
+    call to call, the trial pulling x to the bound at the row's level and a lower level
+    releasing it (waist: two joint-limit rows over five levels, ~25 µs a call)."""
+    dropped = 0
+    for i in range(last):
+        s = side[i]
+        if s != AT_UPPER and s != AT_LOWER:
+            continue
+        if i < first:
+            if role[i] != HARD:
+                continue
+            bound = hard_upper[i] if s == AT_UPPER else hard_lower[i]
+            off = abs(Ax[i] - bound) > tolerance[i]
+        elif s == AT_UPPER:
+            off = upper[i] - Ax[i] > tolerance[i]
+        else:
+            off = Ax[i] - lower[i] > tolerance[i]
+        if off:
+            side[i] = INACTIVE
+            dropped += 1
+    return dropped
 
 
 @njit(cache=True)
@@ -460,18 +496,19 @@ def solve_hierarchy(
         last = ends[k + 1] if k < n_real else m
         late[:] = False
         released = -1
-        for i in range(first, last):
-            if lower[i] == upper[i]:
-                side[i] = EQUALITY
-            elif use_warm:
-                side[i] = warm_activity[k, i]
-            else:
-                side[i] = INACTIVE
-        if not use_warm:
-            target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
-        trial = use_warm
+        # warm start: trial 2 = the guess without the rows x is off, 1 = the whole
+        # guess, 0 = the primal search
+        trial = 0
         if use_warm:
-            warm_hard_sides(role, side, warm_activity[k], first)
+            guess_sides(warm_activity[k], first, last, lower, upper, role, side)
+            trial = 1
+            if drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper,
+                                   tolerance, first, last) > 0:
+                trial = 2
+        else:
+            for i in range(first, last):
+                side[i] = EQUALITY if lower[i] == upper[i] else INACTIVE
+            target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
 
         while True:
             n_soft = 0
@@ -580,10 +617,10 @@ def solve_hierarchy(
                 Ap = zero_Ap
                 p_norm = 0.0
 
-            if trial:
-                # warm start: accept the guessed working set's solution if it is feasible,
-                # else fall back to the primal search from x with the hard rows active at x
-                trial = False
+            if trial > 0:
+                # warm start: accept the guessed working set's solution if it is feasible
+                # (the dual check below still verifies it), else try the whole guess, else
+                # fall back to the primal search from x with the hard rows active at x
                 feasible = True
                 for i in range(last):
                     if (side[i] != INACTIVE and not passive[i]) or (i < first and role[i] != HARD):
@@ -594,6 +631,11 @@ def solve_hierarchy(
                     if value > up + tolerance[i] or value < lo - tolerance[i]:
                         feasible = False
                         break
+                if not feasible and trial == 2:
+                    trial = 1
+                    guess_sides(warm_activity[k], first, last, lower, upper, role, side)
+                    continue
+                trial = 0
                 if not feasible:
                     trial_failures += 1
                     target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
