@@ -18,8 +18,8 @@ class Timings:
     formulation: float
     solver: float
     phases: dict[str, float] = field(default_factory=dict)
-    """Parts of ``formulation`` (s): robot_update, task_rows, contacts, build, stacking,
-    decode (what they do: :class:`dynstack.Controller`); empty when the step was cut short."""
+    """Parts of ``formulation`` (s): robot_update, task_rows, contacts, levels, decode
+    (what they do: :mod:`dynstack.controller`); empty when the step was cut short."""
 
     @property
     def total(self) -> float:

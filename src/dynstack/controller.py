@@ -6,10 +6,10 @@
 1. ``robot_update``: ``robot.update(q, v)`` (Pinocchio: A, b, Jacobians, drifts, COM);
 2. ``task_rows``: the rows of every task level on (q̈, τ, f);
 3. ``contacts``: the active contacts stacked (J6, corrector, point map X, C f ≥ c);
-4. ``build``: the formulation's maps and hard levels;
-5. ``stacking``: every level projected on x and stacked in one array;
-6. the solver call (timed apart: the paper's "solver" cost);
-7. ``decode``: q̈, τ, point forces, wrenches, CoP/ZMP and per-level violations.
+4. ``levels``: the formulation's maps and hard levels, and every level on x stacked
+   in one array (``Formulation.build_levels``);
+5. the solver call (timed apart: the paper's "solver" cost);
+6. ``decode``: q̈, τ, point forces, wrenches, CoP/ZMP and per-level violations.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from dynstack.command import Command, LevelReport, Timings
-from dynstack.formulations import ContactSet, make_formulation, project_rows, projection
-from dynstack.hqp import Level, row_violation, validate_levels, validate_stacked
+from dynstack.formulations import ContactSet, make_formulation, project_rows
+from dynstack.hqp import Level, row_violation, validate_levels
 from dynstack.stack import Stack, _close_matches
 from dynstack.tasks.base import TaskRows
 
@@ -86,57 +86,6 @@ def _level_rows(level, robot, contacts, t):
     if len(level.tasks) == 1:
         return level.tasks[0].compute(robot, contacts, t)
     return _StackedRows([task.compute(robot, contacts, t) for task in level.tasks], robot.nv, robot.na)
-
-
-def _stack_levels(problem, task_rows, task_names, trailing, nv, na):
-    """All levels of the cycle on x in one array: hard levels, task levels, trailing levels.
-
-    The E_qdd blocks of every task level are stacked and projected by one product with
-    the q̈ map (A_x = E_qdd Mq, bounds shifted by E_qdd mq); the rarer E_tau and E_f
-    blocks go through :func:`projection` level by level.
-    """
-    maps = problem.maps
-    before, after = problem.hard_levels, trailing
-    sizes = [level.A.shape[0] for level in before] + [rows.lower.shape[0] for rows in task_rows] \
-        + [level.A.shape[0] for level in after]
-    ends = [0]
-    for size in sizes:
-        ends.append(ends[-1] + size)
-    A = np.zeros((ends[-1], maps.n_x))
-    lower = np.empty(A.shape[0])
-    upper = np.empty(A.shape[0])
-    for k, level in enumerate(before):
-        A[ends[k]:ends[k + 1]] = level.A
-        lower[ends[k]:ends[k + 1]] = level.lower
-        upper[ends[k]:ends[k + 1]] = level.upper
-    first, last = ends[len(before)], ends[len(before) + len(task_rows)]
-    E_qdd = np.zeros((last - first, nv))
-    rest = []
-    for k, rows in enumerate(task_rows, start=len(before)):
-        block = slice(ends[k] - first, ends[k + 1] - first)
-        if rows.E_qdd is not None:
-            E_qdd[block] = rows.E_qdd
-        lower[ends[k]:ends[k + 1]] = rows.lower
-        upper[ends[k]:ends[k + 1]] = rows.upper
-        if rows.E_tau is not None or rows.E_f:
-            rest.append((k, rows))
-    task_block = A[first:last]
-    maps.qdd.write_left_product(E_qdd, task_block)
-    shift = E_qdd @ maps.qdd.offset
-    lower[first:last] -= shift
-    upper[first:last] -= shift
-    for k, rows in rest:
-        others = TaskRows.unchecked(E_tau=rows.E_tau, E_f=rows.E_f, lower=rows.lower, upper=rows.upper)
-        A_k, shift_k = projection(others, maps, problem.contact_set.force_slices)
-        A[ends[k]:ends[k + 1]] += A_k
-        lower[ends[k]:ends[k + 1]] -= shift_k
-        upper[ends[k]:ends[k + 1]] -= shift_k
-    for k, level in enumerate(after, start=len(before) + len(task_rows)):
-        A[ends[k]:ends[k + 1]] = level.A
-        lower[ends[k]:ends[k + 1]] = level.lower
-        upper[ends[k]:ends[k + 1]] = level.upper
-    names = [level.name for level in before] + list(task_names) + [level.name for level in after]
-    return validate_stacked(A, lower, upper, np.array(ends, dtype=np.int64), names)
 
 
 class SolverFailure(RuntimeError):
@@ -321,11 +270,10 @@ class Controller:
         contact_set = ContactSet(robot, contact_list, force_bounds, previous=self._contact_set)
         self._contact_set = contact_set
         contacts_done = clock()
-        problem = self.formulation.build(robot, contact_set, needs_tau, needs_forces)
+        problem, levels = self.formulation.build_levels(
+            robot, contact_set, task_rows, [level.name for level in self.stack], needs_tau, needs_forces
+        )
         built = clock()
-        levels = _stack_levels(problem, task_rows, [level.name for level in self.stack],
-                               self.formulation.trailing_levels(problem), robot.nv, robot.na)
-        stacked = clock()
 
         shape = (levels.n, levels.ends.tobytes())
         warm = self._warm if (self.warm_start and shape == self._warm_shape) else None
@@ -362,8 +310,8 @@ class Controller:
         total = end - start
         phases = {
             "robot_update": updated - start, "task_rows": rows_done - updated,
-            "contacts": contacts_done - rows_done, "build": built - contacts_done,
-            "stacking": stacked - built, "decode": end - solver_end,
+            "contacts": contacts_done - rows_done, "levels": built - contacts_done,
+            "decode": end - solver_end,
         }
         command = Command(
             t=t, qdd=qdd, tau=tau, forces=forces, wrenches=wrenches, cops=cops, zmp=zmp,

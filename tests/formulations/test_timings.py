@@ -7,7 +7,7 @@ from formulation_cases import random_state, seven_level_controller
 
 import dynstack
 
-PHASES = {"robot_update", "task_rows", "contacts", "build", "stacking", "decode"}
+PHASES = {"robot_update", "task_rows", "contacts", "levels", "decode"}
 
 
 def test_phases_are_positive_and_within_the_formulation_time():

@@ -14,7 +14,12 @@ one compiled pass, with plain loops on C-ordered rows:
    row rank (6), the QR of Dᵀ gives D⁺ = Q1 R⁻ᵀ Πᵀ and K = Q2 (an orthonormal basis of
    ker D, the internal forces); otherwise the caller takes the SVD path of :mod:`red`.
 
-Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINITE``.
+:func:`reduced_levels` goes one step further for the common case (free floating base,
+contacts that can balance it, task rows on q̈ only): it also writes the force inequality
+and every task level on x into one stacked array.
+
+Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINITE``,
+``FORCE_RANK_DEFICIENT``.
 Inner loops run over 1-D row slices through the solver's ``dot``/``axpy`` so that LLVM
 vectorises them.
 """
@@ -28,6 +33,7 @@ from dynstack.hqp._hcod_kernels import axpy, dot
 
 OK = 0
 NOT_POSITIVE_DEFINITE = 1
+FORCE_RANK_DEFICIENT = 2
 
 FAST = {"reassoc", "contract", "nsz", "arcp"}
 """LLVM flags: reassociation (vectorised dot products) and fused multiply-adds; NaN and
@@ -279,3 +285,40 @@ def force_inequality_rows(C, F, f0, c_lower):
                 axpy(C[i, k], F[k], rows[i])
                 lower[i] -= C[i, k] * f0[k]
     return rows, lower, np.full(m, np.inf)
+
+
+@njit(cache=True, fastmath=FAST)
+def reduced_levels(A, b, J6, rhs6, J, C, c_lower, E, task_lower, task_upper, rank_threshold):
+    """Steps 1-5, then the levels on x = (u, ψ), stacked: the force inequality (40) first,
+    then the task rows E q̈ ∈ [task_lower, task_upper] as E B V u ∈ [· − E B δc].
+
+    Returns (status, L, V, delta_c, BV, B_delta_c, rank_G, F, f0, rows, lower, upper) with
+    f = F x + f0; status ``FORCE_RANK_DEFICIENT`` (D of rank < 6) leaves the rest unset.
+    """
+    empty2, empty1 = np.zeros((0, 0)), np.zeros(0)
+    status, L, V, delta_c, BV, B_delta_c, rank = reduce_motion(A, J6, rhs6, rank_threshold)
+    if status != OK:
+        return status, L, V, delta_c, BV, B_delta_c, rank, empty2, empty1, empty2, empty1, empty1
+    full_rank, F, f0 = full_rank_force_map(L, J, V, delta_c, b, rank_threshold)
+    if not full_rank:
+        return (FORCE_RANK_DEFICIENT, L, V, delta_c, BV, B_delta_c, rank,
+                empty2, empty1, empty2, empty1, empty1)
+    n_ineq, n_tasks = C.shape[0], E.shape[0]
+    nv, n_u = BV.shape
+    n_x = F.shape[1]
+    rows = np.zeros((n_ineq + n_tasks, n_x))
+    lower = np.empty(n_ineq + n_tasks)
+    upper = np.empty(n_ineq + n_tasks)
+    C_rows, C_lower, C_upper = force_inequality_rows(C, F, f0, c_lower)
+    rows[:n_ineq] = C_rows
+    lower[:n_ineq] = C_lower
+    upper[:n_ineq] = C_upper
+    for i in range(n_tasks):
+        target = rows[n_ineq + i, :n_u]
+        for k in range(nv):
+            if E[i, k] != 0.0:
+                axpy(E[i, k], BV[k], target)
+        shift = dot(E[i], B_delta_c)
+        lower[n_ineq + i] = task_lower[i] - shift
+        upper[n_ineq + i] = task_upper[i] - shift
+    return OK, L, V, delta_c, BV, B_delta_c, rank, F, f0, rows, lower, upper

@@ -16,6 +16,7 @@ import numpy as np
 from dynstack.hqp import Level, StackedProblem, solve_problem
 from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.maps import PhysicalMaps
+from dynstack.formulations.stacking import stack_levels
 
 
 @dataclass
@@ -51,6 +52,16 @@ class Formulation(ABC):
     @abstractmethod
     def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
         """Compute the maps and hard levels for the state last given to ``robot.update``."""
+
+    def build_levels(self, robot, contact_set: ContactSet, task_rows, task_names,
+                     needs_tau: bool, needs_forces: bool) -> tuple[Problem, StackedProblem]:
+        """:meth:`build`, then every level on x stacked (:func:`stack_levels`).
+
+        Formulations may override it with a fused computation that gives the same levels.
+        """
+        problem = self.build(robot, contact_set, needs_tau, needs_forces)
+        levels = stack_levels(problem, task_rows, task_names, self.trailing_levels(problem), robot.nv)
+        return problem, levels
 
     def trailing_levels(self, problem: Problem) -> list[Level]:
         """Levels put after the user's tasks (none by default; the explicit HQP adds τ = 0)."""

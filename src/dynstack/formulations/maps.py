@@ -59,12 +59,15 @@ def project_rows(rows, maps: "PhysicalMaps", force_slices: dict[str, slice]):
     return A_x, rows.lower - shift, rows.upper - shift
 
 
-def projection(rows, maps: "PhysicalMaps", force_slices: dict[str, slice]):
-    """(A_x, shift) of :func:`project_rows`: the rows on x are lower − shift ≤ A_x x ≤ upper − shift."""
+def projection(rows, maps: "PhysicalMaps", force_slices: dict[str, slice], include_qdd: bool = True):
+    """(A_x, shift) of :func:`project_rows`: the rows on x are lower − shift ≤ A_x x ≤ upper − shift.
+
+    ``include_qdd=False`` projects the E_tau and E_f blocks only (the caller did E_qdd).
+    """
     m = rows.lower.shape[0]
     A_x = np.zeros((m, maps.n_x))
     shift = np.zeros(m)
-    if rows.E_qdd is not None:
+    if include_qdd and rows.E_qdd is not None:
         maps.qdd.add_left_product(rows.E_qdd, A_x)
         shift += rows.E_qdd @ maps.qdd.offset
     if rows.E_tau is not None:

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.hqp import Level
+from dynstack.hqp import Level, validate_stacked
 from dynstack.formulations import _red_kernels as kernels
 from dynstack.formulations._lapack import FactorizationError, solve_lower
 from dynstack.formulations.base import Formulation, Problem
@@ -53,6 +53,51 @@ class ReducedHQP(Formulation):
         if not rank_threshold > 0:
             raise ValueError(f"rank_threshold must be > 0, got {rank_threshold!r}")
         self.rank_threshold = rank_threshold
+
+    def build_levels(self, robot, contact_set: ContactSet, task_rows, task_names,
+                     needs_tau: bool, needs_forces: bool):
+        """:meth:`build` and the stacked levels in one compiled pass when it applies.
+
+        The fused kernel (:func:`_red_kernels.reduced_levels`) covers the common case: a
+        free-floating robot whose contacts can balance its base (D of rank 6) and task
+        rows on q̈ only. It gives the levels of the generic path (build, then
+        :func:`stack_levels`); anything else takes that path.
+        """
+        if needs_tau or needs_forces or not robot.has_free_flyer or contact_set.n_forces < 6:
+            return super().build_levels(robot, contact_set, task_rows, task_names, needs_tau, needs_forces)
+        sizes = [rows.lower.shape[0] for rows in task_rows]
+        ends = [0]
+        for size in sizes:
+            ends.append(ends[-1] + size)
+        E = np.zeros((ends[-1], robot.nv))
+        task_lower = np.empty(ends[-1])
+        task_upper = np.empty(ends[-1])
+        for k, rows in enumerate(task_rows):
+            if rows.E_qdd is not None:
+                E[ends[k]:ends[k + 1]] = rows.E_qdd
+            task_lower[ends[k]:ends[k + 1]] = rows.lower
+            task_upper[ends[k]:ends[k + 1]] = rows.upper
+        (status, L, V, delta_c, BV, B_delta_c, rank_G, F, f0, A_x, lower, upper) = kernels.reduced_levels(
+            robot.A, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J, contact_set.C,
+            contact_set.c_lower, E, task_lower, task_upper, self.rank_threshold,
+        )
+        if status == kernels.NOT_POSITIVE_DEFINITE:
+            raise FactorizationError("Cholesky of the inertia matrix failed: is A positive definite?")
+        if status == kernels.FORCE_RANK_DEFICIENT:
+            return super().build_levels(robot, contact_set, task_rows, task_names, needs_tau, needs_forces)
+        n_u, n_x = V.shape[1], F.shape[1]
+        maps = PhysicalMaps(n_x=n_x, qdd=AffineMap(BV, B_delta_c, slice(0, n_u)), tau=None,
+                            forces=AffineMap(F, f0, slice(0, n_x)))
+        n_ineq = contact_set.C.shape[0]
+        force_level = Level(A_x[:n_ineq], lower[:n_ineq], upper[:n_ineq], name="force inequality (40)")
+        info = {
+            "L": L, "V": V, "delta_c": delta_c, "A": robot.A, "b": robot.b, "na": robot.na,
+            "rank_G": rank_G, "n_u": n_u, "n_psi": n_x - n_u,
+        }
+        problem = Problem(maps=maps, hard_levels=[force_level], contact_set=contact_set, info=info)
+        level_ends = np.array([0] + [n_ineq + end for end in ends], dtype=np.int64)
+        names = [force_level.name, *task_names]
+        return problem, validate_stacked(A_x, lower, upper, level_ends, names)
 
     def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
         status, L, V, delta_c, BV, B_delta_c, rank_G = kernels.reduce_motion(

@@ -1,0 +1,48 @@
+"""RED's fused levels (one compiled pass) equal the generic path: build, then stack_levels."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from formulation_cases import random_state, seven_level_controller
+
+from dynstack.formulations import ContactSet, Formulation
+from dynstack.formulations import base
+from dynstack.formulations.red import ReducedHQP
+
+
+@pytest.mark.parametrize("robot_name", ["talos", "g1"])
+def test_fused_levels_equal_the_generic_path(robots, robot_name, monkeypatch):
+    robot = robots(robot_name)
+    rng = np.random.default_rng(11)
+    q, v = random_state(robot, rng)
+    controller = seven_level_controller(robot, q, v, rng)
+    controller.step(q, v, 0.0)  # sets the contact references
+    robot.update(q, v)
+    task_rows = [level.tasks[0].compute(robot, controller.contacts, 0.0) for level in controller.stack]
+    names = [level.name for level in controller.stack]
+    contact_set = ContactSet(robot, list(controller.contacts.values()))
+    red = ReducedHQP()
+
+    def generic_path_taken(*args):
+        raise AssertionError("the fused path fell back on stack_levels")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(base, "stack_levels", generic_path_taken)
+        fused_problem, fused = red.build_levels(robot, contact_set, task_rows, names, False, False)
+    generic_problem, generic = Formulation.build_levels(red, robot, contact_set, task_rows, names, False, False)
+    assert fused.names == generic.names
+    np.testing.assert_array_equal(fused.ends, generic.ends)
+    scale = 1.0 + np.abs(generic.A).max()
+    np.testing.assert_allclose(fused.A, generic.A, atol=1e-12 * scale)
+    finite = np.isfinite(generic.lower)
+    np.testing.assert_array_equal(np.isfinite(fused.lower), finite)
+    np.testing.assert_allclose(fused.lower[finite], generic.lower[finite], atol=1e-10 * scale)
+    finite = np.isfinite(generic.upper)
+    np.testing.assert_array_equal(np.isfinite(fused.upper), finite)
+    np.testing.assert_allclose(fused.upper[finite], generic.upper[finite], atol=1e-10 * scale)
+    x = rng.standard_normal(fused.n)
+    for name in ("qdd", "forces"):
+        fused_map, generic_map = getattr(fused_problem.maps, name), getattr(generic_problem.maps, name)
+        np.testing.assert_allclose(fused_map.apply(x), generic_map.apply(x), atol=1e-10 * scale)
+    assert len(fused_problem.hard_levels) == len(generic_problem.hard_levels) == 1
