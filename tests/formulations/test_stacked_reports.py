@@ -16,17 +16,17 @@ from dynstack.tasks import ForceRegularization, TorqueLimits
 from dynstack.tasks.base import Task, TaskRows
 
 
-class _KneeTorqueCeiling(Task):
-    """One-sided rows τ_i ≤ ceiling on a few joints, lower = −inf."""
+class _TorqueCeiling(Task):
+    """One-sided rows τ_j ≤ ceiling_j on a few joints, lower = −inf."""
 
-    def __init__(self, robot, ceiling=30.0):
-        super().__init__(robot, "knee_ceiling")
-        self.ceiling = ceiling
+    def __init__(self, robot, joints, ceilings):
+        super().__init__(robot, "torque_ceiling")
+        self.joints, self.ceilings = np.asarray(joints), np.asarray(ceilings, dtype=float)
 
     def compute(self, robot, contacts, t):
-        E_tau = np.zeros((3, robot.na))
-        E_tau[[0, 1, 2], [3, 9, 15]] = 1.0
-        return TaskRows(E_tau=E_tau, lower=np.full(3, -np.inf), upper=np.full(3, self.ceiling))
+        E_tau = np.zeros((self.joints.size, robot.na))
+        E_tau[np.arange(self.joints.size), self.joints] = 1.0
+        return TaskRows(E_tau=E_tau, lower=np.full(self.joints.size, -np.inf), upper=self.ceilings)
 
 
 def _physical_values(rows, command):
@@ -47,10 +47,15 @@ def test_reports_are_the_physical_violations_with_torque_and_force_levels(robots
     q, v = random_state(robot, rng)
     controller = seven_level_controller(robot, q, v, rng, formulation=formulation)
     controller.insert_level("torque_limits", TorqueLimits(robot), after="joint_limits")
-    controller.insert_level("knee_ceiling", _KneeTorqueCeiling(robot), before="com")
     controller.push_level("forces", ForceRegularization(robot, weight=1e-3))
+    natural = controller.step(q, v, 0.0).tau
+    joints = np.argsort(-np.abs(natural))[:3]
+    # binding ceilings, 5 N·m below the torques the stack gives without them
+    controller.insert_level("torque_ceiling", _TorqueCeiling(robot, joints, natural[joints] - 5.0),
+                            before="com")
     command = controller.step(q, v, 0.0)
     assert command.ok, command.status
+    assert np.all(command.tau[joints] <= natural[joints] - 5.0 + 1e-6)
     robot.update(q, v)
     for level, report in zip(controller.stack, command.levels):
         assert report.name == level.name
@@ -59,4 +64,4 @@ def test_reports_are_the_physical_violations_with_torque_and_force_levels(robots
         scale = 1.0 + np.abs(np.where(np.isfinite(rows.upper), rows.upper, 0.0)).max()
         np.testing.assert_allclose(report.violation, expected, atol=1e-7 * scale)
     assert np.isfinite(command.tau).all()
-    assert command.level("knee_ceiling").norm == pytest.approx(0.0, abs=1e-6)
+    assert command.level("torque_ceiling").norm == pytest.approx(0.0, abs=1e-6)

@@ -60,12 +60,8 @@ class Formulation(ABC):
         Formulations may override it with a fused computation that gives the same levels.
         """
         problem = self.build(robot, contact_set, needs_tau, needs_forces)
-        levels = stack_levels(problem, task_rows, task_names, self.trailing_levels(problem), robot.nv)
+        levels = stack_levels(problem, task_rows, task_names, robot.nv)
         return problem, levels
-
-    def trailing_levels(self, problem: Problem) -> list[Level]:
-        """Levels put after the user's tasks (none by default; the explicit HQP adds τ = 0)."""
-        return []
 
     @abstractmethod
     def decode(self, problem: Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

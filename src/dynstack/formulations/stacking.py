@@ -1,8 +1,7 @@
 """Every level of a cycle on the formulation's variable x, stacked in one array.
 
 The hard levels of the formulation come first, then the task levels (their rows on
-(q̈, τ, f) projected by the maps: DESIGN.md's one generic projection), then the
-formulation's trailing levels. The result is the :class:`dynstack.hqp.StackedProblem`
+(q̈, τ, f) projected by the maps: DESIGN.md's one generic projection). The result is the :class:`dynstack.hqp.StackedProblem`
 the solvers take.
 """
 
@@ -14,14 +13,13 @@ from dynstack.hqp import validate_stacked
 from dynstack.formulations.maps import projection
 
 
-def stack_levels(problem, task_rows, task_names, trailing, nv):
-    """All levels of the cycle on x in one array: hard levels, task levels, trailing levels.
+def stack_levels(problem, task_rows, task_names, nv):
+    """All levels of the cycle on x in one array: the hard levels, then the task levels.
 
     Args:
         problem: the formulation's :class:`Problem` (maps and hard levels).
         task_rows: the rows of each task level (``TaskRows`` or alike), in priority order.
         task_names: their names.
-        trailing: the formulation's levels after the tasks.
         nv: the size of q̈.
 
     The E_qdd blocks of every task level are stacked and projected by one product with
@@ -29,9 +27,8 @@ def stack_levels(problem, task_rows, task_names, trailing, nv):
     blocks go through :func:`projection` level by level.
     """
     maps = problem.maps
-    before, after = problem.hard_levels, trailing
-    sizes = [level.A.shape[0] for level in before] + [rows.lower.shape[0] for rows in task_rows] \
-        + [level.A.shape[0] for level in after]
+    before = problem.hard_levels
+    sizes = [level.A.shape[0] for level in before] + [rows.lower.shape[0] for rows in task_rows]
     ends = [0]
     for size in sizes:
         ends.append(ends[-1] + size)
@@ -42,7 +39,7 @@ def stack_levels(problem, task_rows, task_names, trailing, nv):
         A[ends[k]:ends[k + 1]] = level.A
         lower[ends[k]:ends[k + 1]] = level.lower
         upper[ends[k]:ends[k + 1]] = level.upper
-    first, last = ends[len(before)], ends[len(before) + len(task_rows)]
+    first, last = ends[len(before)], ends[-1]
     E_qdd = np.zeros((last - first, nv))
     rest = []
     for k, rows in enumerate(task_rows, start=len(before)):
@@ -63,9 +60,5 @@ def stack_levels(problem, task_rows, task_names, trailing, nv):
         A[ends[k]:ends[k + 1]] += A_k
         lower[ends[k]:ends[k + 1]] -= shift_k
         upper[ends[k]:ends[k + 1]] -= shift_k
-    for k, level in enumerate(after, start=len(before) + len(task_rows)):
-        A[ends[k]:ends[k + 1]] = level.A
-        lower[ends[k]:ends[k + 1]] = level.lower
-        upper[ends[k]:ends[k + 1]] = level.upper
-    names = [level.name for level in before] + list(task_names) + [level.name for level in after]
+    names = [level.name for level in before] + list(task_names)
     return validate_stacked(A, lower, upper, np.array(ends, dtype=np.int64), names)
