@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from .active_set import solve_active_set
 from .level import (
     HQPSolution, HQPStatus, Level, StackedProblem, row_violation, validate_levels, validate_stacked,
 )
@@ -49,21 +50,29 @@ def solve_stacked(A, lower, upper, ends, names: Sequence[str] = (), solver: str 
     return solve_problem(problem, solver=solver, warm_start=warm_start, **options)
 
 
+_BACKENDS = {"active_set": solve_active_set}
+"""Backend functions by name; daqp and cascade are imported on first use (their packages
+are optional), then called without an import statement per solve."""
+
+
+def _backend(solver: str):
+    if solver not in _BACKENDS:
+        if solver == "daqp":
+            from .daqp_backend import solve_daqp
+
+            _BACKENDS[solver] = solve_daqp
+        elif solver == "cascade":
+            from .cascade import solve_cascade
+
+            _BACKENDS[solver] = solve_cascade
+        else:
+            raise ValueError(f"solver {solver!r} is unknown, expected one of {SOLVERS}")
+    return _BACKENDS[solver]
+
+
 def solve_problem(problem: StackedProblem, solver: str = "active_set", warm_start=None, **options):
     """Dispatch a validated :class:`StackedProblem` to the backend ``solver``."""
-    if solver == "active_set":
-        from .active_set import solve_active_set
-
-        return solve_active_set(problem, warm_start=warm_start, **options)
-    if solver == "daqp":
-        from .daqp_backend import solve_daqp
-
-        return solve_daqp(problem, warm_start=warm_start, **options)
-    if solver == "cascade":
-        from .cascade import solve_cascade
-
-        return solve_cascade(problem, warm_start=warm_start, **options)
-    raise ValueError(f"solver {solver!r} is unknown, expected one of {SOLVERS}")
+    return _backend(solver)(problem, warm_start=warm_start, **options)
 
 
 __all__ = ["Level", "solve", "solve_stacked", "solve_problem", "StackedProblem", "validate_stacked", "HQPSolution", "HQPStatus", "row_violation", "SOLVERS"]

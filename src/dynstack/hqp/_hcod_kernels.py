@@ -232,7 +232,7 @@ def to_x(Z, V, beta, rank, y):
 @njit(cache=True)
 def from_x(Z, V, beta, rank, g):
     """(Z Q[:, rank:])ᵀ g, the transpose of :func:`to_x`."""
-    w = np.ascontiguousarray(Z.T) @ g
+    w = g @ Z
     if rank == 0:
         return w
     return np.ascontiguousarray(apply_qt(V, beta, rank, w)[rank:])

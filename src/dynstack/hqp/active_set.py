@@ -20,7 +20,7 @@ same search, i.e. x is the minimum-norm point of the lexicographically optimal s
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -42,8 +42,7 @@ _STATUS = {
 }
 
 
-@dataclass(frozen=True)
-class ActiveSet:
+class ActiveSet(NamedTuple):
     """Working sets at the end of every level (opaque; pass back as ``warm_start``)."""
 
     key: tuple
