@@ -59,6 +59,9 @@ def row_from_log(log, active=None, warm: bool = True, warmup: int = WARMUP_CYCLE
         "formulation_us": stats(formulation_us),
         "solver_us": stats(solver_us),
         "cycle_us": stats(formulation_us + solver_us),
+        "phases_us": {
+            name: stats(log[f"time/{name}"][keep] * 1e6) for name in log.names("time")
+        },
         "iterations": stats(log["iterations"][keep]),
         "max_task_error": stats(worst),
         "task_errors": per_task,

@@ -241,6 +241,13 @@ def time_notes(rows, profiles) -> list[str]:
             f"{tsid['formulation_us']['median']:.0f} µs in `computeProblemData` (C++, Pinocchio "
             f"included) and {tsid['solver_us']['median']:.0f} µs in eiquadprog-fast."
         )
+    if red and red.get("phases_us"):
+        parts = ", ".join(f"{name} {figures['median']:.0f}" for name, figures in red["phases_us"].items())
+        notes.append(
+            f"- Waist stack, RED with active_set, the formulation time by phase "
+            f"(`Command.timings.phases`, medians in µs): {parts}; solver "
+            f"{red['solver_us']['median']:.0f}."
+        )
     for entry in profiles:
         if entry.get("ran"):
             shares = ", ".join(
