@@ -515,27 +515,16 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
 
 READING = [
     (
-        "- Reading: TSID's whole cycle is C++ behind one Python call per phase; dynstack's "
-        "formulation is numpy on small matrices, where the per-call overhead of numpy and scipy "
-        "(argument checks, temporaries, `np.cross`, `solve_triangular` wrappers) dominates the "
-        "arithmetic: Pinocchio itself (`Robot.update`) is under a tenth of the cycle. The "
-        "formulation alone is several times TSID's whole cycle, so the RED-vs-TSID goal cannot be "
-        "met by the solver work alone: the formulation (RED build, task rows, contact set, "
-        "projection, decoding) has to move into fewer, larger numba kernels."
+        "- Reading: TSID's whole cycle is C++ behind one Python call per phase. dynstack's "
+        "cycle is a Python pipeline of Pinocchio calls and numba kernels (the task rows, the "
+        "contact point maps, RED's whole `levels` phase, the active-set solver); what is left "
+        "is the per-call cost of that pipeline and the cache misses between its phases: every "
+        "phase runs noticeably slower inside the closed loop than in isolation."
     ),
     (
-        "- Where a p90 sits at 4–9 ms while its median is under 1 ms, a few percent of the "
-        "cycles were stalled, on this shared 2-core machine, by the other "
-        "processes (TSID's run lasted seconds and shows no such tail). The medians and their "
-        "ratios are the figures to read here; the p90s need a quiet machine."
-    ),
-    (
-        "- Backends: measured after the active_set anti-cycling fix (every cycle OPTIMAL). Its "
-        "warm start does not yet save time (warm ≈ cold; both report 0 iterations as the "
-        "backend now counts them), "
-        "and daqp is 1.5–2× faster on the RED problems. In the closed loop the RED active_set "
-        "solver time is about 2.5× its replay time on the same kind of problems: worth a look "
-        "(cache effects, or work done per call outside the kernel)."
+        "- Where a p90 sits far above its median, a few percent of the cycles were stalled by "
+        "other processes on this shared 2-core machine. The medians and their ratios, measured "
+        "in one run, are the figures to read; the p90s need a quiet machine."
     ),
 ]
 
