@@ -52,3 +52,16 @@ def test_stacked_rows_match_each_contact_and_survive_reuse(robots):
     without_bound = ContactSet(robot, contacts, previous=reused)
     assert without_bound._layout is not reused._layout
     assert without_bound.C.shape[0] == reused.C.shape[0] - 1
+
+
+def test_a_contact_whose_force_rows_change_gets_a_new_layout(robots):
+    robot = robots("talos")
+    robot.update(robot.q_ref, np.zeros(robot.nv))
+    contacts = [Contact.from_surface(robot, name, friction=True) for name in ("left_sole", "right_sole")]
+    previous = ContactSet(robot, contacts)
+    for mu in (0.3, 0.9, 0.3, 0.9):  # rebuilt rows may land where freed ones were
+        contacts[1].mu = mu
+        current = ContactSet(robot, contacts, previous=previous)
+        np.testing.assert_array_equal(current.C, ContactSet(robot, contacts).C)
+        previous = current
+    assert ContactSet(robot, contacts, previous=previous)._layout is previous._layout

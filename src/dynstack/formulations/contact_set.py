@@ -23,10 +23,13 @@ class _Layout:
     """What a contact set keeps while its contacts and their force rows do not change:
     the force slices, point ranges, normals and the assembled C, c_lower."""
 
-    __slots__ = ("key", "force_slices", "point_starts", "normals", "C", "c_lower", "bound_rows")
+    __slots__ = ("sources", "bound_names", "force_slices", "point_starts", "normals", "C",
+                 "c_lower", "bound_rows")
 
-    def __init__(self, key, contacts, bound_names):
-        self.key = key
+    def __init__(self, contacts, bound_names):
+        # the objects themselves, not their ids: holding them keeps an id from being reused
+        self.sources = [(c, c.force_inequality()[0]) for c in contacts]
+        self.bound_names = bound_names
         n_forces = sum(c.n_forces for c in contacts)
         self.force_slices: dict[str, slice] = {}
         self.point_starts = np.zeros(len(contacts), dtype=int)
@@ -59,9 +62,13 @@ class _Layout:
         self.C.flags.writeable = False
 
 
-def _layout_key(contacts, bound_names) -> tuple:
-    """Identity of the contacts and of their (cached, rebuilt-on-change) force rows."""
-    return tuple((id(c), id(c.force_inequality()[0])) for c in contacts) + (tuple(bound_names),)
+    def fits(self, contacts, bound_names) -> bool:
+        """True for the same contacts, in the same order, with the same force rows (a
+        contact rebuilds them when mu, the normal, f_min or friction change) and bounds."""
+        if bound_names != self.bound_names or len(contacts) != len(self.sources):
+            return False
+        return all(c is source and c.force_inequality()[0] is rows
+                   for c, (source, rows) in zip(contacts, self.sources))
 
 
 class ContactSet:
@@ -76,10 +83,9 @@ class ContactSet:
         self.contacts = list(contacts)
         bounds = normal_force_bounds or {}
         bound_names = sorted(name for name in bounds if any(c.name == name for c in self.contacts))
-        key = _layout_key(self.contacts, bound_names)
-        layout = previous._layout if previous is not None and previous._layout.key == key else None
-        if layout is None:
-            layout = _Layout(key, self.contacts, bound_names)
+        layout = previous._layout if previous is not None else None
+        if layout is None or not layout.fits(self.contacts, bound_names):
+            layout = _Layout(self.contacts, bound_names)
         self._layout = layout
         self.force_slices = layout.force_slices
         self.point_starts = layout.point_starts
