@@ -69,9 +69,12 @@ DIRECTION_THRESHOLD = 1e-12
 """|a_i p| below this × ||a_i|| ||p|| means the step does not move row i (it cannot block)."""
 
 
-NORM_RECOMPUTE = 0.05
+NORM_RECOMPUTE = 1.5e-8
 """A downdated squared row norm that fell below this × its value when last computed is
-recomputed from scratch (cancellation guard of the pivoted factorisation, as in LAPACK)."""
+recomputed from scratch (cancellation guard of the pivoted factorisation; about √eps, the
+criterion of LAPACK's ``laqp2``). The stop of the factorisation (the rank) is decided on
+norms computed from scratch, never on downdated ones. (0.05 before: a recomputation of
+most rows at every step, 60 % of the factorisation time on the 32-row damping level.)"""
 
 
 @njit(cache=True, fastmath=True, inline="always")
@@ -120,14 +123,25 @@ def pivoted_lq(M, scale, rank_threshold):
         reference[c] = total
     limit = (rank_threshold * scale) ** 2
     rank = 0
-    for j in range(size):
+    exact = True  # norms[j:] computed from scratch (not downdated) since the last step
+    j = 0
+    while j < size:
         pivot = j
         best = norms[j]
         for c in range(j + 1, h):
             if norms[c] > best:
                 best, pivot = norms[c], c
-        if best <= limit or not best > 0.0:
-            break
+        head_row = W[pivot, j:]
+        length_squared = dot(head_row, head_row)
+        if length_squared <= limit or not length_squared > 0.0:
+            if exact:
+                break  # the rank: every remaining row is below the threshold
+            for c in range(j, h):  # decide on exact norms, not on downdated ones
+                norms[c] = dot(W[c, j:], W[c, j:])
+                reference[c] = norms[c]
+            exact = True
+            continue
+        exact = False
         if pivot != j:
             for q in range(r):
                 W[j, q], W[pivot, q] = W[pivot, q], W[j, q]
@@ -135,9 +149,7 @@ def pivoted_lq(M, scale, rank_threshold):
             norms[pivot] = norms[j]
             reference[pivot] = reference[j]
         head_row = W[j, j:]
-        length = np.sqrt(dot(head_row, head_row))
-        if length <= np.sqrt(limit) or length == 0.0:
-            break
+        length = np.sqrt(length_squared)
         v = V[j, j:]
         v[:] = head_row
         head = length if v[0] >= 0.0 else -length
@@ -149,12 +161,15 @@ def pivoted_lq(M, scale, rank_threshold):
         for c in range(j + 1, h):
             row = W[c, j:]
             axpy(-b * dot(row, v), v, row)
-            remaining = norms[c] - row[0] * row[0]
-            if remaining <= NORM_RECOMPUTE * reference[c]:
-                remaining = dot(row[1:], row[1:])
-                reference[c] = remaining
-            norms[c] = remaining
+            norms[c] -= row[0] * row[0]
+        # a separate loop: with this branch inside the one above, LLVM compiled that
+        # loop twice as slow
+        for c in range(j + 1, h):
+            if norms[c] <= NORM_RECOMPUTE * reference[c]:
+                norms[c] = dot(W[c, j + 1 :], W[c, j + 1 :])
+                reference[c] = norms[c]
         rank += 1
+        j += 1
     return W, V, beta, perm, rank
 
 
@@ -299,17 +314,6 @@ def full_column_rank_least_squares(W, rows, count, b):
             continue
         u[i] = (c[i] - dot(T[i + 1 : count, i], u[i + 1 : count])) / T[i, i]
     return u
-
-
-@njit(cache=True)
-def null_space_basis(M, Z, scale, rank_threshold):
-    """Z ker(M Z)... given M = A_F Z (h, r): the orthonormal basis Z Q[:, rank:] (columns)
-    of {Z y : M y = 0}, Q from the pivoted LQ of M (explicit threshold)."""
-    h, r = M.shape
-    if h == 0 or r == 0:
-        return Z
-    _, V, beta, _, rank = pivoted_lq(M, scale, rank_threshold)
-    return basis_times_null(Z, V, beta, rank)
 
 
 @njit(cache=True)
