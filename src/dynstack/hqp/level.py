@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 from numba import njit
@@ -100,9 +100,9 @@ class HQPSolution:
         return np.array([float(w @ w) for w in self.violations])
 
 
-@dataclass(frozen=True)
-class StackedProblem:
-    """The levels stacked: rows ``ends[k]:ends[k+1]`` of A belong to level k."""
+class StackedProblem(NamedTuple):
+    """The levels stacked: rows ``ends[k]:ends[k+1]`` of A belong to level k (immutable;
+    a NamedTuple, built in a fraction of a frozen dataclass's time on every solve)."""
 
     A: np.ndarray
     lower: np.ndarray
@@ -128,10 +128,15 @@ def _label(k: int, level: Level) -> str:
 
 @njit(cache=True)
 def _stacked_values_valid(A, lower, upper):
-    """One pass: A finite, bounds not NaN, lower < +inf, upper > -inf, lower <= upper."""
+    """One pass: A finite, bounds not NaN, lower < +inf, upper > -inf, lower <= upper.
+
+    A is checked by summing A * 0 (NaN as soon as one entry is NaN or ±inf): a loop
+    without an early exit, which LLVM vectorises."""
+    total = 0.0
     for v in A.ravel():
-        if not np.isfinite(v):
-            return False
+        total += v * 0.0
+    if total != 0.0:
+        return False
     for i in range(lower.shape[0]):
         lo, up = lower[i], upper[i]
         if not (lo <= up) or lo == np.inf or up == -np.inf:  # NaN fails lo <= up
@@ -151,25 +156,21 @@ def _ends_split(ends, rows):
 
 
 def _stack_if_valid(levels: list) -> StackedProblem | None:
-    """Fast path of :func:`validate_levels`: per-level shape checks only, then one vectorised
+    """Fast path of :func:`validate_levels`: per-level shape checks only, then one compiled
     check over the stacked arrays. Returns None when anything is wrong (the slow path then
     names the level and row)."""
-    n = None
-    total = 0
+    n = levels[0].A.shape[-1] if isinstance(levels[0], Level) else None
+    ends = [0]
     for level in levels:
         if type(level) is not Level and not isinstance(level, Level):
             return None
-        A = level.A
-        if A.ndim != 2:
+        shape = level.A.shape
+        if len(shape) != 2 or shape[1] != n:
             return None
-        m, columns = A.shape
-        if n is None:
-            n = columns
-        elif columns != n:
-            return None
+        m = shape[0]
         if level.lower.shape != (m,) or level.upper.shape != (m,):
             return None
-        total += m
+        ends.append(ends[-1] + m)
     if len(levels) == 1:
         A = levels[0].A
         if not (A.flags.c_contiguous and A.dtype == np.float64):
@@ -183,15 +184,8 @@ def _stack_if_valid(levels: list) -> StackedProblem | None:
         return None
     if not _stacked_values_valid(A, lower, upper):
         return None
-    ends = np.empty(len(levels) + 1, dtype=np.int64)
-    end = 0
-    ends[0] = 0
-    for k, level in enumerate(levels):
-        end += level.A.shape[0]
-        ends[k + 1] = end
-    return StackedProblem(
-        A=A, lower=lower, upper=upper, ends=ends, names=tuple(level.name for level in levels)
-    )
+    return StackedProblem(A, lower, upper, np.array(ends, dtype=np.int64),
+                          tuple([level.name for level in levels]))
 
 
 def validate_stacked(A, lower, upper, ends, names: Sequence[str] = ()) -> StackedProblem:
