@@ -455,8 +455,9 @@ def solve_hierarchy(
     violations at x, activity[k, i] the working-set side of row i at the end of level k
     (±1 at upper/lower, 2 equality, 0 inactive), the warm start of the next call.
 
-    Cost: the row values Ax are kept by Ax += α A p (one product with A per step); a level
-    with no row in its working set and no hard row to move to (p = 0) costs no
+    Cost: the row values Ax of the rows of levels 0..k are kept by Ax += α A p (one product
+    with those rows per step; a level's rows get their values from x when it starts); a
+    level with no row in its working set and no hard row to move to (p = 0) costs no
     factorisation and no product.
     """
     m, n = A.shape
@@ -499,6 +500,8 @@ def solve_hierarchy(
         first = ends[k] if k < n_real else m
         last = ends[k + 1] if k < n_real else m
         late[:] = False
+        if last > first:
+            Ax[first:last] = A[first:last] @ x  # rows below the level are not kept current
         released = -1
         # warm start: trial 2 = the guess without the rows x is off, 1 = the whole
         # guess, 0 = the primal search
@@ -615,10 +618,10 @@ def solve_hierarchy(
                 # pinned rows are exactly S, ker(A_F Z) is already factored
                 reusable = n_hard == 0
             if moving:
-                Ap = A @ p
+                Ap = A[:last] @ p
                 p_norm = np.sqrt(p @ p)
             else:
-                Ap = zero_Ap
+                Ap = zero_Ap[:last]
                 p_norm = 0.0
 
             if trial > 0:
@@ -680,7 +683,7 @@ def solve_hierarchy(
 
             if blocking >= 0:
                 x += alpha * p
-                axpy(alpha, Ap, Ax)
+                axpy(alpha, Ap, Ax[:last])
                 side[blocking] = blocking_side
                 if blocking == released and alpha == 0.0:
                     # anti-cycling: the row just released blocks at a zero step, so its
@@ -696,7 +699,7 @@ def solve_hierarchy(
 
             if p_norm > 0.0:
                 x += p
-                axpy(1.0, Ap, Ax)
+                axpy(1.0, Ap, Ax[:last])
             changed = False
             for c in range(n_soft):
                 i = S[c]
