@@ -6,7 +6,8 @@ Runs ``make('waist', formulation=f, duration=...)`` for f in (red, hqp), capture
 ``levels`` of every control cycle (by wrapping the hqp solve the formulations call), then
 replays them: active_set cold, active_set warm (warm_start = previous cycle's active_set),
 and daqp, timed back to back on each problem. Prints median and p90 µs (best of ``repeats`` per problem) and the ratios
-active_set/daqp and warm/cold. BLAS pinned to one thread.
+active_set/daqp and warm/cold, and cold vs warm on the problems where cold needs
+active-set iterations. BLAS pinned to one thread.
 """
 
 import os
@@ -90,6 +91,13 @@ def main():
             bad = sum(s != hqp.HQPStatus.OPTIMAL for s in all_statuses[label])
             print(f"{label:18s} {np.median(times):10.0f} {np.percentile(times, 90):10.0f} "
                   f"{np.median(iterations):9.0f} {iterations.max():9d} {bad:12d}")
+        moving = all_iterations["active_set cold"] > 0
+        if moving.any():
+            cold_t, warm_t = all_times["active_set cold"][moving], all_times["active_set warm"][moving]
+            print(f"the {moving.sum()} problems where cold needs iterations: cold {np.median(cold_t):.0f} µs "
+                  f"(iter {np.median(all_iterations['active_set cold'][moving]):.0f}), warm "
+                  f"{np.median(warm_t):.0f} µs (iter {np.median(all_iterations['active_set warm'][moving]):.0f}),"
+                  f" warm/cold {np.median(warm_t) / np.median(cold_t):.2f} (medians)")
         cold, warm, daqp = medians["active_set cold"], medians["active_set warm"], medians["daqp"]
         print(f"ratios (median / p90): cold/daqp {cold[0] / daqp[0]:.2f} / {cold[1] / daqp[1]:.2f}, "
               f"warm/daqp {warm[0] / daqp[0]:.2f} / {warm[1] / daqp[1]:.2f}, "

@@ -42,6 +42,21 @@ rows are its working set S with no hard row reuses the factorisation of its last
 for Z ← Z ker(A_S Z); before the min-norm level that update stays pending (applied to
 vectors only, :func:`to_x`, :func:`from_x`).
 
+The min-norm level (rows I x = 0, after the last level) is never stored: its step is the
+projection p = -B Bᵀ x (B Q[:, n_hard:] with hard rows), its gradient x, with the same
+ratio test and multipliers as any level.
+
+Warm start (guess and verify): each level starts from the previous call's working set of
+that level. The first trial leaves out the guessed inequality rows that x is not on (a
+level that can hold a row at its bound or not keeps it forever otherwise); if its step is
+infeasible, the whole guess is tried; if that is infeasible too, the primal search goes
+on from x. An accepted trial takes its full step without a ratio test; the dual check
+after it is the same as for any step, so the answer is the cold one.
+
+Cost (waist RED, n = 44): the row values Ax are updated by α A p, a level with nothing in
+its working set and nothing to move costs no factorisation, and the loops run over 1-D
+slices (:func:`dot`, :func:`axpy`) that LLVM vectorises.
+
 Anti-cycling: hard rows of the working set whose projection depends on the factored ones
 (:func:`independent_hard_rows`) stay in the working set as *passive* rows: not factored,
 no multiplier, checked by the warm trial like inactive rows and ignored by the ratio test

@@ -13,7 +13,7 @@ rank-one updates yet. Level k
 minimises :math:`\\|w_k\\|^2` subject to every higher level keeping its optimal violation,
 imposed exactly as: rows of higher levels that are equalities or violated at their optimum
 are pinned to their optimal value; the other rows stay in their intervals. The last
-freedom is spent on :math:`\\min \\|x\\|^2`: an extra level of rows I x = 0 solved with the
+freedom is spent on :math:`\\min \\|x\\|^2`: an extra level of rows I x = 0 (never stored) solved with the
 same search, i.e. x is the minimum-norm point of the lexicographically optimal set
 (inequalities of higher levels included, whether active or not), to the tolerances below.
 """
