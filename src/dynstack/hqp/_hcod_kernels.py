@@ -378,12 +378,13 @@ def independent_hard_rows(A, Z, pending_V, pending_beta, pending_rank, candidate
     n_kept = 0
     for c in range(count):
         i = candidates[c]
-        v = all_projected[c].copy()
+        v = basis[n_kept]  # the next basis row, filled in place (no temporaries)
+        v[:] = all_projected[c]
         for j in range(n_kept):
-            v -= (basis[j] @ v) * basis[j]
-        norm = np.sqrt(v @ v)
+            axpy(-dot(basis[j], v), basis[j], v)
+        norm = np.sqrt(dot(v, v))
         if norm > rank_threshold * max(row_norm[i], 1.0) and r > 0:
-            basis[n_kept] = v / norm
+            v /= norm
             projected[n_kept] = all_projected[c]
             kept[n_kept] = i
             n_kept += 1
