@@ -356,16 +356,25 @@ def min_norm_least_squares(G, t, scale, rank_threshold):
 @njit(cache=True)
 def independent_hard_rows(A, Z, pending_V, pending_beta, pending_rank, candidates, count,
                           row_norm, rank_threshold):
-    """Keep the candidate rows whose projections A_i Z are independent (modified Gram-Schmidt).
+    """Factor the candidate hard rows in their order, keeping those whose projection A_i Z
+    is independent of the rows kept before: an unpivoted Householder LQ of the projected
+    rows that skips a row whose remaining part (after the reflectors of the kept rows) is
+    at most ``rank_threshold`` × max(||a_i||, 1).
 
     The basis is Z Q_p[:, pending_rank:] (pending reflectors, see :func:`to_x`).
-    Returns (kept row indices, their projections A_kept Z). The dependent rows stay in the
-    working set as passive rows (the caller's docstring says why).
+    Returns (kept row indices, W, V, beta): ``(A_kept Z) Q = W`` with ``W[:, :n_kept]``
+    lower triangular (Rᵀ), Q = H_0 ⋯ H_{n_kept-1} as in :func:`pivoted_lq` without
+    permutation. Order matters (rows re-added after their release come last, see the
+    caller); the dependent rows stay in the working set as passive rows.
     """
     r = Z.shape[1] - pending_rank
-    projected = np.zeros((count, r))
-    if count == 0:
-        return np.empty(0, dtype=np.int64), projected
+    size = min(count, r)
+    W = np.zeros((size, r))
+    V = np.zeros((size, r))
+    beta = np.zeros(size)
+    kept = np.empty(size, dtype=np.int64)
+    if count == 0 or r == 0:
+        return kept[:0], W, V, beta
     rows = np.empty((count, A.shape[1]))
     for c in range(count):
         rows[c] = A[candidates[c]]
@@ -373,22 +382,30 @@ def independent_hard_rows(A, Z, pending_V, pending_beta, pending_rank, candidate
     if pending_rank > 0:
         apply_reflectors_right(all_projected, pending_V, pending_beta, pending_rank)
         all_projected = np.ascontiguousarray(all_projected[:, pending_rank:])
-    basis = np.zeros((count, r))
-    kept = np.empty(count, dtype=np.int64)
     n_kept = 0
     for c in range(count):
+        if n_kept == r:
+            break  # the space is full: every further row depends on the kept ones
         i = candidates[c]
-        v = basis[n_kept]  # the next basis row, filled in place (no temporaries)
-        v[:] = all_projected[c]
+        w = W[n_kept]  # filled in place; overwritten by the next row if dependent
+        w[:] = all_projected[c]
         for j in range(n_kept):
-            axpy(-dot(basis[j], v), basis[j], v)
-        norm = np.sqrt(dot(v, v))
-        if norm > rank_threshold * max(row_norm[i], 1.0) and r > 0:
-            v /= norm
-            projected[n_kept] = all_projected[c]
+            v = V[j, j:]
+            tail = w[j:]
+            axpy(-beta[j] * dot(v, tail), v, tail)
+        tail = w[n_kept:]
+        length = np.sqrt(dot(tail, tail))
+        if length > rank_threshold * max(row_norm[i], 1.0):
+            v = V[n_kept, n_kept:]
+            v[:] = tail
+            head = length if v[0] >= 0.0 else -length
+            v[0] += head
+            beta[n_kept] = 2.0 / dot(v, v)
+            tail[0] = -head
+            tail[1:] = 0.0
             kept[n_kept] = i
             n_kept += 1
-    return kept[:n_kept], projected[:n_kept]
+    return kept[:n_kept], W[:n_kept], V[:n_kept], beta[:n_kept]
 
 
 @njit(cache=True)
@@ -553,13 +570,10 @@ def solve_hierarchy(
                 if role[i] == HARD and side[i] != INACTIVE and late[i]:
                     candidates[count] = i
                     count += 1
-            if count == 0:
-                hard = candidates[:0]
-            else:
-                hard, M = independent_hard_rows(
-                    A, Z, pending_V, pending_beta, pending_rank, candidates, count, row_norm,
-                    rank_threshold,
-                )
+            hard, W_h, V_h, beta_h = independent_hard_rows(
+                A, Z, pending_V, pending_beta, pending_rank, candidates, count, row_norm,
+                rank_threshold,
+            )
             # rows of the working set whose projection depends on the kept ones stay in it
             # (passive: not factored, no multiplier); dropping them made the ratio test
             # re-add them at a zero step, forever (cycling on degenerate force bounds)
@@ -573,26 +587,18 @@ def solve_hierarchy(
             if n_hard > 0:
                 # A_H (x + p) = bound_H: the offset is ~0 once x sits on the bounds, and the
                 # whole move to the guessed working set on a warm-start trial.
-                # M = A_H Z, M[perm] Q = W (hard rows independent: W[:, :n_hard] = Rᵀ
-                # square, no rank cut); ZQ = Z Q = [range | B]
-                W_h, V_h, beta_h, perm_h, rank_h = pivoted_lq(M, 1.0, 0.0)
-                if rank_h < n_hard:
-                    # more "independent" hard rows than M can hold (seen on degenerate
-                    # triple-contact force bounds): stop, flagged, rather than index past
-                    # the reflectors or divide by a zero pivot
-                    status = STATUS_NUMERICAL_FAILURE
-                    break
+                # (A_H Z) Q = W_h, W_h[:, :n_hard] = Rᵀ square; ZQ = Z Q = [range | B]
                 # B = Z Q[:, n_hard:] is never formed: products with it go through the
                 # n_hard reflectors on vectors and on the rows of A_S Z only
                 gap = np.zeros(n_hard)
                 for c in range(n_hard):
-                    i = hard[perm_h[c]]
+                    i = hard[c]
                     bound = hard_upper[i] if side[i] == AT_UPPER else hard_lower[i]
                     if abs(bound - Ax[i]) > tolerance[i]:
                         gap[c] = bound - Ax[i]
                         any_gap = True
                 if any_gap:
-                    # M q = gap with q = Q [u; 0]: W[:n_hard, :n_hard] u = gap[perm]
+                    # (A_H Z) q = gap with q = Q [u; 0]: W_h[:n_hard, :n_hard] u = gap
                     z = np.zeros(Z.shape[1] - pending_rank)
                     z[:n_hard] = solve_lower(W_h, n_hard, gap)
                     offset = to_x(Z, pending_V, pending_beta, pending_rank, apply_q(V_h, beta_h, n_hard, z))
@@ -733,12 +739,11 @@ def solve_hierarchy(
                 else:
                     residual = Ax[S] - target[:n_soft]
                     gradient = np.ascontiguousarray(A[S]).T @ residual
-                # Mᵀ μ = -Zᵀ gradient: R_h (Pᵀ μ) = -(Z Q_h[:, :n_hard])ᵀ gradient
-                mu = np.zeros(n_hard)
+                # (A_H Z)ᵀ μ = -Zᵀ gradient: R_h μ = -(Z Q_h[:, :n_hard])ᵀ gradient
                 projected = apply_qt(
                     V_h, beta_h, n_hard, from_x(Z, pending_V, pending_beta, pending_rank, gradient)
                 )
-                mu[perm_h] = solve_lower_transposed(W_h, n_hard, -projected[:n_hard])
+                mu = solve_lower_transposed(W_h, n_hard, -projected[:n_hard])
                 threshold = dual_tolerance * (1.0 + np.sqrt(gradient @ gradient))
                 worst = -1
                 worst_value = threshold
