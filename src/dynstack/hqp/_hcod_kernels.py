@@ -115,7 +115,7 @@ def axpy(alpha, x, y):
 @njit(cache=True, fastmath=True)
 def pivoted_lq(M, scale, rank_threshold):
     """Row-pivoted Householder LQ of M (h, r): the column-pivoted QR of Mᵀ, computed on the
-    contiguous rows of M.
+    contiguous rows of M, in place (M is overwritten by W; callers pass temporaries).
 
     ``Mᵀ[:, perm] = Q R`` with ``Q = H_0 ⋯ H_{rank-1}``, ``H_j = I - β_j v_j v_jᵀ`` (v_j zero
     before entry j, stored in ``V[j]``). Stops at the first pivot row of norm
@@ -125,7 +125,7 @@ def pivoted_lq(M, scale, rank_threshold):
     recomputation when cancellation exceeds :data:`NORM_RECOMPUTE`.
     """
     h, r = M.shape
-    W = M.copy()
+    W = M
     size = min(h, r)
     V = np.zeros((size, r))
     beta = np.zeros(size)
@@ -222,8 +222,8 @@ def null_columns(V, beta, rank, r):
 
 @njit(cache=True)
 def basis_times_null(Z, V, beta, rank):
-    """Z Q[:, rank:] (contiguous): reflectors applied to Z directly when few, else the thin
-    Q[:, rank:] formed and one matrix product."""
+    """Z Q[:, rank:] (contiguous): reflectors applied to Z directly (in place: Z is
+    overwritten) when few, else the thin Q[:, rank:] formed and one matrix product."""
     n, r = Z.shape
     if rank == 0:
         return Z
@@ -233,9 +233,8 @@ def basis_times_null(Z, V, beta, rank):
     # product n r (r - rank) that runs about four times faster per operation
     if r * (r - rank) * rank + n * r * (r - rank) // 4 < n * r * rank:
         return Z @ null_columns(V, beta, rank, r)
-    X = Z.copy()
-    apply_reflectors_right(X, V, beta, rank)
-    return np.ascontiguousarray(X[:, rank:])
+    apply_reflectors_right(Z, V, beta, rank)
+    return np.ascontiguousarray(Z[:, rank:])
 
 
 @njit(cache=True, fastmath=True)
@@ -334,7 +333,8 @@ def full_column_rank_least_squares(W, rows, count, b):
 @njit(cache=True)
 def min_norm_least_squares(G, t, scale, rank_threshold):
     """y = G⁺ t, the minimum-norm least-squares solution, by a complete orthogonal
-    decomposition: G[perm] Q = W (pivoted LQ), y = Q [u; 0], u = argmin ||W[:, :rank] u - t[perm]||.
+    decomposition: G[perm] Q = W (pivoted LQ, G overwritten), y = Q [u; 0],
+    u = argmin ||W[:, :rank] u - t[perm]||.
 
     Returns (y, V, beta, rank): the reflectors of Q too (G's null space is Q[:, rank:])."""
     s_rows, r = G.shape
