@@ -570,10 +570,13 @@ def solve_hierarchy(
                 if role[i] == HARD and side[i] != INACTIVE and late[i]:
                     candidates[count] = i
                     count += 1
-            hard, W_h, V_h, beta_h = independent_hard_rows(
-                A, Z, pending_V, pending_beta, pending_rank, candidates, count, row_norm,
-                rank_threshold,
-            )
+            if count == 0:
+                hard = candidates[:0]
+            else:
+                hard, W_h, V_h, beta_h = independent_hard_rows(
+                    A, Z, pending_V, pending_beta, pending_rank, candidates, count, row_norm,
+                    rank_threshold,
+                )
             # rows of the working set whose projection depends on the kept ones stay in it
             # (passive: not factored, no multiplier); dropping them made the ratio test
             # re-add them at a zero step, forever (cycling on degenerate force bounds)
