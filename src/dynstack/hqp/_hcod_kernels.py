@@ -113,6 +113,16 @@ def axpy(alpha, x, y):
 
 
 @njit(cache=True, fastmath=True)
+def rows_times(M, first, last, x):
+    """M[first:last] x as one dot per row (M with contiguous rows): faster than the BLAS
+    call for the small blocks here (3 rows: 5x; 84 x 44: same)."""
+    out = np.empty(last - first)
+    for i in range(first, last):
+        out[i - first] = dot(M[i], x)
+    return out
+
+
+@njit(cache=True, fastmath=True)
 def pivoted_lq(M, scale, rank_threshold):
     """Row-pivoted Householder LQ of M (h, r): the column-pivoted QR of Mᵀ, computed on the
     contiguous rows of M, in place (M is overwritten by W; callers pass temporaries).
@@ -252,10 +262,10 @@ def apply_qt(V, beta, count, z):
 def to_x(Z, V, beta, rank, y):
     """Z Q [0; y]: coordinates y in the basis Z Q[:, rank:] (reflectors of Q pending)."""
     if rank == 0:
-        return Z @ y
+        return rows_times(Z, 0, Z.shape[0], y)
     z = np.zeros(Z.shape[1])
     z[rank:] = y
-    return Z @ apply_q(V, beta, rank, z)
+    return rows_times(Z, 0, Z.shape[0], apply_q(V, beta, rank, z))
 
 
 @njit(cache=True)
@@ -534,7 +544,7 @@ def solve_hierarchy(
         last = ends[k + 1] if k < n_real else m
         late[:] = False
         if last > first:
-            Ax[first:last] = A[first:last] @ x  # rows below the level are not kept current
+            Ax[first:last] = rows_times(A, first, last, x)  # rows below the level are not kept current
         released = -1
         # warm start: trial 2 = the guess without the rows x is off, 1 = the whole
         # guess, 0 = the primal search
@@ -634,16 +644,16 @@ def solve_hierarchy(
                     G, t, soft_scale, rank_threshold
                 )
                 if n_hard == 0:
-                    p = Z @ y
+                    p = rows_times(Z, 0, n, y)
                 else:
                     z = np.zeros(Z.shape[1])
                     z[n_hard:] = y
-                    p = offset + Z @ apply_q(V_h, beta_h, n_hard, z)
+                    p = offset + rows_times(Z, 0, n, apply_q(V_h, beta_h, n_hard, z))
                 # with no hard row B = Z and G = A_S Z: if the level ends here and its
                 # pinned rows are exactly S, ker(A_F Z) is already factored
                 reusable = n_hard == 0
             if moving:
-                Ap = A[:last] @ p
+                Ap = rows_times(A, 0, last, p)
                 p_norm = np.sqrt(p @ p)
             else:
                 Ap = zero_Ap[:last]
@@ -815,7 +825,7 @@ def solve_hierarchy(
     for v in x:
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
-    Ax = A @ x  # the reported violations from fresh row values, not the running ones
+    Ax = rows_times(A, 0, m, x)  # the reported violations from fresh row values, not the running ones
     w = np.zeros(m)
     for i in range(m):
         if Ax[i] > upper[i]:
