@@ -115,3 +115,21 @@ def test_force_inequality_rows_are_C_times_the_force_map():
     np.testing.assert_allclose(rows, C @ F, atol=1e-12)
     np.testing.assert_allclose(lower, c_lower - C @ f0, atol=1e-12)
     assert np.all(upper == np.inf)
+
+
+def test_reduce_motion_against_dense_linear_algebra():
+    rng = np.random.default_rng(8)
+    nv = 12
+    A = _spd(rng, nv)
+    J6 = rng.standard_normal((6, nv))
+    rhs6 = rng.standard_normal(6)
+    status, L, V, delta_c, BV, B_delta_c, rank = kernels.reduce_motion(A, J6, rhs6, 1e-10)
+    assert status == kernels.OK and rank == 6
+    B = np.linalg.inv(np.linalg.cholesky(A)).T  # A⁻¹ = B Bᵀ
+    G = J6 @ B
+    np.testing.assert_allclose(delta_c, np.linalg.pinv(G) @ rhs6, atol=1e-12)
+    np.testing.assert_allclose(G @ V, 0.0, atol=1e-12)
+    np.testing.assert_allclose(V.T @ V, np.eye(nv - 6), atol=1e-12)
+    np.testing.assert_allclose(BV, B @ V, atol=1e-12)
+    np.testing.assert_allclose(B_delta_c, B @ delta_c, atol=1e-12)
+    np.testing.assert_allclose(J6 @ B_delta_c, rhs6, atol=1e-12)  # the contact holds

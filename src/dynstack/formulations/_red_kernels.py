@@ -155,6 +155,32 @@ def apply_q(reflectors, beta, Y):
 
 
 @njit(cache=True, fastmath=FAST)
+def apply_q_vector(reflectors, beta, y):
+    """y ← Q y for a vector y (:func:`apply_q` on one column, without per-row calls)."""
+    for j in range(reflectors.shape[0] - 1, -1, -1):
+        v = reflectors[j, j:]
+        axpy(-beta[j] * dot(v, y[j:]), v, y[j:])
+
+
+@njit(cache=True, fastmath=FAST)
+def solve_lower_vector(L, y):
+    """y ← L⁻¹ y for a vector y."""
+    for i in range(y.shape[0]):
+        y[i] = (y[i] - dot(L[i, :i], y[:i])) / L[i, i]
+
+
+@njit(cache=True, fastmath=FAST)
+def solve_lower_transposed_vector(L, y):
+    """y ← L⁻ᵀ y for a vector y (column i of L read with a stride)."""
+    n = y.shape[0]
+    for i in range(n - 1, -1, -1):
+        total = y[i]
+        for k in range(i + 1, n):
+            total -= L[k, i] * y[k]
+        y[i] = total / L[i, i]
+
+
+@njit(cache=True, fastmath=FAST)
 def null_basis_and_particular(reflectors, beta, R, perm, rank, rhs, n):
     """V = Q[:, rank:] and y = Q[:, :rank] R1⁻ᵀ (Πᵀ rhs)[:rank] (min-norm solution of the
     pivoted first ``rank`` equations of (Q R Πᵀ)ᵀ y = rhs)."""
@@ -162,14 +188,14 @@ def null_basis_and_particular(reflectors, beta, R, perm, rank, rhs, n):
     for i in range(n - rank):
         V[rank + i, i] = 1.0
     apply_q(reflectors, beta, V)
-    z = np.zeros((n, 1))
+    z = np.zeros(n)
     for i in range(rank):  # R1ᵀ z = (Πᵀ rhs)[:rank], R1ᵀ lower triangular
         total = rhs[perm[i]]
         for k in range(i):
-            total -= R[k, i] * z[k, 0]
-        z[i, 0] = total / R[i, i]
-    apply_q(reflectors, beta, z)
-    return V, z[:, 0].copy()
+            total -= R[k, i] * z[k]
+        z[i] = total / R[i, i]
+    apply_q_vector(reflectors, beta, z)
+    return V, z
 
 
 @njit(cache=True, fastmath=FAST)
@@ -194,9 +220,9 @@ def reduce_motion(A, J6, rhs6, rank_threshold):
         V, delta_c = null_basis_and_particular(reflectors, beta, R, perm, rank, rhs6, nv)
     BV = V.copy()
     solve_lower_transposed_inplace(L, BV)
-    B_delta_c = delta_c.reshape(nv, 1).copy()
-    solve_lower_transposed_inplace(L, B_delta_c)
-    return OK, L, V, delta_c, BV, B_delta_c[:, 0].copy(), rank
+    B_delta_c = delta_c.copy()
+    solve_lower_transposed_vector(L, B_delta_c)
+    return OK, L, V, delta_c, BV, B_delta_c, rank
 
 
 @njit(cache=True, fastmath=FAST)
@@ -211,8 +237,8 @@ def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
     nf = J.shape[0]
     n_u = V.shape[1]
     L11 = L[:6, :6].copy()
-    w0 = b[:6].copy().reshape(6, 1)
-    solve_lower_inplace(L11, w0)
+    w0 = b[:6].copy()
+    solve_lower_vector(L11, w0)
     D = J[:, :6].T.copy()  # (6, nf)
     solve_lower_inplace(L11, D)
     reflectors, beta, R, perm, rank = pivoted_householder_qr(D.T.copy(), rank_threshold)
@@ -224,7 +250,7 @@ def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
         source = perm[i]
         for col in range(n_u):
             rhs[i, col] = V[source, col]
-        rhs[i, n_u] = w0[source, 0] + delta_c[source]
+        rhs[i, n_u] = w0[source] + delta_c[source]
     for i in range(6):
         for k in range(i):
             factor = R[k, i]
