@@ -4,7 +4,9 @@
 
 active_set cold and warm (warm_start = previous active_set) vs daqp vs cascade, on
 n = 44 with levels [8, 32, 6, 6, 3, 6, 38] (RED-like) and n = 94 with
-[38, 12, 8, 32, 6, 6, 3, 6, 38, 32] (explicit-HQP-like): median and p90 µs, iterations.
+[38, 12, 8, 32, 6, 6, 3, 6, 38, 32] (explicit-HQP-like): median and p90 µs, iterations,
+ratios. Many inequality rows are active and drift slowly: cold needs tens of active-set
+iterations, the warm start few.
 """
 
 import os
@@ -52,12 +54,17 @@ def main():
         cases = [("active_set", False), ("active_set", True), ("daqp", False)]
         if n == 44:
             cases.append(("cascade", False))
+        medians = {}
         for solver, warm in cases:
             count = args.steps if solver != "cascade" else min(args.steps, 20)
             times, iterations = run(problems[:count], solver, warm, 1 if solver == "cascade" else args.repeats)
             label = solver + (" warm" if warm else " cold" if solver == "active_set" else "")
+            medians[label] = np.median(times)
             print(f"{label:18s} {np.median(times):10.0f} {np.percentile(times, 90):10.0f} "
                   f"{np.median(iterations):12.0f} {iterations.max():9d}")
+        cold, warm, daqp = medians["active_set cold"], medians["active_set warm"], medians["daqp"]
+        print(f"ratios (medians): warm/cold {warm / cold:.2f}, cold/daqp {cold / daqp:.2f}, "
+              f"warm/daqp {warm / daqp:.2f}")
 
 
 if __name__ == "__main__":
