@@ -21,7 +21,7 @@ and every task level on x into one stacked array.
 Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINITE``,
 ``FORCE_RANK_DEFICIENT``.
 Inner loops run over 1-D row slices through the solver's ``dot``/``axpy`` so that LLVM
-vectorises them.
+vectorises them; null-space bases are formed by the solver's ``null_columns``.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dynstack.hqp._hcod_kernels import axpy, dot
+from dynstack.hqp._hcod_kernels import axpy, dot, null_columns
 
 OK = 0
 NOT_POSITIVE_DEFINITE = 1
@@ -184,10 +184,7 @@ def solve_lower_transposed_vector(L, y):
 def null_basis_and_particular(reflectors, beta, R, perm, rank, rhs, n):
     """V = Q[:, rank:] and y = Q[:, :rank] R1⁻ᵀ (Πᵀ rhs)[:rank] (min-norm solution of the
     pivoted first ``rank`` equations of (Q R Πᵀ)ᵀ y = rhs)."""
-    V = np.zeros((n, n - rank))
-    for i in range(n - rank):
-        V[rank + i, i] = 1.0
-    apply_q(reflectors, beta, V)
+    V = null_columns(reflectors, beta, rank, n)
     z = np.zeros(n)
     for i in range(rank):  # R1ᵀ z = (Πᵀ rhs)[:rank], R1ᵀ lower triangular
         total = rhs[perm[i]]
@@ -265,10 +262,7 @@ def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
     for i in range(nf):
         for col in range(n_u):
             matrix[i, col] = rhs[i, col]
-    K = np.zeros((nf, n_psi))
-    for i in range(n_psi):
-        K[6 + i, i] = 1.0
-    apply_q(reflectors, beta, K)
+    K = null_columns(reflectors, beta, 6, nf)
     for i in range(nf):
         for col in range(n_psi):
             matrix[i, n_u + col] = K[i, col]
