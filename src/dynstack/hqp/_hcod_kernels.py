@@ -137,8 +137,8 @@ def pivoted_lq(M, scale, rank_threshold):
     h, r = M.shape
     W = M
     size = min(h, r)
-    V = np.zeros((size, r))
-    beta = np.zeros(size)
+    V = np.empty((size, r))  # only V[j, j:] and beta[:rank] are ever read
+    beta = np.empty(size)
     perm = np.arange(h)
     norms = np.empty(h)
     reference = np.empty(h)
@@ -513,6 +513,7 @@ def solve_hierarchy(
     x = np.zeros(n)
     Ax = np.zeros(m)
     Z = np.eye(n)
+    identity = True  # Z is still I (no level fixed a row yet): products with it skipped
     role = np.zeros(m, dtype=np.int8)
     side = np.zeros(m, dtype=np.int8)
     hard_lower = lower.copy()
@@ -636,7 +637,7 @@ def solve_hierarchy(
                 t = target[:n_soft] - Ax[S]
                 if n_hard > 0:
                     t -= A_S @ offset
-                G = A_S @ Z
+                G = A_S.copy() if identity else A_S @ Z
                 if n_hard > 0:
                     apply_reflectors_right(G, V_h, beta_h, n_hard)
                     G = np.ascontiguousarray(G[:, n_hard:])
@@ -644,7 +645,7 @@ def solve_hierarchy(
                     G, t, soft_scale, rank_threshold
                 )
                 if n_hard == 0:
-                    p = rows_times(Z, 0, n, y)
+                    p = y if identity else rows_times(Z, 0, n, y)
                 else:
                     z = np.zeros(Z.shape[1])
                     z[n_hard:] = y
@@ -822,6 +823,7 @@ def solve_hierarchy(
                 pending_V, pending_beta, pending_rank = fix_V, fix_beta, fix_rank
             else:
                 Z = basis_times_null(Z, fix_V, fix_beta, fix_rank)
+                identity = False
     for v in x:
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
