@@ -146,3 +146,15 @@ def test_tsid_runner_tracks_the_waist_stack():
     assert row["cycle_us"]["median"] > 0 and row["solver_us"]["median"] > 0
     assert {"right_hand_reach", "left_hand_reach", "com", "waist"} <= set(row["task_errors"])
     assert row["max_task_error"]["max"] < 0.02  # the hands, COM and waist start on their references
+
+
+def test_where_cold_iterates_keeps_only_the_iterating_problems():
+    from dynstack.bench.backends import where_cold_iterates
+
+    cold = {"iterations": np.array([0.0, 3.0, 0.0, 5.0]), "solver_us": np.array([10.0, 40.0, 12.0, 60.0])}
+    warm = {"iterations": np.array([0.0, 0.0, 1.0, 1.0]), "solver_us": np.array([11.0, 15.0, 13.0, 25.0])}
+    subset = where_cold_iterates(cold, warm)
+    assert subset["problems"] == 2
+    assert subset["cold_us"] == 50.0 and subset["warm_us"] == 20.0
+    assert subset["cold_iterations"] == 4.0 and subset["warm_iterations"] == 0.5
+    assert where_cold_iterates({"iterations": np.zeros(2), "solver_us": np.ones(2)}, warm) == {"problems": 0}

@@ -114,6 +114,21 @@ def agreement(a: dict, b: dict, problems=None) -> dict:
     }
 
 
+def where_cold_iterates(cold: dict, warm: dict) -> dict:
+    """Cold and warm medians on the problems where the cold start changes its active set
+    (elsewhere both do the same work: the warm start has nothing to save)."""
+    mask = cold["iterations"] > 0
+    if not mask.any():
+        return {"problems": 0}
+    return {
+        "problems": int(mask.sum()),
+        "cold_us": float(np.median(cold["solver_us"][mask])),
+        "warm_us": float(np.median(warm["solver_us"][mask])),
+        "cold_iterations": float(np.median(cold["iterations"][mask])),
+        "warm_iterations": float(np.median(warm["iterations"][mask])),
+    }
+
+
 def equal_norm_rows(levels: list[Level]) -> bool:
     """True when every level's rows have equal norms (DAQP's row normalisation then does
     not change the answer of an infeasible level)."""
@@ -176,6 +191,8 @@ def benchmark(
                 )
             if (solver, warm) != ("daqp", False) and ("daqp", False) in results:
                 row["agreement_vs_daqp"] = agreement(result, results["daqp", False], problems)
+            if (solver, warm) == ("active_set", True) and ("active_set", False) in results:
+                row["where_cold_iterates"] = where_cold_iterates(results["active_set", False], result)
             rows.append(row)
             log(
                 f"  backends {scenario_name}/{formulation:<4} {solver:<10} "

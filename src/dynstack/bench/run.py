@@ -215,6 +215,16 @@ def goals(rows, ratio_rows) -> list[dict]:
                 0.5,
                 "medians",
             )
+            subset = as_warm.get("where_cold_iterates", {})
+            if subset.get("problems"):
+                add(
+                    f"active_set warm / cold on the {formulation.upper()} problems where cold "
+                    "iterates (waist)",
+                    subset["warm_us"] / subset["cold_us"],
+                    0.5,
+                    f"{subset['problems']} problems, medians; iterations cold "
+                    f"{subset['cold_iterations']:.0f}, warm {subset['warm_iterations']:.0f}",
+                )
     return out
 
 
