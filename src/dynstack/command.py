@@ -7,6 +7,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+PHASES = ("robot_update", "task_rows", "contacts", "levels", "decode")
+"""The parts of a cycle's formulation time, in the order the cycle runs them."""
+
+
 @dataclass
 class Timings:
     """The paper's split of a cycle (Sec. IV): the solver call, and everything else.

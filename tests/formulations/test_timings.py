@@ -6,8 +6,8 @@ import numpy as np
 from formulation_cases import random_state, seven_level_controller
 
 import dynstack
+from dynstack.command import PHASES
 
-PHASES = {"robot_update", "task_rows", "contacts", "levels", "decode"}
 
 
 def test_phases_are_positive_and_within_the_formulation_time():
@@ -18,7 +18,7 @@ def test_phases_are_positive_and_within_the_formulation_time():
     for _ in range(3):
         command = controller.step(q, v, 0.0)
     timings = command.timings
-    assert set(timings.phases) == PHASES
+    assert tuple(timings.phases) == PHASES
     assert all(value > 0 for value in timings.phases.values())
     assert sum(timings.phases.values()) <= timings.formulation
     assert timings.total == timings.formulation + timings.solver

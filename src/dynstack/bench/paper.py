@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from dynstack.bench.common import WARMUP_CYCLES, stats
+from dynstack.command import PHASES
 
 
 def _hook_active_tasks(scenario) -> list:
@@ -60,7 +61,7 @@ def row_from_log(log, active=None, warm: bool = True, warmup: int = WARMUP_CYCLE
         "solver_us": stats(solver_us),
         "cycle_us": stats(formulation_us + solver_us),
         "phases_us": {
-            name: stats(log[f"time/{name}"][keep] * 1e6) for name in log.names("time")
+            name: stats(log[f"time/{name}"][keep] * 1e6) for name in PHASES if name in log.names("time")
         },
         "iterations": stats(log["iterations"][keep]),
         "max_task_error": stats(worst),
