@@ -46,7 +46,8 @@ def main() -> None:
     feet = {name: None for name in controller.contacts}
     n_cycles = int(round(args.seconds / scenario.dt))
     per_window = int(round(WINDOW / scenario.dt))
-    cycle_times, statuses = [], {}
+    cycle_times = np.empty(n_cycles)  # preallocated: the soak's own records must not grow the RSS
+    statuses = {}
     objects_start = rss_start = None
     print(f"soak: waist, {args.formulation}/{args.solver}, {args.seconds:.0f} s at "
           f"{1 / scenario.dt:.0f} Hz, BLAS threads: 1")
@@ -56,7 +57,7 @@ def main() -> None:
         scenario.on_cycle(t)
         start = time.perf_counter()
         command = controller.step(q, v, t)
-        cycle_times.append(time.perf_counter() - start)
+        cycle_times[i] = time.perf_counter() - start
         statuses[command.status] = statuses.get(command.status, 0) + 1
         if i == 0:
             for name, contact in controller.contacts.items():
@@ -65,7 +66,7 @@ def main() -> None:
         if i == 100:  # after the first cycles (imports, caches, JIT)
             objects_start, rss_start = len(gc.get_objects()), rss_mib()
         if (i + 1) % per_window == 0:
-            window = np.array(cycle_times[-per_window:]) * 1e6
+            window = cycle_times[i + 1 - per_window : i + 1] * 1e6
             robot.update(q, v)
             drift = max(np.linalg.norm(robot.placement(controller.contacts[name].frame).translation - p0)
                         for name, p0 in feet.items())
