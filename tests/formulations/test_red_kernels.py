@@ -43,7 +43,7 @@ def test_pivoted_qr_reveals_the_rank_and_reconstructs(rank):
     assert found == rank
     Q_times_R = np.zeros((10, 5))
     Q_times_R[:rank] = R
-    kernels.apply_q(reflectors, beta, Q_times_R)
+    kernels.apply_reflectors_left(reflectors, beta, found, Q_times_R)
     np.testing.assert_allclose(Q_times_R, M[:, perm], atol=1e-12)
     diagonal = np.abs(np.diag(R[:, :rank]))
     assert np.all(np.diff(diagonal) <= 1e-12)  # pivoting: non-increasing diagonal

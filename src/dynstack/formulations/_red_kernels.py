@@ -21,7 +21,8 @@ and every task level on x into one stacked array.
 Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINITE``,
 ``FORCE_RANK_DEFICIENT``.
 Inner loops run over 1-D row slices through the solver's ``dot``/``axpy`` so that LLVM
-vectorises them; null-space bases are formed by the solver's ``null_columns``.
+vectorises them; products with Q and null-space bases use the solver's reflector
+kernels (``apply_q``, ``apply_reflectors_left``, ``null_columns``).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dynstack.hqp._hcod_kernels import axpy, dot, null_columns
+from dynstack.hqp._hcod_kernels import apply_q, apply_reflectors_left, axpy, dot, null_columns
 
 OK = 0
 NOT_POSITIVE_DEFINITE = 1
@@ -137,32 +138,6 @@ def pivoted_householder_qr(M, rank_threshold):
 
 
 @njit(cache=True, fastmath=FAST)
-def apply_q(reflectors, beta, Y):
-    """Y ← Q Y with Q = H_0 ⋯ H_{r−1} (reflectors applied last to first), Y (n × m).
-
-    Row-oriented: w = vᵀ Y accumulated over the rows of Y, then Y[i] −= β v_i w.
-    """
-    rank = reflectors.shape[0]
-    n, m = Y.shape
-    w = np.empty(m)
-    for j in range(rank - 1, -1, -1):
-        v = reflectors[j]
-        w[:] = 0.0
-        for i in range(j, n):
-            axpy(v[i], Y[i], w)
-        for i in range(j, n):
-            axpy(-beta[j] * v[i], w, Y[i])
-
-
-@njit(cache=True, fastmath=FAST)
-def apply_q_vector(reflectors, beta, y):
-    """y ← Q y for a vector y (:func:`apply_q` on one column, without per-row calls)."""
-    for j in range(reflectors.shape[0] - 1, -1, -1):
-        v = reflectors[j, j:]
-        axpy(-beta[j] * dot(v, y[j:]), v, y[j:])
-
-
-@njit(cache=True, fastmath=FAST)
 def solve_lower_vector(L, y):
     """y ← L⁻¹ y for a vector y."""
     for i in range(y.shape[0]):
@@ -191,8 +166,7 @@ def null_basis_and_particular(reflectors, beta, R, perm, rank, rhs, n):
         for k in range(i):
             total -= R[k, i] * z[k]
         z[i] = total / R[i, i]
-    apply_q_vector(reflectors, beta, z)
-    return V, z
+    return V, apply_q(reflectors, beta, rank, z)
 
 
 @njit(cache=True, fastmath=FAST)
@@ -256,7 +230,7 @@ def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
         inverse = 1.0 / R[i, i]
         for col in range(n_u + 1):
             rhs[i, col] *= inverse
-    apply_q(reflectors, beta, rhs)
+    apply_reflectors_left(reflectors, beta, 6, rhs)
     n_psi = nf - 6
     matrix = np.zeros((nf, n_u + n_psi))
     for i in range(nf):

@@ -211,15 +211,12 @@ def apply_reflectors_right(X, V, beta, count):
 
 
 @njit(cache=True, fastmath=True)
-def null_columns(V, beta, rank, r):
-    """Q[:, rank:] (r, r - rank) of the reflectors H_0 ⋯ H_{rank-1}, formed by applying them
-    (last first) to the trailing columns of the identity."""
-    c = r - rank
-    Y = np.zeros((r, c))
-    for col in range(c):
-        Y[rank + col, col] = 1.0
+def apply_reflectors_left(V, beta, count, Y):
+    """Y ← H_0 ⋯ H_{count-1} Y in place (Y (r, c), rows contiguous): Q Y, reflectors last
+    first, each as d = vᵀ Y accumulated over the rows, then Y[q] −= β v_q d."""
+    r, c = Y.shape
     d = np.empty(c)
-    for j in range(rank - 1, -1, -1):
+    for j in range(count - 1, -1, -1):
         v = V[j]
         d[:] = 0.0
         for q in range(j, r):
@@ -227,6 +224,17 @@ def null_columns(V, beta, rank, r):
         b = beta[j]
         for q in range(j, r):
             axpy(-b * v[q], d, Y[q])
+
+
+@njit(cache=True, fastmath=True)
+def null_columns(V, beta, rank, r):
+    """Q[:, rank:] (r, r - rank) of the reflectors H_0 ⋯ H_{rank-1}, formed by applying them
+    (last first) to the trailing columns of the identity."""
+    c = r - rank
+    Y = np.zeros((r, c))
+    for col in range(c):
+        Y[rank + col, col] = 1.0
+    apply_reflectors_left(V, beta, rank, Y)
     return Y
 
 
