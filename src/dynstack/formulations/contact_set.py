@@ -28,7 +28,7 @@ class _Layout:
 
     def __init__(self, contacts, bound_names):
         # the objects themselves, not their ids: holding them keeps an id from being reused
-        self.sources = [(c, c.force_inequality()[0]) for c in contacts]
+        self.sources = []
         self.bound_names = bound_names
         n_forces = sum(c.n_forces for c in contacts)
         self.force_slices: dict[str, slice] = {}
@@ -44,6 +44,7 @@ class _Layout:
             self.point_starts[j] = offset // 3
             self.normals[offset // 3 : (offset + contact.n_forces) // 3] = contact.normal
             C, lower = contact.force_inequality()
+            self.sources.append((contact, C))
             blocks.append((block, C, lower))
             n_rows += C.shape[0]
             if contact.name in bound_names:
@@ -60,7 +61,6 @@ class _Layout:
             self.c_lower[row : row + C.shape[0]] = lower
             row += C.shape[0]
         self.C.flags.writeable = False
-
 
     def fits(self, contacts, bound_names) -> bool:
         """True for the same contacts, in the same order, with the same force rows (a

@@ -21,6 +21,7 @@ from dynstack.hqp import Level, validate_stacked
 from dynstack.formulations.base import Formulation, Problem
 from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.maps import AffineMap, PhysicalMaps
+from dynstack.formulations.stacking import cumulative_ends
 
 
 class ExplicitHQP(Formulation):
@@ -51,9 +52,7 @@ class ExplicitHQP(Formulation):
         if self.minimize_torque:
             sizes.append(na)
             names.append("torque (20)")
-        ends = [0]
-        for size in sizes:
-            ends.append(ends[-1] + size)
+        ends = cumulative_ends(sizes)
         A = np.zeros((ends[-1], n_x))
         lower = np.empty(ends[-1])
         upper = np.empty(ends[-1])

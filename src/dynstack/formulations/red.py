@@ -38,10 +38,22 @@ from dynstack.formulations._lapack import FactorizationError, solve_lower
 from dynstack.formulations.base import Formulation, Problem
 from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.maps import AffineMap, PhysicalMaps
+from dynstack.formulations.stacking import stack_task_rows
 
 DEFAULT_RANK_THRESHOLD = 1e-8
 """Relative threshold on the diagonal of the QR of Gᵀ (and the singular values of D)
 below which a direction counts as null: the paper's explicit condition threshold."""
+
+
+NOT_POSITIVE_DEFINITE_MESSAGE = "Cholesky of the inertia matrix failed: is A positive definite?"
+
+
+def _info(robot, L, V, delta_c, rank_G, n_u, n_psi) -> dict:
+    """Problem.info of RED: the factors of Sec. III and what decoding reads."""
+    return {
+        "L": L, "V": V, "delta_c": delta_c, "A": robot.A, "b": robot.b, "na": robot.na,
+        "rank_G": rank_G, "n_u": n_u, "n_psi": n_psi,
+    }
 
 
 class ReducedHQP(Formulation):
@@ -65,24 +77,13 @@ class ReducedHQP(Formulation):
         """
         if needs_tau or needs_forces or not robot.has_free_flyer or contact_set.n_forces < 6:
             return super().build_levels(robot, contact_set, task_rows, task_names, needs_tau, needs_forces)
-        sizes = [rows.lower.shape[0] for rows in task_rows]
-        ends = [0]
-        for size in sizes:
-            ends.append(ends[-1] + size)
-        E = np.zeros((ends[-1], robot.nv))
-        task_lower = np.empty(ends[-1])
-        task_upper = np.empty(ends[-1])
-        for k, rows in enumerate(task_rows):
-            if rows.E_qdd is not None:
-                E[ends[k]:ends[k + 1]] = rows.E_qdd
-            task_lower[ends[k]:ends[k + 1]] = rows.lower
-            task_upper[ends[k]:ends[k + 1]] = rows.upper
+        ends, E, task_lower, task_upper = stack_task_rows(task_rows, robot.nv)
         (status, L, V, delta_c, BV, B_delta_c, rank_G, F, f0, A_x, lower, upper) = kernels.reduced_levels(
             robot.A, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J, contact_set.C,
             contact_set.c_lower, E, task_lower, task_upper, self.rank_threshold,
         )
         if status == kernels.NOT_POSITIVE_DEFINITE:
-            raise FactorizationError("Cholesky of the inertia matrix failed: is A positive definite?")
+            raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
         if status == kernels.FORCE_RANK_DEFICIENT:
             return super().build_levels(robot, contact_set, task_rows, task_names, needs_tau, needs_forces)
         n_u, n_x = V.shape[1], F.shape[1]
@@ -90,10 +91,7 @@ class ReducedHQP(Formulation):
                             forces=AffineMap(F, f0, slice(0, n_x)))
         n_ineq = contact_set.C.shape[0]
         force_level = Level(A_x[:n_ineq], lower[:n_ineq], upper[:n_ineq], name="force inequality (40)")
-        info = {
-            "L": L, "V": V, "delta_c": delta_c, "A": robot.A, "b": robot.b, "na": robot.na,
-            "rank_G": rank_G, "n_u": n_u, "n_psi": n_x - n_u,
-        }
+        info = _info(robot, L, V, delta_c, rank_G, n_u, n_x - n_u)
         problem = Problem(maps=maps, hard_levels=[force_level], contact_set=contact_set, info=info)
         level_ends = np.array([0] + [n_ineq + end for end in ends], dtype=np.int64)
         names = [force_level.name, *task_names]
@@ -104,7 +102,7 @@ class ReducedHQP(Formulation):
             robot.A, contact_set.J6, contact_set.rhs6, self.rank_threshold
         )
         if status != kernels.OK:
-            raise FactorizationError("Cholesky of the inertia matrix failed: is A positive definite?")
+            raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
         n_u = V.shape[1]
         force_matrix, force_offset, underactuation = self._force_map(robot, L, V, delta_c, contact_set)
         n_psi = force_matrix.shape[1] - n_u if contact_set.n_forces else 0
@@ -129,10 +127,7 @@ class ReducedHQP(Formulation):
                 contact_set.C, force_matrix, force_offset, contact_set.c_lower
             )
             levels.append(Level(C_x, lower, upper, name="force inequality (40)"))
-        info = {
-            "L": L, "V": V, "delta_c": delta_c, "A": robot.A, "b": robot.b, "na": robot.na,
-            "rank_G": rank_G, "n_u": n_u, "n_psi": n_psi,
-        }
+        info = _info(robot, L, V, delta_c, rank_G, n_u, n_psi)
         return Problem(maps=maps, hard_levels=levels, contact_set=contact_set, info=info)
 
     def _force_map(self, robot, L, V, delta_c, contact_set: ContactSet):

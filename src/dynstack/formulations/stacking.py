@@ -7,10 +7,33 @@ the solvers take.
 
 from __future__ import annotations
 
+from itertools import accumulate
+
 import numpy as np
 
 from dynstack.hqp import validate_stacked
 from dynstack.formulations.maps import projection
+
+
+def cumulative_ends(sizes) -> list[int]:
+    """[0, s0, s0 + s1, ...]: the row ends of consecutive levels of the given sizes."""
+    return [0, *accumulate(sizes)]
+
+
+def stack_task_rows(task_rows, nv):
+    """(ends, E_qdd, lower, upper): the task levels' E_qdd blocks (zero where a level has
+    none) and bounds one under the other, level k on rows ``ends[k]:ends[k + 1]``."""
+    ends = cumulative_ends(rows.lower.shape[0] for rows in task_rows)
+    E_qdd = np.zeros((ends[-1], nv))
+    lower = np.empty(ends[-1])
+    upper = np.empty(ends[-1])
+    for k, rows in enumerate(task_rows):
+        block = slice(ends[k], ends[k + 1])
+        if rows.E_qdd is not None:
+            E_qdd[block] = rows.E_qdd
+        lower[block] = rows.lower
+        upper[block] = rows.upper
+    return ends, E_qdd, lower, upper
 
 
 def stack_levels(problem, task_rows, task_names, nv):
@@ -28,10 +51,9 @@ def stack_levels(problem, task_rows, task_names, nv):
     """
     maps = problem.maps
     before = problem.hard_levels
-    sizes = [level.A.shape[0] for level in before] + [rows.lower.shape[0] for rows in task_rows]
-    ends = [0]
-    for size in sizes:
-        ends.append(ends[-1] + size)
+    first = sum(level.A.shape[0] for level in before)
+    task_ends, E_qdd, task_lower, task_upper = stack_task_rows(task_rows, nv)
+    ends = cumulative_ends(level.A.shape[0] for level in before) + [first + end for end in task_ends[1:]]
     A = np.zeros((ends[-1], maps.n_x))
     lower = np.empty(A.shape[0])
     upper = np.empty(A.shape[0])
@@ -39,26 +61,15 @@ def stack_levels(problem, task_rows, task_names, nv):
         A[ends[k]:ends[k + 1]] = level.A
         lower[ends[k]:ends[k + 1]] = level.lower
         upper[ends[k]:ends[k + 1]] = level.upper
-    first, last = ends[len(before)], ends[-1]
-    E_qdd = np.zeros((last - first, nv))
-    rest = []
-    for k, rows in enumerate(task_rows, start=len(before)):
-        block = slice(ends[k] - first, ends[k + 1] - first)
-        if rows.E_qdd is not None:
-            E_qdd[block] = rows.E_qdd
-        lower[ends[k]:ends[k + 1]] = rows.lower
-        upper[ends[k]:ends[k + 1]] = rows.upper
-        if rows.E_tau is not None or rows.E_f:
-            rest.append((k, rows))
-    task_block = A[first:last]
-    maps.qdd.write_left_product(E_qdd, task_block)
+    maps.qdd.write_left_product(E_qdd, A[first:])
     shift = E_qdd @ maps.qdd.offset
-    lower[first:last] -= shift
-    upper[first:last] -= shift
-    for k, rows in rest:
-        A_k, shift_k = projection(rows, maps, problem.contact_set.force_slices, include_qdd=False)
-        A[ends[k]:ends[k + 1]] += A_k
-        lower[ends[k]:ends[k + 1]] -= shift_k
-        upper[ends[k]:ends[k + 1]] -= shift_k
+    lower[first:] = task_lower - shift
+    upper[first:] = task_upper - shift
+    for k, rows in enumerate(task_rows, start=len(before)):
+        if rows.E_tau is not None or rows.E_f:
+            A_k, shift_k = projection(rows, maps, problem.contact_set.force_slices, include_qdd=False)
+            A[ends[k]:ends[k + 1]] += A_k
+            lower[ends[k]:ends[k + 1]] -= shift_k
+            upper[ends[k]:ends[k + 1]] -= shift_k
     names = [level.name for level in before] + list(task_names)
     return validate_stacked(A, lower, upper, np.array(ends, dtype=np.int64), names)
