@@ -64,32 +64,15 @@ def _plots(result, folder: Path) -> dict[str, Path]:
                 f"{r['formulation']}\n{r['solver'].replace('active_set', 'a.set')}" for r in rows
             ]
             x = np.arange(len(rows))
-            form = [r["formulation_us"]["median"] for r in rows]
-            solv = [r["solver_us"]["median"] for r in rows]
-            ax.bar(x - 0.2, form, 0.4, label="formulation", color="tab:blue")
-            ax.bar(x + 0.2, solv, 0.4, label="solver", color="tab:orange")
-            ax.errorbar(
-                x - 0.2,
-                form,
-                yerr=[
-                    np.zeros(len(rows)),
-                    [r["formulation_us"]["p90"] - r["formulation_us"]["median"] for r in rows],
-                ],
-                fmt="none",
-                ecolor="k",
-                capsize=3,
-            )
-            ax.errorbar(
-                x + 0.2,
-                solv,
-                yerr=[
-                    np.zeros(len(rows)),
-                    [r["solver_us"]["p90"] - r["solver_us"]["median"] for r in rows],
-                ],
-                fmt="none",
-                ecolor="k",
-                capsize=3,
-            )
+            for shift, key, label, color in (
+                (-0.2, "formulation_us", "formulation", "tab:blue"),
+                (0.2, "solver_us", "solver", "tab:orange"),
+            ):
+                medians = [r[key]["median"] for r in rows]
+                ax.bar(x + shift, medians, 0.4, label=label, color=color)
+                above = [r[key]["p90"] - r[key]["median"] for r in rows]
+                ax.errorbar(x + shift, medians, yerr=[np.zeros(len(rows)), above],
+                            fmt="none", ecolor="k", capsize=3)
             ax.set_xticks(x, labels, fontsize=8)
             ax.set_yscale("log")
             ax.set_title(f"{scenario} (median, bar to p90)")

@@ -186,19 +186,10 @@ def goals(rows, ratio_rows) -> list[dict]:
                 "medians, same backend",
             )
     for formulation in ("red", "hqp"):
-        as_cold = find(
-            kind="backend_replay",
-            scenario="waist",
-            formulation=formulation,
-            solver="active_set",
-            warm=False,
-        )
-        as_warm = find(
-            kind="backend_replay",
-            scenario="waist",
-            formulation=formulation,
-            solver="active_set",
-            warm=True,
+        as_cold, as_warm = (
+            find(kind="backend_replay", scenario="waist", formulation=formulation,
+                 solver="active_set", warm=warm)
+            for warm in (False, True)
         )
         dq = find(kind="backend_replay", scenario="waist", formulation=formulation, solver="daqp")
         if formulation == "red" and as_warm and dq:
