@@ -264,8 +264,10 @@ class Controller:
         force_bounds = self._normal_force_bounds(t) if self._transitions else None
         contact_list = list(self.contacts.values())
         task_rows = [_level_rows(level, robot, self.contacts, t) for level in self.stack]
-        needs_tau = any(rows.E_tau is not None for rows in task_rows)
-        needs_forces = any(rows.E_f for rows in task_rows)
+        needs_tau = needs_forces = False
+        for rows in task_rows:
+            needs_tau = needs_tau or rows.E_tau is not None
+            needs_forces = needs_forces or bool(rows.E_f)
         rows_done = clock()
         contact_set = ContactSet(robot, contact_list, force_bounds, previous=self._contact_set)
         self._contact_set = contact_set

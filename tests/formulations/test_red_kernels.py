@@ -95,16 +95,19 @@ def test_force_map_refuses_a_rank_deficient_D():
 
 def test_decode_is_the_dynamics_on_the_actuated_rows():
     rng = np.random.default_rng(6)
-    nv, na, n_u = 10, 7, 4
+    nv, na, n_u, nf = 10, 7, 4, 9
     A = _spd(rng, nv)
     b = rng.standard_normal(nv)
     BV, B_delta_c = rng.standard_normal((nv, n_u)), rng.standard_normal(nv)
-    J, f = rng.standard_normal((9, nv)), rng.standard_normal(9)
+    J = rng.standard_normal((nf, nv))
+    F, f0 = rng.standard_normal((nf, n_u + 3)), rng.standard_normal(nf)
     x = rng.standard_normal(n_u + 3)
-    qdd, tau = kernels.decode_motion_and_torque(BV, B_delta_c, A, b, J, f, x, na)
+    qdd, tau, f = kernels.decode_command(BV, B_delta_c, A, b, J, F, f0, x, na)
     expected_qdd = BV @ x[:n_u] + B_delta_c
+    expected_f = F @ x + f0
     np.testing.assert_allclose(qdd, expected_qdd, atol=1e-12)
-    np.testing.assert_allclose(tau, (A @ expected_qdd + b - J.T @ f)[nv - na :], atol=1e-12)
+    np.testing.assert_allclose(f, expected_f, atol=1e-12)
+    np.testing.assert_allclose(tau, (A @ expected_qdd + b - J.T @ expected_f)[nv - na :], atol=1e-12)
 
 
 def test_force_inequality_rows_are_C_times_the_force_map():

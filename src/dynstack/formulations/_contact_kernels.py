@@ -11,6 +11,25 @@ from numba import njit
 
 
 @njit(cache=True)
+def write_contact_rows(points, rotation, translation, J6, rhs, j, first, J6_all, rhs_all,
+                       origins, X_all, J_all, positions_all):
+    """Contact j's rows of the stacked quantities (paper Sec. III-E).
+
+    Its motion rows J6 (6 × nv), rhs (6,) go to rows 6j:6j+6 of J6_all, rhs_all, its
+    frame origin to origins[j], and its k points, numbered from ``first``, to the point
+    rows (:func:`write_point_rows`).
+    """
+    for a in range(6):
+        J6_all[6 * j + a] = J6[a]
+        rhs_all[6 * j + a] = rhs[a]
+    origins[j] = translation
+    k = points.shape[0]
+    rows = slice(3 * first, 3 * (first + k))
+    write_point_rows(points, rotation, translation, J6, X_all[rows, 6 * j : 6 * j + 6],
+                     J_all[rows], positions_all[first : first + k])
+
+
+@njit(cache=True)
 def write_point_rows(points, rotation, translation, J6, X, J, positions):
     """One contact's rows of the stacked point quantities (paper Sec. III-E).
 

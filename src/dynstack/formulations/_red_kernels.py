@@ -247,12 +247,16 @@ def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
 
 
 @njit(cache=True, fastmath=FAST)
-def decode_motion_and_torque(BV, B_delta_c, A, b, J, f, x, na):
-    """q̈ = B V u + B δc and τ = S (A q̈ + b − Jᵀ f) (eq. 29 and 32), u = x[:n_u]."""
+def decode_command(BV, B_delta_c, A, b, J, F, f0, x, na):
+    """q̈ = B V u + B δc, f = F x + f0 and τ = S (A q̈ + b − Jᵀ f) (eq. 29, 37 and 32),
+    u = x[:n_u]. Returns (q̈, τ, f)."""
     nv, n_u = BV.shape
     qdd = B_delta_c.copy()
     for i in range(nv):
         qdd[i] += dot(BV[i], x[:n_u])
+    f = f0.copy()
+    for k in range(f.shape[0]):
+        f[k] += dot(F[k], x)
     first = nv - na
     tau = np.empty(na)
     for i in range(na):
@@ -260,7 +264,7 @@ def decode_motion_and_torque(BV, B_delta_c, A, b, J, f, x, na):
     for k in range(J.shape[0]):
         if f[k] != 0.0:
             axpy(-f[k], J[k, first:], tau)
-    return qdd, tau
+    return qdd, tau, f
 
 
 @njit(cache=True, fastmath=FAST)

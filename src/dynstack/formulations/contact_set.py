@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.formulations._contact_kernels import force_diagnostics, write_point_rows
+from dynstack.formulations._contact_kernels import force_diagnostics, write_contact_rows
 
 
 class _Layout:
@@ -107,17 +107,11 @@ class ContactSet:
         self.positions = np.empty((self.n_forces // 3, 3))
         self.origins = np.empty((self.n_contacts, 3))
         for j, contact in enumerate(self.contacts):
-            rows6 = slice(6 * j, 6 * j + 6)
             J6, rhs = contact.motion_rows(robot)
-            self.J6[rows6] = J6
-            self.rhs6[rows6] = rhs
             placement = robot.placement(contact.frame)
-            translation = placement.translation
-            self.origins[j] = translation
-            first, k = layout.point_starts[j], contact.n_points
-            write_point_rows(contact.points, placement.rotation, translation, J6,
-                             self.X[3 * first : 3 * (first + k), 6 * j : 6 * j + 6],
-                             self.J[3 * first : 3 * (first + k)], self.positions[first : first + k])
+            write_contact_rows(contact.points, placement.rotation, placement.translation, J6, rhs,
+                               j, layout.point_starts[j], self.J6, self.rhs6, self.origins,
+                               self.X, self.J, self.positions)
 
     def diagnostics(self, f: np.ndarray, ground_height: float = 0.0):
         """(wrenches (m, 6), cops (m, 3), zmp (3,)) of f: see the three methods below."""

@@ -9,13 +9,14 @@ so that projecting a task costs a product only where there is one to do.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class AffineMap:
-    """y = M x[columns] + offset; ``matrix=None`` means M is the identity."""
+class AffineMap(NamedTuple):
+    """y = M x[columns] + offset; ``matrix=None`` means M is the identity (immutable; a
+    NamedTuple, built every cycle in a fraction of a frozen dataclass's time)."""
 
     matrix: np.ndarray | None
     offset: np.ndarray

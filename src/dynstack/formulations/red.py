@@ -45,6 +45,9 @@ DEFAULT_RANK_THRESHOLD = 1e-8
 below which a direction counts as null: the paper's explicit condition threshold."""
 
 
+_NO_FORCES = (np.zeros((0, 0)), np.zeros(0))
+"""(F, f0) of an empty contact set, for decoding."""
+
 NOT_POSITIVE_DEFINITE_MESSAGE = "Cholesky of the inertia matrix failed: is A positive definite?"
 
 
@@ -184,18 +187,17 @@ class ReducedHQP(Formulation):
         return AffineMap(matrix, offset, slice(0, n_x))
 
     def decode(self, problem: Problem, x: np.ndarray):
-        """q̈ = B V u + B δc, f = D⁺ (V[:6] u + w0) + K ψ and τ by eq. (32).
+        """q̈ = B V u + B δc, f = D⁺ (V[:6] u + w0) + K ψ and τ by eq. (32), in one
+        compiled pass (:func:`_red_kernels.decode_command`).
 
         With B⁻¹ q̈ = V u + δc and B⁻¹ = Lᵀ, eq. (32) τ = S (L (V u + δc) + b − Jᵀ f) is
         τ = S (A q̈ + b − Jᵀ f): one product with the actuated rows of A.
         """
         maps = problem.maps
-        info = problem.info
-        f = maps.forces.apply(x) if maps.forces is not None else np.zeros(0)
         if maps.tau is not None:
+            f = maps.forces.apply(x) if maps.forces is not None else np.zeros(0)
             return maps.qdd.apply(x), maps.tau.apply(x), f
-        J = problem.contact_set.J
-        qdd, tau = kernels.decode_motion_and_torque(
-            maps.qdd.matrix, maps.qdd.offset, info["A"], info["b"], J, f, x, info["na"]
-        )
-        return qdd, tau, f
+        F, f0 = (maps.forces.matrix, maps.forces.offset) if maps.forces is not None else _NO_FORCES
+        info = problem.info
+        return kernels.decode_command(maps.qdd.matrix, maps.qdd.offset, info["A"], info["b"],
+                                      problem.contact_set.J, F, f0, x, info["na"])
