@@ -286,12 +286,13 @@ class Contact:
             (J6 (6, nv), rhs (6,)).
         """
         self._register(robot)
-        rhs = -robot.drift(self.frame)
+        _, jacobian, velocity, drift = robot.frame_motion(self.frame)
+        rhs = -drift
         if self.kd:
-            rhs = rhs - self.kd * robot.velocity(self.frame)
+            rhs = rhs - self.kd * velocity
         if self.kp:
             rhs = rhs + self.kp * self.error(robot)
-        return robot.jacobian(self.frame), rhs
+        return jacobian, rhs
 
     def _build_force_inequality(self) -> None:
         normal = self.normal

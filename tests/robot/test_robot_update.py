@@ -237,3 +237,26 @@ def test_frame_quantities_are_computed_at_first_read_only(robots, monkeypatch):
     robot.update(*random_state(robot, np.random.default_rng(23)))
     assert robot.jacobian(frame) is not jacobian
     assert len(calls) == 2
+
+
+def test_frame_motion_is_the_four_frame_quantities_of_the_update(robots):
+    robot = robots("talos")
+    frame = robot.frames["right_hand"]
+    for seed in (21, 22):  # the second update must refresh all four
+        q, v = random_state(robot, np.random.default_rng(seed))
+        robot.update(q, v)
+        homogeneous, jacobian, velocity, drift = robot.frame_motion(frame)
+        model, reference = robot.model, robot.model.createData()
+        frame_id = model.getFrameId(frame)
+        pin.forwardKinematics(model, reference, q, v, np.zeros(robot.nv))
+        pin.computeJointJacobians(model, reference, q)
+        pin.updateFramePlacements(model, reference)
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        np.testing.assert_allclose(homogeneous, reference.oMf[frame_id].homogeneous, atol=1e-12)
+        np.testing.assert_allclose(jacobian, pin.getFrameJacobian(model, reference, frame_id, lwa),
+                                   atol=1e-12)
+        np.testing.assert_allclose(velocity, jacobian @ v, atol=1e-10)
+        np.testing.assert_allclose(
+            drift, pin.getFrameClassicalAcceleration(model, reference, frame_id, lwa).vector, atol=1e-10)
+        assert robot.placement(frame).homogeneous == pytest.approx(homogeneous)
+        assert robot.jacobian(frame) is jacobian and robot.drift(frame) is drift

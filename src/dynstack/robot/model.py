@@ -17,10 +17,10 @@ tasks, contacts and formulations read (interfaces.md, section 2):
    ``data.oMi`` and leaves ``data.J`` untouched).
 
 Frame quantities (placement, LOCAL_WORLD_ALIGNED Jacobian, velocity and classical
-acceleration at q̈ = 0) are read from ``data`` lazily: each one at its first read after
-an update, so a cycle pays only for the quantities its tasks and contacts read (e.g. no
-velocity of a contact without damping, nothing for a frame read once while building a
-scenario). The values are those an eager evaluation right after the update gives, as
+acceleration at q̈ = 0) are read from ``data`` lazily, frame by frame: the first read of
+any of them after an update computes the four, so a cycle pays only for the frames its
+tasks and contacts read (nothing for a frame read once while building a scenario), and a
+task reads all four with one lookup (:meth:`Robot.frame_motion`). The values are those an eager evaluation right after the update gives, as
 long as no other code runs a Pinocchio algorithm on ``Robot.data`` (it is the Robot's
 own cache).
 """
@@ -74,39 +74,27 @@ class ContactSurface:
         object.__setattr__(self, "normal_in_frame", normal)
 
 
-def _frame_placement(model, data, frame_id):
-    return pin.updateFramePlacement(model, data, frame_id)  # a copy
-
-
-def _frame_jacobian(model, data, frame_id):
-    return pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
-
-
-def _frame_velocity(model, data, frame_id):
-    return pin.getFrameVelocity(model, data, frame_id, LOCAL_WORLD_ALIGNED).vector.copy()
-
-
-def _frame_drift(model, data, frame_id):
-    return pin.getFrameClassicalAcceleration(model, data, frame_id,
-                                             LOCAL_WORLD_ALIGNED).vector.copy()
-
-
-_PLACEMENT, _JACOBIAN, _VELOCITY, _DRIFT = range(4)
-_FRAME_QUANTITIES = (_frame_placement, _frame_jacobian, _frame_velocity, _frame_drift)
-"""How each frame quantity is computed from ``data`` after an update, by index. Each
-returns a new object (never a view of ``data``), so kept values survive later updates."""
-
-
 class _FrameCache:
-    """Quantities of one registered frame: ``values[i]`` is valid for the update number
-    ``stamps[i]`` (index ``_PLACEMENT``, ``_JACOBIAN``, ``_VELOCITY`` or ``_DRIFT``)."""
+    """The quantities of one registered frame at update number ``stamp``: placement
+    (pin.SE3) and its homogeneous matrix, LOCAL_WORLD_ALIGNED Jacobian, velocity and
+    classical acceleration at q̈ = 0. All are new objects (never views of ``data``), so
+    values kept from an earlier cycle stay valid."""
 
-    __slots__ = ("frame_id", "stamps", "values")
+    __slots__ = ("frame_id", "stamp", "placement", "homogeneous", "jacobian", "velocity", "drift")
 
     def __init__(self, frame_id: int) -> None:
         self.frame_id = frame_id
-        self.values = [None] * len(_FRAME_QUANTITIES)
-        self.stamps = [-1] * len(_FRAME_QUANTITIES)
+        self.stamp = -1
+
+    def refresh(self, model, data, stamp: int) -> None:
+        frame_id = self.frame_id
+        self.placement = pin.updateFramePlacement(model, data, frame_id)  # a copy
+        self.homogeneous = self.placement.homogeneous
+        self.jacobian = pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
+        self.velocity = pin.getFrameVelocity(model, data, frame_id, LOCAL_WORLD_ALIGNED).vector.copy()
+        self.drift = pin.getFrameClassicalAcceleration(model, data, frame_id,
+                                                       LOCAL_WORLD_ALIGNED).vector.copy()
+        self.stamp = stamp
 
 
 class Robot:
@@ -193,15 +181,15 @@ class Robot:
 
     def placement(self, frame: str) -> pin.SE3:
         """World placement of ``frame`` (do not mutate the returned object)."""
-        return self._frame_quantity(frame, _PLACEMENT)
+        return self._frame(frame).placement
 
     def jacobian(self, frame: str) -> np.ndarray:
         """(6, nv) LOCAL_WORLD_ALIGNED Jacobian of ``frame``, rows (linear, angular)."""
-        return self._frame_quantity(frame, _JACOBIAN)
+        return self._frame(frame).jacobian
 
     def velocity(self, frame: str) -> np.ndarray:
         """(6,) LOCAL_WORLD_ALIGNED spatial velocity (linear, angular) of ``frame``."""
-        return self._frame_quantity(frame, _VELOCITY)
+        return self._frame(frame).velocity
 
     def drift(self, frame: str) -> np.ndarray:
         """(6,) classical acceleration of ``frame`` at q̈ = 0, LOCAL_WORLD_ALIGNED: J̇q̇.
@@ -209,7 +197,13 @@ class Robot:
         The linear part is the second time derivative of the frame origin (not the
         spatial acceleration), so that d²p/dt² = J_lin q̈ + drift[:3].
         """
-        return self._frame_quantity(frame, _DRIFT)
+        return self._frame(frame).drift
+
+    def frame_motion(self, frame: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(homogeneous placement (4, 4), jacobian, velocity, drift) of ``frame``: the
+        four quantities above in one call (what a motion task reads every cycle)."""
+        cache = self._frame(frame)
+        return cache.homogeneous, cache.jacobian, cache.velocity, cache.drift
 
     # ------------------------------------------------------------------ update
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -238,16 +232,15 @@ class Robot:
         self._stamp += 1
 
     # ------------------------------------------------------------------ internals
-    def _frame_quantity(self, frame: str, index: int):
-        """Quantity ``index`` of ``frame`` at the last update (registering the frame)."""
+    def _frame(self, frame: str) -> _FrameCache:
+        """The quantities of ``frame`` at the last update (registering the frame)."""
         cache = self._frame_cache.get(frame)
         if cache is None:
             self.register_frame(frame)
             cache = self._frame_cache[frame]
-        if cache.stamps[index] != self._stamp:
-            cache.values[index] = _FRAME_QUANTITIES[index](self.model, self.data, cache.frame_id)
-            cache.stamps[index] = self._stamp
-        return cache.values[index]
+        if cache.stamp != self._stamp:
+            cache.refresh(self.model, self.data, self._stamp)
+        return cache
 
     def _frame_id(self, name: str) -> int:
         self._require_frame(name)

@@ -88,7 +88,7 @@ class GazeTask(Task):
         target, target_velocity, target_acceleration = self._target_sample(t)
         frame = self.frame
         E_qdd, desired = np.empty((2, robot.nv)), np.empty(2)
-        gaze_rows(robot.placement(frame).homogeneous, robot.velocity(frame), robot.drift(frame),
-                  robot.jacobian(frame), self._basis, target, target_velocity,
+        homogeneous, jacobian, velocity, drift = robot.frame_motion(frame)
+        gaze_rows(homogeneous, velocity, drift, jacobian, self._basis, target, target_velocity,
                   target_acceleration, self.kp, self.kd, E_qdd, desired)
         return TaskRows.unchecked(E_qdd=E_qdd, lower=desired, upper=desired)

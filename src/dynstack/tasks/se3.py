@@ -85,11 +85,12 @@ class SE3Task(Task):
     def compute(self, robot, contacts, t: float) -> TaskRows:
         reference, reference_motion = self._sample(t)
         frame, rows = self.frame, self._rows
+        homogeneous, jacobian, velocity, drift = robot.frame_motion(frame)
         desired = np.empty(6)
-        se3_desired(reference, reference_motion, robot.placement(frame).homogeneous,
-                    robot.velocity(frame), robot.drift(frame), self.kp, self.kd, desired)
+        se3_desired(reference, reference_motion, homogeneous, velocity, drift, self.kp, self.kd,
+                    desired)
         desired = desired[rows]
-        return TaskRows.unchecked(E_qdd=robot.jacobian(frame)[rows], lower=desired, upper=desired)
+        return TaskRows.unchecked(E_qdd=jacobian[rows], lower=desired, upper=desired)
 
 
 def _homogeneous_sampler(trajectory):
