@@ -167,8 +167,8 @@ class Robot:
     def register_frame(self, name: str) -> None:
         """Mark frame ``name`` as in use: its quantities follow every update.
 
-        Registering is idempotent; the quantities are those of the current state, each
-        computed at its first read (see the module docstring). Raises ValueError (with
+        Registering is idempotent; the quantities are those of the current state, the
+        four computed at the frame's first read (see the module docstring). Raises ValueError (with
         close matches) for an unknown frame.
         """
         if name not in self._frame_cache:
