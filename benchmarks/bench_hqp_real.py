@@ -1,10 +1,12 @@
-"""Capture-and-replay benchmark of the hqp backends on the real problems of the waist scenario.
+"""Capture-and-replay benchmark of the hqp backends on the real problems of the scenarios.
 
     python benchmarks/bench_hqp_real.py [--duration 1.0] [--repeats 3] [--cache DIR]
+                                        [--scenario waist] [--lotus-cycles 300]
 
-Runs ``make('waist', formulation=f, duration=...)`` for f in (red, hqp), captures the
-``levels`` of every control cycle (by wrapping the hqp solve the formulations call), then
-replays them: active_set cold, active_set warm (warm_start = previous cycle's active_set),
+Runs the scenario (waist by default, its first ``duration`` s) for the formulations red
+and hqp, then lotus (red, cycles 1400 .. 1400 + ``lotus-cycles``, driven by active_set; 0
+skips it), captures the ``levels`` of every control cycle (by wrapping the hqp solve the
+formulations call), then replays them: active_set cold, active_set warm (warm_start = previous cycle's active_set),
 and daqp, timed back to back on each problem. Prints median and p90 µs (best of ``repeats`` per problem) and the ratios
 active_set/daqp and warm/cold, and cold vs warm on the problems where cold needs
 active-set iterations. BLAS pinned to one thread.
@@ -12,7 +14,7 @@ active-set iterations. BLAS pinned to one thread.
 
 import os
 
-for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_variable] = "1"
 
 import argparse  # noqa: E402
@@ -27,11 +29,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 import dynstack.hqp as hqp  # noqa: E402
 
 
-def capture(formulation, duration, scenario="waist"):
-    """The levels list of every cycle of the scenario run (driven by daqp)."""
+LOTUS_SKIP = 1400
+"""First captured cycle of lotus (the single-support phase, as in ``dynstack bench``)."""
+
+
+def capture(scenario, formulation, cycles, skip, solver, cache):
+    """The levels list of cycles skip .. skip + cycles of the scenario run (driven by
+    ``solver``), stored in / loaded from the directory ``cache`` when given."""
     from dynstack.bench.backends import capture as capture_levels
 
-    return capture_levels(scenario, formulation, cycles=round(duration / 1e-3))
+    path = Path(cache) / f"{scenario}_{formulation}_{skip}_{cycles}_{solver}.pkl" if cache else None
+    if path is not None and path.exists():
+        return pickle.loads(path.read_bytes())
+    problems = capture_levels(scenario, formulation, cycles=cycles, skip=skip, solver=solver)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(pickle.dumps(problems))
+    return problems
 
 
 CASES = (("active_set cold", "active_set", False), ("active_set warm", "active_set", True),
@@ -62,46 +76,52 @@ def replay(problems, repeats):
             {label: np.array(iterations[label]) for label in iterations}, statuses)
 
 
+def report(title, problems, repeats):
+    """Replay ``problems`` and print the table and ratios of the cases."""
+    hqp.solve(problems[0])  # numba compilation / cache load
+    sizes = [l.n_rows for l in problems[0]]
+    print(f"\n{title}: {len(problems)} problems, n = {problems[0][0].n_cols}, levels {sizes}")
+    print(f"{'backend':18s} {'median µs':>10s} {'p90 µs':>10s} {'iter med':>9s} {'iter max':>9s} {'not optimal':>12s}")
+    medians = {}
+    all_times, all_iterations, all_statuses = replay(problems, repeats)
+    for label, _, _ in CASES:
+        times, iterations = all_times[label], all_iterations[label]
+        medians[label] = (np.median(times), np.percentile(times, 90))
+        bad = sum(s != hqp.HQPStatus.OPTIMAL for s in all_statuses[label])
+        print(f"{label:18s} {np.median(times):10.0f} {np.percentile(times, 90):10.0f} "
+              f"{np.median(iterations):9.0f} {iterations.max():9d} {bad:12d}")
+    moving = all_iterations["active_set cold"] > 0
+    if moving.any():
+        cold_t, warm_t = all_times["active_set cold"][moving], all_times["active_set warm"][moving]
+        print(f"the {moving.sum()} problems where cold needs iterations: cold {np.median(cold_t):.0f} µs "
+              f"(iter {np.median(all_iterations['active_set cold'][moving]):.0f}), warm "
+              f"{np.median(warm_t):.0f} µs (iter {np.median(all_iterations['active_set warm'][moving]):.0f}),"
+              f" warm/cold {np.median(warm_t) / np.median(cold_t):.2f} (medians)")
+    cold, warm, daqp = medians["active_set cold"], medians["active_set warm"], medians["daqp"]
+    print(f"ratios (median / p90): cold/daqp {cold[0] / daqp[0]:.2f} / {cold[1] / daqp[1]:.2f}, "
+          f"warm/daqp {warm[0] / daqp[0]:.2f} / {warm[1] / daqp[1]:.2f}, "
+          f"warm/cold {warm[0] / cold[0]:.2f} / {warm[1] / cold[1]:.2f}")
+    return medians
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--duration", type=float, default=1.0)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--cache", default=None, help="directory to store/load the captures")
     parser.add_argument("--scenario", default="waist")
+    parser.add_argument("--lotus-cycles", type=int, default=300)
     args = parser.parse_args()
     print("BLAS pinned to one thread: OMP/OPENBLAS/MKL_NUM_THREADS=1")
+    warm = {}
     for formulation in ("red", "hqp"):
-        path = Path(args.cache) / f"{args.scenario}_{formulation}_{args.duration}.pkl" if args.cache else None
-        if path is not None and path.exists():
-            problems = pickle.loads(path.read_bytes())
-        else:
-            problems = capture(formulation, args.duration, args.scenario)
-            if path is not None:
-                path.parent.mkdir(parents=True, exist_ok=True)
-                path.write_bytes(pickle.dumps(problems))
-        hqp.solve(problems[0])  # numba compilation / cache load
-        sizes = [l.n_rows for l in problems[0]]
-        print(f"\n{args.scenario} {formulation}: {len(problems)} problems, n = {problems[0][0].n_cols}, levels {sizes}")
-        print(f"{'backend':18s} {'median µs':>10s} {'p90 µs':>10s} {'iter med':>9s} {'iter max':>9s} {'not optimal':>12s}")
-        medians = {}
-        all_times, all_iterations, all_statuses = replay(problems, args.repeats)
-        for label, _, _ in CASES:
-            times, iterations = all_times[label], all_iterations[label]
-            medians[label] = (np.median(times), np.percentile(times, 90))
-            bad = sum(s != hqp.HQPStatus.OPTIMAL for s in all_statuses[label])
-            print(f"{label:18s} {np.median(times):10.0f} {np.percentile(times, 90):10.0f} "
-                  f"{np.median(iterations):9.0f} {iterations.max():9d} {bad:12d}")
-        moving = all_iterations["active_set cold"] > 0
-        if moving.any():
-            cold_t, warm_t = all_times["active_set cold"][moving], all_times["active_set warm"][moving]
-            print(f"the {moving.sum()} problems where cold needs iterations: cold {np.median(cold_t):.0f} µs "
-                  f"(iter {np.median(all_iterations['active_set cold'][moving]):.0f}), warm "
-                  f"{np.median(warm_t):.0f} µs (iter {np.median(all_iterations['active_set warm'][moving]):.0f}),"
-                  f" warm/cold {np.median(warm_t) / np.median(cold_t):.2f} (medians)")
-        cold, warm, daqp = medians["active_set cold"], medians["active_set warm"], medians["daqp"]
-        print(f"ratios (median / p90): cold/daqp {cold[0] / daqp[0]:.2f} / {cold[1] / daqp[1]:.2f}, "
-              f"warm/daqp {warm[0] / daqp[0]:.2f} / {warm[1] / daqp[1]:.2f}, "
-              f"warm/cold {warm[0] / cold[0]:.2f} / {warm[1] / cold[1]:.2f}")
+        problems = capture(args.scenario, formulation, round(args.duration / 1e-3), 0, "daqp", args.cache)
+        warm[formulation] = report(f"{args.scenario} {formulation}", problems, args.repeats)["active_set warm"]
+    print(f"\n{args.scenario} RED / HQP, active_set warm (median / p90): "
+          f"{warm['red'][0] / warm['hqp'][0]:.2f} / {warm['red'][1] / warm['hqp'][1]:.2f}")
+    if args.lotus_cycles > 0:
+        problems = capture("lotus", "red", args.lotus_cycles, LOTUS_SKIP, "active_set", args.cache)
+        report(f"lotus red (cycles {LOTUS_SKIP}..{LOTUS_SKIP + len(problems)})", problems, args.repeats)
 
 
 if __name__ == "__main__":

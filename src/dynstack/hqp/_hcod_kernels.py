@@ -113,17 +113,25 @@ def axpy(alpha, x, y):
 
 
 @njit(cache=True, fastmath=True)
-def rows_times(M, first, last, x):
-    """M[first:last] x as one dot per row (M with contiguous rows): faster than the BLAS
-    call for the small blocks here (3 rows: 5x; 84 x 44: same)."""
-    out = np.empty(last - first)
+def rows_times(M, first, last, x, out):
+    """out[:last - first] ← M[first:last] x as one dot per row (M with contiguous rows):
+    faster than the BLAS call for the small blocks here (3 rows: 5x; 84 x 44: same).
+    Returns that view of out."""
+    result = out[: last - first]
     for i in range(first, last):
-        out[i - first] = dot(M[i], x)
-    return out
+        result[i - first] = dot(M[i], x)
+    return result
+
+
+@njit(cache=True)
+def matrix_view(buffer, rows, cols):
+    """The first rows × cols entries of the flat workspace ``buffer`` as a C-contiguous
+    (rows, cols) matrix (a view: no allocation)."""
+    return buffer[: rows * cols].reshape((rows, cols))
 
 
 @njit(cache=True, fastmath=True)
-def pivoted_lq(M, scale, rank_threshold):
+def pivoted_lq(M, scale, rank_threshold, V_buffer, beta, perm, norms, reference):
     """Row-pivoted Householder LQ of M (h, r): the column-pivoted QR of Mᵀ, computed on the
     contiguous rows of M, in place (M is overwritten by W; callers pass temporaries).
 
@@ -133,16 +141,18 @@ def pivoted_lq(M, scale, rank_threshold):
     ``W = M[perm] Q``: ``W[:rank, :rank]`` is Rᵀ (lower triangular) and ``W[rank:, :rank]``
     the rest of the first rank columns of M[perm] Q. Squared row norms are downdated, with
     recomputation when cancellation exceeds :data:`NORM_RECOMPUTE`.
+
+    Workspace: V in the flat ``V_buffer`` (≥ min(h, r) r entries), ``beta`` (≥ min(h, r)),
+    ``perm``, ``norms``, ``reference`` (≥ h); the returned V, beta, perm are views of them.
     """
     h, r = M.shape
     W = M
     size = min(h, r)
-    V = np.empty((size, r))  # only V[j, j:] and beta[:rank] are ever read
-    beta = np.empty(size)
-    perm = np.arange(h)
-    norms = np.empty(h)
-    reference = np.empty(h)
+    V = matrix_view(V_buffer, size, r)  # only V[j, j:] and beta[:rank] are ever read
+    beta = beta[:size]
+    perm = perm[:h]
     for c in range(h):
+        perm[c] = c
         total = dot(W[c], W[c])
         norms[c] = total
         reference[c] = total
@@ -211,11 +221,12 @@ def apply_reflectors_right(X, V, beta, count):
 
 
 @njit(cache=True, fastmath=True)
-def apply_reflectors_left(V, beta, count, Y):
+def reflectors_left_into(V, beta, count, Y, d):
     """Y ← H_0 ⋯ H_{count-1} Y in place (Y (r, c), rows contiguous): Q Y, reflectors last
-    first, each as d = vᵀ Y accumulated over the rows, then Y[q] −= β v_q d."""
+    first, each as d = vᵀ Y accumulated over the rows, then Y[q] −= β v_q d (``d``: a
+    scratch vector of ≥ c entries)."""
     r, c = Y.shape
-    d = np.empty(c)
+    d = d[:c]
     for j in range(count - 1, -1, -1):
         v = V[j]
         d[:] = 0.0
@@ -226,90 +237,118 @@ def apply_reflectors_left(V, beta, count, Y):
             axpy(-b * v[q], d, Y[q])
 
 
-@njit(cache=True, fastmath=True)
-def null_columns(V, beta, rank, r):
-    """Q[:, rank:] (r, r - rank) of the reflectors H_0 ⋯ H_{rank-1}, formed by applying them
-    (last first) to the trailing columns of the identity."""
+@njit(cache=True)
+def apply_reflectors_left(V, beta, count, Y):
+    """Y ← Q Y in place, :func:`reflectors_left_into` with its own scratch vector."""
+    reflectors_left_into(V, beta, count, Y, np.empty(Y.shape[1]))
+
+
+@njit(cache=True)
+def null_columns_into(V, beta, rank, r, Y_buffer, d):
+    """Q[:, rank:] (r, r - rank) of the reflectors H_0 ⋯ H_{rank-1}, formed in the flat
+    ``Y_buffer`` by applying them (last first) to the trailing columns of the identity."""
     c = r - rank
-    Y = np.zeros((r, c))
+    Y = matrix_view(Y_buffer, r, c)
+    Y[:] = 0.0
     for col in range(c):
         Y[rank + col, col] = 1.0
-    apply_reflectors_left(V, beta, rank, Y)
+    reflectors_left_into(V, beta, rank, Y, d)
     return Y
 
 
 @njit(cache=True)
-def basis_times_null(Z, V, beta, rank):
-    """Z Q[:, rank:] (contiguous): reflectors applied to Z directly (in place: Z is
-    overwritten) when few, else the thin Q[:, rank:] formed and one matrix product."""
+def null_columns(V, beta, rank, r):
+    """Q[:, rank:] of :func:`null_columns_into` in a new array."""
+    return null_columns_into(V, beta, rank, r, np.empty(r * (r - rank)), np.empty(r - rank))
+
+
+@njit(cache=True)
+def basis_times_null(Z, V, beta, rank, out_buffer, Y_buffer, d):
+    """Z Q[:, rank:] (contiguous, in the flat ``out_buffer``): reflectors applied to Z
+    directly (in place: Z is overwritten) when few, else the thin Q[:, rank:] formed (in
+    ``Y_buffer``) and one matrix product. Z itself when rank = 0."""
     n, r = Z.shape
     if rank == 0:
         return Z
+    out = matrix_view(out_buffer, n, max(r - rank, 0))
     if rank >= r:
-        return np.zeros((n, 0))
+        return out
     # operation counts: reflector loops n r rank; thin Q r (r - rank) rank plus a BLAS
     # product n r (r - rank) that runs about four times faster per operation
     if r * (r - rank) * rank + n * r * (r - rank) // 4 < n * r * rank:
-        return Z @ null_columns(V, beta, rank, r)
+        np.dot(Z, null_columns_into(V, beta, rank, r, Y_buffer, d), out)
+        return out
     apply_reflectors_right(Z, V, beta, rank)
-    return np.ascontiguousarray(Z[:, rank:])
+    out[:] = Z[:, rank:]
+    return out
 
 
 @njit(cache=True, fastmath=True)
-def apply_qt(V, beta, count, z):
-    """Qᵀ z = H_{count-1} ⋯ H_0 z (returns a new vector)."""
-    y = z.copy()
+def apply_qt_in_place(V, beta, count, y):
+    """y ← Qᵀ y = H_{count-1} ⋯ H_0 y."""
     for j in range(count):
         v = V[j, j:]
         tail = y[j:]
         axpy(-beta[j] * dot(v, tail), v, tail)
-    return y
-
-
-@njit(cache=True)
-def to_x(Z, V, beta, rank, y):
-    """Z Q [0; y]: coordinates y in the basis Z Q[:, rank:] (reflectors of Q pending)."""
-    if rank == 0:
-        return rows_times(Z, 0, Z.shape[0], y)
-    z = np.zeros(Z.shape[1])
-    z[rank:] = y
-    return rows_times(Z, 0, Z.shape[0], apply_q(V, beta, rank, z))
-
-
-@njit(cache=True)
-def from_x(Z, V, beta, rank, g):
-    """(Z Q[:, rank:])ᵀ g, the transpose of :func:`to_x`."""
-    w = g @ Z
-    if rank == 0:
-        return w
-    return np.ascontiguousarray(apply_qt(V, beta, rank, w)[rank:])
 
 
 @njit(cache=True, fastmath=True)
-def apply_q(V, beta, count, z):
-    """Q z = H_0 ⋯ H_{count-1} z (returns a new vector)."""
-    y = z.copy()
+def apply_q_in_place(V, beta, count, y):
+    """y ← Q y = H_0 ⋯ H_{count-1} y."""
     for j in range(count - 1, -1, -1):
         v = V[j, j:]
         tail = y[j:]
         axpy(-beta[j] * dot(v, tail), v, tail)
+
+
+@njit(cache=True)
+def apply_q(V, beta, count, z):
+    """Q z = H_0 ⋯ H_{count-1} z (returns a new vector)."""
+    y = z.copy()
+    apply_q_in_place(V, beta, count, y)
     return y
 
 
+@njit(cache=True)
+def to_x(Z, V, beta, rank, y, scratch, out):
+    """out[:n] ← Z Q [0; y]: coordinates y in the basis Z Q[:, rank:] (reflectors of Q
+    pending); ``scratch`` (≥ Z's column count, not y's memory) holds Q [0; y]. Returns
+    that view of out."""
+    if rank == 0:
+        return rows_times(Z, 0, Z.shape[0], y, out)
+    z = scratch[: Z.shape[1]]
+    z[:rank] = 0.0
+    z[rank:] = y
+    apply_q_in_place(V, beta, rank, z)
+    return rows_times(Z, 0, Z.shape[0], z, out)
+
+
+@njit(cache=True)
+def from_x(Z, V, beta, rank, g, out):
+    """(Z Q[:, rank:])ᵀ g, the transpose of :func:`to_x`, computed in ``out`` (≥ Z's
+    column count); returns the view of its last entries."""
+    w = out[: Z.shape[1]]
+    np.dot(g, Z, w)
+    apply_qt_in_place(V, beta, rank, w)
+    return w[rank:]
+
+
 @njit(cache=True, fastmath=True)
-def solve_lower(W, count, b):
-    """u with W[:count, :count] u = b (lower triangular, forward substitution)."""
-    u = np.empty(count)
+def solve_lower(W, count, b, u):
+    """u[:count] ← the solution of W[:count, :count] u = b (lower triangular, forward
+    substitution); u may be b itself. Returns that view of u."""
+    u = u[:count]
     for i in range(count):
         u[i] = (b[i] - dot(W[i, :i], u[:i])) / W[i, i]
     return u
 
 
 @njit(cache=True, fastmath=True)
-def solve_lower_transposed(W, count, b):
-    """u with W[:count, :count]ᵀ u = b (back substitution, by columns: u_i is subtracted
-    from the rest of b once found, so that every loop runs over a contiguous row of W)."""
-    u = b[:count].copy()
+def solve_lower_transposed(W, count, u):
+    """u[:count] ← the solution of W[:count, :count]ᵀ u = b, b given in u (back
+    substitution, by columns: u_i is subtracted from the rest of b once found, so that
+    every loop runs over a contiguous row of W). Returns that view of u."""
+    u = u[:count]
     for i in range(count - 1, -1, -1):
         u[i] /= W[i, i]
         axpy(-u[i], W[i, :i], u[:i])
@@ -317,18 +356,18 @@ def solve_lower_transposed(W, count, b):
 
 
 @njit(cache=True, fastmath=True)
-def full_column_rank_least_squares(W, rows, count, b):
-    """argmin_u ||W[:rows, :count] u - b|| for a full-column-rank block (Householder QR done
-    on the transposed copy so that every column of the block is contiguous)."""
-    T = np.ascontiguousarray(W[:rows, :count].T)  # (count, rows)
-    c = b.copy()
-    v_full = np.empty(rows)
+def full_column_rank_least_squares(W, rows, count, c, T_buffer, v_full, u):
+    """u[:count] ← argmin_u ||W[:rows, :count] u - c|| for a full-column-rank block
+    (Householder QR done on the transposed copy, in the flat ``T_buffer``, so that every
+    column of the block is contiguous; c is overwritten, ``v_full`` ≥ rows entries)."""
+    T = matrix_view(T_buffer, count, rows)
+    T[:] = W[:rows, :count].T
     for j in range(count):
         column = T[j, j:]
         length = np.sqrt(dot(column, column))
         if length == 0.0:
             continue
-        v = v_full[j:]
+        v = v_full[j:rows]
         v[:] = column
         head = length if v[0] >= 0.0 else -length
         v[0] += head
@@ -338,9 +377,10 @@ def full_column_rank_least_squares(W, rows, count, b):
         for col in range(j + 1, count):
             other = T[col, j:]
             axpy(-bb * dot(other, v), v, other)
-        tail = c[j:]
+        tail = c[j:rows]
         axpy(-bb * dot(tail, v), v, tail)
-    u = np.zeros(count)
+    u = u[:count]
+    u[:] = 0.0
     for i in range(count - 1, -1, -1):
         if T[i, i] == 0.0:
             continue
@@ -349,64 +389,71 @@ def full_column_rank_least_squares(W, rows, count, b):
 
 
 @njit(cache=True)
-def min_norm_least_squares(G, t, scale, rank_threshold):
-    """y = G⁺ t, the minimum-norm least-squares solution, by a complete orthogonal
+def min_norm_least_squares(G, t, scale, rank_threshold, V_buffer, beta, y, ws_int, ws_m,
+                           T_buffer):
+    """y[:r] ← G⁺ t, the minimum-norm least-squares solution, by a complete orthogonal
     decomposition: G[perm] Q = W (pivoted LQ, G overwritten), y = Q [u; 0],
     u = argmin ||W[:, :rank] u - t[perm]||.
 
+    Workspace: V_buffer, beta (the reflectors, returned), y; ``ws_int`` (≥ rows) for perm,
+    ``ws_m`` (4, ≥ rows) for norms, reference, t[perm], a Householder vector; T_buffer.
     Returns (y, V, beta, rank): the reflectors of Q too (G's null space is Q[:, rank:])."""
     s_rows, r = G.shape
+    y = y[:r]
+    y[:] = 0.0
     if s_rows == 0 or r == 0:
-        return np.zeros(r), np.zeros((0, r)), np.zeros(0), 0
-    W, V, beta, perm, rank = pivoted_lq(G, scale, rank_threshold)
+        return y, matrix_view(V_buffer, 0, r), beta[:0], 0
+    W, V, beta, perm, rank = pivoted_lq(G, scale, rank_threshold, V_buffer, beta, ws_int,
+                                        ws_m[0], ws_m[1])
     if rank == 0:
-        return np.zeros(r), V, beta, 0
-    permuted_t = t[perm]
+        return y, V, beta, 0
+    permuted_t = ws_m[2, :s_rows]
+    for c in range(s_rows):
+        permuted_t[c] = t[perm[c]]
     if rank == s_rows:
-        u = solve_lower(W, rank, permuted_t)
+        solve_lower(W, rank, permuted_t, y)
     else:
-        u = full_column_rank_least_squares(W, s_rows, rank, permuted_t)
-    z = np.zeros(r)
-    z[:rank] = u
-    return apply_q(V, beta, rank, z), V, beta, rank
+        full_column_rank_least_squares(W, s_rows, rank, permuted_t, T_buffer, ws_m[3], y)
+    apply_q_in_place(V, beta, rank, y)
+    return y, V, beta, rank
 
 
 @njit(cache=True)
 def independent_hard_rows(A, Z, pending_V, pending_beta, pending_rank, candidates, count,
-                          row_norm, rank_threshold):
+                          row_norm, rank_threshold, W_buffer, V_buffer, beta, kept,
+                          rows_buffer, projected_buffer):
     """Factor the candidate hard rows in their order, keeping those whose projection A_i Z
     is independent of the rows kept before: an unpivoted Householder LQ of the projected
     rows that skips a row whose remaining part (after the reflectors of the kept rows) is
     at most ``rank_threshold`` × max(||a_i||, 1).
 
     The basis is Z Q_p[:, pending_rank:] (pending reflectors, see :func:`to_x`).
-    Returns (kept row indices, W, V, beta): ``(A_kept Z) Q = W`` with ``W[:, :n_kept]``
+    Returns (kept row indices, W, V, beta), views of the workspace arguments:
+    ``(A_kept Z) Q = W`` with ``W[:, :n_kept]``
     lower triangular (Rᵀ), Q = H_0 ⋯ H_{n_kept-1} as in :func:`pivoted_lq` without
     permutation. Order matters (rows re-added after their release come last, see the
     caller); the dependent rows stay in the working set as passive rows.
     """
     r = Z.shape[1] - pending_rank
     size = min(count, r)
-    W = np.zeros((size, r))
-    V = np.zeros((size, r))
-    beta = np.zeros(size)
-    kept = np.empty(size, dtype=np.int64)
+    W = matrix_view(W_buffer, size, r)
+    V = matrix_view(V_buffer, size, r)
     if count == 0 or r == 0:
-        return kept[:0], W, V, beta
-    rows = np.empty((count, A.shape[1]))
+        return kept[:0], W, V, beta[:0]
+    rows = matrix_view(rows_buffer, count, A.shape[1])
     for c in range(count):
         rows[c] = A[candidates[c]]
-    all_projected = rows @ Z
+    all_projected = matrix_view(projected_buffer, count, Z.shape[1])
+    np.dot(rows, Z, all_projected)
     if pending_rank > 0:
         apply_reflectors_right(all_projected, pending_V, pending_beta, pending_rank)
-        all_projected = np.ascontiguousarray(all_projected[:, pending_rank:])
     n_kept = 0
     for c in range(count):
         if n_kept == r:
             break  # the space is full: every further row depends on the kept ones
         i = candidates[c]
         w = W[n_kept]  # filled in place; overwritten by the next row if dependent
-        w[:] = all_projected[c]
+        w[:] = all_projected[c, pending_rank:]
         for j in range(n_kept):
             v = V[j, j:]
             tail = w[j:]
@@ -482,6 +529,43 @@ def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, to
     return dropped
 
 
+M_VECTORS = 15
+"""Float vectors of m entries in the workspace (see :func:`carve_floats`)."""
+N_VECTORS = 15
+"""Float vectors of n entries."""
+MN_MATRICES = 3
+"""Flat matrices of m n entries: rows of A (A_S, hard or fixed rows), their projection,
+the transposed block of :func:`full_column_rank_least_squares`."""
+NN_MATRICES = 7
+"""Flat matrices of n² entries: Z and the next Z, reflectors of the soft, fixed and hard
+rows, W of the hard rows, the thin null-space basis of :func:`basis_times_null`."""
+INT_VECTORS = 4
+"""int64 vectors of m entries: candidates, soft rows, pivoted-LQ permutation, kept rows."""
+
+
+def make_workspace(m, n):
+    """The working arrays of :func:`solve_hierarchy` for an (m, n) problem: allocated once
+    and reused by every call of that shape (the kernel allocates nothing else but its
+    outputs). Returns (floats, ints, sides, flags)."""
+    floats = np.empty(M_VECTORS * m + N_VECTORS * n + MN_MATRICES * m * n + NN_MATRICES * n * n)
+    return (floats, np.empty((INT_VECTORS, m), dtype=np.int64),
+            np.empty((2, m), dtype=np.int8), np.empty((2, m), dtype=np.bool_))
+
+
+@njit(cache=True)
+def carve_floats(floats, m, n):
+    """Views (m vectors, n vectors, m n matrices, n² matrices) of the flat float workspace."""
+    start = 0
+    vectors_m = floats[: M_VECTORS * m].reshape((M_VECTORS, m))
+    start += M_VECTORS * m
+    vectors_n = floats[start : start + N_VECTORS * n].reshape((N_VECTORS, n))
+    start += N_VECTORS * n
+    matrices_mn = floats[start : start + MN_MATRICES * m * n].reshape((MN_MATRICES, m * n))
+    start += MN_MATRICES * m * n
+    matrices_nn = floats[start : start + NN_MATRICES * n * n].reshape((NN_MATRICES, n * n))
+    return vectors_m, vectors_n, matrices_mn, matrices_nn
+
+
 @njit(cache=True)
 def solve_hierarchy(
     A,
@@ -495,12 +579,17 @@ def solve_hierarchy(
     dual_tolerance,
     max_iterations,
     min_norm,
+    floats,
+    ints,
+    sides,
+    flags,
 ):
     """Solve the stacked hierarchy (module docstring).
 
     ``min_norm``: after the levels of ``ends``, one more level spends the last freedom on
     min ||x||: the rows I x = 0, never stored (its step is the projection of -x on the
-    current basis B, its gradient x).
+    current basis B, its gradient x). ``floats, ints, sides, flags``: the workspace of
+    :func:`make_workspace` for A's shape (overwritten).
 
     Returns (x, w, activity, iterations, status, trial_failures): w the signed row
     violations at x, activity[k, i] the working-set side of row i at the end of level k
@@ -514,46 +603,65 @@ def solve_hierarchy(
     m, n = A.shape
     n_real = ends.shape[0] - 1
     n_levels = n_real + 1 if min_norm else n_real
-    row_norm = np.empty(m)
+    vectors_m, vectors_n, matrices_mn, matrices_nn = carve_floats(floats, m, n)
+    row_norm, tolerance, Ax = vectors_m[0], vectors_m[1], vectors_m[2]
+    hard_lower, hard_upper = vectors_m[3], vectors_m[4]
+    target, t_buffer, Ap_buffer, zero_Ap = vectors_m[5], vectors_m[6], vectors_m[7], vectors_m[8]
+    residual_buffer = vectors_m[9]
+    ls_scratch = vectors_m[10:14]  # of min_norm_least_squares
+    p_buffer, offset_buffer, zero_p, y_buffer = vectors_n[0], vectors_n[1], vectors_n[2], vectors_n[3]
+    z_buffer, scratch, from_buffer = vectors_n[4], vectors_n[5], vectors_n[6]
+    shifted, gradient, mu_buffer, gap_buffer = vectors_n[7], vectors_n[8], vectors_n[9], vectors_n[10]
+    soft_beta_buffer, fix_beta_buffer, hard_beta_buffer = vectors_n[11], vectors_n[12], vectors_n[13]
+    d_buffer = vectors_n[14]
+    rows_buffer, projected_buffer, T_buffer = matrices_mn[0], matrices_mn[1], matrices_mn[2]
+    z_buffers = (matrices_nn[0], matrices_nn[1])
+    soft_V_buffer, fix_V_buffer = matrices_nn[2], matrices_nn[3]
+    hard_W_buffer, hard_V_buffer, Y_buffer = matrices_nn[4], matrices_nn[5], matrices_nn[6]
+    candidates, soft, perm_buffer, kept_buffer = ints[0], ints[1], ints[2], ints[3]
+    role, side = sides[0], sides[1]
+    passive, late = flags[0], flags[1]
+
     for i in range(m):
         row_norm[i] = np.sqrt(dot(A[i], A[i]))
-    tolerance = feasibility_tolerance * np.maximum(row_norm, 1.0)
+        tolerance[i] = feasibility_tolerance * max(row_norm[i], 1.0)
     x = np.zeros(n)
-    Ax = np.zeros(m)
-    Z = np.eye(n)
+    Ax[:] = 0.0
+    zero_Ap[:] = 0.0
+    zero_p[:] = 0.0
+    z_current = 0
+    Z = matrix_view(z_buffers[0], n, n)
+    Z[:] = 0.0
+    for i in range(n):
+        Z[i, i] = 1.0
     identity = True  # Z is still I (no level fixed a row yet): products with it skipped
-    role = np.zeros(m, dtype=np.int8)
-    side = np.zeros(m, dtype=np.int8)
-    hard_lower = lower.copy()
-    hard_upper = upper.copy()
+    role[:] = 0
+    side[:] = 0
+    hard_lower[:] = lower
+    hard_upper[:] = upper
     activity = np.zeros((n_levels, m), dtype=np.int8)
     iterations = 0
     trial_failures = 0
     status = STATUS_OPTIMAL
-    candidates = np.empty(m, dtype=np.int64)
-    passive = np.zeros(m, dtype=np.bool_)
-    late = np.zeros(m, dtype=np.bool_)
+    passive[:] = False
+    late[:] = False
     released = -1
-    soft = np.empty(m, dtype=np.int64)
-    target = np.empty(m)
-    soft_V = np.zeros((0, n))
-    soft_beta = np.zeros(0)
+    soft_V = matrix_view(soft_V_buffer, 0, n)
+    soft_beta = soft_beta_buffer[:0]
     soft_rank = 0
-    pending_V = np.zeros((0, n))
-    pending_beta = np.zeros(0)
+    pending_V = matrix_view(fix_V_buffer, 0, n)
+    pending_beta = fix_beta_buffer[:0]
     pending_rank = 0
     reusable = False
     n_soft = 0
-    zero_p = np.zeros(n)
-    zero_Ap = np.zeros(m)
 
     for k in range(n_levels):
         norm_level = min_norm and k == n_real
         first = ends[k] if k < n_real else m
         last = ends[k + 1] if k < n_real else m
         late[:] = False
-        if last > first:
-            Ax[first:last] = rows_times(A, first, last, x)  # rows below the level are not kept current
+        if last > first:  # rows below the level are not kept current
+            rows_times(A, first, last, x, Ax[first:last])
         released = -1
         # warm start: trial 2 = the guess without the rows x is off, 1 = the whole
         # guess, 0 = the primal search
@@ -594,7 +702,8 @@ def solve_hierarchy(
             else:
                 hard, W_h, V_h, beta_h = independent_hard_rows(
                     A, Z, pending_V, pending_beta, pending_rank, candidates, count, row_norm,
-                    rank_threshold,
+                    rank_threshold, hard_W_buffer, hard_V_buffer, hard_beta_buffer,
+                    kept_buffer, rows_buffer, projected_buffer,
                 )
             # rows of the working set whose projection depends on the kept ones stay in it
             # (passive: not factored, no multiplier); dropping them made the ratio test
@@ -612,58 +721,85 @@ def solve_hierarchy(
                 # (A_H Z) Q = W_h, W_h[:, :n_hard] = Rᵀ square; ZQ = Z Q = [range | B]
                 # B = Z Q[:, n_hard:] is never formed: products with it go through the
                 # n_hard reflectors on vectors and on the rows of A_S Z only
-                gap = np.zeros(n_hard)
+                gap = gap_buffer[:n_hard]
                 for c in range(n_hard):
                     i = hard[c]
                     bound = hard_upper[i] if side[i] == AT_UPPER else hard_lower[i]
+                    gap[c] = 0.0
                     if abs(bound - Ax[i]) > tolerance[i]:
                         gap[c] = bound - Ax[i]
                         any_gap = True
                 if any_gap:
                     # (A_H Z) q = gap with q = Q [u; 0]: W_h[:n_hard, :n_hard] u = gap
-                    z = np.zeros(Z.shape[1] - pending_rank)
-                    z[:n_hard] = solve_lower(W_h, n_hard, gap)
-                    offset = to_x(Z, pending_V, pending_beta, pending_rank, apply_q(V_h, beta_h, n_hard, z))
+                    z = z_buffer[: Z.shape[1] - pending_rank]
+                    z[:] = 0.0
+                    solve_lower(W_h, n_hard, gap, z)
+                    apply_q_in_place(V_h, beta_h, n_hard, z)
+                    offset = to_x(Z, pending_V, pending_beta, pending_rank, z, scratch,
+                                  offset_buffer)
 
             reusable = False
             moving = True
             if norm_level and n_hard == 0:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
                 # G⁺ t = Bᵀ t with t = -x; B = Z Q_p[:, rank_p:] with the last fix pending
-                w = from_x(Z, pending_V, pending_beta, pending_rank, x)
-                p = -to_x(Z, pending_V, pending_beta, pending_rank, w)
+                w = from_x(Z, pending_V, pending_beta, pending_rank, x, from_buffer)
+                p = to_x(Z, pending_V, pending_beta, pending_rank, w, scratch, p_buffer)
+                for q in range(n):
+                    p[q] = -p[q]
             elif norm_level:
                 # same with B = Z_eff Q[:, n_hard:]: B Bᵀ v = Z_eff Q E Eᵀ Qᵀ Z_effᵀ v
-                w = apply_qt(V_h, beta_h, n_hard, from_x(Z, pending_V, pending_beta, pending_rank, x + offset))
+                for q in range(n):
+                    shifted[q] = x[q] + offset[q]
+                w = from_x(Z, pending_V, pending_beta, pending_rank, shifted, from_buffer)
+                apply_qt_in_place(V_h, beta_h, n_hard, w)
                 w[:n_hard] = 0.0
-                p = offset - to_x(Z, pending_V, pending_beta, pending_rank, apply_q(V_h, beta_h, n_hard, w))
+                apply_q_in_place(V_h, beta_h, n_hard, w)
+                p = to_x(Z, pending_V, pending_beta, pending_rank, w, scratch, p_buffer)
+                for q in range(n):
+                    p[q] = offset[q] - p[q]
             elif n_soft == 0:
                 p = offset  # min-norm solution of no row: y = 0
                 moving = any_gap
             else:
-                A_S = np.ascontiguousarray(A[S])
-                t = target[:n_soft] - Ax[S]
-                if n_hard > 0:
-                    t -= A_S @ offset
-                G = A_S.copy() if identity else A_S @ Z
+                A_S = matrix_view(rows_buffer, n_soft, n)
+                t = t_buffer[:n_soft]
+                for c in range(n_soft):
+                    A_S[c] = A[S[c]]
+                    t[c] = target[c] - Ax[S[c]]
+                    if n_hard > 0:
+                        t[c] -= dot(A_S[c], offset)
+                if identity:
+                    G = A_S  # factored in place: A_S is not needed any more
+                else:
+                    G = matrix_view(projected_buffer, n_soft, Z.shape[1])
+                    np.dot(A_S, Z, G)
                 if n_hard > 0:
                     apply_reflectors_right(G, V_h, beta_h, n_hard)
-                    G = np.ascontiguousarray(G[:, n_hard:])
+                    reduced = matrix_view(projected_buffer if identity else rows_buffer,
+                                          n_soft, G.shape[1] - n_hard)
+                    reduced[:] = G[:, n_hard:]
+                    G = reduced
                 y, soft_V, soft_beta, soft_rank = min_norm_least_squares(
-                    G, t, soft_scale, rank_threshold
+                    G, t, soft_scale, rank_threshold, soft_V_buffer, soft_beta_buffer,
+                    y_buffer, perm_buffer, ls_scratch, T_buffer,
                 )
                 if n_hard == 0:
-                    p = y if identity else rows_times(Z, 0, n, y)
+                    p = y if identity else rows_times(Z, 0, n, y, p_buffer)
                 else:
-                    z = np.zeros(Z.shape[1])
+                    z = z_buffer[: Z.shape[1]]
+                    z[:n_hard] = 0.0
                     z[n_hard:] = y
-                    p = offset + rows_times(Z, 0, n, apply_q(V_h, beta_h, n_hard, z))
+                    apply_q_in_place(V_h, beta_h, n_hard, z)
+                    p = rows_times(Z, 0, n, z, p_buffer)
+                    for q in range(n):
+                        p[q] += offset[q]
                 # with no hard row B = Z and G = A_S Z: if the level ends here and its
                 # pinned rows are exactly S, ker(A_F Z) is already factored
                 reusable = n_hard == 0
             if moving:
-                Ap = rows_times(A, 0, last, p)
-                p_norm = np.sqrt(p @ p)
+                Ap = rows_times(A, 0, last, p, Ap_buffer)
+                p_norm = np.sqrt(dot(p, p))
             else:
                 Ap = zero_Ap[:last]
                 p_norm = 0.0
@@ -726,7 +862,7 @@ def solve_hierarchy(
                         alpha, blocking, blocking_side = step, i, AT_LOWER
 
             if blocking >= 0:
-                x += alpha * p
+                axpy(alpha, p, x)
                 axpy(alpha, Ap, Ax[:last])
                 side[blocking] = blocking_side
                 if blocking == released and alpha == 0.0:
@@ -742,7 +878,7 @@ def solve_hierarchy(
                 continue
 
             if p_norm > 0.0:
-                x += p
+                axpy(1.0, p, x)
                 axpy(1.0, Ap, Ax[:last])
             changed = False
             for c in range(n_soft):
@@ -757,16 +893,20 @@ def solve_hierarchy(
                 # gradient of the level's cost at x (x itself for the min-norm rows I x = 0);
                 # with no soft row it is 0, so are the multipliers
                 if norm_level:
-                    gradient = x.copy()
+                    gradient[:] = x
                 else:
-                    residual = Ax[S] - target[:n_soft]
-                    gradient = np.ascontiguousarray(A[S]).T @ residual
+                    gradient[:] = 0.0
+                    for c in range(n_soft):
+                        axpy(Ax[S[c]] - target[c], A[S[c]], gradient)
                 # (A_H Z)ᵀ μ = -Zᵀ gradient: R_h μ = -(Z Q_h[:, :n_hard])ᵀ gradient
-                projected = apply_qt(
-                    V_h, beta_h, n_hard, from_x(Z, pending_V, pending_beta, pending_rank, gradient)
-                )
-                mu = solve_lower_transposed(W_h, n_hard, -projected[:n_hard])
-                threshold = dual_tolerance * (1.0 + np.sqrt(gradient @ gradient))
+                projected = from_x(Z, pending_V, pending_beta, pending_rank, gradient,
+                                   from_buffer)
+                apply_qt_in_place(V_h, beta_h, n_hard, projected)
+                mu = mu_buffer[:n_hard]
+                for c in range(n_hard):
+                    mu[c] = -projected[c]
+                solve_lower_transposed(W_h, n_hard, mu)
+                threshold = dual_tolerance * (1.0 + np.sqrt(dot(gradient, gradient)))
                 worst = -1
                 worst_value = threshold
                 for c in range(n_hard):
@@ -820,9 +960,14 @@ def solve_hierarchy(
         if same:
             fix_V, fix_beta, fix_rank = soft_V, soft_beta, soft_rank
         elif n_fixed > 0 and Z.shape[1] > 0:
-            F = candidates[:n_fixed]
+            fixed_rows = matrix_view(rows_buffer, n_fixed, n)
+            for c in range(n_fixed):
+                fixed_rows[c] = A[candidates[c]]
+            projected_rows = matrix_view(projected_buffer, n_fixed, Z.shape[1])
+            np.dot(fixed_rows, Z, projected_rows)
             _, fix_V, fix_beta, _, fix_rank = pivoted_lq(
-                np.ascontiguousarray(A[F]) @ Z, fixed_scale, rank_threshold
+                projected_rows, fixed_scale, rank_threshold, fix_V_buffer, fix_beta_buffer,
+                perm_buffer, ls_scratch[0], ls_scratch[1],
             )
         if fix_rank > 0:
             if min_norm and k == n_levels - 2:
@@ -830,16 +975,19 @@ def solve_hierarchy(
                 # is only formed if a hard row enters (the projector is applied implicitly)
                 pending_V, pending_beta, pending_rank = fix_V, fix_beta, fix_rank
             else:
-                Z = basis_times_null(Z, fix_V, fix_beta, fix_rank)
+                z_current = 1 - z_current
+                Z = basis_times_null(Z, fix_V, fix_beta, fix_rank, z_buffers[z_current],
+                                     Y_buffer, d_buffer)
                 identity = False
     for v in x:
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
-    Ax = rows_times(A, 0, m, x)  # the reported violations from fresh row values, not the running ones
+    # the reported violations from fresh row values, not the running ones
+    values = rows_times(A, 0, m, x, Ax)
     w = np.zeros(m)
     for i in range(m):
-        if Ax[i] > upper[i]:
-            w[i] = Ax[i] - upper[i]
-        elif Ax[i] < lower[i]:
-            w[i] = Ax[i] - lower[i]
+        if values[i] > upper[i]:
+            w[i] = values[i] - upper[i]
+        elif values[i] < lower[i]:
+            w[i] = values[i] - lower[i]
     return x, w, activity, iterations, status, trial_failures

@@ -20,6 +20,7 @@ same search, i.e. x is the minimum-norm point of the lexicographically optimal s
 
 from __future__ import annotations
 
+import threading
 from typing import NamedTuple
 
 import numpy as np
@@ -51,6 +52,22 @@ class ActiveSet(NamedTuple):
 
 
 _NO_WARM_START = np.zeros((1, 1), dtype=np.int8)
+
+
+_WORKSPACES = threading.local()
+"""Per thread: {(m, n): the kernel's working arrays} (:func:`kernels.make_workspace`),
+allocated at the first solve of that shape and reused by every later one."""
+
+
+def _workspace(m: int, n: int) -> tuple:
+    """The calling thread's workspace for an (m, n) problem."""
+    cache = getattr(_WORKSPACES, "by_shape", None)
+    if cache is None:
+        cache = _WORKSPACES.by_shape = {}
+    workspace = cache.get((m, n))
+    if workspace is None:
+        workspace = cache[(m, n)] = kernels.make_workspace(m, n)
+    return workspace
 
 
 def _split(w: np.ndarray, bounds: tuple[int, ...]) -> list[np.ndarray]:
@@ -103,6 +120,7 @@ def solve_active_set(
         dual_tolerance,
         max_iterations,
         min_norm,
+        *_workspace(A.shape[0], problem.n),
     )
     return HQPSolution(
         x=x,
