@@ -70,9 +70,24 @@ def _workspace(m: int, n: int) -> tuple:
     return workspace
 
 
-def _split(w: np.ndarray, bounds: tuple[int, ...]) -> list[np.ndarray]:
-    """Per-level views of the fresh array w."""
-    return [w[bounds[k] : bounds[k + 1]] for k in range(len(bounds) - 1)]
+_LAYOUTS: dict = {}
+"""(ends bytes, min_norm) -> (the ActiveSet key, the slices of the levels' rows): built at
+the first solve of a level layout (a control loop has a few), reused by the later ones."""
+_MAX_LAYOUTS = 256
+
+
+def _layout(ends: np.ndarray, min_norm: bool) -> tuple:
+    """The ActiveSet key (level ends, min_norm) and the per-level row slices of ``ends``."""
+    lookup = (ends.tobytes(), min_norm)
+    entry = _LAYOUTS.get(lookup)
+    if entry is None:
+        if len(_LAYOUTS) >= _MAX_LAYOUTS:
+            _LAYOUTS.clear()
+        bounds = tuple(ends.tolist())
+        entry = _LAYOUTS[lookup] = (
+            (bounds, min_norm), tuple(slice(a, b) for a, b in zip(bounds, bounds[1:]))
+        )
+    return entry
 
 
 def solve_active_set(
@@ -103,11 +118,12 @@ def solve_active_set(
         HQPSolution with ``iterations`` = number of active-set changes.
     """
     A, lower, upper, ends = problem.A, problem.lower, problem.upper, problem.ends
-    key = (tuple(ends.tolist()), min_norm)
+    key, level_rows = _layout(ends, min_norm)
     use_warm = warm_start is not None and warm_start.key == key
     warm = warm_start.activity if use_warm else _NO_WARM_START
+    m, n = A.shape
     if max_iterations is None:
-        max_iterations = 10 * (A.shape[0] + problem.n) + 100
+        max_iterations = 10 * (m + n) + 100
     x, w, activity, iterations, status, trial_failures = kernels.solve_hierarchy(
         A,
         lower,
@@ -120,11 +136,11 @@ def solve_active_set(
         dual_tolerance,
         max_iterations,
         min_norm,
-        *_workspace(A.shape[0], problem.n),
+        *_workspace(m, n),
     )
     return HQPSolution(
         x=x,
-        violations=_split(w, key[0]),
+        violations=[w[rows] for rows in level_rows],
         status=_STATUS[status],
         iterations=iterations,
         active_set=ActiveSet(key, activity),
