@@ -39,8 +39,15 @@ LQ of M on its contiguous rows (:func:`pivoted_lq`), squared row norms downdated
 as reflectors (never formed). B = Z ker(A_H Z) is never formed either: products with it go
 through the n_hard reflectors (on the rows of A_S Z and on vectors). A level whose pinned
 rows are its working set S with no hard row reuses the factorisation of its last step
-for Z ← Z ker(A_S Z); before the min-norm level that update stays pending (applied to
-vectors only, :func:`to_x`, :func:`from_x`).
+for Z ← Z ker(A_S Z). These updates of Z stay *pending*: Z_eff = Z Q_p[:, rank_p:], the
+reflectors of every fix since Z was formed in one sequence, applied to the few rows a
+small level projects and to vectors (:func:`to_x`, :func:`from_x`); Z_eff is formed, by
+one compact-WY block product (:func:`basis_times_null`), when a level has at least n/2
+rows to project or takes a second step (waist RED: 10 % faster than a Z update per level;
+Z = I is never stored or multiplied).
+
+Workspace: the kernel writes into the arrays of :func:`make_workspace` (allocated once per
+problem shape by the caller) and allocates only its outputs.
 
 The min-norm level (rows I x = 0, after the last level) is never stored: its step is the
 projection p = -B Bᵀ x (B Q[:, n_hard:] with hard rows), its gradient x, with the same
@@ -128,6 +135,14 @@ def matrix_view(buffer, rows, cols):
     """The first rows × cols entries of the flat workspace ``buffer`` as a C-contiguous
     (rows, cols) matrix (a view: no allocation)."""
     return buffer[: rows * cols].reshape((rows, cols))
+
+
+@njit(cache=True)
+def trailing_columns(G, count, buffer):
+    """G[:, count:] copied, contiguous, into the flat ``buffer`` (not G's memory)."""
+    out = matrix_view(buffer, G.shape[0], G.shape[1] - count)
+    out[:] = G[:, count:]
+    return out
 
 
 @njit(cache=True, fastmath=True)
@@ -244,42 +259,71 @@ def apply_reflectors_left(V, beta, count, Y):
 
 
 @njit(cache=True)
-def null_columns_into(V, beta, rank, r, Y_buffer, d):
-    """Q[:, rank:] (r, r - rank) of the reflectors H_0 ⋯ H_{rank-1}, formed in the flat
-    ``Y_buffer`` by applying them (last first) to the trailing columns of the identity."""
+def null_columns(V, beta, rank, r):
+    """Q[:, rank:] (r, r - rank) of the reflectors H_0 ⋯ H_{rank-1}, formed by applying them
+    (last first) to the trailing columns of the identity."""
     c = r - rank
-    Y = matrix_view(Y_buffer, r, c)
-    Y[:] = 0.0
+    Y = np.zeros((r, c))
     for col in range(c):
         Y[rank + col, col] = 1.0
-    reflectors_left_into(V, beta, rank, Y, d)
+    apply_reflectors_left(V, beta, rank, Y)
     return Y
 
 
-@njit(cache=True)
-def null_columns(V, beta, rank, r):
-    """Q[:, rank:] of :func:`null_columns_into` in a new array."""
-    return null_columns_into(V, beta, rank, r, np.empty(r * (r - rank)), np.empty(r - rank))
+@njit(cache=True, fastmath=True)
+def compact_wy(V, beta, count, r, Y_buffer, T_buffer, S_buffer):
+    """The compact WY form of Q = H_0 ⋯ H_{count-1} = I - Yᵀ T Y (LAPACK's ``larft``):
+    Y (count, r) the reflector vectors (zeros before their first entry), T (count, count)
+    upper triangular with T[:j, j] = -β_j T[:j, :j] (Y Yᵀ)[:j, j], from the Gram matrix
+    Y Yᵀ (one matrix product, in ``S_buffer``). In the flat buffers; returns (Y, T)."""
+    Y = matrix_view(Y_buffer, count, r)
+    T = matrix_view(T_buffer, count, count)
+    S = matrix_view(S_buffer, count, count)
+    for j in range(count):
+        Y[j, :j] = 0.0
+        Y[j, j:] = V[j, j:]
+    np.dot(Y, Y.T, S)
+    T[:] = 0.0
+    for j in range(count):
+        T[j, j] = beta[j]
+        for i in range(j):  # S[j, :j] = S[:j, j] (symmetric): rows of T times a row of S
+            T[i, j] = -beta[j] * dot(T[i, i:j], S[j, i:j])
+    return Y, T
 
 
 @njit(cache=True)
-def basis_times_null(Z, V, beta, rank, out_buffer, Y_buffer, d):
-    """Z Q[:, rank:] (contiguous, in the flat ``out_buffer``): reflectors applied to Z
-    directly (in place: Z is overwritten) when few, else the thin Q[:, rank:] formed (in
-    ``Y_buffer``) and one matrix product. Z itself when rank = 0."""
+def basis_times_null(Z, identity, V, beta, rank, out_buffer, scratch):
+    """Z Q[:, rank:] (contiguous, in the flat ``out_buffer``) for the reflectors
+    Q = H_0 ⋯ H_{rank-1} of a pending fix (Z = I when ``identity``), by one compact WY
+    block: Z Q[:, rank:] = Z[:, rank:] - (Z Yᵀ) (T Y[:, rank:]), matrix products of rank
+    columns or rows (``scratch``: 3 flat n² buffers). Z itself when rank = 0."""
     n, r = Z.shape
     if rank == 0:
         return Z
-    out = matrix_view(out_buffer, n, max(r - rank, 0))
-    if rank >= r:
+    c = r - rank
+    out = matrix_view(out_buffer, n, c)
+    if c == 0:
         return out
-    # operation counts: reflector loops n r rank; thin Q r (r - rank) rank plus a BLAS
-    # product n r (r - rank) that runs about four times faster per operation
-    if r * (r - rank) * rank + n * r * (r - rank) // 4 < n * r * rank:
-        np.dot(Z, null_columns_into(V, beta, rank, r, Y_buffer, d), out)
+    Y, T = compact_wy(V, beta, rank, r, scratch[0], scratch[1], scratch[2])
+    tail = matrix_view(scratch[2], rank, c)  # the Gram matrix is not needed any more
+    tail[:] = Y[:, rank:]
+    M = matrix_view(scratch[1, rank * rank :], rank, c)
+    np.dot(T, tail, M)  # T Y[:, rank:]
+    if identity:  # I[:, rank:] - Yᵀ M
+        np.dot(Y.T, M, out)
+        for q in range(n):
+            for col in range(c):
+                out[q, col] = -out[q, col]
+        for col in range(c):
+            out[rank + col, col] += 1.0
         return out
-    apply_reflectors_right(Z, V, beta, rank)
-    out[:] = Z[:, rank:]
+    ZY = matrix_view(scratch[2, rank * c :], n, rank)
+    np.dot(Z, Y.T, ZY)
+    np.dot(ZY, M, out)
+    for q in range(n):
+        row, z = out[q], Z[q, rank:]
+        for col in range(c):
+            row[col] = z[col] - row[col]
     return out
 
 
@@ -310,25 +354,29 @@ def apply_q(V, beta, count, z):
 
 
 @njit(cache=True)
-def to_x(Z, V, beta, rank, y, scratch, out):
+def to_x(Z, identity, V, beta, rank, y, scratch, out):
     """out[:n] ← Z Q [0; y]: coordinates y in the basis Z Q[:, rank:] (reflectors of Q
-    pending); ``scratch`` (≥ Z's column count, not y's memory) holds Q [0; y]. Returns
-    that view of out."""
-    if rank == 0:
-        return rows_times(Z, 0, Z.shape[0], y, out)
-    z = scratch[: Z.shape[1]]
+    pending; Z = I when ``identity``); ``scratch`` (≥ Z's column count, not y's memory)
+    holds Q [0; y]. Returns that view of out."""
+    n = Z.shape[0]
+    if rank == 0 and not identity:
+        return rows_times(Z, 0, n, y, out)
+    z = out[:n] if identity else scratch[: Z.shape[1]]
     z[:rank] = 0.0
     z[rank:] = y
     apply_q_in_place(V, beta, rank, z)
-    return rows_times(Z, 0, Z.shape[0], z, out)
+    return z if identity else rows_times(Z, 0, n, z, out)
 
 
 @njit(cache=True)
-def from_x(Z, V, beta, rank, g, out):
+def from_x(Z, identity, V, beta, rank, g, out):
     """(Z Q[:, rank:])ᵀ g, the transpose of :func:`to_x`, computed in ``out`` (≥ Z's
     column count); returns the view of its last entries."""
     w = out[: Z.shape[1]]
-    np.dot(g, Z, w)
+    if identity:
+        w[:] = g
+    else:
+        np.dot(g, Z, w)
     apply_qt_in_place(V, beta, rank, w)
     return w[rank:]
 
@@ -419,15 +467,16 @@ def min_norm_least_squares(G, t, scale, rank_threshold, V_buffer, beta, y, ws_in
 
 
 @njit(cache=True)
-def independent_hard_rows(A, Z, pending_V, pending_beta, pending_rank, candidates, count,
-                          row_norm, rank_threshold, W_buffer, V_buffer, beta, kept,
+def independent_hard_rows(A, Z, identity, pending_V, pending_beta, pending_rank, candidates,
+                          count, row_norm, rank_threshold, W_buffer, V_buffer, beta, kept,
                           rows_buffer, projected_buffer):
     """Factor the candidate hard rows in their order, keeping those whose projection A_i Z
     is independent of the rows kept before: an unpivoted Householder LQ of the projected
     rows that skips a row whose remaining part (after the reflectors of the kept rows) is
     at most ``rank_threshold`` × max(||a_i||, 1).
 
-    The basis is Z Q_p[:, pending_rank:] (pending reflectors, see :func:`to_x`).
+    The basis is Z Q_p[:, pending_rank:] (pending reflectors, see :func:`to_x`; Z = I
+    when ``identity``).
     Returns (kept row indices, W, V, beta), views of the workspace arguments:
     ``(A_kept Z) Q = W`` with ``W[:, :n_kept]``
     lower triangular (Rᵀ), Q = H_0 ⋯ H_{n_kept-1} as in :func:`pivoted_lq` without
@@ -440,11 +489,15 @@ def independent_hard_rows(A, Z, pending_V, pending_beta, pending_rank, candidate
     V = matrix_view(V_buffer, size, r)
     if count == 0 or r == 0:
         return kept[:0], W, V, beta[:0]
-    rows = matrix_view(rows_buffer, count, A.shape[1])
-    for c in range(count):
-        rows[c] = A[candidates[c]]
     all_projected = matrix_view(projected_buffer, count, Z.shape[1])
-    np.dot(rows, Z, all_projected)
+    if identity:
+        for c in range(count):
+            all_projected[c] = A[candidates[c]]
+    else:
+        rows = matrix_view(rows_buffer, count, A.shape[1])
+        for c in range(count):
+            rows[c] = A[candidates[c]]
+        np.dot(rows, Z, all_projected)
     if pending_rank > 0:
         apply_reflectors_right(all_projected, pending_V, pending_beta, pending_rank)
     n_kept = 0
@@ -531,14 +584,15 @@ def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, to
 
 M_VECTORS = 15
 """Float vectors of m entries in the workspace (see :func:`carve_floats`)."""
-N_VECTORS = 15
+N_VECTORS = 16
 """Float vectors of n entries."""
 MN_MATRICES = 3
 """Flat matrices of m n entries: rows of A (A_S, hard or fixed rows), their projection,
 the transposed block of :func:`full_column_rank_least_squares`."""
-NN_MATRICES = 7
+NN_MATRICES = 10
 """Flat matrices of n² entries: Z and the next Z, reflectors of the soft, fixed and hard
-rows, W of the hard rows, the thin null-space basis of :func:`basis_times_null`."""
+rows, W of the hard rows, the pending reflectors, the 3 scratch blocks of
+:func:`basis_times_null`."""
 INT_VECTORS = 4
 """int64 vectors of m entries: candidates, soft rows, pivoted-LQ permutation, kept rows."""
 
@@ -613,11 +667,12 @@ def solve_hierarchy(
     z_buffer, scratch, from_buffer = vectors_n[4], vectors_n[5], vectors_n[6]
     shifted, gradient, mu_buffer, gap_buffer = vectors_n[7], vectors_n[8], vectors_n[9], vectors_n[10]
     soft_beta_buffer, fix_beta_buffer, hard_beta_buffer = vectors_n[11], vectors_n[12], vectors_n[13]
-    d_buffer = vectors_n[14]
+    pending_beta_buffer = vectors_n[15]
     rows_buffer, projected_buffer, T_buffer = matrices_mn[0], matrices_mn[1], matrices_mn[2]
     z_buffers = (matrices_nn[0], matrices_nn[1])
     soft_V_buffer, fix_V_buffer = matrices_nn[2], matrices_nn[3]
-    hard_W_buffer, hard_V_buffer, Y_buffer = matrices_nn[4], matrices_nn[5], matrices_nn[6]
+    hard_W_buffer, hard_V_buffer, pending_V_buffer = matrices_nn[4], matrices_nn[5], matrices_nn[6]
+    wy_scratch = matrices_nn[7:10]
     candidates, soft, perm_buffer, kept_buffer = ints[0], ints[1], ints[2], ints[3]
     role, side = sides[0], sides[1]
     passive, late = flags[0], flags[1]
@@ -630,11 +685,8 @@ def solve_hierarchy(
     zero_Ap[:] = 0.0
     zero_p[:] = 0.0
     z_current = 0
-    Z = matrix_view(z_buffers[0], n, n)
-    Z[:] = 0.0
-    for i in range(n):
-        Z[i, i] = 1.0
-    identity = True  # Z is still I (no level fixed a row yet): products with it skipped
+    Z = matrix_view(z_buffers[0], n, n)  # not filled: read only once formed (identity False)
+    identity = True  # Z is still I (no fix formed yet): products with it skipped
     role[:] = 0
     side[:] = 0
     hard_lower[:] = lower
@@ -649,8 +701,10 @@ def solve_hierarchy(
     soft_V = matrix_view(soft_V_buffer, 0, n)
     soft_beta = soft_beta_buffer[:0]
     soft_rank = 0
-    pending_V = matrix_view(fix_V_buffer, 0, n)
-    pending_beta = fix_beta_buffer[:0]
+    # Z_eff = Z Q_p[:, pending_rank:]: the fixes since Z was last formed, kept as one
+    # sequence of reflectors (each fix's acting after the columns of the previous ones)
+    pending_V = matrix_view(pending_V_buffer, 0, n)
+    pending_beta = pending_beta_buffer[:0]
     pending_rank = 0
     reusable = False
     n_soft = 0
@@ -677,7 +731,9 @@ def solve_hierarchy(
                 side[i] = EQUALITY if lower[i] == upper[i] else INACTIVE
             target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
 
+        passes = 0
         while True:
+            passes += 1
             n_soft = 0
             soft_scale = 1.0
             for i in range(first, last):
@@ -697,11 +753,22 @@ def solve_hierarchy(
                 if role[i] == HARD and side[i] != INACTIVE and late[i]:
                     candidates[count] = i
                     count += 1
+            if pending_rank > 0 and (2 * (n_soft + count) >= n or passes > 1):
+                # many rows to project, or a second step of the level: form Z_eff (one
+                # blocked product) rather than apply the pending reflectors to each row
+                z_current = 1 - z_current
+                Z = basis_times_null(Z, identity, pending_V, pending_beta, pending_rank,
+                                     z_buffers[z_current], wy_scratch)
+                identity = False
+                pending_rank = 0
+                pending_V = matrix_view(pending_V_buffer, 0, Z.shape[1])
+                pending_beta = pending_beta_buffer[:0]
             if count == 0:
                 hard = candidates[:0]
             else:
                 hard, W_h, V_h, beta_h = independent_hard_rows(
-                    A, Z, pending_V, pending_beta, pending_rank, candidates, count, row_norm,
+                    A, Z, identity, pending_V, pending_beta, pending_rank, candidates, count,
+                    row_norm,
                     rank_threshold, hard_W_buffer, hard_V_buffer, hard_beta_buffer,
                     kept_buffer, rows_buffer, projected_buffer,
                 )
@@ -735,27 +802,30 @@ def solve_hierarchy(
                     z[:] = 0.0
                     solve_lower(W_h, n_hard, gap, z)
                     apply_q_in_place(V_h, beta_h, n_hard, z)
-                    offset = to_x(Z, pending_V, pending_beta, pending_rank, z, scratch,
-                                  offset_buffer)
+                    offset = to_x(Z, identity, pending_V, pending_beta, pending_rank, z,
+                                  scratch, offset_buffer)
 
             reusable = False
             moving = True
             if norm_level and n_hard == 0:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
                 # G⁺ t = Bᵀ t with t = -x; B = Z Q_p[:, rank_p:] with the last fix pending
-                w = from_x(Z, pending_V, pending_beta, pending_rank, x, from_buffer)
-                p = to_x(Z, pending_V, pending_beta, pending_rank, w, scratch, p_buffer)
+                w = from_x(Z, identity, pending_V, pending_beta, pending_rank, x, from_buffer)
+                p = to_x(Z, identity, pending_V, pending_beta, pending_rank, w, scratch,
+                         p_buffer)
                 for q in range(n):
                     p[q] = -p[q]
             elif norm_level:
                 # same with B = Z_eff Q[:, n_hard:]: B Bᵀ v = Z_eff Q E Eᵀ Qᵀ Z_effᵀ v
                 for q in range(n):
                     shifted[q] = x[q] + offset[q]
-                w = from_x(Z, pending_V, pending_beta, pending_rank, shifted, from_buffer)
+                w = from_x(Z, identity, pending_V, pending_beta, pending_rank, shifted,
+                           from_buffer)
                 apply_qt_in_place(V_h, beta_h, n_hard, w)
                 w[:n_hard] = 0.0
                 apply_q_in_place(V_h, beta_h, n_hard, w)
-                p = to_x(Z, pending_V, pending_beta, pending_rank, w, scratch, p_buffer)
+                p = to_x(Z, identity, pending_V, pending_beta, pending_rank, w, scratch,
+                         p_buffer)
                 for q in range(n):
                     p[q] = offset[q] - p[q]
             elif n_soft == 0:
@@ -769,29 +839,35 @@ def solve_hierarchy(
                     t[c] = target[c] - Ax[S[c]]
                     if n_hard > 0:
                         t[c] -= dot(A_S[c], offset)
+                # G = A_S B, B = Z_eff Q_h[:, n_hard:], moved between the two row buffers
+                in_rows = identity
                 if identity:
                     G = A_S  # factored in place: A_S is not needed any more
                 else:
                     G = matrix_view(projected_buffer, n_soft, Z.shape[1])
                     np.dot(A_S, Z, G)
+                if pending_rank > 0:
+                    apply_reflectors_right(G, pending_V, pending_beta, pending_rank)
+                    G = trailing_columns(G, pending_rank,
+                                         projected_buffer if in_rows else rows_buffer)
+                    in_rows = not in_rows
                 if n_hard > 0:
                     apply_reflectors_right(G, V_h, beta_h, n_hard)
-                    reduced = matrix_view(projected_buffer if identity else rows_buffer,
-                                          n_soft, G.shape[1] - n_hard)
-                    reduced[:] = G[:, n_hard:]
-                    G = reduced
+                    G = trailing_columns(G, n_hard, projected_buffer if in_rows else rows_buffer)
                 y, soft_V, soft_beta, soft_rank = min_norm_least_squares(
                     G, t, soft_scale, rank_threshold, soft_V_buffer, soft_beta_buffer,
                     y_buffer, perm_buffer, ls_scratch, T_buffer,
                 )
                 if n_hard == 0:
-                    p = y if identity else rows_times(Z, 0, n, y, p_buffer)
+                    p = to_x(Z, identity, pending_V, pending_beta, pending_rank, y, scratch,
+                             p_buffer)
                 else:
-                    z = z_buffer[: Z.shape[1]]
+                    z = z_buffer[: Z.shape[1] - pending_rank]
                     z[:n_hard] = 0.0
                     z[n_hard:] = y
                     apply_q_in_place(V_h, beta_h, n_hard, z)
-                    p = rows_times(Z, 0, n, z, p_buffer)
+                    p = to_x(Z, identity, pending_V, pending_beta, pending_rank, z, scratch,
+                             p_buffer)
                     for q in range(n):
                         p[q] += offset[q]
                 # with no hard row B = Z and G = A_S Z: if the level ends here and its
@@ -899,8 +975,8 @@ def solve_hierarchy(
                     for c in range(n_soft):
                         axpy(Ax[S[c]] - target[c], A[S[c]], gradient)
                 # (A_H Z)ᵀ μ = -Zᵀ gradient: R_h μ = -(Z Q_h[:, :n_hard])ᵀ gradient
-                projected = from_x(Z, pending_V, pending_beta, pending_rank, gradient,
-                                   from_buffer)
+                projected = from_x(Z, identity, pending_V, pending_beta, pending_rank,
+                                   gradient, from_buffer)
                 apply_qt_in_place(V_h, beta_h, n_hard, projected)
                 mu = mu_buffer[:n_hard]
                 for c in range(n_hard):
@@ -959,26 +1035,33 @@ def solve_hierarchy(
         fix_rank = 0
         if same:
             fix_V, fix_beta, fix_rank = soft_V, soft_beta, soft_rank
-        elif n_fixed > 0 and Z.shape[1] > 0:
+        elif n_fixed > 0 and Z.shape[1] > pending_rank:
             fixed_rows = matrix_view(rows_buffer, n_fixed, n)
             for c in range(n_fixed):
                 fixed_rows[c] = A[candidates[c]]
-            projected_rows = matrix_view(projected_buffer, n_fixed, Z.shape[1])
-            np.dot(fixed_rows, Z, projected_rows)
+            projected_rows = fixed_rows
+            if not identity:
+                projected_rows = matrix_view(projected_buffer, n_fixed, Z.shape[1])
+                np.dot(fixed_rows, Z, projected_rows)
+            if pending_rank > 0:
+                apply_reflectors_right(projected_rows, pending_V, pending_beta, pending_rank)
+                projected_rows = trailing_columns(
+                    projected_rows, pending_rank, projected_buffer if identity else rows_buffer
+                )
             _, fix_V, fix_beta, _, fix_rank = pivoted_lq(
                 projected_rows, fixed_scale, rank_threshold, fix_V_buffer, fix_beta_buffer,
                 perm_buffer, ls_scratch[0], ls_scratch[1],
             )
         if fix_rank > 0:
-            if min_norm and k == n_levels - 2:
-                # the next level is the min-norm one: keep Z ← Z Q[:, rank:] pending, it
-                # is only formed if a hard row enters (the projector is applied implicitly)
-                pending_V, pending_beta, pending_rank = fix_V, fix_beta, fix_rank
-            else:
-                z_current = 1 - z_current
-                Z = basis_times_null(Z, fix_V, fix_beta, fix_rank, z_buffers[z_current],
-                                     Y_buffer, d_buffer)
-                identity = False
+            # Z_eff ← Z_eff Q[:, rank:]: the fix's reflectors join the pending ones (Z is
+            # formed when a level has many rows to project, see above)
+            pending_V = matrix_view(pending_V_buffer, pending_rank + fix_rank, Z.shape[1])
+            for j in range(fix_rank):
+                row = pending_rank + j
+                pending_V[row, row:] = fix_V[j, j:]
+                pending_beta_buffer[row] = fix_beta[j]
+            pending_rank += fix_rank
+            pending_beta = pending_beta_buffer[:pending_rank]
     for v in x:
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
