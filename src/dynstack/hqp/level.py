@@ -127,11 +127,17 @@ def _label(k: int, level: Level) -> str:
 
 
 @njit(cache=True)
-def _stacked_values_valid(A, lower, upper):
-    """One pass: A finite, bounds not NaN, lower < +inf, upper > -inf, lower <= upper.
+def _stacked_valid(A, lower, upper, ends):
+    """One compiled pass: ``ends`` = [0, ..., rows] non-decreasing (consecutive levels), A
+    finite, bounds not NaN, lower < +inf, upper > -inf, lower <= upper.
 
     A is checked by summing A * 0 (NaN as soon as one entry is NaN or ±inf): a loop
     without an early exit, which LLVM vectorises."""
+    if ends.shape[0] < 2 or ends[0] != 0 or ends[-1] != A.shape[0]:
+        return False
+    for k in range(ends.shape[0] - 1):
+        if ends[k + 1] < ends[k]:
+            return False
     total = 0.0
     for v in A.ravel():
         total += v * 0.0
@@ -144,23 +150,15 @@ def _stacked_values_valid(A, lower, upper):
     return True
 
 
-@njit(cache=True)
-def _ends_split(ends, rows):
-    """True when ``ends`` = [0, ..., rows] is non-decreasing (consecutive levels)."""
-    if ends.shape[0] < 2 or ends[0] != 0 or ends[-1] != rows:
-        return False
-    for k in range(ends.shape[0] - 1):
-        if ends[k + 1] < ends[k]:
-            return False
-    return True
-
-
 def _stack_if_valid(levels: list) -> StackedProblem | None:
     """Fast path of :func:`validate_levels`: per-level shape checks only, then one compiled
     check over the stacked arrays. Returns None when anything is wrong (the slow path then
     names the level and row)."""
-    n = levels[0].A.shape[-1] if isinstance(levels[0], Level) else None
+    if not isinstance(levels[0], Level):
+        return None
+    n = levels[0].A.shape[-1]
     ends = [0]
+    rows = 0
     for level in levels:
         if type(level) is not Level and not isinstance(level, Level):
             return None
@@ -170,7 +168,8 @@ def _stack_if_valid(levels: list) -> StackedProblem | None:
         m = shape[0]
         if level.lower.shape != (m,) or level.upper.shape != (m,):
             return None
-        ends.append(ends[-1] + m)
+        rows += m
+        ends.append(rows)
     if len(levels) == 1:
         A = levels[0].A
         if not (A.flags.c_contiguous and A.dtype == np.float64):
@@ -178,47 +177,61 @@ def _stack_if_valid(levels: list) -> StackedProblem | None:
         lower, upper = levels[0].lower, levels[0].upper
     else:
         A = np.concatenate([level.A for level in levels], axis=0)
-        lower = np.concatenate([level.lower for level in levels])
-        upper = np.concatenate([level.upper for level in levels])
+        bounds = np.concatenate([level.lower for level in levels]
+                                + [level.upper for level in levels])  # one copy for both
+        lower, upper = bounds[:rows], bounds[rows:]
+    ends = np.array(ends, dtype=np.int64)
     if A.dtype != np.float64 or lower.dtype != np.float64 or upper.dtype != np.float64:
         return None
-    if not _stacked_values_valid(A, lower, upper):
+    if not _stacked_valid(A, lower, upper, ends):
         return None
-    return StackedProblem(A, lower, upper, np.array(ends, dtype=np.int64),
-                          tuple([level.name for level in levels]))
+    return StackedProblem(A, lower, upper, ends, tuple([level.name for level in levels]))
 
 
 def validate_stacked(A, lower, upper, ends, names: Sequence[str] = ()) -> StackedProblem:
     """Check levels given already stacked (rows ``ends[k]:ends[k+1]`` of A are level k).
 
     The cheap entry point of a control loop that writes its levels into one array: one
-    compiled pass over the values, no copy when A is C-contiguous float64. On bad input
-    the levels are split and :func:`validate_levels` raises its ``ValueError`` naming the
-    level and row.
+    compiled pass over the values and the ends, no copy when A is C-contiguous float64. On
+    bad input the levels are split and :func:`validate_levels` raises its ``ValueError``
+    naming the level and row.
     """
-    A = np.asarray(A)
-    lower, upper = np.asarray(lower), np.asarray(upper)
-    ends = np.asarray(ends, dtype=np.int64)
-    names = tuple(names) if names else tuple("" for _ in range(max(ends.shape[0] - 1, 0)))
-    shapes_ok = (
+    if type(A) is not np.ndarray:
+        A = np.asarray(A)
+    if type(lower) is not np.ndarray:
+        lower = np.asarray(lower)
+    if type(upper) is not np.ndarray:
+        upper = np.asarray(upper)
+    if type(ends) is not np.ndarray or ends.dtype != np.int64:
+        ends = np.asarray(ends, dtype=np.int64)
+    n_levels = ends.shape[0] - 1 if ends.ndim == 1 else 0
+    names = tuple(names) if names else ("",) * max(n_levels, 0)
+    if (
         A.ndim == 2 and A.dtype == np.float64 and lower.dtype == np.float64
-        and upper.dtype == np.float64 and ends.ndim == 1 and _ends_split(ends, A.shape[0])
-        and lower.shape == (A.shape[0],) and upper.shape == (A.shape[0],)
-        and len(names) == ends.shape[0] - 1
-    )
-    if shapes_ok and _stacked_values_valid(A, lower, upper):
+        and upper.dtype == np.float64 and ends.ndim == 1
+        and lower.shape == upper.shape == (A.shape[0],) and len(names) == n_levels
+        and _stacked_valid(A, lower, upper, ends)
+    ):
         if not A.flags.c_contiguous:
             A = np.ascontiguousarray(A)
-        return StackedProblem(A=A, lower=lower, upper=upper, ends=ends, names=names)
+        return StackedProblem(A, lower, upper, ends, names)
     if not (A.ndim == 2 and ends.ndim == 1 and _ends_split(ends, A.shape[0])):
         raise ValueError(f"ends {ends.tolist()} do not split the {A.shape[0] if A.ndim else 0} "
                          "rows of A into consecutive levels")
-    if len(names) != ends.shape[0] - 1:
-        raise ValueError(f"{len(names)} names for {ends.shape[0] - 1} levels")
+    if len(names) != n_levels:
+        raise ValueError(f"{len(names)} names for {n_levels} levels")
     bounds = ends.tolist()
     levels = [Level(A[bounds[k]:bounds[k + 1]], lower[bounds[k]:bounds[k + 1]],
                     upper[bounds[k]:bounds[k + 1]], name=names[k]) for k in range(len(names))]
     return validate_levels(levels)
+
+
+def _ends_split(ends, rows) -> bool:
+    """True when ``ends`` = [0, ..., rows] is non-decreasing (consecutive levels); the slow
+    path's check, for the message."""
+    values = ends.tolist()
+    return (len(values) >= 2 and values[0] == 0 and values[-1] == rows
+            and all(b >= a for a, b in zip(values, values[1:])))
 
 
 def validate_levels(levels: Sequence[Level]) -> StackedProblem:
