@@ -633,6 +633,9 @@ def solve_hierarchy(
     dual_tolerance,
     max_iterations,
     min_norm,
+    x,
+    violations,
+    activity,
     floats,
     ints,
     sides,
@@ -645,9 +648,13 @@ def solve_hierarchy(
     current basis B, its gradient x). ``floats, ints, sides, flags``: the workspace of
     :func:`make_workspace` for A's shape (overwritten).
 
-    Returns (x, w, activity, iterations, status, trial_failures): w the signed row
-    violations at x, activity[k, i] the working-set side of row i at the end of level k
-    (±1 at upper/lower, 2 equality, 0 inactive), the warm start of the next call.
+    Outputs, written in place (the caller allocates them: arrays made here cost more to
+    hand to Python than the whole of a small level): x (n,), violations (m,) the signed row
+    violations at x, activity (levels (+1 with min_norm), m) int8 the working-set side of
+    row i at the end of level k (±1 at upper/lower, 2 equality, 0 inactive), the warm
+    start of the next call.
+
+    Returns (iterations, status, trial_failures).
 
     Cost: the row values Ax of the rows of levels 0..k are kept by Ax += α A p (one product
     with those rows per step; a level's rows get their values from x when it starts); a
@@ -680,7 +687,7 @@ def solve_hierarchy(
     for i in range(m):
         row_norm[i] = np.sqrt(dot(A[i], A[i]))
         tolerance[i] = feasibility_tolerance * max(row_norm[i], 1.0)
-    x = np.zeros(n)
+    x[:] = 0.0
     Ax[:] = 0.0
     zero_Ap[:] = 0.0
     zero_p[:] = 0.0
@@ -691,7 +698,7 @@ def solve_hierarchy(
     side[:] = 0
     hard_lower[:] = lower
     hard_upper[:] = upper
-    activity = np.zeros((n_levels, m), dtype=np.int8)
+    activity[:] = 0
     iterations = 0
     trial_failures = 0
     status = STATUS_OPTIMAL
@@ -1067,10 +1074,10 @@ def solve_hierarchy(
             status = STATUS_NUMERICAL_FAILURE
     # the reported violations from fresh row values, not the running ones
     values = rows_times(A, 0, m, x, Ax)
-    w = np.zeros(m)
+    violations[:] = 0.0
     for i in range(m):
         if values[i] > upper[i]:
-            w[i] = values[i] - upper[i]
+            violations[i] = values[i] - upper[i]
         elif values[i] < lower[i]:
-            w[i] = values[i] - lower[i]
-    return x, w, activity, iterations, status, trial_failures
+            violations[i] = values[i] - lower[i]
+    return iterations, status, trial_failures

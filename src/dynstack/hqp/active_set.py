@@ -124,7 +124,9 @@ def solve_active_set(
     m, n = A.shape
     if max_iterations is None:
         max_iterations = 10 * (m + n) + 100
-    x, w, activity, iterations, status, trial_failures = kernels.solve_hierarchy(
+    x, w = np.empty(n), np.empty(m)
+    activity = np.empty((len(level_rows) + 1 if min_norm else len(level_rows), m), dtype=np.int8)
+    iterations, status, trial_failures = kernels.solve_hierarchy(
         A,
         lower,
         upper,
@@ -136,6 +138,9 @@ def solve_active_set(
         dual_tolerance,
         max_iterations,
         min_norm,
+        x,
+        w,
+        activity,
         *_workspace(m, n),
     )
     return HQPSolution(
