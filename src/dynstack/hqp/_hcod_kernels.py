@@ -405,34 +405,52 @@ def solve_lower_transposed(W, count, u):
 
 @njit(cache=True, fastmath=True)
 def full_column_rank_least_squares(W, rows, count, c, T_buffer, v_full, u):
-    """u[:count] ← argmin_u ||W[:rows, :count] u - c|| for a full-column-rank block
-    (Householder QR done on the transposed copy, in the flat ``T_buffer``, so that every
-    column of the block is contiguous; c is overwritten, ``v_full`` ≥ rows entries)."""
-    T = matrix_view(T_buffer, count, rows)
-    T[:] = W[:rows, :count].T
-    for j in range(count):
-        column = T[j, j:]
-        length = np.sqrt(dot(column, column))
-        if length == 0.0:
+    """u[:count] ← argmin_u ||W[:rows, :count] u - c|| for the full-column-rank block of a
+    pivoted LQ: L1 = W[:count, :count] lower triangular on top of a dense L2.
+
+    With J the order reversal, [L1; L2] J = [J R; L2 J], R = J L1 J upper triangular, so
+    a QR of [R; L2 J] gives u: each column's Householder vector has one entry in R (its
+    diagonal) and the rows - count entries of L2, an update of the triangle by the extra
+    rows rather than a QR of the whole block. In the flat ``T_buffer``: R, then the columns
+    of L2 J as contiguous rows; c is overwritten, ``v_full`` (≥ rows) holds J c[:count]."""
+    r, extra = count, rows - count
+    R = matrix_view(T_buffer, r, r)
+    C = matrix_view(T_buffer[r * r :], r, extra)  # C[j] = column j of L2 J
+    for i in range(r):
+        for j in range(i, r):
+            R[i, j] = W[r - 1 - i, r - 1 - j]
+        for q in range(extra):
+            C[i, q] = W[r + q, r - 1 - i]
+    top = v_full[:r]
+    for i in range(r):
+        top[i] = c[r - 1 - i]
+    bottom = c[r:rows]
+    for j in range(r):
+        v = C[j]  # the reflector's entries below the triangle (the column is not kept)
+        sigma = dot(v, v)
+        if sigma == 0.0:
             continue
-        v = v_full[j:rows]
-        v[:] = column
-        head = length if v[0] >= 0.0 else -length
-        v[0] += head
-        bb = 2.0 / dot(v, v)
-        column[0] = -head
-        column[1:] = 0.0
-        for col in range(j + 1, count):
-            other = T[col, j:]
-            axpy(-bb * dot(other, v), v, other)
-        tail = c[j:rows]
-        axpy(-bb * dot(tail, v), v, tail)
+        alpha = R[j, j]
+        length = np.sqrt(alpha * alpha + sigma)
+        head = length if alpha >= 0.0 else -length
+        v0 = alpha + head
+        beta = 2.0 / (v0 * v0 + sigma)
+        R[j, j] = -head
+        for k in range(j + 1, r):
+            d = beta * (v0 * R[j, k] + dot(v, C[k]))
+            R[j, k] -= d * v0
+            axpy(-d, v, C[k])
+        d = beta * (v0 * top[j] + dot(v, bottom))
+        top[j] -= d * v0
+        axpy(-d, v, bottom)
     u = u[:count]
-    u[:] = 0.0
-    for i in range(count - 1, -1, -1):
-        if T[i, i] == 0.0:
+    for i in range(r - 1, -1, -1):  # R J u = top, in place
+        if R[i, i] == 0.0:
+            top[i] = 0.0
             continue
-        u[i] = (c[i] - dot(T[i + 1 : count, i], u[i + 1 : count])) / T[i, i]
+        top[i] = (top[i] - dot(R[i, i + 1 :], top[i + 1 :])) / R[i, i]
+    for i in range(r):
+        u[r - 1 - i] = top[i]
     return u
 
 
