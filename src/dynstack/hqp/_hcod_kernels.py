@@ -130,6 +130,19 @@ def rows_times(M, first, last, x, out):
     return result
 
 
+@njit(cache=True, fastmath=True)
+def moving_rows_times(A, first, last, role, p, out):
+    """out[:last] ← A[:last] p on the rows whose value is read again: the rows of the level
+    (from ``first``) and the hard rows above it; 0 for the fixed rows (A_F p = 0 by
+    construction, and their values are never read after their level)."""
+    result = out[:last]
+    for i in range(first):
+        result[i] = dot(A[i], p) if role[i] == HARD else 0.0
+    for i in range(first, last):
+        result[i] = dot(A[i], p)
+    return result
+
+
 @njit(cache=True)
 def matrix_view(buffer, rows, cols):
     """The first rows × cols entries of the flat workspace ``buffer`` as a C-contiguous
@@ -899,7 +912,7 @@ def solve_hierarchy(
                 # pinned rows are exactly S, ker(A_F Z) is already factored
                 reusable = n_hard == 0
             if moving:
-                Ap = rows_times(A, 0, last, p, Ap_buffer)
+                Ap = moving_rows_times(A, first, last, role, p, Ap_buffer)
                 p_norm = np.sqrt(dot(p, p))
             else:
                 Ap = zero_Ap[:last]
