@@ -60,9 +60,10 @@ infeasible, the whole guess is tried; if that is infeasible too, the primal sear
 on from x. An accepted trial takes its full step without a ratio test; the dual check
 after it is the same as for any step, so the answer is the cold one.
 
-Cost (waist RED, n = 44): the row values Ax are updated by α A p, a level with nothing in
-its working set and nothing to move costs no factorisation, and the loops run over 1-D
-slices (:func:`dot`, :func:`axpy`) that LLVM vectorises.
+Cost (waist RED, n = 44): the row values Ax are updated by α A p (on the rows read again:
+not the fixed ones), a level with nothing in its working set and nothing to move costs no
+factorisation, and the loops run over 1-D slices (:func:`dot`, :func:`axpy`) that LLVM
+vectorises.
 
 Anti-cycling: hard rows of the working set whose projection depends on the factored ones
 (:func:`independent_hard_rows`) stay in the working set as *passive* rows: not factored,
@@ -249,12 +250,11 @@ def apply_reflectors_right(X, V, beta, count):
 
 
 @njit(cache=True, fastmath=True)
-def reflectors_left_into(V, beta, count, Y, d):
+def apply_reflectors_left(V, beta, count, Y):
     """Y ← H_0 ⋯ H_{count-1} Y in place (Y (r, c), rows contiguous): Q Y, reflectors last
-    first, each as d = vᵀ Y accumulated over the rows, then Y[q] −= β v_q d (``d``: a
-    scratch vector of ≥ c entries)."""
+    first, each as d = vᵀ Y accumulated over the rows, then Y[q] −= β v_q d."""
     r, c = Y.shape
-    d = d[:c]
+    d = np.empty(c)
     for j in range(count - 1, -1, -1):
         v = V[j]
         d[:] = 0.0
@@ -263,12 +263,6 @@ def reflectors_left_into(V, beta, count, Y, d):
         b = beta[j]
         for q in range(j, r):
             axpy(-b * v[q], d, Y[q])
-
-
-@njit(cache=True)
-def apply_reflectors_left(V, beta, count, Y):
-    """Y ← Q Y in place, :func:`reflectors_left_into` with its own scratch vector."""
-    reflectors_left_into(V, beta, count, Y, np.empty(Y.shape[1]))
 
 
 @njit(cache=True)
