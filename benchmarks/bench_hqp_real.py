@@ -97,6 +97,13 @@ def report(title, problems, repeats):
               f"(iter {np.median(all_iterations['active_set cold'][moving]):.0f}), warm "
               f"{np.median(warm_t):.0f} µs (iter {np.median(all_iterations['active_set warm'][moving]):.0f}),"
               f" warm/cold {np.median(warm_t) / np.median(cold_t):.2f} (medians)")
+    layouts = [tuple(level.n_rows for level in levels) for levels in problems]
+    if len(set(layouts)) > 1:  # e.g. lotus: double then single support
+        for layout in sorted(set(layouts), key=layouts.index):
+            chosen = np.array([other == layout for other in layouts])
+            warm_t, daqp_t = all_times["active_set warm"][chosen], all_times["daqp"][chosen]
+            print(f"  levels {list(layout)} ({chosen.sum()} problems): warm {np.median(warm_t):.0f} µs,"
+                  f" daqp {np.median(daqp_t):.0f} µs, warm/daqp {np.median(warm_t) / np.median(daqp_t):.2f}")
     cold, warm, daqp = medians["active_set cold"], medians["active_set warm"], medians["daqp"]
     print(f"ratios (median / p90): cold/daqp {cold[0] / daqp[0]:.2f} / {cold[1] / daqp[1]:.2f}, "
           f"warm/daqp {warm[0] / daqp[0]:.2f} / {warm[1] / daqp[1]:.2f}, "
