@@ -2,6 +2,7 @@
 
     python benchmarks/bench_hqp_real.py [--duration 1.0] [--repeats 3] [--cache DIR]
                                         [--scenario waist] [--lotus-cycles 300]
+                                        [--entry levels|stacked]
 
 Runs the scenario (waist by default, its first ``duration`` s) for the formulations red
 and hqp, then lotus (red, cycles 1400 .. 1400 + ``lotus-cycles``, driven by active_set; 0
@@ -9,7 +10,10 @@ skips it), captures the ``levels`` of every control cycle (by wrapping the hqp s
 formulations call), then replays them: active_set cold, active_set warm (warm_start = previous cycle's active_set),
 and daqp, timed back to back on each problem. Prints median and p90 µs (best of ``repeats`` per problem) and the ratios
 active_set/daqp and warm/cold, and cold vs warm on the problems where cold needs
-active-set iterations. BLAS pinned to one thread.
+active-set iterations. BLAS pinned to one thread. ``--entry``: each problem solved through
+hqp.solve on its Level list (default; stacking and validation included, ~12 µs on the RED
+problems, shared by all backends) or through hqp.solve_stacked on arrays stacked once, the
+control loop's entry (validation ~3 µs).
 """
 
 import os
@@ -52,7 +56,18 @@ CASES = (("active_set cold", "active_set", False), ("active_set warm", "active_s
          ("daqp", "daqp", False))
 
 
-def replay(problems, repeats):
+def solver_call(levels, entry):
+    """``solve(solver, warm_start)`` of one problem through the entry point: ``levels``
+    (hqp.solve on the Level list, which stacks and validates it) or ``stacked`` (the
+    control loop's: hqp.solve_stacked on arrays stacked once, outside the timing)."""
+    if entry == "levels":
+        return lambda solver, warm_start: hqp.solve(levels, solver=solver, warm_start=warm_start)
+    problem = hqp.validate_levels(levels)
+    arrays = (problem.A, problem.lower, problem.upper, problem.ends, problem.names)
+    return lambda solver, warm_start: hqp.solve_stacked(*arrays, solver=solver, warm_start=warm_start)
+
+
+def replay(problems, repeats, entry="levels"):
     """Per case: times (µs, best of ``repeats``), iterations, statuses. The cases are timed
     back to back on each problem (interleaved), so that a change of the machine's load
     between cases does not bias the ratios; warm starts from the previous warm solution."""
@@ -61,11 +76,12 @@ def replay(problems, repeats):
     statuses = {label: [] for label, _, _ in CASES}
     previous = None
     for levels in problems:
+        call = solver_call(levels, entry)
         for label, solver, warm in CASES:
             best = np.inf
             for _ in range(repeats):
                 start = time.perf_counter()
-                solution = hqp.solve(levels, solver=solver, warm_start=previous if warm else None)
+                solution = call(solver, previous if warm else None)
                 best = min(best, time.perf_counter() - start)
             if warm:
                 previous = solution.active_set
@@ -76,14 +92,14 @@ def replay(problems, repeats):
             {label: np.array(iterations[label]) for label in iterations}, statuses)
 
 
-def report(title, problems, repeats):
+def report(title, problems, repeats, entry):
     """Replay ``problems`` and print the table and ratios of the cases."""
     hqp.solve(problems[0])  # numba compilation / cache load
     sizes = [l.n_rows for l in problems[0]]
     print(f"\n{title}: {len(problems)} problems, n = {problems[0][0].n_cols}, levels {sizes}")
     print(f"{'backend':18s} {'median µs':>10s} {'p90 µs':>10s} {'iter med':>9s} {'iter max':>9s} {'not optimal':>12s}")
     medians = {}
-    all_times, all_iterations, all_statuses = replay(problems, repeats)
+    all_times, all_iterations, all_statuses = replay(problems, repeats, entry)
     for label, _, _ in CASES:
         times, iterations = all_times[label], all_iterations[label]
         medians[label] = (np.median(times), np.percentile(times, 90))
@@ -118,17 +134,20 @@ def main():
     parser.add_argument("--cache", default=None, help="directory to store/load the captures")
     parser.add_argument("--scenario", default="waist")
     parser.add_argument("--lotus-cycles", type=int, default=300)
+    parser.add_argument("--entry", choices=("levels", "stacked"), default="levels",
+                        help="hqp.solve on Level lists, or hqp.solve_stacked (the control loop's)")
     args = parser.parse_args()
     print("BLAS pinned to one thread: OMP/OPENBLAS/MKL_NUM_THREADS=1")
+    print(f"entry point: {'hqp.solve(levels)' if args.entry == 'levels' else 'hqp.solve_stacked (as the control loop)'}")
     warm = {}
     for formulation in ("red", "hqp"):
         problems = capture(args.scenario, formulation, round(args.duration / 1e-3), 0, "daqp", args.cache)
-        warm[formulation] = report(f"{args.scenario} {formulation}", problems, args.repeats)["active_set warm"]
+        warm[formulation] = report(f"{args.scenario} {formulation}", problems, args.repeats, args.entry)["active_set warm"]
     print(f"\n{args.scenario} RED / HQP, active_set warm (median / p90): "
           f"{warm['red'][0] / warm['hqp'][0]:.2f} / {warm['red'][1] / warm['hqp'][1]:.2f}")
     if args.lotus_cycles > 0:
         problems = capture("lotus", "red", args.lotus_cycles, LOTUS_SKIP, "active_set", args.cache)
-        report(f"lotus red (cycles {LOTUS_SKIP}..{LOTUS_SKIP + len(problems)})", problems, args.repeats)
+        report(f"lotus red (cycles {LOTUS_SKIP}..{LOTUS_SKIP + len(problems)})", problems, args.repeats, args.entry)
 
 
 if __name__ == "__main__":
