@@ -869,7 +869,7 @@ def solve_hierarchy(
                 for c in range(n_soft):
                     A_S[c] = A[S[c]]
                     t[c] = target[c] - Ax[S[c]]
-                    if n_hard > 0:
+                    if any_gap:  # else the offset is 0
                         t[c] -= dot(A_S[c], offset)
                 # G = A_S B, B = Z_eff Q_h[:, n_hard:], moved between the two row buffers
                 in_rows = identity
