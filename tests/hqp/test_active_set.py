@@ -111,3 +111,34 @@ def test_iteration_limit_is_reported():
     assert capped.status == HQPStatus.ITERATION_LIMIT
     assert np.all(np.isfinite(capped.x))
     assert solve(levels).status == HQPStatus.OPTIMAL
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_reused_workspace_keeps_no_state_between_solves(kind):
+    """The kernel's working arrays are allocated once per shape and reused: a problem
+    solved again after another one of the same shape (cold and warm) gets the very same
+    answer, bit for bit."""
+    rng = np.random.default_rng(7)
+    sizes = [3, 4, 2]
+    first, second = (random_hierarchy(rng, 6, sizes, kind) for _ in range(2))
+    cold = solve(first)
+    warm = solve(first, warm_start=cold.active_set)
+    solve(second)
+    solve(second, warm_start=cold.active_set)
+    for again, before in ((solve(first), cold), (solve(first, warm_start=cold.active_set), warm)):
+        np.testing.assert_array_equal(again.x, before.x)
+        for w_again, w_before in zip(again.violations, before.violations):
+            np.testing.assert_array_equal(w_again, w_before)
+        np.testing.assert_array_equal(again.active_set.activity, before.active_set.activity)
+        assert again.iterations == before.iterations
+
+
+def test_reused_workspace_robot_sized():
+    """Same on the robot-sized hierarchy (n = 44), whose levels fix rows (Z is formed)."""
+    rng = np.random.default_rng(3)
+    first, second = (robot_like_hierarchy(rng, *ROBOT_44) for _ in range(2))
+    before = solve(first)
+    solve(second)
+    again = solve(first)
+    np.testing.assert_array_equal(again.x, before.x)
+    np.testing.assert_array_equal(again.active_set.activity, before.active_set.activity)

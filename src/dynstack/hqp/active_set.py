@@ -55,8 +55,10 @@ _NO_WARM_START = np.zeros((1, 1), dtype=np.int8)
 
 
 _WORKSPACES = threading.local()
-"""Per thread: {(m, n): the kernel's working arrays} (:func:`kernels.make_workspace`),
-allocated at the first solve of that shape and reused by every later one."""
+"""Per thread (solves in several threads do not share arrays): {(m, n): the kernel's
+working arrays} (:func:`kernels.make_workspace`), allocated at the first solve of that
+shape and reused by every later one (a control loop has a few shapes)."""
+_MAX_WORKSPACES = 16
 
 
 def _workspace(m: int, n: int) -> tuple:
@@ -66,6 +68,8 @@ def _workspace(m: int, n: int) -> tuple:
         cache = _WORKSPACES.by_shape = {}
     workspace = cache.get((m, n))
     if workspace is None:
+        if len(cache) >= _MAX_WORKSPACES:
+            cache.clear()
         workspace = cache[(m, n)] = kernels.make_workspace(m, n)
     return workspace
 
