@@ -303,10 +303,8 @@ def basis_times_null(Z, identity, V, beta, rank, out_buffer, scratch):
     """Z Q[:, rank:] (contiguous, in the flat ``out_buffer``) for the reflectors
     Q = H_0 ⋯ H_{rank-1} of a pending fix (Z = I when ``identity``), by one compact WY
     block: Z Q[:, rank:] = Z[:, rank:] - (Z Yᵀ) (T Y[:, rank:]), matrix products of rank
-    columns or rows (``scratch``: 3 flat n² buffers). Z itself when rank = 0."""
+    columns or rows (``scratch``: 3 flat n² buffers); rank ≥ 1."""
     n, r = Z.shape
-    if rank == 0:
-        return Z
     c = r - rank
     out = matrix_view(out_buffer, n, c)
     if c == 0:
@@ -841,7 +839,7 @@ def solve_hierarchy(
             moving = True
             if norm_level and n_hard == 0:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
-                # G⁺ t = Bᵀ t with t = -x; B = Z Q_p[:, rank_p:] with the last fix pending
+                # G⁺ t = Bᵀ t with t = -x; B = Z_eff = Z Q_p[:, rank_p:]
                 w = from_x(Z, identity, pending_V, pending_beta, pending_rank, x, from_buffer)
                 p = to_x(Z, identity, pending_V, pending_beta, pending_rank, w, scratch,
                          p_buffer)
