@@ -151,41 +151,45 @@ def _stacked_valid(A, lower, upper, ends):
 
 
 def _stack_if_valid(levels: list) -> StackedProblem | None:
-    """Fast path of :func:`validate_levels`: per-level shape checks only, then one compiled
-    check over the stacked arrays. Returns None when anything is wrong (the slow path then
-    names the level and row)."""
+    """Fast path of :func:`validate_levels`: per-level shape checks only (one pass that
+    also gathers the arrays), then one compiled check over the stacked arrays. Returns None
+    when anything is wrong (the slow path then names the level and row)."""
     if not isinstance(levels[0], Level):
         return None
     n = levels[0].A.shape[-1]
-    ends = [0]
+    ends, As, lowers, uppers, names = [0], [], [], [], []
     rows = 0
     for level in levels:
-        if type(level) is not Level and not isinstance(level, Level):
+        if not isinstance(level, Level):
             return None
-        shape = level.A.shape
+        A, lower, upper = level.A, level.lower, level.upper
+        shape = A.shape
         if len(shape) != 2 or shape[1] != n:
             return None
         m = shape[0]
-        if level.lower.shape != (m,) or level.upper.shape != (m,):
+        if lower.shape != (m,) or upper.shape != (m,):
             return None
         rows += m
         ends.append(rows)
+        As.append(A)
+        lowers.append(lower)
+        uppers.append(upper)
+        names.append(level.name)
     if len(levels) == 1:
-        A = levels[0].A
+        A = As[0]
         if not (A.flags.c_contiguous and A.dtype == np.float64):
             A = np.ascontiguousarray(A, dtype=np.float64)
-        lower, upper = levels[0].lower, levels[0].upper
+        lower, upper = lowers[0], uppers[0]
     else:
-        A = np.concatenate([level.A for level in levels], axis=0)
-        bounds = np.concatenate([level.lower for level in levels]
-                                + [level.upper for level in levels])  # one copy for both
+        A = np.concatenate(As, axis=0)
+        bounds = np.concatenate(lowers + uppers)  # one copy for both
         lower, upper = bounds[:rows], bounds[rows:]
     ends = np.array(ends, dtype=np.int64)
     if A.dtype != np.float64 or lower.dtype != np.float64 or upper.dtype != np.float64:
         return None
     if not _stacked_valid(A, lower, upper, ends):
         return None
-    return StackedProblem(A, lower, upper, ends, tuple([level.name for level in levels]))
+    return StackedProblem(A, lower, upper, ends, tuple(names))
 
 
 def validate_stacked(A, lower, upper, ends, names: Sequence[str] = ()) -> StackedProblem:
