@@ -46,8 +46,9 @@ one compact-WY block product (:func:`basis_times_null`), when a level has at lea
 rows to project or takes a second step (waist RED: 10 % faster than a Z update per level;
 Z = I is never stored or multiplied).
 
-Workspace: the kernel writes into the arrays of :func:`make_workspace` (allocated once per
-problem shape by the caller) and allocates only its outputs.
+Workspace: the kernel allocates nothing. It works in the arrays of :func:`make_workspace`
+(allocated once per problem shape by the caller) and writes its outputs into arrays the
+caller passes (waist RED: 160 allocations per solve before).
 
 The min-norm level (rows I x = 0, after the last level) is never stored: its step is the
 projection p = -B Bᵀ x (B Q[:, n_hard:] with hard rows), its gradient x, with the same
@@ -622,8 +623,8 @@ INT_VECTORS = 4
 
 def make_workspace(m, n):
     """The working arrays of :func:`solve_hierarchy` for an (m, n) problem: allocated once
-    and reused by every call of that shape (the kernel allocates nothing else but its
-    outputs). Returns (floats, ints, sides, flags)."""
+    and reused by every call of that shape (the kernel allocates nothing). Returns
+    (floats, ints, sides, flags)."""
     floats = np.empty(M_VECTORS * m + N_VECTORS * n + MN_MATRICES * m * n + NN_MATRICES * n * n)
     return (floats, np.empty((INT_VECTORS, m), dtype=np.int64),
             np.empty((2, m), dtype=np.int8), np.empty((2, m), dtype=np.bool_))
