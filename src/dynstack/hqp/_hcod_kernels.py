@@ -606,9 +606,9 @@ def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, to
     return dropped
 
 
-M_VECTORS = 15
+M_VECTORS = 13
 """Float vectors of m entries in the workspace (see :func:`carve_floats`)."""
-N_VECTORS = 16
+N_VECTORS = 15
 """Float vectors of n entries."""
 MN_MATRICES = 3
 """Flat matrices of m n entries: rows of A (A_S, hard or fixed rows), their projection,
@@ -692,13 +692,12 @@ def solve_hierarchy(
     row_norm, tolerance, Ax = vectors_m[0], vectors_m[1], vectors_m[2]
     hard_lower, hard_upper = vectors_m[3], vectors_m[4]
     target, t_buffer, Ap_buffer, zero_Ap = vectors_m[5], vectors_m[6], vectors_m[7], vectors_m[8]
-    residual_buffer = vectors_m[9]
-    ls_scratch = vectors_m[10:14]  # of min_norm_least_squares
+    ls_scratch = vectors_m[9:13]  # of min_norm_least_squares
     p_buffer, offset_buffer, zero_p, y_buffer = vectors_n[0], vectors_n[1], vectors_n[2], vectors_n[3]
     z_buffer, scratch, from_buffer = vectors_n[4], vectors_n[5], vectors_n[6]
     shifted, gradient, mu_buffer, gap_buffer = vectors_n[7], vectors_n[8], vectors_n[9], vectors_n[10]
     soft_beta_buffer, fix_beta_buffer, hard_beta_buffer = vectors_n[11], vectors_n[12], vectors_n[13]
-    pending_beta_buffer = vectors_n[15]
+    pending_beta_buffer = vectors_n[14]
     rows_buffer, projected_buffer, T_buffer = matrices_mn[0], matrices_mn[1], matrices_mn[2]
     z_buffers = (matrices_nn[0], matrices_nn[1])
     soft_V_buffer, fix_V_buffer = matrices_nn[2], matrices_nn[3]

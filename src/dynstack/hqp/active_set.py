@@ -21,6 +21,7 @@ same search, i.e. x is the minimum-norm point of the lexicographically optimal s
 from __future__ import annotations
 
 import threading
+from itertools import pairwise
 from typing import NamedTuple
 
 import numpy as np
@@ -89,7 +90,7 @@ def _layout(ends: np.ndarray, min_norm: bool) -> tuple:
             _LAYOUTS.clear()
         bounds = tuple(ends.tolist())
         entry = _LAYOUTS[lookup] = (
-            (bounds, min_norm), tuple(slice(a, b) for a, b in zip(bounds, bounds[1:]))
+            (bounds, min_norm), tuple(slice(a, b) for a, b in pairwise(bounds))
         )
     return entry
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from itertools import pairwise
 from typing import Any, NamedTuple, Sequence
 
 import numpy as np
@@ -235,7 +236,7 @@ def _ends_split(ends, rows) -> bool:
     path's check, for the message."""
     values = ends.tolist()
     return (len(values) >= 2 and values[0] == 0 and values[-1] == rows
-            and all(b >= a for a, b in zip(values, values[1:])))
+            and all(b >= a for a, b in pairwise(values)))
 
 
 def validate_levels(levels: Sequence[Level]) -> StackedProblem:
