@@ -32,9 +32,9 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 import dynstack.hqp as hqp  # noqa: E402
 
-
 LOTUS_SKIP = 1400
-"""First captured cycle of lotus (the single-support phase, as in ``dynstack bench``)."""
+"""First captured cycle of lotus, as in ``dynstack bench``: 300 cycles from there are the
+last 100 of double support (7 levels) and the first 200 of single support (8 levels)."""
 
 
 def capture(scenario, formulation, cycles, skip, solver, cache):
