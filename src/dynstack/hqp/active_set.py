@@ -20,6 +20,8 @@ same search, i.e. x is the minimum-norm point of the lexicographically optimal s
 
 from __future__ import annotations
 
+import threading
+from itertools import pairwise
 from typing import NamedTuple
 
 import numpy as np
@@ -53,9 +55,44 @@ class ActiveSet(NamedTuple):
 _NO_WARM_START = np.zeros((1, 1), dtype=np.int8)
 
 
-def _split(w: np.ndarray, bounds: tuple[int, ...]) -> list[np.ndarray]:
-    """Per-level views of the fresh array w."""
-    return [w[bounds[k] : bounds[k + 1]] for k in range(len(bounds) - 1)]
+_WORKSPACES = threading.local()
+"""Per thread (solves in several threads do not share arrays): {(m, n): the kernel's
+working arrays} (:func:`kernels.make_workspace`), allocated at the first solve of that
+shape and reused by every later one (a control loop has a few shapes)."""
+_MAX_WORKSPACES = 16
+
+
+def _workspace(m: int, n: int) -> tuple:
+    """The calling thread's workspace for an (m, n) problem."""
+    cache = getattr(_WORKSPACES, "by_shape", None)
+    if cache is None:
+        cache = _WORKSPACES.by_shape = {}
+    workspace = cache.get((m, n))
+    if workspace is None:
+        if len(cache) >= _MAX_WORKSPACES:
+            cache.clear()
+        workspace = cache[(m, n)] = kernels.make_workspace(m, n)
+    return workspace
+
+
+_LAYOUTS: dict = {}
+"""(ends bytes, min_norm) -> (the ActiveSet key, the slices of the levels' rows): built at
+the first solve of a level layout (a control loop has a few), reused by the later ones."""
+_MAX_LAYOUTS = 256
+
+
+def _layout(ends: np.ndarray, min_norm: bool) -> tuple:
+    """The ActiveSet key (level ends, min_norm) and the per-level row slices of ``ends``."""
+    lookup = (ends.tobytes(), min_norm)
+    entry = _LAYOUTS.get(lookup)
+    if entry is None:
+        if len(_LAYOUTS) >= _MAX_LAYOUTS:
+            _LAYOUTS.clear()
+        bounds = tuple(ends.tolist())
+        entry = _LAYOUTS[lookup] = (
+            (bounds, min_norm), tuple(slice(a, b) for a, b in pairwise(bounds))
+        )
+    return entry
 
 
 def solve_active_set(
@@ -86,12 +123,15 @@ def solve_active_set(
         HQPSolution with ``iterations`` = number of active-set changes.
     """
     A, lower, upper, ends = problem.A, problem.lower, problem.upper, problem.ends
-    key = (tuple(ends.tolist()), min_norm)
+    key, level_rows = _layout(ends, min_norm)
     use_warm = warm_start is not None and warm_start.key == key
     warm = warm_start.activity if use_warm else _NO_WARM_START
+    m, n = A.shape
     if max_iterations is None:
-        max_iterations = 10 * (A.shape[0] + problem.n) + 100
-    x, w, activity, iterations, status, trial_failures = kernels.solve_hierarchy(
+        max_iterations = 10 * (m + n) + 100
+    x, w = np.empty(n), np.empty(m)
+    activity = np.empty((len(level_rows) + 1 if min_norm else len(level_rows), m), dtype=np.int8)
+    iterations, status, trial_failures = kernels.solve_hierarchy(
         A,
         lower,
         upper,
@@ -103,10 +143,14 @@ def solve_active_set(
         dual_tolerance,
         max_iterations,
         min_norm,
+        x,
+        w,
+        activity,
+        *_workspace(m, n),
     )
     return HQPSolution(
         x=x,
-        violations=_split(w, key[0]),
+        violations=[w[rows] for rows in level_rows],
         status=_STATUS[status],
         iterations=iterations,
         active_set=ActiveSet(key, activity),
