@@ -142,3 +142,19 @@ def test_reused_workspace_robot_sized():
     again = solve(first)
     np.testing.assert_array_equal(again.x, before.x)
     np.testing.assert_array_equal(again.active_set.activity, before.active_set.activity)
+
+
+@pytest.mark.parametrize("seed, n, sizes", [(327, 4, [2, 5, 3]), (719, 5, [6, 2, 5])])
+def test_badly_scaled_soft_rows_released_at_round_off(seed, n, sizes):
+    """Rows scaled 1e-3..1e3 where a soft row of the working set had a wrong-signed
+    residual below the primal tolerance (1e-10 ||a_i||) but a pull |r_i| ||a_i|| on the
+    optimum as large as the other rows': kept, it left level 1 (seed 327) 12 times and
+    level 0 (seed 719) 3 times above the cascade's optimum."""
+    levels = random_hierarchy(np.random.default_rng(seed), n, sizes, kind="scaled")
+    ours, reference = solve(levels), solve(levels, solver="cascade")
+    assert ours.status == HQPStatus.OPTIMAL
+    for mine, theirs in zip(ours.violations, reference.violations):
+        mine_cost, their_cost = float(mine @ mine), float(theirs @ theirs)
+        assert mine_cost <= their_cost * (1 + 1e-6) + 1e-12
+        if their_cost > mine_cost * (1 + 1e-6) + 1e-12:
+            break  # the reference relaxed this level: the levels below are not comparable

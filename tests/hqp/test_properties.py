@@ -68,9 +68,6 @@ def test_each_level_satisfies_kkt(levels):
         assert np.linalg.norm(np.array(columns).T @ fit.x + gradient) <= 1e-6 * scale, k
 
 
-@pytest.mark.xfail(strict=True, reason="known bug: on this badly scaled 2-level example (row norms "
-                   "0.01-677, found by hypothesis) the active-set search of level 1 stops at a "
-                   "cost 1.2494e-4 where the cascade reaches 1.2411e-4")
 def test_badly_scaled_example_reaches_the_cascade_optimum():
     data = np.load(Path(__file__).parent / "data" / "badly_scaled_suboptimal.npz")
     levels = [Level(data[f"A{k}"], data[f"lower{k}"], data[f"upper{k}"]) for k in range(2)]

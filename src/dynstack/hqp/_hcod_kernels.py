@@ -29,7 +29,7 @@ with rank-revealing (column-pivoted Householder) QR factorisations: a pivot of n
 ``rank_threshold`` × the largest row norm counts as zero, then takes the longest step α ≤ 1 keeping the inactive rows in their
 intervals (a blocking hard row joins H, a blocking soft row joins S at the bound it hits).
 After a full step the dual is checked: a soft row whose residual a_i x - b_i has the wrong
-sign (its level multiplier) leaves S (or is retargeted to the other bound when it crossed
+sign (its level multiplier; beyond round-off, :data:`ROUNDOFF`) leaves S (or is retargeted to the other bound when it crossed
 the whole interval), and a hard row whose multiplier μ, from (A_H Z)ᵀ μ = -Zᵀ A_Sᵀ(A_S x - b_S),
 has the wrong sign leaves H. When neither happens the level is optimal; its pinned rows are
 added to the fixed set (Z ← Z ker(A_F Z)) and the others become hard rows.
@@ -91,6 +91,13 @@ STATUS_NUMERICAL_FAILURE = 2
 
 DIRECTION_THRESHOLD = 1e-12
 """|a_i p| below this × ||a_i|| ||p|| means the step does not move row i (it cannot block)."""
+
+
+ROUNDOFF = 1e-13
+"""A soft row of the working set leaves it when its residual has the wrong sign beyond
+this × ||a_i|| (1 + ||x||∞), a bound on the round-off of a_i x (about 500 eps). The
+primal tolerance (1e-10 ||a_i||) was used before: on rows scaled 1e-3..1e3 a row kept
+with a wrong-signed residual below it pulled the optimum off by factors of 3 to 12."""
 
 
 NORM_RECOMPUTE = 1.5e-8
@@ -987,14 +994,28 @@ def solve_hierarchy(
                 axpy(1.0, p, x)
                 axpy(1.0, Ap, Ax[:last])
             changed = False
+            x_scale = 1.0
+            for j in range(n):
+                x_scale = max(x_scale, 1.0 + abs(x[j]))
             for c in range(n_soft):
                 i = S[c]
-                if side[i] == AT_UPPER and Ax[i] - upper[i] < -tolerance[i]:
-                    side[i] = AT_LOWER if Ax[i] < lower[i] - tolerance[i] else INACTIVE
-                    changed = True
-                elif side[i] == AT_LOWER and Ax[i] - lower[i] > tolerance[i]:
-                    side[i] = AT_UPPER if Ax[i] > upper[i] + tolerance[i] else INACTIVE
-                    changed = True
+                # the residual of a soft row held at a bound is its multiplier: a wrong sign
+                # releases it. The test is at round-off level on a value recomputed from x,
+                # not at the primal tolerance: the row's pull on the optimum is r_i ||a_i||,
+                # which matters however small r_i is next to 1e-10 ||a_i|| (badly scaled rows)
+                slack = ROUNDOFF * row_norm[i] * x_scale
+                if side[i] == AT_UPPER and Ax[i] - upper[i] < -slack:
+                    value = dot(A[i], x)
+                    if value - upper[i] < -slack:
+                        Ax[i] = value
+                        side[i] = AT_LOWER if value < lower[i] - tolerance[i] else INACTIVE
+                        changed = True
+                elif side[i] == AT_LOWER and Ax[i] - lower[i] > slack:
+                    value = dot(A[i], x)
+                    if value - lower[i] > slack:
+                        Ax[i] = value
+                        side[i] = AT_UPPER if value > upper[i] + tolerance[i] else INACTIVE
+                        changed = True
             if not changed and n_hard > 0 and (n_soft > 0 or norm_level):
                 # gradient of the level's cost at x (x itself for the min-norm rows I x = 0);
                 # with no soft row it is 0, so are the multipliers
