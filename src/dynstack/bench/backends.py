@@ -6,7 +6,10 @@ stacked levels; the per-level copies are made
 outside the replays' timings). :func:`replay` solves the captured sequence again with
 one backend: ``active_set`` cold (``warm_start=None``), ``active_set`` warm (the previous
 cycle's ``active_set``), ``daqp`` (no warm start), ``cascade`` (reference), and times
-each ``dynstack.hqp.solve`` call. :func:`agreement` compares the per-level violation
+each backend call, ``dynstack.hqp.solve_problem`` on the validated stacked levels: what
+the Controller times as its solver (the input checks are part of its formulation time,
+in ``build_levels``), so that the ratios compare the backends and not their shared
+validation. :func:`agreement` compares the per-level violation
 norms of two replays.
 """
 
@@ -17,7 +20,7 @@ import time
 import numpy as np
 
 from dynstack.bench.common import stats
-from dynstack.hqp import Level, solve
+from dynstack.hqp import Level, solve_problem, validate_levels
 
 VARIANTS = (("active_set", False), ("active_set", True), ("daqp", False))
 
@@ -59,13 +62,15 @@ def capture(
 
 
 def replay(problems: list[list[Level]], solver: str, warm: bool) -> dict:
-    """Solve every captured problem in order; times (µs), iterations, statuses and
-    the per-level violation norms of every solution."""
+    """Solve every captured problem in order; times (µs) of the backend call (validation
+    outside them, module docstring), iterations, statuses and the per-level violation
+    norms of every solution."""
     times, iterations, statuses, violations = [], [], {}, []
     previous = None
     for levels in problems:
+        stacked = validate_levels(levels)
         start = time.perf_counter()
-        solution = solve(levels, solver=solver, warm_start=previous if warm else None)
+        solution = solve_problem(stacked, solver=solver, warm_start=previous if warm else None)
         times.append((time.perf_counter() - start) * 1e6)
         previous = solution.active_set
         iterations.append(solution.iterations)
