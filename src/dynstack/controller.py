@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -104,6 +105,11 @@ def _meets(levels, x) -> bool:
         if np.abs(row_violation(value, level.lower, level.upper)).max(initial=0.0) > HARD_LEVEL_TOLERANCE * scale:
             return False
     return True
+
+
+def _finite(x: np.ndarray) -> bool:
+    """True when every entry of x is finite (one dot product screens the common case)."""
+    return math.isfinite(x @ x) or bool(np.isfinite(x).all())
 
 
 def pin_blas_to_one_thread() -> None:
@@ -282,7 +288,7 @@ class Controller:
         solver_start = clock()
         solution = self.formulation.solve(levels, self.solver, warm)
         fallback = None
-        if not (solution.ok and np.isfinite(solution.x).all()):
+        if not (solution.ok and _finite(solution.x)):
             solution, fallback = self._fallback(problem, solution)
         solver_end = clock()
         solver_time = solver_end - solver_start
