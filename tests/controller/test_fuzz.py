@@ -5,7 +5,6 @@ priority invariant (removing the lowest level changes none of the levels above).
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 

@@ -3,7 +3,6 @@
 from pathlib import Path
 
 import numpy as np
-import pytest
 import scipy.optimize
 from hypothesis import given, settings
 from hypothesis import strategies as st
