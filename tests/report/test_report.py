@@ -11,7 +11,7 @@ import pytest
 from dynstack.cli import main
 from dynstack.log import Log
 from dynstack.replay import StaticWindow, frame_indices
-from dynstack.report import find_chromium, screenshot, table_cells, write_report
+from dynstack.report import find_chromium, screenshot, table_cells
 from dynstack.summary import format_table, summarize
 
 DURATION = 0.1  # s of simulated time: 100 cycles, 4 replay frames at 25 fps
