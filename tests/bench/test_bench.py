@@ -158,3 +158,19 @@ def test_where_cold_iterates_keeps_only_the_iterating_problems():
     assert subset["cold_us"] == 50.0 and subset["warm_us"] == 20.0
     assert subset["cold_iterations"] == 4.0 and subset["warm_iterations"] == 0.5
     assert where_cold_iterates({"iterations": np.zeros(2), "solver_us": np.ones(2)}, warm) == {"problems": 0}
+
+
+def test_active_set_over_daqp_goal_per_scenario():
+    from dynstack.bench.run import goals
+
+    def replay_row(scenario, solver, warm, median):
+        return {"kind": "backend_replay", "scenario": scenario, "formulation": "red",
+                "solver": solver, "warm": warm, "solver_us": {"median": median, "p90": median}}
+
+    rows = [replay_row("waist", "active_set", True, 40.0), replay_row("waist", "daqp", False, 80.0),
+            replay_row("lotus", "active_set", True, 45.0), replay_row("lotus", "daqp", False, 60.0)]
+    by_name = {g["goal"]: g for g in goals(rows, [])}
+    waist = by_name["active_set (warm) / daqp on the RED problems (waist)"]
+    lotus = by_name["active_set (warm) / daqp on the RED problems (lotus)"]
+    assert waist["value"] == pytest.approx(0.5) and waist["met"] is True
+    assert lotus["value"] == pytest.approx(0.75) and lotus["met"] is False

@@ -185,20 +185,23 @@ def goals(rows, ratio_rows) -> list[dict]:
                 0.25,
                 "medians, same backend",
             )
+    for scenario in ("waist", "lotus"):
+        as_warm = find(kind="backend_replay", scenario=scenario, formulation="red",
+                       solver="active_set", warm=True)
+        dq = find(kind="backend_replay", scenario=scenario, formulation="red", solver="daqp")
+        if as_warm and dq:
+            add(
+                f"active_set (warm) / daqp on the RED problems ({scenario})",
+                as_warm["solver_us"]["median"] / dq["solver_us"]["median"],
+                0.7,
+                f"medians, {as_warm['solver_us']['median']:.1f} µs vs {dq['solver_us']['median']:.1f} µs",
+            )
     for formulation in ("red", "hqp"):
         as_cold, as_warm = (
             find(kind="backend_replay", scenario="waist", formulation=formulation,
                  solver="active_set", warm=warm)
             for warm in (False, True)
         )
-        dq = find(kind="backend_replay", scenario="waist", formulation=formulation, solver="daqp")
-        if formulation == "red" and as_warm and dq:
-            add(
-                "active_set (warm) / daqp on the RED problems (waist)",
-                as_warm["solver_us"]["median"] / dq["solver_us"]["median"],
-                0.7,
-                "medians",
-            )
         if as_cold and as_warm:
             add(
                 f"active_set warm / cold on the {formulation.upper()} problems (waist)",
