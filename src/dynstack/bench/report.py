@@ -30,6 +30,10 @@ def _table(header, lines) -> list[str]:
     return out
 
 
+TIMING_COLUMNS = ("form. med", "form. p90", "solver med", "solver p90", "cycle med", "cycle p90")
+"""The headers of :func:`_timing_cells`."""
+
+
 def _timing_cells(r):
     return [
         _f(r["formulation_us"]["median"]),
@@ -251,12 +255,7 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
             "formulation",
             "solver",
             "cycles",
-            "form. med",
-            "form. p90",
-            "solver med",
-            "solver p90",
-            "cycle med",
-            "cycle p90",
+            *TIMING_COLUMNS,
             "iterations med",
             "statuses",
         ],
@@ -266,7 +265,7 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
                 r["formulation"],
                 r["solver"],
                 r.get("cycles", "–"),
-                *(_timing_cells(r) if "error" not in r else ["–"] * 6),
+                *(_timing_cells(r) if "error" not in r else ["–"] * len(TIMING_COLUMNS)),
                 _f(r["iterations"]["median"]) if "error" not in r else "–",
                 ", ".join(f"{k} {v}" for k, v in r.get("statuses", {}).items())
                 if "error" not in r
@@ -468,12 +467,7 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
             "contacts",
             "formulation",
             "solver",
-            "form. med",
-            "form. p90",
-            "solver med",
-            "solver p90",
-            "cycle med",
-            "cycle p90",
+            *TIMING_COLUMNS,
         ],
         [
             [
