@@ -14,7 +14,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -105,11 +104,6 @@ def _meets(levels, x) -> bool:
         if np.abs(row_violation(value, level.lower, level.upper)).max(initial=0.0) > HARD_LEVEL_TOLERANCE * scale:
             return False
     return True
-
-
-def _finite(x: np.ndarray) -> bool:
-    """True when every entry of x is finite (one dot product screens the common case)."""
-    return math.isfinite(x @ x) or bool(np.isfinite(x).all())
 
 
 def pin_blas_to_one_thread() -> None:
@@ -270,10 +264,8 @@ class Controller:
         force_bounds = self._normal_force_bounds(t) if self._transitions else None
         contact_list = list(self.contacts.values())
         task_rows = [_level_rows(level, robot, self.contacts, t) for level in self.stack]
-        needs_tau = needs_forces = False
-        for rows in task_rows:
-            needs_tau = needs_tau or rows.E_tau is not None
-            needs_forces = needs_forces or bool(rows.E_f)
+        needs_tau = any(rows.E_tau is not None for rows in task_rows)
+        needs_forces = any(rows.E_f for rows in task_rows)
         rows_done = clock()
         contact_set = ContactSet(robot, contact_list, force_bounds, previous=self._contact_set)
         self._contact_set = contact_set
@@ -288,7 +280,7 @@ class Controller:
         solver_start = clock()
         solution = self.formulation.solve(levels, self.solver, warm)
         fallback = None
-        if not (solution.ok and _finite(solution.x)):
+        if not (solution.ok and np.isfinite(solution.x).all()):
             solution, fallback = self._fallback(problem, solution)
         solver_end = clock()
         solver_time = solver_end - solver_start

@@ -72,10 +72,7 @@ def _backend(solver: str):
 
 def solve_problem(problem: StackedProblem, solver: str = "active_set", warm_start=None, **options):
     """Dispatch a validated :class:`StackedProblem` to the backend ``solver``."""
-    backend = _BACKENDS.get(solver)
-    if backend is None:
-        backend = _backend(solver)
-    return backend(problem, warm_start, **options)
+    return _backend(solver)(problem, warm_start, **options)
 
 
 __all__ = ["Level", "solve", "solve_stacked", "solve_problem", "StackedProblem", "validate_stacked", "HQPSolution", "HQPStatus", "row_violation", "SOLVERS"]
