@@ -256,7 +256,7 @@ def test_frame_motion_is_the_four_frame_quantities_of_the_update(robots):
         np.testing.assert_allclose(jacobian, pin.getFrameJacobian(model, reference, frame_id, lwa),
                                    atol=1e-12)
         np.testing.assert_allclose(velocity, jacobian @ v, atol=1e-10)
-        np.testing.assert_allclose(
-            drift, pin.getFrameClassicalAcceleration(model, reference, frame_id, lwa).vector, atol=1e-10)
+        drift_reference = pin.getFrameClassicalAcceleration(model, reference, frame_id, lwa)
+        np.testing.assert_allclose(drift, drift_reference.vector, atol=1e-10)
         assert robot.placement(frame).homogeneous == pytest.approx(homogeneous)
         assert robot.jacobian(frame) is jacobian and robot.drift(frame) is drift

@@ -194,7 +194,8 @@ def goals(rows, ratio_rows) -> list[dict]:
                 f"active_set (warm) / daqp on the RED problems ({scenario})",
                 as_warm["solver_us"]["median"] / dq["solver_us"]["median"],
                 0.7,
-                f"medians, {as_warm['solver_us']['median']:.1f} µs vs {dq['solver_us']['median']:.1f} µs",
+                f"medians, {as_warm['solver_us']['median']:.1f} µs "
+                f"vs {dq['solver_us']['median']:.1f} µs",
             )
     for formulation in ("red", "hqp"):
         as_cold, as_warm = (

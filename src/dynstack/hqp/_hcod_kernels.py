@@ -29,8 +29,8 @@ with rank-revealing (column-pivoted Householder) QR factorisations: a pivot of n
 ``rank_threshold`` × the largest row norm counts as zero, then takes the longest step α ≤ 1 keeping the inactive rows in their
 intervals (a blocking hard row joins H, a blocking soft row joins S at the bound it hits).
 After a full step the dual is checked: a soft row whose residual a_i x - b_i has the wrong
-sign (its level multiplier; beyond round-off, :data:`ROUNDOFF`) leaves S (or is retargeted to the other bound when it crossed
-the whole interval), and a hard row whose multiplier μ, from (A_H Z)ᵀ μ = -Zᵀ A_Sᵀ(A_S x - b_S),
+sign (its level multiplier; beyond round-off, :data:`ROUNDOFF`) leaves S (or is
+retargeted to the other bound when it crossed the whole interval), and a hard row whose multiplier μ, from (A_H Z)ᵀ μ = -Zᵀ A_Sᵀ(A_S x - b_S),
 has the wrong sign leaves H. When neither happens the level is optimal; its pinned rows are
 added to the fixed set (Z ← Z ker(A_F Z)) and the others become hard rows.
 

@@ -20,9 +20,9 @@ Frame quantities (placement, LOCAL_WORLD_ALIGNED Jacobian, velocity and classica
 acceleration at q̈ = 0) are read from ``data`` lazily, frame by frame: the first read of
 any of them after an update computes the four, so a cycle pays only for the frames its
 tasks and contacts read (nothing for a frame read once while building a scenario), and a
-task reads all four with one lookup (:meth:`Robot.frame_motion`). The values are those an eager evaluation right after the update gives, as
-long as no other code runs a Pinocchio algorithm on ``Robot.data`` (it is the Robot's
-own cache).
+task reads all four with one lookup (:meth:`Robot.frame_motion`). The values are those
+an eager evaluation right after the update gives, as long as no other code runs a
+Pinocchio algorithm on ``Robot.data`` (it is the Robot's own cache).
 """
 
 from __future__ import annotations
@@ -91,7 +91,8 @@ class _FrameCache:
         self.placement = pin.updateFramePlacement(model, data, frame_id)  # a copy
         self.homogeneous = self.placement.homogeneous
         self.jacobian = pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
-        self.velocity = pin.getFrameVelocity(model, data, frame_id, LOCAL_WORLD_ALIGNED).vector.copy()
+        self.velocity = pin.getFrameVelocity(model, data, frame_id,
+                                             LOCAL_WORLD_ALIGNED).vector.copy()
         self.drift = pin.getFrameClassicalAcceleration(model, data, frame_id,
                                                        LOCAL_WORLD_ALIGNED).vector.copy()
         self.stamp = stamp
@@ -168,8 +169,8 @@ class Robot:
         """Mark frame ``name`` as in use: its quantities follow every update.
 
         Registering is idempotent; the quantities are those of the current state, the
-        four computed at the frame's first read (see the module docstring). Raises ValueError (with
-        close matches) for an unknown frame.
+        four computed at the frame's first read (see the module docstring). Raises
+        ValueError (with close matches) for an unknown frame.
         """
         if name not in self._frame_cache:
             self._frame_cache[name] = _FrameCache(self._frame_id(name))
