@@ -22,7 +22,8 @@ Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINIT
 ``FORCE_RANK_DEFICIENT``.
 Inner loops run over 1-D row slices through the solver's ``dot``/``axpy`` so that LLVM
 vectorises them; products with Q and null-space bases use the solver's reflector
-kernels (``apply_q``, ``apply_reflectors_left``, ``null_columns``).
+kernels (``apply_q``, ``apply_reflectors_left``, ``null_columns``), triangular solves of a
+vector its ``solve_lower`` and ``solve_lower_transposed``.
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dynstack.hqp._hcod_kernels import apply_q, apply_reflectors_left, axpy, dot, null_columns
+from dynstack.hqp._hcod_kernels import (apply_q, apply_reflectors_left, axpy, dot, null_columns,
+                                        solve_lower, solve_lower_transposed)
 
 OK = 0
 NOT_POSITIVE_DEFINITE = 1
@@ -138,24 +140,6 @@ def pivoted_householder_qr(M, rank_threshold):
 
 
 @njit(cache=True, fastmath=FAST)
-def solve_lower_vector(L, y):
-    """y ← L⁻¹ y for a vector y."""
-    for i in range(y.shape[0]):
-        y[i] = (y[i] - dot(L[i, :i], y[:i])) / L[i, i]
-
-
-@njit(cache=True, fastmath=FAST)
-def solve_lower_transposed_vector(L, y):
-    """y ← L⁻ᵀ y for a vector y (column i of L read with a stride)."""
-    n = y.shape[0]
-    for i in range(n - 1, -1, -1):
-        total = y[i]
-        for k in range(i + 1, n):
-            total -= L[k, i] * y[k]
-        y[i] = total / L[i, i]
-
-
-@njit(cache=True, fastmath=FAST)
 def null_basis_and_particular(reflectors, beta, R, perm, rank, rhs, n):
     """V = Q[:, rank:] and y = Q[:, :rank] R1⁻ᵀ (Πᵀ rhs)[:rank] (min-norm solution of the
     pivoted first ``rank`` equations of (Q R Πᵀ)ᵀ y = rhs)."""
@@ -192,7 +176,7 @@ def reduce_motion(A, J6, rhs6, rank_threshold):
     BV = V.copy()
     solve_lower_transposed_inplace(L, BV)
     B_delta_c = delta_c.copy()
-    solve_lower_transposed_vector(L, B_delta_c)
+    solve_lower_transposed(L, nv, B_delta_c)
     return OK, L, V, delta_c, BV, B_delta_c, rank
 
 
@@ -209,7 +193,7 @@ def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
     n_u = V.shape[1]
     L11 = L[:6, :6].copy()
     w0 = b[:6].copy()
-    solve_lower_vector(L11, w0)
+    solve_lower(L11, 6, w0, w0)
     D = J[:, :6].T.copy()  # (6, nf)
     solve_lower_inplace(L11, D)
     reflectors, beta, R, perm, rank = pivoted_householder_qr(D.T.copy(), rank_threshold)
