@@ -23,6 +23,7 @@ from threadpoolctl import threadpool_limits
 from dynstack.command import Command, LevelReport, Timings
 from dynstack.formulations import ContactSet, make_formulation, project_rows
 from dynstack.hqp import Level, row_violation, validate_levels
+from dynstack.robot.model import all_finite
 from dynstack.stack import Stack, _close_matches
 from dynstack.tasks.base import TaskRows
 
@@ -280,7 +281,7 @@ class Controller:
         solver_start = clock()
         solution = self.formulation.solve(levels, self.solver, warm)
         fallback = None
-        if not (solution.ok and np.isfinite(solution.x).all()):
+        if not (solution.ok and all_finite(solution.x)):
             solution, fallback = self._fallback(problem, solution)
         solver_end = clock()
         solver_time = solver_end - solver_start

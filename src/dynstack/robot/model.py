@@ -258,8 +258,7 @@ class Robot:
         array = np.array(value, dtype=float)
         if array.shape != (size,):
             raise ValueError(f"{label} has shape {array.shape}, expected ({size},) for {self.name}")
-        # One dot product screens the common case; NaN/inf always make it non-finite.
-        if not math.isfinite(array @ array) and not np.all(np.isfinite(array)):
+        if not all_finite(array):
             raise ValueError(f"{label} contains NaN or inf for {self.name}: {array}")
         return array
 
@@ -270,6 +269,13 @@ class Robot:
         if odd:
             raise ValueError(f"{self.name} has joints with nq != nv ({', '.join(odd)}); "
                              "per-joint limits in velocity order need nq == nv")
+
+
+def all_finite(x: np.ndarray) -> bool:
+    """True when every entry of the vector x is finite. One dot product screens the common
+    case (NaN/inf always make it non-finite; only an overflow needs the entrywise test):
+    in a control cycle it costs a fraction of ``np.isfinite(x).all()``."""
+    return math.isfinite(x @ x) or bool(np.isfinite(x).all())
 
 
 def _unspecified_as_infinite(limits: np.ndarray) -> np.ndarray:
