@@ -24,7 +24,8 @@ key                        shape          meaning
 =========================  =============  ================================================
 
 ``meta`` (a JSON string in the file) holds the scenario, robot, formulation, solver,
-dt, mass, the phase table and ``normals`` (the world normal of every contact that was
+dt, mass, ``effort_limit`` (the actuated joints' effort limits, N·m, None where the URDF
+gives none), the phase table and ``normals`` (the world normal of every contact that was
 active, for the support-polygon and ZMP computations).
 """
 

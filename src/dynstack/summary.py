@@ -4,7 +4,9 @@
 (the ZMP stays in the support polygon, Fig. 2) is computed per cycle on the convex hull
 of the active *ground* contact points (|z| <= ``GROUND_TOLERANCE``) projected on the
 ground; when a contact off the ground is active (a hand on a table, Exp. C) the ZMP
-criterion is not defined (Sec. IV-C) and the cycle is counted as N/A.
+criterion is not defined (Sec. IV-C) and the cycle is counted as N/A. The commanded
+torques are compared with the robot's effort limits (``meta["effort_limit"]``, the URDF's):
+neither the paper's formulations nor the rigid simulation bound them, a motor does.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ GROUND_TOLERANCE = 5e-3
 #: Columns that must never hold a NaN (force, CoP, support and ZMP columns are NaN by design
 #: when a contact is inactive).
 STATE_COLUMNS = ("q", "v", "qdd", "tau", "com", "formulation_time", "solver_time")
+#: Relative slack on the effort limits (a torque bounded by a TorqueLimits level sits on them).
+EFFORT_TOLERANCE = 1e-6
 
 
 # -- 2D geometry ------------------------------------------------------------------------
@@ -132,6 +136,19 @@ def _percentile(values, q: float) -> float:
     return float(np.percentile(values, q)) if len(values) else float("nan")
 
 
+def effort_excess(log) -> tuple[float, int]:
+    """(max over cycles and joints of |τ_j| / τ_max,j, number of cycles where some joint is
+    above its limit by more than ``EFFORT_TOLERANCE``); (NaN, 0) without effort limits in
+    the log's meta (None marks a joint without one)."""
+    limits = log.meta.get("effort_limit")
+    if limits is None or "tau" not in log or len(log) == 0:
+        return float("nan"), 0
+    limits = np.array([np.inf if value is None else value for value in limits], dtype=float)
+    ratio = np.abs(np.asarray(log["tau"], dtype=float)) / limits
+    worst = np.nanmax(ratio, axis=1, initial=0.0)
+    return float(worst.max()), int(np.count_nonzero(worst > 1.0 + EFFORT_TOLERANCE))
+
+
 def phase_goals(log) -> list[dict]:
     """For each phase of ``meta["phases"]`` and each of its goals: the error norm of the
     task at the last cycle of the phase, the threshold and ``passed`` (None when the run
@@ -174,6 +191,7 @@ def summarize(log) -> dict:
     statuses = Counter(str(s) for s in log["status"]) if "status" in log else Counter()
     nan_columns = [k for k in STATE_COLUMNS
                    if k in log and np.isnan(np.asarray(log[k], dtype=float)).any()]
+    effort_ratio_max, effort_exceeded_cycles = effort_excess(log)
     summary = {
         "scenario": meta.get("scenario", ""),
         "formulation": meta.get("formulation", ""),
@@ -194,6 +212,8 @@ def summarize(log) -> dict:
         "goals_passed": sum(1 for g in goals if g["passed"] is True),
         "goals_failed": sum(1 for g in goals if g["passed"] is False),
         "goals_not_reached": sum(1 for g in goals if g["passed"] is None),
+        "effort_ratio_max": effort_ratio_max,
+        "effort_exceeded_cycles": effort_exceeded_cycles,
         "nan": bool(nan_columns),
         "nan_columns": nan_columns,
         "statuses": dict(statuses),
@@ -214,8 +234,8 @@ def format_table(summaries) -> str:
     summaries = list(summaries)
     with_check = any("torque_check_max" in s for s in summaries)
     header = ["scenario", "formulation", "solver", "cycles", "form. med/p90 µs",
-              "solver med/p90 µs", "ZMP out mm", "min fn N", "max |f| N", "goals", "NaN",
-              "statuses"]
+              "solver med/p90 µs", "ZMP out mm", "min fn N", "max |f| N", "|τ|/τmax",
+              "goals", "NaN", "statuses"]
     if with_check:
         header.insert(-1, "torque chk")
     rows = []
@@ -229,7 +249,8 @@ def format_table(summaries) -> str:
         row = [s["scenario"], s["formulation"], s["solver"], str(s["cycles"]),
                f"{_number(s['formulation_us_median'], 0)}/{_number(s['formulation_us_p90'], 0)}",
                f"{_number(s['solver_us_median'], 0)}/{_number(s['solver_us_p90'], 0)}",
-               zmp, _number(s["min_normal_force"]), _number(s["max_contact_force"]), goals,
+               zmp, _number(s["min_normal_force"]), _number(s["max_contact_force"]),
+               _number(s.get("effort_ratio_max", float("nan")), 2), goals,
                "yes" if s["nan"] else "no",
                ", ".join(f"{k}×{v}" for k, v in sorted(s["statuses"].items()))]
         if with_check:
@@ -240,6 +261,11 @@ def format_table(summaries) -> str:
     lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths)),
              "  ".join("-" * w for w in widths)]
     lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
+    for s in summaries:
+        if s.get("effort_exceeded_cycles"):
+            lines.append(f"  effort exceeded: {s['scenario']}/{s['formulation']} on "
+                         f"{s['effort_exceeded_cycles']}/{s['cycles']} cycles, up to "
+                         f"{s['effort_ratio_max']:.3g} × the effort limit")
     failures = [(s, g) for s in summaries for g in s["goals"] if g["passed"] is False]
     for s, g in failures:
         lines.append(f"  goal failed: {s['scenario']}/{s['formulation']} phase {g['phase']!r}: "

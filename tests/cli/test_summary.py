@@ -122,3 +122,26 @@ def test_degenerate_polygons():
     assert len(segment) == 2
     assert signed_distance([0.5, 0.2], segment) == pytest.approx(0.2)
     assert signed_distance([2.0, 0.0], convex_hull_2d([[1, 0]])) == pytest.approx(1.0)
+
+
+def test_torques_above_the_effort_limits_are_counted_and_reported():
+    log = hand_made_log()
+    log.meta["effort_limit"] = [2.0]
+    log.columns["tau"][:, 0] = [0.0, 1.0, -2.0, 2.5, -6.0, 1.9]  # 2.5 and 6 are above 2
+    summary = summarize(log)
+    assert summary["effort_ratio_max"] == pytest.approx(3.0)
+    assert summary["effort_exceeded_cycles"] == 2
+    table = format_table([summary])
+    assert "3.00" in table.splitlines()[2]
+    assert "effort exceeded: test/red on 2/6 cycles, up to 3 × the effort limit" in table
+
+
+def test_effort_limits_absent_or_unspecified_give_no_excess():
+    log = hand_made_log()
+    log.columns["tau"][:, 0] = 1e6
+    assert summarize(log)["effort_exceeded_cycles"] == 0  # no limits in meta
+    assert np.isnan(summarize(log)["effort_ratio_max"])
+    log.meta["effort_limit"] = [None]  # the URDF gives none: unbounded
+    summary = summarize(log)
+    assert summary["effort_exceeded_cycles"] == 0 and summary["effort_ratio_max"] == 0.0
+    assert "effort exceeded" not in format_table([summary])

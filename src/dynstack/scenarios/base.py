@@ -93,6 +93,9 @@ class Scenario(ABC):
             "dt": self.dt,
             "duration": self.duration,
             "mass": self.robot.mass,
+            # None for a joint without an effort limit (JSON has no infinity)
+            "effort_limit": [None if not np.isfinite(e) else float(e)
+                             for e in self.robot.effort_limit],
             "phases": [
                 {"name": p.name, "start": p.start, "end": p.end, "goals": p.goals} for p in self.phases
             ],

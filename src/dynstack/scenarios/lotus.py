@@ -15,8 +15,8 @@ The paper tracked motion-capture trajectories of the arms, of the right leg and 
 minimum-jerk interpolation of keyframes (velocity and acceleration zero at each
 keyframe), and the overall posture is a joint-space keyframe trajectory tracked by the
 last ("friction") level: joint damping plus a pull towards that posture. Both feet use
-the full Talos soles (21 cm × 13.8 cm, ``robot.surfaces``), no corrector (the rigid
-integrator holds them). In single support (40) keeps the ZMP in the left sole; the COM
+the full Talos soles (21 cm × 13.8 cm, ``robot.surfaces``) with the friction pyramid
+of the default ``mu``, no corrector (the rigid integrator holds them). In single support (40) keeps the ZMP in the left sole; the COM
 reference is the centre of that sole, reached by a slow shift with both feet down, so
 that (40) stays feasible (the measured ZMP stays about 6 cm inside the sole edges).
 
@@ -94,8 +94,10 @@ class LotusScenario(Scenario):
 
     def build(self) -> None:
         robot, controller = self.robot, self.controller
-        self.left_sole = Contact.from_surface(robot, "left_sole")
-        self.right_sole = Contact.from_surface(robot, "right_sole")
+        # friction pyramids bound the internal forces (frictionless rows leave their
+        # tangential parts free: docs/reliability.md, "Ill-conditioning")
+        self.left_sole = Contact.from_surface(robot, "left_sole", friction=True)
+        self.right_sole = Contact.from_surface(robot, "right_sole", friction=True)
         controller.add_contact(self.left_sole)
         controller.add_contact(self.right_sole)
 

@@ -2,13 +2,18 @@
 
 Both feet flat on the ground for the whole motion; each support polygon is a tight
 5 cm × 3 cm rectangle centred under the ankle (the paper's allowance for the ankle
-flexibility), so the ZMP must stay close to the ankles. The hands reach a fixed point
-in front of the shoulders (position task), then hold their whole placement, which keeps
-their rotation about the robot's forward axis (a 1-D rotation feature about a fixed axis
-is not well defined once the other two rotations are free: holding all three is the
-well-defined version of the paper's task); the COM is kept on the segment between the feet (one row); the waist is driven
-through the four corners of a rectangle in the lateral–vertical plane; the damping
-("friction") task closes the stack:
+flexibility), so the ZMP must stay close to the ankles. Its four point forces carry the
+friction pyramid of the default ``mu`` (as TSID's contacts in the comparison): with the
+paper's normal rows alone the tangential internal forces are free, and the strict
+hierarchy trades them for the damping level whenever a normal force reaches zero (a
+MuJoCo run of the waist motion then fell at t = 0.73 s, with torques of 10⁵ N·m). The
+hands reach a fixed point in front of the shoulders (position task), then hold their
+whole placement, which keeps their rotation about the robot's forward axis (a 1-D
+rotation feature about a fixed axis is not well defined once the other two rotations are
+free: holding all three is the well-defined version of the paper's task); the COM is
+kept on the segment between the feet (one row); the waist is driven through the four
+corners of a rectangle in the lateral–vertical plane; the damping ("friction") task
+closes the stack:
 
     (40) ≺ joint limits ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ damping
 
@@ -46,7 +51,8 @@ SOLE_SURFACES = ("left_sole", "right_sole")
 
 
 def ankle_support(robot, surface_name: str, **contact_options) -> Contact:
-    """The sole contact reduced to the paper's 5 cm × 3 cm rectangle under the ankle."""
+    """The sole contact reduced to the paper's 5 cm × 3 cm rectangle under the ankle
+    (``contact_options``: the :class:`Contact` arguments)."""
     surface = robot.surfaces[surface_name]
     points = np.array([[sx * SUPPORT_HALF_LENGTH, sy * SUPPORT_HALF_WIDTH, 0.0]
                        for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))])
@@ -61,7 +67,7 @@ class WaistScenario(Scenario):
     def build(self) -> None:
         robot, controller, dt = self.robot, self.controller, self.dt
         for surface in SOLE_SURFACES:
-            controller.add_contact(ankle_support(robot, surface, kp=0.0, kd=0.0))
+            controller.add_contact(ankle_support(robot, surface, kp=0.0, kd=0.0, friction=True))
 
         self.reach_tasks, self.hold_tasks = {}, {}
         for side, shoulder in SHOULDER_FRAMES.items():

@@ -51,6 +51,7 @@ import numpy as np
 import pinocchio as pin
 
 from dynstack.log import Log
+from dynstack.summary import effort_excess
 
 PACKAGE_PREFIX = "package://example-robot-data/robots/"
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
@@ -444,7 +445,9 @@ def mujoco_summary(log, rigid=None) -> dict:
 
     ``zmp_error_*``: ‖measured − predicted ZMP‖ (x, y) over the cycles where both exist
     (a contact with the ground, no table contact); ``max_slip``: the largest foot slip of
-    any contact; ``base_drop``: base height at t = 0 minus the lowest one.
+    any contact; ``base_drop``: base height at t = 0 minus the lowest one;
+    ``effort_ratio_max``, ``effort_exceeded_cycles``: the commanded torques against the
+    URDF efforts, which MuJoCo's motors clamp (:func:`dynstack.summary.effort_excess`).
     """
     slips = [np.nanmax(log[f"foot_slip/{n}"]) for n in log.names("foot_slip")
              if np.isfinite(log[f"foot_slip/{n}"]).any()]
@@ -462,6 +465,7 @@ def mujoco_summary(log, rigid=None) -> dict:
         "max_penetration": float(np.nanmax(log["penetration"])),
         "base_drop": float(height[0] - np.nanmin(height)),
     }
+    out["effort_ratio_max"], out["effort_exceeded_cycles"] = effort_excess(log)
     if rigid is not None:
         n = min(len(rigid), len(log))
         out["base_height_deviation"] = float(np.max(np.abs(height[:n] - rigid["q"][:n, 2])))
@@ -481,6 +485,9 @@ def format_mujoco_summary(logs, rigid_logs=None) -> str:
                 f"{1e3 * s['max_penetration']:.2f} mm  {1e3 * s['base_drop']:.1f} mm")
         if "base_height_deviation" in s:
             line += f"  |base z - rigid| max {1e3 * s['base_height_deviation']:.2f} mm"
+        if s["effort_exceeded_cycles"]:
+            line += (f"  |τ| above the efforts on {s['effort_exceeded_cycles']} cycles "
+                     f"(up to {s['effort_ratio_max']:.3g} ×, clamped)")
         lines.append(line)
     return "\n".join(lines)
 
