@@ -23,16 +23,84 @@ def test_cholesky_matches_numpy_and_rejects_indefinite():
     assert not kernels.cholesky_lower(A, L)
 
 
-def test_triangular_solves():
+def test_triangular_solve():
     rng = np.random.default_rng(1)
     L = np.linalg.cholesky(_spd(rng, 9))
     B = rng.standard_normal((9, 4))
     X = B.copy()
     kernels.solve_lower_inplace(L, X)
     np.testing.assert_allclose(L @ X, B, atol=1e-12)
+
+
+def _chain(n):
+    """parent_dof of a serial chain: every dof is an ancestor of the next ones."""
+    return np.arange(n, dtype=np.int64) - 1
+
+
+def _ancestors(parent, i):
+    chain, j = set(), i
+    while j >= 0:
+        chain.add(j)
+        j = parent[j]
+    return chain
+
+
+def _talos():
+    from dynstack.robot import load_robot
+    robot = load_robot("talos")
+    rng = np.random.default_rng(11)
+    q = robot.q_ref.copy()
+    q[7:] += 0.2 * rng.standard_normal(robot.na)
+    robot.update(np.clip(q, robot.model.lowerPositionLimit, robot.model.upperPositionLimit),
+                 rng.standard_normal(robot.nv))
+    return robot
+
+
+@pytest.mark.parametrize("case", ["dense chain", "talos tree"])
+def test_tree_cholesky_factors_without_fill_in(case):
+    if case == "dense chain":
+        A, parent = _spd(np.random.default_rng(9), 10), _chain(10)
+    else:
+        robot = _talos()
+        A, parent = robot.A, robot.parent_dof
+    n = A.shape[0]
+    L = np.full((n, n), np.nan)
+    assert kernels.tree_cholesky(A, parent, L)
+    np.testing.assert_allclose(L.T @ L, A, atol=1e-12 * np.abs(A).max())
+    for i in range(n):  # lower triangular, non-zero only on the ancestors of each dof
+        outside = [j for j in range(n) if j not in _ancestors(parent, i)]
+        assert np.all(L[i, outside] == 0.0)
+    assert np.all(np.diag(L) > 0)
+    indefinite = A.copy()
+    indefinite[n - 1, n - 1] = -1.0
+    assert not kernels.tree_cholesky(indefinite, parent, L)
+
+
+def test_inertia_has_the_sparsity_of_parent_dof_on_every_robot():
+    """What tree_cholesky assumes: A[i, j] = 0 unless i or j is an ancestor of the other."""
+    from dynstack.robot import load_robot, robot_names
+    for name in robot_names():
+        robot = load_robot(name)
+        parent = robot.parent_dof
+        assert parent.shape == (robot.nv,) and np.all(parent < np.arange(robot.nv))
+        for i in range(robot.nv):
+            related = _ancestors(parent, i)
+            for j in range(i):
+                if j not in related:
+                    assert robot.A[i, j] == 0.0 and robot.A[j, i] == 0.0, (name, i, j)
+
+
+def test_tree_solves():
+    robot = _talos()
+    L = np.empty_like(robot.A)
+    assert kernels.tree_cholesky(robot.A, robot.parent_dof, L)
+    B = np.random.default_rng(12).standard_normal((robot.nv, 5))
     X = B.copy()
-    kernels.solve_lower_transposed_inplace(L, X)
-    np.testing.assert_allclose(L.T @ X, B, atol=1e-12)
+    kernels.tree_solve(L, robot.parent_dof, X)
+    np.testing.assert_allclose(L @ X, B, atol=1e-10)
+    X = B.copy()
+    kernels.tree_solve_transposed(L, robot.parent_dof, X)
+    np.testing.assert_allclose(L.T @ X, B, atol=1e-10)
 
 
 @pytest.mark.parametrize("rank", [5, 3])
@@ -65,19 +133,20 @@ def test_null_basis_and_minimum_norm_solution():
 def test_full_rank_force_map_is_the_pseudo_inverse_and_a_null_basis():
     rng = np.random.default_rng(4)
     nv = 9
-    L = np.linalg.cholesky(_spd(rng, nv))
+    A = _spd(rng, nv)
+    L = np.empty((nv, nv))
+    assert kernels.tree_cholesky(A, _chain(nv), L)
     J = rng.standard_normal((12, nv))
     V = rng.standard_normal((nv, 5))
     delta_c = rng.standard_normal(nv)
     b = rng.standard_normal(nv)
     ok, matrix, offset = kernels.full_rank_force_map(L, J, V, delta_c, b, 1e-10)
     assert ok
-    L11 = L[:6, :6]
-    D = np.linalg.solve(L11, J[:, :6].T)
+    # eq. (36-37) with B⁻ᵀ = Lᵀ: S̄ Jᵀ f = S̄ Lᵀ (V u + δc) + S̄ b
+    D = J[:, :6].T
     D_pinv = np.linalg.pinv(D)
-    np.testing.assert_allclose(matrix[:, :5], D_pinv @ V[:6], atol=1e-12)
-    w0 = delta_c[:6] + np.linalg.solve(L11, b[:6])
-    np.testing.assert_allclose(offset, D_pinv @ w0, atol=1e-12)
+    np.testing.assert_allclose(matrix[:, :5], D_pinv @ (L.T @ V)[:6], atol=1e-12)
+    np.testing.assert_allclose(offset, D_pinv @ ((L.T @ delta_c)[:6] + b[:6]), atol=1e-12)
     K = matrix[:, 5:]
     assert K.shape == (12, 6)
     np.testing.assert_allclose(K.T @ K, np.eye(6), atol=1e-12)
@@ -86,7 +155,9 @@ def test_full_rank_force_map_is_the_pseudo_inverse_and_a_null_basis():
 
 def test_force_map_refuses_a_rank_deficient_D():
     rng = np.random.default_rng(5)
-    L = np.linalg.cholesky(_spd(rng, 8))
+    A = _spd(rng, 8)
+    L = np.empty((8, 8))
+    assert kernels.tree_cholesky(A, _chain(8), L)
     J = np.zeros((12, 8))
     J[:, :6] = rng.standard_normal((12, 4)) @ rng.standard_normal((4, 6))  # rank 4
     ok, _, _ = kernels.full_rank_force_map(L, J, np.zeros((8, 2)), np.zeros(8), np.zeros(8), 1e-10)
@@ -126,9 +197,12 @@ def test_reduce_motion_against_dense_linear_algebra():
     A = _spd(rng, nv)
     J6 = rng.standard_normal((6, nv))
     rhs6 = rng.standard_normal(6)
-    status, L, V, delta_c, BV, B_delta_c, rank = kernels.reduce_motion(A, J6, rhs6, 1e-10)
+    status, L, V, delta_c, BV, B_delta_c, rank = kernels.reduce_motion(A, _chain(nv), J6, rhs6,
+                                                                       1e-10)
     assert status == kernels.OK and rank == 6
-    B = np.linalg.inv(np.linalg.cholesky(A)).T  # A⁻¹ = B Bᵀ
+    np.testing.assert_allclose(L.T @ L, A, atol=1e-12 * np.abs(A).max())
+    B = np.linalg.inv(L)  # lower triangular, A⁻¹ = B Bᵀ (eq. 21)
+    np.testing.assert_allclose(B @ B.T, np.linalg.inv(A), atol=1e-12)
     G = J6 @ B
     np.testing.assert_allclose(delta_c, np.linalg.pinv(G) @ rhs6, atol=1e-12)
     np.testing.assert_allclose(G @ V, 0.0, atol=1e-12)

@@ -5,14 +5,20 @@ through Python for each of the dozen factorisations and products of :mod:`red` c
 more in call overhead than in arithmetic. :func:`reduce_motion_and_forces` does it in
 one compiled pass, with plain loops on C-ordered rows:
 
-1. A = L Lᵀ (Cholesky); B = L⁻ᵀ is only ever applied by triangular solves (eq. 21);
-2. Gᵀ = L⁻¹ J6ᵀ and its column-pivoted Householder QR, Gᵀ Π = Q R, with the explicit
-   relative ``rank_threshold`` on the diagonal of R (eq. 24-28);
+1. A = Lᵀ L, the factorisation of a kinematic tree's inertia without fill-in
+   (:func:`tree_cholesky`: L lower triangular, L[i, j] ≠ 0 only where dof j is an
+   ancestor of dof i); B = L⁻¹, so A⁻¹ = B Bᵀ (eq. 21), is only ever applied by the
+   sparse triangular solves of :func:`tree_solve` (Talos: 367 entries in L against 741
+   in a dense Cholesky factor, which fills the branches in);
+2. Gᵀ = Bᵀ J6ᵀ = L⁻ᵀ J6ᵀ and its column-pivoted Householder QR, Gᵀ Π = Q R, with the
+   explicit relative ``rank_threshold`` on the diagonal of R (eq. 24-28);
 3. V = Q[:, rank:] (basis of ker G) and δc = Q[:, :rank] R⁻ᵀ (Πᵀ rhs6)[:rank] (eq. 28);
 4. B V and B δc, so that q̈ = B V u + B δc (eq. 29);
-5. the force map of eq. (36-38) from the 6 base rows: D = L11⁻¹ S̄ Jᵀ; when D has full
-   row rank (6), the QR of Dᵀ gives D⁺ = Q1 R⁻ᵀ Πᵀ and K = Q2 (an orthonormal basis of
-   ker D, the internal forces); otherwise the caller takes the SVD path of :mod:`red`.
+5. the force map of eq. (36-37) from the 6 base rows of the dynamics (:func:`base_rows`):
+   D f = W u + w0 with D = S̄ Jᵀ, W = S̄ B⁻ᵀ V, w0 = S̄ B⁻ᵀ δc + S̄ b and
+   S̄ B⁻ᵀ = S̄ Lᵀ = L[:, :6]ᵀ; when D has full row rank (6), the QR of Dᵀ gives
+   D⁺ = Q1 R⁻ᵀ Πᵀ and K = Q2 (an orthonormal basis of ker D, the internal forces);
+   otherwise the caller takes the SVD path of :mod:`red`.
 
 :func:`reduced_levels` goes one step further for the common case (free floating base,
 contacts that can balance it, task rows on q̈ only): it also writes the force inequality
@@ -22,8 +28,7 @@ Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINIT
 ``FORCE_RANK_DEFICIENT``.
 Inner loops run over 1-D row slices through the solver's ``dot``/``axpy`` so that LLVM
 vectorises them; products with Q and null-space bases use the solver's reflector
-kernels (``apply_q``, ``apply_reflectors_left``, ``null_columns``), triangular solves of a
-vector its ``solve_lower`` and ``solve_lower_transposed``.
+kernels (``apply_q``, ``apply_reflectors_left``, ``null_columns``).
 """
 
 from __future__ import annotations
@@ -31,8 +36,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dynstack.hqp._hcod_kernels import (apply_q, apply_reflectors_left, axpy, dot, null_columns,
-                                        solve_lower, solve_lower_transposed)
+from dynstack.hqp._hcod_kernels import apply_q, apply_reflectors_left, axpy, dot, null_columns
 
 OK = 0
 NOT_POSITIVE_DEFINITE = 1
@@ -61,6 +65,71 @@ def cholesky_lower(A, L):
 
 
 @njit(cache=True, fastmath=FAST)
+def tree_cholesky(A, parent, L):
+    """L (lower, written in place) with A = Lᵀ L for the joint-space inertia A of a
+    kinematic tree; False if A is not positive definite.
+
+    ``parent[i]`` is the dof before dof i on the path to the root (−1 at the root,
+    ``parent[i] < i``: :attr:`Robot.parent_dof`). A[i, j] is zero unless one of i, j is an
+    ancestor of the other; eliminating from the leaves to the root keeps that pattern, so
+    L[i, j] ≠ 0 only for j an ancestor of i and every loop runs along ancestor chains
+    (Featherstone's LTL factorisation, "Efficient factorization of the joint-space inertia
+    matrix for branched kinematic trees", IJRR 2005). Entries of A outside the pattern
+    are not read.
+    """
+    n = A.shape[0]
+    for i in range(n):
+        L[i] = 0.0
+        j = i
+        while j >= 0:
+            L[i, j] = A[i, j]
+            j = parent[j]
+    for k in range(n - 1, -1, -1):
+        if not L[k, k] > 0.0:
+            return False
+        pivot = np.sqrt(L[k, k])
+        L[k, k] = pivot
+        i = parent[k]
+        while i >= 0:
+            L[k, i] /= pivot
+            i = parent[i]
+        i = parent[k]
+        while i >= 0:
+            factor = L[k, i]
+            j = i
+            while j >= 0:
+                L[i, j] -= factor * L[k, j]
+                j = parent[j]
+            i = parent[i]
+    return True
+
+
+@njit(cache=True, fastmath=FAST)
+def tree_solve(L, parent, B):
+    """B ← L⁻¹ B for the factor L of :func:`tree_cholesky` (rows of B, ancestors only)."""
+    for i in range(B.shape[0]):
+        row = B[i]
+        j = parent[i]
+        while j >= 0:
+            axpy(-L[i, j], B[j], row)
+            j = parent[j]
+        row *= 1.0 / L[i, i]
+
+
+@njit(cache=True, fastmath=FAST)
+def tree_solve_transposed(L, parent, B):
+    """B ← L⁻ᵀ B for the factor L of :func:`tree_cholesky`: from the leaves to the root,
+    each solved row is taken off its ancestors' rows."""
+    for k in range(B.shape[0] - 1, -1, -1):
+        row = B[k]
+        row *= 1.0 / L[k, k]
+        j = parent[k]
+        while j >= 0:
+            axpy(-L[k, j], row, B[j])
+            j = parent[j]
+
+
+@njit(cache=True, fastmath=FAST)
 def solve_lower_inplace(L, B):
     """B ← L⁻¹ B (forward substitution on the rows of B)."""
     n = B.shape[0]
@@ -69,18 +138,6 @@ def solve_lower_inplace(L, B):
         for k in range(i):
             if L[i, k] != 0.0:
                 axpy(-L[i, k], B[k], row)
-        row *= 1.0 / L[i, i]
-
-
-@njit(cache=True, fastmath=FAST)
-def solve_lower_transposed_inplace(L, B):
-    """B ← L⁻ᵀ B (back substitution on the rows of B)."""
-    n = B.shape[0]
-    for i in range(n - 1, -1, -1):
-        row = B[i]
-        for k in range(i + 1, n):
-            if L[k, i] != 0.0:
-                axpy(-L[k, i], B[k], row)
         row *= 1.0 / L[i, i]
 
 
@@ -154,14 +211,14 @@ def null_basis_and_particular(reflectors, beta, R, perm, rank, rhs, n):
 
 
 @njit(cache=True, fastmath=FAST)
-def reduce_motion(A, J6, rhs6, rank_threshold):
-    """Steps 1-4 of the module docstring.
+def reduce_motion(A, parent, J6, rhs6, rank_threshold):
+    """Steps 1-4 of the module docstring (``parent``: see :func:`tree_cholesky`).
 
     Returns (status, L, V, delta_c, BV, B_delta_c, rank_G).
     """
     nv = A.shape[0]
     L = np.empty((nv, nv))
-    if not cholesky_lower(A, L):
+    if not tree_cholesky(A, parent, L):
         empty = np.zeros((0, 0))
         return NOT_POSITIVE_DEFINITE, L, empty, np.zeros(0), empty, np.zeros(0), 0
     if J6.shape[0] == 0:
@@ -170,32 +227,47 @@ def reduce_motion(A, J6, rhs6, rank_threshold):
         rank = 0
     else:
         Gt = J6.T.copy()
-        solve_lower_inplace(L, Gt)
+        tree_solve_transposed(L, parent, Gt)
         reflectors, beta, R, perm, rank = pivoted_householder_qr(Gt, rank_threshold)
         V, delta_c = null_basis_and_particular(reflectors, beta, R, perm, rank, rhs6, nv)
     BV = V.copy()
-    solve_lower_transposed_inplace(L, BV)
+    tree_solve(L, parent, BV)
     B_delta_c = delta_c.copy()
-    solve_lower_transposed(L, nv, B_delta_c)
+    tree_solve(L, parent, B_delta_c.reshape((nv, 1)))
     return OK, L, V, delta_c, BV, B_delta_c, rank
 
 
 @njit(cache=True, fastmath=FAST)
-def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
-    """Step 5: f = D⁺ (W u + w0) + K ψ, D = L11⁻¹ S̄ Jᵀ (6 × 3K), when D has full row rank.
+def base_rows(L, V, delta_c, b):
+    """(W, w0) of the 6 base rows of the dynamics, S̄ Jᵀ f = W u + w0 (eq. 36 with
+    B⁻ᵀ = Lᵀ, the force on the robot): W = L[:, :6]ᵀ V, w0 = L[:, :6]ᵀ δc + b[:6]."""
+    nv, n_u = V.shape
+    rows = np.zeros((6, n_u + 1))
+    for i in range(nv):
+        for r in range(6):
+            weight = L[i, r]
+            if weight != 0.0:
+                axpy(weight, V[i], rows[r, :n_u])
+                rows[r, n_u] += weight * delta_c[i]
+    for r in range(6):
+        rows[r, n_u] += b[r]
+    return rows[:, :n_u], rows[:, n_u]
 
-    W = V[:6] and w0 = δc[:6] + L11⁻¹ b[:6] are the base rows of eq. (36); L11 = L[:6, :6]
-    and J the (3K × nv) point Jacobian. Returns (ok, matrix (3K × (n_u + 3K − 6)) =
-    [D⁺ W, K], offset D⁺ w0); ok is False when D has rank < 6 (the caller then takes the
-    SVD path, which reports the unbalanced directions).
+
+@njit(cache=True, fastmath=FAST)
+def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
+    """Step 5: f = D⁺ (W u + w0) + K ψ, D = S̄ Jᵀ (6 × 3K), when D has full row rank
+    (eq. 37).
+
+    (W, w0): the base rows of eq. (36), :func:`base_rows`; J the (3K × nv) point
+    Jacobian. Returns (ok, matrix (3K × (n_u + 3K − 6)) = [D⁺ W, K], offset D⁺ w0); ok is
+    False when D has rank < 6 (the caller then takes the SVD path, which reports the
+    unbalanced directions).
     """
     nf = J.shape[0]
     n_u = V.shape[1]
-    L11 = L[:6, :6].copy()
-    w0 = b[:6].copy()
-    solve_lower(L11, 6, w0, w0)
+    W, w0 = base_rows(L, V, delta_c, b)
     D = J[:, :6].T.copy()  # (6, nf)
-    solve_lower_inplace(L11, D)
     reflectors, beta, R, perm, rank = pivoted_householder_qr(D.T.copy(), rank_threshold)
     if rank < 6:
         return False, np.zeros((0, 0)), np.zeros(0)
@@ -204,8 +276,8 @@ def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
     for i in range(6):  # rows Πᵀ [W, w0], then R⁻ᵀ in place (forward substitution)
         source = perm[i]
         for col in range(n_u):
-            rhs[i, col] = V[source, col]
-        rhs[i, n_u] = w0[source] + delta_c[source]
+            rhs[i, col] = W[source, col]
+        rhs[i, n_u] = w0[source]
     for i in range(6):
         for k in range(i):
             factor = R[k, i]
@@ -270,7 +342,8 @@ def force_inequality_rows(C, F, f0, c_lower):
 
 
 @njit(cache=True, fastmath=FAST)
-def reduced_levels(A, b, J6, rhs6, J, C, c_lower, E, task_lower, task_upper, rank_threshold):
+def reduced_levels(A, parent, b, J6, rhs6, J, C, c_lower, E, task_lower, task_upper,
+                   rank_threshold):
     """Steps 1-5, then the levels on x = (u, ψ), stacked: the force inequality (40) first,
     then the task rows E q̈ ∈ [task_lower, task_upper] as E B V u ∈ [· − E B δc].
 
@@ -278,7 +351,7 @@ def reduced_levels(A, b, J6, rhs6, J, C, c_lower, E, task_lower, task_upper, ran
     f = F x + f0; status ``FORCE_RANK_DEFICIENT`` (D of rank < 6) leaves the rest unset.
     """
     empty2, empty1 = np.zeros((0, 0)), np.zeros(0)
-    status, L, V, delta_c, BV, B_delta_c, rank = reduce_motion(A, J6, rhs6, rank_threshold)
+    status, L, V, delta_c, BV, B_delta_c, rank = reduce_motion(A, parent, J6, rhs6, rank_threshold)
     if status != OK:
         return status, L, V, delta_c, BV, B_delta_c, rank, empty2, empty1, empty2, empty1, empty1
     full_rank, F, f0 = full_rank_force_map(L, J, V, delta_c, b, rank_threshold)

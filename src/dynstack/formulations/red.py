@@ -5,19 +5,22 @@ Motion and actuation are separated before the solver sees the problem:
 The numerical core (Cholesky, QR, triangular solves, the full-rank force map) is one
 compiled pass, :mod:`dynstack.formulations._red_kernels`.
 
-* A = L Lᵀ (Cholesky, L lower); the paper's B with A⁻¹ = B Bᵀ (21) is B = L⁻ᵀ, upper
-  triangular, never formed: products with B and Bᵀ are triangular solves.
-* G = J6 B, i.e. Gᵀ = L⁻¹ J6ᵀ. A rank-revealing QR of Gᵀ, with the named relative
+* A = Lᵀ L, the tree-sparse factorisation of the inertia (L lower triangular with the
+  sparsity of the kinematic tree, :func:`_red_kernels.tree_cholesky`); the paper's B
+  with A⁻¹ = B Bᵀ (21) is B = L⁻¹, lower triangular, never formed: products with B and
+  Bᵀ are sparse triangular solves.
+* G = J6 B, i.e. Gᵀ = L⁻ᵀ J6ᵀ. A rank-revealing QR of Gᵀ, with the named relative
   ``rank_threshold`` (the paper's "explicit and arbitrary condition threshold"),
   gives V, an orthonormal basis of ker G, and δc = G⁺ rhs6 (= −G⁺ J̇ q̇ with no
   corrector, eq. 28).
 * Reduced motion dynamics (29): B⁻¹ q̈ = V u + δc, so q̈ = B V u + B δc.
-* Forces (36-38): the 6 free-flyer rows of the dynamics fix the contact wrench. With
-  L lower triangular, the base rows of B⁻ᵀ = L are [L11 0], so (36) reduces to
-  D f = V[:6] u + δc[:6] + L11⁻¹ b[:6], with D = L11⁻¹ S̄ Jᵀ (6 × 3K); then
-  f = D⁺ (V[:6] u + w0) + K ψ with K an orthonormal basis of ker D (the internal
-  forces). Our f is the force ON the robot, hence the sign opposite to (38).
-* Torques (32): τ = S (L (V u + δc) + b − Jᵀ f).
+* Forces (36-37): the 6 free-flyer rows of the dynamics fix the contact wrench,
+  S̄ Jᵀ f = S̄ B⁻ᵀ (V u + δc) + S̄ b with S̄ B⁻ᵀ = L[:, :6]ᵀ (B lower triangular: its
+  base rows are full, so eq. (37) rather than its shortcut (38)): D f = W u + w0 with
+  D = S̄ Jᵀ (6 × 3K); then f = D⁺ (W u + w0) + K ψ with K an orthonormal basis of
+  ker D (the internal forces). Our f is the force ON the robot, hence the sign opposite
+  to (37).
+* Torques (32): τ = S (Lᵀ (V u + δc) + b − Jᵀ f).
 
 The only hard level is the force inequality (40), C f ≥ c_lower, written on (u, ψ):
 dynamics and contact hold by construction. If the contacts cannot balance the base
@@ -34,7 +37,7 @@ import numpy as np
 
 from dynstack.hqp import Level, validate_stacked
 from dynstack.formulations import _red_kernels as kernels
-from dynstack.formulations._lapack import FactorizationError, solve_lower
+from dynstack.formulations._lapack import FactorizationError
 from dynstack.formulations.base import Formulation, Problem
 from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.maps import AffineMap, PhysicalMaps
@@ -82,7 +85,7 @@ class ReducedHQP(Formulation):
             return super().build_levels(robot, contact_set, task_rows, task_names, needs_tau, needs_forces)
         ends, E, task_lower, task_upper = stack_task_rows(task_rows, robot.nv)
         (status, L, V, delta_c, BV, B_delta_c, rank_G, F, f0, A_x, lower, upper) = kernels.reduced_levels(
-            robot.A, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J, contact_set.C,
+            robot.A, robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J, contact_set.C,
             contact_set.c_lower, E, task_lower, task_upper, self.rank_threshold,
         )
         if status == kernels.NOT_POSITIVE_DEFINITE:
@@ -102,7 +105,7 @@ class ReducedHQP(Formulation):
 
     def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
         status, L, V, delta_c, BV, B_delta_c, rank_G = kernels.reduce_motion(
-            robot.A, contact_set.J6, contact_set.rhs6, self.rank_threshold
+            robot.A, robot.parent_dof, contact_set.J6, contact_set.rhs6, self.rank_threshold
         )
         if status != kernels.OK:
             raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
@@ -134,9 +137,10 @@ class ReducedHQP(Formulation):
         return Problem(maps=maps, hard_levels=levels, contact_set=contact_set, info=info)
 
     def _force_map(self, robot, L, V, delta_c, contact_set: ContactSet):
-        """f = D⁺ (V[:6] u + w0) + K ψ (eq. 36-38) and the unbalanced base rows, if any.
+        """f = D⁺ (W u + w0) + K ψ (eq. 36-37) and the unbalanced base rows, if any.
 
-        D = L11⁻¹ S̄ Jᵀ (6 × 3K). With D of full row rank (the usual case: the contacts
+        D = S̄ Jᵀ (6 × 3K), (W, w0) of :func:`_red_kernels.base_rows`. With D of full
+        row rank (the usual case: the contacts
         can balance any base wrench) the compiled QR path gives D⁺ and K; otherwise an
         SVD gives them and the left null space of D, whose directions the contact
         forces cannot produce, becomes the "underactuation" equality level on u.
@@ -152,13 +156,10 @@ class ReducedHQP(Formulation):
             )
             if full_rank:
                 return force_matrix, force_offset, None
-        L11 = L[:6, :6]
-        w0 = delta_c[:6] + solve_lower(L11, robot.b[:6])
-        W = V[:6]
+        W, w0 = kernels.base_rows(L, V, delta_c, robot.b)
         if nf == 0:
             return np.zeros((0, n_u)), np.zeros(0), (W, -w0)
-        J_base = contact_set.J[:, :6]
-        D = solve_lower(L11, J_base.T)
+        D = contact_set.J[:, :6].T
         U, s, Wt = np.linalg.svd(D)
         rank = int(np.count_nonzero(s > self.rank_threshold * s[0]))
         D_pinv = (Wt[:rank].T / s[:rank]) @ U[:, :rank].T
@@ -173,13 +174,13 @@ class ReducedHQP(Formulation):
 
     @staticmethod
     def _torque_map(robot, L, V, delta_c, contact_set: ContactSet, forces, n_x):
-        """τ = S (L (V u + δc) + b − Jᵀ f) (eq. 32) as an affine map of x."""
+        """τ = S (Lᵀ (V u + δc) + b − Jᵀ f) (eq. 32, B⁻ᵀ = Lᵀ) as an affine map of x."""
         na, n_u = robot.na, V.shape[1]
         actuated = slice(robot.nv - na, robot.nv)
-        L_act = L[actuated]
+        Lt_act = L[:, actuated].T
         matrix = np.zeros((na, n_x))
-        matrix[:, :n_u] = L_act @ V
-        offset = L_act @ delta_c + robot.b[actuated]
+        matrix[:, :n_u] = Lt_act @ V
+        offset = Lt_act @ delta_c + robot.b[actuated]
         if forces is not None:
             Jt_act = contact_set.J[:, actuated].T
             matrix -= Jt_act @ forces.matrix
@@ -190,8 +191,8 @@ class ReducedHQP(Formulation):
         """q̈ = B V u + B δc, f = D⁺ (V[:6] u + w0) + K ψ and τ by eq. (32), in one
         compiled pass (:func:`_red_kernels.decode_command`).
 
-        With B⁻¹ q̈ = V u + δc and B⁻¹ = Lᵀ, eq. (32) τ = S (L (V u + δc) + b − Jᵀ f) is
-        τ = S (A q̈ + b − Jᵀ f): one product with the actuated rows of A.
+        With B⁻¹ q̈ = V u + δc and B⁻ᵀ B⁻¹ = A, eq. (32) τ = S (B⁻ᵀ (V u + δc) + b − Jᵀ f)
+        is τ = S (A q̈ + b − Jᵀ f): one product with the actuated rows of A.
         """
         maps = problem.maps
         if maps.tau is not None:

@@ -112,6 +112,10 @@ class Robot:
             frame quantities are read from it lazily, so no other code may run a
             Pinocchio algorithm on it).
         nq, nv, na: sizes of q, v and of the actuated velocities (the last ``na`` of v).
+        parent_dof: (nv,) int64, the velocity index before each one on the path to the
+            root (the previous dof of the same joint, else the last dof of the parent
+            joint; −1 at the root): A[i, j] ≠ 0 only where one of i, j is an ancestor of
+            the other, the sparsity the reduced formulation's factorisation follows.
         has_free_flyer: whether the root joint is a free flyer (then ``na = nv - 6``).
         mass: total mass [kg]. gravity: (3,) gravity vector [m/s²], world frame.
         q_ref: (nq,) standing reference posture (feet flat on z = 0 for humanoids).
@@ -140,6 +144,7 @@ class Robot:
                                and model.joints[1].shortname() == "JointModelFreeFlyer")
         root_nq, root_nv = (7, 6) if self.has_free_flyer else (0, 0)
         self.na = self.nv - root_nv
+        self.parent_dof = _parent_dofs(model)
         self._check_no_continuous_joints(root_nv)
         self.mass = float(pin.computeTotalMass(model))
         self.gravity = np.array(model.gravity.linear)
@@ -276,6 +281,21 @@ def all_finite(x: np.ndarray) -> bool:
     case (NaN/inf always make it non-finite; only an overflow needs the entrywise test):
     in a control cycle it costs a fraction of ``np.isfinite(x).all()``."""
     return math.isfinite(x @ x) or bool(np.isfinite(x).all())
+
+
+def _parent_dofs(model: pin.Model) -> np.ndarray:
+    """:attr:`Robot.parent_dof` of ``model`` (read-only)."""
+    parent = np.full(model.nv, -1, dtype=np.int64)
+    for joint in range(1, model.njoints):
+        first, count = model.idx_vs[joint], model.nvs[joint]
+        above = model.parents[joint]
+        if above > 0:
+            parent[first] = model.idx_vs[above] + model.nvs[above] - 1
+        parent[first + 1 : first + count] = np.arange(first, first + count - 1)
+    if not (parent < np.arange(model.nv)).all():  # Pinocchio orders parents first
+        raise ValueError("a joint's velocity index precedes its parent's")
+    parent.flags.writeable = False
+    return parent
 
 
 def _unspecified_as_infinite(limits: np.ndarray) -> np.ndarray:
