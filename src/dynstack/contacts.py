@@ -65,6 +65,10 @@ class Contact:
         f_min: lower bound of each normal force, n · f_i >= f_min (>= 0).
         kp, kd: gains of the placement-drift corrector in :meth:`motion_rows` (>= 0).
         friction: add the linearised friction pyramid to :meth:`force_inequality`.
+            Without it only the normal components are bounded (the paper's unilateral
+            rows, eq. 19): with several points or contacts the tangential internal forces
+            are then free, and a strict hierarchy may trade huge ones for a lower level
+            (the waist run in MuJoCo fell that way, docs/mujoco.md). The scenarios set it.
         reference: the placement (pin.SE3) the kp-corrector holds; default: the frame's
             placement when :meth:`set_reference` is called (by :meth:`from_surface`, or
             at the first :meth:`motion_rows`).
