@@ -183,6 +183,7 @@ def benchmark(
                 "max_task_error_is": "largest level violation norm of the solve",
                 "statuses": result["statuses"],
                 "kind": "backend_replay",
+                "window_s": [skip * 1e-3, (skip + len(problems)) * 1e-3],
                 "problem": {
                     "n_x": int(shape[0].A.shape[1]),
                     "levels": len(shape),

@@ -313,7 +313,8 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
         "## 2. HQP backends on the problems of the scenarios",
         "",
         (
-            "The `hqp.Level` lists of consecutive cycles, captured from a run (driven by daqp), "
+            "The `hqp.Level` lists of consecutive cycles (the window column, in scenario time), "
+            "captured from a run (driven by daqp), "
             "replayed through `dynstack.hqp.solve`: active_set cold (`warm_start=None`), warm "
             "(the previous cycle's active set), daqp. Agreement: the largest difference of "
             "per-level violation norms vs the cascade reference, and vs daqp on the levels "
@@ -325,6 +326,7 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
     lines += _table(
         [
             "problems",
+            "window",
             "n_x × rows (levels)",
             "backend",
             "warm",
@@ -338,6 +340,7 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
         [
             [
                 f"{r['scenario']}/{r['formulation']}",
+                "t = {:g}–{:g} s".format(*r["window_s"]) if "window_s" in r else "–",
                 f"{r['problem']['n_x']} × {r['problem']['rows']} ({r['problem']['levels']})",
                 r["solver"],
                 "yes" if r["warm"] else "no",

@@ -23,7 +23,10 @@ FORMULATIONS = ("pinv", "hqp", "red")
 FULL = {
     "paper_cycles": {"waist": None, "lotus": 2000, "arm_step": 2000},  # None: whole scenario
     "paper_solvers": ("active_set", "daqp"),
-    "backend_captures": [("waist", 500, 1900), ("lotus", 300, 1400)],  # scenario, cycles, skip
+    # scenario, cycles, skip: waist on its rectangle with the hands held (t = 5-5.5 s, the
+    # phase of 76 % of its cycles; the reach, t < 2.5 s, has 3-row hand tasks and cheaper
+    # problems: 43 against 64-72 µs warm here), lotus in single support
+    "backend_captures": [("waist", 500, 5000), ("lotus", 300, 1400)],
     "growth_cycles": 200,
     "growth_formulations": ("red", "hqp", "pinv"),
     "growth_levels": True,
