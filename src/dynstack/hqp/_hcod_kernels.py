@@ -100,6 +100,11 @@ primal tolerance (1e-10 ||a_i||) was used before: on rows scaled 1e-3..1e3 a row
 with a wrong-signed residual below it pulled the optimum off by factors of 3 to 12."""
 
 
+UPDATE_FROM_PASS = 2
+"""The pass (step) of a level from which its hard rows' factor is updated rather than
+refactored (module docstring)."""
+
+
 NORM_RECOMPUTE = 1.5e-8
 """A downdated squared row norm that fell below this × its value when last computed is
 recomputed from scratch (cancellation guard of the pivoted factorisation; about √eps, the
@@ -557,6 +562,189 @@ def independent_hard_rows(A, Z, identity, pending_V, pending_beta, pending_rank,
     return kept[:n_kept], W[:n_kept], V[:n_kept], beta[:n_kept]
 
 
+NOT_FACTORED = 0
+FACTORED = 1
+DEPENDENT = 2
+"""States of a hard row of the working set in the updated factor of a level (see
+:func:`append_hard_row`): not in it, factored (a row of L), or dependent on the factored
+rows (a passive row: in the working set, not factored)."""
+
+
+@njit(cache=True, fastmath=True)
+def start_basis(Z, identity, basis):
+    """basis[:r] ← Zᵀ, the columns of Z as rows (the identity when ``identity``): the
+    updated factor of no hard row. Returns that (r, n) view."""
+    n, r = Z.shape
+    out = basis[:r]
+    if identity:
+        out[:] = 0.0
+        for q in range(r):
+            out[q, q] = 1.0
+    else:
+        for j in range(r):
+            column = out[j]
+            for q in range(n):
+                column[q] = Z[q, j]
+    return out
+
+
+@njit(cache=True, fastmath=True)
+def append_hard_row(a, limit, basis, L, count, soft_rows, coordinates, reflector, combination):
+    """Append the hard row ``a`` to the updated factor of ``count`` hard rows, if it is
+    independent of them; returns whether it was.
+
+    The factor is C = Z Q (stored as its columns, the rows of ``basis`` (r, n)) with
+    A_H C = [L 0], L (count × count) lower triangular in the rows of ``L``, and the soft
+    rows of the level projected on it, ``soft_rows`` = A_S C (n_soft, r). The new row's
+    coordinates w = a C (``coordinates``) give L's new row w[:count]; its remaining part
+    w[count:] (orthogonal to the factored rows) is independent when its norm exceeds
+    ``limit`` (rank_threshold × max(||a||, 1), the test of :func:`independent_hard_rows`):
+    one Householder reflector H (vector in ``reflector``) maps it to -±||w[count:]|| e_0,
+    and C[:, count:] ← C[:, count:] H, on the basis rows (through ``combination``, n) and
+    on the columns count: of the soft rows. Else nothing changes."""
+    r = basis.shape[0]
+    if count == r:
+        return False
+    w = coordinates[:r]
+    for j in range(r):
+        w[j] = dot(basis[j], a)
+    tail = w[count:]
+    length = np.sqrt(dot(tail, tail))
+    if not length > limit:
+        return False
+    v = reflector[: r - count]
+    v[:] = tail
+    head = length if v[0] >= 0.0 else -length
+    v[0] += head
+    beta = 2.0 / dot(v, v)
+    row = L[count]
+    row[:count] = w[:count]
+    row[count] = -head
+    d = combination[: basis.shape[1]]
+    d[:] = 0.0
+    for q in range(r - count):
+        axpy(v[q], basis[count + q], d)
+    for q in range(r - count):
+        axpy(-beta * v[q], d, basis[count + q])
+    for c in range(soft_rows.shape[0]):
+        projected = soft_rows[c, count:]
+        axpy(-beta * dot(projected, v), v, projected)
+    return True
+
+
+@njit(cache=True, fastmath=True)
+def remove_hard_row(position, L, count, order, basis, soft_rows):
+    """Delete row ``position`` of the updated factor of ``count`` hard rows (see
+    :func:`append_hard_row`) and restore the triangle: the rows below move up, each with one
+    entry right of the diagonal, zeroed by a Givens rotation of columns (i, i + 1) of C,
+    i = position .. count - 2, applied to L, to the basis rows and to the soft rows. Column
+    count - 1 of C joins the null-space part. The diagonals only grow (|L'[i, i]| ≥
+    |L[i + 1, i + 1]|): the remaining rows stay above the rank threshold. ``order`` (the
+    factored row of each row of L) loses the entry too."""
+    for i in range(position, count - 1):
+        L[i, : i + 2] = L[i + 1, : i + 2]
+        order[i] = order[i + 1]
+    n = basis.shape[1]
+    for i in range(position, count - 1):
+        a, b = L[i, i], L[i, i + 1]
+        if b == 0.0:
+            continue
+        rho = np.sqrt(a * a + b * b)
+        c, s = a / rho, b / rho
+        for k in range(i + 1, count - 1):
+            left, right = L[k, i], L[k, i + 1]
+            L[k, i] = c * left + s * right
+            L[k, i + 1] = c * right - s * left
+        L[i, i] = rho
+        L[i, i + 1] = 0.0
+        first, second = basis[i], basis[i + 1]
+        for q in range(n):
+            left, right = first[q], second[q]
+            first[q] = c * left + s * right
+            second[q] = c * right - s * left
+        for k in range(soft_rows.shape[0]):
+            row = soft_rows[k]
+            left, right = row[i], row[i + 1]
+            row[i] = c * left + s * right
+            row[i + 1] = c * right - s * left
+
+
+@njit(cache=True, fastmath=True)
+def project_rows(A, rows, basis, out):
+    """out[c, j] ← A[rows[c]] · basis[j]: the rows projected on C (see
+    :func:`append_hard_row`). Returns that (len(rows), r) view of the flat ``out``."""
+    projected = matrix_view(out, rows.shape[0], basis.shape[0])
+    for c in range(rows.shape[0]):
+        a = A[rows[c]]
+        for j in range(basis.shape[0]):
+            projected[c, j] = dot(a, basis[j])
+    return projected
+
+
+@njit(cache=True, fastmath=True)
+def basis_combination(basis, start, coefficients, out):
+    """out[:n] ← Σ_j coefficients[j] basis[start + j] (C times coordinates). Returns that
+    view of out."""
+    result = out[: basis.shape[1]]
+    result[:] = 0.0
+    for j in range(coefficients.shape[0]):
+        axpy(coefficients[j], basis[start + j], result)
+    return result
+
+
+@njit(cache=True, fastmath=True)
+def basis_coordinates(basis, start, stop, g, out):
+    """out[j - start] ← basis[j] · g for j in start..stop-1 (Cᵀ g on those columns). Returns
+    that view of out."""
+    result = out[: stop - start]
+    for j in range(start, stop):
+        result[j - start] = dot(basis[j], g)
+    return result
+
+
+@njit(cache=True)
+def update_hard_factor(A, role, side, candidates, count, hard_state, order, n_factored,
+                       row_norm, rank_threshold, basis, L, soft_rows, coordinates, reflector,
+                       combination):
+    """Bring the updated factor of a level (see :func:`append_hard_row`) of ``n_factored``
+    rows to the hard rows of the working set ``candidates[:count]``: the factored rows that
+    left it are removed (:func:`remove_hard_row`), then the candidates not in the factor
+    are appended in their order (:func:`append_hard_row`), and after a removal the
+    dependent ones are tried again (the space they depended on may have shrunk). A
+    candidate below the rank threshold becomes ``DEPENDENT`` (passive). ``hard_state``
+    (per row) and ``order`` (the row of each row of L) follow. Returns the new n_factored.
+    From an empty factor (:func:`start_basis`, every state ``NOT_FACTORED``) this is the
+    factorisation of :func:`independent_hard_rows`: the same rows kept, the same order."""
+    removed = False
+    c = 0
+    while c < n_factored:
+        i = order[c]
+        if role[i] == HARD and side[i] != INACTIVE:
+            c += 1
+            continue
+        remove_hard_row(c, L, n_factored, order, basis, soft_rows)
+        n_factored -= 1
+        hard_state[i] = NOT_FACTORED
+        removed = True
+    for i in range(hard_state.shape[0]):
+        if hard_state[i] == DEPENDENT and (role[i] != HARD or side[i] == INACTIVE):
+            hard_state[i] = NOT_FACTORED
+    for c in range(count):
+        i = candidates[c]
+        state = hard_state[i]
+        if state == FACTORED or (state == DEPENDENT and not removed):
+            continue
+        limit = rank_threshold * max(row_norm[i], 1.0)
+        if append_hard_row(A[i], limit, basis, L, n_factored, soft_rows, coordinates,
+                           reflector, combination):
+            order[n_factored] = i
+            n_factored += 1
+            hard_state[i] = FACTORED
+        else:
+            hard_state[i] = DEPENDENT
+    return n_factored
+
+
 @njit(cache=True)
 def target_violated_rows(Ax, lower, upper, tolerance, first, last, side):
     """Put the inactive rows first..last-1 that violate their interval at the bound they cross
@@ -615,17 +803,21 @@ def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, to
 
 M_VECTORS = 13
 """Float vectors of m entries in the workspace (see :func:`carve_floats`)."""
-N_VECTORS = 15
+N_VECTORS = 18
 """Float vectors of n entries."""
-MN_MATRICES = 3
+MN_MATRICES = 4
 """Flat matrices of m n entries: rows of A (A_S, hard or fixed rows), their projection,
-the transposed block of :func:`full_column_rank_least_squares`."""
-NN_MATRICES = 10
+the transposed block of :func:`full_column_rank_least_squares`, the soft rows projected on
+the updated factor."""
+NN_MATRICES = 12
 """Flat matrices of n² entries: Z and the next Z, reflectors of the soft, fixed and hard
 rows, W of the hard rows, the pending reflectors, the 3 scratch blocks of
-:func:`basis_times_null`."""
-INT_VECTORS = 4
-"""int64 vectors of m entries: candidates, soft rows, pivoted-LQ permutation, kept rows."""
+:func:`basis_times_null`, the basis C and the triangle L of the updated factor."""
+INT_VECTORS = 6
+"""int64 vectors of m entries: candidates, soft rows, pivoted-LQ permutation, kept rows,
+the order of the updated factor's rows, the soft rows it has projected."""
+SIDE_VECTORS = 3
+"""int8 vectors of m entries: role, side, state in the updated factor."""
 
 
 def make_workspace(m, n):
@@ -634,7 +826,7 @@ def make_workspace(m, n):
     (floats, ints, sides, flags)."""
     floats = np.empty(M_VECTORS * m + N_VECTORS * n + MN_MATRICES * m * n + NN_MATRICES * n * n)
     return (floats, np.empty((INT_VECTORS, m), dtype=np.int64),
-            np.empty((2, m), dtype=np.int8), np.empty((2, m), dtype=np.bool_))
+            np.empty((SIDE_VECTORS, m), dtype=np.int8), np.empty((2, m), dtype=np.bool_))
 
 
 @njit(cache=True)
@@ -705,13 +897,19 @@ def solve_hierarchy(
     shifted, gradient, mu_buffer, gap_buffer = vectors_n[7], vectors_n[8], vectors_n[9], vectors_n[10]
     soft_beta_buffer, fix_beta_buffer, hard_beta_buffer = vectors_n[11], vectors_n[12], vectors_n[13]
     pending_beta_buffer = vectors_n[14]
+    coordinates_buffer, reflector_buffer, combination_buffer = (vectors_n[15], vectors_n[16],
+                                                                vectors_n[17])
     rows_buffer, projected_buffer, T_buffer = matrices_mn[0], matrices_mn[1], matrices_mn[2]
+    soft_projected_buffer = matrices_mn[3]
     z_buffers = (matrices_nn[0], matrices_nn[1])
     soft_V_buffer, fix_V_buffer = matrices_nn[2], matrices_nn[3]
     hard_W_buffer, hard_V_buffer, pending_V_buffer = matrices_nn[4], matrices_nn[5], matrices_nn[6]
     wy_scratch = matrices_nn[7:10]
+    basis_buffer = matrix_view(matrices_nn[10], n, n)
+    L_h = matrix_view(matrices_nn[11], n, n)
     candidates, soft, perm_buffer, kept_buffer = ints[0], ints[1], ints[2], ints[3]
-    role, side = sides[0], sides[1]
+    factored_order, projected_soft = ints[4], ints[5]
+    role, side, hard_state = sides[0], sides[1], sides[2]
     passive, late = flags[0], flags[1]
 
     for i in range(m):
@@ -745,12 +943,19 @@ def solve_hierarchy(
     pending_rank = 0
     reusable = False
     n_soft = 0
+    # the updated factor of the hard rows of a level (module docstring)
+    updating = False
+    basis = basis_buffer[:0]
+    soft_projected = matrix_view(soft_projected_buffer, 0, n)
+    n_factored = 0
+    n_projected = 0
 
     for k in range(n_levels):
         norm_level = min_norm and k == n_real
         first = ends[k] if k < n_real else m
         last = ends[k + 1] if k < n_real else m
         late[:] = False
+        updating = False
         if last > first:  # rows below the level are not kept current
             rows_times(A, first, last, x, Ax[first:last])
         released = -1
@@ -800,22 +1005,53 @@ def solve_hierarchy(
                 pending_rank = 0
                 pending_V = matrix_view(pending_V_buffer, 0, Z.shape[1])
                 pending_beta = pending_beta_buffer[:0]
-            if count == 0:
-                hard = candidates[:0]
-            else:
-                hard, W_h, V_h, beta_h = independent_hard_rows(
-                    A, Z, identity, pending_V, pending_beta, pending_rank, candidates, count,
-                    row_norm,
-                    rank_threshold, hard_W_buffer, hard_V_buffer, hard_beta_buffer,
-                    kept_buffer, rows_buffer, projected_buffer,
+            if not updating and passes >= UPDATE_FROM_PASS and count > 0:
+                # from the level's second step on, the hard rows' factor is updated (see
+                # the module docstring); Z is formed (pending_rank = 0, above)
+                updating = True
+                basis = start_basis(Z, identity, basis_buffer)
+                hard_state[:first] = NOT_FACTORED
+                n_factored = 0
+                soft_projected = project_rows(A, soft[:0], basis, soft_projected_buffer)
+                n_projected = 0
+            if updating:
+                same_soft = n_projected == n_soft
+                for c in range(n_soft if same_soft else 0):
+                    if projected_soft[c] != S[c]:
+                        same_soft = False
+                        break
+                if not same_soft:  # projected again below, after the hard rows' update
+                    soft_projected = project_rows(A, soft[:0], basis, soft_projected_buffer)
+                n_factored = update_hard_factor(
+                    A, role, side, candidates, count, hard_state[:first], factored_order,
+                    n_factored, row_norm, rank_threshold, basis, L_h, soft_projected,
+                    coordinates_buffer, reflector_buffer, combination_buffer,
                 )
-            # rows of the working set whose projection depends on the kept ones stay in it
-            # (passive: not factored, no multiplier); dropping them made the ratio test
-            # re-add them at a zero step, forever (cycling on degenerate force bounds)
-            for c in range(count):
-                passive[candidates[c]] = True
-            for c in range(hard.shape[0]):
-                passive[hard[c]] = False
+                if not same_soft:
+                    soft_projected = project_rows(A, S, basis, soft_projected_buffer)
+                    projected_soft[:n_soft] = S
+                    n_projected = n_soft
+                hard = factored_order[:n_factored]
+                W_h = L_h
+                for i in range(first):
+                    passive[i] = hard_state[i] == DEPENDENT
+            else:
+                if count == 0:
+                    hard = candidates[:0]
+                else:
+                    hard, W_h, V_h, beta_h = independent_hard_rows(
+                        A, Z, identity, pending_V, pending_beta, pending_rank, candidates,
+                        count, row_norm, rank_threshold, hard_W_buffer, hard_V_buffer,
+                        hard_beta_buffer, kept_buffer, rows_buffer, projected_buffer,
+                    )
+                # rows of the working set whose projection depends on the kept ones stay in
+                # it (passive: not factored, no multiplier); dropping them made the ratio
+                # test re-add them at a zero step, forever (cycling on degenerate force
+                # bounds)
+                for c in range(count):
+                    passive[candidates[c]] = True
+                for c in range(hard.shape[0]):
+                    passive[hard[c]] = False
             n_hard = hard.shape[0]
             offset = zero_p
             any_gap = False
@@ -833,7 +1069,10 @@ def solve_hierarchy(
                     if abs(bound - Ax[i]) > tolerance[i]:
                         gap[c] = bound - Ax[i]
                         any_gap = True
-                if any_gap:
+                if any_gap and updating:  # A_H C[:, :n_hard] = L: offset = C[:, :n_hard] u
+                    u = solve_lower(W_h, n_hard, gap, z_buffer)
+                    offset = basis_combination(basis, 0, u, offset_buffer)
+                elif any_gap:
                     # (A_H Z) q = gap with q = Q [u; 0]: W_h[:n_hard, :n_hard] u = gap
                     z = z_buffer[: Z.shape[1] - pending_rank]
                     z[:] = 0.0
@@ -844,7 +1083,32 @@ def solve_hierarchy(
 
             reusable = False
             moving = True
-            if norm_level and n_hard == 0:
+            if updating and norm_level:
+                # B = C[:, n_hard:]: p = offset - B Bᵀ (x + offset)
+                for q in range(n):
+                    shifted[q] = x[q] + offset[q]
+                w = basis_coordinates(basis, n_hard, basis.shape[0], shifted, from_buffer)
+                p = basis_combination(basis, n_hard, w, p_buffer)
+                for q in range(n):
+                    p[q] = offset[q] - p[q]
+            elif updating and n_soft > 0:
+                # G = A_S B = the updated soft rows' columns n_hard: (refactored: small)
+                t = t_buffer[:n_soft]
+                for c in range(n_soft):
+                    t[c] = target[c] - Ax[S[c]]
+                    if any_gap:
+                        t[c] -= dot(A[S[c]], offset)
+                G = matrix_view(projected_buffer, n_soft, basis.shape[0] - n_hard)
+                for c in range(n_soft):
+                    G[c] = soft_projected[c, n_hard:]
+                y, soft_V, soft_beta, soft_rank = min_norm_least_squares(
+                    G, t, soft_scale, rank_threshold, soft_V_buffer, soft_beta_buffer,
+                    y_buffer, perm_buffer, ls_scratch, T_buffer,
+                )
+                p = basis_combination(basis, n_hard, y, p_buffer)
+                for q in range(n):
+                    p[q] += offset[q]
+            elif norm_level and n_hard == 0:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
                 # G⁺ t = Bᵀ t with t = -x; B = Z_eff = Z Q_p[:, rank_p:]
                 w = from_x(Z, identity, pending_V, pending_beta, pending_rank, x, from_buffer)
@@ -1026,9 +1290,12 @@ def solve_hierarchy(
                     for c in range(n_soft):
                         axpy(Ax[S[c]] - target[c], A[S[c]], gradient)
                 # (A_H Z)ᵀ μ = -Zᵀ gradient: R_h μ = -(Z Q_h[:, :n_hard])ᵀ gradient
-                projected = from_x(Z, identity, pending_V, pending_beta, pending_rank,
-                                   gradient, from_buffer)
-                apply_qt_in_place(V_h, beta_h, n_hard, projected)
+                if updating:
+                    projected = basis_coordinates(basis, 0, n_hard, gradient, from_buffer)
+                else:
+                    projected = from_x(Z, identity, pending_V, pending_beta, pending_rank,
+                                       gradient, from_buffer)
+                    apply_qt_in_place(V_h, beta_h, n_hard, projected)
                 mu = mu_buffer[:n_hard]
                 for c in range(n_hard):
                     mu[c] = -projected[c]
