@@ -100,9 +100,9 @@ primal tolerance (1e-10 ||a_i||) was used before: on rows scaled 1e-3..1e3 a row
 with a wrong-signed residual below it pulled the optimum off by factors of 3 to 12."""
 
 
-UPDATE_FROM_PASS = 2
-"""The pass (step) of a level from which its hard rows' factor is updated rather than
-refactored (module docstring)."""
+UPDATE_AFTER_STEPS = 1
+"""After this many active-set changes in a level, its hard rows' factor is updated rather
+than refactored (module docstring); the passes of a warm start's trials do not count."""
 
 
 NORM_RECOMPUTE = 1.5e-8
@@ -588,6 +588,34 @@ def start_basis(Z, identity, basis):
     return out
 
 
+@njit(cache=True)
+def reflected_basis(Z, identity, V, beta, count, basis_buffer, scratch):
+    """(Z Q)ᵀ as the rows of the (r, n) view of ``basis_buffer`` returned, for the reflectors
+    Q = H_0 ⋯ H_{count-1} of :func:`independent_hard_rows` (Z = I when ``identity``): the
+    updated factor's starting point, by the compact WY form of Q (:func:`compact_wy`),
+    (Z Q)ᵀ = Zᵀ - Yᵀ (Tᵀ (Y Zᵀ)), two matrix products and one triangular product
+    (``scratch``: 3 flat n² buffers); count ≥ 1."""
+    n, r = Z.shape
+    Y, T = compact_wy(V, beta, count, r, scratch[0], scratch[1], scratch[2])
+    M = matrix_view(scratch[2], count, n)  # the Gram matrix is not needed any more
+    if identity:
+        M[:] = Y
+    else:
+        np.dot(Y, Z.T, M)
+    for i in range(count - 1, -1, -1):  # M ← Tᵀ M in place (Tᵀ lower triangular)
+        row = M[i]
+        for q in range(n):
+            row[q] *= T[i, i]
+        for k in range(i):
+            axpy(T[k, i], M[k], row)
+    product = matrix_view(scratch[1], r, n)  # T is not needed any more
+    np.dot(Y.T, M, product)
+    basis = start_basis(Z, identity, basis_buffer)
+    for j in range(r):
+        axpy(-1.0, product[j], basis[j])
+    return basis
+
+
 @njit(cache=True, fastmath=True)
 def append_hard_row(a, limit, basis, L, count, soft_rows, coordinates, reflector, combination):
     """Append the hard row ``a`` to the updated factor of ``count`` hard rows, if it is
@@ -669,15 +697,17 @@ def remove_hard_row(position, L, count, order, basis, soft_rows):
             row[i + 1] = c * right - s * left
 
 
-@njit(cache=True, fastmath=True)
-def project_rows(A, rows, basis, out):
-    """out[c, j] ← A[rows[c]] · basis[j]: the rows projected on C (see
-    :func:`append_hard_row`). Returns that (len(rows), r) view of the flat ``out``."""
-    projected = matrix_view(out, rows.shape[0], basis.shape[0])
+@njit(cache=True)
+def project_rows(A, rows, basis, rows_buffer, out):
+    """A[rows] C, the rows projected on C (see :func:`append_hard_row`), one matrix product
+    (A[rows] copied into the flat ``rows_buffer``). Returns that (len(rows), r) view of the
+    flat ``out``."""
+    selected = matrix_view(rows_buffer, rows.shape[0], A.shape[1])
     for c in range(rows.shape[0]):
-        a = A[rows[c]]
-        for j in range(basis.shape[0]):
-            projected[c, j] = dot(a, basis[j])
+        selected[c] = A[rows[c]]
+    projected = matrix_view(out, rows.shape[0], basis.shape[0])
+    if rows.shape[0] > 0:
+        np.dot(selected, basis.T, projected)
     return projected
 
 
@@ -956,6 +986,7 @@ def solve_hierarchy(
         last = ends[k + 1] if k < n_real else m
         late[:] = False
         updating = False
+        level_start = iterations
         if last > first:  # rows below the level are not kept current
             rows_times(A, first, last, x, Ax[first:last])
         released = -1
@@ -1005,15 +1036,30 @@ def solve_hierarchy(
                 pending_rank = 0
                 pending_V = matrix_view(pending_V_buffer, 0, Z.shape[1])
                 pending_beta = pending_beta_buffer[:0]
-            if not updating and passes >= UPDATE_FROM_PASS and count > 0:
+            if not updating and iterations - level_start >= UPDATE_AFTER_STEPS and count > 0:
                 # from the level's second step on, the hard rows' factor is updated (see
                 # the module docstring); Z is formed (pending_rank = 0, above)
+                # the starting factor from a fresh one (Z is formed: pending_rank = 0)
                 updating = True
-                basis = start_basis(Z, identity, basis_buffer)
+                hard, W_h, V_h, beta_h = independent_hard_rows(
+                    A, Z, identity, pending_V, pending_beta, 0, candidates, count, row_norm,
+                    rank_threshold, hard_W_buffer, hard_V_buffer, hard_beta_buffer,
+                    kept_buffer, rows_buffer, projected_buffer,
+                )
+                n_factored = hard.shape[0]
                 hard_state[:first] = NOT_FACTORED
-                n_factored = 0
-                soft_projected = project_rows(A, soft[:0], basis, soft_projected_buffer)
-                n_projected = 0
+                for c in range(count):
+                    hard_state[candidates[c]] = DEPENDENT
+                for c in range(n_factored):
+                    hard_state[hard[c]] = FACTORED
+                    factored_order[c] = hard[c]
+                    L_h[c, : c + 1] = W_h[c, : c + 1]
+                if n_factored > 0:
+                    basis = reflected_basis(Z, identity, V_h, beta_h, n_factored, basis_buffer,
+                                            wy_scratch)
+                else:
+                    basis = start_basis(Z, identity, basis_buffer)
+                n_projected = -1  # the soft rows are projected below
             if updating:
                 same_soft = n_projected == n_soft
                 for c in range(n_soft if same_soft else 0):
@@ -1021,14 +1067,16 @@ def solve_hierarchy(
                         same_soft = False
                         break
                 if not same_soft:  # projected again below, after the hard rows' update
-                    soft_projected = project_rows(A, soft[:0], basis, soft_projected_buffer)
+                    soft_projected = project_rows(A, soft[:0], basis, rows_buffer,
+                                                  soft_projected_buffer)
                 n_factored = update_hard_factor(
                     A, role, side, candidates, count, hard_state[:first], factored_order,
                     n_factored, row_norm, rank_threshold, basis, L_h, soft_projected,
                     coordinates_buffer, reflector_buffer, combination_buffer,
                 )
                 if not same_soft:
-                    soft_projected = project_rows(A, S, basis, soft_projected_buffer)
+                    soft_projected = project_rows(A, S, basis, rows_buffer,
+                                                  soft_projected_buffer)
                     projected_soft[:n_soft] = S
                     n_projected = n_soft
                 hard = factored_order[:n_factored]
