@@ -979,6 +979,11 @@ def solve_hierarchy(
     soft_projected = matrix_view(soft_projected_buffer, 0, n)
     n_factored = 0
     n_projected = 0
+    # the hard rows' factor of the last step (independent_hard_rows)
+    hard = candidates[:0]
+    W_h = matrix_view(hard_W_buffer, 0, n)
+    V_h = matrix_view(hard_V_buffer, 0, n)
+    beta_h = hard_beta_buffer[:0]
 
     for k in range(n_levels):
         norm_level = min_norm and k == n_real
@@ -1039,19 +1044,12 @@ def solve_hierarchy(
             if not updating and iterations - level_start >= UPDATE_AFTER_STEPS and count > 0:
                 # from the level's second step on, the hard rows' factor is updated (see
                 # the module docstring); Z is formed (pending_rank = 0, above)
-                # the starting factor from a fresh one (Z is formed: pending_rank = 0)
+                # the starting factor: the previous step's (hard, W_h, V_h, beta_h, and
+                # hard_state), turned into C = Z Q; the basis Z_eff it was computed on is
+                # the Z formed above (pending_rank = 0)
                 updating = True
-                hard, W_h, V_h, beta_h = independent_hard_rows(
-                    A, Z, identity, pending_V, pending_beta, 0, candidates, count, row_norm,
-                    rank_threshold, hard_W_buffer, hard_V_buffer, hard_beta_buffer,
-                    kept_buffer, rows_buffer, projected_buffer,
-                )
                 n_factored = hard.shape[0]
-                hard_state[:first] = NOT_FACTORED
-                for c in range(count):
-                    hard_state[candidates[c]] = DEPENDENT
                 for c in range(n_factored):
-                    hard_state[hard[c]] = FACTORED
                     factored_order[c] = hard[c]
                     L_h[c, : c + 1] = W_h[c, : c + 1]
                 if n_factored > 0:
@@ -1096,10 +1094,13 @@ def solve_hierarchy(
                 # it (passive: not factored, no multiplier); dropping them made the ratio
                 # test re-add them at a zero step, forever (cycling on degenerate force
                 # bounds)
+                hard_state[:first] = NOT_FACTORED
                 for c in range(count):
                     passive[candidates[c]] = True
+                    hard_state[candidates[c]] = DEPENDENT
                 for c in range(hard.shape[0]):
                     passive[hard[c]] = False
+                    hard_state[hard[c]] = FACTORED
             n_hard = hard.shape[0]
             offset = zero_p
             any_gap = False
