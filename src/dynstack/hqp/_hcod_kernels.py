@@ -833,16 +833,21 @@ def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, to
 
 M_VECTORS = 13
 """Float vectors of m entries in the workspace (see :func:`carve_floats`)."""
-N_VECTORS = 18
+N_VECTORS = 15
 """Float vectors of n entries."""
-MN_MATRICES = 4
+MN_MATRICES = 3
 """Flat matrices of m n entries: rows of A (A_S, hard or fixed rows), their projection,
-the transposed block of :func:`full_column_rank_least_squares`, the soft rows projected on
-the updated factor."""
-NN_MATRICES = 12
+the transposed block of :func:`full_column_rank_least_squares`."""
+NN_MATRICES = 10
 """Flat matrices of n² entries: Z and the next Z, reflectors of the soft, fixed and hard
 rows, W of the hard rows, the pending reflectors, the 3 scratch blocks of
-:func:`basis_times_null`, the basis C and the triangle L of the updated factor."""
+:func:`basis_times_null`."""
+UPDATE_N_VECTORS = 3
+"""Float vectors of n entries of the updated factor (:func:`append_hard_row`): a row's
+coordinates, a reflector, a combination of basis rows. After the others, as its matrices
+(the soft rows projected on it, m n; the basis C and the triangle L, n² each): the
+refactoring path's buffers keep their places (their alignment changed the warm path's
+time by 1.5 µs on the waist RED problems)."""
 INT_VECTORS = 6
 """int64 vectors of m entries: candidates, soft rows, pivoted-LQ permutation, kept rows,
 the order of the updated factor's rows, the soft rows it has projected."""
@@ -854,14 +859,16 @@ def make_workspace(m, n):
     """The working arrays of :func:`solve_hierarchy` for an (m, n) problem: allocated once
     and reused by every call of that shape (the kernel allocates nothing). Returns
     (floats, ints, sides, flags)."""
-    floats = np.empty(M_VECTORS * m + N_VECTORS * n + MN_MATRICES * m * n + NN_MATRICES * n * n)
+    floats = np.empty(M_VECTORS * m + N_VECTORS * n + MN_MATRICES * m * n + NN_MATRICES * n * n
+                      + UPDATE_N_VECTORS * n + m * n + 2 * n * n)
     return (floats, np.empty((INT_VECTORS, m), dtype=np.int64),
             np.empty((SIDE_VECTORS, m), dtype=np.int8), np.empty((2, m), dtype=np.bool_))
 
 
 @njit(cache=True)
 def carve_floats(floats, m, n):
-    """Views (m vectors, n vectors, m n matrices, n² matrices) of the flat float workspace."""
+    """Views (m vectors, n vectors, m n matrices, n² matrices, and of the updated factor:
+    n vectors, an m n matrix, two n² matrices) of the flat float workspace."""
     start = 0
     vectors_m = floats[: M_VECTORS * m].reshape((M_VECTORS, m))
     start += M_VECTORS * m
@@ -870,7 +877,13 @@ def carve_floats(floats, m, n):
     matrices_mn = floats[start : start + MN_MATRICES * m * n].reshape((MN_MATRICES, m * n))
     start += MN_MATRICES * m * n
     matrices_nn = floats[start : start + NN_MATRICES * n * n].reshape((NN_MATRICES, n * n))
-    return vectors_m, vectors_n, matrices_mn, matrices_nn
+    start += NN_MATRICES * n * n
+    update_vectors = floats[start : start + UPDATE_N_VECTORS * n].reshape((UPDATE_N_VECTORS, n))
+    start += UPDATE_N_VECTORS * n
+    update_mn = floats[start : start + m * n]
+    start += m * n
+    update_nn = floats[start : start + 2 * n * n].reshape((2, n * n))
+    return vectors_m, vectors_n, matrices_mn, matrices_nn, update_vectors, update_mn, update_nn
 
 
 @njit(cache=True)
@@ -917,7 +930,8 @@ def solve_hierarchy(
     m, n = A.shape
     n_real = ends.shape[0] - 1
     n_levels = n_real + 1 if min_norm else n_real
-    vectors_m, vectors_n, matrices_mn, matrices_nn = carve_floats(floats, m, n)
+    (vectors_m, vectors_n, matrices_mn, matrices_nn, update_vectors, soft_projected_buffer,
+     update_nn) = carve_floats(floats, m, n)
     row_norm, tolerance, Ax = vectors_m[0], vectors_m[1], vectors_m[2]
     hard_lower, hard_upper = vectors_m[3], vectors_m[4]
     target, t_buffer, Ap_buffer, zero_Ap = vectors_m[5], vectors_m[6], vectors_m[7], vectors_m[8]
@@ -927,16 +941,15 @@ def solve_hierarchy(
     shifted, gradient, mu_buffer, gap_buffer = vectors_n[7], vectors_n[8], vectors_n[9], vectors_n[10]
     soft_beta_buffer, fix_beta_buffer, hard_beta_buffer = vectors_n[11], vectors_n[12], vectors_n[13]
     pending_beta_buffer = vectors_n[14]
-    coordinates_buffer, reflector_buffer, combination_buffer = (vectors_n[15], vectors_n[16],
-                                                                vectors_n[17])
+    coordinates_buffer, reflector_buffer, combination_buffer = (
+        update_vectors[0], update_vectors[1], update_vectors[2])
     rows_buffer, projected_buffer, T_buffer = matrices_mn[0], matrices_mn[1], matrices_mn[2]
-    soft_projected_buffer = matrices_mn[3]
     z_buffers = (matrices_nn[0], matrices_nn[1])
     soft_V_buffer, fix_V_buffer = matrices_nn[2], matrices_nn[3]
     hard_W_buffer, hard_V_buffer, pending_V_buffer = matrices_nn[4], matrices_nn[5], matrices_nn[6]
     wy_scratch = matrices_nn[7:10]
-    basis_buffer = matrix_view(matrices_nn[10], n, n)
-    L_h = matrix_view(matrices_nn[11], n, n)
+    basis_buffer = matrix_view(update_nn[0], n, n)
+    L_h = matrix_view(update_nn[1], n, n)
     candidates, soft, perm_buffer, kept_buffer = ints[0], ints[1], ints[2], ints[3]
     factored_order, projected_soft = ints[4], ints[5]
     role, side, hard_state = sides[0], sides[1], sides[2]
@@ -1023,7 +1036,6 @@ def solve_hierarchy(
             S = soft[:n_soft]
             count = 0
             for i in range(first):
-                passive[i] = False
                 if role[i] == HARD and side[i] != INACTIVE and not late[i]:
                     candidates[count] = i
                     count += 1
@@ -1044,12 +1056,15 @@ def solve_hierarchy(
             if not updating and iterations - level_start >= UPDATE_AFTER_STEPS and count > 0:
                 # from the level's second step on, the hard rows' factor is updated (see
                 # the module docstring); Z is formed (pending_rank = 0, above)
-                # the starting factor: the previous step's (hard, W_h, V_h, beta_h, and
-                # hard_state), turned into C = Z Q; the basis Z_eff it was computed on is
-                # the Z formed above (pending_rank = 0)
+                # the starting factor: the previous step's (hard, W_h, V_h, beta_h; its
+                # passive rows are the dependent ones), turned into C = Z Q; the basis
+                # Z_eff it was computed on is the Z formed above (pending_rank = 0)
                 updating = True
                 n_factored = hard.shape[0]
+                for i in range(first):
+                    hard_state[i] = DEPENDENT if passive[i] else NOT_FACTORED
                 for c in range(n_factored):
+                    hard_state[hard[c]] = FACTORED
                     factored_order[c] = hard[c]
                     L_h[c, : c + 1] = W_h[c, : c + 1]
                 if n_factored > 0:
@@ -1094,13 +1109,11 @@ def solve_hierarchy(
                 # it (passive: not factored, no multiplier); dropping them made the ratio
                 # test re-add them at a zero step, forever (cycling on degenerate force
                 # bounds)
-                hard_state[:first] = NOT_FACTORED
+                passive[:first] = False
                 for c in range(count):
                     passive[candidates[c]] = True
-                    hard_state[candidates[c]] = DEPENDENT
                 for c in range(hard.shape[0]):
                     passive[hard[c]] = False
-                    hard_state[hard[c]] = FACTORED
             n_hard = hard.shape[0]
             offset = zero_p
             any_gap = False
