@@ -776,6 +776,136 @@ def update_hard_factor(A, role, side, candidates, count, hard_state, order, n_fa
 
 
 @njit(cache=True)
+def updated_factor_views(update_floats, m, n, r, n_soft):
+    """Views of the updated factor in its flat workspace (``update_floats``, see
+    :func:`carve_floats`): the basis C as rows (r, n), the triangle L (rows of n), the soft
+    rows projected on C (n_soft, r), 3 n-vectors (a row's coordinates, a reflector, a
+    combination of basis rows). Carved where they are used, not held by
+    :func:`solve_hierarchy`: a dozen more arrays live across its loop made its refactoring
+    path 3 to 5 % slower on the waist RED problems."""
+    basis = update_floats[: r * n].reshape((r, n))
+    L = update_floats[n * n : 2 * n * n].reshape((n, n))
+    soft_rows = update_floats[2 * n * n : 2 * n * n + n_soft * r].reshape((n_soft, r))
+    start = 2 * n * n + m * n
+    vectors = update_floats[start : start + 3 * n].reshape((3, n))
+    return basis, L, soft_rows, vectors
+
+
+@njit(cache=True)
+def start_updated_factor(Z, identity, hard, W_h, V_h, beta_h, passive, first, sides, ints,
+                         update_floats, m, scratch):
+    """The updated factor of a level (see :func:`append_hard_row`) from its last refactored
+    step: the rows ``hard`` kept by :func:`independent_hard_rows` (W_h, V_h, beta_h) on Z,
+    the basis that step used (its Z_eff, formed since), the ``passive`` ones dependent.
+    L ← the triangle of W_h, the factor's row order (``ints[4]``) ← hard, the rows' states
+    (``sides[2]``, rows 0..first-1), and C = Z Q (:func:`reflected_basis`). Returns the
+    number of factored rows."""
+    n, r = Z.shape
+    _, L, _, _ = updated_factor_views(update_floats, m, n, r, 0)
+    hard_state, order = sides[2], ints[4]
+    n_factored = hard.shape[0]
+    for i in range(first):
+        hard_state[i] = DEPENDENT if passive[i] else NOT_FACTORED
+    for c in range(n_factored):
+        hard_state[hard[c]] = FACTORED
+        order[c] = hard[c]
+        L[c, : c + 1] = W_h[c, : c + 1]
+    basis_buffer = update_floats[: n * n].reshape((n, n))
+    if n_factored == 0:
+        start_basis(Z, identity, basis_buffer)
+    else:
+        reflected_basis(Z, identity, V_h, beta_h, n_factored, basis_buffer, scratch)
+    return n_factored
+
+
+@njit(cache=True)
+def update_level_factor(A, role, side, S, candidates, count, first, n_factored, n_projected,
+                        r, row_norm, rank_threshold, passive, rows_buffer, sides, ints,
+                        update_floats):
+    """One step's update of a level's factor (C with r columns): the hard rows by
+    :func:`update_hard_factor`; the soft rows ``S`` updated with them if they are the rows
+    last projected (``ints[5, :n_projected]``), else projected again afterwards
+    (:func:`project_rows`). Sets ``passive`` of the rows 0..first-1 (the dependent ones).
+    Returns (n_factored, n_projected, the factored rows in the order of L, L)."""
+    m, n = A.shape
+    projected_soft = ints[5]
+    n_soft = S.shape[0]
+    same_soft = n_projected == n_soft
+    for c in range(n_soft if same_soft else 0):
+        if projected_soft[c] != S[c]:
+            same_soft = False
+            break
+    # when S changed, there is nothing to update: it is projected below, on the new basis
+    basis, L, soft_rows, vectors = updated_factor_views(update_floats, m, n, r,
+                                                        n_soft if same_soft else 0)
+    hard_state, order = sides[2], ints[4]
+    n_factored = update_hard_factor(
+        A, role, side, candidates, count, hard_state[:first], order, n_factored, row_norm,
+        rank_threshold, basis, L, soft_rows, vectors[0], vectors[1], vectors[2],
+    )
+    if not same_soft:
+        project_rows(A, S, basis, rows_buffer, update_floats[2 * n * n :])
+        projected_soft[:n_soft] = S
+        n_projected = n_soft
+    for i in range(first):
+        passive[i] = hard_state[i] == DEPENDENT
+    return n_factored, n_projected, order[:n_factored], L
+
+
+@njit(cache=True)
+def updated_offset(update_floats, m, r, u, out):
+    """C[:, :len(u)] u, the move onto the bounds of the factored hard rows (A_H C[:, :n_hard]
+    = L, L u = gap), on the updated factor. Returns that view of out."""
+    basis, _, _, _ = updated_factor_views(update_floats, m, out.shape[0], r, 0)
+    return basis_combination(basis, 0, u, out)
+
+
+@njit(cache=True)
+def updated_hard_gradient(update_floats, m, r, n_hard, gradient, out):
+    """C[:, :n_hard]ᵀ gradient (the right-hand side of the hard rows' multipliers, L is the
+    triangle), on the updated factor. Returns that view of out."""
+    basis, _, _, _ = updated_factor_views(update_floats, m, gradient.shape[0], r, 0)
+    return basis_coordinates(basis, 0, n_hard, gradient, out)
+
+
+@njit(cache=True)
+def updated_least_squares_step(update_floats, m, r, n_hard, n_soft, residual, offset,
+                               soft_scale, rank_threshold, G_buffer, soft_V_buffer,
+                               soft_beta_buffer, y_buffer, perm_buffer, ls_scratch, T_buffer,
+                               p_buffer):
+    """The step p = offset + B y of a level with soft rows on the updated factor: B =
+    C[:, n_hard:], y = G⁺ residual (b_S - A_S (x + offset), overwritten) with G = A_S B,
+    the columns n_hard: of the soft rows projected on C, copied to the flat ``G_buffer`` and
+    refactored (:func:`min_norm_least_squares`; G is small when many hard rows are
+    factored). Returns that view of p_buffer."""
+    basis, _, soft_rows, _ = updated_factor_views(update_floats, m, offset.shape[0], r, n_soft)
+    G = matrix_view(G_buffer, n_soft, r - n_hard)
+    for c in range(n_soft):
+        G[c] = soft_rows[c, n_hard:]
+    y, _, _, _ = min_norm_least_squares(G, residual, soft_scale, rank_threshold, soft_V_buffer,
+                                        soft_beta_buffer, y_buffer, perm_buffer, ls_scratch,
+                                        T_buffer)
+    p = basis_combination(basis, n_hard, y, p_buffer)
+    axpy(1.0, offset, p)
+    return p
+
+
+@njit(cache=True)
+def updated_norm_step(update_floats, m, r, n_hard, x, offset, shifted, coordinates_buffer,
+                      p_buffer):
+    """The min-norm level's step on the updated factor: p = offset - B Bᵀ (x + offset),
+    B = C[:, n_hard:] (``shifted`` holds x + offset). Returns that view of p_buffer."""
+    basis, _, _, _ = updated_factor_views(update_floats, m, x.shape[0], r, 0)
+    for q in range(x.shape[0]):
+        shifted[q] = x[q] + offset[q]
+    w = basis_coordinates(basis, n_hard, r, shifted, coordinates_buffer)
+    p = basis_combination(basis, n_hard, w, p_buffer)
+    for q in range(x.shape[0]):
+        p[q] = offset[q] - p[q]
+    return p
+
+
+@njit(cache=True)
 def target_violated_rows(Ax, lower, upper, tolerance, first, last, side):
     """Put the inactive rows first..last-1 that violate their interval at the bound they cross
     (the primal search needs every inactive row inside its interval)."""
@@ -842,12 +972,10 @@ NN_MATRICES = 10
 """Flat matrices of n² entries: Z and the next Z, reflectors of the soft, fixed and hard
 rows, W of the hard rows, the pending reflectors, the 3 scratch blocks of
 :func:`basis_times_null`."""
-UPDATE_N_VECTORS = 3
-"""Float vectors of n entries of the updated factor (:func:`append_hard_row`): a row's
-coordinates, a reflector, a combination of basis rows. After the others, as its matrices
-(the soft rows projected on it, m n; the basis C and the triangle L, n² each): the
-refactoring path's buffers keep their places (their alignment changed the warm path's
-time by 1.5 µs on the waist RED problems)."""
+UPDATE_FLOATS_N = 3
+"""The updated factor's workspace (:func:`updated_factor_views`), after the others: two n²
+matrices (the basis C, the triangle L), an m n one (the soft rows projected on C) and this
+many n-vectors."""
 INT_VECTORS = 6
 """int64 vectors of m entries: candidates, soft rows, pivoted-LQ permutation, kept rows,
 the order of the updated factor's rows, the soft rows it has projected."""
@@ -860,15 +988,15 @@ def make_workspace(m, n):
     and reused by every call of that shape (the kernel allocates nothing). Returns
     (floats, ints, sides, flags)."""
     floats = np.empty(M_VECTORS * m + N_VECTORS * n + MN_MATRICES * m * n + NN_MATRICES * n * n
-                      + UPDATE_N_VECTORS * n + m * n + 2 * n * n)
+                      + UPDATE_FLOATS_N * n + m * n + 2 * n * n)
     return (floats, np.empty((INT_VECTORS, m), dtype=np.int64),
             np.empty((SIDE_VECTORS, m), dtype=np.int8), np.empty((2, m), dtype=np.bool_))
 
 
 @njit(cache=True)
 def carve_floats(floats, m, n):
-    """Views (m vectors, n vectors, m n matrices, n² matrices, and of the updated factor:
-    n vectors, an m n matrix, two n² matrices) of the flat float workspace."""
+    """Views (m vectors, n vectors, m n matrices, n² matrices, and the flat workspace of the
+    updated factor, carved by :func:`updated_factor_views`) of the flat float workspace."""
     start = 0
     vectors_m = floats[: M_VECTORS * m].reshape((M_VECTORS, m))
     start += M_VECTORS * m
@@ -878,12 +1006,8 @@ def carve_floats(floats, m, n):
     start += MN_MATRICES * m * n
     matrices_nn = floats[start : start + NN_MATRICES * n * n].reshape((NN_MATRICES, n * n))
     start += NN_MATRICES * n * n
-    update_vectors = floats[start : start + UPDATE_N_VECTORS * n].reshape((UPDATE_N_VECTORS, n))
-    start += UPDATE_N_VECTORS * n
-    update_mn = floats[start : start + m * n]
-    start += m * n
-    update_nn = floats[start : start + 2 * n * n].reshape((2, n * n))
-    return vectors_m, vectors_n, matrices_mn, matrices_nn, update_vectors, update_mn, update_nn
+    update_floats = floats[start:]
+    return vectors_m, vectors_n, matrices_mn, matrices_nn, update_floats
 
 
 @njit(cache=True)
@@ -930,8 +1054,7 @@ def solve_hierarchy(
     m, n = A.shape
     n_real = ends.shape[0] - 1
     n_levels = n_real + 1 if min_norm else n_real
-    (vectors_m, vectors_n, matrices_mn, matrices_nn, update_vectors, soft_projected_buffer,
-     update_nn) = carve_floats(floats, m, n)
+    vectors_m, vectors_n, matrices_mn, matrices_nn, update_floats = carve_floats(floats, m, n)
     row_norm, tolerance, Ax = vectors_m[0], vectors_m[1], vectors_m[2]
     hard_lower, hard_upper = vectors_m[3], vectors_m[4]
     target, t_buffer, Ap_buffer, zero_Ap = vectors_m[5], vectors_m[6], vectors_m[7], vectors_m[8]
@@ -941,18 +1064,13 @@ def solve_hierarchy(
     shifted, gradient, mu_buffer, gap_buffer = vectors_n[7], vectors_n[8], vectors_n[9], vectors_n[10]
     soft_beta_buffer, fix_beta_buffer, hard_beta_buffer = vectors_n[11], vectors_n[12], vectors_n[13]
     pending_beta_buffer = vectors_n[14]
-    coordinates_buffer, reflector_buffer, combination_buffer = (
-        update_vectors[0], update_vectors[1], update_vectors[2])
     rows_buffer, projected_buffer, T_buffer = matrices_mn[0], matrices_mn[1], matrices_mn[2]
     z_buffers = (matrices_nn[0], matrices_nn[1])
     soft_V_buffer, fix_V_buffer = matrices_nn[2], matrices_nn[3]
     hard_W_buffer, hard_V_buffer, pending_V_buffer = matrices_nn[4], matrices_nn[5], matrices_nn[6]
     wy_scratch = matrices_nn[7:10]
-    basis_buffer = matrix_view(update_nn[0], n, n)
-    L_h = matrix_view(update_nn[1], n, n)
     candidates, soft, perm_buffer, kept_buffer = ints[0], ints[1], ints[2], ints[3]
-    factored_order, projected_soft = ints[4], ints[5]
-    role, side, hard_state = sides[0], sides[1], sides[2]
+    role, side = sides[0], sides[1]
     passive, late = flags[0], flags[1]
 
     for i in range(m):
@@ -988,8 +1106,6 @@ def solve_hierarchy(
     n_soft = 0
     # the updated factor of the hard rows of a level (module docstring)
     updating = False
-    basis = basis_buffer[:0]
-    soft_projected = matrix_view(soft_projected_buffer, 0, n)
     n_factored = 0
     n_projected = 0
     # the hard rows' factor of the last step (independent_hard_rows)
@@ -1054,48 +1170,21 @@ def solve_hierarchy(
                 pending_V = matrix_view(pending_V_buffer, 0, Z.shape[1])
                 pending_beta = pending_beta_buffer[:0]
             if not updating and iterations - level_start >= UPDATE_AFTER_STEPS and count > 0:
-                # from the level's second step on, the hard rows' factor is updated (see
-                # the module docstring); Z is formed (pending_rank = 0, above)
-                # the starting factor: the previous step's (hard, W_h, V_h, beta_h; its
-                # passive rows are the dependent ones), turned into C = Z Q; the basis
-                # Z_eff it was computed on is the Z formed above (pending_rank = 0)
+                # after the level's first change, its hard rows' factor is updated (module
+                # docstring), starting from the last step's; the Z_eff that step used is
+                # formed above (pending_rank = 0)
                 updating = True
-                n_factored = hard.shape[0]
-                for i in range(first):
-                    hard_state[i] = DEPENDENT if passive[i] else NOT_FACTORED
-                for c in range(n_factored):
-                    hard_state[hard[c]] = FACTORED
-                    factored_order[c] = hard[c]
-                    L_h[c, : c + 1] = W_h[c, : c + 1]
-                if n_factored > 0:
-                    basis = reflected_basis(Z, identity, V_h, beta_h, n_factored, basis_buffer,
-                                            wy_scratch)
-                else:
-                    basis = start_basis(Z, identity, basis_buffer)
-                n_projected = -1  # the soft rows are projected below
-            if updating:
-                same_soft = n_projected == n_soft
-                for c in range(n_soft if same_soft else 0):
-                    if projected_soft[c] != S[c]:
-                        same_soft = False
-                        break
-                if not same_soft:  # projected again below, after the hard rows' update
-                    soft_projected = project_rows(A, soft[:0], basis, rows_buffer,
-                                                  soft_projected_buffer)
-                n_factored = update_hard_factor(
-                    A, role, side, candidates, count, hard_state[:first], factored_order,
-                    n_factored, row_norm, rank_threshold, basis, L_h, soft_projected,
-                    coordinates_buffer, reflector_buffer, combination_buffer,
+                n_factored = start_updated_factor(
+                    Z, identity, hard, W_h, V_h, beta_h, passive, first, sides, ints,
+                    update_floats, m, wy_scratch,
                 )
-                if not same_soft:
-                    soft_projected = project_rows(A, S, basis, rows_buffer,
-                                                  soft_projected_buffer)
-                    projected_soft[:n_soft] = S
-                    n_projected = n_soft
-                hard = factored_order[:n_factored]
-                W_h = L_h
-                for i in range(first):
-                    passive[i] = hard_state[i] == DEPENDENT
+                n_projected = -1  # the soft rows are projected by the first update
+            if updating:
+                n_factored, n_projected, hard, W_h = update_level_factor(
+                    A, role, side, S, candidates, count, first, n_factored, n_projected,
+                    Z.shape[1], row_norm, rank_threshold, passive, rows_buffer, sides, ints,
+                    update_floats,
+                )
             else:
                 if count == 0:
                     hard = candidates[:0]
@@ -1133,7 +1222,7 @@ def solve_hierarchy(
                         any_gap = True
                 if any_gap and updating:  # A_H C[:, :n_hard] = L: offset = C[:, :n_hard] u
                     u = solve_lower(W_h, n_hard, gap, z_buffer)
-                    offset = basis_combination(basis, 0, u, offset_buffer)
+                    offset = updated_offset(update_floats, m, Z.shape[1], u, offset_buffer)
                 elif any_gap:
                     # (A_H Z) q = gap with q = Q [u; 0]: W_h[:n_hard, :n_hard] u = gap
                     z = z_buffer[: Z.shape[1] - pending_rank]
@@ -1146,30 +1235,19 @@ def solve_hierarchy(
             reusable = False
             moving = True
             if updating and norm_level:
-                # B = C[:, n_hard:]: p = offset - B Bᵀ (x + offset)
-                for q in range(n):
-                    shifted[q] = x[q] + offset[q]
-                w = basis_coordinates(basis, n_hard, basis.shape[0], shifted, from_buffer)
-                p = basis_combination(basis, n_hard, w, p_buffer)
-                for q in range(n):
-                    p[q] = offset[q] - p[q]
+                p = updated_norm_step(update_floats, m, Z.shape[1], n_hard, x, offset, shifted,
+                                      from_buffer, p_buffer)
             elif updating and n_soft > 0:
-                # G = A_S B = the updated soft rows' columns n_hard: (refactored: small)
                 t = t_buffer[:n_soft]
                 for c in range(n_soft):
                     t[c] = target[c] - Ax[S[c]]
-                    if any_gap:
+                    if any_gap:  # else the offset is 0
                         t[c] -= dot(A[S[c]], offset)
-                G = matrix_view(projected_buffer, n_soft, basis.shape[0] - n_hard)
-                for c in range(n_soft):
-                    G[c] = soft_projected[c, n_hard:]
-                y, soft_V, soft_beta, soft_rank = min_norm_least_squares(
-                    G, t, soft_scale, rank_threshold, soft_V_buffer, soft_beta_buffer,
-                    y_buffer, perm_buffer, ls_scratch, T_buffer,
+                p = updated_least_squares_step(
+                    update_floats, m, Z.shape[1], n_hard, n_soft, t, offset, soft_scale,
+                    rank_threshold, projected_buffer, soft_V_buffer, soft_beta_buffer, y_buffer, perm_buffer,
+                    ls_scratch, T_buffer, p_buffer,
                 )
-                p = basis_combination(basis, n_hard, y, p_buffer)
-                for q in range(n):
-                    p[q] += offset[q]
             elif norm_level and n_hard == 0:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
                 # G⁺ t = Bᵀ t with t = -x; B = Z_eff = Z Q_p[:, rank_p:]
@@ -1353,7 +1431,8 @@ def solve_hierarchy(
                         axpy(Ax[S[c]] - target[c], A[S[c]], gradient)
                 # (A_H Z)ᵀ μ = -Zᵀ gradient: R_h μ = -(Z Q_h[:, :n_hard])ᵀ gradient
                 if updating:
-                    projected = basis_coordinates(basis, 0, n_hard, gradient, from_buffer)
+                    projected = updated_hard_gradient(update_floats, m, Z.shape[1], n_hard,
+                                                      gradient, from_buffer)
                 else:
                     projected = from_x(Z, identity, pending_V, pending_beta, pending_rank,
                                        gradient, from_buffer)
