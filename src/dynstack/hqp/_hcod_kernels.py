@@ -104,6 +104,12 @@ UPDATE_AFTER_STEPS = 1
 """After this many active-set changes in a level, its hard rows' factor is updated rather
 than refactored (module docstring); the passes of a warm start's trials do not count."""
 
+UPDATE_MIN_HARD_ROWS = 8
+"""... and only if the level has at least this many hard rows in its working set: the
+switch (C = Z Q formed, the soft rows projected on it) costs about one refactorisation,
+more than a few hard rows' refactorisations save (waist RED, cold: the last level, 2 hard
+rows and 32 soft ones, took the p90 from 74 to 87 µs)."""
+
 
 NORM_RECOMPUTE = 1.5e-8
 """A downdated squared row norm that fell below this × its value when last computed is
@@ -853,14 +859,6 @@ def update_level_factor(A, role, side, S, candidates, count, first, n_factored, 
 
 
 @njit(cache=True)
-def updated_offset(update_floats, m, r, u, out):
-    """C[:, :len(u)] u, the move onto the bounds of the factored hard rows (A_H C[:, :n_hard]
-    = L, L u = gap), on the updated factor. Returns that view of out."""
-    basis, _, _, _ = updated_factor_views(update_floats, m, out.shape[0], r, 0)
-    return basis_combination(basis, 0, u, out)
-
-
-@njit(cache=True)
 def updated_hard_gradient(update_floats, m, r, n_hard, gradient, out):
     """C[:, :n_hard]ᵀ gradient (the right-hand side of the hard rows' multipliers, L is the
     triangle), on the updated factor. Returns that view of out."""
@@ -869,40 +867,50 @@ def updated_hard_gradient(update_floats, m, r, n_hard, gradient, out):
 
 
 @njit(cache=True)
-def updated_least_squares_step(update_floats, m, r, n_hard, n_soft, residual, offset,
-                               soft_scale, rank_threshold, G_buffer, soft_V_buffer,
-                               soft_beta_buffer, y_buffer, perm_buffer, ls_scratch, T_buffer,
-                               p_buffer):
-    """The step p = offset + B y of a level with soft rows on the updated factor: B =
-    C[:, n_hard:], y = G⁺ residual (b_S - A_S (x + offset), overwritten) with G = A_S B,
-    the columns n_hard: of the soft rows projected on C, copied to the flat ``G_buffer`` and
-    refactored (:func:`min_norm_least_squares`; G is small when many hard rows are
-    factored). Returns that view of p_buffer."""
-    basis, _, soft_rows, _ = updated_factor_views(update_floats, m, offset.shape[0], r, n_soft)
-    G = matrix_view(G_buffer, n_soft, r - n_hard)
-    for c in range(n_soft):
-        G[c] = soft_rows[c, n_hard:]
-    y, _, _, _ = min_norm_least_squares(G, residual, soft_scale, rank_threshold, soft_V_buffer,
-                                        soft_beta_buffer, y_buffer, perm_buffer, ls_scratch,
-                                        T_buffer)
-    p = basis_combination(basis, n_hard, y, p_buffer)
-    axpy(1.0, offset, p)
-    return p
-
-
-@njit(cache=True)
-def updated_norm_step(update_floats, m, r, n_hard, x, offset, shifted, coordinates_buffer,
-                      p_buffer):
-    """The min-norm level's step on the updated factor: p = offset - B Bᵀ (x + offset),
-    B = C[:, n_hard:] (``shifted`` holds x + offset). Returns that view of p_buffer."""
-    basis, _, _, _ = updated_factor_views(update_floats, m, x.shape[0], r, 0)
-    for q in range(x.shape[0]):
-        shifted[q] = x[q] + offset[q]
-    w = basis_coordinates(basis, n_hard, r, shifted, coordinates_buffer)
-    p = basis_combination(basis, n_hard, w, p_buffer)
-    for q in range(x.shape[0]):
-        p[q] = offset[q] - p[q]
-    return p
+def updated_step(update_floats, r, A, S, target, Ax, x, gap, any_gap, L, norm_level,
+                 soft_scale, rank_threshold, u_buffer, shifted, coordinates_buffer, t_buffer,
+                 G_buffer, soft_V_buffer, soft_beta_buffer, y_buffer, perm_buffer, ls_scratch,
+                 T_buffer, p_buffer, offset_buffer):
+    """The step of a level on the updated factor (C with r columns, B = C[:, n_hard:]):
+    offset = C[:, :n_hard] u with L u = gap (A_H C[:, :n_hard] = L, A_H (x + p) = bound_H),
+    0 without gap; then p = offset - B Bᵀ (x + offset) on the min-norm level, p = offset +
+    B y with y = G⁺ (b_S - A_S (x + offset)) and a level with soft rows S (G = A_S B, the
+    columns n_hard: of the soft rows projected on C, refactored by
+    :func:`min_norm_least_squares`: small when many hard rows are factored), else p =
+    offset. One call for the whole step: inline, these branches made the refactoring path
+    of :func:`solve_hierarchy` 5 % slower (waist RED). Returns (p, offset)."""
+    m, n = A.shape
+    n_hard, n_soft = gap.shape[0], S.shape[0]
+    basis, _, soft_rows, _ = updated_factor_views(update_floats, m, n, r, n_soft)
+    offset = offset_buffer[:n]
+    offset[:] = 0.0
+    if any_gap:
+        u = solve_lower(L, n_hard, gap, u_buffer)
+        basis_combination(basis, 0, u, offset)
+    p = p_buffer[:n]
+    if norm_level:
+        for q in range(n):
+            shifted[q] = x[q] + offset[q]
+        w = basis_coordinates(basis, n_hard, r, shifted, coordinates_buffer)
+        basis_combination(basis, n_hard, w, p)
+        for q in range(n):
+            p[q] = offset[q] - p[q]
+    elif n_soft > 0:
+        t = t_buffer[:n_soft]
+        G = matrix_view(G_buffer, n_soft, r - n_hard)
+        for c in range(n_soft):
+            t[c] = target[c] - Ax[S[c]]
+            if any_gap:
+                t[c] -= dot(A[S[c]], offset)
+            G[c] = soft_rows[c, n_hard:]
+        y, _, _, _ = min_norm_least_squares(G, t, soft_scale, rank_threshold, soft_V_buffer,
+                                            soft_beta_buffer, y_buffer, perm_buffer,
+                                            ls_scratch, T_buffer)
+        basis_combination(basis, n_hard, y, p)
+        axpy(1.0, offset, p)
+    else:
+        p[:] = offset
+    return p, offset
 
 
 @njit(cache=True)
@@ -1169,7 +1177,8 @@ def solve_hierarchy(
                 pending_rank = 0
                 pending_V = matrix_view(pending_V_buffer, 0, Z.shape[1])
                 pending_beta = pending_beta_buffer[:0]
-            if not updating and iterations - level_start >= UPDATE_AFTER_STEPS and count > 0:
+            if (not updating and iterations - level_start >= UPDATE_AFTER_STEPS
+                    and count >= UPDATE_MIN_HARD_ROWS):
                 # after the level's first change, its hard rows' factor is updated (module
                 # docstring), starting from the last step's; the Z_eff that step used is
                 # formed above (pending_rank = 0)
@@ -1220,10 +1229,7 @@ def solve_hierarchy(
                     if abs(bound - Ax[i]) > tolerance[i]:
                         gap[c] = bound - Ax[i]
                         any_gap = True
-                if any_gap and updating:  # A_H C[:, :n_hard] = L: offset = C[:, :n_hard] u
-                    u = solve_lower(W_h, n_hard, gap, z_buffer)
-                    offset = updated_offset(update_floats, m, Z.shape[1], u, offset_buffer)
-                elif any_gap:
+                if any_gap and not updating:
                     # (A_H Z) q = gap with q = Q [u; 0]: W_h[:n_hard, :n_hard] u = gap
                     z = z_buffer[: Z.shape[1] - pending_rank]
                     z[:] = 0.0
@@ -1234,20 +1240,14 @@ def solve_hierarchy(
 
             reusable = False
             moving = True
-            if updating and norm_level:
-                p = updated_norm_step(update_floats, m, Z.shape[1], n_hard, x, offset, shifted,
-                                      from_buffer, p_buffer)
-            elif updating and n_soft > 0:
-                t = t_buffer[:n_soft]
-                for c in range(n_soft):
-                    t[c] = target[c] - Ax[S[c]]
-                    if any_gap:  # else the offset is 0
-                        t[c] -= dot(A[S[c]], offset)
-                p = updated_least_squares_step(
-                    update_floats, m, Z.shape[1], n_hard, n_soft, t, offset, soft_scale,
-                    rank_threshold, projected_buffer, soft_V_buffer, soft_beta_buffer, y_buffer, perm_buffer,
-                    ls_scratch, T_buffer, p_buffer,
+            if updating:
+                p, offset = updated_step(
+                    update_floats, Z.shape[1], A, S, target, Ax, x, gap_buffer[:n_hard],
+                    any_gap, W_h, norm_level, soft_scale, rank_threshold, z_buffer, shifted,
+                    from_buffer, t_buffer, projected_buffer, soft_V_buffer, soft_beta_buffer,
+                    y_buffer, perm_buffer, ls_scratch, T_buffer, p_buffer, offset_buffer,
                 )
+                moving = norm_level or n_soft > 0 or any_gap
             elif norm_level and n_hard == 0:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
                 # G⁺ t = Bᵀ t with t = -x; B = Z_eff = Z Q_p[:, rank_p:]
