@@ -105,8 +105,8 @@ UPDATE_AFTER_STEPS = 1
 than refactored (module docstring); the passes of a warm start's trials do not count."""
 
 UPDATE_MIN_HARD_ROWS = 8
-"""... and only if the level has at least this many hard rows in its working set: the
-switch (C = Z Q formed, the soft rows projected on it) costs about one refactorisation,
+"""... and only if the level has at least this many hard rows in its working set (the
+default of :func:`solve_hierarchy`'s ``update_min_hard_rows``): the switch (C = Z Q formed, the soft rows projected on it) costs about one refactorisation,
 more than a few hard rows' refactorisations save (waist RED, cold: the last level, 2 hard
 rows and 32 soft ones, took the p90 from 74 to 87 µs)."""
 
@@ -1031,6 +1031,7 @@ def solve_hierarchy(
     dual_tolerance,
     max_iterations,
     min_norm,
+    update_min_hard_rows,
     x,
     violations,
     activity,
@@ -1043,7 +1044,10 @@ def solve_hierarchy(
 
     ``min_norm``: after the levels of ``ends``, one more level spends the last freedom on
     min ||x||: the rows I x = 0, never stored (its step is the projection of -x on the
-    current basis B, its gradient x). ``floats, ints, sides, flags``: the workspace of
+    current basis B, its gradient x). ``update_min_hard_rows``: a level's hard rows' factor
+    is updated, not refactored, after its first change if it has at least this many hard
+    rows in its working set (:data:`UPDATE_MIN_HARD_ROWS`; 1 updates from any size, more
+    than m never). ``floats, ints, sides, flags``: the workspace of
     :func:`make_workspace` for A's shape (overwritten).
 
     Outputs, written in place (the caller allocates them: arrays made here cost more to
@@ -1178,7 +1182,7 @@ def solve_hierarchy(
                 pending_V = matrix_view(pending_V_buffer, 0, Z.shape[1])
                 pending_beta = pending_beta_buffer[:0]
             if (not updating and iterations - level_start >= UPDATE_AFTER_STEPS
-                    and count >= UPDATE_MIN_HARD_ROWS):
+                    and count >= update_min_hard_rows):
                 # after the level's first change, its hard rows' factor is updated (module
                 # docstring), starting from the last step's; the Z_eff that step used is
                 # formed above (pending_rank = 0)

@@ -103,6 +103,7 @@ def solve_active_set(
     dual_tolerance: float = DUAL_TOLERANCE,
     max_iterations: int | None = None,
     min_norm: bool = True,
+    update_min_hard_rows: int = kernels.UPDATE_MIN_HARD_ROWS,
 ) -> HQPSolution:
     """Solve the hierarchy with the primal active set.
 
@@ -118,6 +119,10 @@ def solve_active_set(
             already solved).
         min_norm: spend the last freedom on min ||x|| (else x is the point where the last
             level's search stopped).
+        update_min_hard_rows: a level's factor is updated rather than refactored after its
+            first active-set change when it has at least this many hard rows in its working
+            set (see :data:`kernels.UPDATE_MIN_HARD_ROWS`; 1: always, more than m: never;
+            the tests run both ways).
 
     Returns:
         HQPSolution with ``iterations`` = number of active-set changes.
@@ -143,6 +148,7 @@ def solve_active_set(
         dual_tolerance,
         max_iterations,
         min_norm,
+        update_min_hard_rows,
         x,
         w,
         activity,
