@@ -38,7 +38,7 @@ class Factor:
     """The kernels' updated factor and its workspace, driven row by row."""
 
     def __init__(self, Z, identity, A, soft):
-        n, r = Z.shape
+        n = Z.shape[0]
         self.A, self.soft = A, soft
         self.basis = kernels.start_basis(Z, identity, np.empty((n, n)))
         self.L = np.zeros((n, n))
@@ -176,7 +176,8 @@ def test_update_hard_factor_follows_the_working_set():
         h = factor.count
         # every working-set row lies in the span of the factored ones
         np.testing.assert_allclose(A[candidates] @ C[:, h:], 0.0, atol=1e-9)
-        assert h == np.linalg.matrix_rank(A[candidates] @ Z, tol=1e-8) if len(candidates) else h == 0
+        expected_rank = np.linalg.matrix_rank(A[candidates] @ Z, tol=1e-8) if len(candidates) else 0
+        assert h == expected_rank
         check_against_fresh(factor, Z, identity)
 
 

@@ -26,7 +26,8 @@ least squares (eHQP step)
           \\qquad B = Z \\, \\ker(A_H Z),
 
 with rank-revealing (column-pivoted Householder) QR factorisations: a pivot of norm below
-``rank_threshold`` × the largest row norm counts as zero, then takes the longest step α ≤ 1 keeping the inactive rows in their
+``rank_threshold`` × the largest row norm counts as zero (see the factorisations and their
+updates below), then takes the longest step α ≤ 1 keeping the inactive rows in their
 intervals (a blocking hard row joins H, a blocking soft row joins S at the bound it hits).
 After a full step the dual is checked: a soft row whose residual a_i x - b_i has the wrong
 sign (its level multiplier; beyond round-off, :data:`ROUNDOFF`) leaves S (or is
@@ -46,12 +47,49 @@ one compact-WY block product (:func:`basis_times_null`), when a level has at lea
 rows to project or takes a second step (waist RED: 10 % faster than a Z update per level;
 Z = I is never stored or multiplied).
 
+Factorisation updates, within a level's search: its steps differ by one row of the working
+set, nearly always a hard row (cold solves of ``benchmarks/bench_hqp.py``: 80 to 250
+changes, 97 % of them a hard row joining or leaving H). From the level's first change on
+(:data:`UPDATE_AFTER_STEPS`), if it has at least ``update_min_hard_rows`` hard rows in its
+working set (:data:`UPDATE_MIN_HARD_ROWS`), the hard rows' factor is updated rather than
+refactored. It is then held explicitly (:func:`updated_factor_views`): C = Z Q (r columns,
+stored as rows) with A_H C = [L 0], L lower triangular in the factor's row order, and the
+soft rows projected on it, A_S C; B = C[:, n_hard:], so that the step, the offset onto the
+hard bounds and the multipliers are products with columns of C (:func:`updated_step`,
+:func:`updated_hard_gradient`). It starts from the last refactored step's factor, its
+reflectors turned into C by one compact-WY product (:func:`reflected_basis`, about the
+cost of one refactorisation), then follows the working set (:func:`update_hard_factor`):
+
+* a hard row joining H (:func:`append_hard_row`): its coordinates w = a C give L's new row;
+  if the rest w[n_hard:] is at most ``rank_threshold`` × max(||a||, 1), the test of the
+  refactoring path (:func:`independent_hard_rows`), the row is dependent (passive), else
+  one Householder reflector on the columns n_hard: of C and of A_S C maps it onto the new
+  diagonal: O(n r), where the refactorisation costs O(n_hard (n_hard + n_soft) r);
+* a factored row leaving H (:func:`remove_hard_row`): deleted from L, the rows below (one
+  entry right of the diagonal each) restored by Givens rotations of adjacent columns of C,
+  A_S C and L; the diagonals only grow, so the remaining rows stay above the threshold.
+  The dependent rows are then tried again (they may be independent now), in their order;
+* a dependent row leaving: nothing to factor; several changes at once (a warm start's
+  trials): the same operations, row by row;
+* a change of the soft rows S (rare): A_S C is projected again (one matrix product).
+
+Still refactored: the soft block G = A_S B = (A_S C)[:, n_hard:], by :func:`pivoted_lq` at
+every step (B changes with every hard row; G is small when many hard rows are factored:
+38 × 4 on the n = 94 benchmark), the first step of every level, every step of a level with
+fewer hard rows (below the threshold the switch costs more than it saves: the control
+loop's problems, whose levels take 0 to 2 steps, stay on the refactoring path), and the
+fixed rows at the level's end (Z ← Z ker(A_F Z)); the updated factor lives for one level.
+There is no periodic refactorisation: after 3000 random appends and removals at n = 94,
+CᵀC = I and A_H C = [L 0] hold to 2e-14 (the tests compare the updated factor with fresh
+factorisations of the same rows to 1e-10). Cold solves of ``bench_hqp.py``: 3.1× (n = 44)
+and 6× (n = 94) faster than refactoring every step.
+
 Workspace: the kernel allocates nothing. It works in the arrays of :func:`make_workspace`
 (allocated once per problem shape by the caller) and writes its outputs into arrays the
 caller passes (waist RED: 160 allocations per solve before).
 
 The min-norm level (rows I x = 0, after the last level) is never stored: its step is the
-projection p = -B Bᵀ x (B Q[:, n_hard:] with hard rows), its gradient x, with the same
+projection p = -B Bᵀ x (B = Z_eff Q[:, n_hard:] with hard rows), its gradient x, with the same
 ratio test and multipliers as any level.
 
 Warm start (guess and verify): each level starts from the previous call's working set of
@@ -106,9 +144,10 @@ than refactored (module docstring); the passes of a warm start's trials do not c
 
 UPDATE_MIN_HARD_ROWS = 8
 """... and only if the level has at least this many hard rows in its working set (the
-default of :func:`solve_hierarchy`'s ``update_min_hard_rows``): the switch (C = Z Q formed, the soft rows projected on it) costs about one refactorisation,
-more than a few hard rows' refactorisations save (waist RED, cold: the last level, 2 hard
-rows and 32 soft ones, took the p90 from 74 to 87 µs)."""
+default of :func:`solve_hierarchy`'s ``update_min_hard_rows``): the switch (C = Z Q
+formed, the soft rows projected on it) costs about one refactorisation, more than the
+updates save on a few hard rows (waist RED, cold, updating from any size: the last level,
+2 hard rows and 32 soft ones, took the p90 from 74 to 90 µs)."""
 
 
 NORM_RECOMPUTE = 1.5e-8
@@ -786,9 +825,8 @@ def updated_factor_views(update_floats, m, n, r, n_soft):
     """Views of the updated factor in its flat workspace (``update_floats``, see
     :func:`carve_floats`): the basis C as rows (r, n), the triangle L (rows of n), the soft
     rows projected on C (n_soft, r), 3 n-vectors (a row's coordinates, a reflector, a
-    combination of basis rows). Carved where they are used, not held by
-    :func:`solve_hierarchy`: a dozen more arrays live across its loop made its refactoring
-    path 3 to 5 % slower on the waist RED problems."""
+    combination of basis rows). Carved where they are used: :func:`solve_hierarchy` holds
+    only the flat workspace and the counts."""
     basis = update_floats[: r * n].reshape((r, n))
     L = update_floats[n * n : 2 * n * n].reshape((n, n))
     soft_rows = update_floats[2 * n * n : 2 * n * n + n_soft * r].reshape((n_soft, r))
@@ -877,8 +915,10 @@ def updated_step(update_floats, r, A, S, target, Ax, x, gap, any_gap, L, norm_le
     B y with y = G⁺ (b_S - A_S (x + offset)) and a level with soft rows S (G = A_S B, the
     columns n_hard: of the soft rows projected on C, refactored by
     :func:`min_norm_least_squares`: small when many hard rows are factored), else p =
-    offset. One call for the whole step: inline, these branches made the refactoring path
-    of :func:`solve_hierarchy` 5 % slower (waist RED). Returns (p, offset)."""
+    offset. One call for the whole step: with these branches inline, the refactoring path
+    of :func:`solve_hierarchy` took 1.06 × the time of the code without updates on the
+    waist RED problems, 0.99 to 1.01 × with the call (the layout of that function is
+    sensitive, see :func:`guess_sides`). Returns (p, offset)."""
     m, n = A.shape
     n_hard, n_soft = gap.shape[0], S.shape[0]
     basis, _, soft_rows, _ = updated_factor_views(update_floats, m, n, r, n_soft)

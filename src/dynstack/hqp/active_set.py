@@ -8,8 +8,12 @@ set solved level after level over nested null-space bases (each level's pinned r
 factored by a column-pivoted Householder QR (done as a row-pivoted LQ on contiguous rows)
 with the explicit threshold ``rank_threshold``).
 It is the cascade form of the IJRR 2014 eHQP primal active set, not the single HCOD with
-lexicographic multipliers of soth: every iteration refactors its projected rows, no
-rank-one updates yet. Level k
+lexicographic multipliers of soth. Within a level's search the factor of the hard rows
+(those of higher levels held at a bound) is updated when a row joins or leaves the working
+set (a Householder reflector per added row, Givens rotations per removed row, the same
+``rank_threshold`` test for dependent rows), from the level's first change on when it has
+at least ``update_min_hard_rows`` of them; the level's own (soft) block, the first step of
+each level and smaller levels are refactored. Level k
 minimises :math:`\\|w_k\\|^2` subject to every higher level keeping its optimal violation,
 imposed exactly as: rows of higher levels that are equalities or violated at their optimum
 are pinned to their optimal value; the other rows stay in their intervals. The last
