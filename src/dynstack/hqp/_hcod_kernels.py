@@ -638,8 +638,9 @@ def reflected_basis(Z, identity, V, beta, count, basis_buffer, scratch):
     """(Z Q)ᵀ as the rows of the (r, n) view of ``basis_buffer`` returned, for the reflectors
     Q = H_0 ⋯ H_{count-1} of :func:`independent_hard_rows` (Z = I when ``identity``): the
     updated factor's starting point, by the compact WY form of Q (:func:`compact_wy`),
-    (Z Q)ᵀ = Zᵀ - Yᵀ (Tᵀ (Y Zᵀ)), two matrix products and one triangular product
-    (``scratch``: 3 flat n² buffers); count ≥ 1."""
+    (Z Q)ᵀ = Zᵀ - Yᵀ (Tᵀ (Y Zᵀ)), three matrix products (Tᵀ triangular, multiplied as a
+    full matrix: the BLAS product took 20 % less time than the triangular loop at n = 94;
+    ``scratch``: 3 flat n² buffers); count ≥ 1."""
     n, r = Z.shape
     Y, T = compact_wy(V, beta, count, r, scratch[0], scratch[1], scratch[2])
     M = matrix_view(scratch[2], count, n)  # the Gram matrix is not needed any more
@@ -647,14 +648,10 @@ def reflected_basis(Z, identity, V, beta, count, basis_buffer, scratch):
         M[:] = Y
     else:
         np.dot(Y, Z.T, M)
-    for i in range(count - 1, -1, -1):  # M ← Tᵀ M in place (Tᵀ lower triangular)
-        row = M[i]
-        for q in range(n):
-            row[q] *= T[i, i]
-        for k in range(i):
-            axpy(T[k, i], M[k], row)
+    TM = basis_buffer[:count]  # free until the basis is written below
+    np.dot(T.T, M, TM)
     product = matrix_view(scratch[1], r, n)  # T is not needed any more
-    np.dot(Y.T, M, product)
+    np.dot(Y.T, TM, product)
     basis = start_basis(Z, identity, basis_buffer)
     for j in range(r):
         axpy(-1.0, product[j], basis[j])
