@@ -202,6 +202,27 @@ def moving_rows_times(A, first, last, role, p, out):
     return result
 
 
+@njit(cache=True, fastmath=True)
+def updated_moving_rows_times(A, first, last, role, hard_state, side, hard_lower, hard_upper,
+                              Ax, tolerance, p, out):
+    """:func:`moving_rows_times` on the updated factor: a factored hard row moves by its gap,
+    A_i p = bound_i - A_i x beyond the tolerance, else 0 (A_H p = L u = gap, see
+    :func:`updated_step`), without a product: n_hard of the level's row products saved
+    (70 of 180 on the n = 94 benchmark)."""
+    result = out[:last]
+    for i in range(first):
+        if role[i] != HARD:
+            result[i] = 0.0
+        elif hard_state[i] == FACTORED:
+            bound = hard_upper[i] if side[i] == AT_UPPER else hard_lower[i]
+            result[i] = bound - Ax[i] if abs(bound - Ax[i]) > tolerance[i] else 0.0
+        else:
+            result[i] = dot(A[i], p)
+    for i in range(first, last):
+        result[i] = dot(A[i], p)
+    return result
+
+
 @njit(cache=True)
 def matrix_view(buffer, rows, cols):
     """The first rows × cols entries of the flat workspace ``buffer`` as a C-contiguous
@@ -1355,7 +1376,11 @@ def solve_hierarchy(
                 # with no hard row B = Z and G = A_S Z: if the level ends here and its
                 # pinned rows are exactly S, ker(A_F Z) is already factored
                 reusable = n_hard == 0
-            if moving:
+            if moving and updating:
+                Ap = updated_moving_rows_times(A, first, last, role, sides[2], side, hard_lower,
+                                               hard_upper, Ax, tolerance, p, Ap_buffer)
+                p_norm = np.sqrt(dot(p, p))
+            elif moving:
                 Ap = moving_rows_times(A, first, last, role, p, Ap_buffer)
                 p_norm = np.sqrt(dot(p, p))
             else:
