@@ -81,8 +81,12 @@ loop's problems, whose levels take 0 to 2 steps, stay on the refactoring path), 
 fixed rows at the level's end (Z ← Z ker(A_F Z)); the updated factor lives for one level.
 There is no periodic refactorisation: after 3000 random appends and removals at n = 94,
 CᵀC = I and A_H C = [L 0] hold to 2e-14 (the tests compare the updated factor with fresh
-factorisations of the same rows to 1e-10). Cold solves of ``bench_hqp.py``: 3.1× (n = 44)
-and 6× (n = 94) faster than refactoring every step.
+factorisations of the same rows to 1e-10). The factor keeps its rows in the order they
+joined (the refactoring path: index order), so where rows depend on each other (a full
+space) another row may be the passive one and the search take another path to the same
+optimum: cold ``bench_hqp.py``, n = 94: 223 changes (median; 218 refactoring), 409 at most
+(316); x the same to 1e-12 on its 400 problems. Cold solves there: 1950 → 680 µs (n = 44)
+and 27700 → 4300 µs (n = 94), 3.0 and 2.0 × daqp's time (from 7.7 and 12.8).
 
 Workspace: the kernel allocates nothing. It works in the arrays of :func:`make_workspace`
 (allocated once per problem shape by the caller) and writes its outputs into arrays the
