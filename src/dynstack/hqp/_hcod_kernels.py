@@ -211,8 +211,8 @@ def updated_moving_rows_times(A, first, last, role, hard_state, side, hard_lower
                               Ax, tolerance, p, out):
     """:func:`moving_rows_times` on the updated factor: a factored hard row moves by its gap,
     A_i p = bound_i - A_i x beyond the tolerance, else 0 (A_H p = L u = gap, see
-    :func:`updated_step`), without a product: n_hard of the level's row products saved
-    (70 of 180 on the n = 94 benchmark)."""
+    :func:`updated_step`), without a product: n_hard row products saved per step (about
+    70 on levels 7 to 9 of the n = 94 benchmark)."""
     result = out[:last]
     for i in range(first):
         if role[i] != HARD:
@@ -663,8 +663,8 @@ def reflected_basis(Z, identity, V, beta, count, basis_buffer, scratch):
     """(Z Q)ᵀ as the rows of the (r, n) view of ``basis_buffer`` returned, for the reflectors
     Q = H_0 ⋯ H_{count-1} of :func:`independent_hard_rows` (Z = I when ``identity``): the
     updated factor's starting point, by the compact WY form of Q (:func:`compact_wy`),
-    (Z Q)ᵀ = Zᵀ - Yᵀ (Tᵀ (Y Zᵀ)), three matrix products (Tᵀ triangular, multiplied as a
-    full matrix: the BLAS product took 20 % less time than the triangular loop at n = 94;
+    (Z Q)ᵀ = Zᵀ - Yᵀ (Tᵀ (Y Zᵀ)), three matrix products (Tᵀ, triangular, multiplied as a
+    full matrix: 87 µs instead of 115 with a triangular loop at count = 69, n = 94;
     ``scratch``: 3 flat n² buffers); count ≥ 1."""
     n, r = Z.shape
     Y, T = compact_wy(V, beta, count, r, scratch[0], scratch[1], scratch[2])
@@ -694,8 +694,8 @@ def append_hard_row(a, limit, basis, L, count, soft_rows, coordinates, reflector
     coordinates w = a C (``coordinates``) give L's new row w[:count]; its remaining part
     w[count:] (orthogonal to the factored rows) is independent when its norm exceeds
     ``limit`` (rank_threshold × max(||a||, 1), the test of :func:`independent_hard_rows`):
-    one Householder reflector H (vector in ``reflector``) maps it to -±||w[count:]|| e_0,
-    and C[:, count:] ← C[:, count:] H, on the basis rows (through ``combination``, n) and
+    one Householder reflector H (vector in ``reflector``) maps it onto e_0 × the new
+    diagonal (of magnitude ||w[count:]||), and C[:, count:] ← C[:, count:] H, on the basis rows (through ``combination``, n) and
     on the columns count: of the soft rows. Else nothing changes."""
     r = basis.shape[0]
     if count == r:
