@@ -26,7 +26,8 @@ least squares (eHQP step)
           \\qquad B = Z \\, \\ker(A_H Z),
 
 with rank-revealing (column-pivoted Householder) QR factorisations: a pivot of norm below
-``rank_threshold`` × the largest row norm counts as zero, then takes the longest step α ≤ 1 keeping the inactive rows in their
+``rank_threshold`` × the largest row norm counts as zero (see the factorisations and their
+updates below), then takes the longest step α ≤ 1 keeping the inactive rows in their
 intervals (a blocking hard row joins H, a blocking soft row joins S at the bound it hits).
 After a full step the dual is checked: a soft row whose residual a_i x - b_i has the wrong
 sign (its level multiplier; beyond round-off, :data:`ROUNDOFF`) leaves S (or is
@@ -46,12 +47,53 @@ one compact-WY block product (:func:`basis_times_null`), when a level has at lea
 rows to project or takes a second step (waist RED: 10 % faster than a Z update per level;
 Z = I is never stored or multiplied).
 
+Factorisation updates, within a level's search: its steps differ by one row of the working
+set, nearly always a hard row (cold solves of ``benchmarks/bench_hqp.py``: 80 to 250
+changes, 97 % of them a hard row joining or leaving H). From the level's first change on
+(:data:`UPDATE_AFTER_STEPS`), if it has at least ``update_min_hard_rows`` hard rows in its
+working set (:data:`UPDATE_MIN_HARD_ROWS`), the hard rows' factor is updated rather than
+refactored. It is then held explicitly (:func:`updated_factor_views`): C = Z Q (r columns,
+stored as rows) with A_H C = [L 0], L lower triangular in the factor's row order, and the
+soft rows projected on it, A_S C; B = C[:, n_hard:], so that the step, the offset onto the
+hard bounds and the multipliers are products with columns of C (:func:`updated_step`,
+:func:`updated_hard_gradient`). It starts from the last refactored step's factor, its
+reflectors turned into C by one compact-WY product (:func:`reflected_basis`, about the
+cost of one refactorisation), then follows the working set (:func:`update_hard_factor`):
+
+* a hard row joining H (:func:`append_hard_row`): its coordinates w = a C give L's new row;
+  if the rest w[n_hard:] is at most ``rank_threshold`` × max(||a||, 1), the test of the
+  refactoring path (:func:`independent_hard_rows`), the row is dependent (passive), else
+  one Householder reflector on the columns n_hard: of C and of A_S C maps it onto the new
+  diagonal: O(n r), where the refactorisation costs O(n_hard (n_hard + n_soft) r);
+* a factored row leaving H (:func:`remove_hard_row`): deleted from L, the rows below (one
+  entry right of the diagonal each) restored by Givens rotations of adjacent columns of C,
+  A_S C and L; the diagonals only grow, so the remaining rows stay above the threshold.
+  The dependent rows are then tried again (they may be independent now), in their order;
+* a dependent row leaving: nothing to factor; several changes at once (a warm start's
+  trials): the same operations, row by row;
+* a change of the soft rows S (rare): A_S C is projected again (one matrix product).
+
+Still refactored: the soft block G = A_S B = (A_S C)[:, n_hard:], by :func:`pivoted_lq` at
+every step (B changes with every hard row; G is small when many hard rows are factored:
+38 × 4 on the n = 94 benchmark), the first step of every level, every step of a level with
+fewer hard rows (below the threshold the switch costs more than it saves: the control
+loop's problems, whose levels take 0 to 2 steps, stay on the refactoring path), and the
+fixed rows at the level's end (Z ← Z ker(A_F Z)); the updated factor lives for one level.
+There is no periodic refactorisation: after 3000 random appends and removals at n = 94,
+CᵀC = I and A_H C = [L 0] hold to 2e-14 (the tests compare the updated factor with fresh
+factorisations of the same rows to 1e-10). The factor keeps its rows in the order they
+joined (the refactoring path: index order), so where rows depend on each other (a full
+space) another row may be the passive one and the search take another path to the same
+optimum: cold ``bench_hqp.py``, n = 94: 223 changes (median; 218 refactoring), 409 at most
+(316); x the same to 1e-12 on its 400 problems. Cold solves there: 1950 → 680 µs (n = 44)
+and 27700 → 4300 µs (n = 94), 3.0 and 2.0 × daqp's time (from 7.7 and 12.8).
+
 Workspace: the kernel allocates nothing. It works in the arrays of :func:`make_workspace`
 (allocated once per problem shape by the caller) and writes its outputs into arrays the
 caller passes (waist RED: 160 allocations per solve before).
 
 The min-norm level (rows I x = 0, after the last level) is never stored: its step is the
-projection p = -B Bᵀ x (B Q[:, n_hard:] with hard rows), its gradient x, with the same
+projection p = -B Bᵀ x (B = Z_eff Q[:, n_hard:] with hard rows), its gradient x, with the same
 ratio test and multipliers as any level.
 
 Warm start (guess and verify): each level starts from the previous call's working set of
@@ -98,6 +140,18 @@ ROUNDOFF = 1e-13
 this × ||a_i|| (1 + ||x||∞), a bound on the round-off of a_i x (about 500 eps). The
 primal tolerance (1e-10 ||a_i||) was used before: on rows scaled 1e-3..1e3 a row kept
 with a wrong-signed residual below it pulled the optimum off by factors of 3 to 12."""
+
+
+UPDATE_AFTER_STEPS = 1
+"""After this many active-set changes in a level, its hard rows' factor is updated rather
+than refactored (module docstring); the passes of a warm start's trials do not count."""
+
+UPDATE_MIN_HARD_ROWS = 8
+"""... and only if the level has at least this many hard rows in its working set (the
+default of :func:`solve_hierarchy`'s ``update_min_hard_rows``): the switch (C = Z Q
+formed, the soft rows projected on it) costs about one refactorisation, more than the
+updates save on a few hard rows (waist RED, cold, updating from any size: the last level,
+2 hard rows and 32 soft ones, took the p90 from 74 to 90 µs)."""
 
 
 NORM_RECOMPUTE = 1.5e-8
@@ -147,6 +201,27 @@ def moving_rows_times(A, first, last, role, p, out):
     result = out[:last]
     for i in range(first):
         result[i] = dot(A[i], p) if role[i] == HARD else 0.0
+    for i in range(first, last):
+        result[i] = dot(A[i], p)
+    return result
+
+
+@njit(cache=True, fastmath=True)
+def updated_moving_rows_times(A, first, last, role, hard_state, side, hard_lower, hard_upper,
+                              Ax, tolerance, p, out):
+    """:func:`moving_rows_times` on the updated factor: a factored hard row moves by its gap,
+    A_i p = bound_i - A_i x beyond the tolerance, else 0 (A_H p = L u = gap, see
+    :func:`updated_step`), without a product: n_hard row products saved per step (about
+    70 on levels 7 to 9 of the n = 94 benchmark)."""
+    result = out[:last]
+    for i in range(first):
+        if role[i] != HARD:
+            result[i] = 0.0
+        elif hard_state[i] == FACTORED:
+            bound = hard_upper[i] if side[i] == AT_UPPER else hard_lower[i]
+            result[i] = bound - Ax[i] if abs(bound - Ax[i]) > tolerance[i] else 0.0
+        else:
+            result[i] = dot(A[i], p)
     for i in range(first, last):
         result[i] = dot(A[i], p)
     return result
@@ -557,6 +632,349 @@ def independent_hard_rows(A, Z, identity, pending_V, pending_beta, pending_rank,
     return kept[:n_kept], W[:n_kept], V[:n_kept], beta[:n_kept]
 
 
+NOT_FACTORED = 0
+FACTORED = 1
+DEPENDENT = 2
+"""States of a hard row of the working set in the updated factor of a level (see
+:func:`append_hard_row`): not in it, factored (a row of L), or dependent on the factored
+rows (a passive row: in the working set, not factored)."""
+
+
+@njit(cache=True, fastmath=True)
+def start_basis(Z, identity, basis):
+    """basis[:r] ← Zᵀ, the columns of Z as rows (the identity when ``identity``): the
+    updated factor of no hard row. Returns that (r, n) view."""
+    n, r = Z.shape
+    out = basis[:r]
+    if identity:
+        out[:] = 0.0
+        for q in range(r):
+            out[q, q] = 1.0
+    else:
+        for j in range(r):
+            column = out[j]
+            for q in range(n):
+                column[q] = Z[q, j]
+    return out
+
+
+@njit(cache=True)
+def reflected_basis(Z, identity, V, beta, count, basis_buffer, scratch):
+    """(Z Q)ᵀ as the rows of the (r, n) view of ``basis_buffer`` returned, for the reflectors
+    Q = H_0 ⋯ H_{count-1} of :func:`independent_hard_rows` (Z = I when ``identity``): the
+    updated factor's starting point, by the compact WY form of Q (:func:`compact_wy`),
+    (Z Q)ᵀ = Zᵀ - Yᵀ (Tᵀ (Y Zᵀ)), three matrix products (Tᵀ, triangular, multiplied as a
+    full matrix: 87 µs instead of 115 with a triangular loop at count = 69, n = 94;
+    ``scratch``: 3 flat n² buffers); count ≥ 1."""
+    n, r = Z.shape
+    Y, T = compact_wy(V, beta, count, r, scratch[0], scratch[1], scratch[2])
+    M = matrix_view(scratch[2], count, n)  # the Gram matrix is not needed any more
+    if identity:
+        M[:] = Y
+    else:
+        np.dot(Y, Z.T, M)
+    TM = basis_buffer[:count]  # free until the basis is written below
+    np.dot(T.T, M, TM)
+    product = matrix_view(scratch[1], r, n)  # T is not needed any more
+    np.dot(Y.T, TM, product)
+    basis = start_basis(Z, identity, basis_buffer)
+    for j in range(r):
+        axpy(-1.0, product[j], basis[j])
+    return basis
+
+
+@njit(cache=True, fastmath=True)
+def append_hard_row(a, limit, basis, L, count, soft_rows, coordinates, reflector, combination):
+    """Append the hard row ``a`` to the updated factor of ``count`` hard rows, if it is
+    independent of them; returns whether it was.
+
+    The factor is C = Z Q (stored as its columns, the rows of ``basis`` (r, n)) with
+    A_H C = [L 0], L (count × count) lower triangular in the rows of ``L``, and the soft
+    rows of the level projected on it, ``soft_rows`` = A_S C (n_soft, r). The new row's
+    coordinates w = a C (``coordinates``) give L's new row w[:count]; its remaining part
+    w[count:] (orthogonal to the factored rows) is independent when its norm exceeds
+    ``limit`` (rank_threshold × max(||a||, 1), the test of :func:`independent_hard_rows`):
+    one Householder reflector H (vector in ``reflector``) maps it onto e_0 × the new
+    diagonal (of magnitude ||w[count:]||), and C[:, count:] ← C[:, count:] H, on the basis rows (through ``combination``, n) and
+    on the columns count: of the soft rows. Else nothing changes."""
+    r = basis.shape[0]
+    if count == r:
+        return False
+    w = coordinates[:r]
+    for j in range(r):
+        w[j] = dot(basis[j], a)
+    tail = w[count:]
+    length = np.sqrt(dot(tail, tail))
+    if not length > limit:
+        return False
+    v = reflector[: r - count]
+    v[:] = tail
+    head = length if v[0] >= 0.0 else -length
+    v[0] += head
+    beta = 2.0 / dot(v, v)
+    row = L[count]
+    row[:count] = w[:count]
+    row[count] = -head
+    d = combination[: basis.shape[1]]
+    d[:] = 0.0
+    for q in range(r - count):
+        axpy(v[q], basis[count + q], d)
+    for q in range(r - count):
+        axpy(-beta * v[q], d, basis[count + q])
+    for c in range(soft_rows.shape[0]):
+        projected = soft_rows[c, count:]
+        axpy(-beta * dot(projected, v), v, projected)
+    return True
+
+
+@njit(cache=True, fastmath=True)
+def remove_hard_row(position, L, count, order, basis, soft_rows):
+    """Delete row ``position`` of the updated factor of ``count`` hard rows (see
+    :func:`append_hard_row`) and restore the triangle: the rows below move up, each with one
+    entry right of the diagonal, zeroed by a Givens rotation of columns (i, i + 1) of C,
+    i = position .. count - 2, applied to L, to the basis rows and to the soft rows. Column
+    count - 1 of C joins the null-space part. The diagonals only grow (|L'[i, i]| ≥
+    |L[i + 1, i + 1]|): the remaining rows stay above the rank threshold. ``order`` (the
+    factored row of each row of L) loses the entry too."""
+    for i in range(position, count - 1):
+        L[i, : i + 2] = L[i + 1, : i + 2]
+        order[i] = order[i + 1]
+    n = basis.shape[1]
+    for i in range(position, count - 1):
+        a, b = L[i, i], L[i, i + 1]
+        if b == 0.0:
+            continue
+        rho = np.sqrt(a * a + b * b)
+        c, s = a / rho, b / rho
+        for k in range(i + 1, count - 1):
+            left, right = L[k, i], L[k, i + 1]
+            L[k, i] = c * left + s * right
+            L[k, i + 1] = c * right - s * left
+        L[i, i] = rho
+        L[i, i + 1] = 0.0
+        first, second = basis[i], basis[i + 1]
+        for q in range(n):
+            left, right = first[q], second[q]
+            first[q] = c * left + s * right
+            second[q] = c * right - s * left
+        for k in range(soft_rows.shape[0]):
+            row = soft_rows[k]
+            left, right = row[i], row[i + 1]
+            row[i] = c * left + s * right
+            row[i + 1] = c * right - s * left
+
+
+@njit(cache=True)
+def project_rows(A, rows, basis, rows_buffer, out):
+    """A[rows] C, the rows projected on C (see :func:`append_hard_row`), one matrix product
+    (A[rows] copied into the flat ``rows_buffer``). Returns that (len(rows), r) view of the
+    flat ``out``."""
+    selected = matrix_view(rows_buffer, rows.shape[0], A.shape[1])
+    for c in range(rows.shape[0]):
+        selected[c] = A[rows[c]]
+    projected = matrix_view(out, rows.shape[0], basis.shape[0])
+    if rows.shape[0] > 0:
+        np.dot(selected, basis.T, projected)
+    return projected
+
+
+@njit(cache=True, fastmath=True)
+def basis_combination(basis, start, coefficients, out):
+    """out[:n] ← Σ_j coefficients[j] basis[start + j] (C times coordinates). Returns that
+    view of out."""
+    result = out[: basis.shape[1]]
+    result[:] = 0.0
+    for j in range(coefficients.shape[0]):
+        axpy(coefficients[j], basis[start + j], result)
+    return result
+
+
+@njit(cache=True, fastmath=True)
+def basis_coordinates(basis, start, stop, g, out):
+    """out[j - start] ← basis[j] · g for j in start..stop-1 (Cᵀ g on those columns). Returns
+    that view of out."""
+    result = out[: stop - start]
+    for j in range(start, stop):
+        result[j - start] = dot(basis[j], g)
+    return result
+
+
+@njit(cache=True)
+def update_hard_factor(A, role, side, candidates, count, hard_state, order, n_factored,
+                       row_norm, rank_threshold, basis, L, soft_rows, coordinates, reflector,
+                       combination):
+    """Bring the updated factor of a level (see :func:`append_hard_row`) of ``n_factored``
+    rows to the hard rows of the working set ``candidates[:count]``: the factored rows that
+    left it are removed (:func:`remove_hard_row`), then the candidates not in the factor
+    are appended in their order (:func:`append_hard_row`), and after a removal the
+    dependent ones are tried again (the space they depended on may have shrunk). A
+    candidate below the rank threshold becomes ``DEPENDENT`` (passive). ``hard_state``
+    (per row) and ``order`` (the row of each row of L) follow. Returns the new n_factored.
+    From an empty factor (:func:`start_basis`, every state ``NOT_FACTORED``) this is the
+    factorisation of :func:`independent_hard_rows`: the same rows kept, the same order."""
+    removed = False
+    c = 0
+    while c < n_factored:
+        i = order[c]
+        if role[i] == HARD and side[i] != INACTIVE:
+            c += 1
+            continue
+        remove_hard_row(c, L, n_factored, order, basis, soft_rows)
+        n_factored -= 1
+        hard_state[i] = NOT_FACTORED
+        removed = True
+    for i in range(hard_state.shape[0]):
+        if hard_state[i] == DEPENDENT and (role[i] != HARD or side[i] == INACTIVE):
+            hard_state[i] = NOT_FACTORED
+    for c in range(count):
+        i = candidates[c]
+        state = hard_state[i]
+        if state == FACTORED or (state == DEPENDENT and not removed):
+            continue
+        limit = rank_threshold * max(row_norm[i], 1.0)
+        if append_hard_row(A[i], limit, basis, L, n_factored, soft_rows, coordinates,
+                           reflector, combination):
+            order[n_factored] = i
+            n_factored += 1
+            hard_state[i] = FACTORED
+        else:
+            hard_state[i] = DEPENDENT
+    return n_factored
+
+
+@njit(cache=True)
+def updated_factor_views(update_floats, m, n, r, n_soft):
+    """Views of the updated factor in its flat workspace (``update_floats``, see
+    :func:`carve_floats`): the basis C as rows (r, n), the triangle L (rows of n), the soft
+    rows projected on C (n_soft, r), 3 n-vectors (a row's coordinates, a reflector, a
+    combination of basis rows). Carved where they are used: :func:`solve_hierarchy` holds
+    only the flat workspace and the counts."""
+    basis = update_floats[: r * n].reshape((r, n))
+    L = update_floats[n * n : 2 * n * n].reshape((n, n))
+    soft_rows = update_floats[2 * n * n : 2 * n * n + n_soft * r].reshape((n_soft, r))
+    start = 2 * n * n + m * n
+    vectors = update_floats[start : start + 3 * n].reshape((3, n))
+    return basis, L, soft_rows, vectors
+
+
+@njit(cache=True)
+def start_updated_factor(Z, identity, hard, W_h, V_h, beta_h, passive, first, sides, ints,
+                         update_floats, m, scratch):
+    """The updated factor of a level (see :func:`append_hard_row`) from its last refactored
+    step: the rows ``hard`` kept by :func:`independent_hard_rows` (W_h, V_h, beta_h) on Z,
+    the basis that step used (its Z_eff, formed since), the ``passive`` ones dependent.
+    L ← the triangle of W_h, the factor's row order (``ints[4]``) ← hard, the rows' states
+    (``sides[2]``, rows 0..first-1), and C = Z Q (:func:`reflected_basis`). Returns the
+    number of factored rows."""
+    n, r = Z.shape
+    _, L, _, _ = updated_factor_views(update_floats, m, n, r, 0)
+    hard_state, order = sides[2], ints[4]
+    n_factored = hard.shape[0]
+    for i in range(first):
+        hard_state[i] = DEPENDENT if passive[i] else NOT_FACTORED
+    for c in range(n_factored):
+        hard_state[hard[c]] = FACTORED
+        order[c] = hard[c]
+        L[c, : c + 1] = W_h[c, : c + 1]
+    basis_buffer = update_floats[: n * n].reshape((n, n))
+    if n_factored == 0:
+        start_basis(Z, identity, basis_buffer)
+    else:
+        reflected_basis(Z, identity, V_h, beta_h, n_factored, basis_buffer, scratch)
+    return n_factored
+
+
+@njit(cache=True)
+def update_level_factor(A, role, side, S, candidates, count, first, n_factored, n_projected,
+                        r, row_norm, rank_threshold, passive, rows_buffer, sides, ints,
+                        update_floats):
+    """One step's update of a level's factor (C with r columns): the hard rows by
+    :func:`update_hard_factor`; the soft rows ``S`` updated with them if they are the rows
+    last projected (``ints[5, :n_projected]``), else projected again afterwards
+    (:func:`project_rows`). Sets ``passive`` of the rows 0..first-1 (the dependent ones).
+    Returns (n_factored, n_projected, the factored rows in the order of L, L)."""
+    m, n = A.shape
+    projected_soft = ints[5]
+    n_soft = S.shape[0]
+    same_soft = n_projected == n_soft
+    for c in range(n_soft if same_soft else 0):
+        if projected_soft[c] != S[c]:
+            same_soft = False
+            break
+    # when S changed, there is nothing to update: it is projected below, on the new basis
+    basis, L, soft_rows, vectors = updated_factor_views(update_floats, m, n, r,
+                                                        n_soft if same_soft else 0)
+    hard_state, order = sides[2], ints[4]
+    n_factored = update_hard_factor(
+        A, role, side, candidates, count, hard_state[:first], order, n_factored, row_norm,
+        rank_threshold, basis, L, soft_rows, vectors[0], vectors[1], vectors[2],
+    )
+    if not same_soft:
+        project_rows(A, S, basis, rows_buffer, update_floats[2 * n * n :])
+        projected_soft[:n_soft] = S
+        n_projected = n_soft
+    for i in range(first):
+        passive[i] = hard_state[i] == DEPENDENT
+    return n_factored, n_projected, order[:n_factored], L
+
+
+@njit(cache=True)
+def updated_hard_gradient(update_floats, m, r, n_hard, gradient, out):
+    """C[:, :n_hard]ᵀ gradient (the right-hand side of the hard rows' multipliers, L is the
+    triangle), on the updated factor. Returns that view of out."""
+    basis, _, _, _ = updated_factor_views(update_floats, m, gradient.shape[0], r, 0)
+    return basis_coordinates(basis, 0, n_hard, gradient, out)
+
+
+@njit(cache=True)
+def updated_step(update_floats, r, A, S, target, Ax, x, gap, any_gap, L, norm_level,
+                 soft_scale, rank_threshold, u_buffer, shifted, coordinates_buffer, t_buffer,
+                 G_buffer, soft_V_buffer, soft_beta_buffer, y_buffer, perm_buffer, ls_scratch,
+                 T_buffer, p_buffer, offset_buffer):
+    """The step of a level on the updated factor (C with r columns, B = C[:, n_hard:]):
+    offset = C[:, :n_hard] u with L u = gap (A_H C[:, :n_hard] = L, A_H (x + p) = bound_H),
+    0 without gap; then p = offset - B Bᵀ (x + offset) on the min-norm level, p = offset +
+    B y with y = G⁺ (b_S - A_S (x + offset)) and a level with soft rows S (G = A_S B, the
+    columns n_hard: of the soft rows projected on C, refactored by
+    :func:`min_norm_least_squares`: small when many hard rows are factored), else p =
+    offset. One call for the whole step: with these branches inline, the refactoring path
+    of :func:`solve_hierarchy` took 1.06 × the time of the code without updates on the
+    waist RED problems, 0.99 to 1.01 × with the call (the layout of that function is
+    sensitive, see :func:`guess_sides`). Returns (p, offset)."""
+    m, n = A.shape
+    n_hard, n_soft = gap.shape[0], S.shape[0]
+    basis, _, soft_rows, _ = updated_factor_views(update_floats, m, n, r, n_soft)
+    offset = offset_buffer[:n]
+    offset[:] = 0.0
+    if any_gap:
+        u = solve_lower(L, n_hard, gap, u_buffer)
+        basis_combination(basis, 0, u, offset)
+    p = p_buffer[:n]
+    if norm_level:
+        for q in range(n):
+            shifted[q] = x[q] + offset[q]
+        w = basis_coordinates(basis, n_hard, r, shifted, coordinates_buffer)
+        basis_combination(basis, n_hard, w, p)
+        for q in range(n):
+            p[q] = offset[q] - p[q]
+    elif n_soft > 0:
+        t = t_buffer[:n_soft]
+        G = matrix_view(G_buffer, n_soft, r - n_hard)
+        for c in range(n_soft):
+            t[c] = target[c] - Ax[S[c]]
+            if any_gap:
+                t[c] -= dot(A[S[c]], offset)
+            G[c] = soft_rows[c, n_hard:]
+        y, _, _, _ = min_norm_least_squares(G, t, soft_scale, rank_threshold, soft_V_buffer,
+                                            soft_beta_buffer, y_buffer, perm_buffer,
+                                            ls_scratch, T_buffer)
+        basis_combination(basis, n_hard, y, p)
+        axpy(1.0, offset, p)
+    else:
+        p[:] = offset
+    return p, offset
+
+
 @njit(cache=True)
 def target_violated_rows(Ax, lower, upper, tolerance, first, last, side):
     """Put the inactive rows first..last-1 that violate their interval at the bound they cross
@@ -624,22 +1042,31 @@ NN_MATRICES = 10
 """Flat matrices of n² entries: Z and the next Z, reflectors of the soft, fixed and hard
 rows, W of the hard rows, the pending reflectors, the 3 scratch blocks of
 :func:`basis_times_null`."""
-INT_VECTORS = 4
-"""int64 vectors of m entries: candidates, soft rows, pivoted-LQ permutation, kept rows."""
+UPDATE_FLOATS_N = 3
+"""The updated factor's workspace (:func:`updated_factor_views`), after the others: two n²
+matrices (the basis C, the triangle L), an m n one (the soft rows projected on C) and this
+many n-vectors."""
+INT_VECTORS = 6
+"""int64 vectors of m entries: candidates, soft rows, pivoted-LQ permutation, kept rows,
+the order of the updated factor's rows, the soft rows it has projected."""
+SIDE_VECTORS = 3
+"""int8 vectors of m entries: role, side, state in the updated factor."""
 
 
 def make_workspace(m, n):
     """The working arrays of :func:`solve_hierarchy` for an (m, n) problem: allocated once
     and reused by every call of that shape (the kernel allocates nothing). Returns
     (floats, ints, sides, flags)."""
-    floats = np.empty(M_VECTORS * m + N_VECTORS * n + MN_MATRICES * m * n + NN_MATRICES * n * n)
+    floats = np.empty(M_VECTORS * m + N_VECTORS * n + MN_MATRICES * m * n + NN_MATRICES * n * n
+                      + UPDATE_FLOATS_N * n + m * n + 2 * n * n)
     return (floats, np.empty((INT_VECTORS, m), dtype=np.int64),
-            np.empty((2, m), dtype=np.int8), np.empty((2, m), dtype=np.bool_))
+            np.empty((SIDE_VECTORS, m), dtype=np.int8), np.empty((2, m), dtype=np.bool_))
 
 
 @njit(cache=True)
 def carve_floats(floats, m, n):
-    """Views (m vectors, n vectors, m n matrices, n² matrices) of the flat float workspace."""
+    """Views (m vectors, n vectors, m n matrices, n² matrices, and the flat workspace of the
+    updated factor, carved by :func:`updated_factor_views`) of the flat float workspace."""
     start = 0
     vectors_m = floats[: M_VECTORS * m].reshape((M_VECTORS, m))
     start += M_VECTORS * m
@@ -648,7 +1075,9 @@ def carve_floats(floats, m, n):
     matrices_mn = floats[start : start + MN_MATRICES * m * n].reshape((MN_MATRICES, m * n))
     start += MN_MATRICES * m * n
     matrices_nn = floats[start : start + NN_MATRICES * n * n].reshape((NN_MATRICES, n * n))
-    return vectors_m, vectors_n, matrices_mn, matrices_nn
+    start += NN_MATRICES * n * n
+    update_floats = floats[start:]
+    return vectors_m, vectors_n, matrices_mn, matrices_nn, update_floats
 
 
 @njit(cache=True)
@@ -664,6 +1093,7 @@ def solve_hierarchy(
     dual_tolerance,
     max_iterations,
     min_norm,
+    update_min_hard_rows,
     x,
     violations,
     activity,
@@ -676,7 +1106,10 @@ def solve_hierarchy(
 
     ``min_norm``: after the levels of ``ends``, one more level spends the last freedom on
     min ||x||: the rows I x = 0, never stored (its step is the projection of -x on the
-    current basis B, its gradient x). ``floats, ints, sides, flags``: the workspace of
+    current basis B, its gradient x). ``update_min_hard_rows``: a level's hard rows' factor
+    is updated, not refactored, after its first change if it has at least this many hard
+    rows in its working set (:data:`UPDATE_MIN_HARD_ROWS`; 1 updates from any size, more
+    than m never). ``floats, ints, sides, flags``: the workspace of
     :func:`make_workspace` for A's shape (overwritten).
 
     Outputs, written in place (the caller allocates them: arrays made here cost more to
@@ -695,7 +1128,7 @@ def solve_hierarchy(
     m, n = A.shape
     n_real = ends.shape[0] - 1
     n_levels = n_real + 1 if min_norm else n_real
-    vectors_m, vectors_n, matrices_mn, matrices_nn = carve_floats(floats, m, n)
+    vectors_m, vectors_n, matrices_mn, matrices_nn, update_floats = carve_floats(floats, m, n)
     row_norm, tolerance, Ax = vectors_m[0], vectors_m[1], vectors_m[2]
     hard_lower, hard_upper = vectors_m[3], vectors_m[4]
     target, t_buffer, Ap_buffer, zero_Ap = vectors_m[5], vectors_m[6], vectors_m[7], vectors_m[8]
@@ -745,12 +1178,23 @@ def solve_hierarchy(
     pending_rank = 0
     reusable = False
     n_soft = 0
+    # the updated factor of the hard rows of a level (module docstring)
+    updating = False
+    n_factored = 0
+    n_projected = 0
+    # the hard rows' factor of the last step (independent_hard_rows)
+    hard = candidates[:0]
+    W_h = matrix_view(hard_W_buffer, 0, n)
+    V_h = matrix_view(hard_V_buffer, 0, n)
+    beta_h = hard_beta_buffer[:0]
 
     for k in range(n_levels):
         norm_level = min_norm and k == n_real
         first = ends[k] if k < n_real else m
         last = ends[k + 1] if k < n_real else m
         late[:] = False
+        updating = False
+        level_start = iterations
         if last > first:  # rows below the level are not kept current
             rows_times(A, first, last, x, Ax[first:last])
         released = -1
@@ -782,7 +1226,6 @@ def solve_hierarchy(
             S = soft[:n_soft]
             count = 0
             for i in range(first):
-                passive[i] = False
                 if role[i] == HARD and side[i] != INACTIVE and not late[i]:
                     candidates[count] = i
                     count += 1
@@ -800,22 +1243,41 @@ def solve_hierarchy(
                 pending_rank = 0
                 pending_V = matrix_view(pending_V_buffer, 0, Z.shape[1])
                 pending_beta = pending_beta_buffer[:0]
-            if count == 0:
-                hard = candidates[:0]
-            else:
-                hard, W_h, V_h, beta_h = independent_hard_rows(
-                    A, Z, identity, pending_V, pending_beta, pending_rank, candidates, count,
-                    row_norm,
-                    rank_threshold, hard_W_buffer, hard_V_buffer, hard_beta_buffer,
-                    kept_buffer, rows_buffer, projected_buffer,
+            if (not updating and iterations - level_start >= UPDATE_AFTER_STEPS
+                    and count >= update_min_hard_rows):
+                # after the level's first change, its hard rows' factor is updated (module
+                # docstring), starting from the last step's; the Z_eff that step used is
+                # formed above (pending_rank = 0)
+                updating = True
+                n_factored = start_updated_factor(
+                    Z, identity, hard, W_h, V_h, beta_h, passive, first, sides, ints,
+                    update_floats, m, wy_scratch,
                 )
-            # rows of the working set whose projection depends on the kept ones stay in it
-            # (passive: not factored, no multiplier); dropping them made the ratio test
-            # re-add them at a zero step, forever (cycling on degenerate force bounds)
-            for c in range(count):
-                passive[candidates[c]] = True
-            for c in range(hard.shape[0]):
-                passive[hard[c]] = False
+                n_projected = -1  # the soft rows are projected by the first update
+            if updating:
+                n_factored, n_projected, hard, W_h = update_level_factor(
+                    A, role, side, S, candidates, count, first, n_factored, n_projected,
+                    Z.shape[1], row_norm, rank_threshold, passive, rows_buffer, sides, ints,
+                    update_floats,
+                )
+            else:
+                if count == 0:
+                    hard = candidates[:0]
+                else:
+                    hard, W_h, V_h, beta_h = independent_hard_rows(
+                        A, Z, identity, pending_V, pending_beta, pending_rank, candidates,
+                        count, row_norm, rank_threshold, hard_W_buffer, hard_V_buffer,
+                        hard_beta_buffer, kept_buffer, rows_buffer, projected_buffer,
+                    )
+                # rows of the working set whose projection depends on the kept ones stay in
+                # it (passive: not factored, no multiplier); dropping them made the ratio
+                # test re-add them at a zero step, forever (cycling on degenerate force
+                # bounds)
+                passive[:first] = False
+                for c in range(count):
+                    passive[candidates[c]] = True
+                for c in range(hard.shape[0]):
+                    passive[hard[c]] = False
             n_hard = hard.shape[0]
             offset = zero_p
             any_gap = False
@@ -833,7 +1295,7 @@ def solve_hierarchy(
                     if abs(bound - Ax[i]) > tolerance[i]:
                         gap[c] = bound - Ax[i]
                         any_gap = True
-                if any_gap:
+                if any_gap and not updating:
                     # (A_H Z) q = gap with q = Q [u; 0]: W_h[:n_hard, :n_hard] u = gap
                     z = z_buffer[: Z.shape[1] - pending_rank]
                     z[:] = 0.0
@@ -844,7 +1306,15 @@ def solve_hierarchy(
 
             reusable = False
             moving = True
-            if norm_level and n_hard == 0:
+            if updating:
+                p, offset = updated_step(
+                    update_floats, Z.shape[1], A, S, target, Ax, x, gap_buffer[:n_hard],
+                    any_gap, W_h, norm_level, soft_scale, rank_threshold, z_buffer, shifted,
+                    from_buffer, t_buffer, projected_buffer, soft_V_buffer, soft_beta_buffer,
+                    y_buffer, perm_buffer, ls_scratch, T_buffer, p_buffer, offset_buffer,
+                )
+                moving = norm_level or n_soft > 0 or any_gap
+            elif norm_level and n_hard == 0:
                 # the min-norm level, rows I x = 0: G = B with orthonormal columns, so
                 # G⁺ t = Bᵀ t with t = -x; B = Z_eff = Z Q_p[:, rank_p:]
                 w = from_x(Z, identity, pending_V, pending_beta, pending_rank, x, from_buffer)
@@ -910,7 +1380,11 @@ def solve_hierarchy(
                 # with no hard row B = Z and G = A_S Z: if the level ends here and its
                 # pinned rows are exactly S, ker(A_F Z) is already factored
                 reusable = n_hard == 0
-            if moving:
+            if moving and updating:
+                Ap = updated_moving_rows_times(A, first, last, role, sides[2], side, hard_lower,
+                                               hard_upper, Ax, tolerance, p, Ap_buffer)
+                p_norm = np.sqrt(dot(p, p))
+            elif moving:
                 Ap = moving_rows_times(A, first, last, role, p, Ap_buffer)
                 p_norm = np.sqrt(dot(p, p))
             else:
@@ -1026,9 +1500,13 @@ def solve_hierarchy(
                     for c in range(n_soft):
                         axpy(Ax[S[c]] - target[c], A[S[c]], gradient)
                 # (A_H Z)ᵀ μ = -Zᵀ gradient: R_h μ = -(Z Q_h[:, :n_hard])ᵀ gradient
-                projected = from_x(Z, identity, pending_V, pending_beta, pending_rank,
-                                   gradient, from_buffer)
-                apply_qt_in_place(V_h, beta_h, n_hard, projected)
+                if updating:
+                    projected = updated_hard_gradient(update_floats, m, Z.shape[1], n_hard,
+                                                      gradient, from_buffer)
+                else:
+                    projected = from_x(Z, identity, pending_V, pending_beta, pending_rank,
+                                       gradient, from_buffer)
+                    apply_qt_in_place(V_h, beta_h, n_hard, projected)
                 mu = mu_buffer[:n_hard]
                 for c in range(n_hard):
                     mu[c] = -projected[c]

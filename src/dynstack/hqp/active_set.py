@@ -8,8 +8,12 @@ set solved level after level over nested null-space bases (each level's pinned r
 factored by a column-pivoted Householder QR (done as a row-pivoted LQ on contiguous rows)
 with the explicit threshold ``rank_threshold``).
 It is the cascade form of the IJRR 2014 eHQP primal active set, not the single HCOD with
-lexicographic multipliers of soth: every iteration refactors its projected rows, no
-rank-one updates yet. Level k
+lexicographic multipliers of soth. Within a level's search the factor of the hard rows
+(those of higher levels held at a bound) is updated when a row joins or leaves the working
+set (a Householder reflector per added row, Givens rotations per removed row, the same
+``rank_threshold`` test for dependent rows), from the level's first change on when it has
+at least ``update_min_hard_rows`` of them; the level's own (soft) block, the first step of
+each level and smaller levels are refactored. Level k
 minimises :math:`\\|w_k\\|^2` subject to every higher level keeping its optimal violation,
 imposed exactly as: rows of higher levels that are equalities or violated at their optimum
 are pinned to their optimal value; the other rows stay in their intervals. The last
@@ -103,6 +107,7 @@ def solve_active_set(
     dual_tolerance: float = DUAL_TOLERANCE,
     max_iterations: int | None = None,
     min_norm: bool = True,
+    update_min_hard_rows: int = kernels.UPDATE_MIN_HARD_ROWS,
 ) -> HQPSolution:
     """Solve the hierarchy with the primal active set.
 
@@ -118,6 +123,10 @@ def solve_active_set(
             already solved).
         min_norm: spend the last freedom on min ||x|| (else x is the point where the last
             level's search stopped).
+        update_min_hard_rows: a level's factor is updated rather than refactored after its
+            first active-set change when it has at least this many hard rows in its working
+            set (see :data:`kernels.UPDATE_MIN_HARD_ROWS`; 1: always, more than m: never;
+            the tests run both ways).
 
     Returns:
         HQPSolution with ``iterations`` = number of active-set changes.
@@ -143,6 +152,7 @@ def solve_active_set(
         dual_tolerance,
         max_iterations,
         min_norm,
+        update_min_hard_rows,
         x,
         w,
         activity,
