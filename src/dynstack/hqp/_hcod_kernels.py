@@ -112,7 +112,12 @@ Anti-cycling: hard rows of the working set whose projection depends on the facto
 (:func:`independent_hard_rows`) stay in the working set as *passive* rows: not factored,
 no multiplier, checked by the warm trial like inactive rows and ignored by the ratio test
 while they sit at their bound. Dropping them instead (as before) let the ratio test re-add
-them at a zero step, forever (degenerate force bounds of double support).
+them at a zero step, forever (degenerate force bounds of double support). A released row
+that the ratio test brings back at a zero step is factored after the others (*late*); if
+it comes back at a zero step a second time it is *kept*: not released again in that
+level. Its multiplier ignored the passive rows and x had not moved: the warm start of one
+arm_step cycle with saturated torque limits released and re-added such a row until the
+iteration cap (2010 changes, 35 cold; ``tests/hqp/test_warm_start_cycling.py``).
 """
 
 import numpy as np
@@ -1051,6 +1056,8 @@ INT_VECTORS = 6
 the order of the updated factor's rows, the soft rows it has projected."""
 SIDE_VECTORS = 3
 """int8 vectors of m entries: role, side, state in the updated factor."""
+FLAG_VECTORS = 3
+"""bool vectors of m entries: passive, late, kept (the anti-cycling flags)."""
 
 
 def make_workspace(m, n):
@@ -1060,7 +1067,7 @@ def make_workspace(m, n):
     floats = np.empty(M_VECTORS * m + N_VECTORS * n + MN_MATRICES * m * n + NN_MATRICES * n * n
                       + UPDATE_FLOATS_N * n + m * n + 2 * n * n)
     return (floats, np.empty((INT_VECTORS, m), dtype=np.int64),
-            np.empty((SIDE_VECTORS, m), dtype=np.int8), np.empty((2, m), dtype=np.bool_))
+            np.empty((SIDE_VECTORS, m), dtype=np.int8), np.empty((FLAG_VECTORS, m), dtype=np.bool_))
 
 
 @njit(cache=True)
@@ -1145,7 +1152,7 @@ def solve_hierarchy(
     wy_scratch = matrices_nn[7:10]
     candidates, soft, perm_buffer, kept_buffer = ints[0], ints[1], ints[2], ints[3]
     role, side = sides[0], sides[1]
-    passive, late = flags[0], flags[1]
+    passive, late, kept = flags[0], flags[1], flags[2]
 
     for i in range(m):
         row_norm[i] = np.sqrt(dot(A[i], A[i]))
@@ -1167,6 +1174,7 @@ def solve_hierarchy(
     status = STATUS_OPTIMAL
     passive[:] = False
     late[:] = False
+    kept[:] = False
     released = -1
     soft_V = matrix_view(soft_V_buffer, 0, n)
     soft_beta = soft_beta_buffer[:0]
@@ -1193,6 +1201,7 @@ def solve_hierarchy(
         first = ends[k] if k < n_real else m
         last = ends[k + 1] if k < n_real else m
         late[:] = False
+        kept[:] = False
         updating = False
         level_start = iterations
         if last > first:  # rows below the level are not kept current
@@ -1455,7 +1464,12 @@ def solve_hierarchy(
                 if blocking == released and alpha == 0.0:
                     # anti-cycling: the row just released blocks at a zero step, so its
                     # multiplier was one of several (dependent rows): factor it after the
-                    # others, it turns passive if it depends on them
+                    # others, it turns passive if it depends on them. If it does not and
+                    # comes back at a zero step again, its multiplier (computed without the
+                    # passive rows) is not to be trusted: it stays in the working set for
+                    # the rest of the level (x has not moved: releasing it only cycled)
+                    if late[blocking]:
+                        kept[blocking] = True
                     late[blocking] = True
                 released = -1
                 iterations += 1
@@ -1516,7 +1530,7 @@ def solve_hierarchy(
                 worst_value = threshold
                 for c in range(n_hard):
                     wrongness = -side[hard[c]] * mu[c]
-                    if wrongness > worst_value:
+                    if wrongness > worst_value and not kept[hard[c]]:
                         worst, worst_value = hard[c], wrongness
                 released = -1
                 if worst >= 0:
