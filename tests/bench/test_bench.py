@@ -15,7 +15,7 @@ from dynstack.bench.run import main
 TINY = {
     "paper_cycles": {"waist": 20},
     "paper_solvers": ("active_set",),
-    "backend_captures": [("waist", 4, 30)],
+    "backend_captures": [("waist", [(30, 2), (40, 2)])],
     "growth_cycles": 3,
     "growth_formulations": ("red",),
     "growth_levels": False,
@@ -102,6 +102,17 @@ def test_capture_keeps_the_level_lists(red_problems):
     assert len(red_problems) == 6
     assert all(len(levels) == len(red_problems[0]) for levels in red_problems)
     assert red_problems[0][0].A.shape[1] == red_problems[-1][0].A.shape[1]
+
+
+def test_windows_of_one_run_are_the_cycles_of_single_captures(red_problems):
+    """Overlapping windows, one of them the red_problems window (cycles 40..45)."""
+    first, second = backends.capture_windows("waist", "red", [(38, 4), (40, 6)])
+    assert len(first) == 4 and len(second) == 6
+    for captured, alone in zip(second, red_problems):
+        for level, expected in zip(captured, alone):
+            np.testing.assert_array_equal(level.A, expected.A)
+            np.testing.assert_array_equal(level.lower, expected.lower)
+    np.testing.assert_array_equal(first[2][0].A, second[0][0].A)  # cycle 40 in both
 
 
 def test_active_set_replays_agree_with_the_cascade(red_problems):

@@ -36,38 +36,52 @@ def capture(
 ) -> list[list[Level]]:
     """The level lists of cycles ``skip`` .. ``skip + cycles`` of the scenario's run
     (driven by ``solver``)."""
+    return capture_windows(scenario_name, formulation, [(skip, cycles)], solver, robot, dt)[0]
+
+
+def capture_windows(scenario_name: str, formulation: str, windows, solver: str = "daqp",
+                    robot: str = "talos", dt: float = 1e-3) -> list[list[list[Level]]]:
+    """The level lists of the cycles of each window (skip, cycles), in one run of the
+    scenario (driven by ``solver``): one list of consecutive cycles per window."""
     from dynstack.scenarios import make
 
     scenario = make(scenario_name, robot=robot, formulation=formulation, solver=solver, dt=dt)
-    n = min(skip + cycles, round(scenario.duration / dt))
+    n = min(max(skip + cycles for skip, cycles in windows), round(scenario.duration / dt))
     scenario.duration = n * dt
     formulation_object = scenario.controller.formulation
     original = formulation_object.solve
-    problems: list[list[Level]] = []
+    captured: list[list[list[Level]]] = [[] for _ in windows]
     counter = [0]
 
     def capturing(levels, solver, warm_start=None):
-        if counter[0] >= skip:
+        inside = [w for w, (skip, cycles) in enumerate(windows)
+                  if skip <= counter[0] < skip + cycles]
+        if inside:
             bounds = levels.ends.tolist()
-            problems.append([
+            copy = [
                 Level(levels.A[a:b].copy(), levels.lower[a:b].copy(), levels.upper[a:b].copy(), name)
                 for name, a, b in zip(levels.names, bounds, bounds[1:])
-            ])
+            ]
+            for w in inside:
+                captured[w].append(copy)
         counter[0] += 1
         return original(levels, solver, warm_start)
 
     formulation_object.solve = capturing
     scenario.run()
-    return problems
+    return captured
 
 
-def replay(problems: list[list[Level]], solver: str, warm: bool) -> dict:
+def replay(problems: list[list[Level]], solver: str, warm: bool, starts=(0,)) -> dict:
     """Solve every captured problem in order; times (µs) of the backend call (validation
     outside them, module docstring), iterations, statuses and the per-level violation
-    norms of every solution."""
+    norms of every solution. ``starts``: the indices where a window of consecutive cycles
+    begins (a warm start does not cross them)."""
     times, iterations, statuses, violations = [], [], {}, []
     previous = None
-    for levels in problems:
+    for index, levels in enumerate(problems):
+        if index in starts:
+            previous = None
         stacked = validate_levels(levels)
         start = time.perf_counter()
         solution = solve_problem(stacked, solver=solver, warm_start=previous if warm else None)
@@ -146,24 +160,27 @@ def equal_norm_rows(levels: list[Level]) -> bool:
 
 def benchmark(
     scenario_name: str,
+    windows,
     formulations=("red", "hqp"),
-    cycles: int = 200,
-    skip: int = 0,
     variants=VARIANTS,
     reference: str = "cascade",
     log=print,
 ) -> list[dict]:
     """Rows (the bench JSON schema, ``formulation_us`` zero) of every backend variant on
-    the captured problems, with the agreement to the ``reference`` replay."""
+    the problems of the ``windows`` (skip, cycles) of one run, with the agreement to the
+    ``reference`` replay."""
     rows = []
     for formulation in formulations:
-        problems = capture(scenario_name, formulation, cycles, skip=skip)
+        captured = [window for window in capture_windows(scenario_name, formulation, windows)
+                    if window]
+        problems = [levels for window in captured for levels in window]
         if not problems:
             continue
+        starts = set(np.cumsum([0] + [len(window) for window in captured[:-1]]).tolist())
         results = {}
         for solver, warm in variants:
-            results[solver, warm] = replay(problems, solver, warm)
-        ref = replay(problems, reference, False) if reference else None
+            results[solver, warm] = replay(problems, solver, warm, starts)
+        ref = replay(problems, reference, False, starts) if reference else None
         shape = problems[0]
         for (solver, warm), result in results.items():
             solver_us = result["solver_us"]
@@ -183,7 +200,7 @@ def benchmark(
                 "max_task_error_is": "largest level violation norm of the solve",
                 "statuses": result["statuses"],
                 "kind": "backend_replay",
-                "window_s": [skip * 1e-3, (skip + len(problems)) * 1e-3],
+                "windows_s": [[skip * 1e-3, (skip + cycles) * 1e-3] for skip, cycles in windows],
                 "problem": {
                     "n_x": int(shape[0].A.shape[1]),
                     "levels": len(shape),

@@ -313,8 +313,9 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
         "## 2. HQP backends on the problems of the scenarios",
         "",
         (
-            "The `hqp.Level` lists of consecutive cycles (the window column, in scenario time), "
-            "captured from a run (driven by daqp), "
+            "The `hqp.Level` lists of windows of consecutive cycles spread over a run (the "
+            "windows column, in scenario time; a warm start does not cross them), captured "
+            "from a run (driven by daqp), "
             "replayed through `dynstack.hqp.solve`: active_set cold (`warm_start=None`), warm "
             "(the previous cycle's active set), daqp. Agreement: the largest difference of "
             "per-level violation norms vs the cascade reference, and vs daqp on the levels "
@@ -326,7 +327,7 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
     lines += _table(
         [
             "problems",
-            "window",
+            "windows",
             "n_x × rows (levels)",
             "backend",
             "warm",
@@ -340,7 +341,7 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
         [
             [
                 f"{r['scenario']}/{r['formulation']}",
-                "t = {:g}–{:g} s".format(*r["window_s"]) if "window_s" in r else "–",
+                ", ".join("{:g}–{:g}".format(*w) for w in r.get("windows_s", [])) + " s",
                 f"{r['problem']['n_x']} × {r['problem']['rows']} ({r['problem']['levels']})",
                 r["solver"],
                 "yes" if r["warm"] else "no",

@@ -23,10 +23,11 @@ FORMULATIONS = ("pinv", "hqp", "red")
 FULL = {
     "paper_cycles": {"waist": None, "lotus": 2000, "arm_step": 2000},  # None: whole scenario
     "paper_solvers": ("active_set", "daqp"),
-    # scenario, cycles, skip: waist on its rectangle with the hands held (t = 5-5.5 s, the
-    # phase of 76 % of its cycles; the reach, t < 2.5 s, has 3-row hand tasks and cheaper
-    # problems: 43 against 64-72 µs warm here), lotus in single support
-    "backend_captures": [("waist", 500, 5000), ("lotus", 300, 1400)],
+    # scenario, windows (skip, cycles) of one run, spread over the whole motion: the problems
+    # change along it (waist: 3-row hand tasks in the reach, warm active_set 43 µs; 6-row
+    # ones after it, 64-72 µs; inequality rows active around t = 5 s, 129 µs)
+    "backend_captures": [("waist", [(skip, 100) for skip in (1000, 3000, 5000, 7000, 9000)]),
+                         ("lotus", [(skip, 100) for skip in (1000, 3500, 6000, 8500, 10500)])],
     "growth_cycles": 200,
     "growth_formulations": ("red", "hqp", "pinv"),
     "growth_levels": True,
@@ -36,7 +37,7 @@ FULL = {
 QUICK = {
     "paper_cycles": {"waist": 150},
     "paper_solvers": ("active_set",),
-    "backend_captures": [("waist", 30, 100)],
+    "backend_captures": [("waist", [(100, 15), (300, 15)])],
     "growth_cycles": 15,
     "growth_formulations": ("red",),
     "growth_levels": False,
@@ -309,9 +310,9 @@ def main(
     from dynstack.bench.backends import benchmark
 
     backend_rows = []
-    for scenario, cycles, skip in config["backend_captures"]:
+    for scenario, windows in config["backend_captures"]:
         try:
-            backend_rows += benchmark(scenario, cycles=cycles, skip=skip, log=log)
+            backend_rows += benchmark(scenario, windows, log=log)
         except Exception as error:  # noqa: BLE001
             log(f"  backends on {scenario}: FAILED: {type(error).__name__}: {error}")
     for r in backend_rows:
