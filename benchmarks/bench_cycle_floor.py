@@ -114,8 +114,8 @@ def _parts_at(controller, t, q, v, repeats: int) -> dict:
         lambda: formulation.build_levels(robot, contact_set, rows, names, False, False), repeats)
     _, E, lower, upper = stack_task_rows(rows, robot.nv)
     parts["red kernel"] = _median_time(lambda: _red_kernels.reduced_levels(
-        robot.A, robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J, contact_set.C,
-        contact_set.c_lower, E, lower, upper, formulation.rank_threshold), repeats)
+        robot.A, robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J,
+        contact_set.C, contact_set.c_lower, E, lower, upper, formulation.rank_threshold), repeats)
     problem, levels = formulation.build_levels(robot, contact_set, rows, names, False, False)
     warm = controller._warm
     parts["solver"] = _median_time(lambda: formulation.solve(levels, controller.solver, warm),

@@ -59,7 +59,8 @@ def capture_windows(scenario_name: str, formulation: str, windows, solver: str =
         if inside:
             bounds = levels.ends.tolist()
             copy = [
-                Level(levels.A[a:b].copy(), levels.lower[a:b].copy(), levels.upper[a:b].copy(), name)
+                Level(levels.A[a:b].copy(), levels.lower[a:b].copy(), levels.upper[a:b].copy(),
+                      name)
                 for name, a, b in zip(levels.names, bounds, bounds[1:])
             ]
             for w in inside:

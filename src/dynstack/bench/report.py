@@ -375,8 +375,8 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
             (
                 f"TSID {t['tsid']['versions']['tsid']} (pin {t['tsid']['versions']['pin']}, its own "
                 "venv `.venv-tsid`), the waist scenario's Talos stack: two Contact6d soles on the "
-                "same 5 cm × 3 cm rectangles with a friction pyramid of the same mu as dynstack's soles, "
-                "joint bounds "
+                "same 5 cm × 3 cm rectangles with a friction pyramid of the same mu as dynstack's "
+                "soles, joint bounds "
                 f"({t['tsid']['joint_bounds']}), then one weighted level: right hand "
                 f"{t['weights']['right_hand_reach']:g}, left hand {t['weights']['left_hand_reach']:g}, "
                 f"COM {t['weights']['com']:g}, waist {t['weights']['waist']:g}, damping (posture, kp = 0) "

@@ -16,9 +16,10 @@ minimum-jerk interpolation of keyframes (velocity and acceleration zero at each
 keyframe), and the overall posture is a joint-space keyframe trajectory tracked by the
 last ("friction") level: joint damping plus a pull towards that posture. Both feet use
 the full Talos soles (21 cm × 13.8 cm, ``robot.surfaces``) with the friction pyramid
-of the default ``mu``, no corrector (the rigid integrator holds them). In single support (40) keeps the ZMP in the left sole; the COM
-reference is the centre of that sole, reached by a slow shift with both feet down, so
-that (40) stays feasible (the measured ZMP stays about 6 cm inside the sole edges).
+of the default ``mu``, no corrector (the rigid integrator holds them). In single support
+(40) keeps the ZMP in the left sole; the COM reference is the centre of that sole,
+reached by a slow shift with both feet down, so that (40) stays feasible (the measured
+ZMP stays about 6 cm inside the sole edges).
 
 Values used (metres, seconds, radians; world frame, robot facing +x, half-sitting
 start). The paper gives no distances for this experiment (motion capture on HRP-2,
