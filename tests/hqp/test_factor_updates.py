@@ -85,10 +85,10 @@ def check_against_fresh(factor, Z, identity):
         return
     # unpivoted, same order: every row kept, the same triangle up to column signs
     m = A.shape[0]
-    hard, W, _, _ = kernels.independent_hard_rows(
+    hard, W, _, _, _ = kernels.independent_hard_rows(
         A, Z, identity, np.zeros((0, r)), np.zeros(0), 0, rows, h, np.linalg.norm(A, axis=1),
         THRESHOLD, np.zeros(n * n), np.zeros(n * n), np.zeros(n), np.zeros(m, dtype=np.int64),
-        np.zeros(m * n), np.zeros(m * n),
+        np.zeros(m * n), np.zeros(m * n), np.zeros(m, dtype=np.int64), 0, 0,
     )
     np.testing.assert_array_equal(hard, rows)
     fresh = np.tril(W[:, :h])

@@ -580,7 +580,8 @@ def min_norm_least_squares(G, t, scale, rank_threshold, V_buffer, beta, y, ws_in
 @njit(cache=True)
 def independent_hard_rows(A, Z, identity, pending_V, pending_beta, pending_rank, candidates,
                           count, row_norm, rank_threshold, W_buffer, V_buffer, beta, kept,
-                          rows_buffer, projected_buffer):
+                          rows_buffer, projected_buffer, previous, n_previous,
+                          n_previous_kept):
     """Factor the candidate hard rows in their order, keeping those whose projection A_i Z
     is independent of the rows kept before: an unpivoted Householder LQ of the projected
     rows that skips a row whose remaining part (after the reflectors of the kept rows) is
@@ -588,36 +589,54 @@ def independent_hard_rows(A, Z, identity, pending_V, pending_beta, pending_rank,
 
     The basis is Z Q_p[:, pending_rank:] (pending reflectors, see :func:`to_x`; Z = I
     when ``identity``).
-    Returns (kept row indices, W, V, beta), views of the workspace arguments:
-    ``(A_kept Z) Q = W`` with ``W[:, :n_kept]``
+    The factor, in views of the workspace arguments: ``(A_kept Z) Q = W`` with
+    ``W[:, :n_kept]``
     lower triangular (Rᵀ), Q = H_0 ⋯ H_{n_kept-1} as in :func:`pivoted_lq` without
     permutation. Order matters (rows re-added after their release come last, see the
     caller); the dependent rows stay in the working set as passive rows.
+
+    Reuse: the factorisation is sequential (a row's outcome depends on the rows before it
+    only), so the leading candidates equal to those of the previous call on the same basis
+    are not factored again. ``previous[:n_previous]``: the candidates the previous call
+    processed (0 when the basis changed since, or nothing was factored); its
+    ``n_previous_kept`` kept rows, reflectors and rows of W are still in ``kept``,
+    ``V_buffer``, ``beta`` and ``W_buffer`` (nothing else writes them). The rows processed
+    here are written to ``previous``; returns (kept row indices, W, V, beta, the number of
+    candidates processed: count, or fewer when the space filled up).
     """
     r = Z.shape[1] - pending_rank
     size = min(count, r)
     W = matrix_view(W_buffer, size, r)
     V = matrix_view(V_buffer, size, r)
     if count == 0 or r == 0:
-        return kept[:0], W, V, beta[:0]
-    all_projected = matrix_view(projected_buffer, count, Z.shape[1])
+        return kept[:0], W, V, beta[:0], 0
+    reused = 0
+    n_kept = 0
+    while (reused < min(count, n_previous) and previous[reused] == candidates[reused]):
+        if n_kept < n_previous_kept and kept[n_kept] == candidates[reused]:
+            n_kept += 1
+        reused += 1
+    new = count - reused
+    all_projected = matrix_view(projected_buffer, new, Z.shape[1])
     if identity:
-        for c in range(count):
-            all_projected[c] = A[candidates[c]]
-    else:
-        rows = matrix_view(rows_buffer, count, A.shape[1])
-        for c in range(count):
-            rows[c] = A[candidates[c]]
+        for c in range(new):
+            all_projected[c] = A[candidates[reused + c]]
+    elif new > 0:
+        rows = matrix_view(rows_buffer, new, A.shape[1])
+        for c in range(new):
+            rows[c] = A[candidates[reused + c]]
         np.dot(rows, Z, all_projected)
     if pending_rank > 0:
         apply_reflectors_right(all_projected, pending_V, pending_beta, pending_rank)
-    n_kept = 0
-    for c in range(count):
+    processed = reused
+    for c in range(reused, count):
         if n_kept == r:
             break  # the space is full: every further row depends on the kept ones
         i = candidates[c]
+        previous[c] = i
+        processed += 1
         w = W[n_kept]  # filled in place; overwritten by the next row if dependent
-        w[:] = all_projected[c, pending_rank:]
+        w[:] = all_projected[c - reused, pending_rank:]
         for j in range(n_kept):
             v = V[j, j:]
             tail = w[j:]
@@ -634,7 +653,7 @@ def independent_hard_rows(A, Z, identity, pending_V, pending_beta, pending_rank,
             tail[1:] = 0.0
             kept[n_kept] = i
             n_kept += 1
-    return kept[:n_kept], W[:n_kept], V[:n_kept], beta[:n_kept]
+    return kept[:n_kept], W[:n_kept], V[:n_kept], beta[:n_kept], processed
 
 
 NOT_FACTORED = 0
@@ -1008,15 +1027,18 @@ def guess_sides(warm, first, last, lower, upper, role, side):
 
 @njit(cache=True)
 def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, tolerance,
-                        first, last):
+                        first, last, left_out):
     """First warm trial: the guessed inequality rows that x is not on (a hard row off its
     bound, a row of the level strictly inside its interval) are left out. Returns how many.
+    ``left_out[:first]`` ← which hard rows were (the whole guess factors them last, see
+    :func:`hard_candidates`).
 
     A level that can hold a row at its bound or not (zero multiplier) keeps whatever the
     guess says; without this the guess of a degenerate row, once in, was passed on from
     call to call, the trial pulling x to the bound at the row's level and a lower level
     releasing it (waist: two joint-limit rows over five levels, ~25 µs a call)."""
     dropped = 0
+    left_out[:first] = False
     for i in range(last):
         s = side[i]
         if s != AT_UPPER and s != AT_LOWER:
@@ -1026,6 +1048,7 @@ def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, to
                 continue
             bound = hard_upper[i] if s == AT_UPPER else hard_lower[i]
             off = abs(Ax[i] - bound) > tolerance[i]
+            left_out[i] = off
         elif s == AT_UPPER:
             off = upper[i] - Ax[i] > tolerance[i]
         else:
@@ -1034,6 +1057,29 @@ def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, to
             side[i] = INACTIVE
             dropped += 1
     return dropped
+
+
+@njit(cache=True)
+def hard_candidates(role, side, late, left_out, retrial, first, candidates):
+    """candidates[:count] ← the hard rows of the working set in the order they are factored
+    (:func:`independent_hard_rows`): index order, then (on the pass of the whole warm guess
+    after the first trial, ``retrial``) the rows that trial left out, then the rows
+    re-added right after their release (*late*). The first trial's rows thus lead the whole
+    guess's list in the same order: their factor is reused. Returns count."""
+    count = 0
+    for i in range(first):
+        if role[i] == HARD and side[i] != INACTIVE and not late[i] and not (retrial and left_out[i]):
+            candidates[count] = i
+            count += 1
+    for i in range(first if retrial else 0):
+        if role[i] == HARD and side[i] != INACTIVE and not late[i] and left_out[i]:
+            candidates[count] = i
+            count += 1
+    for i in range(first):
+        if role[i] == HARD and side[i] != INACTIVE and late[i]:
+            candidates[count] = i
+            count += 1
+    return count
 
 
 M_VECTORS = 13
@@ -1051,13 +1097,15 @@ UPDATE_FLOATS_N = 3
 """The updated factor's workspace (:func:`updated_factor_views`), after the others: two n²
 matrices (the basis C, the triangle L), an m n one (the soft rows projected on C) and this
 many n-vectors."""
-INT_VECTORS = 6
+INT_VECTORS = 7
 """int64 vectors of m entries: candidates, soft rows, pivoted-LQ permutation, kept rows,
-the order of the updated factor's rows, the soft rows it has projected."""
+the order of the updated factor's rows, the soft rows it has projected, the candidates of
+the last refactorisation of the hard rows (:func:`independent_hard_rows`)."""
 SIDE_VECTORS = 3
 """int8 vectors of m entries: role, side, state in the updated factor."""
-FLAG_VECTORS = 3
-"""bool vectors of m entries: passive, late, kept (the anti-cycling flags)."""
+FLAG_VECTORS = 4
+"""bool vectors of m entries: passive, late, kept (the anti-cycling flags), left out by the
+first warm trial."""
 
 
 def make_workspace(m, n):
@@ -1151,8 +1199,9 @@ def solve_hierarchy(
     hard_W_buffer, hard_V_buffer, pending_V_buffer = matrices_nn[4], matrices_nn[5], matrices_nn[6]
     wy_scratch = matrices_nn[7:10]
     candidates, soft, perm_buffer, kept_buffer = ints[0], ints[1], ints[2], ints[3]
+    previous_candidates = ints[6]
     role, side = sides[0], sides[1]
-    passive, late, kept = flags[0], flags[1], flags[2]
+    passive, late, kept, left_out = flags[0], flags[1], flags[2], flags[3]
 
     for i in range(m):
         row_norm[i] = np.sqrt(dot(A[i], A[i]))
@@ -1195,6 +1244,11 @@ def solve_hierarchy(
     W_h = matrix_view(hard_W_buffer, 0, n)
     V_h = matrix_view(hard_V_buffer, 0, n)
     beta_h = hard_beta_buffer[:0]
+    # the candidates of the last independent_hard_rows call, factored on the current
+    # basis (0: none); its factor's leading rows are reused by the next call (levels
+    # without fixed rows, the passes of a level on the refactoring path)
+    n_previous = 0
+    n_previous_kept = 0
 
     for k in range(n_levels):
         norm_level = min_norm and k == n_real
@@ -1208,13 +1262,14 @@ def solve_hierarchy(
             rows_times(A, first, last, x, Ax[first:last])
         released = -1
         # warm start: trial 2 = the guess without the rows x is off, 1 = the whole
-        # guess, 0 = the primal search
+        # guess (retrial: after trial 2), 0 = the primal search
         trial = 0
+        retrial = False
         if use_warm:
             guess_sides(warm_activity[k], first, last, lower, upper, role, side)
             trial = 1
             if drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper,
-                                   tolerance, first, last) > 0:
+                                   tolerance, first, last, left_out) > 0:
                 trial = 2
         else:
             for i in range(first, last):
@@ -1233,15 +1288,7 @@ def solve_hierarchy(
                     soft_scale = max(soft_scale, row_norm[i])
                     n_soft += 1
             S = soft[:n_soft]
-            count = 0
-            for i in range(first):
-                if role[i] == HARD and side[i] != INACTIVE and not late[i]:
-                    candidates[count] = i
-                    count += 1
-            for i in range(first):  # rows re-added right after their release: factored last
-                if role[i] == HARD and side[i] != INACTIVE and late[i]:
-                    candidates[count] = i
-                    count += 1
+            count = hard_candidates(role, side, late, left_out, retrial, first, candidates)
             if pending_rank > 0 and (2 * (n_soft + count) >= n or passes > 1):
                 # many rows to project, or a second step of the level: form Z_eff (one
                 # blocked product) rather than apply the pending reflectors to each row
@@ -1250,6 +1297,7 @@ def solve_hierarchy(
                                      z_buffers[z_current], wy_scratch)
                 identity = False
                 pending_rank = 0
+                n_previous = 0  # a new basis: nothing factored on it yet
                 pending_V = matrix_view(pending_V_buffer, 0, Z.shape[1])
                 pending_beta = pending_beta_buffer[:0]
             if (not updating and iterations - level_start >= UPDATE_AFTER_STEPS
@@ -1273,11 +1321,13 @@ def solve_hierarchy(
                 if count == 0:
                     hard = candidates[:0]
                 else:
-                    hard, W_h, V_h, beta_h = independent_hard_rows(
+                    hard, W_h, V_h, beta_h, n_previous = independent_hard_rows(
                         A, Z, identity, pending_V, pending_beta, pending_rank, candidates,
                         count, row_norm, rank_threshold, hard_W_buffer, hard_V_buffer,
                         hard_beta_buffer, kept_buffer, rows_buffer, projected_buffer,
+                        previous_candidates, n_previous, n_previous_kept,
                     )
+                    n_previous_kept = hard.shape[0]
                 # rows of the working set whose projection depends on the kept ones stay in
                 # it (passive: not factored, no multiplier); dropping them made the ratio
                 # test re-add them at a zero step, forever (cycling on degenerate force
@@ -1416,9 +1466,11 @@ def solve_hierarchy(
                         break
                 if not feasible and trial == 2:
                     trial = 1
+                    retrial = True
                     guess_sides(warm_activity[k], first, last, lower, upper, role, side)
                     continue
                 trial = 0
+                retrial = False
                 if not feasible:
                     trial_failures += 1
                     target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
@@ -1605,6 +1657,7 @@ def solve_hierarchy(
                 pending_beta_buffer[row] = fix_beta[j]
             pending_rank += fix_rank
             pending_beta = pending_beta_buffer[:pending_rank]
+            n_previous = 0
     for v in x:
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
