@@ -577,6 +577,11 @@ def min_norm_least_squares(G, t, scale, rank_threshold, V_buffer, beta, y, ws_in
     return y, V, beta, rank
 
 
+ROW_BLOCK = 8
+"""Rows of :func:`independent_hard_rows` taken together by the reflectors of the rows kept
+before them (each reflector read once per block, not once per row)."""
+
+
 @njit(cache=True)
 def independent_hard_rows(A, Z, identity, pending_V, pending_beta, pending_rank, candidates,
                           count, row_norm, rank_threshold, W_buffer, V_buffer, beta, kept,
@@ -629,30 +634,43 @@ def independent_hard_rows(A, Z, identity, pending_V, pending_beta, pending_rank,
     if pending_rank > 0:
         apply_reflectors_right(all_projected, pending_V, pending_beta, pending_rank)
     processed = reused
-    for c in range(reused, count):
-        if n_kept == r:
-            break  # the space is full: every further row depends on the kept ones
-        i = candidates[c]
-        previous[c] = i
-        processed += 1
-        w = W[n_kept]  # filled in place; overwritten by the next row if dependent
-        w[:] = all_projected[c - reused, pending_rank:]
-        for j in range(n_kept):
+    start = reused
+    while start < count and n_kept < r:
+        # the reflectors of the rows kept before this block, applied reflector by reflector
+        # to its rows (each v read once for the block: the same operations per row)
+        stop = min(start + ROW_BLOCK, count)
+        applied = n_kept
+        for j in range(applied):
             v = V[j, j:]
-            tail = w[j:]
-            axpy(-beta[j] * dot(v, tail), v, tail)
-        tail = w[n_kept:]
-        length = np.sqrt(dot(tail, tail))
-        if length > rank_threshold * max(row_norm[i], 1.0):
-            v = V[n_kept, n_kept:]
-            v[:] = tail
-            head = length if v[0] >= 0.0 else -length
-            v[0] += head
-            beta[n_kept] = 2.0 / dot(v, v)
-            tail[0] = -head
-            tail[1:] = 0.0
-            kept[n_kept] = i
-            n_kept += 1
+            b = beta[j]
+            for c in range(start - reused, stop - reused):
+                tail = all_projected[c, pending_rank + j :]
+                axpy(-b * dot(v, tail), v, tail)
+        for c in range(start, stop):
+            if n_kept == r:
+                break  # the space is full: every further row depends on the kept ones
+            i = candidates[c]
+            previous[c] = i
+            processed += 1
+            w = all_projected[c - reused, pending_rank:]
+            for j in range(applied, n_kept):  # the reflectors of the block's kept rows
+                v = V[j, j:]
+                tail = w[j:]
+                axpy(-beta[j] * dot(v, tail), v, tail)
+            tail = w[n_kept:]
+            length = np.sqrt(dot(tail, tail))
+            if length > rank_threshold * max(row_norm[i], 1.0):
+                v = V[n_kept, n_kept:]
+                v[:] = tail
+                head = length if v[0] >= 0.0 else -length
+                v[0] += head
+                beta[n_kept] = 2.0 / dot(v, v)
+                tail[0] = -head
+                tail[1:] = 0.0
+                W[n_kept] = w
+                kept[n_kept] = i
+                n_kept += 1
+        start = stop
     return kept[:n_kept], W[:n_kept], V[:n_kept], beta[:n_kept], processed
 
 
