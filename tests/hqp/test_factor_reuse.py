@@ -3,9 +3,9 @@
 A call whose leading candidates are those of the previous call on the same basis keeps
 their factor and factors only the rest: checked against a fresh factorisation of the same
 candidates (same kept rows, W, V, beta to 1e-10), with dependent rows, a full space and
-pending reflectors, and against a poisoned A (the reused rows are not read again). The
-solver's warm start, whose whole-guess pass reuses the first trial's factor (the rows that
-trial left out factored last), is checked against cold solves.
+pending reflectors, and against a poisoned A (the reused rows are not read again). A warm
+trial lists the previously factored rows first (:func:`hard_candidates`), so that its
+factor is reused; the solver's warm starts are checked against cold solves.
 """
 
 import numpy as np
@@ -131,3 +131,21 @@ def test_warm_starts_reusing_the_first_trial_match_cold_solves(shape):
         assert_same_violations(warm, cold, levels, rtol=1e-9)
         np.testing.assert_allclose(warm.x, cold.x, rtol=0, atol=1e-9 * (1 + np.abs(cold.x).max()))
         previous = warm.active_set
+
+
+def test_a_trial_lists_the_previously_factored_rows_first():
+    m, first = 12, 10
+    role = np.full(m, kernels.HARD, dtype=np.int8)
+    role[3] = kernels.FIXED
+    side = np.full(m, kernels.AT_LOWER, dtype=np.int8)
+    side[6] = kernels.INACTIVE
+    late = np.zeros(m, dtype=np.bool_)
+    late[1] = True
+    previous = np.array([8, 2, 6, 5, 0, 0, 0, 0, 0, 0, 0, 0], dtype=np.int64)
+    listed = np.zeros(m, dtype=np.bool_)
+    candidates = np.zeros(m, dtype=np.int64)
+    # 6 is inactive, 3 fixed, 1 late (last); the rows of the previous list first
+    count = kernels.hard_candidates(role, side, late, first, previous, 4, listed, candidates)
+    np.testing.assert_array_equal(candidates[:count], [8, 2, 5, 0, 4, 7, 9, 1])
+    count = kernels.hard_candidates(role, side, late, first, previous, 0, listed, candidates)
+    np.testing.assert_array_equal(candidates[:count], [0, 2, 4, 5, 7, 8, 9, 1])

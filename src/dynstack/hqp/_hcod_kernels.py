@@ -1045,18 +1045,15 @@ def guess_sides(warm, first, last, lower, upper, role, side):
 
 @njit(cache=True)
 def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, tolerance,
-                        first, last, left_out):
+                        first, last):
     """First warm trial: the guessed inequality rows that x is not on (a hard row off its
     bound, a row of the level strictly inside its interval) are left out. Returns how many.
-    ``left_out[:first]`` ← which hard rows were (the whole guess factors them last, see
-    :func:`hard_candidates`).
 
     A level that can hold a row at its bound or not (zero multiplier) keeps whatever the
     guess says; without this the guess of a degenerate row, once in, was passed on from
     call to call, the trial pulling x to the bound at the row's level and a lower level
     releasing it (waist: two joint-limit rows over five levels, ~25 µs a call)."""
     dropped = 0
-    left_out[:first] = False
     for i in range(last):
         s = side[i]
         if s != AT_UPPER and s != AT_LOWER:
@@ -1066,7 +1063,6 @@ def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, to
                 continue
             bound = hard_upper[i] if s == AT_UPPER else hard_lower[i]
             off = abs(Ax[i] - bound) > tolerance[i]
-            left_out[i] = off
         elif s == AT_UPPER:
             off = upper[i] - Ax[i] > tolerance[i]
         else:
@@ -1078,19 +1074,25 @@ def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, to
 
 
 @njit(cache=True)
-def hard_candidates(role, side, late, left_out, retrial, first, candidates):
+def hard_candidates(role, side, late, first, previous, n_previous, listed, candidates):
     """candidates[:count] ← the hard rows of the working set in the order they are factored
-    (:func:`independent_hard_rows`): index order, then (on the pass of the whole warm guess
-    after the first trial, ``retrial``) the rows that trial left out, then the rows
-    re-added right after their release (*late*). The first trial's rows thus lead the whole
-    guess's list in the same order: their factor is reused. Returns count."""
+    (:func:`independent_hard_rows`): the rows of ``previous[:n_previous]`` (the list of the
+    last factorisation, on the same basis; a warm trial's pass passes it, else
+    n_previous = 0) in that order, then the others in index order, then the rows re-added
+    right after their release (*late*). A trial's list thus starts with the rows factored
+    last (those of the first trial for the whole guess, those of the level above for a
+    level without fixed rows above it): their factor is reused. ``listed`` (≥ first):
+    scratch flags. Returns count."""
     count = 0
-    for i in range(first):
-        if role[i] == HARD and side[i] != INACTIVE and not late[i] and not (retrial and left_out[i]):
+    listed[:first] = False
+    for c in range(n_previous):
+        i = previous[c]
+        if role[i] == HARD and side[i] != INACTIVE and not late[i]:
             candidates[count] = i
+            listed[i] = True
             count += 1
-    for i in range(first if retrial else 0):
-        if role[i] == HARD and side[i] != INACTIVE and not late[i] and left_out[i]:
+    for i in range(first):
+        if role[i] == HARD and side[i] != INACTIVE and not late[i] and not listed[i]:
             candidates[count] = i
             count += 1
     for i in range(first):
@@ -1122,8 +1124,8 @@ the last refactorisation of the hard rows (:func:`independent_hard_rows`)."""
 SIDE_VECTORS = 3
 """int8 vectors of m entries: role, side, state in the updated factor."""
 FLAG_VECTORS = 4
-"""bool vectors of m entries: passive, late, kept (the anti-cycling flags), left out by the
-first warm trial."""
+"""bool vectors of m entries: passive, late, kept (the anti-cycling flags), the scratch
+flags of :func:`hard_candidates`."""
 
 
 def make_workspace(m, n):
@@ -1219,7 +1221,7 @@ def solve_hierarchy(
     candidates, soft, perm_buffer, kept_buffer = ints[0], ints[1], ints[2], ints[3]
     previous_candidates = ints[6]
     role, side = sides[0], sides[1]
-    passive, late, kept, left_out = flags[0], flags[1], flags[2], flags[3]
+    passive, late, kept, listed = flags[0], flags[1], flags[2], flags[3]
 
     for i in range(m):
         row_norm[i] = np.sqrt(dot(A[i], A[i]))
@@ -1280,14 +1282,13 @@ def solve_hierarchy(
             rows_times(A, first, last, x, Ax[first:last])
         released = -1
         # warm start: trial 2 = the guess without the rows x is off, 1 = the whole
-        # guess (retrial: after trial 2), 0 = the primal search
+        # guess, 0 = the primal search
         trial = 0
-        retrial = False
         if use_warm:
             guess_sides(warm_activity[k], first, last, lower, upper, role, side)
             trial = 1
             if drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper,
-                                   tolerance, first, last, left_out) > 0:
+                                   tolerance, first, last) > 0:
                 trial = 2
         else:
             for i in range(first, last):
@@ -1306,7 +1307,8 @@ def solve_hierarchy(
                     soft_scale = max(soft_scale, row_norm[i])
                     n_soft += 1
             S = soft[:n_soft]
-            count = hard_candidates(role, side, late, left_out, retrial, first, candidates)
+            count = hard_candidates(role, side, late, first, previous_candidates,
+                                    n_previous if trial > 0 else 0, listed, candidates)
             if pending_rank > 0 and (2 * (n_soft + count) >= n or passes > 1):
                 # many rows to project, or a second step of the level: form Z_eff (one
                 # blocked product) rather than apply the pending reflectors to each row
@@ -1484,11 +1486,9 @@ def solve_hierarchy(
                         break
                 if not feasible and trial == 2:
                     trial = 1
-                    retrial = True
                     guess_sides(warm_activity[k], first, last, lower, upper, role, side)
                     continue
                 trial = 0
-                retrial = False
                 if not feasible:
                     trial_failures += 1
                     target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
