@@ -75,7 +75,8 @@ cost of one refactorisation), then follows the working set (:func:`update_hard_f
 
 Still refactored: the soft block G = A_S B = (A_S C)[:, n_hard:], by :func:`pivoted_lq` at
 every step (B changes with every hard row; G is small when many hard rows are factored:
-38 × 4 on the n = 94 benchmark), the first step of every level, every step of a level with
+38 × 4 on the n = 94 benchmark), the first step of every level (but for the rows reused,
+see below), every step of a level with
 fewer hard rows (below the threshold the switch costs more than it saves: the control
 loop's problems, whose levels take 0 to 2 steps, stay on the refactoring path), and the
 fixed rows at the level's end (Z ← Z ker(A_F Z)); the updated factor lives for one level.
@@ -87,6 +88,26 @@ space) another row may be the passive one and the search take another path to th
 optimum: cold ``bench_hqp.py``, n = 94: 223 changes (median; 218 refactoring), 409 at most
 (316); x the same to 1e-12 on its 400 problems. Cold solves there: 1950 → 680 µs (n = 44)
 and 27700 → 4300 µs (n = 94), 3.0 and 2.0 × daqp's time (from 7.7 and 12.8).
+
+Reuse of the refactorisation (:func:`independent_hard_rows`), between the passes of a
+level and between levels: the factorisation is sequential (a row is kept, with its
+reflector, or found dependent from the rows before it and the basis only), so a call whose
+leading candidates are those of the last call on the same basis (no fix and no Z formed
+since) keeps their factor and factors the rest only. A warm trial's pass lists the rows of
+the last factorisation first (:func:`hard_candidates`, then the others in index order), so
+that the whole guess after a failed first trial factors only the rows that trial left out,
+and a level below one that fixed no row (the inequality levels of a whole-body hierarchy)
+only the rows that became hard. The primal search keeps index order. After a level that
+fixes rows everything is refactored: Z_new = Z N changes every carried row's projection,
+A_H Z_new = [L 0] Q_hᵀ N, a dense block to triangularise again (the fixed rows come first
+in the factor, for the passive rows' test). In a full space, where the order decides which
+rows are passive, a warm start may take another path to the same optimum than in index
+order (``bench_hqp.py`` n = 44: 2 → 0 iterations median, 106 → 85 at most; x the same to
+1e-15 on its problems). ``bench_hqp.py`` warm (medians, alternating runs, with
+:data:`ROW_BLOCK`), n = 94, 0 iterations (both trials of every level were refactored from
+scratch): 1920-2020 → 1170-1380 µs, 0.50 → 0.33 × cold, 1.04-1.10 → 0.64 × daqp; n = 44:
+220-245 → 195 µs, 0.96-0.98 × daqp. The control loop's problems (``bench_hqp_real.py``,
+levels of 0 to 2 steps) are unchanged within the noise.
 
 Workspace: the kernel allocates nothing. It works in the arrays of :func:`make_workspace`
 (allocated once per problem shape by the caller) and writes its outputs into arrays the
@@ -101,7 +122,8 @@ that level. The first trial leaves out the guessed inequality rows that x is not
 level that can hold a row at its bound or not keeps it forever otherwise); if its step is
 infeasible, the whole guess is tried; if that is infeasible too, the primal search goes
 on from x. An accepted trial takes its full step without a ratio test; the dual check
-after it is the same as for any step, so the answer is the cold one.
+after it is the same as for any step, so the answer is the cold one. The whole guess
+reuses the first trial's factor of the hard rows (see the reuse above).
 
 Cost (waist RED, n = 44): the row values Ax are updated by α A p (on the rows read again:
 not the fixed ones), a level with nothing in its working set and nothing to move costs no
@@ -579,7 +601,8 @@ def min_norm_least_squares(G, t, scale, rank_threshold, V_buffer, beta, y, ws_in
 
 ROW_BLOCK = 8
 """Rows of :func:`independent_hard_rows` taken together by the reflectors of the rows kept
-before them (each reflector read once per block, not once per row)."""
+before them (each reflector read once per block, not once per row): 70 rows on 88
+columns, 157 → 133 µs (4 rows: 136, 16: 135, 32: 143)."""
 
 
 @njit(cache=True)

@@ -13,7 +13,9 @@ lexicographic multipliers of soth. Within a level's search the factor of the har
 set (a Householder reflector per added row, Givens rotations per removed row, the same
 ``rank_threshold`` test for dependent rows), from the level's first change on when it has
 at least ``update_min_hard_rows`` of them; the level's own (soft) block, the first step of
-each level and smaller levels are refactored. Level k
+each level and smaller levels are refactored, from the leading rows the last
+refactorisation on the same basis factored on (a warm trial's pass, a level below one
+that fixed no row). Level k
 minimises :math:`\\|w_k\\|^2` subject to every higher level keeping its optimal violation,
 imposed exactly as: rows of higher levels that are equalities or violated at their optimum
 are pinned to their optimal value; the other rows stay in their intervals. The last
