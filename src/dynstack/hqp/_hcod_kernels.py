@@ -75,7 +75,8 @@ cost of one refactorisation), then follows the working set (:func:`update_hard_f
 
 Still refactored: the soft block G = A_S B = (A_S C)[:, n_hard:], by :func:`pivoted_lq` at
 every step (B changes with every hard row; G is small when many hard rows are factored:
-38 × 4 on the n = 94 benchmark), the first step of every level, every step of a level with
+38 × 4 on the n = 94 benchmark), the first step of every level (but for the rows reused,
+see below), every step of a level with
 fewer hard rows (below the threshold the switch costs more than it saves: the control
 loop's problems, whose levels take 0 to 2 steps, stay on the refactoring path), and the
 fixed rows at the level's end (Z ← Z ker(A_F Z)); the updated factor lives for one level.
@@ -87,6 +88,26 @@ space) another row may be the passive one and the search take another path to th
 optimum: cold ``bench_hqp.py``, n = 94: 223 changes (median; 218 refactoring), 409 at most
 (316); x the same to 1e-12 on its 400 problems. Cold solves there: 1950 → 680 µs (n = 44)
 and 27700 → 4300 µs (n = 94), 3.0 and 2.0 × daqp's time (from 7.7 and 12.8).
+
+Reuse of the refactorisation (:func:`independent_hard_rows`), between the passes of a
+level and between levels: the factorisation is sequential (a row is kept, with its
+reflector, or found dependent from the rows before it and the basis only), so a call whose
+leading candidates are those of the last call on the same basis (no fix and no Z formed
+since) keeps their factor and factors the rest only. A warm trial's pass lists the rows of
+the last factorisation first (:func:`hard_candidates`, then the others in index order), so
+that the whole guess after a failed first trial factors only the rows that trial left out,
+and a level below one that fixed no row (the inequality levels of a whole-body hierarchy)
+only the rows that became hard. The primal search keeps index order. After a level that
+fixes rows everything is refactored: Z_new = Z N changes every carried row's projection,
+A_H Z_new = [L 0] Q_hᵀ N, a dense block to triangularise again (the fixed rows come first
+in the factor, for the passive rows' test). In a full space, where the order decides which
+rows are passive, a warm start may take another path to the same optimum than in index
+order (``bench_hqp.py`` n = 44: 2 → 0 iterations median, 106 → 85 at most; x the same to
+1e-15 on its problems). ``bench_hqp.py`` warm (medians, alternating runs, with
+:data:`ROW_BLOCK`), n = 94, 0 iterations (both trials of every level were refactored from
+scratch): 1920-2020 → 1170-1380 µs, 0.50 → 0.33 × cold, 1.04-1.10 → 0.64 × daqp; n = 44:
+220-245 → 195 µs, 0.96-0.98 × daqp. The control loop's problems (``bench_hqp_real.py``,
+levels of 0 to 2 steps) are unchanged within the noise.
 
 Workspace: the kernel allocates nothing. It works in the arrays of :func:`make_workspace`
 (allocated once per problem shape by the caller) and writes its outputs into arrays the
@@ -101,7 +122,8 @@ that level. The first trial leaves out the guessed inequality rows that x is not
 level that can hold a row at its bound or not keeps it forever otherwise); if its step is
 infeasible, the whole guess is tried; if that is infeasible too, the primal search goes
 on from x. An accepted trial takes its full step without a ratio test; the dual check
-after it is the same as for any step, so the answer is the cold one.
+after it is the same as for any step, so the answer is the cold one. The whole guess
+reuses the first trial's factor of the hard rows (see the reuse above).
 
 Cost (waist RED, n = 44): the row values Ax are updated by α A p (on the rows read again:
 not the fixed ones), a level with nothing in its working set and nothing to move costs no
@@ -577,10 +599,17 @@ def min_norm_least_squares(G, t, scale, rank_threshold, V_buffer, beta, y, ws_in
     return y, V, beta, rank
 
 
+ROW_BLOCK = 8
+"""Rows of :func:`independent_hard_rows` taken together by the reflectors of the rows kept
+before them (each reflector read once per block, not once per row): 70 rows on 88
+columns, 157 → 133 µs (4 rows: 136, 16: 135, 32: 143)."""
+
+
 @njit(cache=True)
 def independent_hard_rows(A, Z, identity, pending_V, pending_beta, pending_rank, candidates,
                           count, row_norm, rank_threshold, W_buffer, V_buffer, beta, kept,
-                          rows_buffer, projected_buffer):
+                          rows_buffer, projected_buffer, previous, n_previous,
+                          n_previous_kept):
     """Factor the candidate hard rows in their order, keeping those whose projection A_i Z
     is independent of the rows kept before: an unpivoted Householder LQ of the projected
     rows that skips a row whose remaining part (after the reflectors of the kept rows) is
@@ -588,53 +617,84 @@ def independent_hard_rows(A, Z, identity, pending_V, pending_beta, pending_rank,
 
     The basis is Z Q_p[:, pending_rank:] (pending reflectors, see :func:`to_x`; Z = I
     when ``identity``).
-    Returns (kept row indices, W, V, beta), views of the workspace arguments:
-    ``(A_kept Z) Q = W`` with ``W[:, :n_kept]``
+    The factor, in views of the workspace arguments: ``(A_kept Z) Q = W`` with
+    ``W[:, :n_kept]``
     lower triangular (Rᵀ), Q = H_0 ⋯ H_{n_kept-1} as in :func:`pivoted_lq` without
     permutation. Order matters (rows re-added after their release come last, see the
     caller); the dependent rows stay in the working set as passive rows.
+
+    Reuse: the factorisation is sequential (a row's outcome depends on the rows before it
+    only), so the leading candidates equal to those of the previous call on the same basis
+    are not factored again. ``previous[:n_previous]``: the candidates the previous call
+    processed (0 when the basis changed since, or nothing was factored); its
+    ``n_previous_kept`` kept rows, reflectors and rows of W are still in ``kept``,
+    ``V_buffer``, ``beta`` and ``W_buffer`` (nothing else writes them). The rows processed
+    here are written to ``previous``; returns (kept row indices, W, V, beta, the number of
+    candidates processed: count, or fewer when the space filled up).
     """
     r = Z.shape[1] - pending_rank
     size = min(count, r)
     W = matrix_view(W_buffer, size, r)
     V = matrix_view(V_buffer, size, r)
     if count == 0 or r == 0:
-        return kept[:0], W, V, beta[:0]
-    all_projected = matrix_view(projected_buffer, count, Z.shape[1])
+        return kept[:0], W, V, beta[:0], 0
+    reused = 0
+    n_kept = 0
+    while (reused < min(count, n_previous) and previous[reused] == candidates[reused]):
+        if n_kept < n_previous_kept and kept[n_kept] == candidates[reused]:
+            n_kept += 1
+        reused += 1
+    new = count - reused
+    all_projected = matrix_view(projected_buffer, new, Z.shape[1])
     if identity:
-        for c in range(count):
-            all_projected[c] = A[candidates[c]]
-    else:
-        rows = matrix_view(rows_buffer, count, A.shape[1])
-        for c in range(count):
-            rows[c] = A[candidates[c]]
+        for c in range(new):
+            all_projected[c] = A[candidates[reused + c]]
+    elif new > 0:
+        rows = matrix_view(rows_buffer, new, A.shape[1])
+        for c in range(new):
+            rows[c] = A[candidates[reused + c]]
         np.dot(rows, Z, all_projected)
     if pending_rank > 0:
         apply_reflectors_right(all_projected, pending_V, pending_beta, pending_rank)
-    n_kept = 0
-    for c in range(count):
-        if n_kept == r:
-            break  # the space is full: every further row depends on the kept ones
-        i = candidates[c]
-        w = W[n_kept]  # filled in place; overwritten by the next row if dependent
-        w[:] = all_projected[c, pending_rank:]
-        for j in range(n_kept):
+    processed = reused
+    start = reused
+    while start < count and n_kept < r:
+        # the reflectors of the rows kept before this block, applied reflector by reflector
+        # to its rows (each v read once for the block: the same operations per row)
+        stop = min(start + ROW_BLOCK, count)
+        applied = n_kept
+        for j in range(applied):
             v = V[j, j:]
-            tail = w[j:]
-            axpy(-beta[j] * dot(v, tail), v, tail)
-        tail = w[n_kept:]
-        length = np.sqrt(dot(tail, tail))
-        if length > rank_threshold * max(row_norm[i], 1.0):
-            v = V[n_kept, n_kept:]
-            v[:] = tail
-            head = length if v[0] >= 0.0 else -length
-            v[0] += head
-            beta[n_kept] = 2.0 / dot(v, v)
-            tail[0] = -head
-            tail[1:] = 0.0
-            kept[n_kept] = i
-            n_kept += 1
-    return kept[:n_kept], W[:n_kept], V[:n_kept], beta[:n_kept]
+            b = beta[j]
+            for c in range(start - reused, stop - reused):
+                tail = all_projected[c, pending_rank + j :]
+                axpy(-b * dot(v, tail), v, tail)
+        for c in range(start, stop):
+            if n_kept == r:
+                break  # the space is full: every further row depends on the kept ones
+            i = candidates[c]
+            previous[c] = i
+            processed += 1
+            w = all_projected[c - reused, pending_rank:]
+            for j in range(applied, n_kept):  # the reflectors of the block's kept rows
+                v = V[j, j:]
+                tail = w[j:]
+                axpy(-beta[j] * dot(v, tail), v, tail)
+            tail = w[n_kept:]
+            length = np.sqrt(dot(tail, tail))
+            if length > rank_threshold * max(row_norm[i], 1.0):
+                v = V[n_kept, n_kept:]
+                v[:] = tail
+                head = length if v[0] >= 0.0 else -length
+                v[0] += head
+                beta[n_kept] = 2.0 / dot(v, v)
+                tail[0] = -head
+                tail[1:] = 0.0
+                W[n_kept] = w
+                kept[n_kept] = i
+                n_kept += 1
+        start = stop
+    return kept[:n_kept], W[:n_kept], V[:n_kept], beta[:n_kept], processed
 
 
 NOT_FACTORED = 0
@@ -1036,6 +1096,35 @@ def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, to
     return dropped
 
 
+@njit(cache=True)
+def hard_candidates(role, side, late, first, previous, n_previous, listed, candidates):
+    """candidates[:count] ← the hard rows of the working set in the order they are factored
+    (:func:`independent_hard_rows`): the rows of ``previous[:n_previous]`` (the list of the
+    last factorisation, on the same basis; a warm trial's pass passes it, else
+    n_previous = 0) in that order, then the others in index order, then the rows re-added
+    right after their release (*late*). A trial's list thus starts with the rows factored
+    last (those of the first trial for the whole guess, those of the level above for a
+    level without fixed rows above it): their factor is reused. ``listed`` (≥ first):
+    scratch flags. Returns count."""
+    count = 0
+    listed[:first] = False
+    for c in range(n_previous):
+        i = previous[c]
+        if role[i] == HARD and side[i] != INACTIVE and not late[i]:
+            candidates[count] = i
+            listed[i] = True
+            count += 1
+    for i in range(first):
+        if role[i] == HARD and side[i] != INACTIVE and not late[i] and not listed[i]:
+            candidates[count] = i
+            count += 1
+    for i in range(first):
+        if role[i] == HARD and side[i] != INACTIVE and late[i]:
+            candidates[count] = i
+            count += 1
+    return count
+
+
 M_VECTORS = 13
 """Float vectors of m entries in the workspace (see :func:`carve_floats`)."""
 N_VECTORS = 15
@@ -1051,13 +1140,15 @@ UPDATE_FLOATS_N = 3
 """The updated factor's workspace (:func:`updated_factor_views`), after the others: two n²
 matrices (the basis C, the triangle L), an m n one (the soft rows projected on C) and this
 many n-vectors."""
-INT_VECTORS = 6
+INT_VECTORS = 7
 """int64 vectors of m entries: candidates, soft rows, pivoted-LQ permutation, kept rows,
-the order of the updated factor's rows, the soft rows it has projected."""
+the order of the updated factor's rows, the soft rows it has projected, the candidates of
+the last refactorisation of the hard rows (:func:`independent_hard_rows`)."""
 SIDE_VECTORS = 3
 """int8 vectors of m entries: role, side, state in the updated factor."""
-FLAG_VECTORS = 3
-"""bool vectors of m entries: passive, late, kept (the anti-cycling flags)."""
+FLAG_VECTORS = 4
+"""bool vectors of m entries: passive, late, kept (the anti-cycling flags), the scratch
+flags of :func:`hard_candidates`."""
 
 
 def make_workspace(m, n):
@@ -1151,8 +1242,9 @@ def solve_hierarchy(
     hard_W_buffer, hard_V_buffer, pending_V_buffer = matrices_nn[4], matrices_nn[5], matrices_nn[6]
     wy_scratch = matrices_nn[7:10]
     candidates, soft, perm_buffer, kept_buffer = ints[0], ints[1], ints[2], ints[3]
+    previous_candidates = ints[6]
     role, side = sides[0], sides[1]
-    passive, late, kept = flags[0], flags[1], flags[2]
+    passive, late, kept, listed = flags[0], flags[1], flags[2], flags[3]
 
     for i in range(m):
         row_norm[i] = np.sqrt(dot(A[i], A[i]))
@@ -1195,6 +1287,11 @@ def solve_hierarchy(
     W_h = matrix_view(hard_W_buffer, 0, n)
     V_h = matrix_view(hard_V_buffer, 0, n)
     beta_h = hard_beta_buffer[:0]
+    # the candidates of the last independent_hard_rows call, factored on the current
+    # basis (0: none); its factor's leading rows are reused by the next call (levels
+    # without fixed rows, the passes of a level on the refactoring path)
+    n_previous = 0
+    n_previous_kept = 0
 
     for k in range(n_levels):
         norm_level = min_norm and k == n_real
@@ -1233,15 +1330,8 @@ def solve_hierarchy(
                     soft_scale = max(soft_scale, row_norm[i])
                     n_soft += 1
             S = soft[:n_soft]
-            count = 0
-            for i in range(first):
-                if role[i] == HARD and side[i] != INACTIVE and not late[i]:
-                    candidates[count] = i
-                    count += 1
-            for i in range(first):  # rows re-added right after their release: factored last
-                if role[i] == HARD and side[i] != INACTIVE and late[i]:
-                    candidates[count] = i
-                    count += 1
+            count = hard_candidates(role, side, late, first, previous_candidates,
+                                    n_previous if trial > 0 else 0, listed, candidates)
             if pending_rank > 0 and (2 * (n_soft + count) >= n or passes > 1):
                 # many rows to project, or a second step of the level: form Z_eff (one
                 # blocked product) rather than apply the pending reflectors to each row
@@ -1250,6 +1340,7 @@ def solve_hierarchy(
                                      z_buffers[z_current], wy_scratch)
                 identity = False
                 pending_rank = 0
+                n_previous = 0  # a new basis: nothing factored on it yet
                 pending_V = matrix_view(pending_V_buffer, 0, Z.shape[1])
                 pending_beta = pending_beta_buffer[:0]
             if (not updating and iterations - level_start >= UPDATE_AFTER_STEPS
@@ -1273,11 +1364,13 @@ def solve_hierarchy(
                 if count == 0:
                     hard = candidates[:0]
                 else:
-                    hard, W_h, V_h, beta_h = independent_hard_rows(
+                    hard, W_h, V_h, beta_h, n_previous = independent_hard_rows(
                         A, Z, identity, pending_V, pending_beta, pending_rank, candidates,
                         count, row_norm, rank_threshold, hard_W_buffer, hard_V_buffer,
                         hard_beta_buffer, kept_buffer, rows_buffer, projected_buffer,
+                        previous_candidates, n_previous, n_previous_kept,
                     )
+                    n_previous_kept = hard.shape[0]
                 # rows of the working set whose projection depends on the kept ones stay in
                 # it (passive: not factored, no multiplier); dropping them made the ratio
                 # test re-add them at a zero step, forever (cycling on degenerate force
@@ -1605,6 +1698,7 @@ def solve_hierarchy(
                 pending_beta_buffer[row] = fix_beta[j]
             pending_rank += fix_rank
             pending_beta = pending_beta_buffer[:pending_rank]
+            n_previous = 0
     for v in x:
         if not np.isfinite(v):
             status = STATUS_NUMERICAL_FAILURE
