@@ -42,6 +42,13 @@ FEASIBILITY_TOLERANCE = 1e-10
 """Row i counts as outside its interval beyond this × max(1, ||a_i||)."""
 DUAL_TOLERANCE = 1e-10
 """A multiplier has the wrong sign beyond this × (1 + ||gradient||)."""
+WARM_BUDGET = 2
+"""A warm start that has not converged within this × (m + n) active-set changes is
+abandoned for a cold start. A warm guess can lead the search into a degenerate region
+that a cold start avoids: one arm_step cycle with saturated torque and joint limits
+(148 rows, 80 hard rows on 44 columns) ran to the iteration cap (2020 changes) warm and
+needs 44 cold. Warm starts of a control loop take 0 to a few changes (the largest seen
+in the benchmarks, 294 at n = 94, is within this budget)."""
 
 _STATUS = {
     kernels.STATUS_OPTIMAL: HQPStatus.OPTIMAL,
@@ -122,7 +129,8 @@ def solve_active_set(
         dual_tolerance: see :data:`DUAL_TOLERANCE`.
         max_iterations: cap on active-set changes (default 10 (m + n) + 100); reaching it
             returns ``ITERATION_LIMIT`` and the best point so far (feasible for the levels
-            already solved).
+            already solved). A warm start gets :data:`WARM_BUDGET` (m + n) of them, then
+            the solve restarts cold with what is left (``info["warm_abandoned"]``).
         min_norm: spend the last freedom on min ||x|| (else x is the point where the last
             level's search stopped).
         update_min_hard_rows: a level's factor is updated rather than refactored after its
@@ -142,24 +150,20 @@ def solve_active_set(
         max_iterations = 10 * (m + n) + 100
     x, w = np.empty(n), np.empty(m)
     activity = np.empty((len(level_rows) + 1 if min_norm else len(level_rows), m), dtype=np.int8)
+    workspace = _workspace(m, n)
+    budget = min(max_iterations, WARM_BUDGET * (m + n)) if use_warm else max_iterations
     iterations, status, trial_failures = kernels.solve_hierarchy(
-        A,
-        lower,
-        upper,
-        ends,
-        warm,
-        use_warm,
-        rank_threshold,
-        feasibility_tolerance,
-        dual_tolerance,
-        max_iterations,
-        min_norm,
-        update_min_hard_rows,
-        x,
-        w,
-        activity,
-        *_workspace(m, n),
+        A, lower, upper, ends, warm, use_warm, rank_threshold, feasibility_tolerance,
+        dual_tolerance, budget, min_norm, update_min_hard_rows, x, w, activity, *workspace,
     )
+    abandoned = use_warm and status == kernels.STATUS_ITERATION_LIMIT and budget < max_iterations
+    if abandoned:
+        cold_iterations, status, _ = kernels.solve_hierarchy(
+            A, lower, upper, ends, _NO_WARM_START, False, rank_threshold,
+            feasibility_tolerance, dual_tolerance, max_iterations - iterations, min_norm,
+            update_min_hard_rows, x, w, activity, *workspace,
+        )
+        iterations += cold_iterations
     return HQPSolution(
         x=x,
         violations=[w[rows] for rows in level_rows],
@@ -167,5 +171,5 @@ def solve_active_set(
         iterations=iterations,
         active_set=ActiveSet(key, activity),
         solver="active_set",
-        info={"warm_trial_failures": trial_failures},
+        info={"warm_trial_failures": trial_failures, "warm_abandoned": abandoned},
     )
