@@ -64,11 +64,11 @@ class Contact:
             robot (normalised here); (0, 0, 1) for flat ground.
         f_min: lower bound of each normal force, n · f_i >= f_min (>= 0).
         kp, kd: gains of the placement-drift corrector in :meth:`motion_rows` (>= 0).
-        friction: add the linearised friction pyramid to :meth:`force_inequality`.
-            Without it only the normal components are bounded (the paper's unilateral
-            rows, eq. 19): with several points or contacts the tangential internal forces
-            are then free, and a strict hierarchy may trade huge ones for a lower level
-            (the waist run in MuJoCo fell that way, docs/mujoco.md). The scenarios set it.
+        friction: add the linearised friction pyramid to :meth:`force_inequality` (the
+            default). ``False`` keeps the paper's unilateral rows alone (eq. 19): with
+            several points or contacts the tangential internal forces are then free, and
+            a strict hierarchy may trade huge ones for a lower level (the waist run in
+            MuJoCo fell that way with frictionless soles, docs/mujoco.md).
         reference: the placement (pin.SE3) the kp-corrector holds; default: the frame's
             placement when :meth:`set_reference` is called (by :meth:`from_surface`, or
             at the first :meth:`motion_rows`).
@@ -93,7 +93,7 @@ class Contact:
         f_min: float = 0.0,
         kp: float = 0.0,
         kd: float = 0.0,
-        friction: bool = False,
+        friction: bool = True,
         reference: pin.SE3 | None = None,
     ):
         self.name = str(name)

@@ -105,9 +105,11 @@ def test_force_inequality_normal_and_friction_pyramid():
                 "the pyramid is inside the cone"
             )
     plain, plain_lower = Contact(
-        "c", "frame", [[0, 0, 0]], normal=(1, 0, 0), f_min=1.0
+        "c", "frame", [[0, 0, 0]], normal=(1, 0, 0), f_min=1.0, friction=False
     ).force_inequality()
     assert_close(plain, [[1, 0, 0]])
+    default, _ = Contact("c", "frame", [[0, 0, 0], [1, 0, 0]]).force_inequality()
+    assert default.shape == (10, 6)  # the friction pyramid unless friction=False
     assert_close(plain_lower, [1.0])
 
 
