@@ -13,25 +13,6 @@ def _spd(rng, n):
     return M @ M.T + n * np.eye(n)
 
 
-def test_cholesky_matches_numpy_and_rejects_indefinite():
-    rng = np.random.default_rng(0)
-    A = _spd(rng, 12)
-    L = np.full((12, 12), np.nan)
-    assert kernels.cholesky_lower(A, L)
-    np.testing.assert_allclose(L, np.linalg.cholesky(A), atol=1e-12)
-    A[3, 3] = -1.0
-    assert not kernels.cholesky_lower(A, L)
-
-
-def test_triangular_solve():
-    rng = np.random.default_rng(1)
-    L = np.linalg.cholesky(_spd(rng, 9))
-    B = rng.standard_normal((9, 4))
-    X = B.copy()
-    kernels.solve_lower_inplace(L, X)
-    np.testing.assert_allclose(L @ X, B, atol=1e-12)
-
-
 def _chain(n):
     """parent_dof of a serial chain: every dof is an ancestor of the next ones."""
     return np.arange(n, dtype=np.int64) - 1

@@ -2,8 +2,9 @@
 
 The matrices of a control cycle are small (nv ≈ 40, a few contacts): calling LAPACK
 through Python for each of the dozen factorisations and products of :mod:`red` costs
-more in call overhead than in arithmetic. :func:`reduce_motion_and_forces` does it in
-one compiled pass, with plain loops on C-ordered rows:
+more in call overhead than in arithmetic. :func:`reduce_motion` (steps 1-4) and
+:func:`full_rank_force_map` (step 5) do it in compiled code, with plain loops on C-ordered
+rows:
 
 1. A = Lᵀ L, the factorisation of a kinematic tree's inertia without fill-in
    (:func:`tree_cholesky`: L lower triangular, L[i, j] ≠ 0 only where dof j is an
@@ -45,23 +46,6 @@ FORCE_RANK_DEFICIENT = 2
 FAST = {"reassoc", "contract", "nsz", "arcp"}
 """LLVM flags: reassociation (vectorised dot products) and fused multiply-adds; NaN and
 inf keep their IEEE meaning (no ``nnan``/``ninf``), so the positivity tests stay exact."""
-
-
-@njit(cache=True, fastmath=FAST)
-def cholesky_lower(A, L):
-    """L (lower, written in place, upper part zeroed) with A = L Lᵀ; False if A is not PD."""
-    n = A.shape[0]
-    for i in range(n):
-        L[i, i + 1 :] = 0.0
-        for j in range(i + 1):
-            total = A[i, j] - dot(L[i, :j], L[j, :j])
-            if i == j:
-                if not total > 0.0:
-                    return False
-                L[i, i] = np.sqrt(total)
-            else:
-                L[i, j] = total / L[j, j]
-    return True
 
 
 @njit(cache=True, fastmath=FAST)
@@ -127,18 +111,6 @@ def tree_solve_transposed(L, parent, B):
         while j >= 0:
             axpy(-L[k, j], row, B[j])
             j = parent[j]
-
-
-@njit(cache=True, fastmath=FAST)
-def solve_lower_inplace(L, B):
-    """B ← L⁻¹ B (forward substitution on the rows of B)."""
-    n = B.shape[0]
-    for i in range(n):
-        row = B[i]
-        for k in range(i):
-            if L[i, k] != 0.0:
-                axpy(-L[i, k], B[k], row)
-        row *= 1.0 / L[i, i]
 
 
 @njit(cache=True, fastmath=FAST)
