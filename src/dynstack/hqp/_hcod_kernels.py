@@ -44,8 +44,10 @@ for Z ← Z ker(A_S Z). These updates of Z stay *pending*: Z_eff = Z Q_p[:, rank
 reflectors of every fix since Z was formed in one sequence, applied to the few rows a
 small level projects and to vectors (:func:`to_x`, :func:`from_x`); Z_eff is formed, by
 one compact-WY block product (:func:`basis_times_null`), when a level has at least n/2
-rows to project or takes a second step (waist RED: 10 % faster than a Z update per level;
-Z = I is never stored or multiplied).
+rows to project, or has together with the next level and at least as many rows as that
+one, or takes a second step (waist RED: 10 % faster than a Z update per level; the waist
+HQP problems, whose damping and torque levels have 32 rows each on n = 94: 6 % faster
+than forming it on a level's own rows only; Z = I is never stored or multiplied).
 
 Factorisation updates, within a level's search: its steps differ by one row of the working
 set, nearly always a hard row (cold solves of ``benchmarks/bench_hqp.py``: 80 to 250
@@ -1332,9 +1334,14 @@ def solve_hierarchy(
             S = soft[:n_soft]
             count = hard_candidates(role, side, late, first, previous_candidates,
                                     n_previous if trial > 0 else 0, listed, candidates)
-            if pending_rank > 0 and (2 * (n_soft + count) >= n or passes > 1):
-                # many rows to project, or a second step of the level: form Z_eff (one
-                # blocked product) rather than apply the pending reflectors to each row
+            rows_now = n_soft + count
+            next_rows = ends[k + 2] - ends[k + 1] if k + 2 < ends.shape[0] else 0
+            if pending_rank > 0 and (passes > 1 or 2 * rows_now >= n or (
+                    rows_now >= next_rows and 2 * (rows_now + next_rows) >= n)):
+                # many rows to project, here or here and in the next level (unless that one
+                # is larger: it forms Z_eff itself, its fixes folded in), or a second step
+                # of the level: form Z_eff (one blocked product) rather than apply the
+                # pending reflectors to each row
                 z_current = 1 - z_current
                 Z = basis_times_null(Z, identity, pending_V, pending_beta, pending_rank,
                                      z_buffers[z_current], wy_scratch)
