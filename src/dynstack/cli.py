@@ -119,10 +119,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 class ProgressBar:
-    """``waist/red [#####.....] 52%`` on stderr, shown once a run has lasted PROGRESS_DELAY."""
+    """``waist/red [#####.....] 52%`` on stderr, shown once a run has lasted PROGRESS_DELAY.
 
-    def __init__(self, label: str, stream=None, delay: float = PROGRESS_DELAY):
+    On a stream that is not a terminal (a log file, CI) the bar is not redrawn: a run that
+    lasted PROGRESS_DELAY gets one line, ``waist/red done (7.0 s)``, when it ends.
+    ``animated`` overrides that choice (None: whether the stream is a terminal).
+    """
+
+    def __init__(self, label: str, stream=None, delay: float = PROGRESS_DELAY,
+                 animated: bool | None = None):
         self.label, self.stream, self.delay = label, stream or sys.stderr, delay
+        if animated is None:
+            animated = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.animated = animated
         self.start = time.perf_counter()
         self.shown = False
 
@@ -130,6 +139,8 @@ class ProgressBar:
         if not self.shown and time.perf_counter() - self.start < self.delay:
             return
         self.shown = True
+        if not self.animated:
+            return
         filled = int(round(PROGRESS_WIDTH * min(max(fraction, 0.0), 1.0)))
         bar = "#" * filled + "." * (PROGRESS_WIDTH - filled)
         self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:.0f}%")
@@ -137,7 +148,8 @@ class ProgressBar:
 
     def close(self) -> None:
         if self.shown:
-            self.stream.write(f"  ({time.perf_counter() - self.start:.1f} s)\n")
+            lead = "" if self.animated else f"{self.label} done"
+            self.stream.write(f"{lead}  ({time.perf_counter() - self.start:.1f} s)\n")
             self.stream.flush()
 
 

@@ -70,7 +70,7 @@ def test_run_writes_log_figures_and_table(tmp_path, capsys):
 
 def test_progress_bar_format():
     stream = io.StringIO()
-    bar = ProgressBar("waist/red", stream=stream, delay=0.0)
+    bar = ProgressBar("waist/red", stream=stream, delay=0.0, animated=True)
     bar(0.52)
     bar.close()
     text = stream.getvalue()
@@ -81,7 +81,18 @@ def test_progress_bar_format():
 
 def test_progress_bar_silent_on_short_runs():
     stream = io.StringIO()
-    bar = ProgressBar("waist/red", stream=stream, delay=10.0)
+    bar = ProgressBar("waist/red", stream=stream, delay=10.0, animated=True)
     bar(1.0)
     bar.close()
     assert stream.getvalue() == ""
+
+
+def test_progress_bar_one_line_when_not_a_terminal():
+    stream = io.StringIO()  # isatty() is False: a log file, CI
+    bar = ProgressBar("waist/red", stream=stream, delay=0.0)
+    for fraction in (0.1, 0.5, 1.0):
+        bar(fraction)
+    bar.close()
+    text = stream.getvalue()
+    assert "[" not in text and "\r" not in text
+    assert text.startswith("waist/red done  (") and text.endswith(" s)\n")
