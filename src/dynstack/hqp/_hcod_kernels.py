@@ -46,7 +46,7 @@ small level projects and to vectors (:func:`to_x`, :func:`from_x`); Z_eff is for
 one compact-WY block product (:func:`basis_times_null`), when a level has at least n/2
 rows to project, or has together with the next level and at least as many rows as that
 one, or takes a second step (waist RED: 10 % faster than a Z update per level; the waist
-HQP problems, whose damping and torque levels have 32 rows each on n = 94: 6 % faster
+HQP problems, whose damping and torque levels have 32 rows each on n = 94: 5 % faster
 than forming it on a level's own rows only; Z = I is never stored or multiplied).
 
 Factorisation updates, within a level's search: its steps differ by one row of the working
