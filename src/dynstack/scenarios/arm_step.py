@@ -61,7 +61,7 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
-from dynstack.tasks import ComTask, JointLimits, PostureTask, SE3Task
+from dynstack.tasks import ComTask, JointLimits, PostureTask, SE3Task, Task, TaskRows
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
@@ -78,6 +78,7 @@ COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.06, 0.01])  # m, COM (x, y) from the rig
 MU = 0.7  # friction coefficient of every contact (inner pyramid, see Contact)
 KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
 KP_POSTURE, KD_POSTURE = 10.0, 10.0
+EFFORT_LEVEL = True
 
 #: Key times (s) of the phases, see the module docstring.
 PHASE_TIMES = {
@@ -86,6 +87,29 @@ PHASE_TIMES = {
     "hand_free": 6.1, "left_lift": 7.0, "left_up": 7.3, "left_over": 7.9, "left_down": 8.3,
     "left_contact": 8.5, "standing": 9.5, "end": 9.8,
 }
+
+
+class EffortRegularization(Task):
+    """τ_j / τmax_j = 0 for every actuated joint: the least normalised torques.
+
+    At the bottom of the stack (below the posture, which fixes what is left of q̈) it
+    picks, among the contact forces the levels above leave free (the internal forces of
+    two or three contacts), the ones that ask the least of the motors relative to their
+    URDF efforts.
+    """
+
+    def __init__(self, robot, name="effort"):
+        super().__init__(robot, name)
+        effort = np.asarray(robot.effort_limit, dtype=float)
+        scale = np.where(np.isfinite(effort) & (effort > 0), 1.0 / effort, 0.0)
+        rows = np.diag(scale)
+        zero = np.zeros(robot.na)
+        for array in (rows, zero):
+            array.flags.writeable = False
+        self._rows = TaskRows.unchecked(E_tau=rows, lower=zero, upper=zero)
+
+    def compute(self, robot, contacts, t: float) -> TaskRows:
+        return self._rows
 
 
 def _flat_rotation(rotation: np.ndarray) -> np.ndarray:
@@ -196,6 +220,8 @@ class ArmStepScenario(Scenario):
         controller.push_level("waist", waist)
         posture = PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE)
         controller.push_level("posture", posture)
+        if EFFORT_LEVEL:
+            controller.push_level("effort", EffortRegularization(robot))
         self.tracked_tasks = [self.hand, self.hand_tilt, self.feet["right"], self.feet["left"], com,
                               waist]
 
