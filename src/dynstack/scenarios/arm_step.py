@@ -65,27 +65,32 @@ from dynstack.tasks import ComTask, JointLimits, PostureTask, SE3Task, Task, Tas
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
-HAND_ON_TABLE = np.array([0.38, 0.32])  # m, (x, y) of the hand contact centre
+HAND_ON_TABLE = np.array([0.38, 0.42])  # m, (x, y) of the hand contact centre
 HAND_APPROACH = 0.05  # m above the table before going down onto it
 HAND_RELEASE_LIFT = 0.10  # m, hand raised when it leaves the table
-STEP_LENGTH = 0.70  # m, forward displacement of the right sole
+STEP_LENGTH = 0.60  # m, forward displacement of the right sole
 STEP_HEIGHT = 0.08  # m, sole lift during a step
 TOE_OFF_PITCH = 0.4  # rad, toe-down pitch of the lifted rear foot (its ankle's dorsiflexion limit)
 LANDING_CLEARANCE = 0.0015  # m, sole height when the contact is made back
-CROUCH = 0.12  # m, COM drop during the reach
-COM_ON_HAND = np.array([0.16, 0.14])  # m, (x, y) of the COM on the left sole + hand support
-COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.06, 0.01])  # m, COM (x, y) from the right sole centre
+CROUCH = 0.18  # m, COM drop during the reach
+CROUCH_RIGHT_FOOT = 0.14  # m, COM drop below its initial height over the right foot
+COM_ON_HAND = np.array([0.13, 0.10])  # m, (x, y) of the COM on the left sole + hand support
+COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.05, 0.01])  # m, COM (x, y) from the right sole centre
 MU = 0.7  # friction coefficient of every contact (inner pyramid, see Contact)
 KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
 KP_POSTURE, KD_POSTURE = 10.0, 10.0
 EFFORT_LEVEL = True
+WAIST_WITH_POSTURE = True
+WAIST_WEIGHT = 1.0
+HOLD_FREE_LEFT_ARM = True
+HELD_JOINTS = ("arm_right", "head")
 
 #: Key times (s) of the phases, see the module docstring.
 PHASE_TIMES = {
     "above_table": 1.2, "touch": 1.7, "contact": 1.8, "lift": 2.8, "step_up": 3.2,
     "step_over": 4.0, "step_down": 4.4, "right_contact": 4.6, "release": 5.6,
-    "hand_free": 6.1, "left_lift": 7.0, "left_up": 7.3, "left_over": 7.9, "left_down": 8.3,
-    "left_contact": 8.5, "standing": 9.5, "end": 9.8,
+    "hand_free": 6.1, "left_lift": 7.0, "left_up": 7.4, "left_over": 8.6, "left_down": 9.0,
+    "left_contact": 9.2, "standing": 10.2, "end": 10.5,
 }
 
 
@@ -110,6 +115,26 @@ class EffortRegularization(Task):
 
     def compute(self, robot, contacts, t: float) -> TaskRows:
         return self._rows
+
+
+class Weighted(Task):
+    """Another task's rows multiplied by ``weight``: its share against the other tasks of
+    a level that is solved in least squares."""
+
+    def __init__(self, robot, task, weight: float):
+        super().__init__(robot, task.name, task.frames)
+        self.task, self.weight = task, float(weight)
+
+    def compute(self, robot, contacts, t: float) -> TaskRows:
+        rows, w = self.task.compute(robot, contacts, t), self.weight
+        return TaskRows.unchecked(
+            E_qdd=None if rows.E_qdd is None else w * rows.E_qdd,
+            E_tau=None if rows.E_tau is None else w * rows.E_tau,
+            E_f=None if rows.E_f is None else {c: w * b for c, b in rows.E_f.items()},
+            lower=w * rows.lower, upper=w * rows.upper)
+
+    def error(self, robot, t: float):
+        return self.task.error(robot, t)
 
 
 def _flat_rotation(rotation: np.ndarray) -> np.ndarray:
@@ -204,8 +229,8 @@ class ArmStepScenario(Scenario):
             (T["lift"], [*single, low]),
             (T["right_contact"], [*single, low]),
             (T["release"], [*between_feet, low]),
-            (T["left_lift"], [*over_right, low]),
-            (T["left_contact"], [*over_right, low]),
+            (T["left_lift"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT]),
+            (T["left_contact"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT]),
             (T["standing"], [*middle_end, com0[2]]),
         ]
         com_path = MinJerk([k[0] for k in com_keyframes], [k[1] for k in com_keyframes])
@@ -214,12 +239,23 @@ class ArmStepScenario(Scenario):
                         name="waist")
 
         controller.push_level("joint_limits", JointLimits(robot, dt=self.dt))
+        if HELD_JOINTS:
+            held = [n for n in robot.actuated_joint_names
+                    if any(n.startswith(prefix) for prefix in HELD_JOINTS)]
+            controller.push_level("held", PostureTask(robot, robot.q_ref, kp=KP_POSTURE,
+                                                      kd=KD_POSTURE, joints=held, name="held"))
+        left_arm = [n for n in robot.actuated_joint_names if n.startswith("arm_left")]
+        self.left_arm_posture = PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE,
+                                            joints=left_arm, name="left_arm")
         controller.push_level("left_hand", self.hand)
         controller.push_level("com", com)
         controller.push_level("left_hand_tilt", self.hand_tilt)
-        controller.push_level("waist", waist)
         posture = PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE)
-        controller.push_level("posture", posture)
+        if WAIST_WITH_POSTURE:
+            controller.push_level("posture", [Weighted(robot, waist, WAIST_WEIGHT), posture])
+        else:
+            controller.push_level("waist", waist)
+            controller.push_level("posture", posture)
         if EFFORT_LEVEL:
             controller.push_level("effort", EffortRegularization(robot))
         self.tracked_tasks = [self.hand, self.hand_tilt, self.feet["right"], self.feet["left"], com,
@@ -275,6 +311,8 @@ class ArmStepScenario(Scenario):
 
     def _free_hand(self) -> None:
         self.controller.remove_level("left_hand")
+        if HOLD_FREE_LEFT_ARM:
+            self.controller.insert_level("left_arm", self.left_arm_posture, after="held")
 
     def _lift(self, side: str) -> None:
         self.controller.remove_contact(f"{side}_sole")
