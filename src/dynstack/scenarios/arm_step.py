@@ -65,7 +65,7 @@ from dynstack.tasks import ComTask, JointLimits, PostureTask, SE3Task, Task, Tas
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
-HAND_ON_TABLE = np.array([0.38, 0.42])  # m, (x, y) of the hand contact centre
+HAND_ON_TABLE = np.array([0.30, 0.42])  # m, (x, y) of the hand contact centre
 HAND_APPROACH = 0.05  # m above the table before going down onto it
 HAND_RELEASE_LIFT = 0.10  # m, hand raised when it leaves the table
 STEP_LENGTH = 0.60  # m, forward displacement of the right sole
@@ -74,14 +74,19 @@ TOE_OFF_PITCH = 0.4  # rad, toe-down pitch of the lifted rear foot (its ankle's 
 LANDING_CLEARANCE = 0.0015  # m, sole height when the contact is made back
 CROUCH = 0.18  # m, COM drop during the reach
 CROUCH_RIGHT_FOOT = 0.14  # m, COM drop below its initial height over the right foot
-COM_ON_HAND = np.array([0.13, 0.10])  # m, (x, y) of the COM on the left sole + hand support
+COM_ON_HAND = np.array([0.13, 0.07])  # m, (x, y) of the COM on the left sole + hand support
 COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.05, 0.01])  # m, COM (x, y) from the right sole centre
 MU = 0.7  # friction coefficient of every contact (inner pyramid, see Contact)
 KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
 KP_POSTURE, KD_POSTURE = 10.0, 10.0
 EFFORT_LEVEL = True
 WAIST_WITH_POSTURE = True
-WAIST_WEIGHT = 1.0
+WAIST_WEIGHT = 5.0
+TORSO_WEIGHT = 5.0
+HAND_YAW = -1.67
+HAND_YAW_TRACKED = True
+COM_REACH_SHIFT = np.array([0.0, 0.0])
+POSTURE_OVERRIDES = {"arm_left_5_joint": -0.8, "arm_left_1_joint": -0.5}
 HOLD_FREE_LEFT_ARM = True
 HELD_JOINTS = ("arm_right", "head")
 
@@ -211,8 +216,10 @@ class ArmStepScenario(Scenario):
             [hand_start] + [pin.SE3(rotation, p) for p in (above, on_table, on_table, released)])
         self.hand = SE3Task(robot, hand_surface.frame, reference=hand_path, kp=KP_HAND,
                             mask=(1, 1, 1, 0, 0, 0), name="left_hand")
-        flat = pin.SE3(_flat_rotation(rotation), hand_start.translation)
-        self.hand_tilt = SE3Task(robot, hand_surface.frame, kp=KP_HAND, mask=(0, 0, 0, 1, 1, 0),
+        flat_rotation = pin.exp3(np.array([0.0, 0.0, HAND_YAW])) @ _flat_rotation(rotation)
+        flat = pin.SE3(flat_rotation, hand_start.translation)
+        tilt_mask = (0, 0, 0, 1, 1, 1) if HAND_YAW_TRACKED else (0, 0, 0, 1, 1, 0)
+        self.hand_tilt = SE3Task(robot, hand_surface.frame, kp=KP_HAND, mask=tilt_mask,
                                  reference=MinJerkSE3([0.0, T["above_table"]], [hand_start, flat]),
                                  name="left_hand_tilt")
 
@@ -225,7 +232,7 @@ class ArmStepScenario(Scenario):
         over_right = right_landing[:2] + COM_ON_RIGHT_FOOT_OFFSET
         com_keyframes = [
             (0.0, [*com0[:2], com0[2]]),
-            (T["touch"], [*com0[:2], low]),
+            (T["touch"], [*(com0[:2] + COM_REACH_SHIFT), low]),
             (T["lift"], [*single, low]),
             (T["right_contact"], [*single, low]),
             (T["release"], [*between_feet, low]),
@@ -250,9 +257,15 @@ class ArmStepScenario(Scenario):
         controller.push_level("left_hand", self.hand)
         controller.push_level("com", com)
         controller.push_level("left_hand_tilt", self.hand_tilt)
-        posture = PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE)
+        q_posture = robot.q_ref.copy()
+        for joint, value in POSTURE_OVERRIDES.items():
+            q_posture[7 + robot.actuated_joint_names.index(joint)] = value
+        posture = PostureTask(robot, q_posture, kp=KP_POSTURE, kd=KD_POSTURE)
         if WAIST_WITH_POSTURE:
-            controller.push_level("posture", [Weighted(robot, waist, WAIST_WEIGHT), posture])
+            torso = PostureTask(robot, q_posture, kp=KP_POSTURE, kd=KD_POSTURE,
+                                joints=["torso_1_joint", "torso_2_joint"], name="torso")
+            controller.push_level("posture", [Weighted(robot, waist, WAIST_WEIGHT),
+                                              Weighted(robot, torso, TORSO_WEIGHT), posture])
         else:
             controller.push_level("waist", waist)
             controller.push_level("posture", posture)
