@@ -74,11 +74,13 @@ TOE_OFF_PITCH = 0.4  # rad, toe-down pitch of the lifted rear foot (its ankle's 
 LANDING_CLEARANCE = 0.0015  # m, sole height when the contact is made back
 CROUCH = 0.18  # m, COM drop during the reach
 CROUCH_RIGHT_FOOT = 0.14  # m, COM drop below its initial height over the right foot
+CROUCH_BETWEEN_FEET = 0.14  # m, COM drop below its initial height between the feet (triple)
 COM_ON_HAND = np.array([0.13, 0.07])  # m, (x, y) of the COM on the left sole + hand support
 COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.05, 0.01])  # m, COM (x, y) from the right sole centre
 MU = 0.7  # friction coefficient of every contact (inner pyramid, see Contact)
 KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
 KP_POSTURE, KD_POSTURE = 10.0, 10.0
+KP_HAND_CONTACT, KD_HAND_CONTACT = 400.0, 40.0
 EFFORT_LEVEL = True
 WAIST_WITH_POSTURE = True
 WAIST_WEIGHT = 5.0
@@ -190,7 +192,8 @@ class ArmStepScenario(Scenario):
             controller.add_contact(contact)
         hand_surface = robot.surfaces["left_hand"]
         self.hand_contact_model = Contact("left_hand", hand_surface.frame, hand_surface.points,
-                                          mu=MU, normal=(0.0, 0.0, 1.0), friction=True)
+                                          mu=MU, normal=(0.0, 0.0, 1.0), friction=True,
+                                          kp=KP_HAND_CONTACT, kd=KD_HAND_CONTACT)
 
         start = {side: robot.placement(s.frame) for side, s in soles.items()}
         right_landing = start["right"].translation + [STEP_LENGTH, 0.0, LANDING_CLEARANCE]
@@ -235,7 +238,7 @@ class ArmStepScenario(Scenario):
             (T["touch"], [*(com0[:2] + COM_REACH_SHIFT), low]),
             (T["lift"], [*single, low]),
             (T["right_contact"], [*single, low]),
-            (T["release"], [*between_feet, low]),
+            (T["release"], [*between_feet, com0[2] - CROUCH_BETWEEN_FEET]),
             (T["left_lift"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT]),
             (T["left_contact"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT]),
             (T["standing"], [*middle_end, com0[2]]),
