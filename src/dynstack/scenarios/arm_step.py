@@ -81,6 +81,8 @@ MU = 0.7  # friction coefficient of every contact (inner pyramid, see Contact)
 KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
 KP_POSTURE, KD_POSTURE = 10.0, 10.0
 KP_HAND_CONTACT, KD_HAND_CONTACT = 400.0, 40.0
+KP_SOLE_CONTACT, KD_SOLE_CONTACT = 100.0, 20.0
+CONTACT_RAMP_TIME = 0.2  # s, normal force ramped down before a contact is removed, up after
 EFFORT_LEVEL = True
 WAIST_WITH_POSTURE = True
 WAIST_WEIGHT = 5.0
@@ -185,7 +187,8 @@ class ArmStepScenario(Scenario):
         robot, controller, T = self.robot, self.controller, PHASE_TIMES
         soles = {side: robot.surfaces[f"{side}_sole"] for side in ("left", "right")}
         self.sole_contacts = {
-            side: Contact(f"{side}_sole", s.frame, s.points, mu=MU, friction=True)
+            side: Contact(f"{side}_sole", s.frame, s.points, mu=MU, friction=True,
+                          kp=KP_SOLE_CONTACT, kd=KD_SOLE_CONTACT)
             for side, s in soles.items()
         }
         for contact in self.sole_contacts.values():
@@ -198,6 +201,10 @@ class ArmStepScenario(Scenario):
         start = {side: robot.placement(s.frame) for side, s in soles.items()}
         right_landing = start["right"].translation + [STEP_LENGTH, 0.0, LANDING_CLEARANCE]
         left_landing = start["left"].translation + [STEP_LENGTH, 0.0, LANDING_CLEARANCE]
+        # where the soles are held once landed: the landing placement on the ground
+        self.sole_on_ground = {
+            side: pin.SE3(start[side].rotation, landing - [0.0, 0.0, LANDING_CLEARANCE])
+            for side, landing in (("right", right_landing), ("left", left_landing))}
         self.feet = {
             "right": SE3Task(robot, soles["right"].frame, kp=KP_FOOT, name="right_foot",
                              reference=_sole_step(start["right"], right_landing,
@@ -277,12 +284,16 @@ class ArmStepScenario(Scenario):
         self.tracked_tasks = [self.hand, self.hand_tilt, self.feet["right"], self.feet["left"], com,
                               waist]
 
+        ramp = CONTACT_RAMP_TIME
         self._events = sorted([
             (T["contact"], self._put_hand),
+            (T["lift"] - ramp, lambda: self._release_sole("right")),
             (T["lift"], lambda: self._lift("right")),
             (T["right_contact"], lambda: self._land("right")),
+            (T["release"] - ramp, self._release_hand_contact),
             (T["release"], self._release_hand),
             (T["hand_free"], self._free_hand),
+            (T["left_lift"] - ramp, lambda: self._release_sole("left")),
             (T["left_lift"], lambda: self._lift("left")),
             (T["left_contact"], lambda: self._land("left")),
         ], key=lambda event: event[0])
@@ -318,11 +329,16 @@ class ArmStepScenario(Scenario):
         if self.hand_contact:
             self.controller.remove_level("left_hand")
             self.controller.remove_level("left_hand_tilt")
-            self.controller.add_contact(self.hand_contact_model)
+            self.controller.add_contact(self.hand_contact_model, ramp=CONTACT_RAMP_TIME)
+
+    def _release_hand_contact(self) -> None:
+        if self.hand_contact:
+            self._release("left_hand")
 
     def _release_hand(self) -> None:
         if self.hand_contact:
-            self.controller.remove_contact("left_hand")
+            if "left_hand" in self.controller.contacts:
+                self.controller.remove_contact("left_hand")
             self.controller.insert_level("left_hand", self.hand, before="com")
 
     def _free_hand(self) -> None:
@@ -330,13 +346,23 @@ class ArmStepScenario(Scenario):
         if HOLD_FREE_LEFT_ARM:
             self.controller.insert_level("left_arm", self.left_arm_posture, after="held")
 
+    def _release(self, name: str) -> None:
+        if CONTACT_RAMP_TIME > 0:
+            self.controller.release_contact(name, CONTACT_RAMP_TIME)
+
+    def _release_sole(self, side: str) -> None:
+        self._release(f"{side}_sole")
+
     def _lift(self, side: str) -> None:
-        self.controller.remove_contact(f"{side}_sole")
+        if f"{side}_sole" in self.controller.contacts:
+            self.controller.remove_contact(f"{side}_sole")
         self.controller.insert_level(f"{side}_foot", self.feet[side], after="joint_limits")
 
     def _land(self, side: str) -> None:
         self.controller.remove_level(f"{side}_foot")
-        self.controller.add_contact(self.sole_contacts[side])
+        contact = self.sole_contacts[side]
+        contact.reference = self.sole_on_ground[side].copy()
+        self.controller.add_contact(contact, keep_reference=True, ramp=CONTACT_RAMP_TIME)
 
 
 def without_hand(**options) -> ArmStepScenario:
