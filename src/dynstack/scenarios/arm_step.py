@@ -344,6 +344,11 @@ class ArmStepScenario(Scenario):
     def _free_hand(self) -> None:
         self.controller.remove_level("left_hand")
         if HOLD_FREE_LEFT_ARM:
+            # the arm is held where it is (the hand above the table top) and moves with
+            # the trunk, clear of the table, while the body goes to the right foot
+            robot = self.robot
+            index = [7 + robot.actuated_joint_names.index(j) for j in self.left_arm_posture.joints]
+            self.left_arm_posture.q_ref = np.asarray(robot.q)[index].copy()
             self.controller.insert_level("left_arm", self.left_arm_posture, after="held")
 
     def _release(self, name: str) -> None:
