@@ -65,14 +65,14 @@ from dynstack.tasks import ComTask, JointLimits, PostureTask, SE3Task, Task, Tas
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
-HAND_ON_TABLE = np.array([0.30, 0.42])  # m, (x, y) of the hand contact centre
+HAND_ON_TABLE = np.array([0.30, 0.41])  # m, (x, y) of the hand contact centre
 HAND_APPROACH = 0.05  # m above the table before going down onto it
 HAND_RELEASE_LIFT = 0.10  # m, hand raised when it leaves the table
 STEP_LENGTH = 0.60  # m, forward displacement of the right sole
 STEP_HEIGHT = 0.08  # m, sole lift during a step
 TOE_OFF_PITCH = 0.4  # rad, toe-down pitch of the lifted rear foot (its ankle's dorsiflexion limit)
 LANDING_CLEARANCE = 0.0015  # m, sole height when the contact is made back
-CROUCH = 0.18  # m, COM drop during the reach
+CROUCH = 0.16  # m, COM drop during the reach
 CROUCH_RIGHT_FOOT = 0.14  # m, COM drop below its initial height over the right foot
 CROUCH_BETWEEN_FEET = 0.14  # m, COM drop below its initial height between the feet (triple)
 COM_ON_HAND = np.array([0.13, 0.07])  # m, (x, y) of the COM on the left sole + hand support
