@@ -10,48 +10,96 @@ Phases (``PHASE_TIMES``, s) and the number of contact bodies:
 
 1. *reach* [0, 1.8] (2): the COM crouches by ``CROUCH`` while the left hand goes,
    min-jerk, ``HAND_APPROACH`` above its table point, then down onto it (position
-   task); a tilt task (rotation about the world x and y axes, one level below the COM)
-   turns the hand plate flat, its yaw left free.
+   task); an orientation task (one level below the COM) turns the hand plate flat, at
+   the yaw ``HAND_YAW``.
 2. *shift* [1.8, 2.8] (3): the hand contact is added (the catalogue's 6 cm × 3 cm
    ``left_hand`` rectangle, 4 points, normal +z world: the table pushes up) and the hand
-   tasks removed; the COM moves forward-left to ``COM_ON_HAND``, outside the left sole
-   but inside the support of the left sole and the hand.
-3. *step* [2.8, 4.4] (2: left sole, hand): the right sole contact is removed and a 6D
-   task of the right sole inserted at the highest task priority (just below the joint
-   limits); min-jerk: up ``STEP_HEIGHT`` with the toe pitched down ``TOE_OFF_PITCH``,
-   forward ``STEP_LENGTH`` flat, down to ``LANDING_CLEARANCE`` above the ground.
+   tasks removed; the COM moves forward-left to ``COM_ON_HAND``, 3 cm in front of the
+   left sole's toe: outside the left sole, inside the support of the sole and the hand.
+3. *step* [2.8, 4.4] (2: left sole, hand): the right sole contact is released (its
+   normal force ramped to 0 over ``CONTACT_RAMP_TIME`` before the lift) and a 6D task of
+   the right sole inserted at the highest task priority (just below the joint limits);
+   min-jerk: up ``STEP_HEIGHT`` with the toe pitched down ``TOE_OFF_PITCH``, forward
+   ``STEP_LENGTH`` flat, down to ``LANDING_CLEARANCE`` above the ground.
 4. *land* [4.4, 4.6] (2): the foot task holds the landing placement while the
-   velocity vanishes; at the end the task is removed and the right sole contact added.
-5. *triple* [4.6, 5.6] (3): the COM goes to the middle of the feet (the triple
-   contact, ill-conditioned for the explicit HQP in the paper).
-6. *release* [5.6, 6.1] (2: soles): the hand contact is removed and the hand task
-   inserted again, raising the hand ``HAND_RELEASE_LIFT``; then the hand task is removed
-   (the posture takes the arm).
+   velocity vanishes; at the end the task is removed and the right sole contact added
+   (its normal force bound ramped up over ``CONTACT_RAMP_TIME``).
+5. *triple* [4.6, 5.6] (3): the COM goes to the middle of the feet and up to
+   ``CROUCH_BETWEEN_FEET`` below its initial height (the triple contact,
+   ill-conditioned for the explicit HQP in the paper).
+6. *release* [5.6, 6.1] (2: soles): the hand's normal force is ramped to 0 over the
+   0.2 s before 5.6 s, the hand task inserted again, raising the hand
+   ``HAND_RELEASE_LIFT``; then the hand task is removed and the left arm held where it
+   is (the hand above the table top, moving with the trunk).
 7. *to right foot* [6.1, 7.0] (2): the COM goes over the back half of the right sole
-   (``COM_ON_RIGHT_FOOT_OFFSET``).
-8. *left step* [7.0, 8.3] (1: right sole): the left sole contact is removed and its 6D
-   task inserted at the highest task priority; the left foot comes forward next to the
-   right one (same toe-off profile).
-9. *left land* [8.3, 8.5] (1 → 2): hold, then the left sole contact is added back.
-10. *stand* [8.5, 9.8] (2): the COM goes up to its initial height between the feet.
+   (``COM_ON_RIGHT_FOOT_OFFSET``), ``CROUCH_RIGHT_FOOT`` below its initial height.
+8. *left step* [7.0, 9.0] (1: right sole): the left sole contact is released and its
+   6D task inserted at the highest task priority; the left foot comes forward next to
+   the right one (same toe-off profile, 1.2 s over the ground: a faster swing drags the
+   COM off the right sole).
+9. *left land* [9.0, 9.2] (1 → 2): hold, then the left sole contact is added back.
+10. *stand* [9.2, 10.5] (2): the COM goes up to its initial height between the feet.
 
 Stack (the paper's (40), on the point forces with a friction pyramid of ``MU``, is the
 formulation's hard level)::
 
-    (40) ≺ joint limits ≺ foot in flight ≺ left hand ≺ COM ≺ hand tilt ≺ waist orientation
-         ≺ posture
+    (40) ≺ joint limits ≺ foot in flight ≺ held joints ≺ [left arm, once free]
+         ≺ left hand ≺ COM ≺ hand orientation ≺ [waist ×5, torso ×5, posture] ≺ effort
+
+Why this stack (each change was measured on the rigid run, then in MuJoCo, see
+docs/mujoco.md): a strict hierarchy uses every joint the levels above leave free to
+reduce the violation of an infeasible level, and the lowest levels then see huge
+accelerations. The right arm and the head (``HELD_JOINTS``) have no task of their own:
+held at high priority, they can no longer be spun to buy a little of a lower level (the
+first design asked the right elbow for up to 181 × its effort). The same for the left
+arm once its hand is free. The waist orientation and the torso are in the posture's
+least-squares level (weights ``WAIST_WEIGHT``, ``TORSO_WEIGHT``): as a level of its
+own the waist was infeasible at the joint limits and the arms were spun for it; with
+weight 1 the pelvis rolled 0.2 rad and the hips reached their roll limits; without the
+torso weight the hand orientation was made with the trunk (torso pitch on its −0.26 rad
+limit). ``EffortRegularization`` at the bottom picks, among the contact forces the
+levels above leave free (the internal forces between the soles and the hand, which
+nothing bounded), the ones with the least Σ (τ_j / τmax_j)².
 
 Talos replaces HRP-2; the numbers (metres, world frame):
 
 * table top at ``TABLE_HEIGHT`` = 0.75, hand contact centred at ``HAND_ON_TABLE`` =
-  (0.38, 0.32): forward-left, within reach of the crouched robot's left arm;
-* step: the right sole goes ``STEP_LENGTH`` = 0.70 straight forward (to x = 0.70,
-  y = −0.085), then the left sole follows to x = 0.70, y = 0.085. On the left foot alone
-  the step pulls the COM away from the stance sole (:func:`without_hand`);
-* the COM goes ``CROUCH`` = 0.12 down during the reach and stays there until *stand*.
+  (0.30, 0.41): forward-left, where the crouched robot's left arm puts the hand with
+  the upper arm down and the forearm forward (the elbow 0.26 m behind the hand, the
+  wrist right above it);
+* step: the right sole goes ``STEP_LENGTH`` = 0.60 straight forward (to x = 0.60,
+  y = −0.085), then the left sole follows to x = 0.60, y = 0.085. Leg geometry: hip
+  pitch axis 0.812 m above the sole with the leg straight, 0.748 m in the initial
+  posture; crouched by 0.16 it is at ≈ 0.59 m, and a bent leg (≤ 0.77 m) reaches
+  √(0.77² − 0.59²) ≈ 0.49 m forward of the hip: the hip must be ≥ 0.11 m in front of
+  the left sole for the right sole to land 0.60 m ahead. With the COM over the left
+  sole (:func:`without_hand`) the COM task is missed by 2.7 cm; with ``COM_ON_HAND`` =
+  (0.13, 0.07) it is met;
+* the COM goes ``CROUCH`` = 0.16 down during the reach and stays there until the
+  triple contact, where it rises to 0.14 below its initial height (at 0.16 the left
+  ankle reaches its −1.31 rad limit as the body moves over the wide stance).
+
+Quasi-static load of the arm: with the COM 3 cm in front of the toe (x = 0.10) and the
+hand 0.20 m in front of it, the moment balance about the toe edge asks the hand for
+W · 0.03 / 0.20 ≈ 130 N of the weight W = 886 N at most; the run's hand force is
+45–110 N (5–13 % of W), tilted backwards by friction (up to |f_t| / f_n = 0.7) towards
+the shoulder. With the elbow 0.26 m behind the hand, 100 N vertical would be 26 N·m at
+the elbow (effort 17.9 N·m); the backward friction force, applied 0.06 m below the
+elbow, and the hand's CoP take the rest: the left arm stays within 0.93 of its efforts
+(``effort_ratio_max`` of the rigid run; the first design, COM at (0.16, 0.14), hand at
+(0.38, 0.32), needed up to 28 ×).
+
+Contacts: the friction pyramid everywhere (``MU``); PD correctors on the hand contact
+(``KP_HAND_CONTACT``, ``KD_HAND_CONTACT``) and on the soles (``KP_SOLE_CONTACT``,
+``KD_SOLE_CONTACT``, holding a landed sole on the ground, ``LANDING_CLEARANCE`` below
+where the contact is made). The rigid simulation needs none (it projects the
+velocities on the contacts), MuJoCo does: without them the hand box, then the landed
+left sole, rolled over an edge (up to 0.34 rad) at the velocity they had when the
+contact was made, which the rigid contact rows (zero acceleration) never correct.
 
 Goals (``Phase.goals``, error norms at the end of each phase): hand position 5 mm,
-hand tilt 0.01 rad, sole placement 5 mm (mixed m/rad norm of the 6D error), COM 1 cm.
+hand orientation 0.01 rad, sole placement 5 mm (mixed m/rad norm of the 6D error), COM
+1 cm.
 """
 
 from __future__ import annotations
@@ -68,31 +116,36 @@ TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
 HAND_ON_TABLE = np.array([0.30, 0.41])  # m, (x, y) of the hand contact centre
 HAND_APPROACH = 0.05  # m above the table before going down onto it
 HAND_RELEASE_LIFT = 0.10  # m, hand raised when it leaves the table
+#: rad, yaw of the flat hand about the world z axis from the flat start orientation:
+#: the one the arm takes when the yaw is left free (−1.667 rad measured); tracked, so
+#: that the hand orientation error is well defined (a masked rotation component drifts)
+HAND_YAW = -1.67
 STEP_LENGTH = 0.60  # m, forward displacement of the right sole
 STEP_HEIGHT = 0.08  # m, sole lift during a step
 TOE_OFF_PITCH = 0.4  # rad, toe-down pitch of the lifted rear foot (its ankle's dorsiflexion limit)
 LANDING_CLEARANCE = 0.0015  # m, sole height when the contact is made back
-CROUCH = 0.16  # m, COM drop during the reach
+CROUCH = 0.16  # m, COM drop during the reach (the leg reach of the right step)
+CROUCH_BETWEEN_FEET = 0.14  # m, COM drop below its initial height at the end of the triple
 CROUCH_RIGHT_FOOT = 0.14  # m, COM drop below its initial height over the right foot
-CROUCH_BETWEEN_FEET = 0.14  # m, COM drop below its initial height between the feet (triple)
 COM_ON_HAND = np.array([0.13, 0.07])  # m, (x, y) of the COM on the left sole + hand support
 COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.05, 0.01])  # m, COM (x, y) from the right sole centre
 MU = 0.7  # friction coefficient of every contact (inner pyramid, see Contact)
 KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
 KP_POSTURE, KD_POSTURE = 10.0, 10.0
-KP_HAND_CONTACT, KD_HAND_CONTACT = 400.0, 40.0
-KP_SOLE_CONTACT, KD_SOLE_CONTACT = 100.0, 20.0
-CONTACT_RAMP_TIME = 0.2  # s, normal force ramped down before a contact is removed, up after
-EFFORT_LEVEL = True
-WAIST_WITH_POSTURE = True
-WAIST_WEIGHT = 5.0
-TORSO_WEIGHT = 5.0
-HAND_YAW = -1.67
-HAND_YAW_TRACKED = True
-COM_REACH_SHIFT = np.array([0.0, 0.0])
+#: row weights of the waist orientation and of the torso joints against the 32 posture
+#: rows of their level (1 let the pelvis roll 0.2 rad; 20 made the COM level infeasible
+#: in the triple contact)
+WAIST_WEIGHT, TORSO_WEIGHT = 5.0, 5.0
+#: posture reference of the left arm (else the URDF's half-sitting one): forearm roll
+#: and shoulder pitch that let the arm put the hand flat with the wrist
+#: (``arm_left_7_joint``, ±0.70 rad) off its limit (it braked on it with q_ref)
 POSTURE_OVERRIDES = {"arm_left_5_joint": -0.8, "arm_left_1_joint": -0.5}
-HOLD_FREE_LEFT_ARM = True
+#: joints held at their reference just below the joint limits: they have no task
 HELD_JOINTS = ("arm_right", "head")
+#: hand contact corrector (1/s², 1/s): critically damped, 50 ms time constant
+KP_HAND_CONTACT, KD_HAND_CONTACT = 400.0, 40.0
+KP_SOLE_CONTACT, KD_SOLE_CONTACT = 100.0, 20.0  # sole contact corrector, 100 ms
+CONTACT_RAMP_TIME = 0.2  # s, normal force ramped down before a contact is removed, up after
 
 #: Key times (s) of the phases, see the module docstring.
 PHASE_TIMES = {
@@ -228,8 +281,7 @@ class ArmStepScenario(Scenario):
                             mask=(1, 1, 1, 0, 0, 0), name="left_hand")
         flat_rotation = pin.exp3(np.array([0.0, 0.0, HAND_YAW])) @ _flat_rotation(rotation)
         flat = pin.SE3(flat_rotation, hand_start.translation)
-        tilt_mask = (0, 0, 0, 1, 1, 1) if HAND_YAW_TRACKED else (0, 0, 0, 1, 1, 0)
-        self.hand_tilt = SE3Task(robot, hand_surface.frame, kp=KP_HAND, mask=tilt_mask,
+        self.hand_tilt = SE3Task(robot, hand_surface.frame, kp=KP_HAND, mask=(0, 0, 0, 1, 1, 1),
                                  reference=MinJerkSE3([0.0, T["above_table"]], [hand_start, flat]),
                                  name="left_hand_tilt")
 
@@ -242,7 +294,7 @@ class ArmStepScenario(Scenario):
         over_right = right_landing[:2] + COM_ON_RIGHT_FOOT_OFFSET
         com_keyframes = [
             (0.0, [*com0[:2], com0[2]]),
-            (T["touch"], [*(com0[:2] + COM_REACH_SHIFT), low]),
+            (T["touch"], [*com0[:2], low]),
             (T["lift"], [*single, low]),
             (T["right_contact"], [*single, low]),
             (T["release"], [*between_feet, com0[2] - CROUCH_BETWEEN_FEET]),
@@ -256,11 +308,9 @@ class ArmStepScenario(Scenario):
                         name="waist")
 
         controller.push_level("joint_limits", JointLimits(robot, dt=self.dt))
-        if HELD_JOINTS:
-            held = [n for n in robot.actuated_joint_names
-                    if any(n.startswith(prefix) for prefix in HELD_JOINTS)]
-            controller.push_level("held", PostureTask(robot, robot.q_ref, kp=KP_POSTURE,
-                                                      kd=KD_POSTURE, joints=held, name="held"))
+        held = [n for n in robot.actuated_joint_names if n.startswith(HELD_JOINTS)]
+        controller.push_level("held", PostureTask(robot, robot.q_ref, kp=KP_POSTURE,
+                                                  kd=KD_POSTURE, joints=held, name="held"))
         left_arm = [n for n in robot.actuated_joint_names if n.startswith("arm_left")]
         self.left_arm_posture = PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE,
                                             joints=left_arm, name="left_arm")
@@ -271,16 +321,11 @@ class ArmStepScenario(Scenario):
         for joint, value in POSTURE_OVERRIDES.items():
             q_posture[7 + robot.actuated_joint_names.index(joint)] = value
         posture = PostureTask(robot, q_posture, kp=KP_POSTURE, kd=KD_POSTURE)
-        if WAIST_WITH_POSTURE:
-            torso = PostureTask(robot, q_posture, kp=KP_POSTURE, kd=KD_POSTURE,
-                                joints=["torso_1_joint", "torso_2_joint"], name="torso")
-            controller.push_level("posture", [Weighted(robot, waist, WAIST_WEIGHT),
-                                              Weighted(robot, torso, TORSO_WEIGHT), posture])
-        else:
-            controller.push_level("waist", waist)
-            controller.push_level("posture", posture)
-        if EFFORT_LEVEL:
-            controller.push_level("effort", EffortRegularization(robot))
+        torso = PostureTask(robot, q_posture, kp=KP_POSTURE, kd=KD_POSTURE,
+                            joints=["torso_1_joint", "torso_2_joint"], name="torso")
+        controller.push_level("posture", [Weighted(robot, waist, WAIST_WEIGHT),
+                                          Weighted(robot, torso, TORSO_WEIGHT), posture])
+        controller.push_level("effort", EffortRegularization(robot))
         self.tracked_tasks = [self.hand, self.hand_tilt, self.feet["right"], self.feet["left"], com,
                               waist]
 
@@ -343,17 +388,17 @@ class ArmStepScenario(Scenario):
 
     def _free_hand(self) -> None:
         self.controller.remove_level("left_hand")
-        if HOLD_FREE_LEFT_ARM:
-            # the arm is held where it is (the hand above the table top) and moves with
-            # the trunk, clear of the table, while the body goes to the right foot
-            robot = self.robot
-            index = [7 + robot.actuated_joint_names.index(j) for j in self.left_arm_posture.joints]
-            self.left_arm_posture.q_ref = np.asarray(robot.q)[index].copy()
-            self.controller.insert_level("left_arm", self.left_arm_posture, after="held")
+        # the arm is held where it is (the hand above the table top) and moves with the
+        # trunk, clear of the table (in MuJoCo the hand hit the table top at 6.64 s when
+        # the posture brought it down)
+        robot = self.robot
+        index = [7 + robot.actuated_joint_names.index(j) for j in self.left_arm_posture.joints]
+        self.left_arm_posture.q_ref = np.asarray(robot.q)[index].copy()
+        self.controller.insert_level("left_arm", self.left_arm_posture, after="held")
 
     def _release(self, name: str) -> None:
-        if CONTACT_RAMP_TIME > 0:
-            self.controller.release_contact(name, CONTACT_RAMP_TIME)
+        """Ramp the contact's normal force to 0; the controller removes it at the end."""
+        self.controller.release_contact(name, CONTACT_RAMP_TIME)
 
     def _release_sole(self, side: str) -> None:
         self._release(f"{side}_sole")
@@ -375,10 +420,11 @@ def without_hand(**options) -> ArmStepScenario:
 
     The hand touches the table without pushing; during the right step the COM is kept
     over the left sole, the only support. The right foot (highest task priority) still
-    reaches its landing placement, but the 0.70 m reach drags the body forward: the ZMP
-    is pushed onto the edge of the left sole (constraint (40) saturated, joint limits
-    active) and the COM task, below, is violated by several centimetres when the foot
-    arrives (the COM falls forward and down towards the right foot): the step is not
-    feasible as a balanced motion without the hand (Sec. IV-C).
+    reaches its landing placement, but the 0.60 m reach drags the body forward (the hip
+    has to be ≥ 0.11 m in front of the sole, module docstring): the ZMP is pushed onto
+    the edge of the left sole (constraint (40) saturated) and the COM level, below, is
+    infeasible: 2.7 cm off its reference when the foot arrives (1 ms and 4 ms runs), the
+    hand and its orientation levels lost too. The step is not feasible as a balanced
+    motion without the hand (Sec. IV-C).
     """
     return ArmStepScenario(hand_contact=False, **options)
