@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from dynstack.robot import load_robot
 from dynstack.scenarios import make
 from dynstack.scenarios.arm_step import PHASE_TIMES, without_hand
 from dynstack.summary import phase_goals, summarize, zmp_distances
@@ -58,13 +59,39 @@ def test_hqp_hand_contact():
     check_run(log, [2, 3], ["reach"])
 
 
-def test_the_step_is_not_feasible_without_the_hand(step_log):
+@pytest.fixture(scope="module")
+def no_hand_log():
+    return without_hand(formulation="red", dt=DT, duration=PHASE_TIMES["step_down"]).run()
+
+
+def test_the_step_is_not_feasible_without_the_hand(step_log, no_hand_log):
     """Same references, no hand contact, COM over the left sole: the step drags the ZMP
     onto the edge of the sole and the COM off its reference (Sec. IV-C)."""
-    log = without_hand(formulation="red", dt=DT, duration=PHASE_TIMES["step_down"]).run()
+    log = no_hand_log
     assert active_contact_counts(log) == [2, 1]
     with_hand, no_hand = goals_by_phase(step_log), goals_by_phase(log)
     assert with_hand[("step", "right_foot")] and with_hand[("step", "com")]
     assert no_hand[("step", "com")] is False
     in_flight = log["phase"] == "step"
     assert np.nanmax(zmp_distances(log)[in_flight]) > -1e-3  # the ZMP reaches the sole's edge
+
+
+def test_the_com_level_is_feasible_only_with_the_hand(step_log, no_hand_log):
+    """The COM level's violation (its least-squares residual, an output of the solver
+    independent of the goals): zero through the step with the hand, lost without it."""
+    with_hand = step_log["violation/com"][step_log["phase"] == "step"]
+    no_hand = no_hand_log["violation/com"][no_hand_log["phase"] == "step"]
+    assert np.nanmax(with_hand) <= 1e-6
+    assert np.nanmax(no_hand) > 1.0  # m/s², an acceleration the contacts cannot give
+
+
+def test_the_commanded_torques_stay_within_the_urdf_efforts(step_log):
+    """With the hand carrying part of the weight (shift, step), the arms' and legs'
+    torques stay below the motors' efforts (the URDF's, not the log's copy); the first
+    design of the motion asked the left arm for up to 28 × its efforts."""
+    effort = load_robot("talos").effort_limit
+    ratio = np.abs(step_log["tau"]) / effort
+    assert ratio.max() <= 1.0
+    hand_force = step_log["force/left_hand"][:, :, 2].sum(axis=1)
+    loaded = np.isfinite(hand_force) & (step_log["phase"] != "reach")
+    assert np.nanmax(hand_force[loaded]) > 0.03 * step_log.meta["mass"] * 9.81  # it does carry

@@ -8,6 +8,9 @@ the friction pyramid (docs/mujoco.md). The exact strict hierarchy still asks the
 shoulder for up to 1.16 × its 22.3 N·m effort for a few ms of the hands' reach (the
 rigid run 1.32 ×), which MuJoCo's motors clamp; DAQP's row-weighted answer stays below
 0.52 ×: only its run is held to the efforts.
+
+arm_step (the redesigned motion, docs/mujoco.md) runs whole in MuJoCo: it stands, with
+every torque within the efforts and every phase goal met.
 """
 
 import numpy as np
@@ -135,6 +138,27 @@ def test_waist_in_mujoco_stays_balanced(waist_runs):
         assert ratio.max() <= 1.0 + 1e-9
     else:
         assert np.count_nonzero(ratio.max(axis=1) > 1.0) <= 10 and ratio.max() <= 1.25
+
+
+def test_arm_step_in_mujoco_stands_within_the_efforts():
+    """The whole arm-contact step (10.5 s: hand on the table, 0.60 m right step, left
+    step, stand up) driven in MuJoCo by the controller's torques: no fall, the feet and
+    the hand hold, no torque above the URDF efforts (so MuJoCo's motors clamp nothing),
+    and every phase goal of the scenario met on MuJoCo's own states."""
+    from dynstack.summary import phase_goals
+
+    log = run_in_mujoco(make("arm_step"))
+    rigid = make("arm_step").run()
+    assert len(log) == len(rigid) == 10500
+    assert np.all(np.isfinite(log["q"])) and np.all(log["status"] == "OPTIMAL")
+    summary = mujoco_summary(log, rigid)
+    assert summary["base_height_deviation"] <= 0.05
+    assert summary["max_slip"] <= 0.01
+    assert summary["zmp_error_median"] <= 0.01
+    robot = load_robot("talos")
+    assert np.max(np.abs(log["tau"]) / robot.effort_limit) <= 1.0 + 1e-9
+    goals = phase_goals(log)
+    assert goals and all(g["passed"] for g in goals), [g for g in goals if not g["passed"]]
 
 
 def test_cli_run_sim_mujoco_writes_log_and_figures(tmp_path, capsys):
