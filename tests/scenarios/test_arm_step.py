@@ -85,13 +85,14 @@ def test_the_com_level_is_feasible_only_with_the_hand(step_log, no_hand_log):
     assert np.nanmax(no_hand) > 1.0  # m/s², an acceleration the contacts cannot give
 
 
-def test_the_commanded_torques_stay_within_the_urdf_efforts(step_log):
-    """With the hand carrying part of the weight (shift, step), the arms' and legs'
-    torques stay below the motors' efforts (the URDF's, not the log's copy); the first
+def test_the_motion_needs_less_than_the_urdf_efforts(step_log):
+    """With the hand carrying part of the weight (shift, step), every torque stays below
+    the motors' efforts (the URDF's, not the log's copy) with a margin: the stack's
+    torque-limit level never binds (a bound torque would sit at exactly 1). The first
     design of the motion asked the left arm for up to 28 × its efforts."""
     effort = load_robot("talos").effort_limit
     ratio = np.abs(step_log["tau"]) / effort
-    assert ratio.max() <= 1.0
+    assert ratio.max() <= 0.98
     hand_force = step_log["force/left_hand"][:, :, 2].sum(axis=1)
     loaded = np.isfinite(hand_force) & (step_log["phase"] != "reach")
     assert np.nanmax(hand_force[loaded]) > 0.03 * step_log.meta["mass"] * 9.81  # it does carry

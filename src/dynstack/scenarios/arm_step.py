@@ -18,7 +18,7 @@ Phases (``PHASE_TIMES``, s) and the number of contact bodies:
    left sole's toe: outside the left sole, inside the support of the sole and the hand.
 3. *step* [2.8, 4.4] (2: left sole, hand): the right sole contact is released (its
    normal force ramped to 0 over ``CONTACT_RAMP_TIME`` before the lift) and a 6D task of
-   the right sole inserted at the highest task priority (just below the joint limits);
+   the right sole inserted at the highest task priority (just below the joint and torque limits);
    min-jerk: up ``STEP_HEIGHT`` with the toe pitched down ``TOE_OFF_PITCH``, forward
    ``STEP_LENGTH`` flat, down to ``LANDING_CLEARANCE`` above the ground.
 4. *land* [4.4, 4.6] (2): the foot task holds the landing placement while the
@@ -43,8 +43,9 @@ Phases (``PHASE_TIMES``, s) and the number of contact bodies:
 Stack (the paper's (40), on the point forces with a friction pyramid of ``MU``, is the
 formulation's hard level)::
 
-    (40) ≺ joint limits ≺ foot in flight ≺ held joints ≺ [left arm, once free]
-         ≺ left hand ≺ COM ≺ hand orientation ≺ [waist ×5, torso ×5, posture] ≺ effort
+    (40) ≺ joint limits ≺ torque limits ≺ foot in flight ≺ held joints
+         ≺ [left arm, once free] ≺ left hand ≺ COM ≺ hand orientation
+         ≺ [waist ×5, torso ×5, posture] ≺ effort
 
 Why this stack (each change was measured on the rigid run, then in MuJoCo, see
 docs/mujoco.md): a strict hierarchy uses every joint the levels above leave free to
@@ -59,7 +60,10 @@ weight 1 the pelvis rolled 0.2 rad and the hips reached their roll limits; witho
 torso weight the hand orientation was made with the trunk (torso pitch on its −0.26 rad
 limit). ``EffortRegularization`` at the bottom picks, among the contact forces the
 levels above leave free (the internal forces between the soles and the hand, which
-nothing bounded), the ones with the least Σ (τ_j / τmax_j)².
+nothing bounded), the ones with the least Σ (τ_j / τmax_j)². The torque limits (the
+URDF efforts, ``TorqueLimits``) are a guard: the motion needs at most 0.93 of them in
+the rigid run and they never bind there (on the first motion, which needed up to 28 ×,
+the same level saturated the arm and the run diverged at 8.9 s).
 
 Talos replaces HRP-2; the numbers (metres, world frame):
 
@@ -73,7 +77,7 @@ Talos replaces HRP-2; the numbers (metres, world frame):
   posture; crouched by 0.16 it is at ≈ 0.59 m, and a bent leg (≤ 0.77 m) reaches
   √(0.77² − 0.59²) ≈ 0.49 m forward of the hip: the hip must be ≥ 0.11 m in front of
   the left sole for the right sole to land 0.60 m ahead. With the COM over the left
-  sole (:func:`without_hand`) the COM task is missed by 2.7 cm; with ``COM_ON_HAND`` =
+  sole (:func:`without_hand`) the COM task is missed by 3–4 cm; with ``COM_ON_HAND`` =
   (0.13, 0.07) it is met;
 * the COM goes ``CROUCH`` = 0.16 down during the reach and stays there until the
   triple contact, where it rises to 0.14 below its initial height (at 0.16 the left
@@ -109,7 +113,8 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
-from dynstack.tasks import ComTask, JointLimits, PostureTask, SE3Task, Task, TaskRows
+from dynstack.tasks import (ComTask, JointLimits, PostureTask, SE3Task, Task, TaskRows,
+                            TorqueLimits)
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
@@ -308,6 +313,7 @@ class ArmStepScenario(Scenario):
                         name="waist")
 
         controller.push_level("joint_limits", JointLimits(robot, dt=self.dt))
+        controller.push_level("torque_limits", TorqueLimits(robot))
         held = [n for n in robot.actuated_joint_names if n.startswith(HELD_JOINTS)]
         controller.push_level("held", PostureTask(robot, robot.q_ref, kp=KP_POSTURE,
                                                   kd=KD_POSTURE, joints=held, name="held"))
@@ -406,7 +412,7 @@ class ArmStepScenario(Scenario):
     def _lift(self, side: str) -> None:
         if f"{side}_sole" in self.controller.contacts:
             self.controller.remove_contact(f"{side}_sole")
-        self.controller.insert_level(f"{side}_foot", self.feet[side], after="joint_limits")
+        self.controller.insert_level(f"{side}_foot", self.feet[side], after="torque_limits")
 
     def _land(self, side: str) -> None:
         self.controller.remove_level(f"{side}_foot")
@@ -423,8 +429,8 @@ def without_hand(**options) -> ArmStepScenario:
     reaches its landing placement, but the 0.60 m reach drags the body forward (the hip
     has to be ≥ 0.11 m in front of the sole, module docstring): the ZMP is pushed onto
     the edge of the left sole (constraint (40) saturated) and the COM level, below, is
-    infeasible: 2.7 cm off its reference when the foot arrives (1 ms and 4 ms runs), the
-    hand and its orientation levels lost too. The step is not feasible as a balanced
+    infeasible: 3.8 cm (1 ms run; 2.9 cm at 4 ms) off its reference when the foot
+    arrives, the torques on their limits, the hand and its orientation levels lost too. The step is not feasible as a balanced
     motion without the hand (Sec. IV-C).
     """
     return ArmStepScenario(hand_contact=False, **options)
