@@ -89,7 +89,7 @@ def test_the_motion_needs_less_than_the_urdf_efforts(step_log):
     """With the hand carrying part of the weight (shift, step), every torque stays below
     the motors' efforts (the URDF's, not the log's copy) with a margin: the stack's
     torque-limit level never binds (a bound torque would sit at exactly 1). The first
-    design of the motion asked the left arm for up to 28 × its efforts."""
+    design of the motion asked the arms for up to 182 × their efforts."""
     effort = load_robot("talos").effort_limit
     ratio = np.abs(step_log["tau"]) / effort
     assert ratio.max() <= 0.98

@@ -62,7 +62,7 @@ limit). ``EffortRegularization`` at the bottom picks, among the contact forces t
 levels above leave free (the internal forces between the soles and the hand, which
 nothing bounded), the ones with the least Σ (τ_j / τmax_j)². The torque limits (the
 URDF efforts, ``TorqueLimits``) are a guard: the motion needs at most 0.93 of them in
-the rigid run and they never bind there (on the first motion, which needed up to 28 ×,
+the rigid run and they never bind there (on the first motion, which needed up to 182 ×,
 the same level saturated the arm and the run diverged at 8.9 s).
 
 Talos replaces HRP-2; the numbers (metres, world frame):
@@ -83,15 +83,18 @@ Talos replaces HRP-2; the numbers (metres, world frame):
   triple contact, where it rises to 0.14 below its initial height (at 0.16 the left
   ankle reaches its −1.31 rad limit as the body moves over the wide stance).
 
-Quasi-static load of the arm: with the COM 3 cm in front of the toe (x = 0.10) and the
-hand 0.20 m in front of it, the moment balance about the toe edge asks the hand for
-W · 0.03 / 0.20 ≈ 130 N of the weight W = 886 N at most; the run's hand force is
-45–110 N (5–13 % of W), tilted backwards by friction (up to |f_t| / f_n = 0.7) towards
-the shoulder. With the elbow 0.26 m behind the hand, 100 N vertical would be 26 N·m at
-the elbow (effort 17.9 N·m); the backward friction force, applied 0.06 m below the
-elbow, and the hand's CoP take the rest: the left arm stays within 0.93 of its efforts
-(``effort_ratio_max`` of the rigid run; the first design, COM at (0.16, 0.14), hand at
-(0.38, 0.32), needed up to 28 ×).
+Quasi-static load of the arm: about the left sole's toe edge (x = 0.10, the sole's CoP
+at its limit), the weight W = 886 N with the COM 3 cm in front of it tips the robot
+forward by W · 0.03 = 27 N·m; the hand, 0.20 m in front of the edge and 0.75 m up,
+takes that moment with its normal force f_n and the friction force f_t the table
+applies backwards: f_n · 0.20 + f_t · 0.75 ≥ 27 N·m, i.e. f_n ≥ 133 N for a vertical
+push, f_n ≥ 47 N with f_t = 0.5 f_n (the pyramid's bound per axis is 0.49). The rigid
+run's hand force is 45–110 N (5–13 % of W), tilted back up to |f_t| / f_n = 0.7 (both
+axes), towards the shoulder. The elbow is 0.26 m behind the hand and 0.06 m above
+the wrist, so a 100 N vertical push would be 26 N·m at the elbow (effort
+17.9 N·m); the backward friction force takes part of it: the left arm stays within
+0.93 of its efforts (``effort_ratio_max`` of the rigid run; the first design, COM at
+(0.16, 0.14), hand at (0.38, 0.32), asked the arms for up to 182 ×).
 
 Contacts: the friction pyramid everywhere (``MU``); PD correctors on the hand contact
 (``KP_HAND_CONTACT``, ``KD_HAND_CONTACT``) and on the soles (``KP_SOLE_CONTACT``,
@@ -430,7 +433,7 @@ def without_hand(**options) -> ArmStepScenario:
     has to be ≥ 0.11 m in front of the sole, module docstring): the ZMP is pushed onto
     the edge of the left sole (constraint (40) saturated) and the COM level, below, is
     infeasible: 3.8 cm (1 ms run; 2.9 cm at 4 ms) off its reference when the foot
-    arrives, the torques on their limits, the hand and its orientation levels lost too. The step is not feasible as a balanced
-    motion without the hand (Sec. IV-C).
+    arrives, the torques on their limits, the hand and its orientation levels lost
+    too. The step is not feasible as a balanced motion without the hand (Sec. IV-C).
     """
     return ArmStepScenario(hand_contact=False, **options)
