@@ -10,48 +10,103 @@ Phases (``PHASE_TIMES``, s) and the number of contact bodies:
 
 1. *reach* [0, 1.8] (2): the COM crouches by ``CROUCH`` while the left hand goes,
    min-jerk, ``HAND_APPROACH`` above its table point, then down onto it (position
-   task); a tilt task (rotation about the world x and y axes, one level below the COM)
-   turns the hand plate flat, its yaw left free.
+   task); an orientation task (one level below the COM) turns the hand plate flat, at
+   the yaw ``HAND_YAW``.
 2. *shift* [1.8, 2.8] (3): the hand contact is added (the catalogue's 6 cm × 3 cm
    ``left_hand`` rectangle, 4 points, normal +z world: the table pushes up) and the hand
-   tasks removed; the COM moves forward-left to ``COM_ON_HAND``, outside the left sole
-   but inside the support of the left sole and the hand.
-3. *step* [2.8, 4.4] (2: left sole, hand): the right sole contact is removed and a 6D
-   task of the right sole inserted at the highest task priority (just below the joint
-   limits); min-jerk: up ``STEP_HEIGHT`` with the toe pitched down ``TOE_OFF_PITCH``,
-   forward ``STEP_LENGTH`` flat, down to ``LANDING_CLEARANCE`` above the ground.
+   tasks removed; the COM moves forward-left to ``COM_ON_HAND``, 3 cm in front of the
+   left sole's toe: outside the left sole, inside the support of the sole and the hand.
+3. *step* [2.8, 4.4] (2: left sole, hand): the right sole contact is released (its
+   normal force ramped to 0 over ``CONTACT_RAMP_TIME`` before the lift) and a 6D task of
+   the right sole inserted at the highest task priority (just below the joint and torque limits);
+   min-jerk: up ``STEP_HEIGHT`` with the toe pitched down ``TOE_OFF_PITCH``, forward
+   ``STEP_LENGTH`` flat, down to ``LANDING_CLEARANCE`` above the ground.
 4. *land* [4.4, 4.6] (2): the foot task holds the landing placement while the
-   velocity vanishes; at the end the task is removed and the right sole contact added.
-5. *triple* [4.6, 5.6] (3): the COM goes to the middle of the feet (the triple
-   contact, ill-conditioned for the explicit HQP in the paper).
-6. *release* [5.6, 6.1] (2: soles): the hand contact is removed and the hand task
-   inserted again, raising the hand ``HAND_RELEASE_LIFT``; then the hand task is removed
-   (the posture takes the arm).
+   velocity vanishes; at the end the task is removed and the right sole contact added
+   (its normal force bound ramped up over ``CONTACT_RAMP_TIME``).
+5. *triple* [4.6, 5.6] (3): the COM goes to the middle of the feet and up to
+   ``CROUCH_BETWEEN_FEET`` below its initial height (the triple contact,
+   ill-conditioned for the explicit HQP in the paper).
+6. *release* [5.6, 6.1] (2: soles): the hand's normal force is ramped to 0 over the
+   0.2 s before 5.6 s, the hand task inserted again, raising the hand
+   ``HAND_RELEASE_LIFT``; then the hand task is removed and the left arm held where it
+   is (the hand above the table top, moving with the trunk).
 7. *to right foot* [6.1, 7.0] (2): the COM goes over the back half of the right sole
-   (``COM_ON_RIGHT_FOOT_OFFSET``).
-8. *left step* [7.0, 8.3] (1: right sole): the left sole contact is removed and its 6D
-   task inserted at the highest task priority; the left foot comes forward next to the
-   right one (same toe-off profile).
-9. *left land* [8.3, 8.5] (1 → 2): hold, then the left sole contact is added back.
-10. *stand* [8.5, 9.8] (2): the COM goes up to its initial height between the feet.
+   (``COM_ON_RIGHT_FOOT_OFFSET``), ``CROUCH_RIGHT_FOOT`` below its initial height.
+8. *left step* [7.0, 9.0] (1: right sole): the left sole contact is released and its
+   6D task inserted at the highest task priority; the left foot comes forward next to
+   the right one (same toe-off profile, 1.2 s over the ground: a faster swing drags the
+   COM off the right sole).
+9. *left land* [9.0, 9.2] (1 → 2): hold, then the left sole contact is added back.
+10. *stand* [9.2, 10.5] (2): the COM goes up to its initial height between the feet.
 
 Stack (the paper's (40), on the point forces with a friction pyramid of ``MU``, is the
 formulation's hard level)::
 
-    (40) ≺ joint limits ≺ foot in flight ≺ left hand ≺ COM ≺ hand tilt ≺ waist orientation
-         ≺ posture
+    (40) ≺ joint limits ≺ torque limits ≺ foot in flight ≺ held joints
+         ≺ [left arm, once free] ≺ left hand ≺ COM ≺ hand orientation
+         ≺ [waist ×5, torso ×5, posture] ≺ effort
+
+Why this stack (each change was measured on the rigid run, then in MuJoCo, see
+docs/mujoco.md): a strict hierarchy uses every joint the levels above leave free to
+reduce the violation of an infeasible level, and the lowest levels then see huge
+accelerations. The right arm and the head (``HELD_JOINTS``) have no task of their own:
+held at high priority, they can no longer be spun to buy a little of a lower level (the
+first design asked the right elbow for up to 181 × its effort). The same for the left
+arm once its hand is free. The waist orientation and the torso are in the posture's
+least-squares level (weights ``WAIST_WEIGHT``, ``TORSO_WEIGHT``): as a level of its
+own the waist was infeasible at the joint limits and the arms were spun for it; with
+weight 1 the pelvis rolled 0.2 rad and the hips reached their roll limits; without the
+torso weight the hand orientation was made with the trunk (torso pitch on its −0.26 rad
+limit). ``EffortRegularization`` at the bottom picks, among the contact forces the
+levels above leave free (the internal forces between the soles and the hand, which
+nothing bounded), the ones with the least Σ (τ_j / τmax_j)². The torque limits (the
+URDF efforts, ``TorqueLimits``) are a guard: the motion needs at most 0.93 of them in
+the rigid run and they never bind there (on the first motion, which needed up to 182 ×,
+the same level saturated the arm and the run diverged at 8.9 s).
 
 Talos replaces HRP-2; the numbers (metres, world frame):
 
 * table top at ``TABLE_HEIGHT`` = 0.75, hand contact centred at ``HAND_ON_TABLE`` =
-  (0.38, 0.32): forward-left, within reach of the crouched robot's left arm;
-* step: the right sole goes ``STEP_LENGTH`` = 0.70 straight forward (to x = 0.70,
-  y = −0.085), then the left sole follows to x = 0.70, y = 0.085. On the left foot alone
-  the step pulls the COM away from the stance sole (:func:`without_hand`);
-* the COM goes ``CROUCH`` = 0.12 down during the reach and stays there until *stand*.
+  (0.30, 0.41): forward-left, where the crouched robot's left arm puts the hand with
+  the upper arm down and the forearm forward (the elbow 0.26 m behind the hand, the
+  wrist right above it);
+* step: the right sole goes ``STEP_LENGTH`` = 0.60 straight forward (to x = 0.60,
+  y = −0.085), then the left sole follows to x = 0.60, y = 0.085. Leg geometry: hip
+  pitch axis 0.812 m above the sole with the leg straight, 0.748 m in the initial
+  posture; crouched by 0.16 it is at ≈ 0.59 m, and a bent leg (≤ 0.77 m) reaches
+  √(0.77² − 0.59²) ≈ 0.49 m forward of the hip: the hip must be ≥ 0.11 m in front of
+  the left sole for the right sole to land 0.60 m ahead. With the COM over the left
+  sole (:func:`without_hand`) the COM task is missed by 3–4 cm; with ``COM_ON_HAND`` =
+  (0.13, 0.07) it is met;
+* the COM goes ``CROUCH`` = 0.16 down during the reach and stays there until the
+  triple contact, where it rises to 0.14 below its initial height (at 0.16 the left
+  ankle reaches its −1.31 rad limit as the body moves over the wide stance).
+
+Quasi-static load of the arm: about the left sole's toe edge (x = 0.10, the sole's CoP
+at its limit), the weight W = 886 N with the COM 3 cm in front of it tips the robot
+forward by W · 0.03 = 27 N·m; the hand, 0.20 m in front of the edge and 0.75 m up,
+takes that moment with its normal force f_n and the friction force f_t the table
+applies backwards: f_n · 0.20 + f_t · 0.75 ≥ 27 N·m, i.e. f_n ≥ 133 N for a vertical
+push, f_n ≥ 47 N with f_t = 0.5 f_n (the pyramid's bound per axis is 0.49). The rigid
+run's hand force is 45–110 N (5–13 % of W), tilted back up to |f_t| / f_n = 0.7 (both
+axes), towards the shoulder. The elbow is 0.26 m behind the hand and 0.06 m above
+the wrist, so a 100 N vertical push would be 26 N·m at the elbow (effort
+17.9 N·m); the backward friction force takes part of it: the left arm stays within
+0.93 of its efforts (``effort_ratio_max`` of the rigid run; the first design, COM at
+(0.16, 0.14), hand at (0.38, 0.32), asked the arms for up to 182 ×).
+
+Contacts: the friction pyramid everywhere (``MU``); PD correctors on the hand contact
+(``KP_HAND_CONTACT``, ``KD_HAND_CONTACT``) and on the soles (``KP_SOLE_CONTACT``,
+``KD_SOLE_CONTACT``, holding a landed sole on the ground, ``LANDING_CLEARANCE`` below
+where the contact is made). The rigid simulation needs none (it projects the
+velocities on the contacts), MuJoCo does: without them the hand box, then the landed
+left sole, rolled over an edge (up to 0.34 rad) at the velocity they had when the
+contact was made, which the rigid contact rows (zero acceleration) never correct.
 
 Goals (``Phase.goals``, error norms at the end of each phase): hand position 5 mm,
-hand tilt 0.01 rad, sole placement 5 mm (mixed m/rad norm of the 6D error), COM 1 cm.
+hand orientation 0.01 rad, sole placement 5 mm (mixed m/rad norm of the 6D error), COM
+1 cm.
 """
 
 from __future__ import annotations
@@ -61,31 +116,95 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
-from dynstack.tasks import ComTask, JointLimits, PostureTask, SE3Task
+from dynstack.tasks import (ComTask, JointLimits, PostureTask, SE3Task, Task, TaskRows,
+                            TorqueLimits)
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
-HAND_ON_TABLE = np.array([0.38, 0.32])  # m, (x, y) of the hand contact centre
+HAND_ON_TABLE = np.array([0.30, 0.41])  # m, (x, y) of the hand contact centre
 HAND_APPROACH = 0.05  # m above the table before going down onto it
 HAND_RELEASE_LIFT = 0.10  # m, hand raised when it leaves the table
-STEP_LENGTH = 0.70  # m, forward displacement of the right sole
+#: rad, yaw of the flat hand about the world z axis from the flat start orientation:
+#: the one the arm takes when the yaw is left free (−1.667 rad measured); tracked, so
+#: that the hand orientation error is well defined (a masked rotation component drifts)
+HAND_YAW = -1.67
+STEP_LENGTH = 0.60  # m, forward displacement of the right sole
 STEP_HEIGHT = 0.08  # m, sole lift during a step
 TOE_OFF_PITCH = 0.4  # rad, toe-down pitch of the lifted rear foot (its ankle's dorsiflexion limit)
 LANDING_CLEARANCE = 0.0015  # m, sole height when the contact is made back
-CROUCH = 0.12  # m, COM drop during the reach
-COM_ON_HAND = np.array([0.16, 0.14])  # m, (x, y) of the COM on the left sole + hand support
-COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.06, 0.01])  # m, COM (x, y) from the right sole centre
+CROUCH = 0.16  # m, COM drop during the reach (the leg reach of the right step)
+CROUCH_BETWEEN_FEET = 0.14  # m, COM drop below its initial height at the end of the triple
+CROUCH_RIGHT_FOOT = 0.14  # m, COM drop below its initial height over the right foot
+COM_ON_HAND = np.array([0.13, 0.07])  # m, (x, y) of the COM on the left sole + hand support
+COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.05, 0.01])  # m, COM (x, y) from the right sole centre
 MU = 0.7  # friction coefficient of every contact (inner pyramid, see Contact)
 KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
 KP_POSTURE, KD_POSTURE = 10.0, 10.0
+#: row weights of the waist orientation and of the torso joints against the 32 posture
+#: rows of their level (1 let the pelvis roll 0.2 rad; 20 made the COM level infeasible
+#: in the triple contact)
+WAIST_WEIGHT, TORSO_WEIGHT = 5.0, 5.0
+#: posture reference of the left arm (else the URDF's half-sitting one): forearm roll
+#: and shoulder pitch that let the arm put the hand flat with the wrist
+#: (``arm_left_7_joint``, ±0.70 rad) off its limit (it braked on it with q_ref)
+POSTURE_OVERRIDES = {"arm_left_5_joint": -0.8, "arm_left_1_joint": -0.5}
+#: joints held at their reference just below the joint limits: they have no task
+HELD_JOINTS = ("arm_right", "head")
+#: hand contact corrector (1/s², 1/s): critically damped, 50 ms time constant
+KP_HAND_CONTACT, KD_HAND_CONTACT = 400.0, 40.0
+KP_SOLE_CONTACT, KD_SOLE_CONTACT = 100.0, 20.0  # sole contact corrector, 100 ms
+CONTACT_RAMP_TIME = 0.2  # s, normal force ramped down before a contact is removed, up after
 
 #: Key times (s) of the phases, see the module docstring.
 PHASE_TIMES = {
     "above_table": 1.2, "touch": 1.7, "contact": 1.8, "lift": 2.8, "step_up": 3.2,
     "step_over": 4.0, "step_down": 4.4, "right_contact": 4.6, "release": 5.6,
-    "hand_free": 6.1, "left_lift": 7.0, "left_up": 7.3, "left_over": 7.9, "left_down": 8.3,
-    "left_contact": 8.5, "standing": 9.5, "end": 9.8,
+    "hand_free": 6.1, "left_lift": 7.0, "left_up": 7.4, "left_over": 8.6, "left_down": 9.0,
+    "left_contact": 9.2, "standing": 10.2, "end": 10.5,
 }
+
+
+class EffortRegularization(Task):
+    """τ_j / τmax_j = 0 for every actuated joint: the least normalised torques.
+
+    At the bottom of the stack (below the posture, which fixes what is left of q̈) it
+    picks, among the contact forces the levels above leave free (the internal forces of
+    two or three contacts), the ones that ask the least of the motors relative to their
+    URDF efforts.
+    """
+
+    def __init__(self, robot, name="effort"):
+        super().__init__(robot, name)
+        effort = np.asarray(robot.effort_limit, dtype=float)
+        scale = np.where(np.isfinite(effort) & (effort > 0), 1.0 / effort, 0.0)
+        rows = np.diag(scale)
+        zero = np.zeros(robot.na)
+        for array in (rows, zero):
+            array.flags.writeable = False
+        self._rows = TaskRows.unchecked(E_tau=rows, lower=zero, upper=zero)
+
+    def compute(self, robot, contacts, t: float) -> TaskRows:
+        return self._rows
+
+
+class Weighted(Task):
+    """Another task's rows multiplied by ``weight``: its share against the other tasks of
+    a level that is solved in least squares."""
+
+    def __init__(self, robot, task, weight: float):
+        super().__init__(robot, task.name, task.frames)
+        self.task, self.weight = task, float(weight)
+
+    def compute(self, robot, contacts, t: float) -> TaskRows:
+        rows, w = self.task.compute(robot, contacts, t), self.weight
+        return TaskRows.unchecked(
+            E_qdd=None if rows.E_qdd is None else w * rows.E_qdd,
+            E_tau=None if rows.E_tau is None else w * rows.E_tau,
+            E_f=None if rows.E_f is None else {c: w * b for c, b in rows.E_f.items()},
+            lower=w * rows.lower, upper=w * rows.upper)
+
+    def error(self, robot, t: float):
+        return self.task.error(robot, t)
 
 
 def _flat_rotation(rotation: np.ndarray) -> np.ndarray:
@@ -129,18 +248,24 @@ class ArmStepScenario(Scenario):
         robot, controller, T = self.robot, self.controller, PHASE_TIMES
         soles = {side: robot.surfaces[f"{side}_sole"] for side in ("left", "right")}
         self.sole_contacts = {
-            side: Contact(f"{side}_sole", s.frame, s.points, mu=MU, friction=True)
+            side: Contact(f"{side}_sole", s.frame, s.points, mu=MU, friction=True,
+                          kp=KP_SOLE_CONTACT, kd=KD_SOLE_CONTACT)
             for side, s in soles.items()
         }
         for contact in self.sole_contacts.values():
             controller.add_contact(contact)
         hand_surface = robot.surfaces["left_hand"]
         self.hand_contact_model = Contact("left_hand", hand_surface.frame, hand_surface.points,
-                                          mu=MU, normal=(0.0, 0.0, 1.0), friction=True)
+                                          mu=MU, normal=(0.0, 0.0, 1.0), friction=True,
+                                          kp=KP_HAND_CONTACT, kd=KD_HAND_CONTACT)
 
         start = {side: robot.placement(s.frame) for side, s in soles.items()}
         right_landing = start["right"].translation + [STEP_LENGTH, 0.0, LANDING_CLEARANCE]
         left_landing = start["left"].translation + [STEP_LENGTH, 0.0, LANDING_CLEARANCE]
+        # where the soles are held once landed: the landing placement on the ground
+        self.sole_on_ground = {
+            side: pin.SE3(start[side].rotation, landing - [0.0, 0.0, LANDING_CLEARANCE])
+            for side, landing in (("right", right_landing), ("left", left_landing))}
         self.feet = {
             "right": SE3Task(robot, soles["right"].frame, kp=KP_FOOT, name="right_foot",
                              reference=_sole_step(start["right"], right_landing,
@@ -162,8 +287,9 @@ class ArmStepScenario(Scenario):
             [hand_start] + [pin.SE3(rotation, p) for p in (above, on_table, on_table, released)])
         self.hand = SE3Task(robot, hand_surface.frame, reference=hand_path, kp=KP_HAND,
                             mask=(1, 1, 1, 0, 0, 0), name="left_hand")
-        flat = pin.SE3(_flat_rotation(rotation), hand_start.translation)
-        self.hand_tilt = SE3Task(robot, hand_surface.frame, kp=KP_HAND, mask=(0, 0, 0, 1, 1, 0),
+        flat_rotation = pin.exp3(np.array([0.0, 0.0, HAND_YAW])) @ _flat_rotation(rotation)
+        flat = pin.SE3(flat_rotation, hand_start.translation)
+        self.hand_tilt = SE3Task(robot, hand_surface.frame, kp=KP_HAND, mask=(0, 0, 0, 1, 1, 1),
                                  reference=MinJerkSE3([0.0, T["above_table"]], [hand_start, flat]),
                                  name="left_hand_tilt")
 
@@ -179,9 +305,9 @@ class ArmStepScenario(Scenario):
             (T["touch"], [*com0[:2], low]),
             (T["lift"], [*single, low]),
             (T["right_contact"], [*single, low]),
-            (T["release"], [*between_feet, low]),
-            (T["left_lift"], [*over_right, low]),
-            (T["left_contact"], [*over_right, low]),
+            (T["release"], [*between_feet, com0[2] - CROUCH_BETWEEN_FEET]),
+            (T["left_lift"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT]),
+            (T["left_contact"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT]),
             (T["standing"], [*middle_end, com0[2]]),
         ]
         com_path = MinJerk([k[0] for k in com_keyframes], [k[1] for k in com_keyframes])
@@ -190,21 +316,38 @@ class ArmStepScenario(Scenario):
                         name="waist")
 
         controller.push_level("joint_limits", JointLimits(robot, dt=self.dt))
+        controller.push_level("torque_limits", TorqueLimits(robot))
+        held = [n for n in robot.actuated_joint_names if n.startswith(HELD_JOINTS)]
+        controller.push_level("held", PostureTask(robot, robot.q_ref, kp=KP_POSTURE,
+                                                  kd=KD_POSTURE, joints=held, name="held"))
+        left_arm = [n for n in robot.actuated_joint_names if n.startswith("arm_left")]
+        self.left_arm_posture = PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE,
+                                            joints=left_arm, name="left_arm")
         controller.push_level("left_hand", self.hand)
         controller.push_level("com", com)
         controller.push_level("left_hand_tilt", self.hand_tilt)
-        controller.push_level("waist", waist)
-        posture = PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE)
-        controller.push_level("posture", posture)
+        q_posture = robot.q_ref.copy()
+        for joint, value in POSTURE_OVERRIDES.items():
+            q_posture[7 + robot.actuated_joint_names.index(joint)] = value
+        posture = PostureTask(robot, q_posture, kp=KP_POSTURE, kd=KD_POSTURE)
+        torso = PostureTask(robot, q_posture, kp=KP_POSTURE, kd=KD_POSTURE,
+                            joints=["torso_1_joint", "torso_2_joint"], name="torso")
+        controller.push_level("posture", [Weighted(robot, waist, WAIST_WEIGHT),
+                                          Weighted(robot, torso, TORSO_WEIGHT), posture])
+        controller.push_level("effort", EffortRegularization(robot))
         self.tracked_tasks = [self.hand, self.hand_tilt, self.feet["right"], self.feet["left"], com,
                               waist]
 
+        ramp = CONTACT_RAMP_TIME
         self._events = sorted([
             (T["contact"], self._put_hand),
+            (T["lift"] - ramp, lambda: self._release_sole("right")),
             (T["lift"], lambda: self._lift("right")),
             (T["right_contact"], lambda: self._land("right")),
+            (T["release"] - ramp, self._release_hand_contact),
             (T["release"], self._release_hand),
             (T["hand_free"], self._free_hand),
+            (T["left_lift"] - ramp, lambda: self._release_sole("left")),
             (T["left_lift"], lambda: self._lift("left")),
             (T["left_contact"], lambda: self._land("left")),
         ], key=lambda event: event[0])
@@ -240,23 +383,45 @@ class ArmStepScenario(Scenario):
         if self.hand_contact:
             self.controller.remove_level("left_hand")
             self.controller.remove_level("left_hand_tilt")
-            self.controller.add_contact(self.hand_contact_model)
+            self.controller.add_contact(self.hand_contact_model, ramp=CONTACT_RAMP_TIME)
+
+    def _release_hand_contact(self) -> None:
+        if self.hand_contact:
+            self._release("left_hand")
 
     def _release_hand(self) -> None:
         if self.hand_contact:
-            self.controller.remove_contact("left_hand")
+            if "left_hand" in self.controller.contacts:
+                self.controller.remove_contact("left_hand")
             self.controller.insert_level("left_hand", self.hand, before="com")
 
     def _free_hand(self) -> None:
         self.controller.remove_level("left_hand")
+        # the arm is held where it is (the hand above the table top) and moves with the
+        # trunk, clear of the table (in MuJoCo the hand hit the table top at 6.64 s when
+        # the posture brought it down)
+        robot = self.robot
+        index = [7 + robot.actuated_joint_names.index(j) for j in self.left_arm_posture.joints]
+        self.left_arm_posture.q_ref = np.asarray(robot.q)[index].copy()
+        self.controller.insert_level("left_arm", self.left_arm_posture, after="held")
+
+    def _release(self, name: str) -> None:
+        """Ramp the contact's normal force to 0; the controller removes it at the end."""
+        self.controller.release_contact(name, CONTACT_RAMP_TIME)
+
+    def _release_sole(self, side: str) -> None:
+        self._release(f"{side}_sole")
 
     def _lift(self, side: str) -> None:
-        self.controller.remove_contact(f"{side}_sole")
-        self.controller.insert_level(f"{side}_foot", self.feet[side], after="joint_limits")
+        if f"{side}_sole" in self.controller.contacts:
+            self.controller.remove_contact(f"{side}_sole")
+        self.controller.insert_level(f"{side}_foot", self.feet[side], after="torque_limits")
 
     def _land(self, side: str) -> None:
         self.controller.remove_level(f"{side}_foot")
-        self.controller.add_contact(self.sole_contacts[side])
+        contact = self.sole_contacts[side]
+        contact.reference = self.sole_on_ground[side].copy()
+        self.controller.add_contact(contact, keep_reference=True, ramp=CONTACT_RAMP_TIME)
 
 
 def without_hand(**options) -> ArmStepScenario:
@@ -264,10 +429,11 @@ def without_hand(**options) -> ArmStepScenario:
 
     The hand touches the table without pushing; during the right step the COM is kept
     over the left sole, the only support. The right foot (highest task priority) still
-    reaches its landing placement, but the 0.70 m reach drags the body forward: the ZMP
-    is pushed onto the edge of the left sole (constraint (40) saturated, joint limits
-    active) and the COM task, below, is violated by several centimetres when the foot
-    arrives (the COM falls forward and down towards the right foot): the step is not
-    feasible as a balanced motion without the hand (Sec. IV-C).
+    reaches its landing placement, but the 0.60 m reach drags the body forward (the hip
+    has to be ≥ 0.11 m in front of the sole, module docstring): the ZMP is pushed onto
+    the edge of the left sole (constraint (40) saturated) and the COM level, below, is
+    infeasible: 3.8 cm (1 ms run; 2.9 cm at 4 ms) off its reference when the foot
+    arrives, the torques on their limits, the hand and its orientation levels lost
+    too. The step is not feasible as a balanced motion without the hand (Sec. IV-C).
     """
     return ArmStepScenario(hand_contact=False, **options)
