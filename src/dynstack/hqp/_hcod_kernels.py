@@ -159,6 +159,19 @@ FIXED = 2
 STATUS_OPTIMAL = 0
 STATUS_ITERATION_LIMIT = 1
 STATUS_NUMERICAL_FAILURE = 2
+STATUS_DEGRADED = 3
+"""A level's final violation is worse than its optimum (see :data:`DEGRADATION_TOLERANCE`)."""
+
+DEGRADATION_TOLERANCE = 1e-6
+"""The final check of :func:`solve_hierarchy`: level k's violation norm at the returned x may
+exceed the optimum found at its own level by at most this × (1 + that optimum), else the
+status is :data:`STATUS_DEGRADED`. The lower levels keep a level's rows in their intervals
+up to the feasibility tolerance (1e-10 ||a_i||), so a sound solve stays far below it. It
+catches a search that lost a higher level (one arm_step problem, 206 rows on 50 columns:
+hard rows found dependent just below the rank threshold drifted off their bounds in the
+min-norm level, the factor then moved x back through its tiny diagonal, and the force
+level ended 9e11 off its optimum with the status OPTIMAL;
+``tests/hqp/test_degraded_level.py``)."""
 
 DIRECTION_THRESHOLD = 1e-12
 """|a_i p| below this × ||a_i|| ||p|| means the step does not move row i (it cannot block)."""
@@ -1055,6 +1068,18 @@ def target_violated_rows(Ax, lower, upper, tolerance, first, last, side):
 
 
 @njit(cache=True)
+def squared_violation(values, lower, upper, first, last):
+    """Σ over rows first..last-1 of the squared distance of ``values[i]`` to [l_i, u_i]."""
+    total = 0.0
+    for i in range(first, last):
+        if values[i] > upper[i]:
+            total += (values[i] - upper[i]) ** 2
+        elif values[i] < lower[i]:
+            total += (values[i] - lower[i]) ** 2
+    return total
+
+
+@njit(cache=True)
 def guess_sides(warm, first, last, lower, upper, role, side):
     """The guessed working set of a level: its own inequality rows and the hard rows take
     their side of the warm start (``warm``, the previous call's activity at this level).
@@ -1201,6 +1226,7 @@ def solve_hierarchy(
     ints,
     sides,
     flags,
+    level_norms,
 ):
     """Solve the stacked hierarchy (module docstring).
 
@@ -1216,7 +1242,11 @@ def solve_hierarchy(
     hand to Python than the whole of a small level): x (n,), violations (m,) the signed row
     violations at x, activity (levels (+1 with min_norm), m) int8 the working-set side of
     row i at the end of level k (±1 at upper/lower, 2 equality, 0 inactive), the warm
-    start of the next call.
+    start of the next call, level_norms (levels of ``ends``,) the violation norm of each
+    level at the end of its own search (its optimum; set for the levels solved).
+
+    Final check: an OPTIMAL solve whose x leaves a level worse than its optimum beyond
+    :data:`DEGRADATION_TOLERANCE` returns :data:`STATUS_DEGRADED` instead.
 
     Returns (iterations, status, trial_failures).
 
@@ -1266,6 +1296,7 @@ def solve_hierarchy(
     iterations = 0
     trial_failures = 0
     status = STATUS_OPTIMAL
+    solved = 0  # levels of ends whose optimum is in level_norms
     passive[:] = False
     late[:] = False
     kept[:] = False
@@ -1648,6 +1679,9 @@ def solve_hierarchy(
         for i in range(last):
             if role[i] != FIXED:
                 activity[k, i] = side[i]
+        if status == STATUS_OPTIMAL and k < n_real:
+            level_norms[k] = np.sqrt(squared_violation(Ax, lower, upper, first, last))
+            solved = k + 1
         if status != STATUS_OPTIMAL or k == n_levels - 1:
             break  # nothing below the last level: its rows need no fixing
 
@@ -1717,4 +1751,9 @@ def solve_hierarchy(
             violations[i] = values[i] - upper[i]
         elif values[i] < lower[i]:
             violations[i] = values[i] - lower[i]
+    for k in range(solved if status == STATUS_OPTIMAL else 0):
+        final = np.sqrt(squared_violation(values, lower, upper, ends[k], ends[k + 1]))
+        if final > level_norms[k] + DEGRADATION_TOLERANCE * (1.0 + level_norms[k]):
+            status = STATUS_DEGRADED
+            break
     return iterations, status, trial_failures

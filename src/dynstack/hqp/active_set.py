@@ -22,6 +22,9 @@ are pinned to their optimal value; the other rows stay in their intervals. The l
 freedom is spent on :math:`\\min \\|x\\|^2`: an extra level of rows I x = 0 (never stored) solved with the
 same search, i.e. x is the minimum-norm point of the lexicographically optimal set
 (inequalities of higher levels included, whether active or not), to the tolerances below.
+Every solve ends with a check that no level got worse than its own optimum
+(:data:`kernels.DEGRADATION_TOLERANCE`); one that did is solved again on the refactoring
+path, and reported ``NUMERICAL_FAILURE`` if that one does too.
 """
 
 from __future__ import annotations
@@ -54,6 +57,7 @@ _STATUS = {
     kernels.STATUS_OPTIMAL: HQPStatus.OPTIMAL,
     kernels.STATUS_ITERATION_LIMIT: HQPStatus.ITERATION_LIMIT,
     kernels.STATUS_NUMERICAL_FAILURE: HQPStatus.NUMERICAL_FAILURE,
+    kernels.STATUS_DEGRADED: HQPStatus.NUMERICAL_FAILURE,
 }
 
 
@@ -131,6 +135,11 @@ def solve_active_set(
             returns ``ITERATION_LIMIT`` and the best point so far (feasible for the levels
             already solved). A warm start gets :data:`WARM_BUDGET` (m + n) of them, then
             the solve restarts cold with what is left (``info["warm_abandoned"]``).
+            A solve that ends with a level worse than its optimum (the kernel's final
+            check, :data:`kernels.DEGRADATION_TOLERANCE`) is done again cold on the
+            refactoring path (no factor updates; ``info["degraded_retry"]``); if that one
+            fails the check too, the status is ``NUMERICAL_FAILURE``: never OPTIMAL with
+            a lost level.
         min_norm: spend the last freedom on min ||x|| (else x is the point where the last
             level's search stopped).
         update_min_hard_rows: a level's factor is updated rather than refactored after its
@@ -148,22 +157,31 @@ def solve_active_set(
     m, n = A.shape
     if max_iterations is None:
         max_iterations = 10 * (m + n) + 100
-    x, w = np.empty(n), np.empty(m)
+    x, w, level_norms = np.empty(n), np.empty(m), np.empty(len(level_rows))
     activity = np.empty((len(level_rows) + 1 if min_norm else len(level_rows), m), dtype=np.int8)
     workspace = _workspace(m, n)
     budget = min(max_iterations, WARM_BUDGET * (m + n)) if use_warm else max_iterations
     iterations, status, trial_failures = kernels.solve_hierarchy(
         A, lower, upper, ends, warm, use_warm, rank_threshold, feasibility_tolerance,
         dual_tolerance, budget, min_norm, update_min_hard_rows, x, w, activity, *workspace,
+        level_norms,
     )
     abandoned = use_warm and status == kernels.STATUS_ITERATION_LIMIT and budget < max_iterations
     if abandoned:
         cold_iterations, status, _ = kernels.solve_hierarchy(
             A, lower, upper, ends, _NO_WARM_START, False, rank_threshold,
             feasibility_tolerance, dual_tolerance, max_iterations - iterations, min_norm,
-            update_min_hard_rows, x, w, activity, *workspace,
+            update_min_hard_rows, x, w, activity, *workspace, level_norms,
         )
         iterations += cold_iterations
+    retried = status == kernels.STATUS_DEGRADED and update_min_hard_rows <= m
+    if retried:
+        retry_iterations, status, _ = kernels.solve_hierarchy(
+            A, lower, upper, ends, _NO_WARM_START, False, rank_threshold,
+            feasibility_tolerance, dual_tolerance, max_iterations, min_norm, m + 1, x, w,
+            activity, *workspace, level_norms,
+        )
+        iterations += retry_iterations
     return HQPSolution(
         x=x,
         violations=[w[rows] for rows in level_rows],
@@ -171,5 +189,6 @@ def solve_active_set(
         iterations=iterations,
         active_set=ActiveSet(key, activity),
         solver="active_set",
-        info={"warm_trial_failures": trial_failures, "warm_abandoned": abandoned},
+        info={"warm_trial_failures": trial_failures, "warm_abandoned": abandoned,
+              "degraded_retry": retried},
     )
