@@ -116,8 +116,8 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
-from dynstack.tasks import (ComTask, JointLimits, PostureTask, SE3Task, Task, TaskRows,
-                            TorqueLimits)
+from dynstack.tasks import (ComTask, EffortRegularization, JointLimits, PostureTask, SE3Task,
+                            TorqueLimits, Weighted)
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
@@ -162,49 +162,6 @@ PHASE_TIMES = {
     "hand_free": 6.1, "left_lift": 7.0, "left_up": 7.4, "left_over": 8.6, "left_down": 9.0,
     "left_contact": 9.2, "standing": 10.2, "end": 10.5,
 }
-
-
-class EffortRegularization(Task):
-    """τ_j / τmax_j = 0 for every actuated joint: the least normalised torques.
-
-    At the bottom of the stack (below the posture, which fixes what is left of q̈) it
-    picks, among the contact forces the levels above leave free (the internal forces of
-    two or three contacts), the ones that ask the least of the motors relative to their
-    URDF efforts.
-    """
-
-    def __init__(self, robot, name="effort"):
-        super().__init__(robot, name)
-        effort = np.asarray(robot.effort_limit, dtype=float)
-        scale = np.where(np.isfinite(effort) & (effort > 0), 1.0 / effort, 0.0)
-        rows = np.diag(scale)
-        zero = np.zeros(robot.na)
-        for array in (rows, zero):
-            array.flags.writeable = False
-        self._rows = TaskRows.unchecked(E_tau=rows, lower=zero, upper=zero)
-
-    def compute(self, robot, contacts, t: float) -> TaskRows:
-        return self._rows
-
-
-class Weighted(Task):
-    """Another task's rows multiplied by ``weight``: its share against the other tasks of
-    a level that is solved in least squares."""
-
-    def __init__(self, robot, task, weight: float):
-        super().__init__(robot, task.name, task.frames)
-        self.task, self.weight = task, float(weight)
-
-    def compute(self, robot, contacts, t: float) -> TaskRows:
-        rows, w = self.task.compute(robot, contacts, t), self.weight
-        return TaskRows.unchecked(
-            E_qdd=None if rows.E_qdd is None else w * rows.E_qdd,
-            E_tau=None if rows.E_tau is None else w * rows.E_tau,
-            E_f=None if rows.E_f is None else {c: w * b for c, b in rows.E_f.items()},
-            lower=w * rows.lower, upper=w * rows.upper)
-
-    def error(self, robot, t: float):
-        return self.task.error(robot, t)
 
 
 def _flat_rotation(rotation: np.ndarray) -> np.ndarray:

@@ -7,6 +7,7 @@ One file per kind of task; trajectories for references in
 from dynstack.tasks.base import Task, TaskRows
 from dynstack.tasks.com import ComTask
 from dynstack.tasks.damping import DampingTask
+from dynstack.tasks.effort import EffortRegularization
 from dynstack.tasks.force_regularization import ForceRegularization
 from dynstack.tasks.gaze import GazeTask
 from dynstack.tasks.joint_limits import JointLimits
@@ -14,10 +15,12 @@ from dynstack.tasks.momentum import MomentumTask
 from dynstack.tasks.posture import PostureTask
 from dynstack.tasks.se3 import SE3Task
 from dynstack.tasks.torque_limits import TorqueLimits
+from dynstack.tasks.weighted import Weighted
 
 __all__ = [
     "ComTask",
     "DampingTask",
+    "EffortRegularization",
     "ForceRegularization",
     "GazeTask",
     "JointLimits",
@@ -27,4 +30,5 @@ __all__ = [
     "Task",
     "TaskRows",
     "TorqueLimits",
+    "Weighted",
 ]
