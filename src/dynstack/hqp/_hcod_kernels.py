@@ -164,9 +164,10 @@ STATUS_DEGRADED = 3
 
 DEGRADATION_TOLERANCE = 1e-6
 """The final check of :func:`solve_hierarchy`: level k's violation norm at the returned x may
-exceed the optimum found at its own level by at most this × (1 + that optimum), else the
-status is :data:`STATUS_DEGRADED`. The lower levels keep a level's rows in their intervals
-up to the feasibility tolerance (1e-10 ||a_i||), so a sound solve stays far below it. It
+exceed the optimum found at its own level by at most this × (that optimum + the rows'
+scale, sqrt(Σ_i max(||a_i||, 1)²)), else the status is :data:`STATUS_DEGRADED`. The lower
+levels keep a level's rows in their intervals up to the feasibility tolerance
+(1e-10 max(||a_i||, 1)), so a sound solve stays far below it. It
 catches a search that lost a higher level (one arm_step problem, 206 rows on 50 columns:
 hard rows found dependent just below the rank threshold drifted off their bounds in the
 min-norm level, the factor then moved x back through its tiny diagonal, and the force
@@ -1753,7 +1754,11 @@ def solve_hierarchy(
             violations[i] = values[i] - lower[i]
     for k in range(solved if status == STATUS_OPTIMAL else 0):
         final = np.sqrt(squared_violation(values, lower, upper, ends[k], ends[k + 1]))
-        if final > level_norms[k] + DEGRADATION_TOLERANCE * (1.0 + level_norms[k]):
+        scale = 0.0
+        for i in range(ends[k], ends[k + 1]):
+            scale += max(row_norm[i], 1.0) ** 2
+        allowed = DEGRADATION_TOLERANCE * (level_norms[k] + np.sqrt(scale))
+        if final > level_norms[k] + allowed:
             status = STATUS_DEGRADED
             break
     return iterations, status, trial_failures
