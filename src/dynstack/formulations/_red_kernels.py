@@ -26,7 +26,7 @@ contacts that can balance it, task rows on q̈ only): it also writes the force i
 and every task level on x into one stacked array.
 
 Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINITE``,
-``FORCE_RANK_DEFICIENT``.
+``FORCE_RANK_DEFICIENT``, ``INVALID_LEVELS``.
 Inner loops run over 1-D row slices through the solver's ``dot``/``axpy`` so that LLVM
 vectorises them; products with Q and null-space bases use the solver's reflector
 kernels (``apply_q``, ``apply_reflectors_left``, ``null_columns``).
@@ -38,10 +38,12 @@ import numpy as np
 from numba import njit
 
 from dynstack.hqp._hcod_kernels import apply_q, apply_reflectors_left, axpy, dot, null_columns
+from dynstack.hqp.level import stacked_valid
 
 OK = 0
 NOT_POSITIVE_DEFINITE = 1
 FORCE_RANK_DEFICIENT = 2
+INVALID_LEVELS = 3
 
 FAST = {"reassoc", "contract", "nsz", "arcp"}
 """LLVM flags: reassociation (vectorised dot products) and fused multiply-adds; NaN and
@@ -315,12 +317,15 @@ def force_inequality_rows(C, F, f0, c_lower):
 
 @njit(cache=True, fastmath=FAST)
 def reduced_levels(A, parent, b, J6, rhs6, J, C, c_lower, E, task_lower, task_upper,
-                   rank_threshold):
+                   rank_threshold, level_ends):
     """Steps 1-5, then the levels on x = (u, ψ), stacked: the force inequality (40) first,
     then the task rows E q̈ ∈ [task_lower, task_upper] as E B V u ∈ [· − E B δc].
 
     Returns (status, L, V, delta_c, BV, B_delta_c, rank_G, F, f0, rows, lower, upper) with
-    f = F x + f0; status ``FORCE_RANK_DEFICIENT`` (D of rank < 6) leaves the rest unset.
+    f = F x + f0; status ``FORCE_RANK_DEFICIENT`` (D of rank < 6) leaves the rest unset,
+    ``INVALID_LEVELS`` says that the stacked levels (rows ``level_ends[k]:level_ends[k+1]``)
+    fail :func:`dynstack.hqp.level.stacked_valid` (a task's NaN, for instance: the caller
+    names the level and row).
     """
     empty2, empty1 = np.zeros((0, 0)), np.zeros(0)
     status, L, V, delta_c, BV, B_delta_c, rank = reduce_motion(A, parent, J6, rhs6, rank_threshold)
@@ -348,4 +353,5 @@ def reduced_levels(A, parent, b, J6, rhs6, J, C, c_lower, E, task_lower, task_up
         shift = dot(E[i], B_delta_c)
         lower[n_ineq + i] = task_lower[i] - shift
         upper[n_ineq + i] = task_upper[i] - shift
-    return OK, L, V, delta_c, BV, B_delta_c, rank, F, f0, rows, lower, upper
+    status = OK if stacked_valid(rows, lower, upper, level_ends) else INVALID_LEVELS
+    return status, L, V, delta_c, BV, B_delta_c, rank, F, f0, rows, lower, upper

@@ -94,8 +94,8 @@ class ExplicitHQP(Formulation):
             tau=AffineMap(None, np.zeros(na), tau_cols),
             forces=AffineMap(None, np.zeros(nf), f_cols),
         )
-        hard_levels = [Level(A[ends[k]:ends[k + 1]], lower[ends[k]:ends[k + 1]],
-                             upper[ends[k]:ends[k + 1]], name=name)
+        hard_levels = [Level.trusted(A[ends[k]:ends[k + 1]], lower[ends[k]:ends[k + 1]],
+                                     upper[ends[k]:ends[k + 1]], name=name)
                        for k, (name, _) in enumerate(hard)]
         problem = Problem(maps=maps, hard_levels=hard_levels, contact_set=contact_set)
         return problem, validate_stacked(A, lower, upper, np.array(ends, dtype=np.int64), names)

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.hqp import Level, validate_stacked
+from dynstack.hqp import Level, StackedProblem, validate_stacked
 from dynstack.formulations import _red_kernels as kernels
 from dynstack.formulations._lapack import FactorizationError
 from dynstack.formulations.base import Formulation, Problem
@@ -84,9 +84,11 @@ class ReducedHQP(Formulation):
         if needs_tau or needs_forces or not robot.has_free_flyer or contact_set.n_forces < 6:
             return super().build_levels(robot, contact_set, task_rows, task_names, needs_tau, needs_forces)
         ends, E, task_lower, task_upper = stack_task_rows(task_rows, robot.nv)
+        n_ineq = contact_set.C.shape[0]
+        level_ends = np.array([0] + [n_ineq + end for end in ends], dtype=np.int64)
         (status, L, V, delta_c, BV, B_delta_c, rank_G, F, f0, A_x, lower, upper) = kernels.reduced_levels(
             robot.A, robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J, contact_set.C,
-            contact_set.c_lower, E, task_lower, task_upper, self.rank_threshold,
+            contact_set.c_lower, E, task_lower, task_upper, self.rank_threshold, level_ends,
         )
         if status == kernels.NOT_POSITIVE_DEFINITE:
             raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
@@ -95,13 +97,14 @@ class ReducedHQP(Formulation):
         n_u, n_x = V.shape[1], F.shape[1]
         maps = PhysicalMaps(n_x=n_x, qdd=AffineMap(BV, B_delta_c, slice(0, n_u)), tau=None,
                             forces=AffineMap(F, f0, slice(0, n_x)))
-        n_ineq = contact_set.C.shape[0]
-        force_level = Level(A_x[:n_ineq], lower[:n_ineq], upper[:n_ineq], name="force inequality (40)")
+        force_level = Level.trusted(A_x[:n_ineq], lower[:n_ineq], upper[:n_ineq],
+                                    name="force inequality (40)")
         info = _info(robot, L, V, delta_c, rank_G, n_u, n_x - n_u)
         problem = Problem(maps=maps, hard_levels=[force_level], contact_set=contact_set, info=info)
-        level_ends = np.array([0] + [n_ineq + end for end in ends], dtype=np.int64)
-        names = [force_level.name, *task_names]
-        return problem, validate_stacked(A_x, lower, upper, level_ends, names)
+        names = (force_level.name, *task_names)
+        if status == kernels.INVALID_LEVELS:  # raises, naming the level and row
+            return problem, validate_stacked(A_x, lower, upper, level_ends, names)
+        return problem, StackedProblem(A_x, lower, upper, level_ends, names)
 
     def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
         status, L, V, delta_c, BV, B_delta_c, rank_G = kernels.reduce_motion(

@@ -44,6 +44,16 @@ class Level:
         self.lower = np.atleast_1d(np.asarray(lower, dtype=float)).ravel()
         self.upper = np.atleast_1d(np.asarray(upper, dtype=float)).ravel()
 
+    @classmethod
+    def trusted(cls, A: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                name: str = "") -> "Level":
+        """A level of arrays kept as given: float64 A (m, n), lower and upper (m,), as a
+        formulation builds them every cycle (no conversion; the values are checked when
+        the levels are stacked, :func:`validate_levels`). ~0.3 µs against ~1.8."""
+        level = cls.__new__(cls)
+        level.name, level.A, level.lower, level.upper = name, A, lower, upper
+        return level
+
     @property
     def n_rows(self) -> int:
         return self.A.shape[0]
@@ -128,9 +138,10 @@ def _label(k: int, level: Level) -> str:
 
 
 @njit(cache=True)
-def _stacked_valid(A, lower, upper, ends):
-    """One compiled pass: ``ends`` = [0, ..., rows] non-decreasing (consecutive levels), A
-    finite, bounds not NaN, lower < +inf, upper > -inf, lower <= upper.
+def stacked_valid(A, lower, upper, ends):
+    """True when the stacked levels are valid, in one compiled pass (also called from the
+    kernels that write levels): ``ends`` = [0, ..., rows] non-decreasing (consecutive
+    levels), A finite, bounds not NaN, lower < +inf, upper > -inf, lower <= upper.
 
     A is checked by summing A * 0 (NaN as soon as one entry is NaN or ±inf): a loop
     without an early exit, which LLVM vectorises."""
@@ -188,7 +199,7 @@ def _stack_if_valid(levels: list) -> StackedProblem | None:
     ends = np.array(ends, dtype=np.int64)
     if A.dtype != np.float64 or lower.dtype != np.float64 or upper.dtype != np.float64:
         return None
-    if not _stacked_valid(A, lower, upper, ends):
+    if not stacked_valid(A, lower, upper, ends):
         return None
     return StackedProblem(A, lower, upper, ends, tuple(names))
 
@@ -215,7 +226,7 @@ def validate_stacked(A, lower, upper, ends, names: Sequence[str] = ()) -> Stacke
         A.ndim == 2 and A.dtype == np.float64 and lower.dtype == np.float64
         and upper.dtype == np.float64 and ends.ndim == 1
         and lower.shape == upper.shape == (A.shape[0],) and len(names) == n_levels
-        and _stacked_valid(A, lower, upper, ends)
+        and stacked_valid(A, lower, upper, ends)
     ):
         if not A.flags.c_contiguous:
             A = np.ascontiguousarray(A)
