@@ -122,6 +122,21 @@ def test_active_set_replays_agree_with_the_cascade(red_problems):
         assert backends.agreement(replay, reference)["max_abs"] < 1e-6
 
 
+def test_side_by_side_replay_keeps_each_variant_chain(red_problems):
+    """Interleaved, each variant keeps its own warm-start chain: the same iterations,
+    statuses and violations as its replay alone; a time per problem, the fastest round."""
+    variants = [("active_set", False), ("active_set", True), ("daqp", False)]
+    together = backends.replay_side_by_side(red_problems, variants, starts={0, 3}, rounds=2)
+    for solver, warm in variants:
+        alone = backends.replay(red_problems, solver, warm, starts={0, 3})
+        result = together[solver, warm]
+        np.testing.assert_array_equal(result["iterations"], alone["iterations"])
+        assert result["statuses"] == alone["statuses"]
+        np.testing.assert_allclose(result["violations"], alone["violations"], atol=1e-12)
+        assert result["solver_us"].shape == (len(red_problems),)
+        assert np.all(np.isfinite(result["solver_us"])) and np.all(result["solver_us"] > 0)
+
+
 def test_daqp_agrees_on_comparable_levels(red_problems):
     """daqp minimises a row-normalised violation: it must agree where the level is met
     by both answers or its rows have equal norms."""
