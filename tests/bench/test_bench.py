@@ -122,11 +122,12 @@ def test_active_set_replays_agree_with_the_cascade(red_problems):
         assert backends.agreement(replay, reference)["max_abs"] < 1e-6
 
 
-def test_side_by_side_replay_keeps_each_variant_chain(red_problems):
-    """Interleaved, each variant keeps its own warm-start chain: the same iterations,
-    statuses and violations as its replay alone; a time per problem, the fastest round."""
+def test_replay_in_rounds_is_each_variant_replayed_alone(red_problems):
+    """In rounds, each variant gives the iterations, statuses and violations of its replay
+    alone (its own warm-start chain, restarted at the window starts); one time per
+    problem, the fastest round."""
     variants = [("active_set", False), ("active_set", True), ("daqp", False)]
-    together = backends.replay_side_by_side(red_problems, variants, starts={0, 3}, rounds=2)
+    together = backends.replay_in_rounds(red_problems, variants, starts={0, 3}, rounds=2)
     for solver, warm in variants:
         alone = backends.replay(red_problems, solver, warm, starts={0, 3})
         result = together[solver, warm]

@@ -6,7 +6,7 @@ stacked levels; the per-level copies are made
 outside the replays' timings). :func:`replay` solves the captured sequence again with
 one backend: ``active_set`` cold (``warm_start=None``), ``active_set`` warm (the previous
 cycle's ``active_set``), ``daqp`` (no warm start), ``cascade`` (reference);
-:func:`replay_side_by_side` does it for several, interleaved (what :func:`benchmark`
+:func:`replay_in_rounds` does it for several, in rounds (what :func:`benchmark`
 times). Each backend call is timed: ``dynstack.hqp.solve_problem`` on the validated
 stacked levels, what the Controller times as its solver (the input checks are part of
 its formulation time, in ``build_levels``), so that the ratios compare the backends and
@@ -79,47 +79,45 @@ def replay(problems: list[list[Level]], solver: str, warm: bool, starts=(0,)) ->
     outside them, module docstring), iterations, statuses and the per-level violation
     norms of every solution. ``starts``: the indices where a window of consecutive cycles
     begins (a warm start does not cross them)."""
-    return replay_side_by_side(problems, [(solver, warm)], starts, rounds=1)[solver, warm]
+    return replay_in_rounds(problems, [(solver, warm)], starts, rounds=1)[solver, warm]
 
 
-def replay_side_by_side(problems: list[list[Level]], variants, starts=(0,),
-                        rounds: int = 2) -> dict:
-    """:func:`replay` of several (solver, warm) variants, interleaved: each problem is
-    solved by every variant in turn (each with its own warm-start chain; the order turns
-    by one variant from problem to problem, so that none is always the first to read the
-    problem's arrays), and the whole sequence ``rounds`` times; a problem's time is its
-    fastest round. A burst of load from another process then slows every variant alike
-    instead of the one that was running, so that the ratios of one run hold. Returns
-    {(solver, warm): replay result}."""
-    variants = list(variants)
-    times = {variant: np.full(len(problems), np.inf) for variant in variants}
+def replay_in_rounds(problems: list[list[Level]], variants, starts=(0,),
+                        rounds: int = 3) -> dict:
+    """:func:`replay` of several (solver, warm) variants in ``rounds`` rounds, each round
+    one pass of every variant over all the problems (so each variant runs with its own
+    code and data warm, as in a control loop that uses only it); a problem's time is its
+    fastest round. A burst of load from another process then no longer decides a
+    variant's median, so that the ratios of one run hold. Returns
+    {(solver, warm): replay result} (iterations, statuses, violations of the first
+    round)."""
     results = {}
     for round_ in range(rounds):
-        previous = dict.fromkeys(variants)
-        for index, levels in enumerate(problems):
-            problem = validate_levels(levels)
-            turn = index % len(variants)
-            for variant in variants[turn:] + variants[:turn]:
-                solver, warm = variant
+        for variant in variants:
+            solver, warm = variant
+            times, iterations, statuses, violations = [], [], {}, []
+            previous = None
+            for index, levels in enumerate(problems):
                 if index in starts:
-                    previous[variant] = None
+                    previous = None
+                stacked = validate_levels(levels)
                 start = time.perf_counter()
-                solution = solve_problem(problem, solver=solver,
-                                         warm_start=previous[variant] if warm else None)
-                elapsed = (time.perf_counter() - start) * 1e6
-                times[variant][index] = min(times[variant][index], elapsed)
-                previous[variant] = solution.active_set
+                solution = solve_problem(stacked, solver=solver,
+                                         warm_start=previous if warm else None)
+                times.append((time.perf_counter() - start) * 1e6)
+                previous = solution.active_set
                 if round_ == 0:
-                    result = results.setdefault(
-                        variant, {"iterations": [], "statuses": {}, "violations": []})
-                    result["iterations"].append(solution.iterations)
+                    iterations.append(solution.iterations)
                     status = getattr(solution.status, "name", str(solution.status))
-                    result["statuses"][status] = result["statuses"].get(status, 0) + 1
-                    result["violations"].append(
-                        [float(np.linalg.norm(w)) for w in solution.violations])
-    for variant, result in results.items():
-        result["solver_us"] = times[variant]
-        result["iterations"] = np.array(result["iterations"], float)
+                    statuses[status] = statuses.get(status, 0) + 1
+                    violations.append([float(np.linalg.norm(w)) for w in solution.violations])
+            if round_ == 0:
+                results[variant] = {"solver_us": np.array(times),
+                                    "iterations": np.array(iterations, float),
+                                    "statuses": statuses, "violations": violations}
+            else:
+                np.minimum(results[variant]["solver_us"], times,
+                           out=results[variant]["solver_us"])
     return results
 
 
@@ -201,7 +199,7 @@ def benchmark(
         if not problems:
             continue
         starts = set(np.cumsum([0] + [len(window) for window in captured[:-1]]).tolist())
-        results = replay_side_by_side(problems, variants, starts)
+        results = replay_in_rounds(problems, variants, starts)
         ref = replay(problems, reference, False, starts) if reference else None
         shape = problems[0]
         for (solver, warm), result in results.items():
