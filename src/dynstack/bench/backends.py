@@ -83,7 +83,7 @@ def replay(problems: list[list[Level]], solver: str, warm: bool, starts=(0,)) ->
 
 
 def replay_in_rounds(problems: list[list[Level]], variants, starts=(0,),
-                        rounds: int = 3) -> dict:
+                     rounds: int = 3) -> dict:
     """:func:`replay` of several (solver, warm) variants in ``rounds`` rounds, each round
     one pass of every variant over all the problems (so each variant runs with its own
     code and data warm, as in a control loop that uses only it); a problem's time is its

@@ -1753,7 +1753,8 @@ def solve_hierarchy(
         elif values[i] < lower[i]:
             violations[i] = values[i] - lower[i]
     for k in range(solved if status == STATUS_OPTIMAL else 0):
-        final = np.sqrt(squared_violation(values, lower, upper, ends[k], ends[k + 1]))
+        level_violations = violations[ends[k] : ends[k + 1]]
+        final = np.sqrt(dot(level_violations, level_violations))
         scale = 0.0
         for i in range(ends[k], ends[k + 1]):
             scale += max(row_norm[i], 1.0) ** 2

@@ -160,27 +160,25 @@ def solve_active_set(
     x, w, level_norms = np.empty(n), np.empty(m), np.empty(len(level_rows))
     activity = np.empty((len(level_rows) + 1 if min_norm else len(level_rows), m), dtype=np.int8)
     workspace = _workspace(m, n)
+    def run(warm_activity, use, budget, update_rows):
+        """One kernel solve into x, w, activity, level_norms: (iterations, status, trial
+        failures)."""
+        return kernels.solve_hierarchy(
+            A, lower, upper, ends, warm_activity, use, rank_threshold, feasibility_tolerance,
+            dual_tolerance, budget, min_norm, update_rows, x, w, activity, *workspace,
+            level_norms,
+        )
+
     budget = min(max_iterations, WARM_BUDGET * (m + n)) if use_warm else max_iterations
-    iterations, status, trial_failures = kernels.solve_hierarchy(
-        A, lower, upper, ends, warm, use_warm, rank_threshold, feasibility_tolerance,
-        dual_tolerance, budget, min_norm, update_min_hard_rows, x, w, activity, *workspace,
-        level_norms,
-    )
+    iterations, status, trial_failures = run(warm, use_warm, budget, update_min_hard_rows)
     abandoned = use_warm and status == kernels.STATUS_ITERATION_LIMIT and budget < max_iterations
     if abandoned:
-        cold_iterations, status, _ = kernels.solve_hierarchy(
-            A, lower, upper, ends, _NO_WARM_START, False, rank_threshold,
-            feasibility_tolerance, dual_tolerance, max_iterations - iterations, min_norm,
-            update_min_hard_rows, x, w, activity, *workspace, level_norms,
-        )
+        cold_iterations, status, _ = run(_NO_WARM_START, False, max_iterations - iterations,
+                                         update_min_hard_rows)
         iterations += cold_iterations
     retried = status == kernels.STATUS_DEGRADED and update_min_hard_rows <= m
-    if retried:
-        retry_iterations, status, _ = kernels.solve_hierarchy(
-            A, lower, upper, ends, _NO_WARM_START, False, rank_threshold,
-            feasibility_tolerance, dual_tolerance, max_iterations, min_norm, m + 1, x, w,
-            activity, *workspace, level_norms,
-        )
+    if retried:  # the refactoring path: no factor updates (more than m hard rows needed)
+        retry_iterations, status, _ = run(_NO_WARM_START, False, max_iterations, m + 1)
         iterations += retry_iterations
     return HQPSolution(
         x=x,
