@@ -1,4 +1,5 @@
-"""Helpers shared by the test packages: random robot states and a scaled comparison."""
+"""Helpers shared by the test packages: random robot states, a scaled comparison and the
+sole contacts of a standing robot."""
 
 from __future__ import annotations
 
@@ -27,3 +28,12 @@ def assert_close(actual, expected, rtol=1e-4, atol=1e-6, what=""):
     scale = max(np.abs(expected).max(initial=0.0), 1.0)
     error = np.abs(actual - expected).max(initial=0.0)
     assert error <= atol + rtol * scale, f"{what}: max error {error:.3g} (scale {scale:.3g})"
+
+
+def standing_soles(robot):
+    """The robot updated at its reference posture, at rest, and a contact on each sole
+    (name -> Contact, made there)."""
+    from dynstack.contacts import Contact
+
+    robot.update(robot.q_ref, np.zeros(robot.nv))
+    return {name: Contact.from_surface(robot, name) for name in ("left_sole", "right_sole")}

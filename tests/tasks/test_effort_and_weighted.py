@@ -5,17 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.linalg import null_space
-from shared_references import assert_close
+from shared_references import assert_close, standing_soles
 
 from dynstack import Controller
-from dynstack.contacts import Contact
 from dynstack.tasks import (ComTask, EffortRegularization, ForceRegularization, PostureTask,
                             SE3Task, TorqueLimits, Weighted)
 
-
-def _feet(robot):
-    robot.update(robot.q_ref, np.zeros(robot.nv))
-    return {name: Contact.from_surface(robot, name) for name in ("left_sole", "right_sole")}
 
 
 def test_effort_rows_are_the_torques_over_the_urdf_efforts(robot):
@@ -31,7 +26,7 @@ def _standing_step(robot, with_effort: bool):
     """One RED step standing on both feet, COM moved 3 cm to the left, posture below it
     (it fixes what is left of q̈): the internal forces between the feet are left free."""
     controller = Controller(robot, formulation="red")
-    for contact in _feet(robot).values():
+    for contact in standing_soles(robot).values():
         controller.add_contact(contact)
     com = robot.com.copy()
     com[1] += 0.03
@@ -75,7 +70,7 @@ def test_effort_level_picks_the_least_normalized_torques(robot):
 
 
 def test_weighted_rows_are_the_task_rows_times_the_weight(robot):
-    contacts = _feet(robot)
+    contacts = standing_soles(robot)
     hand = SE3Task(robot, robot.frames["right_hand"], kp=10.0)
     for task in (hand, TorqueLimits(robot), ForceRegularization(robot)):
         plain = task.compute(robot, contacts, 0.0)

@@ -4,19 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from shared_references import assert_close
+from shared_references import assert_close, standing_soles
 
-from dynstack.contacts import Contact
 from dynstack.tasks import ForceRegularization
 
 
-def _feet(robot):
-    robot.update(robot.q_ref, np.zeros(robot.nv))
-    return {name: Contact.from_surface(robot, name) for name in ("left_sole", "right_sole")}
-
 
 def test_default_reference_shares_the_weight(robot):
-    contacts = _feet(robot)
+    contacts = standing_soles(robot)
     rows = ForceRegularization(robot, weight=2.0).compute(robot, contacts, 0.0)
     n_forces = sum(c.n_forces for c in contacts.values())
     assert rows.E_qdd is None and rows.E_tau is None and set(rows.E_f) == set(contacts)
@@ -31,7 +26,7 @@ def test_default_reference_shares_the_weight(robot):
 
 
 def test_zero_and_explicit_references(robot):
-    contacts = _feet(robot)
+    contacts = standing_soles(robot)
     zero = ForceRegularization(robot, reference="zero").compute(robot, contacts, 0.0)
     assert_close(zero.lower, np.zeros(zero.n_rows))
     left = np.arange(contacts["left_sole"].n_forces, dtype=float)
@@ -46,7 +41,7 @@ def test_zero_and_explicit_references(robot):
 
 
 def test_changing_the_weight_or_the_contact_set_rebuilds_the_rows(robot):
-    contacts = _feet(robot)
+    contacts = standing_soles(robot)
     task = ForceRegularization(robot, weight=1.0)
     task.compute(robot, contacts, 0.0)
     task.weight = 3.0
@@ -58,7 +53,7 @@ def test_changing_the_weight_or_the_contact_set_rebuilds_the_rows(robot):
 
 
 def test_targets_follow_the_weight_the_reference_and_the_contacts_between_calls(robot):
-    contacts = _feet(robot)
+    contacts = standing_soles(robot)
     task = ForceRegularization(robot, weight=1.0)
     shared = task.compute(robot, contacts, 0.0).lower.copy()
     task.weight = 3.0
