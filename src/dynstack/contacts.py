@@ -22,6 +22,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pinocchio as pin
 
+from dynstack.tasks._kernels import se3_error
+
 #: Friction-pyramid rows use the pyramid inscribed in the cone: |t_j · f| <= μ/√2 n · f
 #: for two orthogonal tangents, which implies ‖f_t‖ <= μ n · f.
 INNER_PYRAMID_FACTOR = 1.0 / np.sqrt(2.0)
@@ -43,13 +45,12 @@ def _nonnegative(argname: str, value) -> float:
 
 
 def placement_error(reference: pin.SE3, placement: pin.SE3) -> np.ndarray:
-    """e = (p_ref − p, log3(R_ref Rᵀ)) in world axes (linear, angular): reference minus current."""
-    return np.concatenate(
-        (
-            reference.translation - placement.translation,
-            pin.log3(reference.rotation @ placement.rotation.T),
-        )
-    )
+    """e = (p_ref − p, log3(R_ref Rᵀ)) in world axes (linear, angular): reference minus
+    current, by the kernel the compiled cycle's contact correctors use
+    (:func:`dynstack.tasks._kernels.se3_error`)."""
+    error = np.empty(6)
+    se3_error(reference.homogeneous, placement.homogeneous, error)
+    return error
 
 
 class Contact:

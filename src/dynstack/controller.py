@@ -21,6 +21,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from dynstack.command import Command, LevelReport, Timings
+from dynstack.compiled_cycle import CompiledCycle
 from dynstack.formulations import ContactSet, make_formulation, project_rows
 from dynstack.hqp import Level, row_violation, validate_levels
 from dynstack.robot.model import all_finite
@@ -130,6 +131,9 @@ class Controller:
         single_thread_blas: pin BLAS to one thread (see :func:`pin_blas_to_one_thread`).
         strict: raise :class:`SolverFailure` when the solver fails, instead of falling back.
         fallback_damping: gain K of the safe fallback's damping level q̈ = −K q̇.
+        compiled: run the compiled cycle (:mod:`dynstack.compiled_cycle`) on the cycles it
+            covers (RED with active_set, tasks with row writers); the same results as the
+            generic path, in less time. A plain attribute, may be changed between steps.
 
         **formulation_options: passed to the formulation (e.g. ``rank_threshold``,
             ``drop_inequalities`` for pinv, ``minimize_torque`` for hqp).
@@ -153,7 +157,8 @@ class Controller:
     def __init__(self, robot, formulation: str = "red", solver: str = "active_set",
                  stack: Stack | None = None, warm_start: bool = True,
                  single_thread_blas: bool = True, strict: bool = False,
-                 fallback_damping: float = 10.0, **formulation_options):
+                 fallback_damping: float = 10.0, compiled: bool = True,
+                 **formulation_options):
         if single_thread_blas:
             pin_blas_to_one_thread()
         if not fallback_damping >= 0:
@@ -172,6 +177,8 @@ class Controller:
         self._contact_set: ContactSet | None = None
         self._new_contacts: list = []
         self._transitions: dict[str, _Transition] = {}
+        self.compiled = compiled
+        self._compiled_cycle: CompiledCycle | None = None
 
     # -- contacts -------------------------------------------------------------------------
     def add_contact(self, contact, keep_reference: bool = False, ramp: float = 0.0) -> None:
@@ -263,6 +270,21 @@ class Controller:
         self._new_contacts.clear()
         updated = clock()
         force_bounds = self._normal_force_bounds(t) if self._transitions else None
+        if self.compiled:
+            bound_names = tuple(sorted(force_bounds)) if force_bounds else ()
+            cycle = self._compiled_cycle
+            if cycle is None or not cycle.fits(self, bound_names):
+                cycle = self._compiled_cycle = CompiledCycle.for_controller(self, bound_names)
+            if cycle is not None:
+                command = cycle.step(self, t, force_bounds, start, updated, clock)
+                if command is not None:
+                    self._previous = command
+                    return command
+        return self._generic_step(t, force_bounds, start, updated, clock)
+
+    def _generic_step(self, t, force_bounds, start, updated, clock) -> Command:
+        """The cycle after ``Robot.update`` on the generic path (the module docstring)."""
+        robot = self.robot
         contact_list = list(self.contacts.values())
         task_rows = [_level_rows(level, robot, self.contacts, t) for level in self.stack]
         needs_tau = any(rows.E_tau is not None for rows in task_rows)

@@ -18,7 +18,13 @@ def talos():
 
 
 def standing_controller(robot, **options):
-    """Standing on both feet, the arms moving (so that damping them is feasible)."""
+    """Standing on both feet, the arms moving (so that damping them is feasible).
+
+    The generic cycle: the failures these tests inject fail the first n solver calls, a
+    failure a second call does not repeat, while the compiled cycle hands a failed cycle
+    to the generic one, which solves again (its fallbacks are tested, with failures that
+    repeat, in test_compiled_cycle)."""
+    options.setdefault("compiled", False)
     rng = np.random.default_rng(0)
     v = np.zeros(robot.nv)
     for i, name in enumerate(robot.actuated_joint_names):

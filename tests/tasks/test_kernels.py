@@ -14,7 +14,6 @@ import pinocchio as pin
 import pytest
 from shared_references import random_state
 
-from dynstack.contacts import placement_error
 from dynstack.tasks import (
     ComTask,
     DampingTask,
@@ -155,6 +154,12 @@ def test_constant_placement_samples_as_arrays():
 
 
 # ---------------------------------------------------------------- task rows
+def placement_error(reference, placement):
+    """(p_ref − p, log3(R_ref Rᵀ)) by Pinocchio's log3: the reference of the kernels."""
+    return np.concatenate((reference.translation - placement.translation,
+                           pin.log3(reference.rotation @ placement.rotation.T)))
+
+
 def numpy_se3_rows(task, robot, t):
     placement_ref, velocity_ref, acceleration_ref = task.reference.sample(t)
     rows = np.flatnonzero(task.mask)

@@ -211,6 +211,26 @@ class Robot:
         cache = self._frame(frame)
         return cache.homogeneous, cache.jacobian, cache.velocity, cache.drift
 
+    def frame_ids(self, frames) -> tuple[int, ...]:
+        """The Pinocchio ids of ``frames`` (registering each): what :meth:`read_frames`
+        takes."""
+        for frame in frames:
+            self.register_frame(frame)
+        return tuple(self._frame_cache[frame].frame_id for frame in frames)
+
+    def read_frames(self, frame_ids, homogeneous, jacobian, velocity, drift) -> None:
+        """Write the :meth:`frame_motion` of frames ``frame_ids`` (:meth:`frame_ids`) at
+        the last update into row k of homogeneous (n, 4, 4), jacobian (n, 6, nv),
+        velocity (n, 6) and drift (n, 6): the same Pinocchio calls, without the
+        per-frame cache (what the compiled cycle reads every cycle)."""
+        model, data = self.model, self.data
+        for k, frame_id in enumerate(frame_ids):
+            homogeneous[k] = pin.updateFramePlacement(model, data, frame_id).homogeneous
+            jacobian[k] = pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
+            velocity[k] = pin.getFrameVelocity(model, data, frame_id, LOCAL_WORLD_ALIGNED).vector
+            drift[k] = pin.getFrameClassicalAcceleration(model, data, frame_id,
+                                                         LOCAL_WORLD_ALIGNED).vector
+
     # ------------------------------------------------------------------ update
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Evaluate the model at (q, v): one call per control cycle.

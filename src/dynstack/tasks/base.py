@@ -205,5 +205,16 @@ class Task(ABC):
         """The task error (reference minus current) for plots and logs; None if none."""
         return None
 
+    def compiled_rows(self, robot):
+        """The rows of :meth:`compute` as a numba row writer's description
+        (:class:`dynstack.tasks.compiled.CompiledRows`), or None (the default) when no row
+        writer computes them: a stack with such a task runs the generic cycle."""
+        return None
+
+    def compiled_key(self) -> tuple:
+        """The objects :meth:`compiled_rows` reads (gains, references, limits): its
+        description stays valid while each is still the same object."""
+        return ()
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r})"

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from dynstack.tasks import _row_writers
 from dynstack.tasks._common import Gain, VectorReference, compact_index, vector
 from dynstack.tasks._kernels import pd_desired, selected_rows
 from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.compiled import CompiledRows, float_parameters, is_constant, vector_sampler
 
 
 class ComTask(Task):
@@ -102,3 +104,13 @@ class ComTask(Task):
         E_qdd, selected = np.empty((m, robot.nv)), np.empty(m)
         selected_rows(self.rows, robot.J_com, desired, E_qdd, selected)
         return TaskRows.unchecked(E_qdd=E_qdd, lower=selected, upper=selected)
+
+    def compiled_key(self) -> tuple:
+        return (self.kp, self.kd, self._reference, self.rows)
+
+    def compiled_rows(self, robot) -> CompiledRows:
+        rows = np.asarray(self.rows, dtype=float)
+        return CompiledRows(_row_writers.COM, None, rows.shape[0], np.zeros(0, dtype=np.int64),
+                            float_parameters(self.kp, self.kd, rows), 9,
+                            vector_sampler(self._reference_sample, 3),
+                            is_constant(self._reference))

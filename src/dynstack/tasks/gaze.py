@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from dynstack.tasks import _row_writers
 from dynstack.tasks._common import Gain, VectorReference, vector
 from dynstack.tasks._kernels import gaze_rows
 from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.compiled import CompiledRows, float_parameters, is_constant, vector_sampler
 
 
 def _camera_basis(axis: np.ndarray) -> np.ndarray:
@@ -92,3 +94,11 @@ class GazeTask(Task):
         gaze_rows(homogeneous, velocity, drift, jacobian, self._basis, target, target_velocity,
                   target_acceleration, self.kp, self.kd, E_qdd, desired)
         return TaskRows.unchecked(E_qdd=E_qdd, lower=desired, upper=desired)
+
+    def compiled_key(self) -> tuple:
+        return (self.kp, self.kd, self._target, self._basis)
+
+    def compiled_rows(self, robot) -> CompiledRows:
+        return CompiledRows(_row_writers.GAZE, self.frame, 2, np.zeros(0, dtype=np.int64),
+                            float_parameters(self.kp, self.kd, self._basis), 9,
+                            vector_sampler(self._target_sample, 3), is_constant(self._target))

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from dynstack.tasks import _row_writers
 from dynstack.tasks._common import actuated_joints, compact_index, positive
 from dynstack.tasks._kernels import joint_limit_bounds
 from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.compiled import CompiledRows, float_parameters, int_parameters
 
 #: Default position-limit horizon, in control steps: h = DEFAULT_HORIZON_STEPS · dt.
 DEFAULT_HORIZON_STEPS = 10
@@ -66,6 +68,8 @@ class JointLimits(Task):
         self.upper_position = np.asarray(robot.upper_position_limit, dtype=float)[actuated]
         velocity_limit = np.asarray(robot.velocity_limit, dtype=float)[actuated]
         self.velocity_limit = np.where(velocity_limit > 0, velocity_limit, np.inf)
+        for limits in (self.lower_position, self.upper_position, self.velocity_limit):
+            limits.flags.writeable = False  # changed by assignment only (see tasks.compiled)
         selection = np.zeros((len(actuated), robot.nv))
         selection[np.arange(len(actuated)), idx_v] = 1.0
         selection.flags.writeable = False
@@ -91,3 +95,19 @@ class JointLimits(Task):
     def compute(self, robot, contacts, t: float) -> TaskRows:
         lower, upper = self.bounds(robot.q[self._idx_q], robot.v[self._idx_v])
         return TaskRows.unchecked(E_qdd=self._selection, lower=lower, upper=upper)
+
+    def compiled_key(self) -> tuple:
+        return (self.dt, self.horizon, self.lower_position, self.upper_position,
+                self.velocity_limit)
+
+    def compiled_rows(self, robot) -> CompiledRows:
+        idx_q, idx_v = np.arange(robot.nq)[self._idx_q], np.arange(robot.nv)[self._idx_v]
+        return CompiledRows(
+            _row_writers.JOINT_LIMITS, None, idx_q.size, int_parameters(idx_q, idx_v),
+            float_parameters(self.horizon, self.dt, self.lower_position, self.upper_position,
+                             self.velocity_limit),
+            0, _no_sample, True)
+
+
+def _no_sample(t: float, out: np.ndarray) -> None:
+    """The sample of a task without reference (nothing to write)."""

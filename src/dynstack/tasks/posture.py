@@ -11,8 +11,11 @@ from dynstack.tasks._common import (
     compact_index,
     is_trajectory,
 )
+from dynstack.tasks import _row_writers
 from dynstack.tasks._kernels import pd_desired
 from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.compiled import (CompiledRows, float_parameters, int_parameters, is_constant,
+                                     vector_sampler)
 from dynstack.tasks.trajectories import Constant
 
 
@@ -89,3 +92,13 @@ class PostureTask(Task):
         pd_desired(position_ref, velocity_ref, acceleration_ref, robot.q[self._idx_q],
                    robot.v[self._idx_v], self._zero_drift, self.kp, self.kd, desired)
         return TaskRows.unchecked(E_qdd=self._selection, lower=desired, upper=desired)
+
+    def compiled_key(self) -> tuple:
+        return (self.kp, self.kd, self._q_ref)
+
+    def compiled_rows(self, robot) -> CompiledRows:
+        n = len(self.joints)
+        idx_q, idx_v = np.arange(robot.nq)[self._idx_q], np.arange(robot.nv)[self._idx_v]
+        return CompiledRows(_row_writers.JOINT_SPACE, None, n, int_parameters(idx_q, idx_v),
+                            float_parameters(self.kp, self.kd), 3 * n,
+                            vector_sampler(self._sample, n), is_constant(self._q_ref))

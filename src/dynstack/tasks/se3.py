@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from dynstack.tasks import _row_writers
 from dynstack.tasks._common import Gain, compact_index, is_trajectory
 from dynstack.tasks._kernels import se3_desired, se3_error
 from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.compiled import CompiledRows, float_parameters, int_parameters, is_constant
 from dynstack.tasks.trajectories import Constant
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
@@ -91,6 +93,22 @@ class SE3Task(Task):
                     desired)
         desired = desired[rows]
         return TaskRows.unchecked(E_qdd=jacobian[rows], lower=desired, upper=desired)
+
+    def compiled_key(self) -> tuple:
+        return (self.kp, self.kd, self._reference)
+
+    def compiled_rows(self, robot) -> CompiledRows:
+        sample_homogeneous = self._sample
+
+        def sample(t: float, out: np.ndarray) -> None:
+            homogeneous, motion = sample_homogeneous(t)
+            out[:16] = homogeneous.ravel()
+            out[16:] = motion.ravel()
+
+        axes = np.flatnonzero(self.mask)
+        return CompiledRows(_row_writers.SE3, self.frame, axes.size, int_parameters(axes),
+                            float_parameters(self.kp, self.kd), 28, sample,
+                            is_constant(self._reference))
 
 
 def _homogeneous_sampler(trajectory):

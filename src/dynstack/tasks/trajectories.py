@@ -47,6 +47,10 @@ class Constant:
     Args:
         value: an array (any shape; velocity and acceleration are zeros of the same
             shape) or a ``pin.SE3`` (velocity and acceleration are zero 6-vectors).
+
+    The value is a copy, read-only for an array: a task's constant reference changes by
+    assigning a new one (``task.reference = ...``), never in place (the compiled cycle
+    reads a constant once).
     """
 
     def __init__(self, value):
@@ -57,6 +61,7 @@ class Constant:
             self.value = np.array(value, dtype=float)
             if not np.isfinite(self.value).all():
                 raise ValueError("value contains NaN or inf")
+            self.value.flags.writeable = False
             zeros = np.zeros_like(self.value)
         zeros.flags.writeable = False
         self._zeros = zeros

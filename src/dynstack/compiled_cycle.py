@@ -1,0 +1,268 @@
+"""The compiled RED control cycle: the generic cycle's work in three numba calls.
+
+``Controller.step`` runs this path (``Command.compiled``) when the cycle is RED with the
+``active_set`` solver on a free-floating robot standing on contacts that can balance its
+base, and every task of the stack has a row writer (``Task.compiled_rows``: SE3, COM,
+joint space, joint limits, gaze). It computes what the generic path computes, from the
+same kernels, with the Python between them reduced to reading the frames and sampling
+the references:
+
+1. ``robot_update``: ``Robot.update`` (as the generic path);
+2. ``task_rows``: the frames' placement, Jacobian, velocity and drift
+   (``Robot.frame_motion``) and the reference samples of the cycle, into flat arrays;
+3. ``contacts``: the force bounds of the contacts in transition;
+4. ``levels``: one call (:func:`_cycle_kernels.red_cycle_levels`) writes the task rows,
+   the contact rows with their correctors, then RED's maps and stacked levels
+   (paper Sec. III, eq. 21-40);
+5. the solver call (``Formulation.solve``, warm-started as the generic path);
+6. ``decode``: one call for q̈, τ, f (eq. 29, 37, 32), the wrenches, CoPs and ZMP.
+
+What the calls read is described once, by a :class:`CompiledCycle` made from the stack,
+the contacts and the tasks' descriptions (:class:`dynstack.tasks.compiled.CompiledRows`),
+and kept while each object it was made from is still the same one (tasks, levels, gains,
+references, contacts and their force rows, corrector gains and reference, the contacts in
+transition). Anything else (another formulation or solver, a task without row writer,
+a contact set whose force map is rank deficient) runs the generic cycle, and so does a
+cycle whose solve fails: it is done again on the generic path, whose fallbacks apply.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynstack.command import Command, LevelReport, Timings
+from dynstack.formulations import _cycle_kernels, _red_kernels
+from dynstack.formulations._lapack import FactorizationError
+from dynstack.formulations.contact_set import _Layout
+from dynstack.formulations.red import NOT_POSITIVE_DEFINITE_MESSAGE, ReducedHQP
+from dynstack.hqp import StackedProblem, validate_stacked
+from dynstack.robot.model import all_finite
+from dynstack.tasks._row_writers import TABLE_COLUMNS
+from dynstack.tasks.base import Task
+
+FORCE_LEVEL_NAME = "force inequality (40)"
+
+
+def _defining_class(cls, attribute: str):
+    return next(klass for klass in cls.__mro__ if attribute in klass.__dict__)
+
+
+def has_row_writer(task) -> bool:
+    """True when ``task.compiled_rows`` describes the rows of its ``compute``: both are
+    defined by the same class (a subclass that overrides ``compute`` alone has none)."""
+    cls = type(task)
+    writer = _defining_class(cls, "compiled_rows")
+    return writer is not Task and writer is _defining_class(cls, "compute")
+
+
+def _key_objects(controller, bound_names) -> list:
+    """Every object a CompiledCycle is made from (compared by identity each cycle)."""
+    formulation = controller.formulation
+    objects = [formulation, formulation.rank_threshold, controller.solver, bound_names]
+    for level in controller.stack:
+        objects += (level, level.name)
+        for task in level.tasks:
+            objects.append(task)
+            objects += task.compiled_key()
+    for contact in controller.contacts.values():
+        objects += (contact, contact.kp, contact.kd, contact.reference, contact.points,
+                    contact.force_inequality()[0])
+    return objects
+
+
+def _qualifies(controller) -> bool:
+    robot = controller.robot
+    return (isinstance(controller.formulation, ReducedHQP) and controller.solver == "active_set"
+            and robot.has_free_flyer and controller.contacts
+            and sum(c.n_forces for c in controller.contacts.values()) >= 6
+            and all(has_row_writer(task) for level in controller.stack for task in level.tasks))
+
+
+class CompiledCycle:
+    """The arrays the compiled calls read for one stack and contact set (module docstring).
+
+    Build one with :meth:`for_controller`; :meth:`fits` tells whether it still describes
+    the controller's stack and contacts; :meth:`step` runs a cycle.
+    """
+
+    @classmethod
+    def for_controller(cls, controller, bound_names: tuple) -> CompiledCycle | None:
+        """A CompiledCycle for the controller's stack and contacts, or None when the
+        cycle does not qualify (module docstring)."""
+        if not _qualifies(controller):
+            return None
+        return cls(controller, bound_names)
+
+    def __init__(self, controller, bound_names: tuple):
+        robot = controller.robot
+        nv = robot.nv
+        objects = _key_objects(controller, bound_names)
+        self._objects = objects  # held: their ids cannot be reused while compared
+        self._ids = tuple(map(id, objects))
+        self.bound_names = bound_names
+        self.rank_threshold = controller.formulation.rank_threshold
+        contacts = list(controller.contacts.values())
+        frames: dict[str, int] = {}
+        descriptions = []
+        for level in controller.stack:
+            for task in level.tasks:
+                rows = task.compiled_rows(robot)
+                if rows.frame is not None:
+                    frames.setdefault(rows.frame, len(frames))
+                descriptions.append(rows)
+        for contact in contacts:
+            frames.setdefault(contact.frame, len(frames))
+        self.frames = list(frames)
+        self.frame_ids = robot.frame_ids(self.frames)
+        self._tasks(descriptions, frames)
+        self._contacts(robot, contacts, frames, bound_names)
+        n_frames = len(frames)
+        self.frame_H = np.zeros((n_frames, 4, 4))
+        self.frame_J = np.zeros((n_frames, 6, nv))
+        self.frame_v = np.zeros((n_frames, 6))
+        self.frame_drift = np.zeros((n_frames, 6))
+        n_rows = self.task_table[:, 3].sum() if len(descriptions) else 0
+        self.E = np.zeros((n_rows, nv))
+        self.task_lower, self.task_upper = np.empty(n_rows), np.empty(n_rows)
+        level_sizes = []
+        task_index = 0
+        for level in controller.stack:
+            size = 0
+            for _ in level.tasks:
+                size += int(self.task_table[task_index, 3])
+                task_index += 1
+            level_sizes.append(size)
+        n_ineq = self.C.shape[0]
+        self.level_ends = np.cumsum([0, n_ineq, *level_sizes], dtype=np.int64)
+        self.names = (FORCE_LEVEL_NAME, *(level.name for level in controller.stack))
+
+    def _tasks(self, descriptions, frames) -> None:
+        """The task table and the flat ints, floats and samples of the descriptions."""
+        table = np.zeros((len(descriptions), TABLE_COLUMNS), dtype=np.int64)
+        row = n_ints = n_floats = n_samples = 0
+        for k, rows in enumerate(descriptions):
+            slot = frames[rows.frame] if rows.frame is not None else -1
+            table[k] = (rows.kind, slot, row, rows.n_rows, n_ints, n_floats, n_samples)
+            row += rows.n_rows
+            n_ints += rows.ints.size
+            n_floats += rows.floats.size
+            n_samples += rows.n_samples
+        self.task_table = table
+        self.task_ints = np.concatenate([r.ints for r in descriptions] + [np.zeros(0, np.int64)])
+        self.task_floats = np.concatenate([r.floats for r in descriptions] + [np.zeros(0)])
+        self.samples = np.zeros(n_samples)
+        self.samplers = []
+        for k, rows in enumerate(descriptions):
+            start = table[k, 6]
+            out = self.samples[start : start + rows.n_samples]
+            if rows.constant:
+                rows.sample(0.0, out)
+            else:
+                self.samplers.append((rows.sample, out))
+
+    def _contacts(self, robot, contacts, frames, bound_names) -> None:
+        """The contact table, floats and buffers, and the layout of their force rows."""
+        for contact in contacts:
+            if contact.reference is None:  # as Contact.error does on the generic path
+                contact.set_reference(robot)
+        layout = _Layout(contacts, list(bound_names))
+        self.contact_names = [contact.name for contact in contacts]
+        self.force_slices = layout.force_slices
+        self.point_starts = layout.point_starts
+        self.normals = layout.normals
+        self.C = layout.C
+        self._c_lower = layout.c_lower
+        self.bound_rows = layout.bound_rows
+        table = np.zeros((len(contacts), _cycle_kernels.CONTACT_COLUMNS), dtype=np.int64)
+        floats = []
+        offset = 0
+        for j, contact in enumerate(contacts):
+            table[j] = (frames[contact.frame], layout.point_starts[j], contact.n_points, offset)
+            part = np.concatenate(([contact.kp, contact.kd], contact.reference.homogeneous.ravel(),
+                                   contact.points.ravel()))
+            floats.append(part)
+            offset += part.size
+        self.contact_table = table
+        self.contact_floats = np.concatenate(floats)
+        n_forces = layout.normals.shape[0] * 3
+        nv = robot.nv
+        self.J6 = np.empty((6 * len(contacts), nv))
+        self.rhs6 = np.empty(6 * len(contacts))
+        self.X = np.zeros((n_forces, 6 * len(contacts)))
+        self.J = np.empty((n_forces, nv))
+        self.positions = np.empty((n_forces // 3, 3))
+        self.origins = np.empty((len(contacts), 3))
+
+    def fits(self, controller, bound_names: tuple) -> bool:
+        """True while every object this cycle was made from is still the controller's."""
+        if bound_names != self.bound_names:
+            return False
+        return tuple(map(id, _key_objects(controller, bound_names))) == self._ids
+
+    def step(self, controller, t: float, force_bounds, start: float, updated: float, clock):
+        """The cycle at time t after ``Robot.update`` (timed from ``start`` to
+        ``updated``): the Command, or None when it must be done on the generic path (a
+        rank-deficient force map, a failed solve)."""
+        robot = controller.robot
+        frame_H, frame_J, frame_v, frame_drift = (self.frame_H, self.frame_J, self.frame_v,
+                                                  self.frame_drift)
+        robot.read_frames(self.frame_ids, frame_H, frame_J, frame_v, frame_drift)
+        for sample, out in self.samplers:
+            sample(t, out)
+        rows_done = clock()
+        c_lower = self._c_lower
+        if self.bound_rows:
+            c_lower = c_lower.copy()
+            for name, row in self.bound_rows.items():
+                c_lower[row] = -force_bounds[name]
+        contacts_done = clock()
+        (status, _, _, _, BV, B_delta_c, _, F, f0, A_x, lower, upper) = (
+            _cycle_kernels.red_cycle_levels(
+                self.task_table, self.task_ints, self.task_floats, self.samples,
+                self.contact_table, self.contact_floats, frame_H, frame_J, frame_v, frame_drift,
+                robot.q, robot.v, robot.com, robot.com_velocity, robot.com_drift, robot.J_com,
+                robot.A, robot.parent_dof, robot.b, self.C, c_lower, self.rank_threshold,
+                self.level_ends, self.E, self.task_lower, self.task_upper, self.J6, self.rhs6,
+                self.origins, self.X, self.J, self.positions))
+        if status == _red_kernels.NOT_POSITIVE_DEFINITE:
+            raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
+        if status == _red_kernels.FORCE_RANK_DEFICIENT:
+            return None
+        if status == _red_kernels.INVALID_LEVELS:  # raises, naming the level and row
+            validate_stacked(A_x, lower, upper, self.level_ends, self.names)
+        levels = StackedProblem(A_x, lower, upper, self.level_ends, self.names)
+        built = clock()
+
+        shape = (levels.n, self.level_ends.tobytes())
+        warm = controller._warm if (controller.warm_start and shape == controller._warm_shape) else None
+        solution = controller.formulation.solve(levels, "active_set", warm)
+        solver_end = clock()
+        if not (solution.ok and all_finite(solution.x)):
+            return None
+        controller._warm, controller._warm_shape = solution.active_set, shape
+
+        qdd, tau, f, wrenches, cops, zmp = _cycle_kernels.red_cycle_decode(
+            BV, B_delta_c, robot.A, robot.b, self.J, F, f0, solution.x, robot.na,
+            self.positions, self.normals, self.point_starts, self.origins)
+        names = self.contact_names
+        forces = {name: f[self.force_slices[name]].reshape(-1, 3) for name in names}
+        violations = solution.violations
+        level_names = self.names
+        reports = [LevelReport(level_names[k], violations[k]) for k in range(1, len(level_names))]
+        end = clock()
+        solver_time = solver_end - built
+        phases = {
+            "robot_update": updated - start, "task_rows": rows_done - updated,
+            "contacts": contacts_done - rows_done, "levels": built - contacts_done,
+            "decode": end - solver_end,
+        }
+        return Command(
+            t=t, qdd=qdd, tau=tau, forces=forces, wrenches=dict(zip(names, wrenches)),
+            cops=dict(zip(names, cops)), zmp=zmp, levels=reports,
+            hard_levels=[LevelReport(level_names[0], violations[0])],
+            timings=Timings(formulation=end - start - solver_time, solver=solver_time,
+                            phases=phases),
+            status=solution.status, iterations=solution.iterations, ok=True,
+            formulation=controller.formulation.name, skipped=solution.skipped, x=solution.x,
+            compiled=True,
+        )

@@ -1,0 +1,78 @@
+"""numba kernels of the compiled RED cycle (:mod:`dynstack.compiled_cycle`).
+
+:func:`red_cycle_levels` is the generic path's ``task_rows``, ``contacts`` and ``levels``
+phases in one call: the task rows (:func:`dynstack.tasks._row_writers.write_task_rows`),
+the contacts' motion rows with their correctors and point rows
+(:func:`write_contact_motion`), then RED's reduction and stacked levels
+(:func:`dynstack.formulations._red_kernels.reduced_levels`, paper Sec. III, eq. 21-40).
+:func:`red_cycle_decode` is the ``decode`` phase: q̈, τ, f (eq. 29, 37, 32) and the
+contacts' wrenches, CoPs and the ZMP.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from dynstack.formulations._contact_kernels import force_diagnostics, write_contact_rows
+from dynstack.formulations._red_kernels import decode_command, reduced_levels
+from dynstack.tasks._kernels import se3_error
+from dynstack.tasks._row_writers import write_task_rows
+
+CONTACT_COLUMNS = 4
+"""A contact table row: frame slot, first point, number of points, floats offset. The
+contact's floats: kp, kd, the corrector's reference placement (16, homogeneous,
+row-major), its points (k × 3) in the frame."""
+
+
+@njit(cache=True)
+def write_contact_motion(table, floats, frame_H, frame_J, frame_v, frame_drift, J6_all,
+                         rhs_all, origins, X_all, J_all, positions_all):
+    """Every contact's rows of the contact set (``ContactSet``): its motion rows
+    J6 q̈ = rhs with rhs = −J̇6 q̇ − kd v6 + kp e (``Contact.motion_rows``, e the placement
+    error to the reference), its frame origin and its point rows (``write_contact_rows``)."""
+    error = np.empty(6)
+    rhs = np.empty(6)
+    for j in range(table.shape[0]):
+        slot, first, k, fo = table[j, 0], table[j, 1], table[j, 2], table[j, 3]
+        kp, kd = floats[fo], floats[fo + 1]
+        placement = frame_H[slot]
+        velocity, drift = frame_v[slot], frame_drift[slot]
+        for a in range(6):
+            rhs[a] = -drift[a]
+        if kd != 0.0:
+            for a in range(6):
+                rhs[a] = rhs[a] - kd * velocity[a]
+        if kp != 0.0:
+            se3_error(floats[fo + 2 : fo + 18].reshape((4, 4)), placement, error)
+            for a in range(6):
+                rhs[a] = rhs[a] + kp * error[a]
+        points = floats[fo + 18 : fo + 18 + 3 * k].reshape((k, 3))
+        write_contact_rows(points, placement[:3, :3], placement[:3, 3], frame_J[slot], rhs, j,
+                           first, J6_all, rhs_all, origins, X_all, J_all, positions_all)
+
+
+@njit(cache=True)
+def red_cycle_levels(task_table, task_ints, task_floats, samples, contact_table,
+                     contact_floats, frame_H, frame_J, frame_v, frame_drift, q, v, com,
+                     com_velocity, com_drift, J_com, A, parent, b, C, c_lower, rank_threshold,
+                     level_ends, E, task_lower, task_upper, J6, rhs6, origins, X, J, positions):
+    """The task rows into (E, task_lower, task_upper), the contact rows into (J6, rhs6,
+    origins, X, J, positions), then :func:`reduced_levels` on them: its outputs."""
+    write_task_rows(task_table, task_ints, task_floats, samples, frame_H, frame_J, frame_v,
+                    frame_drift, q, v, com, com_velocity, com_drift, J_com, E, task_lower,
+                    task_upper)
+    write_contact_motion(contact_table, contact_floats, frame_H, frame_J, frame_v, frame_drift,
+                         J6, rhs6, origins, X, J, positions)
+    return reduced_levels(A, parent, b, J6, rhs6, J, C, c_lower, E, task_lower, task_upper,
+                          rank_threshold, level_ends)
+
+
+@njit(cache=True)
+def red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals, point_starts,
+                     origins):
+    """(q̈, τ, f, wrenches, cops, zmp): :func:`decode_command`, then
+    :func:`force_diagnostics` of f on the ground z = 0."""
+    qdd, tau, f = decode_command(BV, B_delta_c, A, b, J, F, f0, x, na)
+    wrenches, cops, zmp = force_diagnostics(f, positions, normals, point_starts, origins, 0.0)
+    return qdd, tau, f, wrenches, cops, zmp

@@ -1,0 +1,134 @@
+"""numba row writers: the rows of the compiled task kinds, written into stacked arrays.
+
+A compiled cycle (:mod:`dynstack.compiled_cycle`) describes each task of its stack by a
+row of a task table and slices of three flat arrays (:class:`dynstack.tasks.compiled.
+CompiledRows`): its integer parameters (selected axes, joint indices), its float
+parameters (gains, limits, selection rows) and its reference sample of the cycle. One
+call of :func:`write_task_rows` then writes every task's rows into the stacked
+E q̈ ∈ [lower, upper] of the cycle.
+
+Each kind calls the kernels its task's ``compute`` calls (:mod:`dynstack.tasks._kernels`)
+on the same inputs, so the rows are those of ``compute`` (bitwise: the selections are
+copies, or products with rows of I whose zeros add exact zeros).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from dynstack.tasks._kernels import (gaze_rows, joint_limit_bounds, pd_desired, se3_desired,
+                                     selected_rows)
+
+SE3 = 0
+"""``SE3Task``: ints = the selected axes; floats = kp (6), kd (6); sample = the reference's
+homogeneous matrix (16, row-major) and motion (2 × 6)."""
+COM = 1
+"""``ComTask``: floats = kp (3), kd (3), the selection rows R (m × 3); sample = c, ċ, c̈."""
+JOINT_SPACE = 2
+"""``PostureTask`` and ``DampingTask``: ints = idx_q (n), idx_v (n); floats = kp (n), kd (n);
+sample = q_ref, v_ref, a_ref (n each)."""
+JOINT_LIMITS = 3
+"""``JointLimits``: ints = idx_q (n), idx_v (n); floats = horizon, dt, lower position (n),
+upper position (n), velocity limit (n); no sample."""
+GAZE = 4
+"""``GazeTask``: floats = kp (2), kd (2), the camera basis P (3 × 3); sample = the target's
+p, ṗ, p̈."""
+
+TABLE_COLUMNS = 7
+"""A task table row: kind, frame slot, first row, rows, ints offset, floats offset, sample
+offset."""
+
+
+@njit(cache=True)
+def _se3(slot, row0, m, ints, io, floats, fo, samples, so, frame_H, frame_J, frame_v,
+         frame_drift, E, lower, upper):
+    desired = np.empty(6)
+    reference = samples[so : so + 16].reshape((4, 4))
+    motion = samples[so + 16 : so + 28].reshape((2, 6))
+    se3_desired(reference, motion, frame_H[slot], frame_v[slot], frame_drift[slot],
+                floats[fo : fo + 6], floats[fo + 6 : fo + 12], desired)
+    jacobian = frame_J[slot]
+    for r in range(m):
+        axis = ints[io + r]
+        E[row0 + r] = jacobian[axis]
+        lower[row0 + r] = desired[axis]
+        upper[row0 + r] = desired[axis]
+
+
+@njit(cache=True)
+def _com(row0, m, floats, fo, samples, so, com, com_velocity, com_drift, J_com, E, lower,
+         upper):
+    desired = np.empty(3)
+    pd_desired(samples[so : so + 3], samples[so + 3 : so + 6], samples[so + 6 : so + 9], com,
+               com_velocity, com_drift, floats[fo : fo + 3], floats[fo + 3 : fo + 6], desired)
+    rows = floats[fo + 6 : fo + 6 + 3 * m].reshape((m, 3))
+    selected_rows(rows, J_com, desired, E[row0 : row0 + m], lower[row0 : row0 + m])
+    for r in range(m):
+        upper[row0 + r] = lower[row0 + r]
+
+
+@njit(cache=True)
+def _joint_space(row0, m, ints, io, floats, fo, samples, so, q, v, E, lower, upper):
+    position = np.empty(m)
+    velocity = np.empty(m)
+    for r in range(m):
+        position[r] = q[ints[io + r]]
+        velocity[r] = v[ints[io + m + r]]
+        E[row0 + r, ints[io + m + r]] = 1.0
+    pd_desired(samples[so : so + m], samples[so + m : so + 2 * m],
+               samples[so + 2 * m : so + 3 * m], position, velocity, np.zeros(m),
+               floats[fo : fo + m], floats[fo + m : fo + 2 * m], lower[row0 : row0 + m])
+    for r in range(m):
+        upper[row0 + r] = lower[row0 + r]
+
+
+@njit(cache=True)
+def _joint_limits(row0, m, ints, io, floats, fo, q, v, E, lower, upper):
+    position = np.empty(m)
+    velocity = np.empty(m)
+    for r in range(m):
+        position[r] = q[ints[io + r]]
+        velocity[r] = v[ints[io + m + r]]
+        E[row0 + r, ints[io + m + r]] = 1.0
+    limits = fo + 2
+    joint_limit_bounds(position, velocity, floats[fo], floats[fo + 1],
+                       floats[limits : limits + m], floats[limits + m : limits + 2 * m],
+                       floats[limits + 2 * m : limits + 3 * m], lower[row0 : row0 + m],
+                       upper[row0 : row0 + m])
+
+
+@njit(cache=True)
+def _gaze(slot, row0, floats, fo, samples, so, frame_H, frame_J, frame_v, frame_drift, E,
+          lower, upper):
+    gaze_rows(frame_H[slot], frame_v[slot], frame_drift[slot], frame_J[slot],
+              floats[fo + 4 : fo + 13].reshape((3, 3)), samples[so : so + 3],
+              samples[so + 3 : so + 6], samples[so + 6 : so + 9], floats[fo : fo + 2],
+              floats[fo + 2 : fo + 4], E[row0 : row0 + 2], lower[row0 : row0 + 2])
+    upper[row0] = lower[row0]
+    upper[row0 + 1] = lower[row0 + 1]
+
+
+@njit(cache=True)
+def write_task_rows(table, ints, floats, samples, frame_H, frame_J, frame_v, frame_drift, q, v,
+                    com, com_velocity, com_drift, J_com, E, lower, upper):
+    """Every task's rows of ``table`` (n_tasks × TABLE_COLUMNS) into E (zeroed first), lower,
+    upper. The frame arrays hold, per frame slot, the Robot's homogeneous placement (4 × 4),
+    Jacobian (6 × nv), velocity (6,) and drift (6,) (``Robot.frame_motion``)."""
+    E[:] = 0.0
+    for k in range(table.shape[0]):
+        kind, slot, row0, m = table[k, 0], table[k, 1], table[k, 2], table[k, 3]
+        io, fo, so = table[k, 4], table[k, 5], table[k, 6]
+        if kind == SE3:
+            _se3(slot, row0, m, ints, io, floats, fo, samples, so, frame_H, frame_J, frame_v,
+                 frame_drift, E, lower, upper)
+        elif kind == COM:
+            _com(row0, m, floats, fo, samples, so, com, com_velocity, com_drift, J_com, E, lower,
+                 upper)
+        elif kind == JOINT_SPACE:
+            _joint_space(row0, m, ints, io, floats, fo, samples, so, q, v, E, lower, upper)
+        elif kind == JOINT_LIMITS:
+            _joint_limits(row0, m, ints, io, floats, fo, q, v, E, lower, upper)
+        else:
+            _gaze(slot, row0, floats, fo, samples, so, frame_H, frame_J, frame_v, frame_drift,
+                  E, lower, upper)

@@ -1,0 +1,75 @@
+"""What a task gives the compiled cycle: its rows as a row-writer kind and parameters.
+
+A task whose rows a numba row writer of :mod:`dynstack.tasks._row_writers` can write
+implements ``Task.compiled_rows(robot)`` (the description below) and
+``Task.compiled_key()`` (the objects that description was made from). The compiled cycle
+(:mod:`dynstack.compiled_cycle`) keeps a description while every object of the task's
+key is still the one it was made from (gains and references are replaced by assignment,
+never changed in place: gain arrays are read-only) and asks again otherwise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+
+from dynstack.tasks.trajectories import Constant
+
+
+class CompiledRows(NamedTuple):
+    """A task's rows for :func:`dynstack.tasks._row_writers.write_task_rows`.
+
+    Attributes:
+        kind: the row writer (``_row_writers.SE3``, ``COM``, ...; their docstrings give the
+            layout of ints, floats and the sample).
+        frame: the frame whose ``Robot.frame_motion`` the writer reads, or None.
+        n_rows: the number of rows.
+        ints: int64 parameters.
+        floats: float64 parameters.
+        n_samples: the size of the reference sample of a cycle.
+        sample: ``sample(t, out)`` writes the reference sample at time t into ``out``
+            (n_samples,).
+        constant: the sample does not depend on t (a constant reference): it is written
+            once, when the description is taken.
+    """
+
+    kind: int
+    frame: str | None
+    n_rows: int
+    ints: np.ndarray
+    floats: np.ndarray
+    n_samples: int
+    sample: Callable[[float, np.ndarray], None]
+    constant: bool
+
+
+def int_parameters(*parts) -> np.ndarray:
+    """The int64 concatenation of index arrays (a task's ``ints``)."""
+    return np.concatenate([np.asarray(part, dtype=np.int64).ravel() for part in parts]
+                          + [np.zeros(0, dtype=np.int64)])
+
+
+def float_parameters(*parts) -> np.ndarray:
+    """The float64 concatenation of scalars and arrays, row-major (a task's ``floats``)."""
+    return np.concatenate([np.asarray(part, dtype=float).ravel() for part in parts]
+                          + [np.zeros(0)])
+
+
+def vector_sampler(sample: Callable, size: int) -> Callable[[float, np.ndarray], None]:
+    """``sample(t, out)`` from a ``t -> (value, velocity, acceleration)`` sampler of
+    (size,) arrays: out = (value, velocity, acceleration), 3 × size."""
+
+    def write(t: float, out: np.ndarray) -> None:
+        value, velocity, acceleration = sample(t)
+        out[:size] = value
+        out[size : 2 * size] = velocity
+        out[2 * size :] = acceleration
+
+    return write
+
+
+def is_constant(reference) -> bool:
+    """True for a :class:`Constant` reference (its sample does not depend on t)."""
+    return isinstance(reference, Constant)
