@@ -500,10 +500,12 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
 READING = [
     (
         "- Reading: TSID's whole cycle is C++ behind one Python call per phase. dynstack's "
-        "cycle is a Python pipeline of Pinocchio calls and numba kernels (the task rows, the "
-        "contact point maps, RED's whole `levels` phase, the active-set solver); what is left "
-        "is the per-call cost of that pipeline and the cache misses between its phases: every "
-        "phase runs noticeably slower inside the closed loop than in isolation."
+        "RED cycle with active_set is the compiled cycle (`dynstack.compiled_cycle`): the "
+        "Pinocchio calls of `Robot.update` and of the frames, then three numba calls (task "
+        "rows, contact rows and RED's levels; the active-set solve; the decoding). What is "
+        "left above their sum is the cost of those calls' Python and the cache misses "
+        "between them: every phase runs noticeably slower inside the closed loop (with the "
+        "integration and the logging between the cycles) than repeated in isolation."
     ),
     (
         "- Where a p90 sits far above its median, a few percent of the cycles were stalled by "
