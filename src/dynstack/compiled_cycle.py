@@ -134,6 +134,7 @@ class CompiledCycle:
             level_sizes.append(size)
         n_ineq = self.C.shape[0]
         self.level_ends = np.cumsum([0, n_ineq, *level_sizes], dtype=np.int64)
+        self._ends_bytes = self.level_ends.tobytes()
         self.names = (FORCE_LEVEL_NAME, *(level.name for level in controller.stack))
 
     def _tasks(self, descriptions, frames) -> None:
@@ -204,11 +205,7 @@ class CompiledCycle:
         ``updated``): the Command, or None when it must be done on the generic path (a
         rank-deficient force map, a failed solve)."""
         robot = controller.robot
-        frame_H, frame_J, frame_v, frame_drift = (self.frame_H, self.frame_J, self.frame_v,
-                                                  self.frame_drift)
-        robot.read_frames(self.frame_ids, frame_H, frame_J, frame_v, frame_drift)
-        for sample, out in self.samplers:
-            sample(t, out)
+        self._read(robot, t)
         rows_done = clock()
         c_lower = self._c_lower
         if self.bound_rows:
@@ -216,31 +213,54 @@ class CompiledCycle:
             for name, row in self.bound_rows.items():
                 c_lower[row] = -force_bounds[name]
         contacts_done = clock()
+        levels = self._levels(robot, c_lower)
+        if levels is None:
+            return None
+        problem, maps = levels
+        built = clock()
+        shape = (problem.n, self._ends_bytes)
+        warm = controller._warm if (controller.warm_start and shape == controller._warm_shape) else None
+        solution = controller.formulation.solve(problem, "active_set", warm)
+        solver_end = clock()
+        if not (solution.ok and all_finite(solution.x)):
+            return None
+        controller._warm, controller._warm_shape = solution.active_set, shape
+        return self._command(controller, t, solution, maps,
+                             (start, updated, rows_done, contacts_done, built, solver_end), clock)
+
+    def _read(self, robot, t: float) -> None:
+        """The frames' quantities and the non-constant references of the cycle."""
+        robot.read_frames(self.frame_ids, self.frame_H, self.frame_J, self.frame_v,
+                          self.frame_drift)
+        for sample, out in self.samplers:
+            sample(t, out)
+
+    def _levels(self, robot, c_lower):
+        """(the stacked levels, the maps (B V, B δc, F, f0)) from the compiled call, or
+        None for a rank-deficient force map."""
         (status, _, _, _, BV, B_delta_c, _, F, f0, A_x, lower, upper) = (
             _cycle_kernels.red_cycle_levels(
                 self.task_table, self.task_ints, self.task_floats, self.samples,
-                self.contact_table, self.contact_floats, frame_H, frame_J, frame_v, frame_drift,
-                robot.q, robot.v, robot.com, robot.com_velocity, robot.com_drift, robot.J_com,
-                robot.A, robot.parent_dof, robot.b, self.C, c_lower, self.rank_threshold,
-                self.level_ends, self.E, self.task_lower, self.task_upper, self.J6, self.rhs6,
-                self.origins, self.X, self.J, self.positions))
+                self.contact_table, self.contact_floats, self.frame_H, self.frame_J,
+                self.frame_v, self.frame_drift, robot.q, robot.v, robot.com,
+                robot.com_velocity, robot.com_drift, robot.J_com, robot.A, robot.parent_dof,
+                robot.b, self.C, c_lower, self.rank_threshold, self.level_ends, self.E,
+                self.task_lower, self.task_upper, self.J6, self.rhs6, self.origins, self.X,
+                self.J, self.positions))
         if status == _red_kernels.NOT_POSITIVE_DEFINITE:
             raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
         if status == _red_kernels.FORCE_RANK_DEFICIENT:
             return None
         if status == _red_kernels.INVALID_LEVELS:  # raises, naming the level and row
             validate_stacked(A_x, lower, upper, self.level_ends, self.names)
-        levels = StackedProblem(A_x, lower, upper, self.level_ends, self.names)
-        built = clock()
+        return StackedProblem(A_x, lower, upper, self.level_ends, self.names), (BV, B_delta_c, F, f0)
 
-        shape = (levels.n, self.level_ends.tobytes())
-        warm = controller._warm if (controller.warm_start and shape == controller._warm_shape) else None
-        solution = controller.formulation.solve(levels, "active_set", warm)
-        solver_end = clock()
-        if not (solution.ok and all_finite(solution.x)):
-            return None
-        controller._warm, controller._warm_shape = solution.active_set, shape
-
+    def _command(self, controller, t, solution, maps, times, clock) -> Command:
+        """Decode the solution (one compiled call) into the Command of the cycle;
+        ``times``: the clock at the start, after the update, the rows, the contacts, the
+        levels and the solve."""
+        robot = controller.robot
+        BV, B_delta_c, F, f0 = maps
         qdd, tau, f, wrenches, cops, zmp = _cycle_kernels.red_cycle_decode(
             BV, B_delta_c, robot.A, robot.b, self.J, F, f0, solution.x, robot.na,
             self.positions, self.normals, self.point_starts, self.origins)
@@ -250,6 +270,7 @@ class CompiledCycle:
         level_names = self.names
         reports = [LevelReport(level_names[k], violations[k]) for k in range(1, len(level_names))]
         end = clock()
+        start, updated, rows_done, contacts_done, built, solver_end = times
         solver_time = solver_end - built
         phases = {
             "robot_update": updated - start, "task_rows": rows_done - updated,

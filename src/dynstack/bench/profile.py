@@ -21,6 +21,11 @@ TARGET_MARK = "profile.py"
 PHASES = (  # (phase, pattern on the frames under Controller.step), first match wins
     ("solver (HQP call)", r"^(Formulation|PseudoInverse\w*|\w+)\.solve \("),
     ("Robot.update (Pinocchio)", r"^Robot\.update \("),
+    ("compiled cycle: frames (Pinocchio) and references", r"^CompiledCycle\._read \("),
+    ("compiled cycle: task rows, contact rows, RED levels (one call)",
+     r"^CompiledCycle\._levels \("),
+    ("compiled cycle: decode, wrenches, CoPs, ZMP, reports", r"^CompiledCycle\._command \("),
+    ("compiled cycle: is the plan still valid", r"^CompiledCycle\.(fits|for_controller) \("),
     ("task rows (Task.compute)", r"\.compute \(dynstack/tasks/"),
     ("levels: maps (B, V, K), projection, stacking", r"^(\w+\.build_levels|_StackedRows\.__init__) \("),
     ("contact set", r"^ContactSet\.__init__ \("),
