@@ -56,17 +56,19 @@ def has_row_writer(task) -> bool:
 
 
 def _key_objects(controller, bound_names) -> list:
-    """Every object a CompiledCycle is made from (compared by identity each cycle)."""
+    """Every object a CompiledCycle is made from (see :meth:`CompiledCycle.fits`)."""
     formulation = controller.formulation
     objects = [formulation, formulation.rank_threshold, controller.solver, bound_names]
-    for level in controller.stack:
-        objects += (level, level.name)
+    append, extend = objects.append, objects.extend
+    for level in controller.stack.levels:
+        append(level)
+        append(level.name)
         for task in level.tasks:
-            objects.append(task)
-            objects += task.compiled_key()
+            append(task)
+            extend(task.compiled_key())
     for contact in controller.contacts.values():
-        objects += (contact, contact.kp, contact.kd, contact.reference, contact.points,
-                    contact.force_inequality()[0])
+        extend((contact, contact.kp, contact.kd, contact.reference, contact.points,
+                contact.force_inequality()[0]))
     return objects
 
 
@@ -96,9 +98,7 @@ class CompiledCycle:
     def __init__(self, controller, bound_names: tuple):
         robot = controller.robot
         nv = robot.nv
-        objects = _key_objects(controller, bound_names)
-        self._objects = objects  # held: their ids cannot be reused while compared
-        self._ids = tuple(map(id, objects))
+        self._objects = _key_objects(controller, bound_names)
         self.bound_names = bound_names
         self.rank_threshold = controller.formulation.rank_threshold
         contacts = list(controller.contacts.values())
@@ -195,10 +195,16 @@ class CompiledCycle:
         self.origins = np.empty((len(contacts), 3))
 
     def fits(self, controller, bound_names: tuple) -> bool:
-        """True while every object this cycle was made from is still the controller's."""
+        """True while every object this cycle was made from is still the controller's:
+        the same object, or an equal one (a float, a string, a pin.SE3); an array other
+        than the one it was made from counts as a change (gains and limits are read-only
+        arrays, replaced by assignment)."""
         if bound_names != self.bound_names:
             return False
-        return tuple(map(id, _key_objects(controller, bound_names))) == self._ids
+        try:  # list equality: identity first, then ==
+            return _key_objects(controller, bound_names) == self._objects
+        except ValueError:  # == of two arrays of more than one element
+            return False
 
     def step(self, controller, t: float, force_bounds, start: float, updated: float, clock):
         """The cycle at time t after ``Robot.update`` (timed from ``start`` to

@@ -106,6 +106,7 @@ class Contact:
             raise ValueError(f"points has shape {points.shape}, expected (k, 3) with k >= 1")
         if not np.isfinite(points).all():
             raise ValueError("points contains NaN or inf")
+        points.flags.writeable = False  # changed by assignment only (the compiled cycle)
         self.points = points
         self._force_rows = self._force_lower = None
         self.mu = mu
