@@ -116,7 +116,8 @@ def _parts_at(controller, t, q, v, repeats: int) -> dict:
     problem, levels = formulation.build_levels(robot, contact_set, rows, names, False, False)
     parts["red kernel"] = _median_time(lambda: _red_kernels.reduced_levels(
         robot.A, robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J,
-        contact_set.C, contact_set.c_lower, E, lower, upper, formulation.rank_threshold,
+        contact_set.C, contact_set.c_lower, E, np.zeros((0, robot.na)),
+        np.zeros((0, contact_set.n_forces)), lower, upper, formulation.rank_threshold,
         levels.ends), repeats)
     warm = controller._warm
     parts["solver"] = _median_time(lambda: formulation.solve(levels, controller.solver, warm),

@@ -3,7 +3,8 @@
 ``Controller.step`` runs this path (``Command.compiled``) when the cycle is RED with the
 ``active_set`` solver on a free-floating robot standing on contacts that can balance its
 base, and every task of the stack has a row writer (``Task.compiled_rows``: SE3, COM,
-joint space, joint limits, gaze). It computes what the generic path computes, from the
+joint space, joint limits, gaze, torque limits, effort regularization, and ``Weighted``
+of any of them). It computes what the generic path computes, from the
 same kernels, with the Python between them reduced to reading the frames and sampling
 the references:
 
@@ -37,22 +38,10 @@ from dynstack.formulations.contact_set import _Layout
 from dynstack.formulations.red import NOT_POSITIVE_DEFINITE_MESSAGE, ReducedHQP
 from dynstack.hqp import StackedProblem, validate_stacked
 from dynstack.robot.model import all_finite
-from dynstack.tasks._row_writers import TABLE_COLUMNS
-from dynstack.tasks.base import Task
+from dynstack.tasks._row_writers import TABLE_COLUMNS, TORQUE_ROWS
+from dynstack.tasks.compiled import has_row_writer
 
 FORCE_LEVEL_NAME = "force inequality (40)"
-
-
-def _defining_class(cls, attribute: str):
-    return next(klass for klass in cls.__mro__ if attribute in klass.__dict__)
-
-
-def has_row_writer(task) -> bool:
-    """True when ``task.compiled_rows`` describes the rows of its ``compute``: both are
-    defined by the same class (a subclass that overrides ``compute`` alone has none)."""
-    cls = type(task)
-    writer = _defining_class(cls, "compiled_rows")
-    return writer is not Task and writer is _defining_class(cls, "compute")
 
 
 def _key_objects(controller, bound_names) -> list:
@@ -93,9 +82,13 @@ class CompiledCycle:
         cycle does not qualify (module docstring)."""
         if not _qualifies(controller):
             return None
-        return cls(controller, bound_names)
+        descriptions = [task.compiled_rows(controller.robot)
+                        for level in controller.stack for task in level.tasks]
+        if any(rows is None for rows in descriptions):
+            return None
+        return cls(controller, bound_names, descriptions)
 
-    def __init__(self, controller, bound_names: tuple):
+    def __init__(self, controller, bound_names: tuple, descriptions):
         robot = controller.robot
         nv = robot.nv
         self._objects = _key_objects(controller, bound_names)
@@ -103,13 +96,9 @@ class CompiledCycle:
         self.rank_threshold = controller.formulation.rank_threshold
         contacts = list(controller.contacts.values())
         frames: dict[str, int] = {}
-        descriptions = []
-        for level in controller.stack:
-            for task in level.tasks:
-                rows = task.compiled_rows(robot)
-                if rows.frame is not None:
-                    frames.setdefault(rows.frame, len(frames))
-                descriptions.append(rows)
+        for rows in descriptions:
+            if rows.frame is not None:
+                frames.setdefault(rows.frame, len(frames))
         for contact in contacts:
             frames.setdefault(contact.frame, len(frames))
         self.frames = list(frames)
@@ -123,6 +112,9 @@ class CompiledCycle:
         self.frame_drift = np.zeros((n_frames, 6))
         n_rows = self.task_table[:, 3].sum() if len(descriptions) else 0
         self.E = np.zeros((n_rows, nv))
+        has_tau = any(rows.kind == TORQUE_ROWS for rows in descriptions)
+        self.E_tau = np.zeros((n_rows if has_tau else 0, robot.na))
+        self.E_f = np.zeros((0, self.J.shape[0]))  # no row writer has force rows
         self.task_lower, self.task_upper = np.empty(n_rows), np.empty(n_rows)
         level_sizes = []
         task_index = 0
@@ -149,6 +141,7 @@ class CompiledCycle:
             n_floats += rows.floats.size
             n_samples += rows.n_samples
         self.task_table = table
+        self.task_weights = np.array([rows.weight for rows in descriptions], dtype=float)
         self.task_ints = np.concatenate([r.ints for r in descriptions] + [np.zeros(0, np.int64)])
         self.task_floats = np.concatenate([r.floats for r in descriptions] + [np.zeros(0)])
         self.samples = np.zeros(n_samples)
@@ -246,13 +239,13 @@ class CompiledCycle:
         None for a rank-deficient force map."""
         (status, _, _, _, BV, B_delta_c, _, F, f0, A_x, lower, upper) = (
             _cycle_kernels.red_cycle_levels(
-                self.task_table, self.task_ints, self.task_floats, self.samples,
-                self.contact_table, self.contact_floats, self.frame_H, self.frame_J,
-                self.frame_v, self.frame_drift, robot.q, robot.v, robot.com,
+                self.task_table, self.task_weights, self.task_ints, self.task_floats,
+                self.samples, self.contact_table, self.contact_floats, self.frame_H,
+                self.frame_J, self.frame_v, self.frame_drift, robot.q, robot.v, robot.com,
                 robot.com_velocity, robot.com_drift, robot.J_com, robot.A, robot.parent_dof,
                 robot.b, self.C, c_lower, self.rank_threshold, self.level_ends, self.E,
-                self.task_lower, self.task_upper, self.J6, self.rhs6, self.origins, self.X,
-                self.J, self.positions))
+                self.E_tau, self.E_f, self.task_lower, self.task_upper, self.J6, self.rhs6,
+                self.origins, self.X, self.J, self.positions))
         if status == _red_kernels.NOT_POSITIVE_DEFINITE:
             raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
         if status == _red_kernels.FORCE_RANK_DEFICIENT:

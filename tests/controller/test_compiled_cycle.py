@@ -279,11 +279,13 @@ def standing_states(robot, n: int, seed: int):
     return states
 
 
-def step_and_compare(fast: World, generic: World, q, v, t, where, compiled=True):
-    """One step of both worlds at (q, v, t), compared; the generic command."""
+def step_and_compare(fast: World, generic: World, q, v, t, where, compiled=True,
+                     solver_fields=True):
+    """One step of both worlds at (q, v, t), compared (the solver's iterations and x only
+    with ``solver_fields``); the generic command."""
     command = fast.controller.step(q, v, t)
     expected = generic.controller.step(q, v, t)
-    assert_same_command(command, expected, where)
+    assert_same_command(command, expected, where, solver_fields=solver_fields)
     assert_compiled(command, compiled, where)
     assert_compiled(expected, False, where)
     return expected
@@ -493,22 +495,42 @@ NOT_QUALIFYING = {
     "pinv": {"formulation": "pinv", "drop_inequalities": True},
     "daqp": {"solver": "daqp"},
     "cascade": {"solver": "cascade"},
-    "torque_limits": {"extra": TorqueLimits},
-    "effort_regularization": {"extra": EffortRegularization},
     "force_regularization": {"extra": ForceRegularization},
     "momentum": {"extra": lambda robot: MomentumTask(robot, kd=1.0)},
-    "weighted": {"extra": lambda robot: Weighted(robot, PostureTask(robot, robot.q_ref), 2.0)},
     "user_task": {"extra": _UserJointTask},
+    "weighted_user_task": {"extra": lambda robot: Weighted(robot, _UserJointTask(robot), 2.0)},
     "no_contact": {"feet": False},
     "ur5": {"robot_name": "ur5"},
 }
 
 
+TORQUE_AND_WEIGHTED = {
+    "torque_limits": TorqueLimits,
+    "torque_limits_scaled": lambda robot: TorqueLimits(robot, scale=0.3),
+    "effort_regularization": EffortRegularization,
+    "weighted_posture": lambda robot: Weighted(robot, PostureTask(robot, robot.q_ref), 2.0),
+    "weighted_torque_limits": lambda robot: Weighted(robot, TorqueLimits(robot), 0.5),
+    "two_weighted_tasks": lambda robot: [
+        Weighted(robot, EffortRegularization(robot), 3.0),
+        Weighted(robot, SE3Task(robot, robot.frames["left_hand"], kp=5.0), 0.2)],
+}
+
+
+@pytest.mark.parametrize("case", list(TORQUE_AND_WEIGHTED))
+def test_torque_rows_and_weighted_tasks_run_compiled(case):
+    """Rows on τ (torque limits, effort regularization) and ``Weighted`` tasks have row
+    writers: compiled, with the generic path's command."""
+    extra = TORQUE_AND_WEIGHTED[case]
+    fast, generic = small_world(True, extra=extra), small_world(False, extra=extra)
+    for k, (q, v) in enumerate(standing_states(fast.robot, 4, seed=31)):
+        step_and_compare(fast, generic, q, v, k * DT, f"{case}, cycle {k}", compiled=True)
+
+
 @pytest.mark.parametrize("case", list(NOT_QUALIFYING))
 def test_cycles_that_do_not_qualify_run_the_generic_path(case):
-    """Other formulations and solvers, tasks with torque or force rows, wrapped or user
-    tasks, no contact, a fixed-base robot: ``compiled`` is False and the command is the
-    one of a ``compiled=False`` controller."""
+    """Other formulations and solvers, tasks with force rows or without row writer (a
+    user task, weighted or not), no contact, a fixed-base robot: ``compiled`` is False and
+    the command is the one of a ``compiled=False`` controller."""
     fast, generic = small_world(True, **NOT_QUALIFYING[case]), small_world(False,
                                                                            **NOT_QUALIFYING[case])
     rng = np.random.default_rng(17)
@@ -516,15 +538,19 @@ def test_cycles_that_do_not_qualify_run_the_generic_path(case):
         q, v = random_state(fast.robot, rng, joint_noise=0.02, velocity_noise=0.1)
         if fast.robot.has_free_flyer:
             q[:7] = fast.robot.q_ref[:7]
-        step_and_compare(fast, generic, q, v, k * DT, f"{case}, cycle {k}", compiled=False)
+        # the cascade's ProxQP may thread its products: its iteration counts vary
+        step_and_compare(fast, generic, q, v, k * DT, f"{case}, cycle {k}", compiled=False,
+                         solver_fields=case != "cascade")
 
 
-def test_the_same_stack_qualifies_again_once_the_torque_level_is_removed():
-    """The path is chosen per cycle: with TorqueLimits the cycle is generic, once that level
-    is removed the next cycle is compiled, with the same command as the generic path."""
-    fast, generic = small_world(True, extra=TorqueLimits), small_world(False, extra=TorqueLimits)
+def test_the_same_stack_qualifies_again_once_the_momentum_level_is_removed():
+    """The path is chosen per cycle: with a MomentumTask (no row writer) the cycle is
+    generic, once that level is removed the next cycle is compiled, with the same command
+    as the generic path."""
+    momentum = lambda robot: MomentumTask(robot, kd=1.0)  # noqa: E731
+    fast, generic = small_world(True, extra=momentum), small_world(False, extra=momentum)
     (q, v), (q2, v2) = standing_states(fast.robot, 2, seed=19)
-    step_and_compare(fast, generic, q, v, 0.0, "with torque limits", compiled=False)
+    step_and_compare(fast, generic, q, v, 0.0, "with the momentum task", compiled=False)
     for world in (fast, generic):
         world.controller.remove_level("extra")
     step_and_compare(fast, generic, q2, v2, DT, "without", compiled=True)

@@ -22,8 +22,8 @@ rows:
    otherwise the caller takes the SVD path of :mod:`red`.
 
 :func:`reduced_levels` goes one step further for the common case (free floating base,
-contacts that can balance it, task rows on q̈ only): it also writes the force inequality
-and every task level on x into one stacked array.
+contacts that can balance it): it also writes the force inequality and every task level
+on x (rows on q̈, τ and f) into one stacked array.
 
 Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINITE``,
 ``FORCE_RANK_DEFICIENT``, ``INVALID_LEVELS``.
@@ -316,10 +316,39 @@ def force_inequality_rows(C, F, f0, c_lower):
 
 
 @njit(cache=True, fastmath=FAST)
-def reduced_levels(A, parent, b, J6, rhs6, J, C, c_lower, E, task_lower, task_upper,
+def torque_map(L, V, delta_c, b, J, F, f0, na):
+    """τ = M x + m (eq. 32 with B⁻ᵀ = Lᵀ): M = [S Lᵀ V, 0] − S Jᵀ F and
+    m = S (Lᵀ δc + b) − S Jᵀ f0, S the actuated rows (the last ``na``). Returns (M, m)."""
+    nv, n_u = V.shape
+    nf, n_x = F.shape
+    first = nv - na
+    M = np.zeros((na, n_x))
+    m = np.empty(na)
+    for a in range(na):
+        j = first + a
+        shift = b[j]
+        for i in range(j, nv):  # (Lᵀ)[j, i] = L[i, j], zero above the diagonal
+            weight = L[i, j]
+            if weight != 0.0:
+                axpy(weight, V[i], M[a, :n_u])
+                shift += weight * delta_c[i]
+        for k in range(nf):
+            weight = J[k, j]
+            if weight != 0.0:
+                axpy(-weight, F[k], M[a])
+                shift -= weight * f0[k]
+        m[a] = shift
+    return M, m
+
+
+@njit(cache=True, fastmath=FAST)
+def reduced_levels(A, parent, b, J6, rhs6, J, C, c_lower, E, E_tau, E_f, task_lower, task_upper,
                    rank_threshold, level_ends):
     """Steps 1-5, then the levels on x = (u, ψ), stacked: the force inequality (40) first,
-    then the task rows E q̈ ∈ [task_lower, task_upper] as E B V u ∈ [· − E B δc].
+    then the task rows E q̈ + E_tau τ + E_f f ∈ [task_lower, task_upper] as
+    (E B V u + E_tau M_τ x + E_f F x) ∈ [· − E B δc − E_tau m_τ − E_f f0] (M_τ, m_τ of
+    :func:`torque_map`; E_tau (m × na) and E_f (m × 3K) have 0 rows when no task has
+    torque or force rows).
 
     Returns (status, L, V, delta_c, BV, B_delta_c, rank_G, F, f0, rows, lower, upper) with
     f = F x + f0; status ``FORCE_RANK_DEFICIENT`` (D of rank < 6) leaves the rest unset,
@@ -345,12 +374,28 @@ def reduced_levels(A, parent, b, J6, rhs6, J, C, c_lower, E, task_lower, task_up
     rows[:n_ineq] = C_rows
     lower[:n_ineq] = C_lower
     upper[:n_ineq] = C_upper
+    has_tau, has_f = E_tau.shape[0] > 0, E_f.shape[0] > 0
+    if has_tau:
+        M_tau, m_tau = torque_map(L, V, delta_c, b, J, F, f0, E_tau.shape[1])
+    else:
+        M_tau, m_tau = empty2, empty1
     for i in range(n_tasks):
-        target = rows[n_ineq + i, :n_u]
+        target = rows[n_ineq + i]
+        target_u = rows[n_ineq + i, :n_u]
         for k in range(nv):
             if E[i, k] != 0.0:
-                axpy(E[i, k], BV[k], target)
+                axpy(E[i, k], BV[k], target_u)
         shift = dot(E[i], B_delta_c)
+        if has_tau:
+            for a in range(E_tau.shape[1]):
+                if E_tau[i, a] != 0.0:
+                    axpy(E_tau[i, a], M_tau[a], target)
+                    shift += E_tau[i, a] * m_tau[a]
+        if has_f:
+            for k in range(E_f.shape[1]):
+                if E_f[i, k] != 0.0:
+                    axpy(E_f[i, k], F[k], target)
+                    shift += E_f[i, k] * f0[k]
         lower[n_ineq + i] = task_lower[i] - shift
         upper[n_ineq + i] = task_upper[i] - shift
     status = OK if stacked_valid(rows, lower, upper, level_ends) else INVALID_LEVELS

@@ -41,7 +41,7 @@ from dynstack.formulations._lapack import FactorizationError
 from dynstack.formulations.base import Formulation, Problem
 from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.maps import AffineMap, PhysicalMaps
-from dynstack.formulations.stacking import stack_task_rows
+from dynstack.formulations.stacking import stack_task_rows, stack_torque_and_force_rows
 
 DEFAULT_RANK_THRESHOLD = 1e-8
 """Relative threshold on the diagonal of the QR of Gᵀ (and the singular values of D)
@@ -77,18 +77,21 @@ class ReducedHQP(Formulation):
         """:meth:`build` and the stacked levels in one compiled pass when it applies.
 
         The fused kernel (:func:`_red_kernels.reduced_levels`) covers the common case: a
-        free-floating robot whose contacts can balance its base (D of rank 6) and task
-        rows on q̈ only. It gives the levels of the generic path (build, then
-        :func:`stack_levels`); anything else takes that path.
+        free-floating robot whose contacts can balance its base (D of rank 6), task rows
+        on q̈, τ and f. It gives the levels of the generic path (build, then
+        :func:`stack_levels`); anything else takes that path. Its problem has no τ map:
+        decoding takes τ from eq. (32) (:meth:`decode`).
         """
-        if needs_tau or needs_forces or not robot.has_free_flyer or contact_set.n_forces < 6:
+        if not robot.has_free_flyer or contact_set.n_forces < 6:
             return super().build_levels(robot, contact_set, task_rows, task_names, needs_tau, needs_forces)
         ends, E, task_lower, task_upper = stack_task_rows(task_rows, robot.nv)
+        E_tau, E_f = stack_torque_and_force_rows(task_rows, ends, robot.na,
+                                                 contact_set.force_slices, contact_set.n_forces)
         n_ineq = contact_set.C.shape[0]
         level_ends = np.array([0] + [n_ineq + end for end in ends], dtype=np.int64)
         (status, L, V, delta_c, BV, B_delta_c, rank_G, F, f0, A_x, lower, upper) = kernels.reduced_levels(
             robot.A, robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J, contact_set.C,
-            contact_set.c_lower, E, task_lower, task_upper, self.rank_threshold, level_ends,
+            contact_set.c_lower, E, E_tau, E_f, task_lower, task_upper, self.rank_threshold, level_ends,
         )
         if status == kernels.NOT_POSITIVE_DEFINITE:
             raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)

@@ -36,6 +36,23 @@ def stack_task_rows(task_rows, nv):
     return ends, E_qdd, lower, upper
 
 
+def stack_torque_and_force_rows(task_rows, ends, na, force_slices, n_forces):
+    """(E_tau, E_f): the task levels' E_tau blocks (m × na) and E_f blocks (m × 3K, each
+    contact's block in its columns ``force_slices[name]``) one under the other as in
+    :func:`stack_task_rows`; an array without rows when no level has such a block."""
+    has_tau = any(rows.E_tau is not None for rows in task_rows)
+    has_f = any(rows.E_f for rows in task_rows)
+    E_tau = np.zeros((ends[-1] if has_tau else 0, na))
+    E_f = np.zeros((ends[-1] if has_f else 0, n_forces))
+    for k, rows in enumerate(task_rows):
+        block = slice(ends[k], ends[k + 1])
+        if rows.E_tau is not None:
+            E_tau[block] = rows.E_tau
+        for name, forces in (rows.E_f or {}).items():
+            E_f[block, force_slices[name]] = forces
+    return E_tau, E_f
+
+
 def stack_levels(problem, task_rows, task_names, nv):
     """All levels of the cycle on x in one array: the hard levels, then the task levels.
 

@@ -33,6 +33,7 @@ class CompiledRows(NamedTuple):
             (n_samples,).
         constant: the sample does not depend on t (a constant reference): it is written
             once, when the description is taken.
+        weight: the rows are multiplied by it (``Weighted``).
     """
 
     kind: int
@@ -43,6 +44,34 @@ class CompiledRows(NamedTuple):
     n_samples: int
     sample: Callable[[float, np.ndarray], None]
     constant: bool
+    weight: float = 1.0
+
+
+def _defining_class(cls, attribute: str):
+    return next(klass for klass in cls.__mro__ if attribute in klass.__dict__)
+
+
+def has_row_writer(task) -> bool:
+    """True when ``task.compiled_rows`` describes the rows of its ``compute``: both are
+    defined by the same class (a subclass that overrides ``compute`` alone has none)."""
+    from dynstack.tasks.base import Task
+
+    cls = type(task)
+    writer = _defining_class(cls, "compiled_rows")
+    return writer is not Task and writer is _defining_class(cls, "compute")
+
+
+def no_sample(t: float, out: np.ndarray) -> None:
+    """The sample of a task without reference (nothing to write)."""
+
+
+def constant_torque_rows(rows) -> CompiledRows:
+    """The description of constant rows on τ only (``rows``: the task's TaskRows)."""
+    from dynstack.tasks import _row_writers
+
+    return CompiledRows(_row_writers.TORQUE_ROWS, None, rows.lower.shape[0],
+                        np.zeros(0, dtype=np.int64),
+                        float_parameters(rows.E_tau, rows.lower, rows.upper), 0, no_sample, True)
 
 
 def int_parameters(*parts) -> np.ndarray:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.compiled import CompiledRows, constant_torque_rows
 
 
 class EffortRegularization(Task):
@@ -35,3 +36,9 @@ class EffortRegularization(Task):
 
     def compute(self, robot, contacts, t: float) -> TaskRows:
         return self._rows
+
+    def compiled_key(self) -> tuple:
+        return (self._rows,)
+
+    def compiled_rows(self, robot) -> CompiledRows:
+        return constant_torque_rows(self._rows)

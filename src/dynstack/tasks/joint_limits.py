@@ -8,7 +8,7 @@ from dynstack.tasks import _row_writers
 from dynstack.tasks._common import actuated_joints, compact_index, positive
 from dynstack.tasks._kernels import joint_limit_bounds
 from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import CompiledRows, float_parameters, int_parameters
+from dynstack.tasks.compiled import CompiledRows, float_parameters, int_parameters, no_sample
 
 #: Default position-limit horizon, in control steps: h = DEFAULT_HORIZON_STEPS · dt.
 DEFAULT_HORIZON_STEPS = 10
@@ -106,8 +106,4 @@ class JointLimits(Task):
             _row_writers.JOINT_LIMITS, None, idx_q.size, int_parameters(idx_q, idx_v),
             float_parameters(self.horizon, self.dt, self.lower_position, self.upper_position,
                              self.velocity_limit),
-            0, _no_sample, True)
-
-
-def _no_sample(t: float, out: np.ndarray) -> None:
-    """The sample of a task without reference (nothing to write)."""
+            0, no_sample, True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dynstack.tasks._common import positive
 from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.compiled import CompiledRows, has_row_writer
 
 
 class Weighted(Task):
@@ -35,3 +36,10 @@ class Weighted(Task):
 
     def error(self, robot, t: float):
         return self.task.error(robot, t)
+
+    def compiled_key(self) -> tuple:
+        return (self.task, self.weight, *self.task.compiled_key())
+
+    def compiled_rows(self, robot) -> CompiledRows | None:
+        rows = self.task.compiled_rows(robot) if has_row_writer(self.task) else None
+        return None if rows is None else rows._replace(weight=rows.weight * self.weight)
