@@ -212,8 +212,11 @@ def numpy_joint_limit_bounds(task, q, v):
     braking_down = (to_lower < 0) & (v * h < 2.0 * to_lower)
     with np.errstate(divide="ignore", invalid="ignore"):
         braking = -v * v * 0.5
-        position_upper = np.where(braking_up, braking / to_upper, position_upper)
-        position_lower = np.where(braking_down, braking / to_lower, position_lower)
+        stop = -v / task.dt  # at most the deceleration that stops the joint in one step
+        position_upper = np.where(braking_up, np.maximum(braking / to_upper, stop),
+                                  position_upper)
+        position_lower = np.where(braking_down, np.minimum(braking / to_lower, stop),
+                                  position_lower)
     position_lower = np.where(braking_up, np.minimum(position_lower, position_upper),
                               position_lower)
     position_upper = np.where(braking_down, np.maximum(position_upper, position_lower),

@@ -96,3 +96,29 @@ def test_torque_limits_are_the_effort_limits(robot):
     )
     with pytest.raises(ValueError, match="scale"):
         TorqueLimits(robot, scale=-1.0)
+
+
+def test_a_joint_resting_on_its_limit_is_stopped_not_thrown_back(robot):
+    """Almost at a limit (d → 0) with a small velocity towards it, −v² / (2 d) would ask
+    an unbounded deceleration; the bound stops the joint within one step (|q̈| <= |v|/dt)
+    and no closer than that, so that v + q̈ dt is 0, not a reversal."""
+    dt = 0.001
+    limits = JointLimits(robot, dt)
+    n = len(limits.joints)
+    finite = np.isfinite(limits.upper_position) & np.isfinite(limits.lower_position)
+    for distance in (1e-12, 1e-9, 1e-7):
+        speed = 1e-3 * np.ones(n)
+        lower, upper = limits.bounds(limits.upper_position - distance, speed)
+        stop = -speed / dt
+        np.testing.assert_allclose(upper[finite], stop[finite], rtol=1e-9)
+        assert (lower[finite] <= upper[finite]).all()
+        lower, upper = limits.bounds(limits.lower_position + distance, -speed)
+        np.testing.assert_allclose(lower[finite], -stop[finite], rtol=1e-9)
+    # farther from the limit the braking bound −v² / (2 d) is unchanged
+    distance, speed = 0.01, np.full(n, 2.0)
+    _, upper = limits.bounds(limits.upper_position - distance, speed)
+    braking = -speed**2 / (2 * distance)
+    velocity_floor = (-limits.velocity_limit - speed) / dt
+    velocity_ceiling = (limits.velocity_limit - speed) / dt
+    expected = np.minimum(np.maximum(braking, velocity_floor), velocity_ceiling)
+    np.testing.assert_allclose(upper[finite], expected[finite], rtol=1e-12)

@@ -246,10 +246,10 @@ def joint_limit_bounds(q, v, horizon, dt, lower_position, upper_position, veloci
         position_upper = 2.0 * (to_upper - vi * horizon) / h2
         position_lower = 2.0 * (to_lower - vi * horizon) / h2
         if to_upper > 0 and vi * horizon > 2.0 * to_upper:
-            position_upper = -vi * vi * 0.5 / to_upper
+            position_upper = max(-vi * vi * 0.5 / to_upper, -vi / dt)
             position_lower = min(position_lower, position_upper)
         elif to_lower < 0 and vi * horizon < 2.0 * to_lower:
-            position_lower = -vi * vi * 0.5 / to_lower
+            position_lower = min(-vi * vi * 0.5 / to_lower, -vi / dt)
             position_upper = max(position_upper, position_lower)
         velocity_lower = (-velocity_limit[i] - vi) / dt
         velocity_upper = (velocity_limit[i] - vi) / dt

@@ -26,9 +26,13 @@ class JointLimits(Task):
     horizon (the parabola's apex lies before h when the distance to the limit d is below
     v h / 2); there the bound becomes the braking deceleration that stops the joint
     exactly at the limit, q̈ <= −v² / (2 d) (resp. q̈ >= v² / (2 d) towards q_l). Both
-    expressions agree at d = v h / 2, so the bound is continuous. While braking, the
-    opposite limit's prediction (which extrapolates the motion past the stop) yields to
-    the braking bound.
+    expressions agree at d = v h / 2, so the bound is continuous. The braking bound never
+    asks more than the deceleration that stops the joint within one control step,
+    v / dt (reached for d < v dt / 2): closer to the limit, −v² / (2 d) grows without
+    bound as d → 0 and would throw a joint resting on its limit backwards (a joint at
+    1e-12 rad from its limit at 1e-4 rad/s was asked −2460 rad/s² in arm_step). While
+    braking, the opposite limit's prediction (which extrapolates the motion past the
+    stop) yields to the braking bound.
 
     Velocity: one control step keeps |v + q̈ dt| <= v_max, i.e.
     (−v_max − v)/dt <= q̈ <= (v_max − v)/dt.
