@@ -3,8 +3,8 @@
 ``Controller.step`` runs this path (``Command.compiled``) when the cycle is RED with the
 ``active_set`` solver on a free-floating robot standing on contacts that can balance its
 base, and every task of the stack has a row writer (``Task.compiled_rows``: SE3, COM,
-joint space, joint limits, gaze, torque limits, effort regularization, and ``Weighted``
-of any of them). It computes what the generic path computes, from the
+joint space, joint limits, gaze, torque limits, effort regularization, force
+regularization with a constant reference, and ``Weighted`` of any of them). It computes what the generic path computes, from the
 same kernels, with the Python between them reduced to reading the frames and sampling
 the references:
 
@@ -38,7 +38,7 @@ from dynstack.formulations.contact_set import _Layout
 from dynstack.formulations.red import NOT_POSITIVE_DEFINITE_MESSAGE, ReducedHQP
 from dynstack.hqp import StackedProblem, validate_stacked
 from dynstack.robot.model import all_finite
-from dynstack.tasks._row_writers import TABLE_COLUMNS, TORQUE_ROWS
+from dynstack.tasks._row_writers import FORCE_ROWS, TABLE_COLUMNS, TORQUE_ROWS
 from dynstack.tasks.compiled import has_row_writer
 
 FORCE_LEVEL_NAME = "force inequality (40)"
@@ -47,7 +47,8 @@ FORCE_LEVEL_NAME = "force inequality (40)"
 def _key_objects(controller, bound_names) -> list:
     """Every object a CompiledCycle is made from (see :meth:`CompiledCycle.fits`)."""
     formulation = controller.formulation
-    objects = [formulation, formulation.rank_threshold, controller.solver, bound_names]
+    objects = [formulation, getattr(formulation, "rank_threshold", None), controller.solver,
+               bound_names]
     append, extend = objects.append, objects.extend
     for level in controller.stack.levels:
         append(level)
@@ -69,30 +70,58 @@ def _qualifies(controller) -> bool:
             and all(has_row_writer(task) for level in controller.stack for task in level.tasks))
 
 
-class CompiledCycle:
-    """The arrays the compiled calls read for one stack and contact set (module docstring).
+class _Keyed:
+    """What was decided for the objects of :func:`_key_objects`, valid while they last."""
 
-    Build one with :meth:`for_controller`; :meth:`fits` tells whether it still describes
-    the controller's stack and contacts; :meth:`step` runs a cycle.
-    """
-
-    @classmethod
-    def for_controller(cls, controller, bound_names: tuple) -> CompiledCycle | None:
-        """A CompiledCycle for the controller's stack and contacts, or None when the
-        cycle does not qualify (module docstring)."""
-        if not _qualifies(controller):
-            return None
-        descriptions = [task.compiled_rows(controller.robot)
-                        for level in controller.stack for task in level.tasks]
-        if any(rows is None for rows in descriptions):
-            return None
-        return cls(controller, bound_names, descriptions)
-
-    def __init__(self, controller, bound_names: tuple, descriptions):
-        robot = controller.robot
-        nv = robot.nv
+    def __init__(self, controller, bound_names: tuple):
         self._objects = _key_objects(controller, bound_names)
         self.bound_names = bound_names
+
+    def fits(self, controller, bound_names: tuple) -> bool:
+        """True while every object this was made from is still the controller's: the
+        same object, or an equal one (a float, a string, a pin.SE3); an array other than
+        the one it was made from counts as a change (gains and limits are read-only
+        arrays, replaced by assignment)."""
+        if bound_names != self.bound_names:
+            return False
+        try:  # list equality: identity first, then ==
+            return _key_objects(controller, bound_names) == self._objects
+        except ValueError:  # == of two arrays of more than one element
+            return False
+
+
+class NotCompiled(_Keyed):
+    """A stack and contact set the compiled cycle does not cover (kept, like a
+    CompiledCycle, while they do not change: the question is not asked again)."""
+
+    def step(self, *args) -> None:
+        """None: the cycle runs on the generic path."""
+        return None
+
+
+def plan_for(controller, bound_names: tuple) -> CompiledCycle | NotCompiled:
+    """The CompiledCycle of the controller's stack and contacts, or a NotCompiled when the
+    cycle does not qualify (module docstring)."""
+    if not _qualifies(controller):
+        return NotCompiled(controller, bound_names)
+    descriptions = [task.compiled_rows(controller.robot, controller.contacts)
+                    for level in controller.stack for task in level.tasks]
+    if any(rows is None for rows in descriptions):
+        return NotCompiled(controller, bound_names)
+    return CompiledCycle(controller, bound_names, descriptions)
+
+
+class CompiledCycle(_Keyed):
+    """The arrays the compiled calls read for one stack and contact set (module docstring).
+
+    Made by :func:`plan_for`; :meth:`fits` tells whether it still describes the
+    controller's stack and contacts; :meth:`step` runs a cycle.
+    """
+
+    def __init__(self, controller, bound_names: tuple, descriptions):
+        super().__init__(controller, bound_names)
+        robot = controller.robot
+        nv = robot.nv
         self.rank_threshold = controller.formulation.rank_threshold
         contacts = list(controller.contacts.values())
         frames: dict[str, int] = {}
@@ -114,7 +143,8 @@ class CompiledCycle:
         self.E = np.zeros((n_rows, nv))
         has_tau = any(rows.kind == TORQUE_ROWS for rows in descriptions)
         self.E_tau = np.zeros((n_rows if has_tau else 0, robot.na))
-        self.E_f = np.zeros((0, self.J.shape[0]))  # no row writer has force rows
+        has_f = any(rows.kind == FORCE_ROWS for rows in descriptions)
+        self.E_f = np.zeros((n_rows if has_f else 0, self.J.shape[0]))
         self.task_lower, self.task_upper = np.empty(n_rows), np.empty(n_rows)
         level_sizes = []
         task_index = 0
@@ -186,18 +216,6 @@ class CompiledCycle:
         self.J = np.empty((n_forces, nv))
         self.positions = np.empty((n_forces // 3, 3))
         self.origins = np.empty((len(contacts), 3))
-
-    def fits(self, controller, bound_names: tuple) -> bool:
-        """True while every object this cycle was made from is still the controller's:
-        the same object, or an equal one (a float, a string, a pin.SE3); an array other
-        than the one it was made from counts as a change (gains and limits are read-only
-        arrays, replaced by assignment)."""
-        if bound_names != self.bound_names:
-            return False
-        try:  # list equality: identity first, then ==
-            return _key_objects(controller, bound_names) == self._objects
-        except ValueError:  # == of two arrays of more than one element
-            return False
 
     def step(self, controller, t: float, force_bounds, start: float, updated: float, clock):
         """The cycle at time t after ``Robot.update`` (timed from ``start`` to

@@ -21,7 +21,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from dynstack.command import Command, LevelReport, Timings
-from dynstack.compiled_cycle import CompiledCycle
+from dynstack.compiled_cycle import CompiledCycle, NotCompiled, plan_for
 from dynstack.formulations import ContactSet, make_formulation, project_rows
 from dynstack.hqp import Level, row_violation, validate_levels
 from dynstack.robot.model import all_finite
@@ -178,7 +178,7 @@ class Controller:
         self._new_contacts: list = []
         self._transitions: dict[str, _Transition] = {}
         self.compiled = compiled
-        self._compiled_cycle: CompiledCycle | None = None
+        self._compiled_cycle: CompiledCycle | NotCompiled | None = None
 
     # -- contacts -------------------------------------------------------------------------
     def add_contact(self, contact, keep_reference: bool = False, ramp: float = 0.0) -> None:
@@ -274,12 +274,11 @@ class Controller:
             bound_names = tuple(sorted(force_bounds)) if force_bounds else ()
             cycle = self._compiled_cycle
             if cycle is None or not cycle.fits(self, bound_names):
-                cycle = self._compiled_cycle = CompiledCycle.for_controller(self, bound_names)
-            if cycle is not None:
-                command = cycle.step(self, t, force_bounds, start, updated, clock)
-                if command is not None:
-                    self._previous = command
-                    return command
+                cycle = self._compiled_cycle = plan_for(self, bound_names)
+            command = cycle.step(self, t, force_bounds, start, updated, clock)
+            if command is not None:
+                self._previous = command
+                return command
         return self._generic_step(t, force_bounds, start, updated, clock)
 
     def _generic_step(self, t, force_bounds, start, updated, clock) -> Command:

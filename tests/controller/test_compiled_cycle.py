@@ -495,7 +495,8 @@ NOT_QUALIFYING = {
     "pinv": {"formulation": "pinv", "drop_inequalities": True},
     "daqp": {"solver": "daqp"},
     "cascade": {"solver": "cascade"},
-    "force_regularization": {"extra": ForceRegularization},
+    "force_regularization_dict": {"extra": lambda robot: ForceRegularization(
+        robot, reference={"left_sole": np.zeros(12)})},
     "momentum": {"extra": lambda robot: MomentumTask(robot, kd=1.0)},
     "user_task": {"extra": _UserJointTask},
     "weighted_user_task": {"extra": lambda robot: Weighted(robot, _UserJointTask(robot), 2.0)},
@@ -510,6 +511,9 @@ TORQUE_AND_WEIGHTED = {
     "effort_regularization": EffortRegularization,
     "weighted_posture": lambda robot: Weighted(robot, PostureTask(robot, robot.q_ref), 2.0),
     "weighted_torque_limits": lambda robot: Weighted(robot, TorqueLimits(robot), 0.5),
+    "force_regularization": ForceRegularization,
+    "force_regularization_zero": lambda robot: Weighted(
+        robot, ForceRegularization(robot, weight=0.1, reference="zero"), 2.0),
     "two_weighted_tasks": lambda robot: [
         Weighted(robot, EffortRegularization(robot), 3.0),
         Weighted(robot, SE3Task(robot, robot.frames["left_hand"], kp=5.0), 0.2)],
@@ -518,8 +522,9 @@ TORQUE_AND_WEIGHTED = {
 
 @pytest.mark.parametrize("case", list(TORQUE_AND_WEIGHTED))
 def test_torque_rows_and_weighted_tasks_run_compiled(case):
-    """Rows on τ (torque limits, effort regularization) and ``Weighted`` tasks have row
-    writers: compiled, with the generic path's command."""
+    """Rows on τ (torque limits, effort regularization), on f (force regularization with
+    a constant reference) and ``Weighted`` tasks have row writers: compiled, with the
+    generic path's command."""
     extra = TORQUE_AND_WEIGHTED[case]
     fast, generic = small_world(True, extra=extra), small_world(False, extra=extra)
     for k, (q, v) in enumerate(standing_states(fast.robot, 4, seed=31)):
@@ -528,9 +533,10 @@ def test_torque_rows_and_weighted_tasks_run_compiled(case):
 
 @pytest.mark.parametrize("case", list(NOT_QUALIFYING))
 def test_cycles_that_do_not_qualify_run_the_generic_path(case):
-    """Other formulations and solvers, tasks with force rows or without row writer (a
-    user task, weighted or not), no contact, a fixed-base robot: ``compiled`` is False and
-    the command is the one of a ``compiled=False`` controller."""
+    """Other formulations and solvers, tasks without row writer (a momentum task, a force
+    regularization whose reference is a dict, a user task, weighted or not), no contact, a
+    fixed-base robot: ``compiled`` is False and the command is the one of a
+    ``compiled=False`` controller."""
     fast, generic = small_world(True, **NOT_QUALIFYING[case]), small_world(False,
                                                                            **NOT_QUALIFYING[case])
     rng = np.random.default_rng(17)
@@ -685,3 +691,27 @@ def test_strict_and_first_cycle_failures_raise_on_both_paths(monkeypatch):
         world = talos_world(compiled)
         with pytest.raises(SolverFailure, match="first cycle"):
             world.controller.step(*states[2], 0.0)
+
+
+def test_a_stack_without_row_writers_is_not_described_again_every_cycle(monkeypatch):
+    """The decision that a stack does not qualify is kept while the stack does not
+    change: the tasks are not asked for their row writers' descriptions every cycle."""
+    calls = {"n": 0}
+    real = PostureTask.compiled_rows
+
+    def counting(self, robot, contacts):
+        calls["n"] += 1
+        return real(self, robot, contacts)
+
+    monkeypatch.setattr(PostureTask, "compiled_rows", counting)
+    fast = small_world(True, extra=lambda robot: [
+        PostureTask(robot, robot.q_ref, kp=1.0),
+        ForceRegularization(robot, reference={"left_sole": np.zeros(12)})])
+    first = None
+    for k, (q, v) in enumerate(standing_states(fast.robot, 5, seed=37)):
+        assert fast.controller.step(q, v, k * DT).compiled is False
+        first = calls["n"] if first is None else first
+    # one description of the posture and damping tasks (a PostureTask too), at the first
+    assert first == 2 and calls["n"] == first, f"{calls['n']} descriptions in 5 cycles"
+    fast.controller.remove_level("extra")
+    assert fast.controller.step(q, v, 5 * DT).compiled is True

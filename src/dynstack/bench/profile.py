@@ -25,7 +25,7 @@ PHASES = (  # (phase, pattern on the frames under Controller.step), first match 
     ("compiled cycle: task rows, contact rows, RED levels (one call)",
      r"^CompiledCycle\._levels \("),
     ("compiled cycle: decode, wrenches, CoPs, ZMP, reports", r"^CompiledCycle\._command \("),
-    ("compiled cycle: is the plan still valid", r"^CompiledCycle\.(fits|for_controller) \("),
+    ("compiled cycle: is the plan still valid", r"^(_Keyed\.fits|plan_for) \("),
     ("task rows (Task.compute)", r"\.compute \(dynstack/tasks/"),
     ("levels: maps (B, V, K), projection, stacking", r"^(\w+\.build_levels|_StackedRows\.__init__) \("),
     ("contact set", r"^ContactSet\.__init__ \("),

@@ -58,12 +58,12 @@ def red_cycle_levels(task_table, task_weights, task_ints, task_floats, samples, 
                      com_velocity, com_drift, J_com, A, parent, b, C, c_lower, rank_threshold,
                      level_ends, E, E_tau, E_f, task_lower, task_upper, J6, rhs6, origins, X, J,
                      positions):
-    """The task rows into (E, E_tau, task_lower, task_upper), the contact rows into (J6,
-    rhs6, origins, X, J, positions), then :func:`reduced_levels` on them (E_f: no rows):
-    its outputs."""
+    """The task rows into (E, E_tau, E_f, task_lower, task_upper), the contact rows into
+    (J6, rhs6, origins, X, J, positions), then :func:`reduced_levels` on them: its
+    outputs."""
     write_task_rows(task_table, task_weights, task_ints, task_floats, samples, frame_H, frame_J,
                     frame_v, frame_drift, q, v, com, com_velocity, com_drift, J_com, E, E_tau,
-                    task_lower, task_upper)
+                    E_f, task_lower, task_upper)
     write_contact_motion(contact_table, contact_floats, frame_H, frame_J, frame_v, frame_drift,
                          J6, rhs6, origins, X, J, positions)
     return reduced_levels(A, parent, b, J6, rhs6, J, C, c_lower, E, E_tau, E_f, task_lower,

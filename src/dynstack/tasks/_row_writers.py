@@ -39,6 +39,11 @@ TORQUE_ROWS = 5
 """Constant rows on τ (``TorqueLimits``, ``EffortRegularization``): floats = E_tau
 (m × na, row-major), lower (m), upper (m); no sample."""
 
+FORCE_ROWS = 6
+"""Constant rows on the point forces (``ForceRegularization`` with a constant reference,
+for the contacts it was described with): floats = E_f (m × 3K, row-major), lower (m),
+upper (m); no sample."""
+
 TABLE_COLUMNS = 7
 """A task table row: kind, frame slot, first row, rows, ints offset, floats offset, sample
 offset."""
@@ -114,38 +119,47 @@ def _gaze(slot, row0, floats, fo, samples, so, frame_H, frame_J, frame_v, frame_
 
 
 @njit(cache=True)
-def _torque_rows(row0, m, floats, fo, E_tau, lower, upper):
-    na = E_tau.shape[1]
+def _constant_rows(row0, m, floats, fo, block, lower, upper):
+    """Rows of a constant block (m × width, then the bounds) into ``block``."""
+    width = block.shape[1]
     for r in range(m):
-        for a in range(na):
-            E_tau[row0 + r, a] = floats[fo + r * na + a]
-        lower[row0 + r] = floats[fo + m * na + r]
-        upper[row0 + r] = floats[fo + m * na + m + r]
+        for a in range(width):
+            block[row0 + r, a] = floats[fo + r * width + a]
+        lower[row0 + r] = floats[fo + m * width + r]
+        upper[row0 + r] = floats[fo + m * width + m + r]
 
 
 @njit(cache=True)
-def _scale_rows(row0, m, weight, E, E_tau, lower, upper):
+def _scale(block, row0, m, weight):
+    if block.shape[0] > 0:
+        for r in range(row0, row0 + m):
+            for j in range(block.shape[1]):
+                block[r, j] = weight * block[r, j]
+
+
+@njit(cache=True)
+def _scale_rows(row0, m, weight, E, E_tau, E_f, lower, upper):
     """The rows times ``weight`` (``Weighted``: blocks and bounds alike)."""
+    _scale(E, row0, m, weight)
+    _scale(E_tau, row0, m, weight)
+    _scale(E_f, row0, m, weight)
     for r in range(row0, row0 + m):
-        for j in range(E.shape[1]):
-            E[r, j] = weight * E[r, j]
-        for a in range(E_tau.shape[1] if E_tau.shape[0] else 0):
-            E_tau[r, a] = weight * E_tau[r, a]
         lower[r] = weight * lower[r]
         upper[r] = weight * upper[r]
 
 
 @njit(cache=True)
 def write_task_rows(table, weights, ints, floats, samples, frame_H, frame_J, frame_v,
-                    frame_drift, q, v, com, com_velocity, com_drift, J_com, E, E_tau, lower,
-                    upper):
-    """Every task's rows of ``table`` (n_tasks × TABLE_COLUMNS) into E (q̈) and E_tau (τ;
-    0 rows when no task has torque rows), zeroed first, lower and upper; a task's rows are
-    then multiplied by its weight when it is not 1 (``Weighted``). The frame arrays hold,
-    per frame slot, the Robot's homogeneous placement (4 × 4), Jacobian (6 × nv),
-    velocity (6,) and drift (6,) (``Robot.frame_motion``)."""
+                    frame_drift, q, v, com, com_velocity, com_drift, J_com, E, E_tau, E_f,
+                    lower, upper):
+    """Every task's rows of ``table`` (n_tasks × TABLE_COLUMNS) into E (q̈), E_tau (τ) and
+    E_f (f; 0 rows when no task has such rows), zeroed first, lower and upper; a task's
+    rows are then multiplied by its weight when it is not 1 (``Weighted``). The frame
+    arrays hold, per frame slot, the Robot's homogeneous placement (4 × 4), Jacobian
+    (6 × nv), velocity (6,) and drift (6,) (``Robot.frame_motion``)."""
     E[:] = 0.0
     E_tau[:] = 0.0
+    E_f[:] = 0.0
     for k in range(table.shape[0]):
         kind, slot, row0, m = table[k, 0], table[k, 1], table[k, 2], table[k, 3]
         io, fo, so = table[k, 4], table[k, 5], table[k, 6]
@@ -162,7 +176,9 @@ def write_task_rows(table, weights, ints, floats, samples, frame_H, frame_J, fra
         elif kind == GAZE:
             _gaze(slot, row0, floats, fo, samples, so, frame_H, frame_J, frame_v, frame_drift,
                   E, lower, upper)
+        elif kind == TORQUE_ROWS:
+            _constant_rows(row0, m, floats, fo, E_tau, lower, upper)
         else:
-            _torque_rows(row0, m, floats, fo, E_tau, lower, upper)
+            _constant_rows(row0, m, floats, fo, E_f, lower, upper)
         if weights[k] != 1.0:
-            _scale_rows(row0, m, weights[k], E, E_tau, lower, upper)
+            _scale_rows(row0, m, weights[k], E, E_tau, E_f, lower, upper)

@@ -205,10 +205,11 @@ class Task(ABC):
         """The task error (reference minus current) for plots and logs; None if none."""
         return None
 
-    def compiled_rows(self, robot):
+    def compiled_rows(self, robot, contacts):
         """The rows of :meth:`compute` as a numba row writer's description
-        (:class:`dynstack.tasks.compiled.CompiledRows`), or None (the default) when no row
-        writer computes them: a stack with such a task runs the generic cycle."""
+        (:class:`dynstack.tasks.compiled.CompiledRows`) for the active ``contacts`` (name
+        -> Contact, in order), or None (the default) when no row writer computes them: a
+        stack with such a task runs the generic cycle."""
         return None
 
     def compiled_key(self) -> tuple:

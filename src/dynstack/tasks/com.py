@@ -108,7 +108,7 @@ class ComTask(Task):
     def compiled_key(self) -> tuple:
         return (self.kp, self.kd, self._reference, self.rows)
 
-    def compiled_rows(self, robot) -> CompiledRows:
+    def compiled_rows(self, robot, contacts) -> CompiledRows:
         rows = np.asarray(self.rows, dtype=float)
         return CompiledRows(_row_writers.COM, None, rows.shape[0], np.zeros(0, dtype=np.int64),
                             float_parameters(self.kp, self.kd, rows), 9,

@@ -1,7 +1,7 @@
 """What a task gives the compiled cycle: its rows as a row-writer kind and parameters.
 
 A task whose rows a numba row writer of :mod:`dynstack.tasks._row_writers` can write
-implements ``Task.compiled_rows(robot)`` (the description below) and
+implements ``Task.compiled_rows(robot, contacts)`` (the description below) and
 ``Task.compiled_key()`` (the objects that description was made from). The compiled cycle
 (:mod:`dynstack.compiled_cycle`) keeps a description while every object of the task's
 key is still the one it was made from (gains and references are replaced by assignment,
@@ -72,6 +72,19 @@ def constant_torque_rows(rows) -> CompiledRows:
     return CompiledRows(_row_writers.TORQUE_ROWS, None, rows.lower.shape[0],
                         np.zeros(0, dtype=np.int64),
                         float_parameters(rows.E_tau, rows.lower, rows.upper), 0, no_sample, True)
+
+
+def constant_force_rows(rows, contacts) -> CompiledRows:
+    """The description of constant rows on the point forces only (``rows``: the task's
+    TaskRows for the active ``contacts``, its E_f blocks placed in their columns)."""
+    from dynstack.tasks import _row_writers
+
+    m = rows.lower.shape[0]
+    blocks = [rows.E_f.get(name, np.zeros((m, contact.n_forces)))
+              for name, contact in contacts.items()]
+    return CompiledRows(_row_writers.FORCE_ROWS, None, m, np.zeros(0, dtype=np.int64),
+                        float_parameters(np.hstack(blocks), rows.lower, rows.upper), 0,
+                        no_sample, True)
 
 
 def int_parameters(*parts) -> np.ndarray:

@@ -40,5 +40,5 @@ class EffortRegularization(Task):
     def compiled_key(self) -> tuple:
         return (self._rows,)
 
-    def compiled_rows(self, robot) -> CompiledRows:
+    def compiled_rows(self, robot, contacts) -> CompiledRows:
         return constant_torque_rows(self._rows)

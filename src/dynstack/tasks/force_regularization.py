@@ -8,6 +8,7 @@ import numpy as np
 
 from dynstack.tasks._common import positive
 from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.compiled import CompiledRows, constant_force_rows
 
 
 class ForceRegularization(Task):
@@ -84,6 +85,16 @@ class ForceRegularization(Task):
                 target.flags.writeable = False
                 self._targets[self.reference] = target
         return TaskRows.unchecked(E_f=self._blocks, lower=target, upper=target)
+
+    def compiled_key(self) -> tuple:
+        return (self._weight, self.reference)
+
+    def compiled_rows(self, robot, contacts) -> CompiledRows | None:
+        """Constant rows for these contacts, unless the reference is a dict (read at every
+        cycle, it may change in place): then None."""
+        if isinstance(self.reference, Mapping) or not contacts:
+            return None
+        return constant_force_rows(self.compute(robot, contacts, 0.0), contacts)
 
     def _identity_blocks(self, layout) -> dict[str, np.ndarray]:
         """E_f = w I split by contact: the block of contact c holds its columns of w I."""

@@ -104,7 +104,7 @@ class JointLimits(Task):
         return (self.dt, self.horizon, self.lower_position, self.upper_position,
                 self.velocity_limit)
 
-    def compiled_rows(self, robot) -> CompiledRows:
+    def compiled_rows(self, robot, contacts) -> CompiledRows:
         idx_q, idx_v = np.arange(robot.nq)[self._idx_q], np.arange(robot.nv)[self._idx_v]
         return CompiledRows(
             _row_writers.JOINT_LIMITS, None, idx_q.size, int_parameters(idx_q, idx_v),

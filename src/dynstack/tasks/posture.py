@@ -96,7 +96,7 @@ class PostureTask(Task):
     def compiled_key(self) -> tuple:
         return (self.kp, self.kd, self._q_ref)
 
-    def compiled_rows(self, robot) -> CompiledRows:
+    def compiled_rows(self, robot, contacts) -> CompiledRows:
         n = len(self.joints)
         idx_q, idx_v = np.arange(robot.nq)[self._idx_q], np.arange(robot.nv)[self._idx_v]
         return CompiledRows(_row_writers.JOINT_SPACE, None, n, int_parameters(idx_q, idx_v),

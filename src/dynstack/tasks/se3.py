@@ -97,7 +97,7 @@ class SE3Task(Task):
     def compiled_key(self) -> tuple:
         return (self.kp, self.kd, self._reference)
 
-    def compiled_rows(self, robot) -> CompiledRows:
+    def compiled_rows(self, robot, contacts) -> CompiledRows:
         sample_homogeneous = self._sample
 
         def sample(t: float, out: np.ndarray) -> None:

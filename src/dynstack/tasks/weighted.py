@@ -40,6 +40,6 @@ class Weighted(Task):
     def compiled_key(self) -> tuple:
         return (self.task, self.weight, *self.task.compiled_key())
 
-    def compiled_rows(self, robot) -> CompiledRows | None:
-        rows = self.task.compiled_rows(robot) if has_row_writer(self.task) else None
+    def compiled_rows(self, robot, contacts) -> CompiledRows | None:
+        rows = self.task.compiled_rows(robot, contacts) if has_row_writer(self.task) else None
         return None if rows is None else rows._replace(weight=rows.weight * self.weight)
