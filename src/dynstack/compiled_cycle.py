@@ -4,15 +4,17 @@
 ``active_set`` solver on a free-floating robot standing on contacts that can balance its
 base, and every task of the stack has a row writer (``Task.compiled_rows``: SE3, COM,
 joint space, joint limits, gaze, torque limits, effort regularization, force
-regularization with a constant reference, and ``Weighted`` of any of them). It computes what the generic path computes, from the
-same kernels, with the Python between them reduced to reading the frames and sampling
-the references:
+regularization with a constant reference, and ``Weighted`` of any of them). It computes
+what the generic path computes, from the same kernels, with the Python between them
+reduced to reading the frames (and sampling the references of trajectories other than
+``MinJerk`` and ``MinJerkSE3``, which the compiled call samples):
 
 1. ``robot_update``: ``Robot.update`` (as the generic path);
 2. ``task_rows``: the frames' placement, Jacobian, velocity and drift
-   (``Robot.frame_motion``) and the reference samples of the cycle, into flat arrays;
+   (``Robot.read_frames``) and the samples of the other trajectories, into flat arrays;
 3. ``contacts``: the force bounds of the contacts in transition;
-4. ``levels``: one call (:func:`_cycle_kernels.red_cycle_levels`) writes the task rows,
+4. ``levels``: one call (:func:`_cycle_kernels.red_cycle_levels`) samples the MinJerk
+   trajectories, writes the task rows,
    the contact rows with their correctors, then RED's maps and stacked levels
    (paper Sec. III, eq. 21-40);
 5. the solver call (``Formulation.solve``, warm-started as the generic path);
@@ -39,7 +41,7 @@ from dynstack.formulations.red import NOT_POSITIVE_DEFINITE_MESSAGE, ReducedHQP
 from dynstack.hqp import StackedProblem, validate_stacked
 from dynstack.robot.model import all_finite
 from dynstack.tasks._row_writers import FORCE_ROWS, TABLE_COLUMNS, TORQUE_ROWS
-from dynstack.tasks.compiled import has_row_writer
+from dynstack.tasks.compiled import NO_TRAJECTORY, has_row_writer, trajectory_data
 
 FORCE_LEVEL_NAME = "force inequality (40)"
 
@@ -160,12 +162,22 @@ class CompiledCycle(_Keyed):
         self.names = (FORCE_LEVEL_NAME, *(level.name for level in controller.stack))
 
     def _tasks(self, descriptions, frames) -> None:
-        """The task table and the flat ints, floats and samples of the descriptions."""
+        """The task table, the flat ints, floats and samples of the descriptions, and the
+        data of the trajectories sampled in the compiled call (the others are sampled by
+        the tasks, :meth:`_read`)."""
         table = np.zeros((len(descriptions), TABLE_COLUMNS), dtype=np.int64)
-        row = n_ints = n_floats = n_samples = 0
+        row = n_ints = n_floats = n_samples = n_data = 0
+        data = []
+        self.samplers = []
         for k, rows in enumerate(descriptions):
             slot = frames[rows.frame] if rows.frame is not None else -1
-            table[k] = (rows.kind, slot, row, rows.n_rows, n_ints, n_floats, n_samples)
+            trajectory = None if rows.constant else trajectory_data(rows)
+            kind, keyframes, values = trajectory if trajectory else (NO_TRAJECTORY, 0, None)
+            table[k] = (rows.kind, slot, row, rows.n_rows, n_ints, n_floats, n_samples,
+                        rows.n_samples, kind, n_data, keyframes)
+            if values is not None:
+                data.append(values)
+                n_data += values.size
             row += rows.n_rows
             n_ints += rows.ints.size
             n_floats += rows.floats.size
@@ -174,14 +186,14 @@ class CompiledCycle(_Keyed):
         self.task_weights = np.array([rows.weight for rows in descriptions], dtype=float)
         self.task_ints = np.concatenate([r.ints for r in descriptions] + [np.zeros(0, np.int64)])
         self.task_floats = np.concatenate([r.floats for r in descriptions] + [np.zeros(0)])
+        self.trajectory_data = np.concatenate(data + [np.zeros(0)])
         self.samples = np.zeros(n_samples)
-        self.samplers = []
         for k, rows in enumerate(descriptions):
             start = table[k, 6]
             out = self.samples[start : start + rows.n_samples]
             if rows.constant:
                 rows.sample(0.0, out)
-            else:
+            elif table[k, 8] == NO_TRAJECTORY:
                 self.samplers.append((rows.sample, out))
 
     def _contacts(self, robot, contacts, frames, bound_names) -> None:
@@ -230,13 +242,14 @@ class CompiledCycle(_Keyed):
             for name, row in self.bound_rows.items():
                 c_lower[row] = -force_bounds[name]
         contacts_done = clock()
-        levels = self._levels(robot, c_lower)
+        levels = self._levels(robot, t, c_lower)
         if levels is None:
             return None
         problem, maps = levels
         built = clock()
         shape = (problem.n, self._ends_bytes)
-        warm = controller._warm if (controller.warm_start and shape == controller._warm_shape) else None
+        reuse = controller.warm_start and shape == controller._warm_shape
+        warm = controller._warm if reuse else None
         solution = controller.formulation.solve(problem, "active_set", warm)
         solver_end = clock()
         if not (solution.ok and all_finite(solution.x)):
@@ -246,20 +259,22 @@ class CompiledCycle(_Keyed):
                              (start, updated, rows_done, contacts_done, built, solver_end), clock)
 
     def _read(self, robot, t: float) -> None:
-        """The frames' quantities and the non-constant references of the cycle."""
+        """The frames' quantities and the references of the cycle that the compiled call
+        does not sample itself."""
         robot.read_frames(self.frame_ids, self.frame_H, self.frame_J, self.frame_v,
                           self.frame_drift)
         for sample, out in self.samplers:
             sample(t, out)
 
-    def _levels(self, robot, c_lower):
+    def _levels(self, robot, t, c_lower):
         """(the stacked levels, the maps (B V, B δc, F, f0)) from the compiled call, or
         None for a rank-deficient force map."""
         (status, _, _, _, BV, B_delta_c, _, F, f0, A_x, lower, upper) = (
             _cycle_kernels.red_cycle_levels(
-                self.task_table, self.task_weights, self.task_ints, self.task_floats,
-                self.samples, self.contact_table, self.contact_floats, self.frame_H,
-                self.frame_J, self.frame_v, self.frame_drift, robot.q, robot.v, robot.com,
+                float(t), self.task_table, self.task_weights, self.task_ints, self.task_floats,
+                self.trajectory_data, self.samples, self.contact_table, self.contact_floats,
+                self.frame_H, self.frame_J, self.frame_v, self.frame_drift, robot.q, robot.v,
+                robot.com,
                 robot.com_velocity, robot.com_drift, robot.J_com, robot.A, robot.parent_dof,
                 robot.b, self.C, c_lower, self.rank_threshold, self.level_ends, self.E,
                 self.E_tau, self.E_f, self.task_lower, self.task_upper, self.J6, self.rhs6,
@@ -270,7 +285,8 @@ class CompiledCycle(_Keyed):
             return None
         if status == _red_kernels.INVALID_LEVELS:  # raises, naming the level and row
             validate_stacked(A_x, lower, upper, self.level_ends, self.names)
-        return StackedProblem(A_x, lower, upper, self.level_ends, self.names), (BV, B_delta_c, F, f0)
+        problem = StackedProblem(A_x, lower, upper, self.level_ends, self.names)
+        return problem, (BV, B_delta_c, F, f0)
 
     def _command(self, controller, t, solution, maps, times, clock) -> Command:
         """Decode the solution (one compiled call) into the Command of the cycle;

@@ -715,3 +715,31 @@ def test_a_stack_without_row_writers_is_not_described_again_every_cycle(monkeypa
     assert first == 2 and calls["n"] == first, f"{calls['n']} descriptions in 5 cycles"
     fast.controller.remove_level("extra")
     assert fast.controller.step(q, v, 5 * DT).compiled is True
+
+
+class _ShiftedMinJerk(MinJerk):
+    """A MinJerk subclass with its own ``sample``: not one the compiled call may sample."""
+
+    def sample(self, t):
+        value, velocity, acceleration = super().sample(t)
+        return value + 0.05, velocity, acceleration
+
+
+def test_trajectories_are_sampled_in_the_compiled_call_unless_subclassed():
+    """MinJerk and MinJerkSE3 references are sampled inside the compiled call, a subclass
+    with its own ``sample`` by its ``sample``: both as on the generic path."""
+    def extra(robot):
+        joints = list(TRUNK_JOINTS[:2])
+        start = np.array([robot.q[robot.model.joints[robot.model.getJointId(j)].idx_q]
+                          for j in joints])
+        return [PostureTask(robot, _ShiftedMinJerk([0.0, 0.01], [start, start + 0.1]),
+                            kp=5.0, joints=joints),
+                PostureTask(robot, MinJerk([0.0, 0.01], [start, start - 0.1]), kp=5.0,
+                            joints=joints)]
+
+    fast, generic = small_world(True, extra=extra), small_world(False, extra=extra)
+    plan = None
+    for k, (q, v) in enumerate(standing_states(fast.robot, 6, seed=41)):
+        step_and_compare(fast, generic, q, v, k * 0.002, f"cycle {k}", compiled=True)
+        plan = fast.controller._compiled_cycle
+    assert len(plan.samplers) == 1  # the subclass; the MinJerk is sampled in the kernel

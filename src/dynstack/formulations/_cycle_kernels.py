@@ -17,7 +17,7 @@ from numba import njit
 from dynstack.formulations._contact_kernels import force_diagnostics, write_contact_rows
 from dynstack.formulations._red_kernels import decode_command, reduced_levels
 from dynstack.tasks._kernels import se3_error
-from dynstack.tasks._row_writers import write_task_rows
+from dynstack.tasks._row_writers import sample_trajectories, write_task_rows
 
 CONTACT_COLUMNS = 4
 """A contact table row: frame slot, first point, number of points, floats offset. The
@@ -53,14 +53,15 @@ def write_contact_motion(table, floats, frame_H, frame_J, frame_v, frame_drift, 
 
 
 @njit(cache=True)
-def red_cycle_levels(task_table, task_weights, task_ints, task_floats, samples, contact_table,
-                     contact_floats, frame_H, frame_J, frame_v, frame_drift, q, v, com,
-                     com_velocity, com_drift, J_com, A, parent, b, C, c_lower, rank_threshold,
-                     level_ends, E, E_tau, E_f, task_lower, task_upper, J6, rhs6, origins, X, J,
-                     positions):
-    """The task rows into (E, E_tau, E_f, task_lower, task_upper), the contact rows into
-    (J6, rhs6, origins, X, J, positions), then :func:`reduced_levels` on them: its
-    outputs."""
+def red_cycle_levels(t, task_table, task_weights, task_ints, task_floats, trajectory_data,
+                     samples, contact_table, contact_floats, frame_H, frame_J, frame_v,
+                     frame_drift, q, v, com, com_velocity, com_drift, J_com, A, parent, b, C,
+                     c_lower, rank_threshold, level_ends, E, E_tau, E_f, task_lower, task_upper,
+                     J6, rhs6, origins, X, J, positions):
+    """The reference samples at t of the trajectories sampled here, the task rows into (E,
+    E_tau, E_f, task_lower, task_upper), the contact rows into (J6, rhs6, origins, X, J,
+    positions), then :func:`reduced_levels` on them: its outputs."""
+    sample_trajectories(task_table, trajectory_data, t, samples)
     write_task_rows(task_table, task_weights, task_ints, task_floats, samples, frame_H, frame_J,
                     frame_v, frame_drift, q, v, com, com_velocity, com_drift, J_com, E, E_tau,
                     E_f, task_lower, task_upper)

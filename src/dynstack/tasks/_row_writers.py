@@ -17,8 +17,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dynstack.tasks._kernels import (gaze_rows, joint_limit_bounds, pd_desired, se3_desired,
-                                     selected_rows)
+from dynstack.tasks._kernels import (gaze_rows, joint_limit_bounds, min_jerk_sample,
+                                     min_jerk_se3_sample, pd_desired, se3_desired, selected_rows)
+from dynstack.tasks.compiled import SE3_MIN_JERK, VECTOR_MIN_JERK
 
 SE3 = 0
 """``SE3Task``: ints = the selected axes; floats = kp (6), kd (6); sample = the reference's
@@ -44,9 +45,10 @@ FORCE_ROWS = 6
 for the contacts it was described with): floats = E_f (m × 3K, row-major), lower (m),
 upper (m); no sample."""
 
-TABLE_COLUMNS = 7
+TABLE_COLUMNS = 11
 """A task table row: kind, frame slot, first row, rows, ints offset, floats offset, sample
-offset."""
+offset, sample size, then its trajectory's kind (``tasks.compiled.NO_TRAJECTORY``: none
+sampled here), offset in the trajectory data and number of keyframes."""
 
 
 @njit(cache=True)
@@ -146,6 +148,34 @@ def _scale_rows(row0, m, weight, E, E_tau, E_f, lower, upper):
     for r in range(row0, row0 + m):
         lower[r] = weight * lower[r]
         upper[r] = weight * upper[r]
+
+
+@njit(cache=True)
+def sample_trajectories(table, data, t, samples):
+    """The reference samples at t of the tasks whose trajectory is sampled here (columns
+    8-10 of ``table``), into ``samples`` with the layout their ``sample`` writes, by the
+    kernels their ``sample`` calls (``MinJerk.sample``, ``MinJerkSE3.sample_homogeneous``;
+    the data layout: ``tasks.compiled.trajectory_data``)."""
+    for k in range(table.shape[0]):
+        so, size = table[k, 6], table[k, 7]
+        kind, o, n = table[k, 8], table[k, 9], table[k, 10]
+        times = data[o : o + n]
+        if kind == VECTOR_MIN_JERK:
+            d = size // 3
+            keyframes = data[o + n : o + n + n * d].reshape((n, d))
+            deltas = data[o + n + n * d : o + n + (2 * n - 1) * d].reshape((n - 1, d))
+            min_jerk_sample(times, keyframes, deltas, t, samples[so : so + 3 * d].reshape((3, d)))
+        elif kind == SE3_MIN_JERK:
+            positions = data[o + n : o + 4 * n].reshape((n, 3))
+            start = o + 4 * n
+            position_deltas = data[start : start + 3 * (n - 1)].reshape((n - 1, 3))
+            start += 3 * (n - 1)
+            rotations = data[start : start + 9 * n].reshape((n, 3, 3))
+            start += 9 * n
+            rotation_deltas = data[start : start + 3 * (n - 1)].reshape((n - 1, 3))
+            min_jerk_se3_sample(times, positions, position_deltas, rotations, rotation_deltas,
+                                t, samples[so : so + 16].reshape((4, 4)),
+                                samples[so + 16 : so + 28].reshape((2, 6)))
 
 
 @njit(cache=True)

@@ -113,4 +113,4 @@ class ComTask(Task):
         return CompiledRows(_row_writers.COM, None, rows.shape[0], np.zeros(0, dtype=np.int64),
                             float_parameters(self.kp, self.kd, rows), 9,
                             vector_sampler(self._reference_sample, 3),
-                            is_constant(self._reference))
+                            is_constant(self._reference), trajectory=self._reference)

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from dynstack.tasks.trajectories import Constant
+from dynstack.tasks.trajectories import Constant, MinJerk, MinJerkSE3
 
 
 class CompiledRows(NamedTuple):
@@ -34,6 +34,10 @@ class CompiledRows(NamedTuple):
         constant: the sample does not depend on t (a constant reference): it is written
             once, when the description is taken.
         weight: the rows are multiplied by it (``Weighted``).
+        trajectory: the reference trajectory ``sample`` reads, when the compiled cycle may
+            sample it itself (a :class:`MinJerk` or :class:`MinJerkSE3`, not a subclass,
+            whose samples are the layout above, :func:`trajectory_data`); None or another
+            object: ``sample`` is called.
     """
 
     kind: int
@@ -45,6 +49,28 @@ class CompiledRows(NamedTuple):
     sample: Callable[[float, np.ndarray], None]
     constant: bool
     weight: float = 1.0
+    trajectory: object = None
+
+
+NO_TRAJECTORY, VECTOR_MIN_JERK, SE3_MIN_JERK = 0, 1, 2
+"""Trajectory kinds the row writers sample (:func:`_row_writers.sample_trajectories`)."""
+
+
+def trajectory_data(rows: CompiledRows):
+    """(kind, number of keyframes, float data) of ``rows.trajectory`` for the compiled
+    sampling, or None when ``sample`` must be called instead. The data: MinJerk, the
+    times, keyframes (n × d) and their differences; MinJerkSE3, the times, positions
+    (n × 3), position differences, rotations (n × 3 × 3) and rotation-vector differences."""
+    trajectory = rows.trajectory
+    if type(trajectory) is MinJerk and trajectory._columns.shape[1] * 3 == rows.n_samples:
+        return (VECTOR_MIN_JERK, trajectory.times.shape[0],
+                float_parameters(trajectory.times, trajectory._columns, trajectory._deltas))
+    if type(trajectory) is MinJerkSE3 and rows.n_samples == 28:
+        return (SE3_MIN_JERK, trajectory.times.shape[0],
+                float_parameters(trajectory.times, trajectory._positions,
+                                 trajectory._position_deltas, trajectory._rotations,
+                                 trajectory._rotation_deltas))
+    return None
 
 
 def _defining_class(cls, attribute: str):

@@ -101,4 +101,5 @@ class GazeTask(Task):
     def compiled_rows(self, robot, contacts) -> CompiledRows:
         return CompiledRows(_row_writers.GAZE, self.frame, 2, np.zeros(0, dtype=np.int64),
                             float_parameters(self.kp, self.kd, self._basis), 9,
-                            vector_sampler(self._target_sample, 3), is_constant(self._target))
+                            vector_sampler(self._target_sample, 3), is_constant(self._target),
+                            trajectory=self._target)

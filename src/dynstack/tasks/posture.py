@@ -101,4 +101,5 @@ class PostureTask(Task):
         idx_q, idx_v = np.arange(robot.nq)[self._idx_q], np.arange(robot.nv)[self._idx_v]
         return CompiledRows(_row_writers.JOINT_SPACE, None, n, int_parameters(idx_q, idx_v),
                             float_parameters(self.kp, self.kd), 3 * n,
-                            vector_sampler(self._sample, n), is_constant(self._q_ref))
+                            vector_sampler(self._sample, n), is_constant(self._q_ref),
+                            trajectory=self._q_ref)

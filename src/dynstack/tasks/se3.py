@@ -108,7 +108,7 @@ class SE3Task(Task):
         axes = np.flatnonzero(self.mask)
         return CompiledRows(_row_writers.SE3, self.frame, axes.size, int_parameters(axes),
                             float_parameters(self.kp, self.kd), 28, sample,
-                            is_constant(self._reference))
+                            is_constant(self._reference), trajectory=self._reference)
 
 
 def _homogeneous_sampler(trajectory):

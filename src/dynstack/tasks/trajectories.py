@@ -111,6 +111,8 @@ class MinJerk:
         self.keyframes = keyframes
         self._columns = keyframes.reshape(keyframes.shape[0], -1)
         self._deltas = np.diff(self._columns, axis=0)
+        for array in (self.times, self.keyframes, self._deltas):
+            array.flags.writeable = False  # a trajectory is replaced, never changed in place
 
     def sample(self, t: float):
         out = np.empty((3, self._columns.shape[1]))
@@ -153,6 +155,9 @@ class MinJerkSE3:
         self._rotation_deltas = np.array(
             [pin.log3(b.rotation @ a.rotation.T) for a, b in pairwise(placements)]
         )
+        for array in (self.times, self._positions, self._position_deltas, self._rotations,
+                      self._rotation_deltas):
+            array.flags.writeable = False  # a trajectory is replaced, never changed in place
 
     def sample(self, t: float):
         homogeneous, motion = self.sample_homogeneous(t)
