@@ -59,8 +59,8 @@ def _key_objects(controller, bound_names) -> list:
             append(task)
             extend(task.compiled_key())
     for contact in controller.contacts.values():
-        extend((contact, contact.kp, contact.kd, contact.reference, contact.points,
-                contact.force_inequality()[0]))
+        extend((contact, contact.frame, contact.kp, contact.kd, contact.reference,
+                contact.points, contact.force_inequality()[0]))
     return objects
 
 

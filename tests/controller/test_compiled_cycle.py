@@ -383,6 +383,8 @@ CHANGES = {
     "friction": _set(_contact("right_sole"), "friction", False),
     "contact_kp": _set(_contact("left_sole"), "kp", 200.0),
     "contact_kd": _set(_contact("right_sole"), "kd", 30.0),
+    "se3_frame": _set(_task("right_hand"), "frame", "arm_right_7_link"),
+    "contact_frame": _set(_contact("right_sole"), "frame", "leg_right_6_link"),
 }
 
 

@@ -96,7 +96,7 @@ class GazeTask(Task):
         return TaskRows.unchecked(E_qdd=E_qdd, lower=desired, upper=desired)
 
     def compiled_key(self) -> tuple:
-        return (self.kp, self.kd, self._target, self._basis)
+        return (self.frame, self.kp, self.kd, self._target, self._basis)
 
     def compiled_rows(self, robot, contacts) -> CompiledRows:
         return CompiledRows(_row_writers.GAZE, self.frame, 2, np.zeros(0, dtype=np.int64),

@@ -95,7 +95,7 @@ class SE3Task(Task):
         return TaskRows.unchecked(E_qdd=jacobian[rows], lower=desired, upper=desired)
 
     def compiled_key(self) -> tuple:
-        return (self.kp, self.kd, self._reference)
+        return (self.frame, self.kp, self.kd, self._reference)
 
     def compiled_rows(self, robot, contacts) -> CompiledRows:
         sample_homogeneous = self._sample
