@@ -78,8 +78,10 @@ def run_case(
     robot: str = "talos",
     dt: float = 1e-3,
     warmup: int = WARMUP_CYCLES,
+    **controller_options,
 ):
-    """Run ``cycles`` (+ warm-up) cycles of a scenario; return (row, log)."""
+    """Run ``cycles`` (+ warm-up) cycles of a scenario; return (row, log).
+    ``controller_options`` go to the Controller (e.g. ``compiled=False``)."""
     from dynstack.scenarios import make
 
     scenario = make(
@@ -88,6 +90,7 @@ def run_case(
         formulation=formulation,
         solver=solver if formulation != "pinv" else "active_set",
         dt=dt,
+        **controller_options,
     )
     n = min(cycles + warmup, round(scenario.duration / dt))
     scenario.duration = n * dt

@@ -97,7 +97,18 @@ def paper_section(config, log) -> tuple[list, list]:
                     f"  ran {scenario}/{formulation}/{solver} in "
                     f"{time.perf_counter() - start:.1f} s"
                 )
-    return rows, ratios(rows)
+    paper_ratios = ratios(rows)
+    waist = config["paper_cycles"].get("waist", 0)
+    if "waist" in config["paper_cycles"] and "active_set" in config["paper_solvers"]:
+        # the same RED run on the generic path: what the compiled cycle saves
+        start = time.perf_counter()
+        row, _ = run_case("waist", "red", "active_set", waist if waist is not None else 10**9,
+                          compiled=False)
+        row["kind"] = "generic_path"
+        rows.append(row)
+        log(f"  ran waist/red/active_set on the generic path in "
+            f"{time.perf_counter() - start:.1f} s")
+    return rows, paper_ratios
 
 
 VARIANTS = ("same_stack", "hands_position_hold")
@@ -243,6 +254,16 @@ def time_notes(rows, profiles) -> list[str]:
         None,
     )
     tsid = next((r for r in rows if r.get("kind") == "tsid"), None)
+    generic = next((r for r in rows if r.get("kind") == "generic_path"), None)
+    if red and generic:
+        notes.append(
+            f"- Waist stack, RED with active_set: the compiled cycle (`Command.compiled`) "
+            f"takes {red['cycle_us']['median']:.0f} µs median "
+            f"({red['cycle_us']['p90']:.0f} p90), the same run on the generic path "
+            f"(`compiled=False`) {generic['cycle_us']['median']:.0f} µs "
+            f"({generic['cycle_us']['p90']:.0f}): "
+            f"{red['cycle_us']['median'] / generic['cycle_us']['median']:.2f} × its median."
+        )
     if red and tsid:
         notes.append(
             f"- Waist stack, medians: dynstack RED spends {red['formulation_us']['median']:.0f} µs "
@@ -295,7 +316,7 @@ def main(
 
     log("\n1. The paper's comparison (Sec. IV), µs per cycle")
     paper_rows, ratio_rows = paper_section(config, log)
-    print_rows(paper_rows, log)
+    print_rows([r for r in paper_rows if r.get("kind") != "generic_path"], log)
     for entry in ratio_rows:
         log(
             f"  {entry['scenario']}/{entry['solver']}: HQP solver / PINV solver = "
