@@ -13,26 +13,37 @@ from dynstack.formulations.red import ReducedHQP
 from dynstack.tasks import EffortRegularization, ForceRegularization, TorqueLimits, Weighted
 
 
-@pytest.mark.parametrize("robot_name", ["talos", "g1"])
-def test_fused_levels_equal_the_generic_path(robots, robot_name, monkeypatch):
-    robot = robots(robot_name)
-    rng = np.random.default_rng(11)
-    q, v = random_state(robot, rng)
-    controller = seven_level_controller(robot, q, v, rng)
+def fused_and_generic(robot, controller, q, v, needs_tau_and_forces, monkeypatch):
+    """(fused problem, fused levels, generic problem, generic levels, names) of the
+    controller's stack at (q, v): RED's fused kernel (which must not fall back on
+    stack_levels) and the generic path (build, then stack_levels)."""
     controller.step(q, v, 0.0)  # sets the contact references
     robot.update(q, v)
-    task_rows = [level.tasks[0].compute(robot, controller.contacts, 0.0) for level in controller.stack]
+    task_rows = [_level_rows(level, robot, controller.contacts, 0.0) for level in controller.stack]
     names = [level.name for level in controller.stack]
     contact_set = ContactSet(robot, list(controller.contacts.values()))
     red = ReducedHQP()
+    needs = (needs_tau_and_forces, needs_tau_and_forces)
 
     def generic_path_taken(*args):
         raise AssertionError("the fused path fell back on stack_levels")
 
     with monkeypatch.context() as patch:
         patch.setattr(base, "stack_levels", generic_path_taken)
-        fused_problem, fused = red.build_levels(robot, contact_set, task_rows, names, False, False)
-    generic_problem, generic = Formulation.build_levels(red, robot, contact_set, task_rows, names, False, False)
+        fused_problem, fused = red.build_levels(robot, contact_set, task_rows, names, *needs)
+    generic_problem, generic = Formulation.build_levels(red, robot, contact_set, task_rows, names,
+                                                        *needs)
+    return fused_problem, fused, generic_problem, generic, names
+
+
+@pytest.mark.parametrize("robot_name", ["talos", "g1"])
+def test_fused_levels_equal_the_generic_path(robots, robot_name, monkeypatch):
+    robot = robots(robot_name)
+    rng = np.random.default_rng(11)
+    q, v = random_state(robot, rng)
+    controller = seven_level_controller(robot, q, v, rng)
+    fused_problem, fused, generic_problem, generic, _ = fused_and_generic(
+        robot, controller, q, v, False, monkeypatch)
     assert fused.names == generic.names
     np.testing.assert_array_equal(fused.ends, generic.ends)
     scale = 1.0 + np.abs(generic.A).max()
@@ -63,21 +74,8 @@ def test_fused_torque_and_force_rows_equal_the_generic_path(robots, robot_name, 
     controller.insert_level("torque_limits", TorqueLimits(robot, scale=0.5), after="joint_limits")
     controller.push_level("forces", [ForceRegularization(robot),
                                      Weighted(robot, EffortRegularization(robot), 3.0)])
-    controller.step(q, v, 0.0)  # sets the contact references
-    robot.update(q, v)
-    task_rows = [_level_rows(level, robot, controller.contacts, 0.0) for level in controller.stack]
-    names = [level.name for level in controller.stack]
-    contact_set = ContactSet(robot, list(controller.contacts.values()))
-    red = ReducedHQP()
-
-    def generic_path_taken(*args):
-        raise AssertionError("the fused path fell back on stack_levels")
-
-    with monkeypatch.context() as patch:
-        patch.setattr(base, "stack_levels", generic_path_taken)
-        fused_problem, fused = red.build_levels(robot, contact_set, task_rows, names, True, True)
-    generic_problem, generic = Formulation.build_levels(red, robot, contact_set, task_rows, names,
-                                                        True, True)
+    fused_problem, fused, generic_problem, generic, names = fused_and_generic(
+        robot, controller, q, v, True, monkeypatch)
     np.testing.assert_array_equal(fused.ends, generic.ends)
     scale = 1.0 + np.abs(generic.A).max()
     np.testing.assert_allclose(fused.A, generic.A, atol=1e-11 * scale)
@@ -90,6 +88,6 @@ def test_fused_torque_and_force_rows_equal_the_generic_path(robots, robot_name, 
     torque_rows = fused.level_rows(names.index("torque_limits") + 1)
     assert np.abs(fused.A[torque_rows]).max() > 0.0  # the torque rows were projected
     x = rng.standard_normal(fused.n)
-    _, tau, _ = red.decode(fused_problem, x)
+    _, tau, _ = ReducedHQP().decode(fused_problem, x)
     expected = generic_problem.maps.tau.apply(x)
     np.testing.assert_allclose(tau, expected, atol=1e-9 * (1.0 + np.abs(expected).max()))

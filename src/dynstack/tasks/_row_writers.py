@@ -80,13 +80,21 @@ def _com(row0, m, floats, fo, samples, so, com, com_velocity, com_drift, J_com, 
 
 
 @njit(cache=True)
-def _joint_space(row0, m, ints, io, floats, fo, samples, so, q, v, E, lower, upper):
+def _selected_joints(row0, m, ints, io, q, v, E):
+    """(q, v) of the joints idx_q = ints[io:io+m], idx_v = ints[io+m:io+2m], and their
+    selection rows of E (a 1 in column idx_v)."""
     position = np.empty(m)
     velocity = np.empty(m)
     for r in range(m):
         position[r] = q[ints[io + r]]
         velocity[r] = v[ints[io + m + r]]
         E[row0 + r, ints[io + m + r]] = 1.0
+    return position, velocity
+
+
+@njit(cache=True)
+def _joint_space(row0, m, ints, io, floats, fo, samples, so, q, v, E, lower, upper):
+    position, velocity = _selected_joints(row0, m, ints, io, q, v, E)
     pd_desired(samples[so : so + m], samples[so + m : so + 2 * m],
                samples[so + 2 * m : so + 3 * m], position, velocity, np.zeros(m),
                floats[fo : fo + m], floats[fo + m : fo + 2 * m], lower[row0 : row0 + m])
@@ -96,12 +104,7 @@ def _joint_space(row0, m, ints, io, floats, fo, samples, so, q, v, E, lower, upp
 
 @njit(cache=True)
 def _joint_limits(row0, m, ints, io, floats, fo, q, v, E, lower, upper):
-    position = np.empty(m)
-    velocity = np.empty(m)
-    for r in range(m):
-        position[r] = q[ints[io + r]]
-        velocity[r] = v[ints[io + m + r]]
-        E[row0 + r, ints[io + m + r]] = 1.0
+    position, velocity = _selected_joints(row0, m, ints, io, q, v, E)
     limits = fo + 2
     joint_limit_bounds(position, velocity, floats[fo], floats[fo + 1],
                        floats[limits : limits + m], floats[limits + m : limits + 2 * m],
