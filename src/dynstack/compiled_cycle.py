@@ -14,9 +14,8 @@ reduced to reading the frames (and sampling the references of trajectories other
    (``Robot.read_frames``) and the samples of the other trajectories, into flat arrays;
 3. ``contacts``: the force bounds of the contacts in transition;
 4. ``levels``: one call (:func:`_cycle_kernels.red_cycle_levels`) samples the MinJerk
-   trajectories, writes the task rows,
-   the contact rows with their correctors, then RED's maps and stacked levels
-   (paper Sec. III, eq. 21-40);
+   trajectories, writes the task rows and the contact rows with their correctors, then
+   RED's maps and stacked levels (paper Sec. III, eq. 21-40);
 5. the solver call (``Formulation.solve``, warm-started as the generic path);
 6. ``decode``: one call for q̈, τ, f (eq. 29, 37, 32), the wrenches, CoPs and ZMP.
 
@@ -37,14 +36,12 @@ from dynstack.command import Command, LevelReport, Timings
 from dynstack.formulations import _cycle_kernels, _red_kernels
 from dynstack.formulations._lapack import FactorizationError
 from dynstack.formulations.contact_set import _Layout
-from dynstack.formulations.red import NOT_POSITIVE_DEFINITE_MESSAGE, ReducedHQP
+from dynstack.formulations.red import (FORCE_LEVEL_NAME, NOT_POSITIVE_DEFINITE_MESSAGE,
+                                      ReducedHQP)
 from dynstack.hqp import StackedProblem, validate_stacked
 from dynstack.robot.model import all_finite
 from dynstack.tasks._row_writers import FORCE_ROWS, TABLE_COLUMNS, TORQUE_ROWS
 from dynstack.tasks.compiled import NO_TRAJECTORY, has_row_writer, trajectory_data
-
-FORCE_LEVEL_NAME = "force inequality (40)"
-
 
 def _key_objects(controller, bound_names) -> list:
     """Every object a CompiledCycle is made from (see :meth:`CompiledCycle.fits`)."""
@@ -199,7 +196,7 @@ class CompiledCycle(_Keyed):
     def _contacts(self, robot, contacts, frames, bound_names) -> None:
         """The contact table, floats and buffers, and the layout of their force rows."""
         for contact in contacts:
-            if contact.reference is None:  # as Contact.error does on the generic path
+            if contact.reference is None and contact.kp:  # as Contact.motion_rows does
                 contact.set_reference(robot)
         layout = _Layout(contacts, list(bound_names))
         self.contact_names = [contact.name for contact in contacts]
@@ -214,7 +211,9 @@ class CompiledCycle(_Keyed):
         offset = 0
         for j, contact in enumerate(contacts):
             table[j] = (frames[contact.frame], layout.point_starts[j], contact.n_points, offset)
-            part = np.concatenate(([contact.kp, contact.kd], contact.reference.homogeneous.ravel(),
+            # the reference matters only with kp > 0 (write_contact_motion)
+            reference = np.eye(4) if contact.reference is None else contact.reference.homogeneous
+            part = np.concatenate(([contact.kp, contact.kd], reference.ravel(),
                                    contact.points.ravel()))
             floats.append(part)
             offset += part.size

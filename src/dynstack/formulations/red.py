@@ -51,6 +51,9 @@ below which a direction counts as null: the paper's explicit condition threshold
 _NO_FORCES = (np.zeros((0, 0)), np.zeros(0))
 """(F, f0) of an empty contact set, for decoding."""
 
+FORCE_LEVEL_NAME = "force inequality (40)"
+"""The name of RED's hard level, the force inequality (40)."""
+
 NOT_POSITIVE_DEFINITE_MESSAGE = "Cholesky of the inertia matrix failed: is A positive definite?"
 
 
@@ -101,7 +104,7 @@ class ReducedHQP(Formulation):
         maps = PhysicalMaps(n_x=n_x, qdd=AffineMap(BV, B_delta_c, slice(0, n_u)), tau=None,
                             forces=AffineMap(F, f0, slice(0, n_x)))
         force_level = Level.trusted(A_x[:n_ineq], lower[:n_ineq], upper[:n_ineq],
-                                    name="force inequality (40)")
+                                    name=FORCE_LEVEL_NAME)
         info = _info(robot, L, V, delta_c, rank_G, n_u, n_x - n_u)
         problem = Problem(maps=maps, hard_levels=[force_level], contact_set=contact_set, info=info)
         names = (force_level.name, *task_names)
@@ -138,7 +141,7 @@ class ReducedHQP(Formulation):
             C_x, lower, upper = kernels.force_inequality_rows(
                 contact_set.C, force_matrix, force_offset, contact_set.c_lower
             )
-            levels.append(Level(C_x, lower, upper, name="force inequality (40)"))
+            levels.append(Level(C_x, lower, upper, name=FORCE_LEVEL_NAME))
         info = _info(robot, L, V, delta_c, rank_G, n_u, n_psi)
         return Problem(maps=maps, hard_levels=levels, contact_set=contact_set, info=info)
 
