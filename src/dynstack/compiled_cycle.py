@@ -1,8 +1,8 @@
 """The compiled RED control cycle: the generic cycle's work in three numba calls.
 
-``Controller.step`` runs this path (``Command.compiled``) when the cycle is RED with the
-``active_set`` solver on a free-floating robot standing on contacts that can balance its
-base, and every task of the stack has a row writer (``Task.compiled_rows``: SE3, COM,
+``Controller.step`` runs this path (``Command.compiled``) when the cycle is RED (any HQP
+backend) on a free-floating robot standing on contacts that can balance its base, and
+every task of the stack has a row writer (``Task.compiled_rows``: SE3, COM,
 joint space, joint limits, gaze, torque limits, effort regularization, force
 regularization with a constant reference, and ``Weighted`` of any of them). It computes
 what the generic path computes, from the same kernels, with the Python between them
@@ -23,7 +23,7 @@ What the calls read is described once, by a :class:`CompiledCycle` made from the
 the contacts and the tasks' descriptions (:class:`dynstack.tasks.compiled.CompiledRows`),
 and kept while each object it was made from is still the same one (tasks, levels, gains,
 references, contacts and their force rows, corrector gains and reference, the contacts in
-transition). Anything else (another formulation or solver, a task without row writer,
+transition). Anything else (another formulation, a task without row writer,
 a contact set whose force map is rank deficient) runs the generic cycle, and so does a
 cycle whose solve fails: it is done again on the generic path, whose fallbacks apply.
 """
@@ -63,8 +63,7 @@ def _key_objects(controller, bound_names) -> list:
 
 def _qualifies(controller) -> bool:
     robot = controller.robot
-    return (isinstance(controller.formulation, ReducedHQP) and controller.solver == "active_set"
-            and robot.has_free_flyer and controller.contacts
+    return (isinstance(controller.formulation, ReducedHQP) and robot.has_free_flyer and controller.contacts
             and sum(c.n_forces for c in controller.contacts.values()) >= 6
             and all(has_row_writer(task) for level in controller.stack for task in level.tasks))
 
@@ -249,7 +248,7 @@ class CompiledCycle(_Keyed):
         shape = (problem.n, self._ends_bytes)
         reuse = controller.warm_start and shape == controller._warm_shape
         warm = controller._warm if reuse else None
-        solution = controller.formulation.solve(problem, "active_set", warm)
+        solution = controller.formulation.solve(problem, controller.solver, warm)
         solver_end = clock()
         if not (solution.ok and all_finite(solution.x)):
             return None

@@ -132,8 +132,8 @@ class Controller:
         strict: raise :class:`SolverFailure` when the solver fails, instead of falling back.
         fallback_damping: gain K of the safe fallback's damping level q̈ = −K q̇.
         compiled: run the compiled cycle (:mod:`dynstack.compiled_cycle`) on the cycles it
-            covers (RED with active_set, tasks with row writers); the same results as the
-            generic path, in less time. A plain attribute, may be changed between steps.
+            covers (RED, tasks with row writers); the same results as the generic path, in
+            less time. A plain attribute, may be changed between steps.
 
         **formulation_options: passed to the formulation (e.g. ``rank_threshold``,
             ``drop_inequalities`` for pinv, ``minimize_torque`` for hqp).

@@ -495,8 +495,6 @@ def small_world(compiled: bool, extra=None, robot_name="talos", feet=True, **opt
 NOT_QUALIFYING = {
     "hqp": {"formulation": "hqp"},
     "pinv": {"formulation": "pinv", "drop_inequalities": True},
-    "daqp": {"solver": "daqp"},
-    "cascade": {"solver": "cascade"},
     "force_regularization_dict": {"extra": lambda robot: ForceRegularization(
         robot, reference={"left_sole": np.zeros(12)})},
     "momentum": {"extra": lambda robot: MomentumTask(robot, kd=1.0)},
@@ -522,6 +520,17 @@ TORQUE_AND_WEIGHTED = {
 }
 
 
+@pytest.mark.parametrize("solver", ["daqp", "cascade"])
+def test_the_other_backends_run_compiled(solver):
+    """The compiled cycle builds RED's levels whatever the backend that solves them: with
+    daqp and the cascade too, the generic path's command (the cascade's iteration counts
+    aside: its ProxQP may thread its products)."""
+    fast, generic = small_world(True, solver=solver), small_world(False, solver=solver)
+    for k, (q, v) in enumerate(standing_states(fast.robot, 3, seed=43)):
+        step_and_compare(fast, generic, q, v, k * DT, f"{solver}, cycle {k}", compiled=True,
+                         solver_fields=solver != "cascade")
+
+
 @pytest.mark.parametrize("case", list(TORQUE_AND_WEIGHTED))
 def test_torque_rows_and_weighted_tasks_run_compiled(case):
     """Rows on τ (torque limits, effort regularization), on f (force regularization with
@@ -535,7 +544,7 @@ def test_torque_rows_and_weighted_tasks_run_compiled(case):
 
 @pytest.mark.parametrize("case", list(NOT_QUALIFYING))
 def test_cycles_that_do_not_qualify_run_the_generic_path(case):
-    """Other formulations and solvers, tasks without row writer (a momentum task, a force
+    """Other formulations, tasks without row writer (a momentum task, a force
     regularization whose reference is a dict, a user task, weighted or not), no contact, a
     fixed-base robot: ``compiled`` is False and the command is the one of a
     ``compiled=False`` controller."""
@@ -546,9 +555,7 @@ def test_cycles_that_do_not_qualify_run_the_generic_path(case):
         q, v = random_state(fast.robot, rng, joint_noise=0.02, velocity_noise=0.1)
         if fast.robot.has_free_flyer:
             q[:7] = fast.robot.q_ref[:7]
-        # the cascade's ProxQP may thread its products: its iteration counts vary
-        step_and_compare(fast, generic, q, v, k * DT, f"{case}, cycle {k}", compiled=False,
-                         solver_fields=case != "cascade")
+        step_and_compare(fast, generic, q, v, k * DT, f"{case}, cycle {k}", compiled=False)
 
 
 def test_the_same_stack_qualifies_again_once_the_momentum_level_is_removed():

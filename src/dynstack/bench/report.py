@@ -500,7 +500,7 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
 READING = [
     (
         "- Reading: TSID's whole cycle is C++ behind one Python call per phase. dynstack's "
-        "RED cycle with active_set is the compiled cycle (`dynstack.compiled_cycle`): the "
+        "RED cycle is the compiled cycle (`dynstack.compiled_cycle`): the "
         "Pinocchio calls of `Robot.update` and of the frames, then three numba calls (task "
         "rows, contact rows and RED's levels; the active-set solve; the decoding). What is "
         "left above their sum is the cost of those calls' Python and the cache misses "
