@@ -145,7 +145,17 @@ iteration cap (2010 changes, 35 cold; ``tests/hqp/test_warm_start_cycling.py``).
 """
 
 import numpy as np
-from numba import njit
+from numba import carray, njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+
+@intrinsic
+def _address_as_pointer(typingctx, address):
+    """The integer ``address`` as a void pointer (for :func:`numba.carray`)."""
+    def codegen(context, builder, signature, arguments):
+        return builder.inttoptr(arguments[0], cgutils.voidptr_t)
+    return types.voidptr(address), codegen
 
 INACTIVE = 0
 AT_UPPER = 1
@@ -275,6 +285,19 @@ def matrix_view(buffer, rows, cols):
     """The first rows × cols entries of the flat workspace ``buffer`` as a C-contiguous
     (rows, cols) matrix (a view: no allocation)."""
     return buffer[: rows * cols].reshape((rows, cols))
+
+
+@njit(cache=True)
+def unmanaged(array):
+    """``array`` (float64, C-contiguous) as an unmanaged view: one without a reference
+    count, whose own views (slices, rows, ``matrix_view``) cost no atomic increment and
+    decrement either. :func:`solve_hierarchy` takes its workspace and A so (the atomic
+    reference counting of the views made in its loops was about 15 % of a warm waist RED
+    solve: 70.8 → 59 µs); it must not outlive ``array`` (the kernel returns none of them,
+    and A is float64 and C-contiguous: ``validate_stacked``)."""
+    if not array.flags.c_contiguous:
+        raise ValueError("unmanaged: the array must be C-contiguous")
+    return carray(_address_as_pointer(array.ctypes.data), array.shape, np.float64)
 
 
 @njit(cache=True)
@@ -1259,6 +1282,7 @@ def solve_hierarchy(
     m, n = A.shape
     n_real = ends.shape[0] - 1
     n_levels = n_real + 1 if min_norm else n_real
+    A, floats = unmanaged(A), unmanaged(floats)  # the caller's arrays: alive during the call
     vectors_m, vectors_n, matrices_mn, matrices_nn, update_floats = carve_floats(floats, m, n)
     row_norm, tolerance, Ax = vectors_m[0], vectors_m[1], vectors_m[2]
     hard_lower, hard_upper = vectors_m[3], vectors_m[4]
