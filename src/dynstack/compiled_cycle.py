@@ -63,8 +63,8 @@ def _key_objects(controller, bound_names) -> list:
 
 def _qualifies(controller) -> bool:
     robot = controller.robot
-    return (isinstance(controller.formulation, ReducedHQP) and robot.has_free_flyer and controller.contacts
-            and sum(c.n_forces for c in controller.contacts.values()) >= 6
+    return (isinstance(controller.formulation, ReducedHQP) and robot.has_free_flyer
+            and controller.contacts and sum(c.n_forces for c in controller.contacts.values()) >= 6
             and all(has_row_writer(task) for level in controller.stack for task in level.tasks))
 
 

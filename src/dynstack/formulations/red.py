@@ -94,7 +94,8 @@ class ReducedHQP(Formulation):
         level_ends = np.array([0] + [n_ineq + end for end in ends], dtype=np.int64)
         (status, L, V, delta_c, BV, B_delta_c, rank_G, F, f0, A_x, lower, upper) = kernels.reduced_levels(
             robot.A, robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J, contact_set.C,
-            contact_set.c_lower, E, E_tau, E_f, task_lower, task_upper, self.rank_threshold, level_ends,
+            contact_set.c_lower, E, E_tau, E_f, task_lower, task_upper, self.rank_threshold,
+            level_ends,
         )
         if status == kernels.NOT_POSITIVE_DEFINITE:
             raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
