@@ -8,7 +8,8 @@ from dynstack.tasks import _row_writers
 from dynstack.tasks._common import Gain, VectorReference, compact_index, vector
 from dynstack.tasks._kernels import pd_desired, selected_rows
 from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import CompiledRows, float_parameters, is_constant, vector_sampler
+from dynstack.tasks.compiled import (CompiledRows, float_parameters, int_parameters, is_constant,
+                                     vector_sampler)
 
 
 class ComTask(Task):
@@ -110,7 +111,7 @@ class ComTask(Task):
 
     def compiled_rows(self, robot, contacts) -> CompiledRows:
         rows = np.asarray(self.rows, dtype=float)
-        return CompiledRows(_row_writers.COM, None, rows.shape[0], np.zeros(0, dtype=np.int64),
+        return CompiledRows(_row_writers.COM, None, rows.shape[0], int_parameters(),
                             float_parameters(self.kp, self.kd, rows), 9,
                             vector_sampler(self._reference_sample, 3),
                             is_constant(self._reference), trajectory=self._reference)

@@ -91,13 +91,19 @@ def no_sample(t: float, out: np.ndarray) -> None:
     """The sample of a task without reference (nothing to write)."""
 
 
+def _constant_block_rows(kind: int, block, rows) -> CompiledRows:
+    """The description of constant rows ``block`` (m × width) on one variable, with the
+    bounds of ``rows`` (a task's TaskRows): the layout of ``_row_writers.TORQUE_ROWS`` and
+    ``FORCE_ROWS``."""
+    return CompiledRows(kind, None, rows.lower.shape[0], int_parameters(),
+                        float_parameters(block, rows.lower, rows.upper), 0, no_sample, True)
+
+
 def constant_torque_rows(rows) -> CompiledRows:
     """The description of constant rows on τ only (``rows``: the task's TaskRows)."""
     from dynstack.tasks import _row_writers
 
-    return CompiledRows(_row_writers.TORQUE_ROWS, None, rows.lower.shape[0],
-                        np.zeros(0, dtype=np.int64),
-                        float_parameters(rows.E_tau, rows.lower, rows.upper), 0, no_sample, True)
+    return _constant_block_rows(_row_writers.TORQUE_ROWS, rows.E_tau, rows)
 
 
 def constant_force_rows(rows, contacts) -> CompiledRows:
@@ -108,9 +114,7 @@ def constant_force_rows(rows, contacts) -> CompiledRows:
     m = rows.lower.shape[0]
     blocks = [rows.E_f.get(name, np.zeros((m, contact.n_forces)))
               for name, contact in contacts.items()]
-    return CompiledRows(_row_writers.FORCE_ROWS, None, m, np.zeros(0, dtype=np.int64),
-                        float_parameters(np.hstack(blocks), rows.lower, rows.upper), 0,
-                        no_sample, True)
+    return _constant_block_rows(_row_writers.FORCE_ROWS, np.hstack(blocks), rows)
 
 
 def int_parameters(*parts) -> np.ndarray:

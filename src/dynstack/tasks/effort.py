@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import CompiledRows, constant_torque_rows
+from dynstack.tasks.base import TaskRows
+from dynstack.tasks.torque_limits import ConstantTorqueTask
 
 
-class EffortRegularization(Task):
+class EffortRegularization(ConstantTorqueTask):
     """τ_j / τmax_j = 0 for every actuated joint j (E_tau = diag(1 / τmax)).
 
     τmax is the URDF effort (``Robot.effort_limit``); a joint whose effort is
@@ -33,12 +33,3 @@ class EffortRegularization(Task):
         for array in (rows, zero):
             array.flags.writeable = False
         self._rows = TaskRows.unchecked(E_tau=rows, lower=zero, upper=zero)
-
-    def compute(self, robot, contacts, t: float) -> TaskRows:
-        return self._rows
-
-    def compiled_key(self) -> tuple:
-        return (self._rows,)
-
-    def compiled_rows(self, robot, contacts) -> CompiledRows:
-        return constant_torque_rows(self._rows)

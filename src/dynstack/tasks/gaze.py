@@ -8,7 +8,8 @@ from dynstack.tasks import _row_writers
 from dynstack.tasks._common import Gain, VectorReference, vector
 from dynstack.tasks._kernels import gaze_rows
 from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import CompiledRows, float_parameters, is_constant, vector_sampler
+from dynstack.tasks.compiled import (CompiledRows, float_parameters, int_parameters, is_constant,
+                                     vector_sampler)
 
 
 def _camera_basis(axis: np.ndarray) -> np.ndarray:
@@ -99,7 +100,7 @@ class GazeTask(Task):
         return (self.frame, self.kp, self.kd, self._target, self._basis)
 
     def compiled_rows(self, robot, contacts) -> CompiledRows:
-        return CompiledRows(_row_writers.GAZE, self.frame, 2, np.zeros(0, dtype=np.int64),
+        return CompiledRows(_row_writers.GAZE, self.frame, 2, int_parameters(),
                             float_parameters(self.kp, self.kd, self._basis), 9,
                             vector_sampler(self._target_sample, 3), is_constant(self._target),
                             trajectory=self._target)

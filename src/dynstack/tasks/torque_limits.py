@@ -8,7 +8,24 @@ from dynstack.tasks.base import Task, TaskRows
 from dynstack.tasks.compiled import CompiledRows, constant_torque_rows
 
 
-class TorqueLimits(Task):
+class ConstantTorqueTask(Task):
+    """A task whose rows are constant and on τ only (``self._rows``, built once by the
+    subclass): the same rows every cycle, and their row writer
+    (:func:`dynstack.tasks.compiled.constant_torque_rows`)."""
+
+    _rows: TaskRows
+
+    def compute(self, robot, contacts, t: float) -> TaskRows:
+        return self._rows
+
+    def compiled_key(self) -> tuple:
+        return (self._rows,)
+
+    def compiled_rows(self, robot, contacts) -> CompiledRows:
+        return constant_torque_rows(self._rows)
+
+
+class TorqueLimits(ConstantTorqueTask):
     """−τ_max <= τ <= τ_max on all actuated joints (E_tau = I), τ_max the URDF effort.
 
     An effort limit of 0 (unspecified in the URDF) is treated as unbounded.
@@ -33,12 +50,3 @@ class TorqueLimits(Task):
         upper.flags.writeable = False
         lower.flags.writeable = False
         self._rows = TaskRows.unchecked(E_tau=identity, lower=lower, upper=upper)
-
-    def compute(self, robot, contacts, t: float) -> TaskRows:
-        return self._rows
-
-    def compiled_key(self) -> tuple:
-        return (self._rows,)
-
-    def compiled_rows(self, robot, contacts) -> CompiledRows:
-        return constant_torque_rows(self._rows)
