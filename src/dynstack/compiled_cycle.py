@@ -144,14 +144,8 @@ class CompiledCycle(_Keyed):
         has_f = any(rows.kind == FORCE_ROWS for rows in descriptions)
         self.E_f = np.zeros((n_rows if has_f else 0, self.J.shape[0]))
         self.task_lower, self.task_upper = np.empty(n_rows), np.empty(n_rows)
-        level_sizes = []
-        task_index = 0
-        for level in controller.stack:
-            size = 0
-            for _ in level.tasks:
-                size += int(self.task_table[task_index, 3])
-                task_index += 1
-            level_sizes.append(size)
+        task_sizes = iter(rows.n_rows for rows in descriptions)  # in stack order
+        level_sizes = [sum(next(task_sizes) for _ in level.tasks) for level in controller.stack]
         n_ineq = self.C.shape[0]
         self.level_ends = np.cumsum([0, n_ineq, *level_sizes], dtype=np.int64)
         self._ends_bytes = self.level_ends.tobytes()
@@ -197,14 +191,11 @@ class CompiledCycle(_Keyed):
         for contact in contacts:
             if contact.reference is None and contact.kp:  # as Contact.motion_rows does
                 contact.set_reference(robot)
-        layout = _Layout(contacts, list(bound_names))
+        layout = self._layout = _Layout(contacts, list(bound_names))
         self.contact_names = [contact.name for contact in contacts]
-        self.force_slices = layout.force_slices
         self.point_starts = layout.point_starts
         self.normals = layout.normals
         self.C = layout.C
-        self._c_lower = layout.c_lower
-        self.bound_rows = layout.bound_rows
         table = np.zeros((len(contacts), _cycle_kernels.CONTACT_COLUMNS), dtype=np.int64)
         floats = []
         offset = 0
@@ -234,11 +225,7 @@ class CompiledCycle(_Keyed):
         robot = controller.robot
         self._read(robot, t)
         rows_done = clock()
-        c_lower = self._c_lower
-        if self.bound_rows:
-            c_lower = c_lower.copy()
-            for name, row in self.bound_rows.items():
-                c_lower[row] = -force_bounds[name]
+        c_lower = self._layout.lower_bounds(force_bounds)
         contacts_done = clock()
         levels = self._levels(robot, t, c_lower)
         if levels is None:
@@ -296,7 +283,7 @@ class CompiledCycle(_Keyed):
             BV, B_delta_c, robot.A, robot.b, self.J, F, f0, solution.x, robot.na,
             self.positions, self.normals, self.point_starts, self.origins)
         names = self.contact_names
-        forces = {name: f[self.force_slices[name]].reshape(-1, 3) for name in names}
+        forces = self._layout.split(f)
         violations = solution.violations
         level_names = self.names
         reports = [LevelReport(level_names[k], violations[k]) for k in range(1, len(level_names))]

@@ -62,6 +62,20 @@ class _Layout:
             row += C.shape[0]
         self.C.flags.writeable = False
 
+    def lower_bounds(self, bounds: dict[str, float]):
+        """c_lower with the total-normal-force rows of the contacts in transition at
+        −bounds[name] (a new array; c_lower itself when there is none)."""
+        if not self.bound_rows:
+            return self.c_lower
+        c_lower = self.c_lower.copy()
+        for name, row in self.bound_rows.items():
+            c_lower[row] = -bounds[name]
+        return c_lower
+
+    def split(self, f: np.ndarray) -> dict[str, np.ndarray]:
+        """Per-contact point forces, each (k_j, 3), from the stacked vector f."""
+        return {name: f[block].reshape(-1, 3) for name, block in self.force_slices.items()}
+
     def fits(self, contacts, bound_names) -> bool:
         """True for the same contacts, in the same order, with the same force rows (a
         contact rebuilds them when mu, the normal, f_min or friction change) and bounds."""
@@ -91,12 +105,7 @@ class ContactSet:
         self.point_starts = layout.point_starts
         self.normals = layout.normals
         self.C = layout.C
-        if layout.bound_rows:
-            self.c_lower = layout.c_lower.copy()
-            for name, row in layout.bound_rows.items():
-                self.c_lower[row] = -bounds[name]
-        else:
-            self.c_lower = layout.c_lower
+        self.c_lower = layout.lower_bounds(bounds)
         nv = robot.nv
         self.n_contacts = len(self.contacts)
         self.n_forces = layout.normals.shape[0] * 3
@@ -132,5 +141,5 @@ class ContactSet:
 
     def split(self, f: np.ndarray) -> dict[str, np.ndarray]:
         """Per-contact point forces, each (k_j, 3), from the stacked vector f."""
-        return {c.name: f[self.force_slices[c.name]].reshape(-1, 3) for c in self.contacts}
+        return self._layout.split(f)
 

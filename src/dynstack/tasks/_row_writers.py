@@ -52,6 +52,13 @@ sampled here), offset in the trajectory data and number of keyframes."""
 
 
 @njit(cache=True)
+def _equalities(row0, m, lower, upper):
+    """upper = lower on rows row0..row0+m-1 (equality rows)."""
+    for r in range(row0, row0 + m):
+        upper[r] = lower[r]
+
+
+@njit(cache=True)
 def _se3(slot, row0, m, ints, io, floats, fo, samples, so, frame_H, frame_J, frame_v,
          frame_drift, E, lower, upper):
     desired = np.empty(6)
@@ -75,8 +82,7 @@ def _com(row0, m, floats, fo, samples, so, com, com_velocity, com_drift, J_com, 
                com_velocity, com_drift, floats[fo : fo + 3], floats[fo + 3 : fo + 6], desired)
     rows = floats[fo + 6 : fo + 6 + 3 * m].reshape((m, 3))
     selected_rows(rows, J_com, desired, E[row0 : row0 + m], lower[row0 : row0 + m])
-    for r in range(m):
-        upper[row0 + r] = lower[row0 + r]
+    _equalities(row0, m, lower, upper)
 
 
 @njit(cache=True)
@@ -98,8 +104,7 @@ def _joint_space(row0, m, ints, io, floats, fo, samples, so, q, v, E, lower, upp
     pd_desired(samples[so : so + m], samples[so + m : so + 2 * m],
                samples[so + 2 * m : so + 3 * m], position, velocity, np.zeros(m),
                floats[fo : fo + m], floats[fo + m : fo + 2 * m], lower[row0 : row0 + m])
-    for r in range(m):
-        upper[row0 + r] = lower[row0 + r]
+    _equalities(row0, m, lower, upper)
 
 
 @njit(cache=True)
@@ -119,8 +124,7 @@ def _gaze(slot, row0, floats, fo, samples, so, frame_H, frame_J, frame_v, frame_
               floats[fo + 4 : fo + 13].reshape((3, 3)), samples[so : so + 3],
               samples[so + 3 : so + 6], samples[so + 6 : so + 9], floats[fo : fo + 2],
               floats[fo + 2 : fo + 4], E[row0 : row0 + 2], lower[row0 : row0 + 2])
-    upper[row0] = lower[row0]
-    upper[row0 + 1] = lower[row0 + 1]
+    _equalities(row0, 2, lower, upper)
 
 
 @njit(cache=True)
