@@ -25,10 +25,23 @@ from .generators import assert_same_violations
 DATA = Path(__file__).parent / "data" / "arm_step_update_path_lost_level.npz"
 
 
-def load():
+LOSING_NOISE = (4, 1e-12)
+"""(seed, relative size) of the noise on A that makes the update path lose the force level
+with the current kernel: the stored problem itself did until the factorisations skipped
+zero columns (a change of round-off), as do about 1 in 3 of its copies with 1e-10 noise."""
+
+
+def load(noise=None):
+    """The stored levels; with ``noise`` = (seed, size), A × (1 + size × N(0, 1))."""
     data = np.load(DATA)
-    return [Level(data[f"A{k}"], data[f"lower{k}"], data[f"upper{k}"], name=str(name))
-            for k, name in enumerate(data["names"])]
+    rng = np.random.default_rng(noise[0]) if noise else None
+    levels = []
+    for k, name in enumerate(data["names"]):
+        A = data[f"A{k}"]
+        if noise:
+            A = A * (1.0 + noise[1] * rng.standard_normal(A.shape))
+        levels.append(Level(A, data[f"lower{k}"], data[f"upper{k}"], name=str(name)))
+    return levels
 
 
 def kernel_solve(levels, update_min_hard_rows):
@@ -56,15 +69,17 @@ def test_the_returned_solution_keeps_every_level_optimal():
 
 
 def test_the_final_check_catches_the_lost_level_and_the_backend_solves_again():
-    """On the update path this problem loses the force level (if a change of the search
-    makes it pass, the check is no longer exercised here: find another such problem)."""
-    levels = load()
+    """On the update path this copy of the problem loses the force level (if a change of
+    the search makes it pass, the check is no longer exercised here: find another noise
+    seed that makes it fail, :data:`LOSING_NOISE`)."""
+    levels = load(LOSING_NOISE)
     status, x, final, at_level = kernel_solve(levels, kernels.UPDATE_MIN_HARD_ROWS)
     assert status == kernels.STATUS_DEGRADED
     assert final[0] > 1e6 * (1.0 + at_level[0])
     solution = solve(levels, solver="active_set")
     assert solution.info["degraded_retry"]
     assert solution.status == HQPStatus.OPTIMAL
+    assert_same_violations(solution, solve(levels, solver="cascade"), levels)
 
 
 @pytest.mark.parametrize("update_min_hard_rows", [1, 10**9])

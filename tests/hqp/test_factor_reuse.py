@@ -62,7 +62,8 @@ def problem(rng, n, r, m, pending):
         fixed = rng.standard_normal((pending, n)) @ Z
         _, V, beta, _, rank = kernels.pivoted_lq(
             fixed.copy(), 1.0, THRESHOLD, np.zeros(n * n), np.zeros(n),
-            np.zeros(pending, dtype=np.int64), np.zeros(pending), np.zeros(pending))
+            np.zeros(pending, dtype=np.int64), np.zeros(pending), np.zeros(pending),
+            np.zeros(pending * n), np.zeros(pending))
         pending_V, pending_beta = V[:rank].copy(), beta[:rank].copy()
     return A, Z, identity, pending_V, pending_beta
 

@@ -98,7 +98,7 @@ def check_against_fresh(factor, Z, identity):
     M = (A[rows] @ Z).copy()
     _, V, beta, _, rank = kernels.pivoted_lq(
         M, scale, THRESHOLD, np.zeros(n * n), np.zeros(n), np.zeros(h, dtype=np.int64),
-        np.zeros(h), np.zeros(h),
+        np.zeros(h), np.zeros(h), np.zeros(h * n), np.zeros(h),
     )
     assert rank == h
     Q_null = kernels.null_columns(V, beta, rank, r)

@@ -214,6 +214,10 @@ criterion of LAPACK's ``laqp2``). The stop of the factorisation (the rank) is de
 norms computed from scratch, never on downdated ones. (0.05 before: a recomputation of
 most rows at every step, 60 % of the factorisation time on the 32-row damping level.)"""
 
+TALL_RATIO = 2
+""":func:`pivoted_lq` factors M transposed when it has at least this many times more rows
+than live columns (32 × 7: 2.7 → 1.8 µs; 12 × 7: 1.2 → 1.1; 32 × 24: 7.3 → 7.9)."""
+
 
 @njit(cache=True, fastmath=True, inline="always")
 def dot(a, b):
@@ -308,8 +312,25 @@ def trailing_columns(G, count, buffer):
     return out
 
 
+@njit(cache=True)
+def live_width(M):
+    """1 + the last column of M with a nonzero entry (0 for a zero M): the factorisations
+    skip M's zero trailing columns (RED's task rows below the force level have no ψ
+    entry, and x = (u, ψ) puts ψ last)."""
+    h, r = M.shape
+    width = 0
+    for c in range(h):
+        row = M[c]
+        for q in range(r - 1, width - 1, -1):
+            if row[q] != 0.0:
+                width = q + 1
+                break
+    return width
+
+
 @njit(cache=True, fastmath=True)
-def pivoted_lq(M, scale, rank_threshold, V_buffer, beta, perm, norms, reference):
+def pivoted_lq(M, scale, rank_threshold, V_buffer, beta, perm, norms, reference,
+               transposed_buffer, column):
     """Row-pivoted Householder LQ of M (h, r): the column-pivoted QR of Mᵀ, computed on the
     contiguous rows of M, in place (M is overwritten by W; callers pass temporaries).
 
@@ -320,18 +341,36 @@ def pivoted_lq(M, scale, rank_threshold, V_buffer, beta, perm, norms, reference)
     the rest of the first rank columns of M[perm] Q. Squared row norms are downdated, with
     recomputation when cancellation exceeds :data:`NORM_RECOMPUTE`.
 
+    Only the first w = :func:`live_width` columns are factored (the others are zero, and so
+    are the reflectors' entries there). A tall M (h ≥ :data:`TALL_RATIO` w) is factored
+    transposed (:func:`transposed_pivoted_lq`).
+
     Workspace: V in the flat ``V_buffer`` (≥ min(h, r) r entries), ``beta`` (≥ min(h, r)),
-    ``perm``, ``norms``, ``reference`` (≥ h); the returned V, beta, perm are views of them.
+    ``perm``, ``norms``, ``reference`` (≥ h); the returned V, beta, perm are views of them;
+    for a tall M, ``transposed_buffer`` (flat, ≥ h w) and ``column`` (≥ h).
     """
+    width = live_width(M)
+    if M.shape[0] >= TALL_RATIO * width:
+        return transposed_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm,
+                                     norms, reference, transposed_buffer, column)
+    return rowwise_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm, norms,
+                              reference)
+
+
+@njit(cache=True, fastmath=True)
+def rowwise_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm, norms,
+                       reference):
+    """:func:`pivoted_lq` on the rows of M (w = ``width`` live columns): each reflector is
+    applied to the rows below its pivot, M[c, j:w]."""
     h, r = M.shape
     W = M
-    size = min(h, r)
+    size = min(h, width)
     V = matrix_view(V_buffer, size, r)  # only V[j, j:] and beta[:rank] are ever read
     beta = beta[:size]
     perm = perm[:h]
     for c in range(h):
         perm[c] = c
-        total = dot(W[c], W[c])
+        total = dot(W[c, :width], W[c, :width])
         norms[c] = total
         reference[c] = total
     limit = (rank_threshold * scale) ** 2
@@ -344,26 +383,27 @@ def pivoted_lq(M, scale, rank_threshold, V_buffer, beta, perm, norms, reference)
         for c in range(j + 1, h):
             if norms[c] > best:
                 best, pivot = norms[c], c
-        head_row = W[pivot, j:]
+        head_row = W[pivot, j:width]
         length_squared = dot(head_row, head_row)
         if length_squared <= limit or not length_squared > 0.0:
             if exact:
                 break  # the rank: every remaining row is below the threshold
             for c in range(j, h):  # decide on exact norms, not on downdated ones
-                norms[c] = dot(W[c, j:], W[c, j:])
+                norms[c] = dot(W[c, j:width], W[c, j:width])
                 reference[c] = norms[c]
             exact = True
             continue
         exact = False
         if pivot != j:
-            for q in range(r):
+            for q in range(width):
                 W[j, q], W[pivot, q] = W[pivot, q], W[j, q]
             perm[j], perm[pivot] = perm[pivot], perm[j]
             norms[pivot] = norms[j]
             reference[pivot] = reference[j]
-        head_row = W[j, j:]
+        head_row = W[j, j:width]
         length = np.sqrt(length_squared)
-        v = V[j, j:]
+        V[j, width:] = 0.0
+        v = V[j, j:width]
         v[:] = head_row
         head = length if v[0] >= 0.0 else -length
         v[0] += head
@@ -372,29 +412,149 @@ def pivoted_lq(M, scale, rank_threshold, V_buffer, beta, perm, norms, reference)
         head_row[0] = -head
         head_row[1:] = 0.0
         for c in range(j + 1, h):
-            row = W[c, j:]
+            row = W[c, j:width]
             axpy(-b * dot(row, v), v, row)
             norms[c] -= row[0] * row[0]
         # a separate loop: with this branch inside the one above, LLVM compiled that
         # loop twice as slow
         for c in range(j + 1, h):
             if norms[c] <= NORM_RECOMPUTE * reference[c]:
-                norms[c] = dot(W[c, j + 1 :], W[c, j + 1 :])
+                norms[c] = dot(W[c, j + 1 : width], W[c, j + 1 : width])
                 reference[c] = norms[c]
         rank += 1
         j += 1
     return W, V, beta, perm, rank
 
 
+@njit(cache=True, fastmath=True, inline="always")
+def squares_added(x, out):
+    """out += x² entrywise."""
+    for i in range(x.shape[0]):
+        out[i] += x[i] * x[i]
+
+
+@njit(cache=True, fastmath=True)
+def transposed_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm, norms,
+                          reference, transposed_buffer, column):
+    """:func:`pivoted_lq` of a tall M (h rows, w = ``width`` live columns, h ≫ w), on
+    T = M[:, :w]ᵀ (w × h, in the flat ``transposed_buffer``): the same pivots, rank and
+    reflectors, but each reflector is applied to T's rows, contiguous and h long, rather
+    than to the short rows of M (``column`` (≥ h) holds vᵀ T). W is written back into M.
+    RED's damping level (32 rows on 7 to 9 live columns, twice per solve): 2.7 → 1.8 µs;
+    on a square block it is slower (the rows of M are as long)."""
+    h, r = M.shape
+    size = min(h, width)
+    V = matrix_view(V_buffer, size, r)
+    beta = beta[:size]
+    perm = perm[:h]
+    T = matrix_view(transposed_buffer, width, h)
+    for c in range(h):
+        perm[c] = c
+        row = M[c]
+        for q in range(width):
+            T[q, c] = row[q]
+    for c in range(h):
+        norms[c] = 0.0
+    for q in range(width):
+        squares_added(T[q], norms[:h])
+    for c in range(h):
+        reference[c] = norms[c]
+    limit = (rank_threshold * scale) ** 2
+    rank = 0
+    exact = True
+    j = 0
+    while j < size:
+        pivot = j
+        best = norms[j]
+        for c in range(j + 1, h):
+            if norms[c] > best:
+                best, pivot = norms[c], c
+        length_squared = 0.0
+        for q in range(j, width):
+            length_squared += T[q, pivot] * T[q, pivot]
+        if length_squared <= limit or not length_squared > 0.0:
+            if exact:
+                break
+            for c in range(j, h):
+                norms[c] = 0.0
+            for q in range(j, width):
+                squares_added(T[q, j:h], norms[j:h])
+            for c in range(j, h):
+                reference[c] = norms[c]
+            exact = True
+            continue
+        exact = False
+        if pivot != j:
+            for q in range(width):
+                T[q, j], T[q, pivot] = T[q, pivot], T[q, j]
+            perm[j], perm[pivot] = perm[pivot], perm[j]
+            norms[pivot] = norms[j]
+            reference[pivot] = reference[j]
+        length = np.sqrt(length_squared)
+        V[j, width:] = 0.0
+        v = V[j, j:width]
+        for q in range(j, width):
+            v[q - j] = T[q, j]
+        head = length if v[0] >= 0.0 else -length
+        v[0] += head
+        b = 2.0 / dot(v, v)
+        beta[j] = b
+        T[j, j] = -head
+        for q in range(j + 1, width):
+            T[q, j] = 0.0
+        if j + 1 < h:
+            d = column[: h - j - 1]
+            d[:] = 0.0
+            for q in range(j, width):
+                axpy(v[q - j], T[q, j + 1 : h], d)
+            for q in range(j, width):
+                axpy(-b * v[q - j], d, T[q, j + 1 : h])
+            head_row = T[j]
+            for c in range(j + 1, h):
+                norms[c] -= head_row[c] * head_row[c]
+            for c in range(j + 1, h):
+                if norms[c] <= NORM_RECOMPUTE * reference[c]:
+                    total = 0.0
+                    for q in range(j + 1, width):
+                        total += T[q, c] * T[q, c]
+                    norms[c] = total
+                    reference[c] = total
+        rank += 1
+        j += 1
+    for c in range(h):
+        row = M[c]
+        for q in range(width):
+            row[q] = T[q, c]
+    return M, V, beta, perm, rank
+
+
+@njit(cache=True)
+def reflector_width(V, count):
+    """1 + the last coordinate any of the reflectors V[:count] acts on (V[j, :j] is not
+    read: zero by convention); at least ``count``. Q = H_0 ⋯ H_{count-1} is the identity
+    on the coordinates from there on: products with Q skip them."""
+    r = V.shape[1]
+    width = count
+    for j in range(count):
+        row = V[j]
+        for q in range(r - 1, max(width, j) - 1, -1):
+            if row[q] != 0.0:
+                width = q + 1
+                break
+    return width
+
+
 @njit(cache=True, fastmath=True)
 def apply_reflectors_right(X, V, beta, count):
-    """X ← X H_0 ⋯ H_{count-1} in place (X (p, r), rows contiguous): X Q of :func:`pivoted_lq`."""
+    """X ← X H_0 ⋯ H_{count-1} in place (X (p, r), rows contiguous): X Q of :func:`pivoted_lq`,
+    on the coordinates the reflectors act on only (:func:`reflector_width`)."""
     p = X.shape[0]
+    width = reflector_width(V, count)
     for j in range(count):
-        v = V[j, j:]
+        v = V[j, j:width]
         b = beta[j]
         for i in range(p):
-            row = X[i, j:]
+            row = X[i, j:width]
             axpy(-b * dot(row, v), v, row)
 
 
@@ -452,32 +612,42 @@ def basis_times_null(Z, identity, V, beta, rank, out_buffer, scratch):
     """Z Q[:, rank:] (contiguous, in the flat ``out_buffer``) for the reflectors
     Q = H_0 ⋯ H_{rank-1} of a pending fix (Z = I when ``identity``), by one compact WY
     block: Z Q[:, rank:] = Z[:, rank:] - (Z Yᵀ) (T Y[:, rank:]), matrix products of rank
-    columns or rows (``scratch``: 3 flat n² buffers); rank ≥ 1."""
+    columns or rows (``scratch``: 3 flat n² buffers); rank ≥ 1. Q is the identity on the
+    coordinates from :func:`reflector_width` w on, so only the columns before w are
+    computed and the others are Z's (RED's task levels act on u only: ψ, last in x, is
+    left as it is)."""
     n, r = Z.shape
     c = r - rank
     out = matrix_view(out_buffer, n, c)
     if c == 0:
         return out
+    moved = reflector_width(V, rank) - rank  # the columns of the result that are not Z's
     Y, T = compact_wy(V, beta, rank, r, scratch[0], scratch[1], scratch[2])
-    tail = matrix_view(scratch[2], rank, c)  # the Gram matrix is not needed any more
-    tail[:] = Y[:, rank:]
-    M = matrix_view(scratch[1, rank * rank :], rank, c)
-    np.dot(T, tail, M)  # T Y[:, rank:]
+    tail = matrix_view(scratch[2], rank, moved)  # the Gram matrix is not needed any more
+    tail[:] = Y[:, rank : rank + moved]
+    M = matrix_view(scratch[1, rank * rank :], rank, moved)
+    np.dot(T, tail, M)  # T Y[:, rank:w]
     if identity:  # I[:, rank:] - Yᵀ M
-        np.dot(Y.T, M, out)
+        out[:] = 0.0
+        for col in range(c):
+            out[rank + col, col] = 1.0
+        if moved == 0:
+            return out
+        product = matrix_view(scratch[2], n, moved)  # tail is not needed any more
+        np.dot(Y.T, M, product)
+    else:
         for q in range(n):
-            for col in range(c):
-                out[q, col] = -out[q, col]
-        for col in range(c):
-            out[rank + col, col] += 1.0
-        return out
-    ZY = matrix_view(scratch[2, rank * c :], n, rank)
-    np.dot(Z, Y.T, ZY)
-    np.dot(ZY, M, out)
+            out[q] = Z[q, rank:]
+        if moved == 0:
+            return out
+        ZY = matrix_view(scratch[2], n, rank)  # tail is not needed any more
+        np.dot(Z, Y.T, ZY)
+        product = matrix_view(scratch[2, n * rank :], n, moved)
+        np.dot(ZY, M, product)
     for q in range(n):
-        row, z = out[q], Z[q, rank:]
-        for col in range(c):
-            row[col] = z[col] - row[col]
+        row, moved_row = out[q], product[q]
+        for col in range(moved):
+            row[col] -= moved_row[col]
     return out
 
 
@@ -624,7 +794,7 @@ def min_norm_least_squares(G, t, scale, rank_threshold, V_buffer, beta, y, ws_in
     if s_rows == 0 or r == 0:
         return y, matrix_view(V_buffer, 0, r), beta[:0], 0
     W, V, beta, perm, rank = pivoted_lq(G, scale, rank_threshold, V_buffer, beta, ws_int,
-                                        ws_m[0], ws_m[1])
+                                        ws_m[0], ws_m[1], T_buffer, ws_m[2])
     if rank == 0:
         return y, V, beta, 0
     permuted_t = ws_m[2, :s_rows]
@@ -1752,7 +1922,7 @@ def solve_hierarchy(
                 )
             _, fix_V, fix_beta, _, fix_rank = pivoted_lq(
                 projected_rows, fixed_scale, rank_threshold, fix_V_buffer, fix_beta_buffer,
-                perm_buffer, ls_scratch[0], ls_scratch[1],
+                perm_buffer, ls_scratch[0], ls_scratch[1], T_buffer, ls_scratch[2],
             )
         if fix_rank > 0:
             # Z_eff ← Z_eff Q[:, rank:]: the fix's reflectors join the pending ones (Z is
