@@ -19,6 +19,11 @@ reduced to reading the frames (and sampling the references of trajectories other
 5. the solver call (``Formulation.solve``, warm-started as the generic path);
 6. ``decode``: one call for q̈, τ, f (eq. 29, 37, 32), the wrenches, CoPs and ZMP.
 
+With the ``active_set`` backend, 4 to 6 are one call
+(:func:`_cycle_kernels.red_cycle_solved`: the backend's kernel with its default settings,
+timed inside the call on ``time.perf_counter``'s clock); a solve that is not optimal at
+once is done again by the backend itself (``Formulation.solve``: its retries apply).
+
 What the calls read is described once, by a :class:`CompiledCycle` made from the stack,
 the contacts and the tasks' descriptions (:class:`dynstack.tasks.compiled.CompiledRows`),
 and kept while each object it was made from is still the same one (tasks, levels, gains,
@@ -38,7 +43,10 @@ from dynstack.formulations._lapack import FactorizationError
 from dynstack.formulations.contact_set import _Layout
 from dynstack.formulations.red import (FORCE_LEVEL_NAME, NOT_POSITIVE_DEFINITE_MESSAGE,
                                       ReducedHQP)
+from dynstack.formulations.base import Solution
 from dynstack.hqp import StackedProblem, validate_stacked
+from dynstack.hqp._hcod_kernels import STATUS_OPTIMAL, make_workspace
+from dynstack.hqp.active_set import DEFAULT_SETTINGS, NO_WARM_START, ActiveSet, warm_start_key
 from dynstack.robot.model import all_finite
 from dynstack.tasks._row_writers import FORCE_ROWS, TABLE_COLUMNS, TORQUE_ROWS
 from dynstack.tasks.compiled import NO_TRAJECTORY, has_row_writer, trajectory_data
@@ -150,6 +158,21 @@ class CompiledCycle(_Keyed):
         self.level_ends = np.cumsum([0, n_ineq, *level_sizes], dtype=np.int64)
         self._ends_bytes = self.level_ends.tobytes()
         self.names = (FORCE_LEVEL_NAME, *(level.name for level in controller.stack))
+        self.solved_in_call = controller.solver == "active_set"
+        if self.solved_in_call:
+            self._solver_buffers(nv)
+
+    def _solver_buffers(self, nv: int) -> None:
+        """The active_set kernel's workspace for the largest problem of this plan: m rows,
+        n = n_u + n_ψ ≤ nv + 3K − 6 columns (n_u = nv − rank G)."""
+        m = int(self.level_ends[-1])
+        n_max = nv + self.J.shape[0] - 6
+        self._workspace = make_workspace(m, n_max)
+        self._n_max = n_max
+        self._level_norms = np.empty(len(self.level_ends) - 1)
+        self._warm_key = warm_start_key(self.level_ends)
+        self._level_slices = [slice(int(a), int(b))
+                              for a, b in zip(self.level_ends[:-1], self.level_ends[1:])]
 
     def _tasks(self, descriptions, frames) -> None:
         """The task table, the flat ints, floats and samples of the descriptions, and the
@@ -227,6 +250,9 @@ class CompiledCycle(_Keyed):
         rows_done = clock()
         c_lower = self._layout.lower_bounds(force_bounds)
         contacts_done = clock()
+        if self.solved_in_call:
+            return self._solved_step(controller, t, c_lower,
+                                     (start, updated, rows_done, contacts_done), clock)
         levels = self._levels(robot, t, c_lower)
         if levels is None:
             return None
@@ -242,6 +268,51 @@ class CompiledCycle(_Keyed):
         controller._warm, controller._warm_shape = solution.active_set, shape
         return self._command(controller, t, solution, maps,
                              (start, updated, rows_done, contacts_done, built, solver_end), clock)
+
+    def _solved_step(self, controller, t, c_lower, times, clock):
+        """The cycle from the levels on in one compiled call (the module docstring), or
+        None for the generic path; ``times``: the clock at the start, after the update,
+        the rows and the contacts."""
+        robot = controller.robot
+        warm = controller._warm if controller.warm_start else None
+        warm_n, warm_activity = -1, NO_WARM_START
+        if (isinstance(warm, ActiveSet) and warm.key == self._warm_key
+                and controller._warm_shape[1] == self._ends_bytes):
+            warm_n, warm_activity = controller._warm_shape[0], warm.activity
+        m = self.level_ends[-1]
+        x = np.empty(self._n_max)
+        violations = np.empty(m)
+        activity = np.empty((len(self.level_ends), m), dtype=np.int8)
+        (status, solve_status, iterations, n, built, solver_end, (A_x, lower, upper), maps,
+         decoded) = _cycle_kernels.red_cycle_solved(
+            float(t), self.task_table, self.task_weights, self.task_ints, self.task_floats,
+            self.trajectory_data, self.samples, self.contact_table, self.contact_floats,
+            self.frame_H, self.frame_J, self.frame_v, self.frame_drift, robot.q, robot.v,
+            robot.com, robot.com_velocity, robot.com_drift, robot.J_com, robot.A,
+            robot.parent_dof, robot.b, self.C, c_lower, self.rank_threshold, self.level_ends,
+            self.E, self.E_tau, self.E_f, self.task_lower, self.task_upper, self.J6, self.rhs6,
+            self.origins, self.X, self.J, self.positions, self.normals, self.point_starts,
+            robot.na, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations, activity,
+            *self._workspace, self._level_norms)
+        if not self._levels_usable(status, A_x, lower, upper):
+            return None
+        shape = (n, self._ends_bytes)
+        if solve_status == STATUS_OPTIMAL and decoded[0].size:
+            solution = Solution(x=x[:n], status="OPTIMAL", iterations=iterations,
+                                active_set=ActiveSet(self._warm_key, activity),
+                                violations=[violations[rows] for rows in self._level_slices])
+        else:  # not optimal at once: the backend's own retries (warm abandoned, degraded)
+            problem = StackedProblem(A_x, lower, upper, self.level_ends, self.names)
+            reuse = controller.warm_start and shape == controller._warm_shape
+            solution = controller.formulation.solve(problem, controller.solver,
+                                                    controller._warm if reuse else None)
+            solver_end = clock()
+            if not (solution.ok and all_finite(solution.x)):
+                return None
+            decoded = None
+        controller._warm, controller._warm_shape = solution.active_set, shape
+        return self._command(controller, t, solution, maps, (*times, built, solver_end), clock,
+                             decoded)
 
     def _read(self, robot, t: float) -> None:
         """The frames' quantities and the references of the cycle that the compiled call
@@ -264,24 +335,34 @@ class CompiledCycle(_Keyed):
                 robot.b, self.C, c_lower, self.rank_threshold, self.level_ends, self.E,
                 self.E_tau, self.E_f, self.task_lower, self.task_upper, self.J6, self.rhs6,
                 self.origins, self.X, self.J, self.positions))
-        if status == _red_kernels.NOT_POSITIVE_DEFINITE:
-            raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
-        if status == _red_kernels.FORCE_RANK_DEFICIENT:
+        if not self._levels_usable(status, A_x, lower, upper):
             return None
-        if status == _red_kernels.INVALID_LEVELS:  # raises, naming the level and row
-            validate_stacked(A_x, lower, upper, self.level_ends, self.names)
         problem = StackedProblem(A_x, lower, upper, self.level_ends, self.names)
         return problem, (BV, B_delta_c, F, f0)
 
-    def _command(self, controller, t, solution, maps, times, clock) -> Command:
-        """Decode the solution (one compiled call) into the Command of the cycle;
-        ``times``: the clock at the start, after the update, the rows, the contacts, the
-        levels and the solve."""
+    def _levels_usable(self, status, A_x, lower, upper) -> bool:
+        """Whether the compiled levels can be solved (False: a rank-deficient force map,
+        for the generic path); raises for an inertia that is not positive definite and,
+        naming the level and row, for invalid levels."""
+        if status == _red_kernels.NOT_POSITIVE_DEFINITE:
+            raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
+        if status == _red_kernels.FORCE_RANK_DEFICIENT:
+            return False
+        if status == _red_kernels.INVALID_LEVELS:  # raises
+            validate_stacked(A_x, lower, upper, self.level_ends, self.names)
+        return True
+
+    def _command(self, controller, t, solution, maps, times, clock, decoded=None) -> Command:
+        """The Command of the cycle from the solution, decoded by one compiled call unless
+        ``decoded`` (q̈, τ, f, wrenches, cops, zmp) is given; ``times``: the clock at the
+        start, after the update, the rows, the contacts, the levels and the solve."""
         robot = controller.robot
         BV, B_delta_c, F, f0 = maps
-        qdd, tau, f, wrenches, cops, zmp = _cycle_kernels.red_cycle_decode(
-            BV, B_delta_c, robot.A, robot.b, self.J, F, f0, solution.x, robot.na,
-            self.positions, self.normals, self.point_starts, self.origins)
+        if decoded is None:
+            decoded = _cycle_kernels.red_cycle_decode(
+                BV, B_delta_c, robot.A, robot.b, self.J, F, f0, solution.x, robot.na,
+                self.positions, self.normals, self.point_starts, self.origins)
+        qdd, tau, f, wrenches, cops, zmp = decoded
         names = self.contact_names
         forces = self._layout.split(f)
         violations = solution.violations

@@ -20,6 +20,7 @@ ignoring it would fail the comparison).
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,6 +31,8 @@ from shared_references import assert_close, random_state, standing_soles
 import dynstack
 from dynstack import Contact, Controller, scenarios
 from dynstack.controller import SolverFailure
+from dynstack.formulations import _cycle_kernels
+from dynstack.formulations.red import ReducedHQP
 from dynstack.hqp import _hcod_kernels
 from dynstack.scenarios.lotus import RELEASE_TIME, SHIFT_TIME
 from dynstack.scenarios.waist import REACH_TIME
@@ -616,13 +619,28 @@ class FailingSolves:
     with the kernel's true point.
 
     The kernel is replaced in every dynstack module that holds it (``from ... import``
-    aliases included); ``calls`` counts the solves it saw, so that a test can check that
-    the compiled path went through it.
+    aliases included), and the compiled cycle's one-call solve
+    (``_cycle_kernels.red_cycle_solved``, which calls the kernel from compiled code) reports
+    the same failure, so that the compiled path's retry by the backend reaches the replaced
+    kernel; ``calls`` counts the solves either saw, so that a test can check that the
+    compiled path went through them.
     """
 
     def __init__(self, monkeypatch, mode: str):
         self.mode, self.calls, self.fails = mode, 0, lambda n_levels: False
         real = _hcod_kernels.solve_hierarchy
+        real_cycle = _cycle_kernels.red_cycle_solved
+
+        def red_cycle_solved(*args):
+            self.calls += 1
+            out = real_cycle(*args)
+            if not self.fails(len(args[25]) - 1):  # args[25]: the level ends
+                return out
+            failed = (_hcod_kernels.STATUS_NUMERICAL_FAILURE if self.mode == "nan"
+                      else _hcod_kernels.STATUS_ITERATION_LIMIT)
+            return (out[0], failed, *out[2:])
+
+        monkeypatch.setattr(_cycle_kernels, "red_cycle_solved", red_cycle_solved)
 
         def solve_hierarchy(*args):
             self.calls += 1
@@ -677,6 +695,58 @@ def test_a_solver_failure_falls_back_as_on_the_generic_path(monkeypatch, mode, f
     assert (expected.ok, expected.fallback, expected.status) == (False, fallback, status)
     failing.fails = lambda n_levels: False
     step_and_compare(fast, generic, *states[2], 2 * DT, "after the failure")
+
+
+def test_active_set_cycles_solve_in_the_compiled_call(monkeypatch):
+    """With active_set the compiled cycle solves in its one call: the formulation's solve
+    (the backend's Python entry) is not called, and the solver time is the kernel's, inside
+    the cycle's time."""
+    fast, generic = talos_world(True), talos_world(False)
+    states = standing_states(fast.robot, 3, seed=37)
+    entries = []
+    solve = ReducedHQP.solve
+
+    def counted(self, *args):
+        entries.append(1)
+        return solve(self, *args)
+
+    monkeypatch.setattr(ReducedHQP, "solve", counted)
+    for k, (q, v) in enumerate(states):
+        before = time.perf_counter()
+        step_and_compare(fast, generic, q, v, k * DT, f"cycle {k}")
+        elapsed = time.perf_counter() - before
+        command = fast.controller._previous
+        assert 0.0 < command.timings.solver < command.timings.formulation + command.timings.solver
+        assert command.timings.formulation + command.timings.solver <= elapsed
+    assert len(entries) == len(states)  # the generic world's solves only
+
+
+def test_a_compiled_solve_not_optimal_at_once_is_solved_again_by_the_backend(monkeypatch):
+    """A one-call solve that ends at the iteration cap (a warm start that must be
+    abandoned, say) is solved again by the backend, whose retries give the generic path's
+    command; the cycle stays compiled."""
+    fast, generic = talos_world(True), talos_world(False)
+    states = standing_states(fast.robot, 3, seed=41)
+    step_and_compare(fast, generic, *states[0], 0.0, "first")
+    real = _cycle_kernels.red_cycle_solved
+
+    def capped(*args):
+        out = real(*args)
+        return (out[0], _hcod_kernels.STATUS_ITERATION_LIMIT, *out[2:])
+
+    monkeypatch.setattr(_cycle_kernels, "red_cycle_solved", capped)
+    entries = []
+    solve = ReducedHQP.solve
+
+    def counted(self, *args):
+        entries.append(1)
+        return solve(self, *args)
+
+    monkeypatch.setattr(ReducedHQP, "solve", counted)
+    for k, (q, v) in enumerate(states[1:], start=1):
+        entries.clear()
+        step_and_compare(fast, generic, q, v, k * DT, f"retried {k}")
+        assert len(entries) == 2  # the compiled cycle's retry and the generic world's solve
 
 
 def test_repeated_failures_repeat_the_previous_command(monkeypatch):

@@ -25,6 +25,8 @@ PHASES = (  # (phase, pattern on the frames under Controller.step), first match 
     ("compiled cycle: task rows, contact rows, RED levels (one call)",
      r"^CompiledCycle\._levels \("),
     ("compiled cycle: decode, wrenches, CoPs, ZMP, reports", r"^CompiledCycle\._command \("),
+    ("compiled cycle with active_set: levels, solve and decoding (one call)",
+     r"^CompiledCycle\._solved_step \("),
     ("compiled cycle: is the plan still valid", r"^(_Keyed\.fits|plan_for) \("),
     ("task rows (Task.compute)", r"\.compute \(dynstack/tasks/"),
     ("levels: maps (B, V, K), projection, stacking", r"^(\w+\.build_levels|_StackedRows\.__init__) \("),

@@ -501,8 +501,10 @@ READING = [
     (
         "- Reading: TSID's whole cycle is C++ behind one Python call per phase. dynstack's "
         "RED cycle is the compiled cycle (`dynstack.compiled_cycle`): the "
-        "Pinocchio calls of `Robot.update` and of the frames, then three numba calls (task "
-        "rows, contact rows and RED's levels; the active-set solve; the decoding). What is "
+        "Pinocchio calls of `Robot.update` and of the frames, then one numba call with the "
+        "active_set backend (task rows, contact rows and RED's levels, the solve, the "
+        "decoding; the solver time is the solve's, timed inside the call) and three with "
+        "another backend (the solve between them is the backend's Python entry). What is "
         "left above their sum is the cost of those calls' Python and the cache misses "
         "between them: every phase runs noticeably slower inside the closed loop (with the "
         "integration and the logging between the cycles) than repeated in isolation."

@@ -198,7 +198,10 @@ def goals(rows, ratio_rows) -> list[dict]:
                 f"RED solver / explicit-HQP solver (waist, {entry['solver']})",
                 entry["red_solver_over_hqp_solver"],
                 0.25,
-                "medians, same backend",
+                "medians, same backend" + (
+                    "; RED's solve timed inside the compiled call, HQP's with the backend's "
+                    "Python entry (`Formulation.solve`) around its kernel"
+                    if entry["solver"] == "active_set" else ""),
             )
     for scenario in ("waist", "lotus"):
         as_warm = find(kind="backend_replay", scenario=scenario, formulation="red",

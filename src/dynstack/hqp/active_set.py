@@ -69,7 +69,8 @@ class ActiveSet(NamedTuple):
     activity: np.ndarray
 
 
-_NO_WARM_START = np.zeros((1, 1), dtype=np.int8)
+NO_WARM_START = np.zeros((1, 1), dtype=np.int8)
+"""The kernel's warm-start argument when there is none."""
 
 
 _WORKSPACES = threading.local()
@@ -110,6 +111,20 @@ def _layout(ends: np.ndarray, min_norm: bool) -> tuple:
             (bounds, min_norm), tuple(slice(a, b) for a, b in pairwise(bounds))
         )
     return entry
+
+
+DEFAULT_SETTINGS = (RANK_THRESHOLD, FEASIBILITY_TOLERANCE, DUAL_TOLERANCE,
+                    float(kernels.UPDATE_MIN_HARD_ROWS), float(WARM_BUDGET))
+"""What :func:`solve_active_set` passes the kernel by default, for a compiled caller that
+runs the kernel itself (:func:`dynstack.formulations._cycle_kernels.red_cycle_solved`):
+rank threshold, feasibility and dual tolerances, ``update_min_hard_rows``, the warm
+start's budget; as floats (one numba tuple type)."""
+
+
+def warm_start_key(ends: np.ndarray) -> tuple:
+    """The :class:`ActiveSet` key of a min-norm solve of levels ``ends`` (a compiled caller
+    wraps the kernel's working sets in ``ActiveSet(warm_start_key(ends), activity)``)."""
+    return _layout(ends, True)[0]
 
 
 def solve_active_set(
@@ -153,7 +168,7 @@ def solve_active_set(
     A, lower, upper, ends = problem.A, problem.lower, problem.upper, problem.ends
     key, level_rows = _layout(ends, min_norm)
     use_warm = warm_start is not None and warm_start.key == key
-    warm = warm_start.activity if use_warm else _NO_WARM_START
+    warm = warm_start.activity if use_warm else NO_WARM_START
     m, n = A.shape
     if max_iterations is None:
         max_iterations = 10 * (m + n) + 100
@@ -173,12 +188,12 @@ def solve_active_set(
     iterations, status, trial_failures = run(warm, use_warm, budget, update_min_hard_rows)
     abandoned = use_warm and status == kernels.STATUS_ITERATION_LIMIT and budget < max_iterations
     if abandoned:
-        cold_iterations, status, _ = run(_NO_WARM_START, False, max_iterations - iterations,
+        cold_iterations, status, _ = run(NO_WARM_START, False, max_iterations - iterations,
                                          update_min_hard_rows)
         iterations += cold_iterations
     retried = status == kernels.STATUS_DEGRADED and update_min_hard_rows <= m
     if retried:  # the refactoring path: no factor updates (more than m hard rows needed)
-        retry_iterations, status, _ = run(_NO_WARM_START, False, max_iterations, m + 1)
+        retry_iterations, status, _ = run(NO_WARM_START, False, max_iterations, m + 1)
         iterations += retry_iterations
     return HQPSolution(
         x=x,
