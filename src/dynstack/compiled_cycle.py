@@ -1,4 +1,4 @@
-"""The compiled RED control cycle: the generic cycle's work in three numba calls.
+"""The compiled RED control cycle: the generic cycle's work in one to three numba calls.
 
 ``Controller.step`` runs this path (``Command.compiled``) when the cycle is RED (any HQP
 backend) on a free-floating robot standing on contacts that can balance its base, and

@@ -697,12 +697,9 @@ def test_a_solver_failure_falls_back_as_on_the_generic_path(monkeypatch, mode, f
     step_and_compare(fast, generic, *states[2], 2 * DT, "after the failure")
 
 
-def test_active_set_cycles_solve_in_the_compiled_call(monkeypatch):
-    """With active_set the compiled cycle solves in its one call: the formulation's solve
-    (the backend's Python entry) is not called, and the solver time is the kernel's, inside
-    the cycle's time."""
-    fast, generic = talos_world(True), talos_world(False)
-    states = standing_states(fast.robot, 3, seed=37)
+def counted_formulation_solves(monkeypatch) -> list:
+    """A list that gets an entry at every ``ReducedHQP.solve`` (the backend's Python
+    entry) from now on."""
     entries = []
     solve = ReducedHQP.solve
 
@@ -711,6 +708,16 @@ def test_active_set_cycles_solve_in_the_compiled_call(monkeypatch):
         return solve(self, *args)
 
     monkeypatch.setattr(ReducedHQP, "solve", counted)
+    return entries
+
+
+def test_active_set_cycles_solve_in_the_compiled_call(monkeypatch):
+    """With active_set the compiled cycle solves in its one call: the formulation's solve
+    (the backend's Python entry) is not called, and the solver time is the kernel's, inside
+    the cycle's time."""
+    fast, generic = talos_world(True), talos_world(False)
+    states = standing_states(fast.robot, 3, seed=37)
+    entries = counted_formulation_solves(monkeypatch)
     for k, (q, v) in enumerate(states):
         before = time.perf_counter()
         step_and_compare(fast, generic, q, v, k * DT, f"cycle {k}")
@@ -735,14 +742,7 @@ def test_a_compiled_solve_not_optimal_at_once_is_solved_again_by_the_backend(mon
         return (out[0], _hcod_kernels.STATUS_ITERATION_LIMIT, *out[2:])
 
     monkeypatch.setattr(_cycle_kernels, "red_cycle_solved", capped)
-    entries = []
-    solve = ReducedHQP.solve
-
-    def counted(self, *args):
-        entries.append(1)
-        return solve(self, *args)
-
-    monkeypatch.setattr(ReducedHQP, "solve", counted)
+    entries = counted_formulation_solves(monkeypatch)
     for k, (q, v) in enumerate(states[1:], start=1):
         entries.clear()
         step_and_compare(fast, generic, q, v, k * DT, f"retried {k}")

@@ -378,11 +378,7 @@ def rowwise_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm, no
     exact = True  # norms[j:] computed from scratch (not downdated) since the last step
     j = 0
     while j < size:
-        pivot = j
-        best = norms[j]
-        for c in range(j + 1, h):
-            if norms[c] > best:
-                best, pivot = norms[c], c
+        pivot = largest_from(norms, j, h)
         head_row = W[pivot, j:width]
         length_squared = dot(head_row, head_row)
         if length_squared <= limit or not length_squared > 0.0:
@@ -397,9 +393,7 @@ def rowwise_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm, no
         if pivot != j:
             for q in range(width):
                 W[j, q], W[pivot, q] = W[pivot, q], W[j, q]
-            perm[j], perm[pivot] = perm[pivot], perm[j]
-            norms[pivot] = norms[j]
-            reference[pivot] = reference[j]
+            pivot_moved(perm, norms, reference, j, pivot)
         head_row = W[j, j:width]
         length = np.sqrt(length_squared)
         V[j, width:] = 0.0
@@ -424,6 +418,27 @@ def rowwise_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm, no
         rank += 1
         j += 1
     return W, V, beta, perm, rank
+
+
+@njit(cache=True, inline="always")
+def largest_from(values, start, stop):
+    """The index of the largest of values[start:stop], the first of equal ones (the pivot
+    rule of both :func:`pivoted_lq` variants)."""
+    best, index = values[start], start
+    for c in range(start + 1, stop):
+        if values[c] > best:
+            best, index = values[c], c
+    return index
+
+
+@njit(cache=True, inline="always")
+def pivot_moved(perm, norms, reference, j, pivot):
+    """The bookkeeping of a pivot swap (row ``pivot`` to position j, the rows themselves
+    swapped by the caller): the permutation, and the norms of the row moved to ``pivot``
+    (the pivot's own are not read again)."""
+    perm[j], perm[pivot] = perm[pivot], perm[j]
+    norms[pivot] = norms[j]
+    reference[pivot] = reference[j]
 
 
 @njit(cache=True, fastmath=True, inline="always")
@@ -464,11 +479,7 @@ def transposed_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm,
     exact = True
     j = 0
     while j < size:
-        pivot = j
-        best = norms[j]
-        for c in range(j + 1, h):
-            if norms[c] > best:
-                best, pivot = norms[c], c
+        pivot = largest_from(norms, j, h)
         length_squared = 0.0
         for q in range(j, width):
             length_squared += T[q, pivot] * T[q, pivot]
@@ -487,9 +498,7 @@ def transposed_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm,
         if pivot != j:
             for q in range(width):
                 T[q, j], T[q, pivot] = T[q, pivot], T[q, j]
-            perm[j], perm[pivot] = perm[pivot], perm[j]
-            norms[pivot] = norms[j]
-            reference[pivot] = reference[j]
+            pivot_moved(perm, norms, reference, j, pivot)
         length = np.sqrt(length_squared)
         V[j, width:] = 0.0
         v = V[j, j:width]
