@@ -62,6 +62,9 @@ def test_rows_have_the_schema_and_finite_positive_times(result):
     assert any(r["kind"] == "backend_replay" for r in cases)
     assert any(r["kind"] == "growth" for r in cases)
     for row in cases:
+        if row["kind"] == "paired_tsid":  # the pairs of runs behind the TSID goals
+            assert len(row["runs"]["red"]) == len(row["runs"]["tsid"]) > 0
+            continue
         assert "error" not in row, row.get("error")
         assert ROW_KEYS <= set(row), ROW_KEYS - set(row)
         assert row["cycles"] > 0
@@ -201,3 +204,30 @@ def test_active_set_over_daqp_goal_per_scenario():
     lotus = by_name["active_set (warm) / daqp on the RED problems (lotus)"]
     assert waist["value"] == pytest.approx(0.5) and waist["met"] is True
     assert lotus["value"] == pytest.approx(0.75) and lotus["met"] is False
+
+
+def test_tsid_goals_compare_the_best_of_the_paired_runs():
+    """With paired runs, the RED/TSID goals are the ratios of each one's best median and
+    p90 (not of the first runs, minutes apart)."""
+    from dynstack.bench.run import goals
+
+    def run(median, p90):
+        return {"median": median, "p90": p90}
+
+    paired = {"kind": "paired_tsid", "cycles": 100,
+              "runs": {"red": [run(250.0, 400.0), run(230.0, 380.0)],
+                       "tsid": [run(300.0, 500.0), run(240.0, 450.0)]},
+              "best": {"red": run(230.0, 380.0), "tsid": run(240.0, 450.0)}}
+    first_runs = [
+        {"kind": "paper", "scenario": "waist", "formulation": "red", "solver": "active_set",
+         "cycle_us": run(250.0, 400.0)},
+        {"kind": "tsid", "formulation": "tsid", "variant": "same_stack",
+         "cycle_us": run(500.0, 900.0)},
+    ]
+    by_name = {g["goal"]: g for g in goals(first_runs + [paired], [])}
+    median = by_name["RED cycle median / TSID cycle median (waist stack)"]
+    p90 = by_name["RED cycle p90 / TSID cycle p90 (waist stack)"]
+    assert median["value"] == pytest.approx(230.0 / 240.0) and median["met"] is False
+    assert p90["value"] == pytest.approx(380.0 / 450.0) and p90["met"] is True
+    without = {g["goal"]: g for g in goals(first_runs, [])}
+    assert without["RED cycle median / TSID cycle median (waist stack)"]["value"] == 0.5

@@ -448,6 +448,17 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
                 for n in names
             ],
         )
+        paired = [r for r in cases if r.get("kind") == "paired_tsid"]
+        for r in paired:
+            each = ", ".join(f"{red_run['median']:.0f} / {tsid_run['median']:.0f}"
+                             for red_run, tsid_run in zip(r["runs"]["red"], r["runs"]["tsid"]))
+            lines += ["", (
+                f"Side by side (the goals): RED (compiled, active_set) and TSID's same-stack run, "
+                f"alternately, {len(r['runs']['red'])} times each on the {r['cycles']} cycles "
+                f"TSID completes; cycle medians RED / TSID per pair (µs): {each}; best medians "
+                f"{r['best']['red']['median']:.0f} / {r['best']['tsid']['median']:.0f}, best p90 "
+                f"{r['best']['red']['p90']:.0f} / {r['best']['tsid']['p90']:.0f}."
+            )]
         if "tsid" in images:
             lines += ["", f"![TSID]({images['tsid'].relative_to(docs)})"]
     else:

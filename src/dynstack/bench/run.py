@@ -160,7 +160,38 @@ def tsid_section(paper_rows, create_venv: bool, log) -> tuple[list, dict]:
         )
     if not rows:
         return [], {"ran": False, "reason": "every TSID run failed"}
+    same_stack = [r for r in rows if r["variant"] == "same_stack"]
+    if same_stack:
+        rows.append(paired_section(python, same_stack[0], log))
     return rows, {"ran": True, "venv": why, "python": str(python)}
+
+
+PAIRED_RUNS = 3
+"""RED's waist cycle and TSID's same-stack run, each on the cycles TSID completes, are run
+alternately this many times, and the goals compare each one's best median and p90: the
+machine is shared, a load that slows a whole run is common, and the two are otherwise run
+minutes apart (TSID's median was 154, 217 and 274 µs in three runs of the bench)."""
+
+
+def paired_section(python, tsid_same_stack: dict, log) -> dict:
+    """The row of :data:`PAIRED_RUNS` alternating runs of RED (compiled, active_set) and
+    TSID on the cycles TSID's same-stack run completes: each run's cycle median and p90."""
+    from dynstack.bench.paper import run_case
+    from dynstack.bench.tsid_compare import make_input, run_tsid, tsid_row
+
+    cycles = tsid_same_stack["cycles"]
+    spec = make_input(tsid_same_stack["cycles_run"])
+    runs = {"red": [], "tsid": []}
+    for _ in range(PAIRED_RUNS):
+        row, _ = run_case("waist", "red", "active_set", cycles)
+        runs["red"].append(row["cycle_us"])
+        runs["tsid"].append(tsid_row(run_tsid(python, spec))["cycle_us"])
+    best = {who: {key: min(run[key] for run in runs[who]) for key in ("median", "p90")}
+            for who in runs}
+    log(f"  paired runs on the first {cycles} cycles, RED / TSID cycle medians (µs): "
+        + ", ".join(f"{r['median']:.0f} / {t['median']:.0f}"
+                    for r, t in zip(runs["red"], runs["tsid"])))
+    return {"kind": "paired_tsid", "cycles": cycles, "runs": runs, "best": best}
 
 
 def goals(rows, ratio_rows) -> list[dict]:
@@ -179,7 +210,18 @@ def goals(rows, ratio_rows) -> list[dict]:
 
     tsid = find(formulation="tsid", variant="same_stack")
     red = find(scenario="waist", formulation="red", solver="active_set", kind="paper")
-    if tsid and red:
+    paired = find(kind="paired_tsid")
+    if paired:
+        best, n = paired["best"], paired["cycles"]
+        for statistic, target in (("median", 0.6), ("p90", 1.0)):
+            add(
+                f"RED cycle {statistic} / TSID cycle {statistic} (waist stack)",
+                best["red"][statistic] / best["tsid"][statistic],
+                target,
+                f"{best['red'][statistic]:.0f} µs vs {best['tsid'][statistic]:.0f} µs: the "
+                f"best of {PAIRED_RUNS} alternating runs each, on the {n} cycles TSID completes",
+            )
+    elif tsid and red:
         add(
             "RED cycle median / TSID cycle median (waist stack)",
             red["cycle_us"]["median"] / tsid["cycle_us"]["median"],
@@ -360,8 +402,9 @@ def main(
         for r in paper_rows
         if r["scenario"] == "waist" and r["formulation"] == "red" and "error" not in r
     ]
-    print_rows(red_rows + tsid_rows, log)
-    for r in red_rows + tsid_rows:
+    tsid_runs = [r for r in tsid_rows if r.get("kind") != "paired_tsid"]
+    print_rows(red_rows + tsid_runs, log)
+    for r in red_rows + tsid_runs:
         errors = ", ".join(f"{k} {v['max'] * 1e3:.2f}" for k, v in sorted(r["task_errors"].items()))
         log(
             f"  {r['formulation']}/{r.get('variant', r['solver'])} max task errors (×1e-3): {errors}"
