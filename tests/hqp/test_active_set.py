@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from dynstack.hqp import HQPStatus, Level, solve
+from dynstack.hqp import HQPStatus, Level, solve, validate_levels
+from dynstack.hqp._hcod_kernels import UPDATE_MIN_HARD_ROWS
+from dynstack.hqp.active_set import solve_active_set
 
 from .generators import (
     KINDS,
@@ -95,6 +97,40 @@ def test_min_norm_with_active_inequality():
     ]
     np.testing.assert_allclose(solve(levels).x, [0.5, 1.5], atol=1e-12)
     np.testing.assert_allclose(solve(levels, solver="cascade").x, [0.5, 1.5], atol=1e-7)
+
+
+PARTIAL_44 = (44, (8, 12, 6, 3, 6))
+PARTIAL_94 = (94, (38, 12, 8, 6, 6, 3))
+"""Robot-sized hierarchies with fewer rows than columns: freedom is left for min ||x||."""
+MIN_NORM_CASES = {
+    # on rows scaled 1e-3..1e3 the cascade's own min-norm QP is not accurate (ProxQP's
+    # ||x|| came out 2.6 % above active_set's on one): left out
+    "mixed n44": lambda: random_hierarchy(np.random.default_rng(7), *PARTIAL_44, kind="mixed"),
+    "inequalities n44": lambda: random_hierarchy(np.random.default_rng(8), *PARTIAL_44,
+                                                 kind="inequality_only"),
+    "rank deficient n94": lambda: random_hierarchy(np.random.default_rng(7), *ROBOT_94,
+                                                   kind="rank_deficient"),
+    "mixed n94": lambda: random_hierarchy(np.random.default_rng(9), *PARTIAL_94, kind="mixed"),
+    "robot-like n44": lambda: robot_like_hierarchy(np.random.default_rng(1), *PARTIAL_44),
+}
+_CASCADE_X = {}
+
+
+@pytest.mark.parametrize("update_min_hard_rows", [1, UPDATE_MIN_HARD_ROWS, 10**9],
+                         ids=["updates from 1 row", "default", "refactoring"])
+@pytest.mark.parametrize("case", list(MIN_NORM_CASES))
+def test_min_norm_point_matches_the_cascade(case, update_min_hard_rows):
+    """The last freedom goes to min ||x||: a strictly convex objective on the optimal set,
+    so x itself is unique and every path of the search must find the cascade's."""
+    levels = MIN_NORM_CASES[case]()
+    if case not in _CASCADE_X:
+        reference = solve(levels, solver="cascade")
+        assert reference.status == HQPStatus.OPTIMAL
+        _CASCADE_X[case] = reference.x
+    solution = solve_active_set(validate_levels(levels), update_min_hard_rows=update_min_hard_rows)
+    assert solution.status == HQPStatus.OPTIMAL
+    x_ref = _CASCADE_X[case]
+    np.testing.assert_allclose(solution.x, x_ref, atol=1e-6 * (1.0 + np.abs(x_ref).max()))
 
 
 def test_conflicting_level_keeps_higher_level_exact():
