@@ -258,16 +258,24 @@ class CompiledCycle(_Keyed):
             return None
         problem, maps = levels
         built = clock()
+        solution = self._backend_solve(controller, problem)
+        if solution is None:
+            return None
+        return self._command(controller, t, solution, maps,
+                             (start, updated, rows_done, contacts_done, built, clock()), clock)
+
+    def _backend_solve(self, controller, problem):
+        """The solve of ``problem`` by the controller's backend (``Formulation.solve``),
+        warm-started from the previous cycle's solution of the same shape, which it then
+        replaces; None when it fails (the cycle then runs on the generic path)."""
         shape = (problem.n, self._ends_bytes)
         reuse = controller.warm_start and shape == controller._warm_shape
         warm = controller._warm if reuse else None
         solution = controller.formulation.solve(problem, controller.solver, warm)
-        solver_end = clock()
         if not (solution.ok and all_finite(solution.x)):
             return None
         controller._warm, controller._warm_shape = solution.active_set, shape
-        return self._command(controller, t, solution, maps,
-                             (start, updated, rows_done, contacts_done, built, solver_end), clock)
+        return solution
 
     def _solved_step(self, controller, t, c_lower, times, clock):
         """The cycle from the levels on in one compiled call (the module docstring), or
@@ -296,21 +304,18 @@ class CompiledCycle(_Keyed):
             *self._workspace, self._level_norms)
         if not self._levels_usable(status, A_x, lower, upper):
             return None
-        shape = (n, self._ends_bytes)
         if solve_status == STATUS_OPTIMAL and decoded[0].size:
             solution = Solution(x=x[:n], status="OPTIMAL", iterations=iterations,
                                 active_set=ActiveSet(self._warm_key, activity),
                                 violations=[violations[rows] for rows in self._level_slices])
+            controller._warm, controller._warm_shape = solution.active_set, (n, self._ends_bytes)
         else:  # not optimal at once: the backend's own retries (warm abandoned, degraded)
             problem = StackedProblem(A_x, lower, upper, self.level_ends, self.names)
-            reuse = controller.warm_start and shape == controller._warm_shape
-            solution = controller.formulation.solve(problem, controller.solver,
-                                                    controller._warm if reuse else None)
-            solver_end = clock()
-            if not (solution.ok and all_finite(solution.x)):
+            solution = self._backend_solve(controller, problem)
+            if solution is None:
                 return None
+            solver_end = clock()
             decoded = None
-        controller._warm, controller._warm_shape = solution.active_set, shape
         return self._command(controller, t, solution, maps, (*times, built, solver_end), clock,
                              decoded)
 
@@ -330,11 +335,11 @@ class CompiledCycle(_Keyed):
                 float(t), self.task_table, self.task_weights, self.task_ints, self.task_floats,
                 self.trajectory_data, self.samples, self.contact_table, self.contact_floats,
                 self.frame_H, self.frame_J, self.frame_v, self.frame_drift, robot.q, robot.v,
-                robot.com,
-                robot.com_velocity, robot.com_drift, robot.J_com, robot.A, robot.parent_dof,
-                robot.b, self.C, c_lower, self.rank_threshold, self.level_ends, self.E,
-                self.E_tau, self.E_f, self.task_lower, self.task_upper, self.J6, self.rhs6,
-                self.origins, self.X, self.J, self.positions))
+                robot.com, robot.com_velocity, robot.com_drift, robot.J_com, robot.A,
+                robot.parent_dof, robot.b, self.C, c_lower, self.rank_threshold,
+                self.level_ends, self.E, self.E_tau, self.E_f, self.task_lower,
+                self.task_upper, self.J6, self.rhs6, self.origins, self.X, self.J,
+                self.positions))
         if not self._levels_usable(status, A_x, lower, upper):
             return None
         problem = StackedProblem(A_x, lower, upper, self.level_ends, self.names)

@@ -162,7 +162,10 @@ def tsid_section(paper_rows, create_venv: bool, log) -> tuple[list, dict]:
         return [], {"ran": False, "reason": "every TSID run failed"}
     same_stack = [r for r in rows if r["variant"] == "same_stack"]
     if same_stack:
-        rows.append(paired_section(python, same_stack[0], log))
+        try:
+            rows.append(paired_section(python, same_stack[0], log))
+        except Exception as error:  # noqa: BLE001 - the goals then use the first runs
+            log(f"  paired RED/TSID runs failed: {error}. The goals use the first runs.")
     return rows, {"ran": True, "venv": why, "python": str(python)}
 
 
