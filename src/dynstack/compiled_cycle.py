@@ -38,6 +38,7 @@ from __future__ import annotations
 import numpy as np
 
 from dynstack.command import Command, LevelReport, Timings
+from dynstack.contacts import unloaded_force
 from dynstack.formulations import _cycle_kernels, _red_kernels
 from dynstack.formulations._lapack import FactorizationError
 from dynstack.formulations.contact_set import _Layout
@@ -215,6 +216,7 @@ class CompiledCycle(_Keyed):
             if contact.reference is None and contact.kp:  # as Contact.motion_rows does
                 contact.set_reference(robot)
         layout = self._layout = _Layout(contacts, list(bound_names))
+        self.unloaded = unloaded_force(robot)
         self.contact_names = [contact.name for contact in contacts]
         self.point_starts = layout.point_starts
         self.normals = layout.normals
@@ -300,7 +302,7 @@ class CompiledCycle(_Keyed):
             robot.parent_dof, robot.b, self.C, c_lower, self.rank_threshold, self.level_ends,
             self.E, self.E_tau, self.E_f, self.task_lower, self.task_upper, self.J6, self.rhs6,
             self.origins, self.X, self.J, self.positions, self.normals, self.point_starts,
-            robot.na, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations, activity,
+            robot.na, self.unloaded, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations, activity,
             *self._workspace, self._level_norms)
         if not self._levels_usable(status, A_x, lower, upper):
             return None
@@ -366,7 +368,7 @@ class CompiledCycle(_Keyed):
         if decoded is None:
             decoded = _cycle_kernels.red_cycle_decode(
                 BV, B_delta_c, robot.A, robot.b, self.J, F, f0, solution.x, robot.na,
-                self.positions, self.normals, self.point_starts, self.origins)
+                self.positions, self.normals, self.point_starts, self.origins, self.unloaded)
         qdd, tau, f, wrenches, cops, zmp = decoded
         names = self.contact_names
         forces = self._layout.split(f)

@@ -28,6 +28,18 @@ from dynstack.tasks._kernels import se3_error
 #: for two orthogonal tangents, which implies ‖f_t‖ <= μ n · f.
 INNER_PYRAMID_FACTOR = 1.0 / np.sqrt(2.0)
 
+UNLOADED_FORCE_FRACTION = 1e-9
+"""A contact whose total normal force Σ n·f_i is at most this fraction of the robot's
+weight carries no load: its CoP is NaN, and so is the ZMP when F_z is that small. Below
+it a CoP is a ratio of rounding errors (a foot the solver unloads keeps forces of about
+1e-12 N, and their CoP can land anywhere)."""
+
+
+def unloaded_force(robot) -> float:
+    """The normal force [N] at or below which a contact counts as unloaded
+    (``UNLOADED_FORCE_FRACTION`` of the robot's weight)."""
+    return UNLOADED_FORCE_FRACTION * robot.mass * float(np.linalg.norm(robot.gravity))
+
 
 def _skew(r: np.ndarray) -> np.ndarray:
     """[r]× such that [r]× y = r × y."""
@@ -355,12 +367,13 @@ class Contact:
         """Centre of pressure: Σ (n·f_i) x_i / Σ (n·f_i) with x_i the world point positions.
 
         For points on a plane orthogonal to n this is the point of that plane about which
-        the moment of the contact wrench is along n. NaN when Σ n·f_i <= 0.
+        the moment of the contact wrench is along n. NaN when the contact is unloaded,
+        Σ n·f_i <= :func:`unloaded_force`.
         """
         forces = self._forces(f)
         pressures = forces @ self.normal
         total = pressures.sum()
-        if total <= 0:
+        if total <= unloaded_force(robot):
             return np.full(3, np.nan)
         return pressures @ self.point_positions(robot) / total
 
@@ -409,7 +422,7 @@ def zmp(robot, contacts, forces, ground_height: float = 0.0) -> np.ndarray:
         ground_height: h, the height of the ground plane.
 
     Returns:
-        (3,) world ZMP; NaN when F_z <= 0 (no vertical support).
+        (3,) world ZMP; NaN when F_z <= :func:`unloaded_force` (no vertical support).
     """
     contact_list = list(contacts.values()) if isinstance(contacts, Mapping) else list(contacts)
     if not contact_list:
@@ -420,7 +433,7 @@ def zmp(robot, contacts, forces, ground_height: float = 0.0) -> np.ndarray:
         point_forces = contact._forces(f)
         total_force += point_forces.sum(axis=0)
         total_moment += np.cross(contact.point_positions(robot), point_forces).sum(axis=0)
-    if total_force[2] <= 0:
+    if total_force[2] <= unloaded_force(robot):
         return np.full(3, np.nan)
     h = float(ground_height)
     return np.array(

@@ -6,6 +6,8 @@ import pytest
 
 from robot_test_states import random_state
 
+from dynstack.robot import model as model_module
+
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 ROLES = ("left_foot", "right_foot", "left_hand", "right_hand", "waist", "head")
 
@@ -217,8 +219,10 @@ def test_lazy_frame_quantities_equal_eager_ones_whatever_is_read_and_in_which_or
             # A random subset in a random order: a quantity skipped at one update must be
             # recomputed (not the stale value) at the next one that reads it.
             for index in rng.permutation(4)[: rng.integers(1, 5)]:
-                np.testing.assert_array_equal(readers[index](frame), expected[index])
-                np.testing.assert_array_equal(readers[index](frame), expected[index])
+                tolerance = 1e-13 * (1.0 + np.abs(expected[index]).max())  # rounding
+                np.testing.assert_allclose(readers[index](frame), expected[index], rtol=0,
+                                           atol=tolerance)
+                np.testing.assert_array_equal(readers[index](frame), readers[index](frame))
 
 
 def test_frame_quantities_are_computed_at_first_read_only(robots, monkeypatch):
@@ -226,9 +230,9 @@ def test_frame_quantities_are_computed_at_first_read_only(robots, monkeypatch):
     frame = robot.frames["left_hand"]
     robot.register_frame(frame)
     calls = []
-    original = pin.getFrameJacobian
-    monkeypatch.setattr(pin, "getFrameJacobian",
-                        lambda *args: calls.append(args[2]) or original(*args))
+    original = model_module.frames_from_joints
+    monkeypatch.setattr(model_module, "frames_from_joints",
+                        lambda *args: calls.append(args[4]) or original(*args))
     robot.update(*random_state(robot, np.random.default_rng(22)))
     assert calls == []
     jacobian = robot.jacobian(frame)
@@ -260,3 +264,70 @@ def test_frame_motion_is_the_four_frame_quantities_of_the_update(robots):
         np.testing.assert_allclose(drift, drift_reference.vector, atol=1e-10)
         assert robot.placement(frame).homogeneous == pytest.approx(homogeneous)
         assert robot.jacobian(frame) is jacobian and robot.drift(frame) is drift
+
+
+def _reference_frames(model, q, v, frame_ids):
+    """Placement, Jacobian, velocity and classical acceleration (LWA) of the frames from
+    Pinocchio's frame functions on fresh data evaluated at (q, v)."""
+    reference = model.createData()
+    pin.forwardKinematics(model, reference, q, v, np.zeros(model.nv))
+    pin.computeJointJacobians(model, reference, q)
+    return (np.array([pin.updateFramePlacement(model, reference, i).homogeneous
+                      for i in frame_ids]),
+            np.array([pin.getFrameJacobian(model, reference, i, LWA) for i in frame_ids]),
+            np.array([pin.getFrameVelocity(model, reference, i, LWA).vector for i in frame_ids]),
+            np.array([pin.getFrameClassicalAcceleration(model, reference, i, LWA).vector
+                      for i in frame_ids]))
+
+
+def _read_frames(robot, frame_ids):
+    n = len(frame_ids)
+    out = (np.full((n, 4, 4), np.nan), np.full((n, 6, robot.nv), np.nan),
+           np.full((n, 6), np.nan), np.full((n, 6), np.nan))
+    robot.read_frames(frame_ids, *out)
+    return out
+
+
+@pytest.mark.parametrize("name", ["talos", "romeo", "g1", "ur5"])
+@pytest.mark.parametrize("by_pinocchio", [False, True])
+def test_read_frames_matches_pinocchio_frame_functions_for_every_frame(robots, name,
+                                                                       by_pinocchio):
+    """Every frame of the model (bodies, joints, fixed frames, the universe's), at random
+    states one after the other: the numba reading of the joints' views of ``data``
+    (``by_pinocchio`` False) and the fallback by Pinocchio's frame functions (True)."""
+    robot = robots(name)
+    frame_ids = robot.frame_ids([frame.name for frame in robot.model.frames])
+    views = robot._joint_views
+    assert views is not None, "the joint views of data must be available with this Pinocchio"
+    robot._joint_views = None if by_pinocchio else views
+    try:
+        for seed in (31, 32, 33):
+            q, v = random_state(robot, np.random.default_rng(seed))
+            robot.update(q, v)
+            got = _read_frames(robot, frame_ids)
+            for what, actual, expected in zip(("placement", "jacobian", "velocity", "drift"),
+                                              got, _reference_frames(robot.model, q, v,
+                                                                     frame_ids)):
+                scale = 1.0 + np.abs(expected).max()
+                np.testing.assert_allclose(actual, expected, rtol=0, atol=1e-13 * scale,
+                                           err_msg=f"{name} seed {seed}: {what}")
+    finally:
+        robot._joint_views = views
+
+
+def test_joint_views_follow_data_and_cannot_be_written(robots):
+    """The views are of ``data`` itself (a new update shows through them) and read-only."""
+    robot = robots("talos")
+    placements, velocities, accelerations, jacobians = robot._joint_views
+    joint = robot.model.getJointId("arm_left_7_joint")
+    for seed in (41, 42):
+        robot.update(*random_state(robot, np.random.default_rng(seed)))
+        placement = robot.data.oMi[joint]
+        np.testing.assert_array_equal(placements[joint, :9].reshape(3, 3).T, placement.rotation)
+        np.testing.assert_array_equal(placements[joint, 9:], placement.translation)
+        np.testing.assert_array_equal(velocities[joint], robot.data.v[joint].vector)
+        np.testing.assert_array_equal(accelerations[joint], robot.data.a[joint].vector)
+        np.testing.assert_array_equal(jacobians, robot.data.J)
+    for view in robot._joint_views:
+        with pytest.raises(ValueError):
+            view[0, 0] = 1.0

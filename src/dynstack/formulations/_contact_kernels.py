@@ -58,13 +58,15 @@ def write_point_rows(points, rotation, translation, J6, X, J, positions):
 
 
 @njit(cache=True)
-def force_diagnostics(f, positions, normals, point_starts, frame_origins, ground_height):
+def force_diagnostics(f, positions, normals, point_starts, frame_origins, ground_height,
+                      unloaded):
     """Wrenches, centres of pressure and the ZMP of the stacked point forces f.
 
     Returns (wrenches (m, 6): (Σ f_i, Σ r_i × f_i) at each contact frame origin, r_i the
     offset of point i from it; cops (m, 3): Σ (n·f_i) x_i / Σ n·f_i, NaN when that sum is
-    ≤ 0; zmp (3,): the point of z = h where the moment of all the forces has no
-    horizontal component, NaN when F_z ≤ 0).
+    ≤ ``unloaded`` (:func:`dynstack.contacts.unloaded_force`); zmp (3,): the point of
+    z = h where the moment of all the forces has no horizontal component, NaN when
+    F_z ≤ ``unloaded``).
     """
     m = point_starts.shape[0]
     n_points = positions.shape[0]
@@ -100,9 +102,9 @@ def force_diagnostics(f, positions, normals, point_starts, frame_origins, ground
             moment_x += py * fz - pz * fy
             moment_y += pz * fx - px * fz
         for a in range(3):
-            cops[j, a] = cops[j, a] / pressure_total if pressure_total > 0.0 else np.nan
+            cops[j, a] = cops[j, a] / pressure_total if pressure_total > unloaded else np.nan
     zmp = np.full(3, np.nan)
-    if force[2] > 0.0:
+    if force[2] > unloaded:
         zmp[0] = (ground_height * force[0] - moment_y) / force[2]
         zmp[1] = (ground_height * force[1] + moment_x) / force[2]
         zmp[2] = ground_height

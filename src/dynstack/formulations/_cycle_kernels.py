@@ -77,11 +77,13 @@ def red_cycle_levels(t, task_table, task_weights, task_ints, task_floats, trajec
 
 @njit(cache=True)
 def red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals, point_starts,
-                     origins):
+                     origins, unloaded):
     """(q̈, τ, f, wrenches, cops, zmp): :func:`decode_command`, then
-    :func:`force_diagnostics` of f on the ground z = 0."""
+    :func:`force_diagnostics` of f on the ground z = 0 (no CoP for a contact carrying at
+    most ``unloaded`` newtons)."""
     qdd, tau, f = decode_command(BV, B_delta_c, A, b, J, F, f0, x, na)
-    wrenches, cops, zmp = force_diagnostics(f, positions, normals, point_starts, origins, 0.0)
+    wrenches, cops, zmp = force_diagnostics(f, positions, normals, point_starts, origins, 0.0,
+                                            unloaded)
     return qdd, tau, f, wrenches, cops, zmp
 
 
@@ -90,8 +92,8 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
                      samples, contact_table, contact_floats, frame_H, frame_J, frame_v,
                      frame_drift, q, v, com, com_velocity, com_drift, J_com, A, parent, b, C,
                      c_lower, rank_threshold, level_ends, E, E_tau, E_f, task_lower, task_upper,
-                     J6, rhs6, origins, X, J, positions, normals, point_starts, na, settings,
-                     warm_activity, warm_n, x_buffer, violations, activity, floats, ints, sides,
+                     J6, rhs6, origins, X, J, positions, normals, point_starts, na, unloaded,
+                     settings, warm_activity, warm_n, x_buffer, violations, activity, floats, ints, sides,
                      flags, level_norms):
     """:func:`red_cycle_levels`, the ``active_set`` kernel's solve of its levels
     (:func:`dynstack.hqp._hcod_kernels.solve_hierarchy`, the last freedom on min ||x||),
@@ -135,6 +137,6 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
     solved = monotonic_seconds()
     if solve_status == STATUS_OPTIMAL and np.all(np.isfinite(x)):
         decoded = red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals,
-                                   point_starts, origins)
+                                   point_starts, origins, unloaded)
     return (status, solve_status, iterations, n, levels_done, solved, (A_x, lower, upper),
             (BV, B_delta_c, F, f0), decoded)

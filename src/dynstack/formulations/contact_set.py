@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from dynstack.contacts import unloaded_force
 from dynstack.formulations._contact_kernels import force_diagnostics, write_contact_rows
 
 
@@ -95,6 +96,7 @@ class ContactSet:
     def __init__(self, robot, contacts, normal_force_bounds: dict[str, float] | None = None,
                  previous: "ContactSet | None" = None):
         self.contacts = list(contacts)
+        self.unloaded = unloaded_force(robot)
         bounds = normal_force_bounds or {}
         bound_names = sorted(name for name in bounds if any(c.name == name for c in self.contacts))
         layout = previous._layout if previous is not None else None
@@ -125,18 +127,21 @@ class ContactSet:
     def diagnostics(self, f: np.ndarray, ground_height: float = 0.0):
         """(wrenches (m, 6), cops (m, 3), zmp (3,)) of f: see the three methods below."""
         return force_diagnostics(np.ascontiguousarray(f, dtype=float), self.positions, self.normals,
-                                 self.point_starts, self.origins, float(ground_height))
+                                 self.point_starts, self.origins, float(ground_height),
+                                 self.unloaded)
 
     def wrenches(self, f: np.ndarray) -> np.ndarray:
         """(m, 6) wrench (Σ f_i, Σ r_i × f_i) of each contact at its frame origin: Xᵀ f."""
         return self.diagnostics(f)[0]
 
     def cops(self, f: np.ndarray) -> np.ndarray:
-        """(m, 3) centre of pressure of each contact, Σ (n·f_i) x_i / Σ n·f_i (NaN if ≤ 0)."""
+        """(m, 3) centre of pressure of each contact, Σ (n·f_i) x_i / Σ n·f_i (NaN when the
+        contact is unloaded: :func:`dynstack.contacts.unloaded_force`)."""
         return self.diagnostics(f)[1]
 
     def zmp(self, f: np.ndarray, ground_height: float = 0.0) -> np.ndarray:
-        """The global ZMP on z = h (as :func:`dynstack.contacts.zmp`), NaN if F_z ≤ 0."""
+        """The global ZMP on z = h (as :func:`dynstack.contacts.zmp`), NaN when F_z is at
+        most :func:`dynstack.contacts.unloaded_force`."""
         return self.diagnostics(f, ground_height)[2]
 
     def split(self, f: np.ndarray) -> dict[str, np.ndarray]:

@@ -17,12 +17,17 @@ tasks, contacts and formulations read (interfaces.md, section 2):
    ``data.oMi`` and leaves ``data.J`` untouched).
 
 Frame quantities (placement, LOCAL_WORLD_ALIGNED Jacobian, velocity and classical
-acceleration at q̈ = 0) are read from ``data`` lazily, frame by frame: the first read of
-any of them after an update computes the four, so a cycle pays only for the frames its
-tasks and contacts read (nothing for a frame read once while building a scenario), and a
-task reads all four with one lookup (:meth:`Robot.frame_motion`). The values are those
-an eager evaluation right after the update gives, as long as no other code runs a
-Pinocchio algorithm on ``Robot.data`` (it is the Robot's own cache).
+acceleration at q̈ = 0) are computed lazily, frame by frame: the first read of any of them
+after an update computes the four, so a cycle pays only for the frames its tasks and
+contacts read (nothing for a frame read once while building a scenario), and a task
+reads all four with one lookup (:meth:`Robot.frame_motion`). :meth:`Robot.read_frames`
+(the compiled cycle's reading) computes them for a list of frames at once. Both make one
+numba call on read-only views of the joints' placements, velocities, accelerations and
+Jacobians in ``data`` (:mod:`dynstack.robot._frame_kernels`; Pinocchio's frame
+functions take 22 µs for the waist cycle's 5 frames, the call 4), so the generic and the
+compiled cycle read the same numbers. The values are those of an evaluation right after
+the update, as long as no other code runs a Pinocchio algorithm on ``Robot.data`` (it is
+the Robot's own cache).
 """
 
 from __future__ import annotations
@@ -33,6 +38,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+from numpy.lib.stride_tricks import as_strided
+
+from dynstack.robot._frame_kernels import JOINT_PLACEMENT_SIZE, frames_from_joints
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -74,10 +82,45 @@ class ContactSurface:
         object.__setattr__(self, "normal_in_frame", normal)
 
 
+class _FrameReader:
+    """What :func:`dynstack.robot._frame_kernels.frames_from_joints` reads of frames
+    ``frame_ids`` besides the joints' quantities: each frame's parent joint, placement in
+    it and support columns."""
+
+    def __init__(self, model, frame_ids: tuple[int, ...]) -> None:
+        self.frame_ids = frame_ids
+        frames = [model.frames[frame_id] for frame_id in frame_ids]
+        self.parents = np.array([frame.parentJoint for frame in frames], dtype=np.int64)
+        self.local_rotations = np.array([frame.placement.rotation for frame in frames])
+        self.local_translations = np.array([frame.placement.translation for frame in frames])
+        self.supports = np.zeros((len(frames), model.nv), dtype=np.uint8)
+        for k, frame in enumerate(frames):
+            for joint in model.supports[frame.parentJoint][1:]:
+                first = model.idx_vs[joint]
+                self.supports[k, first : first + model.nvs[joint]] = 1
+
+    def read(self, joint_views, homogeneous, jacobian, velocity, drift) -> None:
+        """The frames' quantities from the joints' (:func:`_joint_views`), in one call."""
+        placements, velocities, accelerations, jacobians = joint_views
+        frames_from_joints(placements, velocities, accelerations, jacobians, self.parents,
+                           self.local_rotations, self.local_translations, self.supports,
+                           homogeneous, jacobian, velocity, drift)
+
+    def read_by_pinocchio(self, model, data, homogeneous, jacobian, velocity, drift) -> None:
+        """The same quantities from Pinocchio's frame functions, four calls per frame."""
+        for k, frame_id in enumerate(self.frame_ids):
+            homogeneous[k] = pin.updateFramePlacement(model, data, frame_id).homogeneous
+            jacobian[k] = pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
+            velocity[k] = pin.getFrameVelocity(model, data, frame_id, LOCAL_WORLD_ALIGNED).vector
+            drift[k] = pin.getFrameClassicalAcceleration(model, data, frame_id,
+                                                         LOCAL_WORLD_ALIGNED).vector
+
+
 class _FrameCache:
     """The quantities of one registered frame at update number ``stamp``: placement
     (pin.SE3) and its homogeneous matrix, LOCAL_WORLD_ALIGNED Jacobian, velocity and
-    classical acceleration at q̈ = 0. All are new objects (never views of ``data``), so
+    classical acceleration at q̈ = 0, read as :meth:`Robot.read_frames` reads them (so
+    both give the same numbers). All are new objects (never views of ``data``), so
     values kept from an earlier cycle stay valid."""
 
     __slots__ = ("frame_id", "stamp", "placement", "homogeneous", "jacobian", "velocity", "drift")
@@ -86,15 +129,13 @@ class _FrameCache:
         self.frame_id = frame_id
         self.stamp = -1
 
-    def refresh(self, model, data, stamp: int) -> None:
-        frame_id = self.frame_id
-        self.placement = pin.updateFramePlacement(model, data, frame_id)  # a copy
-        self.homogeneous = self.placement.homogeneous
-        self.jacobian = pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
-        self.velocity = pin.getFrameVelocity(model, data, frame_id,
-                                             LOCAL_WORLD_ALIGNED).vector.copy()
-        self.drift = pin.getFrameClassicalAcceleration(model, data, frame_id,
-                                                       LOCAL_WORLD_ALIGNED).vector.copy()
+    def refresh(self, robot, stamp: int) -> None:
+        homogeneous, jacobian = np.empty((1, 4, 4)), np.empty((1, 6, robot.nv))
+        velocity, drift = np.empty((1, 6)), np.empty((1, 6))
+        robot.read_frames((self.frame_id,), homogeneous, jacobian, velocity, drift)
+        self.homogeneous, self.jacobian = homogeneous[0], jacobian[0]
+        self.velocity, self.drift = velocity[0], drift[0]
+        self.placement = pin.SE3(self.homogeneous)
         self.stamp = stamp
 
 
@@ -159,6 +200,8 @@ class Robot:
         self.effort_limit = _unspecified_as_infinite(model.effortLimit[root_nv:])
         self._zero_acceleration = np.zeros(self.nv)
         self._frame_cache: dict[str, _FrameCache] = {}
+        self._frame_readers: dict[tuple[int, ...], _FrameReader] = {}
+        self._joint_views = _joint_views(self.data)
         self._stamp = 0  # number of successful updates: frame values of older stamps are stale
         for frame in list(self.frames.values()) + [s.frame for s in self.surfaces.values()]:
             self._require_frame(frame)
@@ -221,15 +264,18 @@ class Robot:
     def read_frames(self, frame_ids, homogeneous, jacobian, velocity, drift) -> None:
         """Write the :meth:`frame_motion` of frames ``frame_ids`` (:meth:`frame_ids`) at
         the last update into row k of homogeneous (n, 4, 4), jacobian (n, 6, nv),
-        velocity (n, 6) and drift (n, 6): the same Pinocchio calls, without the
-        per-frame cache (what the compiled cycle reads every cycle)."""
-        model, data = self.model, self.data
-        for k, frame_id in enumerate(frame_ids):
-            homogeneous[k] = pin.updateFramePlacement(model, data, frame_id).homogeneous
-            jacobian[k] = pin.getFrameJacobian(model, data, frame_id, LOCAL_WORLD_ALIGNED)
-            velocity[k] = pin.getFrameVelocity(model, data, frame_id, LOCAL_WORLD_ALIGNED).vector
-            drift[k] = pin.getFrameClassicalAcceleration(model, data, frame_id,
-                                                         LOCAL_WORLD_ALIGNED).vector
+        velocity (n, 6) and drift (n, 6), without the per-frame cache (what the compiled
+        cycle reads every cycle): one numba call on views of the joints' quantities in
+        ``data`` (:mod:`dynstack.robot._frame_kernels`), or Pinocchio's frame functions
+        frame by frame when those views are not available (:func:`_joint_views`)."""
+        reader = self._frame_readers.get(frame_ids)
+        if reader is None:
+            reader = self._frame_readers[frame_ids] = _FrameReader(self.model, frame_ids)
+        if self._joint_views is None:
+            reader.read_by_pinocchio(self.model, self.data, homogeneous, jacobian, velocity,
+                                     drift)
+        else:
+            reader.read(self._joint_views, homogeneous, jacobian, velocity, drift)
 
     # ------------------------------------------------------------------ update
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -265,7 +311,7 @@ class Robot:
             self.register_frame(frame)
             cache = self._frame_cache[frame]
         if cache.stamp != self._stamp:
-            cache.refresh(self.model, self.data, self._stamp)
+            cache.refresh(self, self._stamp)
         return cache
 
     def _frame_id(self, name: str) -> int:
@@ -301,6 +347,52 @@ def all_finite(x: np.ndarray) -> bool:
     case (NaN/inf always make it non-finite; only an overflow needs the entrywise test):
     in a control cycle it costs a fraction of ``np.isfinite(x).all()``."""
     return math.isfinite(x @ x) or bool(np.isfinite(x).all())
+
+
+def _address(array: np.ndarray) -> int:
+    return array.__array_interface__["data"][0]
+
+
+def _joint_views(data):
+    """(placements (n_joints, 12), velocities (n_joints, 6), accelerations at q̈ = 0
+    (n_joints, 6), joint Jacobians (6, nv)): read-only numpy views of ``data.oMi``,
+    ``data.v``, ``data.a`` and ``data.J`` (layouts in :mod:`dynstack.robot._frame_kernels`),
+    valid for the life of ``data``; None unless every joint's element is where the views
+    put it (an SE3 stored as R column-major then its translation, a motion as its linear
+    then its angular part, each vector of elements evenly spaced).
+
+    Pinocchio's bindings return each element as a view of ``data``; one view spans them
+    all once their addresses are checked."""
+    n_joints = len(data.oMi)
+    rotations = [data.oMi[i].rotation for i in range(n_joints)]
+    translations = [data.oMi[i].translation for i in range(n_joints)]
+    if n_joints < 2 or rotations[0].strides != (8, 24):
+        return None
+    first = _address(rotations[0])
+    step = _address(rotations[1]) - first
+    if step < 8 * JOINT_PLACEMENT_SIZE or any(
+            _address(rotations[i]) != first + i * step
+            or _address(translations[i]) != first + i * step + 72 for i in range(n_joints)):
+        return None
+    placements = as_strided(rotations[0], shape=(n_joints, JOINT_PLACEMENT_SIZE),
+                            strides=(step, 8), writeable=False)
+    motions = []
+    for vector in (data.v, data.a):
+        linear = [vector[i].linear for i in range(n_joints)]
+        angular = [vector[i].angular for i in range(n_joints)]
+        first = _address(linear[0])
+        step = _address(linear[1]) - first
+        if step < 48 or any(_address(linear[i]) != first + i * step
+                            or _address(angular[i]) != first + i * step + 24
+                            for i in range(n_joints)):
+            return None
+        motions.append(as_strided(linear[0], shape=(n_joints, 6), strides=(step, 8),
+                                  writeable=False))
+    jacobians = data.J
+    if jacobians.shape != (6, data.M.shape[0]) or _address(jacobians) != _address(data.J):
+        return None
+    jacobians.flags.writeable = False
+    return placements, motions[0], motions[1], jacobians
 
 
 def _parent_dofs(model: pin.Model) -> np.ndarray:
