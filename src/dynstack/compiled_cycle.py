@@ -302,8 +302,8 @@ class CompiledCycle(_Keyed):
             robot.parent_dof, robot.b, self.C, c_lower, self.rank_threshold, self.level_ends,
             self.E, self.E_tau, self.E_f, self.task_lower, self.task_upper, self.J6, self.rhs6,
             self.origins, self.X, self.J, self.positions, self.normals, self.point_starts,
-            robot.na, self.unloaded, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations, activity,
-            *self._workspace, self._level_norms)
+            robot.na, self.unloaded, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations,
+            activity, *self._workspace, self._level_norms)
         if not self._levels_usable(status, A_x, lower, upper):
             return None
         if solve_status == STATUS_OPTIMAL and decoded[0].size:

@@ -93,8 +93,8 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
                      frame_drift, q, v, com, com_velocity, com_drift, J_com, A, parent, b, C,
                      c_lower, rank_threshold, level_ends, E, E_tau, E_f, task_lower, task_upper,
                      J6, rhs6, origins, X, J, positions, normals, point_starts, na, unloaded,
-                     settings, warm_activity, warm_n, x_buffer, violations, activity, floats, ints, sides,
-                     flags, level_norms):
+                     settings, warm_activity, warm_n, x_buffer, violations, activity, floats, ints,
+                     sides, flags, level_norms):
     """:func:`red_cycle_levels`, the ``active_set`` kernel's solve of its levels
     (:func:`dynstack.hqp._hcod_kernels.solve_hierarchy`, the last freedom on min ||x||),
     then :func:`red_cycle_decode`: the cycle after the frames are read, in one call.
