@@ -570,20 +570,23 @@ def apply_reflectors_right(X, V, beta, count):
 @njit(cache=True, fastmath=True)
 def apply_reflectors_left(V, beta, count, Y):
     """Y ← H_0 ⋯ H_{count-1} Y in place (Y (r, c), rows contiguous): Q Y, reflectors last
-    first, each as d = vᵀ Y accumulated over the rows, then Y[q] −= β v_q d."""
+    first, each as d = vᵀ Y accumulated over the rows (the rows of Y that v_q = 0 leaves
+    out skipped: the zero rows of an identity block), then Y[q] −= β v_q d."""
     r, c = Y.shape
     d = np.empty(c)
     for j in range(count - 1, -1, -1):
         v = V[j]
-        d[:] = 0.0
+        for k in range(c):
+            d[k] = 0.0
         for q in range(j, r):
-            axpy(v[q], Y[q], d)
+            if v[q] != 0.0:
+                axpy(v[q], Y[q], d)
         b = beta[j]
         for q in range(j, r):
             axpy(-b * v[q], d, Y[q])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def null_columns(V, beta, rank, r):
     """Q[:, rank:] (r, r - rank) of the reflectors H_0 ⋯ H_{rank-1}, formed by applying them
     (last first) to the trailing columns of the identity."""
