@@ -41,6 +41,7 @@ import pinocchio as pin
 from numpy.lib.stride_tricks import as_strided
 
 from dynstack.robot._frame_kernels import JOINT_PLACEMENT_SIZE, frames_from_joints
+from dynstack.robot._state_kernels import state_is_valid
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -284,14 +285,10 @@ class Robot:
         Raises ValueError when q or v have the wrong shape, contain NaN/inf, or when the
         free-flyer quaternion is not unit within ``QUATERNION_NORM_TOLERANCE``.
         """
-        q = self._checked(q, "q", self.nq)
-        v = self._checked(v, "v", self.nv)
-        if self.has_free_flyer:
-            quaternion = q[3:7]
-            norm = math.sqrt(quaternion @ quaternion)
-            if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
-                raise ValueError(f"q[3:7] is the free-flyer quaternion, its norm is {norm!r}, "
-                                 f"expected 1 within {QUATERNION_NORM_TOLERANCE} for {self.name}")
+        q, v = np.array(q, dtype=float), np.array(v, dtype=float)
+        if (q.shape != (self.nq,) or v.shape != (self.nv,)
+                or not state_is_valid(q, v, self.has_free_flyer, QUATERNION_NORM_TOLERANCE)):
+            self._raise_invalid_state(q, v)
         self.q, self.v = q, v
         model, data, zero = self.model, self.data, self._zero_acceleration
         pin.forwardKinematics(model, data, q, v, zero)
@@ -324,6 +321,14 @@ class Robot:
             close = difflib.get_close_matches(str(name), known, n=5, cutoff=0.5)
             hint = f"; close matches: {', '.join(close)}" if close else ""
             raise ValueError(f"unknown frame {name!r} for {self.name}{hint}")
+
+    def _raise_invalid_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """The ValueError of :meth:`update` for the state (q, v) that failed its checks."""
+        self._checked(q, "q", self.nq)
+        self._checked(v, "v", self.nv)
+        norm = math.sqrt(q[3:7] @ q[3:7])
+        raise ValueError(f"q[3:7] is the free-flyer quaternion, its norm is {norm!r}, "
+                         f"expected 1 within {QUATERNION_NORM_TOLERANCE} for {self.name}")
 
     def _checked(self, value, label: str, size: int) -> np.ndarray:
         array = np.array(value, dtype=float)
