@@ -22,7 +22,8 @@ reduced to reading the frames (and sampling the references of trajectories other
 With the ``active_set`` backend, 4 to 6 are one call
 (:func:`_cycle_kernels.red_cycle_solved`: the backend's kernel with its default settings,
 timed inside the call on ``time.perf_counter``'s clock); a solve that is not optimal at
-once is done again by the backend itself (``Formulation.solve``: its retries apply).
+once is done again by the backend itself (``Formulation.solve``: its retries apply), on
+the same levels computed again by the three-call path's levels call.
 
 What the calls read is described once, by a :class:`CompiledCycle` made from the stack,
 the contacts and the tasks' descriptions (:class:`dynstack.tasks.compiled.CompiledRows`),
@@ -293,7 +294,7 @@ class CompiledCycle(_Keyed):
         x = np.empty(self._n_max)
         violations = np.empty(m)
         activity = np.empty((len(self.level_ends), m), dtype=np.int8)
-        (status, solve_status, iterations, n, built, solver_end, (A_x, lower, upper), maps,
+        (status, solve_status, iterations, n, built, solver_end,
          decoded) = _cycle_kernels.red_cycle_solved(
             float(t), self.task_table, self.task_weights, self.task_ints, self.task_floats,
             self.trajectory_data, self.samples, self.contact_table, self.contact_floats,
@@ -304,22 +305,23 @@ class CompiledCycle(_Keyed):
             self.origins, self.X, self.J, self.positions, self.normals, self.point_starts,
             robot.na, self.unloaded, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations,
             activity, *self._workspace, self._level_norms)
-        if not self._levels_usable(status, A_x, lower, upper):
-            return None
-        if solve_status == STATUS_OPTIMAL and decoded[0].size:
+        if status == _red_kernels.OK and solve_status == STATUS_OPTIMAL and decoded[0].size:
             solution = Solution(x=x[:n], status="OPTIMAL", iterations=iterations,
                                 active_set=ActiveSet(self._warm_key, activity),
                                 violations=[violations[rows] for rows in self._level_slices])
             controller._warm, controller._warm_shape = solution.active_set, (n, self._ends_bytes)
-        else:  # not optimal at once: the backend's own retries (warm abandoned, degraded)
-            problem = StackedProblem(A_x, lower, upper, self.level_ends, self.names)
-            solution = self._backend_solve(controller, problem)
-            if solution is None:
-                return None
-            solver_end = clock()
-            decoded = None
-        return self._command(controller, t, solution, maps, (*times, built, solver_end), clock,
-                             decoded)
+            return self._command(controller, t, solution, None, (*times, built, solver_end),
+                                 clock, decoded)
+        # levels that cannot be solved (None, or raises), or a solve not optimal at once:
+        # the same levels again, for the backend's own retries (warm abandoned, degraded)
+        levels = self._levels(robot, t, c_lower)
+        if levels is None:
+            return None
+        problem, maps = levels
+        solution = self._backend_solve(controller, problem)
+        if solution is None:
+            return None
+        return self._command(controller, t, solution, maps, (*times, built, clock()), clock)
 
     def _read(self, robot, t: float) -> None:
         """The frames' quantities and the references of the cycle that the compiled call
@@ -360,12 +362,13 @@ class CompiledCycle(_Keyed):
         return True
 
     def _command(self, controller, t, solution, maps, times, clock, decoded=None) -> Command:
-        """The Command of the cycle from the solution, decoded by one compiled call unless
-        ``decoded`` (q̈, τ, f, wrenches, cops, zmp) is given; ``times``: the clock at the
-        start, after the update, the rows, the contacts, the levels and the solve."""
+        """The Command of the cycle from the solution, decoded by one compiled call from
+        ``maps`` (B V, B δc, F, f0) unless ``decoded`` (q̈, τ, f, wrenches, cops, zmp) is
+        given; ``times``: the clock at the start, after the update, the rows, the
+        contacts, the levels and the solve."""
         robot = controller.robot
-        BV, B_delta_c, F, f0 = maps
         if decoded is None:
+            BV, B_delta_c, F, f0 = maps
             decoded = _cycle_kernels.red_cycle_decode(
                 BV, B_delta_c, robot.A, robot.b, self.J, F, f0, solution.x, robot.na,
                 self.positions, self.normals, self.point_starts, self.origins, self.unloaded)

@@ -110,8 +110,10 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
 
     Returns (levels status, solve status (−1 when not solved), iterations, n, the clock
     after the levels and after the solve (:func:`dynstack._clock.monotonic_seconds`),
-    (A_x, lower, upper), (B V, B δc, F, f0), (q̈, τ, f, wrenches, cops, zmp)); the decoded
-    part is empty unless the solve is optimal with a finite x.
+    (q̈, τ, f, wrenches, cops, zmp)); the decoded part is empty unless the solve is
+    optimal with a finite x. The levels and maps are not returned (boxing them costs
+    about 2 µs a cycle): a caller that needs them, to solve again, gets the same ones
+    from :func:`red_cycle_levels`.
     """
     (status, _, _, _, BV, B_delta_c, _, F, f0, A_x, lower, upper) = red_cycle_levels(
         t, task_table, task_weights, task_ints, task_floats, trajectory_data, samples,
@@ -122,8 +124,7 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
     empty, empty_rows = np.zeros(0), np.zeros((0, 6))
     decoded = (empty, empty, empty, empty_rows, np.zeros((0, 3)), empty)
     if status != OK:
-        return (status, -1, 0, 0, levels_done, levels_done, (A_x, lower, upper),
-                (BV, B_delta_c, F, f0), decoded)
+        return status, -1, 0, 0, levels_done, levels_done, decoded
     m, n = A_x.shape
     threshold, feasibility, dual, update_rows, warm_budget = settings
     use_warm = warm_n == n
@@ -138,5 +139,4 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
     if solve_status == STATUS_OPTIMAL and np.all(np.isfinite(x)):
         decoded = red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals,
                                    point_starts, origins, unloaded)
-    return (status, solve_status, iterations, n, levels_done, solved, (A_x, lower, upper),
-            (BV, B_delta_c, F, f0), decoded)
+    return status, solve_status, iterations, n, levels_done, solved, decoded
