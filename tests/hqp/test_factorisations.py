@@ -140,3 +140,59 @@ def test_live_width():
     assert kernels.live_width(M) == 3
     M[2, 5] = 1.0
     assert kernels.live_width(M) == 6
+
+
+def least_squares(G, t):
+    """min_norm_least_squares on a copy of G, with its own workspace: (y, V, beta, rank)."""
+    h, r = G.shape
+    n = max(h, r)
+    y, V, beta, rank = kernels.min_norm_least_squares(
+        G.copy(), t.copy(), max(1.0, np.linalg.norm(G, axis=1).max()), THRESHOLD,
+        np.zeros(n * n), np.zeros(n), np.zeros(n), np.zeros(h, dtype=np.int64),
+        np.zeros((4, h)), np.zeros(h * n + n * n))
+    return y.copy(), V.copy(), beta.copy(), rank
+
+
+@pytest.mark.parametrize("h, r, live, rank", [
+    (32, 32, 14, 14),  # RED's damping level: tall, full rank on its live columns
+    (32, 20, 16, 16),  # exactly TALL_RATIO rows per live column
+    (32, 32, 14, 9),  # tall, rank deficient: the complete orthogonal decomposition
+    (12, 30, 12, 12),  # not tall
+    (40, 10, 3, 3),
+])
+def test_min_norm_least_squares_is_the_pseudo_inverse_solution(h, r, live, rank):
+    """y = G⁺ t (numpy's lstsq, the minimum-norm solution) and G's null space is
+    Q[:, rank:] (G Q[:, rank:] = 0, orthonormal), on tall and other blocks, full rank on
+    their live columns or not."""
+    rng = np.random.default_rng(h * 1000 + r * 10 + rank)
+    G = matrix_with_zero_tail(rng, h, r, live, rank)
+    t = rng.standard_normal(h) * 10.0
+    y, V, beta, found = least_squares(G, t)
+    assert found == rank
+    expected = np.linalg.lstsq(G, t, rcond=None)[0]
+    np.testing.assert_allclose(y, expected, rtol=0, atol=1e-10 * (1 + np.abs(expected).max()))
+    null = explicit_q(V[:found], beta[:found], r)[:, found:]
+    np.testing.assert_allclose(G @ null, 0.0, atol=1e-10 * np.abs(G).max())
+    np.testing.assert_allclose(null.T @ null, np.eye(r - found), atol=1e-12)
+
+
+def test_the_tall_path_solves_full_rank_blocks_only():
+    """tall_full_rank_least_squares: the least-squares solution on the live columns of a
+    full-rank tall block (G and t left as they were), False for a rank-deficient one."""
+    rng = np.random.default_rng(5)
+    h, width = 32, 14
+    args = (np.zeros(width * h), np.zeros(width, dtype=np.int64), np.zeros(width),
+            np.zeros(h))
+    for rank, solved in ((width, True), (width - 1, False)):
+        G = matrix_with_zero_tail(rng, h, 20, width, rank)
+        t = rng.standard_normal(h)
+        before, t_before = G.copy(), t.copy()
+        y = np.full(20, 7.0)
+        limit = (THRESHOLD * np.linalg.norm(G, axis=1).max()) ** 2
+        assert kernels.tall_full_rank_least_squares(G, width, t, limit, *args, y) == solved
+        np.testing.assert_array_equal(G, before)
+        np.testing.assert_array_equal(t, t_before)
+        if solved:
+            expected = np.linalg.lstsq(G[:, :width], t, rcond=None)[0]
+            np.testing.assert_allclose(y[:width], expected, atol=1e-10)
+            np.testing.assert_array_equal(y[width:], 7.0)  # not written
