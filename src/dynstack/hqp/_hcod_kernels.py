@@ -1367,21 +1367,26 @@ def guess_sides(warm, first, last, lower, upper, role, side):
 
 @njit(cache=True)
 def drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper, tolerance,
-                        first, last):
+                        first, last, final):
     """First warm trial: the guessed inequality rows that x is not on (a hard row off its
-    bound, a row of the level strictly inside its interval) are left out. Returns how many.
+    bound that the warm start's last level had left, ``final``; a row of the level
+    strictly inside its interval) are left out. Returns how many.
 
     A level that can hold a row at its bound or not (zero multiplier) keeps whatever the
     guess says; without this the guess of a degenerate row, once in, was passed on from
     call to call, the trial pulling x to the bound at the row's level and a lower level
-    releasing it (waist: two joint-limit rows over five levels, ~25 µs a call)."""
+    releasing it (waist: two joint-limit rows over five levels, ~25 µs a call). A hard
+    row still in the working set at the end of the warm start's solve is kept: x is off
+    its bound only because this level's step has not been taken yet (the force rows
+    below the hand levels of the RED problems; dropping them made the first trial fail
+    at two levels of every warm waist solve, one wasted step each)."""
     dropped = 0
     for i in range(last):
         s = side[i]
         if s != AT_UPPER and s != AT_LOWER:
             continue
         if i < first:
-            if role[i] != HARD:
+            if role[i] != HARD or final[i] == s:
                 continue
             bound = hard_upper[i] if s == AT_UPPER else hard_lower[i]
             off = abs(Ax[i] - bound) > tolerance[i]
@@ -1617,7 +1622,8 @@ def solve_hierarchy(
             guess_sides(warm_activity[k], first, last, lower, upper, role, side)
             trial = 1
             if drop_rows_off_bound(side, role, Ax, lower, upper, hard_lower, hard_upper,
-                                   tolerance, first, last) > 0:
+                                   tolerance, first, last,
+                                   warm_activity[warm_activity.shape[0] - 1]) > 0:
                 trial = 2
         else:
             for i in range(first, last):
