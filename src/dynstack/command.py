@@ -49,7 +49,9 @@ class Command:
     ``forces`` maps each active contact to its point forces (k, 3), world frame, applied
     by the environment on the robot; ``wrenches`` the resulting 6D wrench (force,
     moment) at the contact frame origin in world axes; ``cops`` the centre of pressure
-    of each contact and ``zmp`` the global ZMP (None without contact). ``levels``
+    of each contact (NaN for a contact that carries at most
+    :func:`dynstack.contacts.unloaded_force`) and ``zmp`` the global ZMP (None without
+    contact). ``levels``
     reports the task levels in priority order, ``hard_levels`` those the formulation
     added (dynamics, contact, force inequality). ``ok`` is False when the solver failed;
     ``fallback`` then says which safe command was returned (see :class:`Controller`).
