@@ -1646,12 +1646,16 @@ def solve_hierarchy(
                                     n_previous if trial > 0 else 0, listed, candidates)
             rows_now = n_soft + count
             next_rows = ends[k + 2] - ends[k + 1] if k + 2 < ends.shape[0] else 0
-            if pending_rank > 0 and (passes > 1 or 2 * rows_now >= n or (
-                    rows_now >= next_rows and 2 * (rows_now + next_rows) >= n)):
+            if pending_rank > 0 and (passes > 1 or (k < n_real - 1 or trial == 0) and (
+                    2 * rows_now >= n or (rows_now >= next_rows
+                                          and 2 * (rows_now + next_rows) >= n))):
                 # many rows to project, here or here and in the next level (unless that one
                 # is larger: it forms Z_eff itself, its fixes folded in), or a second step
                 # of the level: form Z_eff (one blocked product) rather than apply the
-                # pending reflectors to each row
+                # pending reflectors to each row. Not on a warm trial of the last level:
+                # its one step projects its rows only, the min-norm level vectors (warm
+                # replays: waist 4-10 %, lotus 11 % faster; a cold search often takes more
+                # steps there and forms Z_eff at once)
                 z_current = 1 - z_current
                 Z = basis_times_null(Z, identity, pending_V, pending_beta, pending_rank,
                                      z_buffers[z_current], wy_scratch)
