@@ -331,3 +331,19 @@ def test_joint_views_follow_data_and_cannot_be_written(robots):
     for view in robot._joint_views:
         with pytest.raises(ValueError):
             view[0, 0] = 1.0
+
+
+def test_frames_follow_a_replaced_data(robots):
+    """The joint views are of the Data they were made from: a Data assigned to
+    ``robot.data`` gets views of its own (the old ones would point at freed memory)."""
+    robot = robots("g1")
+    frame = robot.frames["left_hand"]
+    try:
+        robot.data = robot.model.createData()
+        q, v = random_state(robot, np.random.default_rng(51))
+        robot.update(q, v)
+        expected = _reference_frames(robot.model, q, v, robot.frame_ids([frame]))
+        np.testing.assert_allclose(robot.jacobian(frame), expected[1][0], atol=1e-12)
+        np.testing.assert_allclose(robot.drift(frame), expected[3][0], atol=1e-10)
+    finally:
+        robot.update(robot.q_ref, np.zeros(robot.nv))

@@ -202,7 +202,8 @@ class Robot:
         self._zero_acceleration = np.zeros(self.nv)
         self._frame_cache: dict[str, _FrameCache] = {}
         self._frame_readers: dict[tuple[int, ...], _FrameReader] = {}
-        self._joint_views = _joint_views(self.data)
+        # views of data's memory that do not keep it alive: data is held with them
+        self._joint_views, self._views_of = _joint_views(self.data), self.data
         self._stamp = 0  # number of successful updates: frame values of older stamps are stale
         for frame in list(self.frames.values()) + [s.frame for s in self.surfaces.values()]:
             self._require_frame(frame)
@@ -272,6 +273,8 @@ class Robot:
         reader = self._frame_readers.get(frame_ids)
         if reader is None:
             reader = self._frame_readers[frame_ids] = _FrameReader(self.model, frame_ids)
+        if self._views_of is not self.data:  # data replaced: the views would dangle
+            self._joint_views, self._views_of = _joint_views(self.data), self.data
         if self._joint_views is None:
             reader.read_by_pinocchio(self.model, self.data, homogeneous, jacobian, velocity,
                                      drift)
