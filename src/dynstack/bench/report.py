@@ -512,7 +512,8 @@ READING = [
     (
         "- Reading: TSID's whole cycle is C++ behind one Python call per phase. dynstack's "
         "RED cycle is the compiled cycle (`dynstack.compiled_cycle`): the "
-        "Pinocchio calls of `Robot.update` and of the frames, then one numba call with the "
+        "Pinocchio calls of `Robot.update`, one numba call for the frames (on views of "
+        "Pinocchio's joint data), then one numba call with the "
         "active_set backend (task rows, contact rows and RED's levels, the solve, the "
         "decoding; the solver time is the solve's, timed inside the call) and three with "
         "another backend (the solve between them is the backend's Python entry). What is "
