@@ -21,7 +21,8 @@ TARGET_MARK = "profile.py"
 PHASES = (  # (phase, pattern on the frames under Controller.step), first match wins
     ("solver (HQP call)", r"^(Formulation|PseudoInverse\w*|\w+)\.solve \("),
     ("Robot.update (Pinocchio)", r"^Robot\.update \("),
-    ("compiled cycle: frames (numba on Pinocchio's joint data) and references", r"^CompiledCycle\._read \("),
+    ("compiled cycle: frames (numba on Pinocchio's joint data) and references",
+     r"^CompiledCycle\._read \("),
     ("compiled cycle: task rows, contact rows, RED levels (one call)",
      r"^CompiledCycle\._levels \("),
     ("compiled cycle: decode, wrenches, CoPs, ZMP, reports", r"^CompiledCycle\._command \("),
