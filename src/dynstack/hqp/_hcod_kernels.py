@@ -37,7 +37,8 @@ added to the fixed set (Z ← Z ker(A_F Z)) and the others become hard rows.
 
 Factorisations: every QR of a transposed block (Mᵀ) is done as a row-pivoted Householder
 LQ of M on its contiguous rows (:func:`pivoted_lq`), squared row norms downdated, Q kept
-as reflectors (never formed). B = Z ker(A_H Z) is never formed either: products with it go
+as reflectors (never formed); a step's tall block of full column rank (RED's damping
+level) is solved by one column-pivoted QR instead (:func:`tall_full_rank_least_squares`). B = Z ker(A_H Z) is never formed either: products with it go
 through the n_hard reflectors (on the rows of A_S Z and on vectors). A level whose pinned
 rows are its working set S with no hard row reuses the factorisation of its last step
 for Z ← Z ker(A_S Z). These updates of Z stay *pending*: Z_eff = Z Q_p[:, rank_p:], the
