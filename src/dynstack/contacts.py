@@ -17,6 +17,7 @@ J_points = X J6 with, for point i at world offset r_i from the frame origin, the
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -38,7 +39,7 @@ it a CoP is a ratio of rounding errors (a foot the solver unloads keeps forces o
 def unloaded_force(robot) -> float:
     """The normal force [N] at or below which a contact counts as unloaded
     (``UNLOADED_FORCE_FRACTION`` of the robot's weight)."""
-    return UNLOADED_FORCE_FRACTION * robot.mass * float(np.linalg.norm(robot.gravity))
+    return UNLOADED_FORCE_FRACTION * robot.mass * math.hypot(*robot.gravity)
 
 
 def _skew(r: np.ndarray) -> np.ndarray:

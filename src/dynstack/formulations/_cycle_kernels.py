@@ -19,7 +19,8 @@ from numba import njit
 from dynstack._clock import monotonic_seconds
 from dynstack.formulations._contact_kernels import force_diagnostics, write_contact_rows
 from dynstack.formulations._red_kernels import OK, decode_command, reduced_levels
-from dynstack.hqp._hcod_kernels import STATUS_OPTIMAL, solve_hierarchy
+from dynstack.hqp._hcod_kernels import (STATUS_OPTIMAL, default_iteration_cap, solve_hierarchy,
+                                        warm_iteration_budget)
 from dynstack.tasks._kernels import se3_error
 from dynstack.tasks._row_writers import sample_trajectories, write_task_rows
 
@@ -101,9 +102,10 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
 
     ``settings``: (rank threshold, feasibility and dual tolerances, the hard rows from
     which factors are updated, the warm start's budget in m + n) of the backend's
-    defaults; the iteration cap is theirs too (10 (m + n) + 100, a warm start
-    ``budget`` (m + n) of them). The warm start ``warm_activity`` is used when its problem
-    had ``warm_n`` columns, this one's. The solve writes x into ``x_buffer[:n]``, the row
+    defaults; the iteration cap and the warm start's share of it are theirs too
+    (:func:`dynstack.hqp._hcod_kernels.default_iteration_cap`,
+    :func:`~dynstack.hqp._hcod_kernels.warm_iteration_budget`). The warm start
+    ``warm_activity`` is used when its problem had ``warm_n`` columns, this one's. The solve writes x into ``x_buffer[:n]``, the row
     violations, the working sets into ``activity`` and uses the workspace (floats, ints,
     sides, flags) of :func:`dynstack.hqp._hcod_kernels.make_workspace` for (m, n) or
     more columns.
@@ -121,15 +123,14 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
         com_velocity, com_drift, J_com, A, parent, b, C, c_lower, rank_threshold, level_ends,
         E, E_tau, E_f, task_lower, task_upper, J6, rhs6, origins, X, J, positions)
     levels_done = monotonic_seconds()
-    empty, empty_rows = np.zeros(0), np.zeros((0, 6))
-    decoded = (empty, empty, empty, empty_rows, np.zeros((0, 3)), empty)
     if status != OK:
-        return status, -1, 0, 0, levels_done, levels_done, decoded
+        return status, -1, 0, 0, levels_done, levels_done, _not_decoded()
     m, n = A_x.shape
     threshold, feasibility, dual, update_rows, warm_budget = settings
     use_warm = warm_n == n
-    max_iterations = 10 * (m + n) + 100
-    budget = min(max_iterations, int(warm_budget) * (m + n)) if use_warm else max_iterations
+    max_iterations = default_iteration_cap(m, n)
+    budget = (warm_iteration_budget(max_iterations, m, n, warm_budget) if use_warm
+              else max_iterations)
     x = x_buffer[:n]
     iterations, solve_status, _ = solve_hierarchy(
         A_x, lower, upper, level_ends, warm_activity, use_warm, threshold, feasibility, dual,
@@ -139,4 +140,14 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
     if solve_status == STATUS_OPTIMAL and np.all(np.isfinite(x)):
         decoded = red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals,
                                    point_starts, origins, unloaded)
+    else:
+        decoded = _not_decoded()
     return status, solve_status, iterations, n, levels_done, solved, decoded
+
+
+@njit(cache=True)
+def _not_decoded():
+    """The empty (q̈, τ, f, wrenches, cops, zmp) of a cycle :func:`red_cycle_solved` does
+    not decode."""
+    empty = np.zeros(0)
+    return empty, empty, empty, np.zeros((0, 6)), np.zeros((0, 3)), empty

@@ -38,9 +38,10 @@ added to the fixed set (Z ← Z ker(A_F Z)) and the others become hard rows.
 Factorisations: every QR of a transposed block (Mᵀ) is done as a row-pivoted Householder
 LQ of M on its contiguous rows (:func:`pivoted_lq`), squared row norms downdated, Q kept
 as reflectors (never formed); a step's tall block of full column rank (RED's damping
-level) is solved by one column-pivoted QR instead (:func:`tall_full_rank_least_squares`). B = Z ker(A_H Z) is never formed either: products with it go
-through the n_hard reflectors (on the rows of A_S Z and on vectors). A level whose pinned
-rows are its working set S with no hard row reuses the factorisation of its last step
+level) is solved by one column-pivoted QR instead (:func:`tall_full_rank_least_squares`).
+B = Z ker(A_H Z) is never formed either: products with it go through the n_hard
+reflectors (on the rows of A_S Z and on vectors). A level whose pinned rows are its
+working set S with no hard row reuses the factorisation of its last step
 for Z ← Z ker(A_S Z). These updates of Z stay *pending*: Z_eff = Z Q_p[:, rank_p:], the
 reflectors of every fix since Z was formed in one sequence, applied to the few rows a
 small level projects and to vectors (:func:`to_x`, :func:`from_x`); Z_eff is formed, by
@@ -449,6 +450,20 @@ def squares_added(x, out):
         out[i] += x[i] * x[i]
 
 
+@njit(cache=True)
+def transposed_live_columns(M, width, buffer):
+    """M[:, :width]ᵀ (width × h) in the flat ``buffer``: what the factorisations of a tall
+    block work on (contiguous rows h long, :func:`transposed_pivoted_lq`,
+    :func:`tall_full_rank_least_squares`)."""
+    h = M.shape[0]
+    T = matrix_view(buffer, width, h)
+    for c in range(h):
+        row = M[c]
+        for q in range(width):
+            T[q, c] = row[q]
+    return T
+
+
 @njit(cache=True, fastmath=True)
 def transposed_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm, norms,
                           reference, transposed_buffer, column):
@@ -463,13 +478,9 @@ def transposed_pivoted_lq(M, width, scale, rank_threshold, V_buffer, beta, perm,
     V = matrix_view(V_buffer, size, r)
     beta = beta[:size]
     perm = perm[:h]
-    T = matrix_view(transposed_buffer, width, h)
+    T = transposed_live_columns(M, width, transposed_buffer)
     for c in range(h):
         perm[c] = c
-        row = M[c]
-        for q in range(width):
-            T[q, c] = row[q]
-    for c in range(h):
         norms[c] = 0.0
     for q in range(width):
         squares_added(T[q], norms[:h])
@@ -804,11 +815,7 @@ def tall_full_rank_least_squares(G, width, t, limit, T_buffer, perm, norms, rhs,
     its null space is the dead columns. One QR instead of the pivoted LQ and the QR of its
     triangle (:func:`full_column_rank_least_squares`): 9.4 → 3.1 µs on that level."""
     h = G.shape[0]
-    T = matrix_view(T_buffer, width, h)
-    for c in range(h):
-        row = G[c]
-        for q in range(width):
-            T[q, c] = row[q]
+    T = transposed_live_columns(G, width, T_buffer)
     rhs = rhs[:h]
     rhs[:] = t[:h]
     for q in range(width):
@@ -1481,6 +1488,19 @@ def carve_floats(floats, m, n):
     start += NN_MATRICES * n * n
     update_floats = floats[start:]
     return vectors_m, vectors_n, matrices_mn, matrices_nn, update_floats
+
+
+@njit(cache=True)
+def default_iteration_cap(m, n):
+    """The default cap on a solve's active-set changes, for m rows and n columns."""
+    return 10 * (m + n) + 100
+
+
+@njit(cache=True)
+def warm_iteration_budget(max_iterations, m, n, warm_budget):
+    """The changes a warm-started solve may take (``warm_budget`` (m + n), at most the
+    cap) before it restarts cold with what is left."""
+    return min(max_iterations, int(warm_budget) * (m + n))
 
 
 @njit(cache=True)

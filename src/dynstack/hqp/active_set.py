@@ -171,7 +171,7 @@ def solve_active_set(
     warm = warm_start.activity if use_warm else NO_WARM_START
     m, n = A.shape
     if max_iterations is None:
-        max_iterations = 10 * (m + n) + 100
+        max_iterations = kernels.default_iteration_cap(m, n)
     x, w, level_norms = np.empty(n), np.empty(m), np.empty(len(level_rows))
     activity = np.empty((len(level_rows) + 1 if min_norm else len(level_rows), m), dtype=np.int8)
     workspace = _workspace(m, n)
@@ -184,7 +184,8 @@ def solve_active_set(
             level_norms,
         )
 
-    budget = min(max_iterations, WARM_BUDGET * (m + n)) if use_warm else max_iterations
+    budget = (kernels.warm_iteration_budget(max_iterations, m, n, WARM_BUDGET) if use_warm
+              else max_iterations)
     iterations, status, trial_failures = run(warm, use_warm, budget, update_min_hard_rows)
     abandoned = use_warm and status == kernels.STATUS_ITERATION_LIMIT and budget < max_iterations
     if abandoned:
