@@ -129,7 +129,7 @@ def test_ur5_is_a_fixed_base_arm_without_contact_surfaces(robots):
     reference = robot.model.createData()
     np.testing.assert_allclose(robot.J_com, pin.jacobianCenterOfMass(robot.model, reference, q),
                                atol=1e-12)
-    np.testing.assert_allclose(robot.b, pin.nonLinearEffects(robot.model, reference, q, v),
+    np.testing.assert_allclose(robot.b, pin.rnea(robot.model, reference, q, v, np.zeros(6)),
                                atol=1e-10)
     assert robot.jacobian("tool0").shape == (6, 6)
 

@@ -18,17 +18,32 @@ def _frames_in_use(robot):
 
 @pytest.mark.parametrize("name", ["talos", "g1"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_update_matches_independent_pinocchio_algorithms(robots, name, seed):
+@pytest.mark.parametrize("by_pinocchio", [False, True])
+def test_update_matches_independent_pinocchio_algorithms(robots, name, seed, by_pinocchio):
+    """With the joint views (the COM drift and the frames from data.a_gf, no
+    forwardKinematics) and without (``by_pinocchio``: forwardKinematics, Pinocchio's COM
+    and frame functions)."""
     robot = robots(name)
     q, v = random_state(robot, np.random.default_rng(seed))
-    robot.update(q, v)
+    views = robot._joint_views
+    robot._joint_views = None if by_pinocchio else views
+    try:
+        robot.update(q, v)
+        _check_update(robot, q, v)
+    finally:
+        robot._joint_views = views
+
+
+def _check_update(robot, q, v):
     model, reference = robot.model, robot.model.createData()
 
     inertia = pin.crba(model, reference, q)
     inertia = np.triu(inertia) + np.triu(inertia, 1).T
     np.testing.assert_allclose(robot.A, inertia, atol=1e-10)
     np.testing.assert_array_equal(robot.A, robot.A.T)
-    np.testing.assert_allclose(robot.b, pin.nonLinearEffects(model, reference, q, v), atol=1e-9)
+    # b by RNEA at q̈ = 0, an independent route to what update computes with nonLinearEffects
+    np.testing.assert_allclose(robot.b, pin.rnea(model, reference, q, v, np.zeros(robot.nv)),
+                               atol=1e-9)
 
     com = pin.centerOfMass(model, reference, q, v, np.zeros(robot.nv))
     np.testing.assert_allclose(robot.com, com, atol=1e-12)
@@ -191,7 +206,7 @@ def _eager_frame_quantities(robot, q, v, frame):
     zero = np.zeros(robot.nv)
     pin.forwardKinematics(model, data, q, v, zero)
     pin.crba(model, data, q, pin.Convention.WORLD)
-    pin.rnea(model, data, q, v, zero)
+    pin.nonLinearEffects(model, data, q, v)
     pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
     pin.jacobianCenterOfMass(model, data, False)
     frame_id = model.getFrameId(frame)
@@ -232,7 +247,7 @@ def test_frame_quantities_are_computed_at_first_read_only(robots, monkeypatch):
     calls = []
     original = model_module.frames_from_joints
     monkeypatch.setattr(model_module, "frames_from_joints",
-                        lambda *args: calls.append(args[4]) or original(*args))
+                        lambda *args: calls.append(args[5]) or original(*args))
     robot.update(*random_state(robot, np.random.default_rng(22)))
     assert calls == []
     jacobian = robot.jacobian(frame)
@@ -326,7 +341,7 @@ def test_joint_views_follow_data_and_cannot_be_written(robots):
         np.testing.assert_array_equal(placements[joint, :9].reshape(3, 3).T, placement.rotation)
         np.testing.assert_array_equal(placements[joint, 9:], placement.translation)
         np.testing.assert_array_equal(velocities[joint], robot.data.v[joint].vector)
-        np.testing.assert_array_equal(accelerations[joint], robot.data.a[joint].vector)
+        np.testing.assert_array_equal(accelerations[joint], robot.data.a_gf[joint].vector)
         np.testing.assert_array_equal(jacobians, robot.data.J)
     for view in robot._joint_views:
         with pytest.raises(ValueError):

@@ -1,10 +1,12 @@
-"""numba kernel of :meth:`dynstack.robot.Robot.read_frames`: the frames' quantities from
-the joints' quantities of one Pinocchio evaluation.
+"""numba kernels of :class:`dynstack.robot.Robot`: the frames' quantities
+(:meth:`~dynstack.robot.Robot.read_frames`) and the COM drift from the joints' quantities
+of one Pinocchio evaluation.
 
 A frame is rigidly attached to its parent joint i by the constant placement
 ``iMf = (R_l, t_l)`` (``model.frames[id].placement``). From Pinocchio's joint placement
 ``oMi = (R_i, p_i)``, spatial velocity ``v_i = (ν_i, ω_i)`` and spatial acceleration at
-q̈ = 0 ``a_i = (a_i, α_i)`` (both in the joint's local frame) and the joint Jacobians in
+q̈ = 0 with gravity ``a_gf,i = (a_i, α_i)`` (both in the joint's local frame: what
+``nonLinearEffects`` leaves in ``data.v`` and ``data.a_gf``) and the joint Jacobians in
 the world frame ``J`` (6 × nv, each column the spatial velocity at the world origin), the
 frame's quantities in LOCAL_WORLD_ALIGNED are, with ``p_f = p_i + R_i t_l``:
 
@@ -13,16 +15,23 @@ frame's quantities in LOCAL_WORLD_ALIGNED are, with ``p_f = p_i + R_i t_l``:
   ``J_ν + J_ω × p_f`` (the velocity moved from the world origin to p_f); zero elsewhere;
 - velocity: angular ``ω = R_i ω_i``, linear ``ν = R_i (ν_i + ω_i × t_l)``;
 - classical acceleration at q̈ = 0 (J̇q̇): angular ``R_i α_i``, linear
-  ``R_i (a_i + α_i × t_l) + ω × ν`` (the second derivative of the frame's origin).
+  ``R_i (a_i + α_i × t_l) + ω × ν + g`` (the second derivative of the frame's origin).
+
+``a_gf`` is the acceleration of the joint frames when the world accelerates by −g (RNEA's
+way of adding gravity: ``a_gf,0 = −g``, no angular part), so the acceleration at q̈ = 0
+without gravity is ``a_gf`` with the world's g added back: ``+ g`` on the linear part,
+in world axes, and nothing on the angular part. ``forwardKinematics(q, v, 0)``, whose
+only product the update would need is that acceleration, is then not run.
 
 These are Pinocchio's ``updateFramePlacement``, ``getFrameJacobian``, ``getFrameVelocity``
 and ``getFrameClassicalAcceleration`` in LOCAL_WORLD_ALIGNED; one call does every frame
-of a cycle (the tests compare the two to rounding).
+of a cycle (the tests compare the two to rounding). :func:`com_drift_from_joints` is the
+``acom`` of Pinocchio's ``centerOfMass`` at the acceleration level on the same joint
+quantities.
 """
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 JOINT_PLACEMENT_SIZE = 12
@@ -31,84 +40,113 @@ storage of an SE3."""
 
 
 @njit(cache=True)
-def _cross_add(a, b, out):
-    """out += a × b (3-vectors)."""
-    out[0] += a[1] * b[2] - a[2] * b[1]
-    out[1] += a[2] * b[0] - a[0] * b[2]
-    out[2] += a[0] * b[1] - a[1] * b[0]
-
-
-@njit(cache=True)
-def _rotate(R, x, out):
-    """out = R x (R 3 × 3, x a 3-vector)."""
-    for r in range(3):
-        out[r] = R[r, 0] * x[0] + R[r, 1] * x[1] + R[r, 2] * x[2]
-
-
-@njit(cache=True)
 def frames_from_joints(joint_placements, joint_velocities, joint_accelerations,
-                       joint_jacobians, parents, local_rotations, local_translations,
+                       joint_jacobians, gravity, parents, local_rotations, local_translations,
                        supports, homogeneous, jacobian, velocity, drift):
     """Write frame k's placement (homogeneous, 4 × 4), Jacobian (6 × nv), velocity (6)
     and classical acceleration at q̈ = 0 (6), LOCAL_WORLD_ALIGNED (module docstring),
     into row k of the outputs.
 
     joint_placements (n_joints, 12) (``JOINT_PLACEMENT_SIZE``), joint_velocities and
-    joint_accelerations (n_joints, 6) (linear, angular; local frame), joint_jacobians
-    (6, nv) (world frame); per frame: parents (n,) its joint, local_rotations (n, 3, 3)
+    joint_accelerations (n_joints, 6) (linear, angular; local frame; the accelerations
+    with gravity, ``a_gf``), joint_jacobians (6, nv) (world frame), gravity (3,) the
+    model's g in world axes; per frame: parents (n,) its joint, local_rotations (n, 3, 3)
     and local_translations (n, 3) its placement in that joint, supports (n, nv) 1 on the
     columns of the joints that support it.
+
+    Scalar code on the 3-vectors (no slices, no calls): slices of the inputs cost a
+    reference count each, which made the first version 3.6 µs for 5 frames.
     """
-    R_i, R_f = np.empty((3, 3)), np.empty((3, 3))
-    t_world, p_f, w, lin, local = (np.empty(3), np.empty(3), np.empty(3), np.empty(3),
-                                   np.empty(3))
     nv = joint_jacobians.shape[1]
     for k in range(parents.shape[0]):
         i = parents[k]
-        placement = joint_placements[i]
-        for c in range(3):
-            for r in range(3):
-                R_i[r, c] = placement[3 * c + r]
-        R_l, t_l = local_rotations[k], local_translations[k]
+        P = joint_placements[i]  # R_i column-major (R_i[r, c] = P[3 c + r]), then p_i
+        L = local_rotations[k]
+        H = homogeneous[k]
         for r in range(3):
             for c in range(3):
-                R_f[r, c] = R_i[r, 0] * R_l[0, c] + R_i[r, 1] * R_l[1, c] + R_i[r, 2] * R_l[2, c]
-        _rotate(R_i, t_l, t_world)
-        for r in range(3):
-            p_f[r] = placement[9 + r] + t_world[r]
-        H = homogeneous[k]
-        H[:, :] = 0.0
-        H[:3, :3] = R_f
-        H[:3, 3] = p_f
+                H[r, c] = P[r] * L[0, c] + P[3 + r] * L[1, c] + P[6 + r] * L[2, c]
+        t0, t1, t2 = local_translations[k, 0], local_translations[k, 1], local_translations[k, 2]
+        # p_f = p_i + R_i t_l
+        p0 = P[9] + P[0] * t0 + P[3] * t1 + P[6] * t2
+        p1 = P[10] + P[1] * t0 + P[4] * t1 + P[7] * t2
+        p2 = P[11] + P[2] * t0 + P[5] * t1 + P[8] * t2
+        H[0, 3], H[1, 3], H[2, 3] = p0, p1, p2
+        H[3, 0] = H[3, 1] = H[3, 2] = 0.0
         H[3, 3] = 1.0
 
         Jk = jacobian[k]
         for j in range(nv):
             if supports[k, j]:
-                for r in range(3):
-                    Jk[r, j] = joint_jacobians[r, j]
-                    Jk[3 + r, j] = joint_jacobians[3 + r, j]
                 a0, a1, a2 = joint_jacobians[3, j], joint_jacobians[4, j], joint_jacobians[5, j]
-                Jk[0, j] += a1 * p_f[2] - a2 * p_f[1]
-                Jk[1, j] += a2 * p_f[0] - a0 * p_f[2]
-                Jk[2, j] += a0 * p_f[1] - a1 * p_f[0]
+                Jk[0, j] = joint_jacobians[0, j] + a1 * p2 - a2 * p1
+                Jk[1, j] = joint_jacobians[1, j] + a2 * p0 - a0 * p2
+                Jk[2, j] = joint_jacobians[2, j] + a0 * p1 - a1 * p0
+                Jk[3, j], Jk[4, j], Jk[5, j] = a0, a1, a2
             else:
                 for r in range(6):
                     Jk[r, j] = 0.0
 
-        motion = joint_velocities[i]
-        local[:] = motion[:3]
-        _cross_add(motion[3:], t_l, local)
-        _rotate(R_i, local, lin)
-        _rotate(R_i, motion[3:], w)
-        velocity[k, :3] = lin
-        velocity[k, 3:] = w
+        V = joint_velocities[i]
+        w0, w1, w2 = V[3], V[4], V[5]
+        # velocity of the frame's origin in the joint frame: ν_i + ω_i × t_l
+        u0 = V[0] + w1 * t2 - w2 * t1
+        u1 = V[1] + w2 * t0 - w0 * t2
+        u2 = V[2] + w0 * t1 - w1 * t0
+        lin0 = P[0] * u0 + P[3] * u1 + P[6] * u2  # ν = R_i (ν_i + ω_i × t_l)
+        lin1 = P[1] * u0 + P[4] * u1 + P[7] * u2
+        lin2 = P[2] * u0 + P[5] * u1 + P[8] * u2
+        om0 = P[0] * w0 + P[3] * w1 + P[6] * w2  # ω = R_i ω_i
+        om1 = P[1] * w0 + P[4] * w1 + P[7] * w2
+        om2 = P[2] * w0 + P[5] * w1 + P[8] * w2
+        velocity[k, 0], velocity[k, 1], velocity[k, 2] = lin0, lin1, lin2
+        velocity[k, 3], velocity[k, 4], velocity[k, 5] = om0, om1, om2
 
-        acceleration = joint_accelerations[i]
-        local[:] = acceleration[:3]
-        _cross_add(acceleration[3:], t_l, local)
-        _rotate(R_i, local, t_world)
-        _cross_add(w, lin, t_world)
-        drift[k, :3] = t_world
-        _rotate(R_i, acceleration[3:], local)
-        drift[k, 3:] = local
+        Acc = joint_accelerations[i]
+        al0, al1, al2 = Acc[3], Acc[4], Acc[5]
+        # a_i + α_i × t_l, rotated, + ω × ν + g
+        e0 = Acc[0] + al1 * t2 - al2 * t1
+        e1 = Acc[1] + al2 * t0 - al0 * t2
+        e2 = Acc[2] + al0 * t1 - al1 * t0
+        drift[k, 0] = P[0] * e0 + P[3] * e1 + P[6] * e2 + om1 * lin2 - om2 * lin1 + gravity[0]
+        drift[k, 1] = P[1] * e0 + P[4] * e1 + P[7] * e2 + om2 * lin0 - om0 * lin2 + gravity[1]
+        drift[k, 2] = P[2] * e0 + P[5] * e1 + P[8] * e2 + om0 * lin1 - om1 * lin0 + gravity[2]
+        drift[k, 3] = P[0] * al0 + P[3] * al1 + P[6] * al2  # R_i α_i
+        drift[k, 4] = P[1] * al0 + P[4] * al1 + P[7] * al2
+        drift[k, 5] = P[2] * al0 + P[5] * al1 + P[8] * al2
+
+
+@njit(cache=True)
+def com_drift_from_joints(joint_placements, joint_velocities, joint_accelerations, masses,
+                          levers, gravity, out):
+    """out (3,) ← the COM acceleration at q̈ = 0 (J̇_com q̇), world axes:
+    Σ m_i R_i (a_i + α_i × c_i + ω_i × (ν_i + ω_i × c_i)) / Σ m_i + g over the joints
+    i ≥ 1, with m_i and c_i the mass and centre of mass (in the joint's frame) of the
+    bodies moving with joint i (``model.inertias``) and the joint quantities of
+    :func:`frames_from_joints` (the accelerations with gravity, hence the + g). Scalar
+    code: 38 joints in well under a microsecond."""
+    total0 = total1 = total2 = 0.0
+    mass = 0.0
+    for i in range(1, masses.shape[0]):
+        m = masses[i]
+        if m == 0.0:
+            continue
+        c0, c1, c2 = levers[i, 0], levers[i, 1], levers[i, 2]
+        v = joint_velocities[i]
+        a = joint_accelerations[i]
+        w0, w1, w2 = v[3], v[4], v[5]
+        # velocity of the body's COM (ν + ω × c), then its acceleration, joint frame
+        u0 = v[0] + w1 * c2 - w2 * c1
+        u1 = v[1] + w2 * c0 - w0 * c2
+        u2 = v[2] + w0 * c1 - w1 * c0
+        l0 = a[0] + a[4] * c2 - a[5] * c1 + w1 * u2 - w2 * u1
+        l1 = a[1] + a[5] * c0 - a[3] * c2 + w2 * u0 - w0 * u2
+        l2 = a[2] + a[3] * c1 - a[4] * c0 + w0 * u1 - w1 * u0
+        R = joint_placements[i]  # R column-major: R[r, col] = R[3 col + r]
+        total0 += m * (R[0] * l0 + R[3] * l1 + R[6] * l2)
+        total1 += m * (R[1] * l0 + R[4] * l1 + R[7] * l2)
+        total2 += m * (R[2] * l0 + R[5] * l1 + R[8] * l2)
+        mass += m
+    out[0] = total0 / mass + gravity[0]
+    out[1] = total1 / mass + gravity[1]
+    out[2] = total2 / mass + gravity[2]

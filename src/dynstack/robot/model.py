@@ -3,18 +3,24 @@
 `Robot.update(q, v)` runs the smallest set of Pinocchio algorithms that yields what the
 tasks, contacts and formulations read (interfaces.md, section 2):
 
-1. ``forwardKinematics(q, v, 0)``: joint placements, spatial velocities and the spatial
-   accelerations at q̈ = 0 (the drift terms J̇q̇ and the COM drift come from them);
-2. ``crba(q, Convention.WORLD)``: the joint-space inertia A and, as a by-product of the
-   WORLD convention, the joint Jacobians ``data.J``, so no separate
-   ``computeJointJacobians`` pass is needed. Unlike the LOCAL convention (upper
+1. ``crba(q, Convention.WORLD)``: the joint placements, the joint-space inertia A and,
+   as a by-product of the WORLD convention, the joint Jacobians ``data.J``, so no
+   separate ``computeJointJacobians`` pass is needed. Unlike the LOCAL convention (upper
    triangle only), the WORLD variant fills the whole symmetric matrix (checked by the
    tests), so no symmetrisation pass is needed;
-3. ``rnea(q, v, 0)``: b = gravity + Coriolis. Pinocchio's RNEA works on ``data.a_gf``
-   (accelerations including gravity) and leaves ``data.a`` from step 1 untouched;
-4. ``centerOfMass(ACCELERATION)`` and ``jacobianCenterOfMass`` on the stored
-   kinematics: COM position, velocity, drift and Jacobian (the latter reads
-   ``data.oMi`` and leaves ``data.J`` untouched).
+2. ``nonLinearEffects(q, v)``: b = gravity + Coriolis, what ``rnea(q, v, 0)`` returns
+   (to round-off) without the joint-acceleration terms of RNEA (4.6 against 7.2 µs on
+   Talos), and on the way the joints' spatial velocities (``data.v``) and their spatial
+   accelerations at q̈ = 0 with gravity (``data.a_gf``): the drift terms J̇q̇ and the
+   COM drift come from them (:mod:`dynstack.robot._frame_kernels` adds g back);
+3. ``centerOfMass(VELOCITY)`` and ``jacobianCenterOfMass`` on the stored kinematics: COM
+   position, velocity and Jacobian (the latter reads ``data.oMi`` and leaves ``data.J``
+   untouched); the COM drift by one numba call on the joints' quantities.
+
+Without the joint views below (a Pinocchio whose Data is laid out otherwise), update runs
+``forwardKinematics(q, v, 0)`` first and ``centerOfMass(ACCELERATION)``, and the frames
+are read by Pinocchio's frame functions, which read ``data.a``: the accelerations at
+q̈ = 0 without gravity. With them, that pass is saved (3.7 µs on Talos).
 
 Frame quantities (placement, LOCAL_WORLD_ALIGNED Jacobian, velocity and classical
 acceleration at q̈ = 0) are computed lazily, frame by frame: the first read of any of them
@@ -40,7 +46,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.lib.stride_tricks import as_strided
 
-from dynstack.robot._frame_kernels import JOINT_PLACEMENT_SIZE, frames_from_joints
+from dynstack.robot._frame_kernels import (JOINT_PLACEMENT_SIZE, com_drift_from_joints,
+                                           frames_from_joints)
 from dynstack.robot._state_kernels import state_is_valid
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -90,6 +97,7 @@ class _FrameReader:
 
     def __init__(self, model, frame_ids: tuple[int, ...]) -> None:
         self.frame_ids = frame_ids
+        self.gravity = np.array(model.gravity.linear)
         frames = [model.frames[frame_id] for frame_id in frame_ids]
         self.parents = np.array([frame.parentJoint for frame in frames], dtype=np.int64)
         self.local_rotations = np.array([frame.placement.rotation for frame in frames])
@@ -103,9 +111,9 @@ class _FrameReader:
     def read(self, joint_views, homogeneous, jacobian, velocity, drift) -> None:
         """The frames' quantities from the joints' (:func:`_joint_views`), in one call."""
         placements, velocities, accelerations, jacobians = joint_views
-        frames_from_joints(placements, velocities, accelerations, jacobians, self.parents,
-                           self.local_rotations, self.local_translations, self.supports,
-                           homogeneous, jacobian, velocity, drift)
+        frames_from_joints(placements, velocities, accelerations, jacobians, self.gravity,
+                           self.parents, self.local_rotations, self.local_translations,
+                           self.supports, homogeneous, jacobian, velocity, drift)
 
     def read_by_pinocchio(self, model, data, homogeneous, jacobian, velocity, drift) -> None:
         """The same quantities from Pinocchio's frame functions, four calls per frame."""
@@ -170,7 +178,7 @@ class Robot:
         actuated_joint_names: names of the actuated joints, in velocity order.
         q, v: state of the last update.
         A: (nv, nv) symmetric joint-space inertia. b: (nv,) gravity + Coriolis,
-            b = rnea(q, v, 0), so that A q̈ + b = Sᵀτ + Jᵀf.
+            b = rnea(q, v, 0) (computed by nonLinearEffects), so that A q̈ + b = Sᵀτ + Jᵀf.
         com, com_velocity, com_drift: (3,) COM position, velocity and acceleration at
             q̈ = 0 (J̇_com q̇). J_com: (3, nv) COM Jacobian.
     """
@@ -200,6 +208,9 @@ class Robot:
         self.velocity_limit = _unspecified_as_infinite(model.velocityLimit[root_nv:])
         self.effort_limit = _unspecified_as_infinite(model.effortLimit[root_nv:])
         self._zero_acceleration = np.zeros(self.nv)
+        self._gravity = np.array(model.gravity.linear)
+        self._masses = np.array([inertia.mass for inertia in model.inertias])
+        self._levers = np.array([inertia.lever for inertia in model.inertias])
         self._frame_cache: dict[str, _FrameCache] = {}
         self._frame_readers: dict[tuple[int, ...], _FrameReader] = {}
         # views of data's memory that do not keep it alive: data is held with them
@@ -273,13 +284,19 @@ class Robot:
         reader = self._frame_readers.get(frame_ids)
         if reader is None:
             reader = self._frame_readers[frame_ids] = _FrameReader(self.model, frame_ids)
-        if self._views_of is not self.data:  # data replaced: the views would dangle
-            self._joint_views, self._views_of = _joint_views(self.data), self.data
-        if self._joint_views is None:
+        views = self._current_joint_views()
+        if views is None:
             reader.read_by_pinocchio(self.model, self.data, homogeneous, jacobian, velocity,
                                      drift)
         else:
-            reader.read(self._joint_views, homogeneous, jacobian, velocity, drift)
+            reader.read(views, homogeneous, jacobian, velocity, drift)
+
+    def _current_joint_views(self):
+        """The joint views of ``self.data`` (:func:`_joint_views`), remade when a new Data
+        was assigned (the old views would dangle), or None when not available."""
+        if self._views_of is not self.data:
+            self._joint_views, self._views_of = _joint_views(self.data), self.data
+        return self._joint_views
 
     # ------------------------------------------------------------------ update
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -293,13 +310,22 @@ class Robot:
                 or not state_is_valid(q, v, self.has_free_flyer, QUATERNION_NORM_TOLERANCE)):
             self._raise_invalid_state(q, v)
         self.q, self.v = q, v
-        model, data, zero = self.model, self.data, self._zero_acceleration
-        pin.forwardKinematics(model, data, q, v, zero)
+        model, data = self.model, self.data
+        views = self._current_joint_views()
+        if views is None:  # Pinocchio's frame functions and COM read data.a
+            pin.forwardKinematics(model, data, q, v, self._zero_acceleration)
         self.A = pin.crba(model, data, q, pin.Convention.WORLD).copy()
-        self.b = pin.rnea(model, data, q, v, zero).copy()
-        self.com = pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False).copy()
+        self.b = pin.nonLinearEffects(model, data, q, v).copy()
+        if views is None:
+            self.com = pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION,
+                                        False).copy()
+            self.com_drift = data.acom[0].copy()
+        else:
+            self.com = pin.centerOfMass(model, data, pin.KinematicLevel.VELOCITY, False).copy()
+            self.com_drift = np.empty(3)
+            com_drift_from_joints(views[0], views[1], views[2], self._masses, self._levers,
+                                  self._gravity, self.com_drift)
         self.com_velocity = data.vcom[0].copy()
-        self.com_drift = data.acom[0].copy()
         self.J_com = pin.jacobianCenterOfMass(model, data, False).copy()
         self._stamp += 1
 
@@ -362,9 +388,10 @@ def _address(array: np.ndarray) -> int:
 
 
 def _joint_views(data):
-    """(placements (n_joints, 12), velocities (n_joints, 6), accelerations at q̈ = 0
-    (n_joints, 6), joint Jacobians (6, nv)): read-only numpy views of ``data.oMi``,
-    ``data.v``, ``data.a`` and ``data.J`` (layouts in :mod:`dynstack.robot._frame_kernels`),
+    """(placements (n_joints, 12), velocities (n_joints, 6), accelerations at q̈ = 0 with
+    gravity (n_joints, 6), joint Jacobians (6, nv)): read-only numpy views of ``data.oMi``,
+    ``data.v``, ``data.a_gf`` and ``data.J`` (layouts in
+    :mod:`dynstack.robot._frame_kernels`),
     valid for the life of ``data``; None unless every joint's element is where the views
     put it (an SE3 stored as R column-major then its translation, a motion as its linear
     then its angular part, each vector of elements evenly spaced).
@@ -385,7 +412,7 @@ def _joint_views(data):
     placements = as_strided(rotations[0], shape=(n_joints, JOINT_PLACEMENT_SIZE),
                             strides=(step, 8), writeable=False)
     motions = []
-    for vector in (data.v, data.a):
+    for vector in (data.v, data.a_gf):
         linear = [vector[i].linear for i in range(n_joints)]
         angular = [vector[i].angular for i in range(n_joints)]
         first = _address(linear[0])
