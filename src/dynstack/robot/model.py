@@ -28,9 +28,9 @@ after an update computes the four, so a cycle pays only for the frames its tasks
 contacts read (nothing for a frame read once while building a scenario), and a task
 reads all four with one lookup (:meth:`Robot.frame_motion`). :meth:`Robot.read_frames`
 (the compiled cycle's reading) computes them for a list of frames at once. Both make one
-numba call on read-only views of the joints' placements, velocities, accelerations and
-Jacobians in ``data`` (:mod:`dynstack.robot._frame_kernels`; Pinocchio's frame
-functions take 22 µs for the waist cycle's 5 frames, the call 4), so the generic and the
+numba call on read-only views of the joints' placements, velocities, accelerations (with
+gravity) and Jacobians in ``data`` (:mod:`dynstack.robot._frame_kernels`; Pinocchio's
+frame functions take 22 µs for the waist cycle's 5 frames, the call 1.6), so the generic and the
 compiled cycle read the same numbers. The values are those of an evaluation right after
 the update, as long as no other code runs a Pinocchio algorithm on ``Robot.data`` (it is
 the Robot's own cache).
