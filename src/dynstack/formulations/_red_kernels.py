@@ -216,16 +216,18 @@ def base_rows(L, V, delta_c, b):
     """(W, w0) of the 6 base rows of the dynamics, S̄ Jᵀ f = W u + w0 (eq. 36 with
     B⁻ᵀ = Lᵀ, the force on the robot): W = L[:, :6]ᵀ V, w0 = L[:, :6]ᵀ δc + b[:6]."""
     nv, n_u = V.shape
-    rows = np.zeros((6, n_u + 1))
-    for i in range(nv):
-        for r in range(6):
+    W = np.zeros((6, n_u))
+    w0 = np.empty(6)
+    for r in range(6):
+        target = W[r]
+        shift = 0.0
+        for i in range(r, nv):  # L is lower triangular
             weight = L[i, r]
             if weight != 0.0:
-                axpy(weight, V[i], rows[r, :n_u])
-                rows[r, n_u] += weight * delta_c[i]
-    for r in range(6):
-        rows[r, n_u] += b[r]
-    return rows[:, :n_u], rows[:, n_u]
+                axpy(weight, V[i], target)
+                shift += weight * delta_c[i]
+        w0[r] = shift + b[r]
+    return W, w0
 
 
 @njit(cache=True, fastmath=FAST)
@@ -241,38 +243,35 @@ def full_rank_force_map(L, J, V, delta_c, b, rank_threshold):
     nf = J.shape[0]
     n_u = V.shape[1]
     W, w0 = base_rows(L, V, delta_c, b)
-    D = J[:, :6].T.copy()  # (6, nf)
-    reflectors, beta, R, perm, rank = pivoted_householder_qr(D.T.copy(), rank_threshold)
+    # the QR of Dᵀ = J[:, :6]: D = Π Rᵀ Q1ᵀ with R (6 × 6) upper, so D⁺ y = Q1 R⁻ᵀ Πᵀ y
+    reflectors, beta, R, perm, rank = pivoted_householder_qr(J[:, :6].copy(), rank_threshold)
     if rank < 6:
         return False, np.zeros((0, 0)), np.zeros(0)
-    # D = Π Rᵀ Q1ᵀ with R (6 × 6) upper, so D⁺ y = Q1 R⁻ᵀ Πᵀ y
-    rhs = np.zeros((nf, n_u + 1))
+    n_psi = nf - 6
+    # [D⁺ W, K] = Q [[R⁻ᵀ Πᵀ W, 0], [0, I]] and D⁺ w0 = Q [R⁻ᵀ Πᵀ w0; 0]: one application
+    # of the 6 reflectors to each, both by apply_reflectors_left (no reassociated sum:
+    # the compiled cycle and the generic path, which call this from different compiled
+    # contexts, round alike; the offset by apply_q_in_place's dot did not)
+    matrix = np.zeros((nf, n_u + n_psi))
+    offset = np.zeros(nf)
     for i in range(6):  # rows Πᵀ [W, w0], then R⁻ᵀ in place (forward substitution)
         source = perm[i]
         for col in range(n_u):
-            rhs[i, col] = W[source, col]
-        rhs[i, n_u] = w0[source]
+            matrix[i, col] = W[source, col]
+        offset[i] = w0[source]
     for i in range(6):
+        row = matrix[i, :n_u]
         for k in range(i):
             factor = R[k, i]
-            for col in range(n_u + 1):
-                rhs[i, col] -= factor * rhs[k, col]
+            axpy(-factor, matrix[k, :n_u], row)
+            offset[i] -= factor * offset[k]
         inverse = 1.0 / R[i, i]
-        for col in range(n_u + 1):
-            rhs[i, col] *= inverse
-    apply_reflectors_left(reflectors, beta, 6, rhs)
-    n_psi = nf - 6
-    matrix = np.zeros((nf, n_u + n_psi))
-    for i in range(nf):
-        for col in range(n_u):
-            matrix[i, col] = rhs[i, col]
-    K = null_columns(reflectors, beta, 6, nf)
-    for i in range(nf):
-        for col in range(n_psi):
-            matrix[i, n_u + col] = K[i, col]
-    offset = np.empty(nf)
-    for i in range(nf):
-        offset[i] = rhs[i, n_u]
+        row *= inverse
+        offset[i] *= inverse
+    for col in range(n_psi):
+        matrix[6 + col, n_u + col] = 1.0
+    apply_reflectors_left(reflectors, beta, 6, matrix)
+    apply_reflectors_left(reflectors, beta, 6, offset.reshape((nf, 1)))
     return True, matrix, offset
 
 
