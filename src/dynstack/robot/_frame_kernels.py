@@ -54,8 +54,8 @@ def frames_from_joints(joint_placements, joint_velocities, joint_accelerations,
     and local_translations (n, 3) its placement in that joint, supports (n, nv) 1 on the
     columns of the joints that support it.
 
-    Scalar code on the 3-vectors (no slices, no calls): slices of the inputs cost a
-    reference count each, which made the first version 3.6 µs for 5 frames.
+    Scalar code on the 3-vectors, without temporaries, slices or helper calls: a first
+    version with them took 3.6 µs for the waist cycle's 5 frames, this one 1.6.
     """
     nv = joint_jacobians.shape[1]
     for k in range(parents.shape[0]):
@@ -124,7 +124,8 @@ def com_drift_from_joints(joint_placements, joint_velocities, joint_acceleration
     i ≥ 1, with m_i and c_i the mass and centre of mass (in the joint's frame) of the
     bodies moving with joint i (``model.inertias``) and the joint quantities of
     :func:`frames_from_joints` (the accelerations with gravity, hence the + g). Scalar
-    code: 38 joints in well under a microsecond."""
+    code, as there: Talos' 38 joints in 0.8 µs with the call (2.9 with 3-vector helpers
+    and temporaries)."""
     total0 = total1 = total2 = 0.0
     mass = 0.0
     for i in range(1, masses.shape[0]):
