@@ -16,7 +16,7 @@ def _frames_in_use(robot):
     return [robot.frames[role] for role in ROLES if role in robot.frames]
 
 
-@pytest.mark.parametrize("name", ["talos", "g1"])
+@pytest.mark.parametrize("name", ["talos", "g1", "romeo", "ur5"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("by_pinocchio", [False, True])
 def test_update_matches_independent_pinocchio_algorithms(robots, name, seed, by_pinocchio):
