@@ -6,6 +6,7 @@ import pytest
 
 from robot_test_states import random_state
 
+from dynstack.robot import load_robot
 from dynstack.robot import model as model_module
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -123,6 +124,23 @@ def test_com_drift_matches_finite_differences(robots, name):
         predicted.append(robot.J_com @ v)
     np.testing.assert_allclose(com_velocity, (coms[1] - coms[0]) / (2 * step), atol=1e-7)
     np.testing.assert_allclose(drift, (predicted[1] - predicted[0]) / (2 * step), atol=1e-5)
+
+
+@pytest.mark.parametrize("by_pinocchio", [False, True])
+def test_drifts_do_not_depend_on_the_model_gravity(by_pinocchio):
+    """The drifts (J̇q̇ of the frames, of the COM) are kinematic: with model.gravity set to
+    the Moon's or to zero, they are those of Pinocchio's forwardKinematics, and b follows
+    the new gravity. The views path reads g from data.a_gf[0], the evaluation's own."""
+    robot = load_robot("talos")  # its own model: the gravity is changed
+    views = robot._joint_views
+    robot._joint_views = None if by_pinocchio else views
+    q, v = random_state(robot, np.random.default_rng(61))
+    for gravity in ((0.0, 0.0, -1.62), (0.0, 0.0, 0.0), (0.3, -0.2, -9.81)):
+        robot.model.gravity.linear = np.array(gravity)
+        robot.update(q, v)
+        _check_update(robot, q, v)
+        np.testing.assert_allclose(robot.b, pin.rnea(robot.model, robot.model.createData(), q, v,
+                                                     np.zeros(robot.nv)), atol=1e-9)
 
 
 def test_inertia_and_bias_satisfy_the_dynamics_of_aba(robots):
@@ -247,7 +265,7 @@ def test_frame_quantities_are_computed_at_first_read_only(robots, monkeypatch):
     calls = []
     original = model_module.frames_from_joints
     monkeypatch.setattr(model_module, "frames_from_joints",
-                        lambda *args: calls.append(args[5]) or original(*args))
+                        lambda *args: calls.append(args[4]) or original(*args))
     robot.update(*random_state(robot, np.random.default_rng(22)))
     assert calls == []
     jacobian = robot.jacobian(frame)

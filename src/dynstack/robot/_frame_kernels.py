@@ -20,7 +20,9 @@ frame's quantities in LOCAL_WORLD_ALIGNED are, with ``p_f = p_i + R_i t_l``:
 ``a_gf`` is the acceleration of the joint frames when the world accelerates by −g (RNEA's
 way of adding gravity: ``a_gf,0 = −g``, no angular part), so the acceleration at q̈ = 0
 without gravity is ``a_gf`` with the world's g added back: ``+ g`` on the linear part,
-in world axes, and nothing on the angular part. ``forwardKinematics(q, v, 0)``, whose
+in world axes, and nothing on the angular part. g is read from ``a_gf,0`` itself (the
+universe's row of the same views), so it is the gravity of the evaluation that wrote
+``a_gf``, whatever ``model.gravity`` was set to. ``forwardKinematics(q, v, 0)``, whose
 only product the update would need is that acceleration, is then not run.
 
 These are Pinocchio's ``updateFramePlacement``, ``getFrameJacobian``, ``getFrameVelocity``
@@ -41,7 +43,7 @@ storage of an SE3."""
 
 @njit(cache=True)
 def frames_from_joints(joint_placements, joint_velocities, joint_accelerations,
-                       joint_jacobians, gravity, parents, local_rotations, local_translations,
+                       joint_jacobians, parents, local_rotations, local_translations,
                        supports, homogeneous, jacobian, velocity, drift):
     """Write frame k's placement (homogeneous, 4 × 4), Jacobian (6 × nv), velocity (6)
     and classical acceleration at q̈ = 0 (6), LOCAL_WORLD_ALIGNED (module docstring),
@@ -49,8 +51,8 @@ def frames_from_joints(joint_placements, joint_velocities, joint_accelerations,
 
     joint_placements (n_joints, 12) (``JOINT_PLACEMENT_SIZE``), joint_velocities and
     joint_accelerations (n_joints, 6) (linear, angular; local frame; the accelerations
-    with gravity, ``a_gf``), joint_jacobians (6, nv) (world frame), gravity (3,) the
-    model's g in world axes; per frame: parents (n,) its joint, local_rotations (n, 3, 3)
+    with gravity, ``a_gf``: row 0 is −g), joint_jacobians (6, nv) (world frame); per
+    frame: parents (n,) its joint, local_rotations (n, 3, 3)
     and local_translations (n, 3) its placement in that joint, supports (n, nv) 1 on the
     columns of the joints that support it.
 
@@ -58,6 +60,7 @@ def frames_from_joints(joint_placements, joint_velocities, joint_accelerations,
     version with them took 3.6 µs for the waist cycle's 5 frames, this one 1.6.
     """
     nv = joint_jacobians.shape[1]
+    g0, g1, g2 = -joint_accelerations[0, 0], -joint_accelerations[0, 1], -joint_accelerations[0, 2]
     for k in range(parents.shape[0]):
         i = parents[k]
         P = joint_placements[i]  # R_i column-major (R_i[r, c] = P[3 c + r]), then p_i
@@ -108,9 +111,9 @@ def frames_from_joints(joint_placements, joint_velocities, joint_accelerations,
         e0 = Acc[0] + al1 * t2 - al2 * t1
         e1 = Acc[1] + al2 * t0 - al0 * t2
         e2 = Acc[2] + al0 * t1 - al1 * t0
-        drift[k, 0] = P[0] * e0 + P[3] * e1 + P[6] * e2 + om1 * lin2 - om2 * lin1 + gravity[0]
-        drift[k, 1] = P[1] * e0 + P[4] * e1 + P[7] * e2 + om2 * lin0 - om0 * lin2 + gravity[1]
-        drift[k, 2] = P[2] * e0 + P[5] * e1 + P[8] * e2 + om0 * lin1 - om1 * lin0 + gravity[2]
+        drift[k, 0] = P[0] * e0 + P[3] * e1 + P[6] * e2 + om1 * lin2 - om2 * lin1 + g0
+        drift[k, 1] = P[1] * e0 + P[4] * e1 + P[7] * e2 + om2 * lin0 - om0 * lin2 + g1
+        drift[k, 2] = P[2] * e0 + P[5] * e1 + P[8] * e2 + om0 * lin1 - om1 * lin0 + g2
         drift[k, 3] = P[0] * al0 + P[3] * al1 + P[6] * al2  # R_i α_i
         drift[k, 4] = P[1] * al0 + P[4] * al1 + P[7] * al2
         drift[k, 5] = P[2] * al0 + P[5] * al1 + P[8] * al2
@@ -118,12 +121,13 @@ def frames_from_joints(joint_placements, joint_velocities, joint_accelerations,
 
 @njit(cache=True)
 def com_drift_from_joints(joint_placements, joint_velocities, joint_accelerations, masses,
-                          levers, gravity, out):
+                          levers, out):
     """out (3,) ← the COM acceleration at q̈ = 0 (J̇_com q̇), world axes:
     Σ m_i R_i (a_i + α_i × c_i + ω_i × (ν_i + ω_i × c_i)) / Σ m_i + g over the joints
     i ≥ 1, with m_i and c_i the mass and centre of mass (in the joint's frame) of the
     bodies moving with joint i (``model.inertias``) and the joint quantities of
-    :func:`frames_from_joints` (the accelerations with gravity, hence the + g). Scalar
+    :func:`frames_from_joints` (the accelerations with gravity, hence the + g, g = −row 0
+    of the accelerations). Scalar
     code, as there: Talos' 38 joints in 0.8 µs with the call (2.9 with 3-vector helpers
     and temporaries)."""
     total0 = total1 = total2 = 0.0
@@ -148,6 +152,6 @@ def com_drift_from_joints(joint_placements, joint_velocities, joint_acceleration
         total1 += m * (R[1] * l0 + R[4] * l1 + R[7] * l2)
         total2 += m * (R[2] * l0 + R[5] * l1 + R[8] * l2)
         mass += m
-    out[0] = total0 / mass + gravity[0]
-    out[1] = total1 / mass + gravity[1]
-    out[2] = total2 / mass + gravity[2]
+    out[0] = total0 / mass - joint_accelerations[0, 0]
+    out[1] = total1 / mass - joint_accelerations[0, 1]
+    out[2] = total2 / mass - joint_accelerations[0, 2]

@@ -97,7 +97,6 @@ class _FrameReader:
 
     def __init__(self, model, frame_ids: tuple[int, ...]) -> None:
         self.frame_ids = frame_ids
-        self.gravity = np.array(model.gravity.linear)
         frames = [model.frames[frame_id] for frame_id in frame_ids]
         self.parents = np.array([frame.parentJoint for frame in frames], dtype=np.int64)
         self.local_rotations = np.array([frame.placement.rotation for frame in frames])
@@ -111,9 +110,9 @@ class _FrameReader:
     def read(self, joint_views, homogeneous, jacobian, velocity, drift) -> None:
         """The frames' quantities from the joints' (:func:`_joint_views`), in one call."""
         placements, velocities, accelerations, jacobians = joint_views
-        frames_from_joints(placements, velocities, accelerations, jacobians, self.gravity,
-                           self.parents, self.local_rotations, self.local_translations,
-                           self.supports, homogeneous, jacobian, velocity, drift)
+        frames_from_joints(placements, velocities, accelerations, jacobians, self.parents,
+                           self.local_rotations, self.local_translations, self.supports,
+                           homogeneous, jacobian, velocity, drift)
 
     def read_by_pinocchio(self, model, data, homogeneous, jacobian, velocity, drift) -> None:
         """The same quantities from Pinocchio's frame functions, four calls per frame."""
@@ -208,7 +207,6 @@ class Robot:
         self.velocity_limit = _unspecified_as_infinite(model.velocityLimit[root_nv:])
         self.effort_limit = _unspecified_as_infinite(model.effortLimit[root_nv:])
         self._zero_acceleration = np.zeros(self.nv)
-        self._gravity = np.array(model.gravity.linear)
         self._masses = np.array([inertia.mass for inertia in model.inertias])
         self._levers = np.array([inertia.lever for inertia in model.inertias])
         self._frame_cache: dict[str, _FrameCache] = {}
@@ -324,7 +322,7 @@ class Robot:
             self.com = pin.centerOfMass(model, data, pin.KinematicLevel.VELOCITY, False).copy()
             self.com_drift = np.empty(3)
             com_drift_from_joints(views[0], views[1], views[2], self._masses, self._levers,
-                                  self._gravity, self.com_drift)
+                                  self.com_drift)
         self.com_velocity = data.vcom[0].copy()
         self.J_com = pin.jacobianCenterOfMass(model, data, False).copy()
         self._stamp += 1
