@@ -154,6 +154,8 @@ class Robot:
     ``(q_ref, 0)``, already evaluated, so accessors work before the first control cycle.
     Every update allocates fresh arrays, so values kept from an earlier cycle stay
     valid; the returned arrays are shared with other readers and must not be mutated.
+    The model's sizes, mass, gravity, limits and its bodies' masses and centres of mass
+    (for the COM drift) are read at construction: build a new Robot after changing them.
 
     Attributes:
         name: catalogue name.
