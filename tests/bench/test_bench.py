@@ -85,6 +85,17 @@ def test_rows_have_the_schema_and_finite_positive_times(result):
         assert row["cycles"] == 20
 
 
+def test_the_red_cycle_is_also_timed_alone_on_the_same_states(result):
+    """The waist RED row carries the replay of its states back to back (the controller
+    alone), with as many cycles as the loop's figures."""
+    red = next(r for r in result["cases"] if r["kind"] == "paper"
+               and (r["formulation"], r["solver"]) == ("red", "active_set"))
+    replayed = red["replayed"]
+    assert replayed["cycles"] == red["cycles"] == 20
+    for key in ("formulation_us", "solver_us", "cycle_us"):
+        assert all(math.isfinite(replayed[key][k]) and replayed[key][k] > 0 for k in STAT_KEYS)
+
+
 def test_ratios_and_goals_are_reported(result):
     entry = next(e for e in result["ratios"] if e["scenario"] == "waist")
     assert entry["red_solver_over_hqp_solver"] > 0

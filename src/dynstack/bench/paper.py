@@ -99,6 +99,35 @@ def run_case(
     return row_from_log(log, active, warm=scenario.controller.warm_start, warmup=warmup), log
 
 
+def replayed_times(log, robot: str = "talos", warmup: int = WARMUP_CYCLES,
+                   **controller_options) -> dict:
+    """The controller alone: a fresh scenario's controller steps the logged states (t, q,
+    v) of ``log`` back to back, with nothing between its cycles but the scenario's
+    ``on_cycle`` (no integration, no logging), so that its code and data stay in the
+    caches. Returns the stats (µs) of formulation, solver and cycle after ``warmup``
+    cycles, to read next to the closed loop's: the difference is what the work between
+    the loop's cycles costs the controller. The hold references that ``on_cycle`` takes
+    from the robot are those of the previous replayed state, one cycle older than in the
+    run: the commands may differ slightly, not the work."""
+    from dynstack.scenarios import make
+
+    meta = log.meta
+    scenario = make(meta["scenario"], robot=robot, formulation=meta["formulation"],
+                    solver=meta["solver"], dt=meta["dt"], **controller_options)
+    controller = scenario.controller
+    formulation_s, solver_s = [], []
+    for t, q, v in zip(log["t"], log["q"], log["v"]):
+        scenario.on_cycle(float(t))
+        timings = controller.step(q, v, float(t)).timings
+        formulation_s.append(timings.formulation)
+        solver_s.append(timings.solver)
+    keep = slice(min(warmup, max(len(formulation_s) - 1, 0)), None)
+    formulation_us = np.array(formulation_s)[keep] * 1e6
+    solver_us = np.array(solver_s)[keep] * 1e6
+    return {"cycles": int(formulation_us.size), "formulation_us": stats(formulation_us),
+            "solver_us": stats(solver_us), "cycle_us": stats(formulation_us + solver_us)}
+
+
 def ratios(rows: list[dict]) -> list[dict]:
     """The paper's ratios per scenario and backend, from the median times."""
     out = []

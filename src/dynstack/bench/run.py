@@ -73,9 +73,10 @@ def print_rows(rows, log=print) -> None:
 
 
 def paper_section(config, log) -> tuple[list, list]:
-    from dynstack.bench.paper import ratios, run_case
+    from dynstack.bench.paper import ratios, replayed_times, run_case
 
     rows = []
+    waist_red_log = None
     for scenario, cycles in config["paper_cycles"].items():
         for formulation in FORMULATIONS:
             solvers = ("pinv",) if formulation == "pinv" else config["paper_solvers"]
@@ -83,7 +84,9 @@ def paper_section(config, log) -> tuple[list, list]:
                 start = time.perf_counter()
                 try:
                     n = cycles if cycles is not None else 10**9
-                    row, _ = run_case(scenario, formulation, solver, n)
+                    row, run_log = run_case(scenario, formulation, solver, n)
+                    if (scenario, formulation, solver) == ("waist", "red", "active_set"):
+                        waist_red_log = run_log
                 except Exception as error:  # noqa: BLE001 - one case failing must not stop the bench
                     row = {
                         "scenario": scenario,
@@ -107,6 +110,14 @@ def paper_section(config, log) -> tuple[list, list]:
         row["kind"] = "generic_path"
         rows.append(row)
         log(f"  ran waist/red/active_set on the generic path in "
+            f"{time.perf_counter() - start:.1f} s")
+    if waist_red_log is not None:
+        # the same states stepped back to back: the controller alone, caches warm
+        start = time.perf_counter()
+        red = next(r for r in rows if (r["scenario"], r["formulation"], r["solver"])
+                   == ("waist", "red", "active_set") and "error" not in r)
+        red["replayed"] = replayed_times(waist_red_log)
+        log(f"  replayed the states of waist/red/active_set back to back in "
             f"{time.perf_counter() - start:.1f} s")
     return rows, paper_ratios
 
@@ -311,6 +322,16 @@ def time_notes(rows, profiles) -> list[str]:
             f"(`compiled=False`) {generic['cycle_us']['median']:.0f} µs "
             f"({generic['cycle_us']['p90']:.0f}): "
             f"{red['cycle_us']['median'] / generic['cycle_us']['median']:.2f} × its median."
+        )
+    if red and red.get("replayed"):
+        replayed = red["replayed"]["cycle_us"]
+        notes.append(
+            f"- Waist stack, RED with active_set, the controller alone: its cycles on the "
+            f"run's states, stepped back to back (no integration or logging between them), "
+            f"take {replayed['median']:.0f} µs median ({replayed['p90']:.0f} p90), against "
+            f"{red['cycle_us']['median']:.0f} ({red['cycle_us']['p90']:.0f}) in the closed "
+            f"loop: {red['cycle_us']['median'] - replayed['median']:.0f} µs of the loop's "
+            f"median is the cost of the caches that the work between its cycles leaves cold."
         )
     if red and tsid:
         notes.append(
