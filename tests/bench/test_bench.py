@@ -96,6 +96,15 @@ def test_the_red_cycle_is_also_timed_alone_on_the_same_states(result):
         assert all(math.isfinite(replayed[key][k]) and replayed[key][k] > 0 for k in STAT_KEYS)
 
 
+def test_a_fresh_process_runs_the_case_and_reports_its_cycles():
+    """The paired runs' RED side: run_case in a process of its own, its stats as JSON."""
+    from dynstack.bench.fresh_run import run_in_fresh_process
+
+    out = run_in_fresh_process("waist", "red", "active_set", 5)
+    assert out["cycles"] == 5
+    assert all(math.isfinite(out["cycle_us"][k]) and out["cycle_us"][k] > 0 for k in STAT_KEYS)
+
+
 def test_ratios_and_goals_are_reported(result):
     entry = next(e for e in result["ratios"] if e["scenario"] == "waist")
     assert entry["red_solver_over_hqp_solver"] > 0

@@ -184,21 +184,21 @@ PAIRED_RUNS = 3
 """RED's waist cycle and TSID's same-stack run, each on the cycles TSID completes, are run
 alternately this many times, and the goals compare each one's best median and p90: the
 machine is shared, a load that slows a whole run is common, and the two are otherwise run
-minutes apart (TSID's median was 154, 217 and 274 µs in three runs of the bench)."""
+minutes apart (TSID's median was 154, 217 and 274 µs in three runs of the bench). Each
+run is a fresh process on both sides (:mod:`dynstack.bench.fresh_run` for RED)."""
 
 
 def paired_section(python, tsid_same_stack: dict, log) -> dict:
     """The row of :data:`PAIRED_RUNS` alternating runs of RED (compiled, active_set) and
     TSID on the cycles TSID's same-stack run completes: each run's cycle median and p90."""
-    from dynstack.bench.paper import run_case
+    from dynstack.bench.fresh_run import run_in_fresh_process
     from dynstack.bench.tsid_compare import make_input, run_tsid, tsid_row
 
     cycles = tsid_same_stack["cycles"]
     spec = make_input(tsid_same_stack["cycles_run"])
     runs = {"red": [], "tsid": []}
     for _ in range(PAIRED_RUNS):
-        row, _ = run_case("waist", "red", "active_set", cycles)
-        runs["red"].append(row["cycle_us"])
+        runs["red"].append(run_in_fresh_process("waist", "red", "active_set", cycles)["cycle_us"])
         runs["tsid"].append(tsid_row(run_tsid(python, spec))["cycle_us"])
     best = {who: {key: min(run[key] for run in runs[who]) for key in ("median", "p90")}
             for who in runs}
@@ -233,7 +233,8 @@ def goals(rows, ratio_rows) -> list[dict]:
                 best["red"][statistic] / best["tsid"][statistic],
                 target,
                 f"{best['red'][statistic]:.0f} µs vs {best['tsid'][statistic]:.0f} µs: the "
-                f"best of {PAIRED_RUNS} alternating runs each, on the {n} cycles TSID completes",
+                f"best of {PAIRED_RUNS} alternating runs each (fresh processes), on the {n} "
+                f"cycles TSID completes",
             )
     elif tsid and red:
         add(
