@@ -455,7 +455,8 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
             lines += ["", (
                 f"Side by side (the goals): RED (compiled, active_set) and TSID's same-stack run, "
                 f"alternately, {len(r['runs']['red'])} times each on the {r['cycles']} cycles "
-                f"TSID completes, each run a fresh process; cycle medians RED / TSID per pair (µs): {each}; best medians "
+                f"TSID completes, each run a fresh process; cycle medians RED / TSID per pair "
+                f"(µs): {each}; best medians "
                 f"{r['best']['red']['median']:.0f} / {r['best']['tsid']['median']:.0f}, best p90 "
                 f"{r['best']['red']['p90']:.0f} / {r['best']['tsid']['p90']:.0f}."
             )]
