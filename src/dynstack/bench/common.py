@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import datetime
+import json
 import os
 import platform
+import subprocess
 
 BLAS_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 WARMUP_CYCLES = 20
@@ -15,6 +17,23 @@ def pin_blas_env() -> None:
     """One BLAS thread for this process (if numpy is not loaded yet) and its children."""
     for variable in BLAS_VARIABLES:
         os.environ[variable] = "1"
+
+
+def json_from_child(command: list[str], what: str, timeout: float = 1800.0,
+                    keep_pythonpath: bool = True):
+    """The JSON that ``command`` prints, run as a child process with BLAS on one thread
+    (and without PYTHONPATH unless ``keep_pythonpath``: a venv of its own must not see
+    ours); RuntimeError naming ``what`` with the end of its stderr when it fails."""
+    env = dict(os.environ)
+    for variable in BLAS_VARIABLES:
+        env[variable] = "1"
+    if not keep_pythonpath:
+        env.pop("PYTHONPATH", None)
+    result = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=env,
+                            check=False)
+    if result.returncode != 0:
+        raise RuntimeError(f"{what} failed: {result.stderr.strip()[-2000:]}")
+    return json.loads(result.stdout)
 
 
 def pin_blas() -> int:

@@ -12,28 +12,17 @@ fresh against 254 and 286 µs after the paper section's runs).
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 
-from dynstack.bench.common import BLAS_VARIABLES
+from dynstack.bench.common import json_from_child
 
 
 def run_in_fresh_process(scenario: str, formulation: str, solver: str, cycles: int,
                          timeout: float = 1800.0) -> dict:
     """{"cycles", "cycle_us"} (cycle_us: the bench's stats) of
     :func:`dynstack.bench.paper.run_case` in a new Python process, BLAS on one thread."""
-    env = dict(os.environ)
-    for variable in BLAS_VARIABLES:
-        env[variable] = "1"
-    result = subprocess.run(
-        [sys.executable, "-m", "dynstack.bench.fresh_run", scenario, formulation, solver,
-         str(cycles)],
-        capture_output=True, text=True, timeout=timeout, env=env, check=False,
-    )
-    if result.returncode != 0:
-        raise RuntimeError(f"fresh run failed: {result.stderr.strip()[-2000:]}")
-    return json.loads(result.stdout)
+    return json_from_child([sys.executable, "-m", "dynstack.bench.fresh_run", scenario,
+                            formulation, solver, str(cycles)], "fresh run", timeout)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -99,8 +99,7 @@ def run_case(
     return row_from_log(log, active, warm=scenario.controller.warm_start, warmup=warmup), log
 
 
-def replayed_times(log, robot: str = "talos", warmup: int = WARMUP_CYCLES,
-                   **controller_options) -> dict:
+def replayed_times(log, warmup: int = WARMUP_CYCLES, **controller_options) -> dict:
     """The controller alone: a fresh scenario's controller steps the logged states (t, q,
     v) of ``log`` back to back, with nothing between its cycles but the scenario's
     ``on_cycle`` (no integration, no logging), so that its code and data stay in the
@@ -112,7 +111,7 @@ def replayed_times(log, robot: str = "talos", warmup: int = WARMUP_CYCLES,
     from dynstack.scenarios import make
 
     meta = log.meta
-    scenario = make(meta["scenario"], robot=robot, formulation=meta["formulation"],
+    scenario = make(meta["scenario"], robot=meta["robot"], formulation=meta["formulation"],
                     solver=meta["solver"], dt=meta["dt"], **controller_options)
     controller = scenario.controller
     formulation_s, solver_s = [], []

@@ -17,14 +17,12 @@ damping as a posture task with kp = 0 (1e-1); force regularisation 1e-5.
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from dynstack.bench.common import WARMUP_CYCLES, stats
+from dynstack.bench.common import WARMUP_CYCLES, json_from_child, stats
 
 WEIGHTS = {
     "right_hand_reach": 1e4,
@@ -169,21 +167,8 @@ def run_tsid(python: Path, spec: dict, timeout: float = 1800.0) -> dict:
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "tsid_input.json"
         path.write_text(json.dumps(spec))
-        env = dict(os.environ)
-        for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-            env[variable] = "1"
-        env.pop("PYTHONPATH", None)
-        result = subprocess.run(
-            [str(python), str(RUNNER), str(path)],
-            capture_output=True,
-            text=True,
-            timeout=timeout,
-            env=env,
-            check=False,
-        )
-    if result.returncode != 0:
-        raise RuntimeError(f"TSID runner failed: {result.stderr.strip()[-2000:]}")
-    return json.loads(result.stdout)
+        return json_from_child([str(python), str(RUNNER), str(path)], "TSID runner", timeout,
+                               keep_pythonpath=False)
 
 
 def tsid_row(output: dict, warmup: int = WARMUP_CYCLES) -> dict:

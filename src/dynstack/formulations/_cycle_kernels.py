@@ -105,10 +105,10 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
     defaults; the iteration cap and the warm start's share of it are theirs too
     (:func:`dynstack.hqp._hcod_kernels.default_iteration_cap`,
     :func:`~dynstack.hqp._hcod_kernels.warm_iteration_budget`). The warm start
-    ``warm_activity`` is used when its problem had ``warm_n`` columns, this one's. The solve writes x into ``x_buffer[:n]``, the row
-    violations, the working sets into ``activity`` and uses the workspace (floats, ints,
-    sides, flags) of :func:`dynstack.hqp._hcod_kernels.make_workspace` for (m, n) or
-    more columns.
+    ``warm_activity`` is used when its problem had ``warm_n`` columns, this one's. The
+    solve writes x into ``x_buffer[:n]``, the row violations, the working sets into
+    ``activity`` and uses the workspace (floats, ints, sides, flags) of
+    :func:`dynstack.hqp._hcod_kernels.make_workspace` for (m, n) or more columns.
 
     Returns (levels status, solve status (−1 when not solved), iterations, n, the clock
     after the levels and after the solve (:func:`dynstack._clock.monotonic_seconds`),

@@ -17,8 +17,8 @@ tasks, contacts and formulations read (interfaces.md, section 2):
    position, velocity and Jacobian (the latter reads ``data.oMi`` and leaves ``data.J``
    untouched); the COM drift by one numba call on the joints' quantities.
 
-Without the joint views below (a Pinocchio whose Data is laid out otherwise), update runs
-``forwardKinematics(q, v, 0)`` first and ``centerOfMass(ACCELERATION)``, and the frames
+Without the joint views below (a Pinocchio whose Data is laid out otherwise), update also
+runs ``forwardKinematics(q, v, 0)`` and ``centerOfMass(ACCELERATION)``, and the frames
 are read by Pinocchio's frame functions, which read ``data.a``: the accelerations at
 q̈ = 0 without gravity. With them, that pass is saved (3.7 µs on Talos).
 
@@ -311,12 +311,11 @@ class Robot:
             self._raise_invalid_state(q, v)
         self.q, self.v = q, v
         model, data = self.model, self.data
+        self.A = pin.crba(model, data, q, pin.Convention.WORLD).copy()
+        self.b = pin.nonLinearEffects(model, data, q, v).copy()
         views = self._current_joint_views()
         if views is None:  # Pinocchio's frame functions and COM read data.a
             pin.forwardKinematics(model, data, q, v, self._zero_acceleration)
-        self.A = pin.crba(model, data, q, pin.Convention.WORLD).copy()
-        self.b = pin.nonLinearEffects(model, data, q, v).copy()
-        if views is None:
             self.com = pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION,
                                         False).copy()
             self.com_drift = data.acom[0].copy()
