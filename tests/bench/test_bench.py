@@ -100,9 +100,10 @@ def test_a_fresh_process_runs_the_case_and_reports_its_cycles():
     """The paired runs' RED side: run_case in a process of its own, its stats as JSON."""
     from dynstack.bench.fresh_run import run_in_fresh_process
 
-    out = run_in_fresh_process("waist", "red", "active_set", 5)
+    out = run_in_fresh_process("waist", "red", "active_set", 5, replay=True)
     assert out["cycles"] == 5
-    assert all(math.isfinite(out["cycle_us"][k]) and out["cycle_us"][k] > 0 for k in STAT_KEYS)
+    for key in ("cycle_us", "replayed_cycle_us"):
+        assert all(math.isfinite(out[key][k]) and out[key][k] > 0 for k in STAT_KEYS)
 
 
 def test_ratios_and_goals_are_reported(result):
@@ -196,6 +197,25 @@ def test_tsid_runner_tracks_the_waist_stack():
     assert row["cycle_us"]["median"] > 0 and row["solver_us"]["median"] > 0
     assert {"right_hand_reach", "left_hand_reach", "com", "waist"} <= set(row["task_errors"])
     assert row["max_task_error"]["max"] < 0.02  # the hands, COM and waist start on their references
+    assert row["replayed_cycle_us"] is None  # no replay unless asked
+
+
+@pytest.mark.skipif(
+    not tsid_env.works(TSID_PYTHON), reason=".venv-tsid is missing (made by `dynstack bench`)"
+)
+def test_tsid_replay_steps_the_runs_states_to_the_same_accelerations():
+    """The controller alone: a fresh TSID formulation on the run's states gives the run's
+    q̈ (the same work), across the switch of the hand tasks to their hold placements."""
+    from dynstack.bench.tsid_compare import make_input, run_tsid, tsid_row
+
+    spec = make_input(40)
+    spec["hold"]["time"] = 0.02  # the hold switch inside the 40 cycles
+    spec["replay"] = True
+    output = run_tsid(TSID_PYTHON, spec)
+    assert len(output["replayed_cycle_us"]) == output["cycles"] == 40
+    assert output["replay_qdd_difference"] < 1e-9
+    row = tsid_row(output, warmup=5)
+    assert row["replayed_cycle_us"]["median"] > 0
 
 
 def test_where_cold_iterates_keeps_only_the_iterating_problems():
@@ -237,7 +257,8 @@ def test_tsid_goals_compare_the_best_of_the_paired_runs():
     paired = {"kind": "paired_tsid", "cycles": 100,
               "runs": {"red": [run(250.0, 400.0), run(230.0, 380.0)],
                        "tsid": [run(300.0, 500.0), run(240.0, 450.0)]},
-              "best": {"red": run(230.0, 380.0), "tsid": run(240.0, 450.0)}}
+              "best": {"red": run(230.0, 380.0), "tsid": run(240.0, 450.0)},
+              "best_alone": {"red": run(110.0, 150.0), "tsid": run(200.0, 300.0)}}
     first_runs = [
         {"kind": "paper", "scenario": "waist", "formulation": "red", "solver": "active_set",
          "cycle_us": run(250.0, 400.0)},
@@ -249,5 +270,7 @@ def test_tsid_goals_compare_the_best_of_the_paired_runs():
     p90 = by_name["RED cycle p90 / TSID cycle p90 (waist stack)"]
     assert median["value"] == pytest.approx(230.0 / 240.0) and median["met"] is False
     assert p90["value"] == pytest.approx(380.0 / 450.0) and p90["met"] is True
+    alone = by_name["RED cycle median / TSID cycle median, the controllers alone (waist stack)"]
+    assert alone["value"] == pytest.approx(110.0 / 200.0) and alone["met"] is True
     without = {g["goal"]: g for g in goals(first_runs, [])}
     assert without["RED cycle median / TSID cycle median (waist stack)"]["value"] == 0.5

@@ -460,6 +460,18 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
                 f"{r['best']['red']['median']:.0f} / {r['best']['tsid']['median']:.0f}, best p90 "
                 f"{r['best']['red']['p90']:.0f} / {r['best']['tsid']['p90']:.0f}."
             )]
+            if "alone" in r:
+                each = ", ".join(f"{red_run['median']:.0f} / {tsid_run['median']:.0f}"
+                                 for red_run, tsid_run in zip(r["alone"]["red"],
+                                                              r["alone"]["tsid"]))
+                lines += ["", (
+                    "The controllers alone, in the same runs: each process then steps a "
+                    "fresh controller through its run's states back to back, with nothing "
+                    "between the cycles (no integration, no logging), so its code and data "
+                    f"stay in the caches; cycle medians RED / TSID per pair (µs): {each}; "
+                    f"best medians {r['best_alone']['red']['median']:.0f} / "
+                    f"{r['best_alone']['tsid']['median']:.0f}."
+                )]
         if "tsid" in images:
             lines += ["", f"![TSID]({images['tsid'].relative_to(docs)})"]
     else:

@@ -185,27 +185,42 @@ PAIRED_RUNS = 3
 alternately this many times, and the goals compare each one's best median and p90: the
 machine is shared, a load that slows a whole run is common, and the two are otherwise run
 minutes apart (TSID's median was 154, 217 and 274 µs in three runs of the bench). Each
-run is a fresh process on both sides (:mod:`dynstack.bench.fresh_run` for RED)."""
+run is a fresh process on both sides (:mod:`dynstack.bench.fresh_run` for RED), which
+then times its controller alone on the run's states (RED:
+:func:`dynstack.bench.paper.replayed_times`; TSID: the runner's ``replay``)."""
 
 
 def paired_section(python, tsid_same_stack: dict, log) -> dict:
     """The row of :data:`PAIRED_RUNS` alternating runs of RED (compiled, active_set) and
-    TSID on the cycles TSID's same-stack run completes: each run's cycle median and p90."""
+    TSID on the cycles TSID's same-stack run completes: each run's cycle median and p90
+    in the closed loop ("runs", "best") and of its controller alone on the states of the
+    run ("alone", "best_alone")."""
     from dynstack.bench.fresh_run import run_in_fresh_process
     from dynstack.bench.tsid_compare import make_input, run_tsid, tsid_row
 
     cycles = tsid_same_stack["cycles"]
     spec = make_input(tsid_same_stack["cycles_run"])
+    spec["replay"] = True
     runs = {"red": [], "tsid": []}
+    alone = {"red": [], "tsid": []}
     for _ in range(PAIRED_RUNS):
-        runs["red"].append(run_in_fresh_process("waist", "red", "active_set", cycles)["cycle_us"])
-        runs["tsid"].append(tsid_row(run_tsid(python, spec))["cycle_us"])
-    best = {who: {key: min(run[key] for run in runs[who]) for key in ("median", "p90")}
-            for who in runs}
-    log(f"  paired runs on the first {cycles} cycles, RED / TSID cycle medians (µs): "
-        + ", ".join(f"{r['median']:.0f} / {t['median']:.0f}"
-                    for r, t in zip(runs["red"], runs["tsid"])))
-    return {"kind": "paired_tsid", "cycles": cycles, "runs": runs, "best": best}
+        red = run_in_fresh_process("waist", "red", "active_set", cycles, replay=True)
+        tsid = tsid_row(run_tsid(python, spec))
+        runs["red"].append(red["cycle_us"])
+        alone["red"].append(red["replayed_cycle_us"])
+        runs["tsid"].append(tsid["cycle_us"])
+        alone["tsid"].append(tsid["replayed_cycle_us"])
+
+    def best_of(per_side):
+        return {who: {key: min(run[key] for run in per_side[who]) for key in ("median", "p90")}
+                for who in per_side}
+
+    for label, per_side in (("in the loop", runs), ("controllers alone", alone)):
+        log(f"  paired runs on the first {cycles} cycles, {label}, RED / TSID cycle medians "
+            "(µs): " + ", ".join(f"{r['median']:.0f} / {t['median']:.0f}"
+                                  for r, t in zip(per_side["red"], per_side["tsid"])))
+    return {"kind": "paired_tsid", "cycles": cycles, "runs": runs, "best": best_of(runs),
+            "alone": alone, "best_alone": best_of(alone)}
 
 
 def goals(rows, ratio_rows) -> list[dict]:
@@ -235,6 +250,16 @@ def goals(rows, ratio_rows) -> list[dict]:
                 f"{best['red'][statistic]:.0f} µs vs {best['tsid'][statistic]:.0f} µs: the "
                 f"best of {PAIRED_RUNS} alternating runs each (fresh processes), on the {n} "
                 f"cycles TSID completes",
+            )
+        if "best_alone" in paired:
+            alone = paired["best_alone"]
+            add(
+                "RED cycle median / TSID cycle median, the controllers alone (waist stack)",
+                alone["red"]["median"] / alone["tsid"]["median"],
+                0.6,
+                f"{alone['red']['median']:.0f} µs vs {alone['tsid']['median']:.0f} µs: each "
+                f"controller stepped through the states of its own run back to back, nothing "
+                f"between its cycles; the best of the {PAIRED_RUNS} paired runs",
             )
     elif tsid and red:
         add(

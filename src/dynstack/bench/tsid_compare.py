@@ -197,6 +197,8 @@ def tsid_row(output: dict, warmup: int = WARMUP_CYCLES) -> dict:
         "formulation_us": stats(times["problem_data_us"][keep]),
         "solver_us": stats(times["solver_us"][keep]),
         "cycle_us": stats(times["cycle_us"][keep]),
+        "replayed_cycle_us": (None if output.get("replayed_cycle_us") is None
+                              else stats(np.asarray(output["replayed_cycle_us"])[keep])),
         "iterations": stats([np.nan]),
         "max_task_error": stats(worst[keep]),
         "task_errors": per_task,
