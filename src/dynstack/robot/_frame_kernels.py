@@ -27,13 +27,14 @@ only product the update would need is that acceleration, is then not run.
 
 These are Pinocchio's ``updateFramePlacement``, ``getFrameJacobian``, ``getFrameVelocity``
 and ``getFrameClassicalAcceleration`` in LOCAL_WORLD_ALIGNED; one call does every frame
-of a cycle (the tests compare the two to rounding). :func:`com_drift_from_joints` is the
-``acom`` of Pinocchio's ``centerOfMass`` at the acceleration level on the same joint
-quantities.
+of a cycle (the tests compare the two to rounding). :func:`com_terms_from_joints` is
+Pinocchio's ``centerOfMass`` at the acceleration level and ``jacobianCenterOfMass`` on the
+same joint quantities.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 JOINT_PLACEMENT_SIZE = 12
@@ -120,38 +121,78 @@ def frames_from_joints(joint_placements, joint_velocities, joint_accelerations,
 
 
 @njit(cache=True)
-def com_drift_from_joints(joint_placements, joint_velocities, joint_accelerations, masses,
-                          levers, out):
-    """out (3,) ← the COM acceleration at q̈ = 0 (J̇_com q̇), world axes:
-    Σ m_i R_i (a_i + α_i × c_i + ω_i × (ν_i + ω_i × c_i)) / Σ m_i + g over the joints
-    i ≥ 1, with m_i and c_i the mass and centre of mass (in the joint's frame) of the
-    bodies moving with joint i (``model.inertias``) and the joint quantities of
-    :func:`frames_from_joints` (the accelerations with gravity, hence the + g, g = −row 0
-    of the accelerations). Scalar
-    code, as there: Talos' 38 joints in 0.8 µs with the call (2.9 with 3-vector helpers
-    and temporaries)."""
-    total0 = total1 = total2 = 0.0
+def com_terms_from_joints(joint_placements, joint_velocities, joint_accelerations,
+                          joint_jacobians, masses, levers, joint_parents, joint_first_dof,
+                          joint_dofs, com, com_velocity, com_drift, J_com):
+    """The COM's position, velocity, acceleration at q̈ = 0 (J̇_com q̇) and Jacobian
+    (3 × nv), world axes, into com, com_velocity, com_drift (3,) and J_com, from the joint
+    quantities of :func:`frames_from_joints` and, per joint i (row 0 the universe), the
+    mass m_i and centre of mass c_i (in the joint's frame) of the bodies moving with it
+    (``model.inertias``), its parent joint and its velocity columns (first, count).
+
+    With the body's COM at p_i + R_i c_i, moving at R_i u_i (u_i = ν_i + ω_i × c_i) and
+    accelerating at R_i (a_i + α_i × c_i + ω_i × u_i) (joint frame, the acceleration with
+    gravity, hence the + g, g = −row 0 of the accelerations), the COM terms are their
+    mass-weighted means: Pinocchio's ``centerOfMass`` at the acceleration level. Column j
+    of J_com, of a dof of joint i, is (M_i ν_j + ω_j × (M_i c_i⁺)) / M, with (ν_j, ω_j)
+    column j of the world-frame joint Jacobians (the velocity at the world origin), M_i
+    and c_i⁺ the mass and COM of the subtree of i: Pinocchio's ``jacobianCenterOfMass``.
+    Scalar code, as :func:`frames_from_joints`."""
+    n_joints = masses.shape[0]
+    subtree = np.zeros((n_joints, 4))  # M_i, then M_i c_i⁺ (world)
+    position0 = position1 = position2 = 0.0
+    velocity0 = velocity1 = velocity2 = 0.0
+    drift0 = drift1 = drift2 = 0.0
     mass = 0.0
-    for i in range(1, masses.shape[0]):
+    for i in range(1, n_joints):
         m = masses[i]
         if m == 0.0:
             continue
         c0, c1, c2 = levers[i, 0], levers[i, 1], levers[i, 2]
         v = joint_velocities[i]
         a = joint_accelerations[i]
+        R = joint_placements[i]  # R column-major: R[r, col] = R[3 col + r], then p
         w0, w1, w2 = v[3], v[4], v[5]
-        # velocity of the body's COM (ν + ω × c), then its acceleration, joint frame
+        # the body's COM (p + R c), its velocity (ν + ω × c) and acceleration, joint frame
+        x0 = R[9] + R[0] * c0 + R[3] * c1 + R[6] * c2
+        x1 = R[10] + R[1] * c0 + R[4] * c1 + R[7] * c2
+        x2 = R[11] + R[2] * c0 + R[5] * c1 + R[8] * c2
         u0 = v[0] + w1 * c2 - w2 * c1
         u1 = v[1] + w2 * c0 - w0 * c2
         u2 = v[2] + w0 * c1 - w1 * c0
         l0 = a[0] + a[4] * c2 - a[5] * c1 + w1 * u2 - w2 * u1
         l1 = a[1] + a[5] * c0 - a[3] * c2 + w2 * u0 - w0 * u2
         l2 = a[2] + a[3] * c1 - a[4] * c0 + w0 * u1 - w1 * u0
-        R = joint_placements[i]  # R column-major: R[r, col] = R[3 col + r]
-        total0 += m * (R[0] * l0 + R[3] * l1 + R[6] * l2)
-        total1 += m * (R[1] * l0 + R[4] * l1 + R[7] * l2)
-        total2 += m * (R[2] * l0 + R[5] * l1 + R[8] * l2)
+        position0 += m * x0
+        position1 += m * x1
+        position2 += m * x2
+        velocity0 += m * (R[0] * u0 + R[3] * u1 + R[6] * u2)
+        velocity1 += m * (R[1] * u0 + R[4] * u1 + R[7] * u2)
+        velocity2 += m * (R[2] * u0 + R[5] * u1 + R[8] * u2)
+        drift0 += m * (R[0] * l0 + R[3] * l1 + R[6] * l2)
+        drift1 += m * (R[1] * l0 + R[4] * l1 + R[7] * l2)
+        drift2 += m * (R[2] * l0 + R[5] * l1 + R[8] * l2)
         mass += m
-    out[0] = total0 / mass - joint_accelerations[0, 0]
-    out[1] = total1 / mass - joint_accelerations[0, 1]
-    out[2] = total2 / mass - joint_accelerations[0, 2]
+        subtree[i, 0] += m
+        subtree[i, 1] += m * x0
+        subtree[i, 2] += m * x1
+        subtree[i, 3] += m * x2
+    com[0], com[1], com[2] = position0 / mass, position1 / mass, position2 / mass
+    com_velocity[0] = velocity0 / mass
+    com_velocity[1] = velocity1 / mass
+    com_velocity[2] = velocity2 / mass
+    com_drift[0] = drift0 / mass - joint_accelerations[0, 0]
+    com_drift[1] = drift1 / mass - joint_accelerations[0, 1]
+    com_drift[2] = drift2 / mass - joint_accelerations[0, 2]
+    for i in range(n_joints - 1, 0, -1):  # children after their parents: leaves first
+        parent = joint_parents[i]
+        if parent > 0:
+            for r in range(4):
+                subtree[parent, r] += subtree[i, r]
+    for i in range(1, n_joints):
+        M_i, h0, h1, h2 = subtree[i, 0], subtree[i, 1], subtree[i, 2], subtree[i, 3]
+        for j in range(joint_first_dof[i], joint_first_dof[i] + joint_dofs[i]):
+            a0, a1, a2 = joint_jacobians[3, j], joint_jacobians[4, j], joint_jacobians[5, j]
+            J_com[0, j] = (M_i * joint_jacobians[0, j] + a1 * h2 - a2 * h1) / mass
+            J_com[1, j] = (M_i * joint_jacobians[1, j] + a2 * h0 - a0 * h2) / mass
+            J_com[2, j] = (M_i * joint_jacobians[2, j] + a0 * h1 - a1 * h0) / mass

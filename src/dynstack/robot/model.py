@@ -46,7 +46,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.lib.stride_tricks import as_strided
 
-from dynstack.robot._frame_kernels import (JOINT_PLACEMENT_SIZE, com_drift_from_joints,
+from dynstack.robot._frame_kernels import (JOINT_PLACEMENT_SIZE, com_terms_from_joints,
                                            frames_from_joints)
 from dynstack.robot._state_kernels import state_is_valid
 
@@ -211,6 +211,9 @@ class Robot:
         self._zero_acceleration = np.zeros(self.nv)
         self._masses = np.array([inertia.mass for inertia in model.inertias])
         self._levers = np.array([inertia.lever for inertia in model.inertias])
+        self._joint_parents = np.array(model.parents, dtype=np.int64)
+        self._joint_first_dof = np.array(model.idx_vs, dtype=np.int64)
+        self._joint_dofs = np.array(model.nvs, dtype=np.int64)
         self._frame_cache: dict[str, _FrameCache] = {}
         self._frame_readers: dict[tuple[int, ...], _FrameReader] = {}
         # views of data's memory that do not keep it alive: data is held with them
@@ -311,21 +314,23 @@ class Robot:
             self._raise_invalid_state(q, v)
         self.q, self.v = q, v
         model, data = self.model, self.data
-        self.A = pin.crba(model, data, q, pin.Convention.WORLD).copy()
-        self.b = pin.nonLinearEffects(model, data, q, v).copy()
+        # Pinocchio's bindings return these as new arrays (not views of data)
+        self.A = pin.crba(model, data, q, pin.Convention.WORLD)
+        self.b = pin.nonLinearEffects(model, data, q, v)
         views = self._current_joint_views()
         if views is None:  # Pinocchio's frame functions and COM read data.a
             pin.forwardKinematics(model, data, q, v, self._zero_acceleration)
-            self.com = pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION,
-                                        False).copy()
+            self.com = pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
             self.com_drift = data.acom[0].copy()
+            self.com_velocity = data.vcom[0].copy()
+            self.J_com = pin.jacobianCenterOfMass(model, data, False)
         else:
-            self.com = pin.centerOfMass(model, data, pin.KinematicLevel.VELOCITY, False).copy()
-            self.com_drift = np.empty(3)
-            com_drift_from_joints(views[0], views[1], views[2], self._masses, self._levers,
-                                  self.com_drift)
-        self.com_velocity = data.vcom[0].copy()
-        self.J_com = pin.jacobianCenterOfMass(model, data, False).copy()
+            self.com, self.com_velocity, self.com_drift = np.empty(3), np.empty(3), np.empty(3)
+            self.J_com = np.empty((3, self.nv))
+            com_terms_from_joints(views[0], views[1], views[2], views[3], self._masses,
+                                  self._levers, self._joint_parents, self._joint_first_dof,
+                                  self._joint_dofs, self.com, self.com_velocity,
+                                  self.com_drift, self.J_com)
         self._stamp += 1
 
     # ------------------------------------------------------------------ internals
