@@ -45,7 +45,6 @@ from dynstack.formulations._lapack import FactorizationError
 from dynstack.formulations.contact_set import _Layout
 from dynstack.formulations.red import (FORCE_LEVEL_NAME, NOT_POSITIVE_DEFINITE_MESSAGE,
                                       ReducedHQP)
-from dynstack.formulations.base import Solution
 from dynstack.hqp import StackedProblem, validate_stacked
 from dynstack.hqp._hcod_kernels import STATUS_OPTIMAL, make_workspace
 from dynstack.hqp.active_set import DEFAULT_SETTINGS, NO_WARM_START, ActiveSet, warm_start_key
@@ -173,8 +172,14 @@ class CompiledCycle(_Keyed):
         self._n_max = n_max
         self._level_norms = np.empty(len(self.level_ends) - 1)
         self._warm_key = warm_start_key(self.level_ends)
-        self._level_slices = [slice(int(a), int(b))
-                              for a, b in zip(self.level_ends[:-1], self.level_ends[1:])]
+        self._activity_shape = (len(self.level_ends), m)
+        # the Command's pieces: each level's rows (violations), each contact's points (f)
+        ends = [int(end) for end in self.level_ends]
+        self._force_level = (self.names[0], ends[1])
+        self._task_levels = [(name, a, b) for name, a, b in zip(self.names[1:], ends[1:-1],
+                                                                ends[2:])]
+        self._point_blocks = [(name, block.start // 3, block.stop // 3)
+                              for name, block in self._layout.force_slices.items()]
 
     def _tasks(self, descriptions, frames) -> None:
         """The task table, the flat ints, floats and samples of the descriptions, and the
@@ -290,10 +295,9 @@ class CompiledCycle(_Keyed):
         if (isinstance(warm, ActiveSet) and warm.key == self._warm_key
                 and controller._warm_shape[1] == self._ends_bytes):
             warm_n, warm_activity = controller._warm_shape[0], warm.activity
-        m = self.level_ends[-1]
         x = np.empty(self._n_max)
-        violations = np.empty(m)
-        activity = np.empty((len(self.level_ends), m), dtype=np.int8)
+        violations = np.empty(self._activity_shape[1])
+        activity = np.empty(self._activity_shape, dtype=np.int8)
         (status, solve_status, iterations, n, built, solver_end,
          decoded) = _cycle_kernels.red_cycle_solved(
             float(t), self.task_table, self.task_weights, self.task_ints, self.task_floats,
@@ -306,12 +310,10 @@ class CompiledCycle(_Keyed):
             robot.na, self.unloaded, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations,
             activity, *self._workspace, self._level_norms)
         if status == _red_kernels.OK and solve_status == STATUS_OPTIMAL and decoded[0].size:
-            solution = Solution(x=x[:n], status="OPTIMAL", iterations=iterations,
-                                active_set=ActiveSet(self._warm_key, activity),
-                                violations=[violations[rows] for rows in self._level_slices])
-            controller._warm, controller._warm_shape = solution.active_set, (n, self._ends_bytes)
-            return self._command(controller, t, solution, None, (*times, built, solver_end),
-                                 clock, decoded)
+            controller._warm = ActiveSet(self._warm_key, activity)
+            controller._warm_shape = (n, self._ends_bytes)
+            return self._solved_command(controller, t, x[:n], iterations, violations, decoded,
+                                        (*times, built, solver_end), clock)
         # levels that cannot be solved (None, or raises), or a solve not optimal at once:
         # the same levels again, for the backend's own retries (warm abandoned, degraded)
         levels = self._levels(robot, t, c_lower)
@@ -361,18 +363,44 @@ class CompiledCycle(_Keyed):
             validate_stacked(A_x, lower, upper, self.level_ends, self.names)
         return True
 
-    def _command(self, controller, t, solution, maps, times, clock, decoded=None) -> Command:
-        """The Command of the cycle from the solution, decoded by one compiled call from
-        ``maps`` (B V, B δc, F, f0) unless ``decoded`` (q̈, τ, f, wrenches, cops, zmp) is
-        given; ``times``: the clock at the start, after the update, the rows, the
-        contacts, the levels and the solve."""
-        robot = controller.robot
-        if decoded is None:
-            BV, B_delta_c, F, f0 = maps
-            decoded = _cycle_kernels.red_cycle_decode(
-                BV, B_delta_c, robot.A, robot.b, self.J, F, f0, solution.x, robot.na,
-                self.positions, self.normals, self.point_starts, self.origins, self.unloaded)
+    def _solved_command(self, controller, t, x, iterations, violations, decoded, times,
+                        clock) -> Command:
+        """The Command of an optimal solve in the compiled call: :meth:`_command` without
+        its Solution, the levels' violations and the contacts' forces sliced straight from
+        the call's outputs (a cycle's Python is a good part of its time)."""
         qdd, tau, f, wrenches, cops, zmp = decoded
+        points = f.reshape(-1, 3)
+        forces = {name: points[a:b] for name, a, b in self._point_blocks}
+        reports = [LevelReport(name, violations[a:b]) for name, a, b in self._task_levels]
+        end = clock()
+        start, updated, rows_done, contacts_done, built, solver_end = times
+        solver_time = solver_end - built
+        phases = {
+            "robot_update": updated - start, "task_rows": rows_done - updated,
+            "contacts": contacts_done - rows_done, "levels": built - contacts_done,
+            "decode": end - solver_end,
+        }
+        names = self.contact_names
+        force_level, force_rows = self._force_level
+        return Command(
+            t=t, qdd=qdd, tau=tau, forces=forces, wrenches=dict(zip(names, wrenches)),
+            cops=dict(zip(names, cops)), zmp=zmp, levels=reports,
+            hard_levels=[LevelReport(force_level, violations[:force_rows])],
+            timings=Timings(formulation=end - start - solver_time, solver=solver_time,
+                            phases=phases),
+            status="OPTIMAL", iterations=iterations, ok=True,
+            formulation=controller.formulation.name, x=x, compiled=True,
+        )
+
+    def _command(self, controller, t, solution, maps, times, clock) -> Command:
+        """The Command of the cycle from the backend's solution, decoded by one compiled
+        call from ``maps`` (B V, B δc, F, f0); ``times``: the clock at the start, after the
+        update, the rows, the contacts, the levels and the solve."""
+        robot = controller.robot
+        BV, B_delta_c, F, f0 = maps
+        qdd, tau, f, wrenches, cops, zmp = _cycle_kernels.red_cycle_decode(
+            BV, B_delta_c, robot.A, robot.b, self.J, F, f0, solution.x, robot.na,
+            self.positions, self.normals, self.point_starts, self.origins, self.unloaded)
         names = self.contact_names
         forces = self._layout.split(f)
         violations = solution.violations
