@@ -162,15 +162,18 @@ class CompiledCycle(_Keyed):
         self.solved_in_call = controller.solver == "active_set"
         if self.solved_in_call:
             self._solver_buffers(nv)
+            self._pack_for_the_call()
+        self._bind_samplers()
 
     def _solver_buffers(self, nv: int) -> None:
         """The active_set kernel's workspace for the largest problem of this plan: m rows,
         n = n_u + n_ψ ≤ nv + 3K − 6 columns (n_u = nv − rank G)."""
         m = int(self.level_ends[-1])
         n_max = nv + self.J.shape[0] - 6
-        self._workspace = make_workspace(m, n_max)
+        self.workspace_floats, self.workspace_ints, self._sides, self._flags = (
+            make_workspace(m, n_max))
         self._n_max = n_max
-        self._level_norms = np.empty(len(self.level_ends) - 1)
+        self.level_norms = np.empty(len(self.level_ends) - 1)
         self._warm_key = warm_start_key(self.level_ends)
         self._activity_shape = (len(self.level_ends), m)
         # the Command's pieces: each level's rows (violations), each contact's points (f)
@@ -181,6 +184,33 @@ class CompiledCycle(_Keyed):
         self._point_blocks = [(name, block.start // 3, block.stop // 3)
                               for name, block in self._layout.force_slices.items()]
 
+    def _pack_for_the_call(self) -> None:
+        """The arrays of :data:`_cycle_kernels.PACKED_FLOATS` and ``PACKED_INTS`` copied into
+        one buffer each, with their layouts: the fused call's arguments. Each attribute
+        then names its part of the buffer (a view), so what Python writes into it (the
+        frames, the samples) is what the call reads."""
+        self._floats, self._float_layout = self._packed(_cycle_kernels.PACKED_FLOATS,
+                                                        np.float64)
+        self._ints, self._int_layout = self._packed(_cycle_kernels.PACKED_INTS, np.int64)
+
+    def _packed(self, names, dtype) -> tuple[np.ndarray, np.ndarray]:
+        arrays = [np.asarray(getattr(self, name), dtype=dtype) for name, _ in names]
+        layout = np.ones((len(arrays), _cycle_kernels.LAYOUT_COLUMNS), dtype=np.int64)
+        offset = 0
+        for k, ((name, ndim), array) in enumerate(zip(names, arrays)):
+            if array.ndim != ndim:
+                raise AssertionError(f"{name} has {array.ndim} dimensions, the call reads "
+                                     f"{ndim}")
+            layout[k, 0] = offset
+            layout[k, 1 : 1 + ndim] = array.shape
+            offset += array.size
+        buffer = np.empty(offset, dtype=dtype)
+        for (name, _), array, (start, *_) in zip(names, arrays, layout):
+            view = buffer[start : start + array.size].reshape(array.shape)
+            view[...] = array
+            setattr(self, name, view)
+        return buffer, layout
+
     def _tasks(self, descriptions, frames) -> None:
         """The task table, the flat ints, floats and samples of the descriptions, and the
         data of the trajectories sampled in the compiled call (the others are sampled by
@@ -188,7 +218,7 @@ class CompiledCycle(_Keyed):
         table = np.zeros((len(descriptions), TABLE_COLUMNS), dtype=np.int64)
         row = n_ints = n_floats = n_samples = n_data = 0
         data = []
-        self.samplers = []
+        self._sampler_slots = []  # (sample, first, size) of the samples they write
         for k, rows in enumerate(descriptions):
             slot = frames[rows.frame] if rows.frame is not None else -1
             trajectory = None if rows.constant else trajectory_data(rows)
@@ -210,11 +240,15 @@ class CompiledCycle(_Keyed):
         self.samples = np.zeros(n_samples)
         for k, rows in enumerate(descriptions):
             start = table[k, 6]
-            out = self.samples[start : start + rows.n_samples]
             if rows.constant:
-                rows.sample(0.0, out)
+                rows.sample(0.0, self.samples[start : start + rows.n_samples])
             elif table[k, 8] == NO_TRAJECTORY:
-                self.samplers.append((rows.sample, out))
+                self._sampler_slots.append((rows.sample, start, rows.n_samples))
+
+    def _bind_samplers(self) -> None:
+        """(sample, its part of ``samples``) of the references :meth:`_read` samples."""
+        self.samplers = [(sample, self.samples[first : first + size])
+                         for sample, first, size in self._sampler_slots]
 
     def _contacts(self, robot, contacts, frames, bound_names) -> None:
         """The contact table, floats and buffers, and the layout of their force rows."""
@@ -300,15 +334,11 @@ class CompiledCycle(_Keyed):
         activity = np.empty(self._activity_shape, dtype=np.int8)
         (status, solve_status, iterations, n, built, solver_end,
          decoded) = _cycle_kernels.red_cycle_solved(
-            float(t), self.task_table, self.task_weights, self.task_ints, self.task_floats,
-            self.trajectory_data, self.samples, self.contact_table, self.contact_floats,
-            self.frame_H, self.frame_J, self.frame_v, self.frame_drift, robot.q, robot.v,
-            robot.com, robot.com_velocity, robot.com_drift, robot.J_com, robot.A,
-            robot.parent_dof, robot.b, self.C, c_lower, self.rank_threshold, self.level_ends,
-            self.E, self.E_tau, self.E_f, self.task_lower, self.task_upper, self.J6, self.rhs6,
-            self.origins, self.X, self.J, self.positions, self.normals, self.point_starts,
-            robot.na, self.unloaded, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations,
-            activity, *self._workspace, self._level_norms)
+            float(t), self._floats, self._float_layout, self._ints, self._int_layout, robot.q,
+            robot.v, robot.com, robot.com_velocity, robot.com_drift, robot.J_com, robot.A,
+            robot.parent_dof, robot.b, c_lower, self.rank_threshold, robot.na, self.unloaded,
+            DEFAULT_SETTINGS, warm_activity, warm_n, x, violations, activity, self._sides,
+            self._flags)
         if status == _red_kernels.OK and solve_status == STATUS_OPTIMAL and decoded[0].size:
             controller._warm = ActiveSet(self._warm_key, activity)
             controller._warm_shape = (n, self._ends_bytes)

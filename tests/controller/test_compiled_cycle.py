@@ -19,6 +19,7 @@ ignoring it would fail the comparison).
 
 from __future__ import annotations
 
+import inspect
 import sys
 import time
 from dataclasses import dataclass, field
@@ -641,10 +642,13 @@ class FailingSolves:
         real = _hcod_kernels.solve_hierarchy
         real_cycle = _cycle_kernels.red_cycle_solved
 
+        parameters = list(inspect.signature(real_cycle.py_func).parameters)
+        activity_index = parameters.index("activity")  # (levels + 1, m): its working sets
+
         def red_cycle_solved(*args):
             self.calls += 1
             out = real_cycle(*args)
-            if not self.fails(len(args[25]) - 1):  # args[25]: the level ends
+            if not self.fails(len(args[activity_index]) - 1):
                 return out
             failed = (_hcod_kernels.STATUS_NUMERICAL_FAILURE if self.mode == "nan"
                       else _hcod_kernels.STATUS_ITERATION_LIMIT)

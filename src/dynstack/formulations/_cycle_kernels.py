@@ -88,27 +88,68 @@ def red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals, p
     return qdd, tau, f, wrenches, cops, zmp
 
 
+PACKED_FLOATS = (
+    ("task_weights", 1), ("task_floats", 1), ("trajectory_data", 1), ("samples", 1),
+    ("contact_floats", 1), ("frame_H", 3), ("frame_J", 3), ("frame_v", 2),
+    ("frame_drift", 2), ("C", 2), ("E", 2), ("E_tau", 2), ("E_f", 2), ("task_lower", 1),
+    ("task_upper", 1), ("J6", 2), ("rhs6", 1), ("origins", 2), ("X", 2), ("J", 2),
+    ("positions", 2), ("normals", 2), ("level_norms", 1), ("workspace_floats", 1),
+)
+"""The float64 arrays :func:`red_cycle_solved` reads from one flat buffer, in its order
+(name, number of dimensions): the arguments of :func:`red_cycle_levels` and of the
+solve, passed as one array (a numba call costs about 60 ns per array argument and its
+entry code grows with each)."""
+
+PACKED_INTS = (("task_table", 2), ("task_ints", 1), ("contact_table", 2), ("level_ends", 1),
+               ("point_starts", 1), ("workspace_ints", 2))
+"""The int64 arrays :func:`red_cycle_solved` reads from one flat buffer, as
+:data:`PACKED_FLOATS`."""
+
+LAYOUT_COLUMNS = 4
+"""A row of a packed buffer's layout: the array's offset in the buffer, then its shape
+(up to 3 dimensions; unused ones 1)."""
+
+
 @njit(cache=True)
-def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajectory_data,
-                     samples, contact_table, contact_floats, frame_H, frame_J, frame_v,
-                     frame_drift, q, v, com, com_velocity, com_drift, J_com, A, parent, b, C,
-                     c_lower, rank_threshold, level_ends, E, E_tau, E_f, task_lower, task_upper,
-                     J6, rhs6, origins, X, J, positions, normals, point_starts, na, unloaded,
-                     settings, warm_activity, warm_n, x_buffer, violations, activity, floats, ints,
-                     sides, flags, level_norms):
+def _part1(buffer, layout, k):
+    start, size = layout[k, 0], layout[k, 1]
+    return buffer[start : start + size]
+
+
+@njit(cache=True)
+def _part2(buffer, layout, k):
+    start, rows, columns = layout[k, 0], layout[k, 1], layout[k, 2]
+    return buffer[start : start + rows * columns].reshape((rows, columns))
+
+
+@njit(cache=True)
+def _part3(buffer, layout, k):
+    start, d0, d1, d2 = layout[k, 0], layout[k, 1], layout[k, 2], layout[k, 3]
+    return buffer[start : start + d0 * d1 * d2].reshape((d0, d1, d2))
+
+
+@njit(cache=True)
+def red_cycle_solved(t, floats, float_layout, ints, int_layout, q, v, com, com_velocity,
+                     com_drift, J_com, A, parent, b, c_lower, rank_threshold, na, unloaded,
+                     settings, warm_activity, warm_n, x_buffer, violations, activity, sides,
+                     flags):
     """:func:`red_cycle_levels`, the ``active_set`` kernel's solve of its levels
     (:func:`dynstack.hqp._hcod_kernels.solve_hierarchy`, the last freedom on min ||x||),
     then :func:`red_cycle_decode`: the cycle after the frames are read, in one call.
 
-    ``settings``: (rank threshold, feasibility and dual tolerances, the hard rows from
-    which factors are updated, the warm start's budget in m + n) of the backend's
-    defaults; the iteration cap and the warm start's share of it are theirs too
-    (:func:`dynstack.hqp._hcod_kernels.default_iteration_cap`,
+    ``floats`` and ``ints``: the arrays of :data:`PACKED_FLOATS` and :data:`PACKED_INTS`
+    (those of :func:`red_cycle_levels`, with the point normals and starts, the level norms
+    and the solve's workspace of
+    :func:`dynstack.hqp._hcod_kernels.make_workspace` for (m, n) or more columns, with
+    ``sides`` and ``flags``), each the part of its buffer that row k of the layout
+    (:data:`LAYOUT_COLUMNS`) gives. ``settings``: (rank threshold, feasibility and dual
+    tolerances, the hard rows from which factors are updated, the warm start's budget in
+    m + n) of the backend's defaults; the iteration cap and the warm start's share of it
+    are theirs too (:func:`dynstack.hqp._hcod_kernels.default_iteration_cap`,
     :func:`~dynstack.hqp._hcod_kernels.warm_iteration_budget`). The warm start
     ``warm_activity`` is used when its problem had ``warm_n`` columns, this one's. The
-    solve writes x into ``x_buffer[:n]``, the row violations, the working sets into
-    ``activity`` and uses the workspace (floats, ints, sides, flags) of
-    :func:`dynstack.hqp._hcod_kernels.make_workspace` for (m, n) or more columns.
+    solve writes x into ``x_buffer[:n]``, the row violations and the working sets into
+    ``activity``.
 
     Returns (levels status, solve status (−1 when not solved), iterations, n, the clock
     after the levels and after the solve (:func:`dynstack._clock.monotonic_seconds`),
@@ -117,6 +158,22 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
     about 2 µs a cycle): a caller that needs them, to solve again, gets the same ones
     from :func:`red_cycle_levels`.
     """
+    task_weights, task_floats = _part1(floats, float_layout, 0), _part1(floats, float_layout, 1)
+    trajectory_data, samples = _part1(floats, float_layout, 2), _part1(floats, float_layout, 3)
+    contact_floats = _part1(floats, float_layout, 4)
+    frame_H, frame_J = _part3(floats, float_layout, 5), _part3(floats, float_layout, 6)
+    frame_v, frame_drift = _part2(floats, float_layout, 7), _part2(floats, float_layout, 8)
+    C, E = _part2(floats, float_layout, 9), _part2(floats, float_layout, 10)
+    E_tau, E_f = _part2(floats, float_layout, 11), _part2(floats, float_layout, 12)
+    task_lower, task_upper = _part1(floats, float_layout, 13), _part1(floats, float_layout, 14)
+    J6, rhs6 = _part2(floats, float_layout, 15), _part1(floats, float_layout, 16)
+    origins, X = _part2(floats, float_layout, 17), _part2(floats, float_layout, 18)
+    J, positions = _part2(floats, float_layout, 19), _part2(floats, float_layout, 20)
+    normals, level_norms = _part2(floats, float_layout, 21), _part1(floats, float_layout, 22)
+    workspace_floats = _part1(floats, float_layout, 23)
+    task_table, task_ints = _part2(ints, int_layout, 0), _part1(ints, int_layout, 1)
+    contact_table, level_ends = _part2(ints, int_layout, 2), _part1(ints, int_layout, 3)
+    point_starts, workspace_ints = _part1(ints, int_layout, 4), _part2(ints, int_layout, 5)
     (status, _, _, _, BV, B_delta_c, _, F, f0, A_x, lower, upper) = red_cycle_levels(
         t, task_table, task_weights, task_ints, task_floats, trajectory_data, samples,
         contact_table, contact_floats, frame_H, frame_J, frame_v, frame_drift, q, v, com,
@@ -134,8 +191,8 @@ def red_cycle_solved(t, task_table, task_weights, task_ints, task_floats, trajec
     x = x_buffer[:n]
     iterations, solve_status, _ = solve_hierarchy(
         A_x, lower, upper, level_ends, warm_activity, use_warm, threshold, feasibility, dual,
-        budget, True, int(update_rows), x, violations, activity, floats, ints, sides, flags,
-        level_norms)
+        budget, True, int(update_rows), x, violations, activity, workspace_floats,
+        workspace_ints, sides, flags, level_norms)
     solved = monotonic_seconds()
     if solve_status == STATUS_OPTIMAL and np.all(np.isfinite(x)):
         decoded = red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals,
