@@ -161,11 +161,11 @@ class CompiledCycle(_Keyed):
         self.names = (FORCE_LEVEL_NAME, *(level.name for level in controller.stack))
         self.solved_in_call = controller.solver == "active_set"
         if self.solved_in_call:
-            self._solver_buffers(nv)
+            self._solver_buffers(nv, robot.na)
             self._pack_for_the_call()
         self._bind_samplers()
 
-    def _solver_buffers(self, nv: int) -> None:
+    def _solver_buffers(self, nv: int, na: int) -> None:
         """The active_set kernel's workspace for the largest problem of this plan: m rows,
         n = n_u + n_ψ ≤ nv + 3K − 6 columns (n_u = nv − rank G)."""
         m = int(self.level_ends[-1])
@@ -183,6 +183,12 @@ class CompiledCycle(_Keyed):
                                                                 ends[2:])]
         self._point_blocks = [(name, block.start // 3, block.stop // 3)
                               for name, block in self._layout.force_slices.items()]
+        # the parts of the call's decoded array: q̈, τ, f, wrenches, CoPs, then the ZMP
+        sizes = (nv, na, self.J.shape[0], 6 * len(self.contact_names),
+                 3 * len(self.contact_names))
+        starts = np.cumsum((0, *sizes))
+        self._decoded_parts = tuple(slice(int(a), int(b)) for a, b in zip(starts, starts[1:]))
+        self._decoded_zmp = int(starts[-1])
 
     def _pack_for_the_call(self) -> None:
         """The arrays of :data:`_cycle_kernels.PACKED_FLOATS` and ``PACKED_INTS`` copied into
@@ -339,7 +345,7 @@ class CompiledCycle(_Keyed):
             robot.parent_dof, robot.b, c_lower, self.rank_threshold, robot.na, self.unloaded,
             DEFAULT_SETTINGS, warm_activity, warm_n, x, violations, activity, self._sides,
             self._flags)
-        if status == _red_kernels.OK and solve_status == STATUS_OPTIMAL and decoded[0].size:
+        if status == _red_kernels.OK and solve_status == STATUS_OPTIMAL and decoded.size:
             controller._warm = ActiveSet(self._warm_key, activity)
             controller._warm_shape = (n, self._ends_bytes)
             return self._solved_command(controller, t, x[:n], iterations, violations, decoded,
@@ -396,10 +402,14 @@ class CompiledCycle(_Keyed):
     def _solved_command(self, controller, t, x, iterations, violations, decoded, times,
                         clock) -> Command:
         """The Command of an optimal solve in the compiled call: :meth:`_command` without
-        its Solution, the levels' violations and the contacts' forces sliced straight from
-        the call's outputs (a cycle's Python is a good part of its time)."""
-        qdd, tau, f, wrenches, cops, zmp = decoded
-        points = f.reshape(-1, 3)
+        its Solution, the levels' violations and the command's parts sliced straight from
+        the call's outputs (``decoded``: q̈, τ, f, the wrenches, the CoPs and the ZMP in
+        one array; a cycle's Python is a good part of its time)."""
+        (qdd, tau, f, wrenches, cops), zmp = self._decoded_parts, self._decoded_zmp
+        qdd, tau = decoded[qdd], decoded[tau]
+        points = decoded[f].reshape(-1, 3)
+        wrenches, cops = decoded[wrenches].reshape(-1, 6), decoded[cops].reshape(-1, 3)
+        zmp = decoded[zmp:]
         forces = {name: points[a:b] for name, a, b in self._point_blocks}
         reports = [LevelReport(name, violations[a:b]) for name, a, b in self._task_levels]
         end = clock()

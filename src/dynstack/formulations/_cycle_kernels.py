@@ -153,10 +153,10 @@ def red_cycle_solved(t, floats, float_layout, ints, int_layout, q, v, com, com_v
 
     Returns (levels status, solve status (−1 when not solved), iterations, n, the clock
     after the levels and after the solve (:func:`dynstack._clock.monotonic_seconds`),
-    (q̈, τ, f, wrenches, cops, zmp)); the decoded part is empty unless the solve is
-    optimal with a finite x. The levels and maps are not returned (boxing them costs
-    about 2 µs a cycle): a caller that needs them, to solve again, gets the same ones
-    from :func:`red_cycle_levels`.
+    the decoded command: q̈, τ, f, wrenches, cops, zmp in one array (:func:`_one_array`),
+    empty unless the solve is optimal with a finite x). The levels and maps are not
+    returned (boxing them costs about 2 µs a cycle): a caller that needs them, to solve
+    again, gets the same ones from :func:`red_cycle_levels`.
     """
     task_weights, task_floats = _part1(floats, float_layout, 0), _part1(floats, float_layout, 1)
     trajectory_data, samples = _part1(floats, float_layout, 2), _part1(floats, float_layout, 3)
@@ -181,7 +181,7 @@ def red_cycle_solved(t, floats, float_layout, ints, int_layout, q, v, com, com_v
         E, E_tau, E_f, task_lower, task_upper, J6, rhs6, origins, X, J, positions)
     levels_done = monotonic_seconds()
     if status != OK:
-        return status, -1, 0, 0, levels_done, levels_done, _not_decoded()
+        return status, -1, 0, 0, levels_done, levels_done, np.zeros(0)
     m, n = A_x.shape
     threshold, feasibility, dual, update_rows, warm_budget = settings
     use_warm = warm_n == n
@@ -195,16 +195,21 @@ def red_cycle_solved(t, floats, float_layout, ints, int_layout, q, v, com, com_v
         workspace_ints, sides, flags, level_norms)
     solved = monotonic_seconds()
     if solve_status == STATUS_OPTIMAL and np.all(np.isfinite(x)):
-        decoded = red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals,
-                                   point_starts, origins, unloaded)
+        decoded = _one_array(*red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na,
+                                               positions, normals, point_starts, origins,
+                                               unloaded))
     else:
-        decoded = _not_decoded()
+        decoded = np.zeros(0)
     return status, solve_status, iterations, n, levels_done, solved, decoded
 
 
 @njit(cache=True)
-def _not_decoded():
-    """The empty (q̈, τ, f, wrenches, cops, zmp) of a cycle :func:`red_cycle_solved` does
-    not decode."""
-    empty = np.zeros(0)
-    return empty, empty, empty, np.zeros((0, 6)), np.zeros((0, 3)), empty
+def _one_array(qdd, tau, f, wrenches, cops, zmp):
+    """q̈, τ, f, the wrenches (row-major), the CoPs (row-major) and the ZMP, one after the
+    other in one new array (one array to hand to Python instead of six)."""
+    out = np.empty(qdd.size + tau.size + f.size + wrenches.size + cops.size + zmp.size)
+    start = 0
+    for part in (qdd, tau, f, wrenches.ravel(), cops.ravel(), zmp):
+        out[start : start + part.size] = part
+        start += part.size
+    return out
