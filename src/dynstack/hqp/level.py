@@ -143,20 +143,20 @@ def stacked_valid(A, lower, upper, ends):
     kernels that write levels): ``ends`` = [0, ..., rows] non-decreasing (consecutive
     levels), A finite, bounds not NaN, lower < +inf, upper > -inf, lower <= upper.
 
-    A is checked by summing A * 0 (NaN as soon as one entry is NaN or ±inf): loops
-    without an early exit, over rows, whose sum LLVM vectorises once reassociation is
-    allowed (the only fast-math flag: NaN and inf keep their meaning). 116 × 44: 3.6 →
-    1.8 µs."""
+    A is checked by summing A * 0 (NaN as soon as one entry is NaN or ±inf): one loop
+    without an early exit over A's entries in memory order (``ravel``, a view of a
+    C-contiguous A), whose sum LLVM vectorises once reassociation is allowed (the only
+    fast-math flag: NaN and inf keep their meaning). 116 × 44: 3.6 µs with an early exit,
+    1.8 row by row, 0.6 over the flat entries."""
     if ends.shape[0] < 2 or ends[0] != 0 or ends[-1] != A.shape[0]:
         return False
     for k in range(ends.shape[0] - 1):
         if ends[k + 1] < ends[k]:
             return False
+    entries = A.ravel()
     total = 0.0
-    for i in range(A.shape[0]):
-        row = A[i]
-        for j in range(row.shape[0]):
-            total += row[j] * 0.0
+    for j in range(entries.shape[0]):
+        total += entries[j] * 0.0
     if total != 0.0:
         return False
     for i in range(lower.shape[0]):
