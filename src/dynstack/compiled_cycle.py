@@ -412,22 +412,13 @@ class CompiledCycle(_Keyed):
         zmp = decoded[zmp:]
         forces = {name: points[a:b] for name, a, b in self._point_blocks}
         reports = [LevelReport(name, violations[a:b]) for name, a, b in self._task_levels]
-        end = clock()
-        start, updated, rows_done, contacts_done, built, solver_end = times
-        solver_time = solver_end - built
-        phases = {
-            "robot_update": updated - start, "task_rows": rows_done - updated,
-            "contacts": contacts_done - rows_done, "levels": built - contacts_done,
-            "decode": end - solver_end,
-        }
+        timings = _timings(times, clock())
         names = self.contact_names
         force_level, force_rows = self._force_level
         return Command(
             t=t, qdd=qdd, tau=tau, forces=forces, wrenches=dict(zip(names, wrenches)),
             cops=dict(zip(names, cops)), zmp=zmp, levels=reports,
-            hard_levels=[LevelReport(force_level, violations[:force_rows])],
-            timings=Timings(formulation=end - start - solver_time, solver=solver_time,
-                            phases=phases),
+            hard_levels=[LevelReport(force_level, violations[:force_rows])], timings=timings,
             status="OPTIMAL", iterations=iterations, ok=True,
             formulation=controller.formulation.name, x=x, compiled=True,
         )
@@ -446,21 +437,24 @@ class CompiledCycle(_Keyed):
         violations = solution.violations
         level_names = self.names
         reports = [LevelReport(level_names[k], violations[k]) for k in range(1, len(level_names))]
-        end = clock()
-        start, updated, rows_done, contacts_done, built, solver_end = times
-        solver_time = solver_end - built
-        phases = {
-            "robot_update": updated - start, "task_rows": rows_done - updated,
-            "contacts": contacts_done - rows_done, "levels": built - contacts_done,
-            "decode": end - solver_end,
-        }
         return Command(
             t=t, qdd=qdd, tau=tau, forces=forces, wrenches=dict(zip(names, wrenches)),
             cops=dict(zip(names, cops)), zmp=zmp, levels=reports,
             hard_levels=[LevelReport(level_names[0], violations[0])],
-            timings=Timings(formulation=end - start - solver_time, solver=solver_time,
-                            phases=phases),
-            status=solution.status, iterations=solution.iterations, ok=True,
-            formulation=controller.formulation.name, skipped=solution.skipped, x=solution.x,
-            compiled=True,
+            timings=_timings(times, clock()), status=solution.status,
+            iterations=solution.iterations, ok=True, formulation=controller.formulation.name,
+            skipped=solution.skipped, x=solution.x, compiled=True,
         )
+
+
+def _timings(times, end: float) -> Timings:
+    """The Timings of a cycle from ``times`` (the clock at the start, after the update,
+    the rows, the contacts, the levels and the solve) and the clock at its ``end``."""
+    start, updated, rows_done, contacts_done, built, solver_end = times
+    solver_time = solver_end - built
+    phases = {
+        "robot_update": updated - start, "task_rows": rows_done - updated,
+        "contacts": contacts_done - rows_done, "levels": built - contacts_done,
+        "decode": end - solver_end,
+    }
+    return Timings(formulation=end - start - solver_time, solver=solver_time, phases=phases)
