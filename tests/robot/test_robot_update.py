@@ -169,19 +169,27 @@ def test_frame_registered_after_update_is_computed_on_the_spot_and_kept_up_to_da
                                reference.oMf[robot.model.getFrameId(frame)].translation)
 
 
-def test_cached_quantities_do_not_alias_the_next_update(robots):
+@pytest.mark.parametrize("by_pinocchio", [False, True])
+def test_cached_quantities_do_not_alias_the_next_update(robots, by_pinocchio):
+    """Values kept from one update are not changed by the next, on both paths (update
+    does not copy what Pinocchio's bindings already return as new arrays)."""
     robot = robots("talos")
-    frame = robot.frames["left_hand"]
-    q, v = random_state(robot, np.random.default_rng(12))
-    robot.update(q, v)
-    kept = (robot.A, robot.b, robot.J_com, robot.com, robot.com_velocity, robot.com_drift,
-            robot.jacobian(frame), robot.velocity(frame), robot.drift(frame),
-            robot.placement(frame))
-    snapshot = [np.array(x.homogeneous if isinstance(x, pin.SE3) else x) for x in kept]
-    robot.update(*random_state(robot, np.random.default_rng(13)))
-    for before, value in zip(snapshot, kept):
-        np.testing.assert_array_equal(before, value.homogeneous if isinstance(value, pin.SE3)
-                                      else value)
+    views = robot._joint_views
+    robot._joint_views = None if by_pinocchio else views
+    try:
+        frame = robot.frames["left_hand"]
+        q, v = random_state(robot, np.random.default_rng(12))
+        robot.update(q, v)
+        kept = (robot.A, robot.b, robot.J_com, robot.com, robot.com_velocity, robot.com_drift,
+                robot.jacobian(frame), robot.velocity(frame), robot.drift(frame),
+                robot.placement(frame))
+        snapshot = [np.array(x.homogeneous if isinstance(x, pin.SE3) else x) for x in kept]
+        robot.update(*random_state(robot, np.random.default_rng(13)))
+        for before, value in zip(snapshot, kept):
+            np.testing.assert_array_equal(before, value.homogeneous
+                                          if isinstance(value, pin.SE3) else value)
+    finally:
+        robot._joint_views = views
 
 
 def test_update_validates_its_arguments(robots):
