@@ -405,11 +405,10 @@ class CompiledCycle(_Keyed):
         its Solution, the levels' violations and the command's parts sliced straight from
         the call's outputs (``decoded``: q̈, τ, f, the wrenches, the CoPs and the ZMP in
         one array; a cycle's Python is a good part of its time)."""
-        (qdd, tau, f, wrenches, cops), zmp = self._decoded_parts, self._decoded_zmp
-        qdd, tau = decoded[qdd], decoded[tau]
-        points = decoded[f].reshape(-1, 3)
-        wrenches, cops = decoded[wrenches].reshape(-1, 6), decoded[cops].reshape(-1, 3)
-        zmp = decoded[zmp:]
+        qdd_part, tau_part, f_part, wrench_part, cop_part = self._decoded_parts
+        qdd, tau, zmp = decoded[qdd_part], decoded[tau_part], decoded[self._decoded_zmp:]
+        points = decoded[f_part].reshape(-1, 3)
+        wrenches, cops = decoded[wrench_part].reshape(-1, 6), decoded[cop_part].reshape(-1, 3)
         forces = {name: points[a:b] for name, a, b in self._point_blocks}
         reports = [LevelReport(name, violations[a:b]) for name, a, b in self._task_levels]
         timings = _timings(times, clock())
