@@ -1466,9 +1466,10 @@ M_VECTORS = 13
 """Float vectors of m entries in the workspace (see :func:`carve_floats`)."""
 N_VECTORS = 15
 """Float vectors of n entries."""
-MN_MATRICES = 3
+MN_MATRICES = 4
 """Flat matrices of m n entries: rows of A (A_S, hard or fixed rows), their projection,
-the transposed block of :func:`full_column_rank_least_squares`."""
+the transposed block of :func:`full_column_rank_least_squares`, the soft rows' projection
+on Z_eff kept for the level's fix (:func:`solve_hierarchy`)."""
 NN_MATRICES = 10
 """Flat matrices of n² entries: Z and the next Z, reflectors of the soft, fixed and hard
 rows, W of the hard rows, the pending reflectors, the 3 scratch blocks of
@@ -1593,6 +1594,7 @@ def solve_hierarchy(
     soft_beta_buffer, fix_beta_buffer, hard_beta_buffer = vectors_n[11], vectors_n[12], vectors_n[13]
     pending_beta_buffer = vectors_n[14]
     rows_buffer, projected_buffer, T_buffer = matrices_mn[0], matrices_mn[1], matrices_mn[2]
+    kept_projection_buffer = matrices_mn[3]
     z_buffers = (matrices_nn[0], matrices_nn[1])
     soft_V_buffer, fix_V_buffer = matrices_nn[2], matrices_nn[3]
     hard_W_buffer, hard_V_buffer, pending_V_buffer = matrices_nn[4], matrices_nn[5], matrices_nn[6]
@@ -1677,8 +1679,10 @@ def solve_hierarchy(
             target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
 
         passes = 0
+        kept_projection = 0  # rows of A_S Z_eff the last pass kept for the fix (none yet)
         while True:
             passes += 1
+            kept_projection = 0
             n_soft = 0
             soft_scale = 1.0
             for i in range(first, last):
@@ -1828,6 +1832,12 @@ def solve_hierarchy(
                                          projected_buffer if in_rows else rows_buffer)
                     in_rows = not in_rows
                 if n_hard > 0:
+                    # A_S Z_eff is what the level's fix factors if its fixed rows are S:
+                    # kept before the hard rows' reflectors change G (with no hard row the
+                    # soft factor itself is reused, see reusable)
+                    saved = matrix_view(kept_projection_buffer, n_soft, G.shape[1])
+                    saved[:, :] = G
+                    kept_projection = n_soft
                     apply_reflectors_right(G, V_h, beta_h, n_hard)
                     G = trailing_columns(G, n_hard, projected_buffer if in_rows else rows_buffer)
                 y, soft_V, soft_beta, soft_rank = min_norm_least_squares(
@@ -2032,28 +2042,36 @@ def solve_hierarchy(
                 role[i] = HARD
                 hard_lower[i] = min(lower[i], Ax[i])
                 hard_upper[i] = max(upper[i], Ax[i])
-        same = reusable and n_fixed == n_soft
-        if same:
+        fixed_are_soft = n_fixed == n_soft  # the fixed rows are the last step's S
+        if fixed_are_soft:
             for c in range(n_fixed):
                 if candidates[c] != soft[c]:
-                    same = False
+                    fixed_are_soft = False
                     break
         fix_rank = 0
-        if same:
+        if reusable and fixed_are_soft:
             fix_V, fix_beta, fix_rank = soft_V, soft_beta, soft_rank
         elif n_fixed > 0 and Z.shape[1] > pending_rank:
-            fixed_rows = matrix_view(rows_buffer, n_fixed, n)
-            for c in range(n_fixed):
-                fixed_rows[c] = A[candidates[c]]
-            projected_rows = fixed_rows
-            if not identity:
-                projected_rows = matrix_view(projected_buffer, n_fixed, Z.shape[1])
-                np.dot(fixed_rows, Z, projected_rows)
-            if pending_rank > 0:
-                apply_reflectors_right(projected_rows, pending_V, pending_beta, pending_rank)
-                projected_rows = trailing_columns(
-                    projected_rows, pending_rank, projected_buffer if identity else rows_buffer
-                )
+            if fixed_are_soft and kept_projection == n_fixed:
+                # their projection A_S Z_eff, kept by the last step (on the same basis:
+                # Z_eff changes only at the start of a pass)
+                projected_rows = matrix_view(kept_projection_buffer, n_fixed,
+                                             Z.shape[1] - pending_rank)
+            else:
+                fixed_rows = matrix_view(rows_buffer, n_fixed, n)
+                for c in range(n_fixed):
+                    fixed_rows[c] = A[candidates[c]]
+                projected_rows = fixed_rows
+                if not identity:
+                    projected_rows = matrix_view(projected_buffer, n_fixed, Z.shape[1])
+                    np.dot(fixed_rows, Z, projected_rows)
+                if pending_rank > 0:
+                    apply_reflectors_right(projected_rows, pending_V, pending_beta,
+                                           pending_rank)
+                    projected_rows = trailing_columns(
+                        projected_rows, pending_rank,
+                        projected_buffer if identity else rows_buffer
+                    )
             _, fix_V, fix_beta, _, fix_rank = pivoted_lq(
                 projected_rows, fixed_scale, rank_threshold, fix_V_buffer, fix_beta_buffer,
                 perm_buffer, ls_scratch[0], ls_scratch[1], T_buffer, ls_scratch[2],
