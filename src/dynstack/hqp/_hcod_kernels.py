@@ -1679,10 +1679,9 @@ def solve_hierarchy(
             target_violated_rows(Ax, lower, upper, tolerance, first, last, side)
 
         passes = 0
-        kept_projection = 0  # rows of A_S Z_eff the last pass kept for the fix (none yet)
         while True:
             passes += 1
-            kept_projection = 0
+            kept_projection = 0  # rows of A_S Z_eff this pass keeps for the fix (none yet)
             n_soft = 0
             soft_scale = 1.0
             for i in range(first, last):
@@ -1832,12 +1831,14 @@ def solve_hierarchy(
                                          projected_buffer if in_rows else rows_buffer)
                     in_rows = not in_rows
                 if n_hard > 0:
-                    # A_S Z_eff is what the level's fix factors if its fixed rows are S:
-                    # kept before the hard rows' reflectors change G (with no hard row the
-                    # soft factor itself is reused, see reusable)
-                    saved = matrix_view(kept_projection_buffer, n_soft, G.shape[1])
-                    saved[:, :] = G
-                    kept_projection = n_soft
+                    if k < n_levels - 1:
+                        # A_S Z_eff is what the level's fix factors if its fixed rows are
+                        # S: kept before the hard rows' reflectors change G (with no hard
+                        # row the soft factor itself is reused, see reusable; the last
+                        # level has no fix)
+                        saved = matrix_view(kept_projection_buffer, n_soft, G.shape[1])
+                        saved[:, :] = G
+                        kept_projection = n_soft
                     apply_reflectors_right(G, V_h, beta_h, n_hard)
                     G = trailing_columns(G, n_hard, projected_buffer if in_rows else rows_buffer)
                 y, soft_V, soft_beta, soft_rank = min_norm_least_squares(

@@ -1,6 +1,6 @@
 """numba kernels of :class:`dynstack.robot.Robot`: the frames' quantities
-(:meth:`~dynstack.robot.Robot.read_frames`) and the COM drift from the joints' quantities
-of one Pinocchio evaluation.
+(:meth:`~dynstack.robot.Robot.read_frames`) and the COM's terms from the joints'
+quantities of one Pinocchio evaluation.
 
 A frame is rigidly attached to its parent joint i by the constant placement
 ``iMf = (R_l, t_l)`` (``model.frames[id].placement``). From Pinocchio's joint placement

@@ -13,14 +13,16 @@ tasks, contacts and formulations read (interfaces.md, section 2):
    Talos), and on the way the joints' spatial velocities (``data.v``) and their spatial
    accelerations at q̈ = 0 with gravity (``data.a_gf``): the drift terms J̇q̇ and the
    COM drift come from them (:mod:`dynstack.robot._frame_kernels` adds g back);
-3. ``centerOfMass(VELOCITY)`` and ``jacobianCenterOfMass`` on the stored kinematics: COM
-   position, velocity and Jacobian (the latter reads ``data.oMi`` and leaves ``data.J``
-   untouched); the COM drift by one numba call on the joints' quantities.
+3. the COM's position, velocity, drift and Jacobian by one numba call on the joints'
+   placements, velocities, accelerations and Jacobians
+   (:func:`~dynstack.robot._frame_kernels.com_terms_from_joints`: what
+   ``centerOfMass(ACCELERATION)`` and ``jacobianCenterOfMass`` give).
 
-Without the joint views below (a Pinocchio whose Data is laid out otherwise), update also
-runs ``forwardKinematics(q, v, 0)`` and ``centerOfMass(ACCELERATION)``, and the frames
-are read by Pinocchio's frame functions, which read ``data.a``: the accelerations at
-q̈ = 0 without gravity. With them, that pass is saved (3.7 µs on Talos).
+Without the joint views below (a Pinocchio whose Data is laid out otherwise), update
+runs ``forwardKinematics(q, v, 0)``, ``centerOfMass(ACCELERATION)`` and
+``jacobianCenterOfMass`` instead of step 3, and the frames are read by Pinocchio's frame
+functions, which read ``data.a``: the accelerations at q̈ = 0 without gravity. With them,
+that pass is saved (3.7 µs on Talos).
 
 Frame quantities (placement, LOCAL_WORLD_ALIGNED Jacobian, velocity and classical
 acceleration at q̈ = 0) are computed lazily, frame by frame: the first read of any of them
@@ -155,7 +157,7 @@ class Robot:
     Every update allocates fresh arrays, so values kept from an earlier cycle stay
     valid; the returned arrays are shared with other readers and must not be mutated.
     The model's sizes, mass, gravity, limits and its bodies' masses and centres of mass
-    (for the COM drift) are read at construction: build a new Robot after changing them.
+    (for the COM terms) are read at construction: build a new Robot after changing them.
 
     Attributes:
         name: catalogue name.
