@@ -2,7 +2,8 @@
 
 TSID and dynstack cannot share a venv: the TSID wheel that installs and runs here,
 ``tsid==1.7.1``, is built against Pinocchio 3 (``pin==3.4.0``), dynstack uses
-Pinocchio 4; and it needs the older ``cmeel-urdfdom<5`` and ``cmeel-tinyxml2<11``.
+Pinocchio 4; and it needs the older ``cmeel-urdfdom<5`` and ``cmeel-tinyxml2<11``. numba
+runs the integrator's projection, the kernel of dynstack's own integrator.
 That wheel lacks ``tsid/__init__.py``: import it as ``from tsid import tsid_pywrap as
 tsid``. (tsid 1.10.0 builds from source against pin 4 and aborts in RobotWrapper.)
 """
@@ -20,6 +21,7 @@ PACKAGES = (
     "cmeel-urdfdom<5",
     "cmeel-tinyxml2<11",
     "example-robot-data",
+    "numba",  # the integrator's projection kernel (tsid_runner.projection_kernels)
 )
 VENV_NAME = ".venv-tsid"
 
@@ -38,10 +40,10 @@ def venv_python(root: Path | None = None) -> Path:
 
 
 def works(python: Path) -> bool:
-    """True when ``python`` imports TSID and Pinocchio."""
+    """True when ``python`` imports TSID, Pinocchio and numba."""
     if not python.exists():
         return False
-    check = "from tsid import tsid_pywrap; import pinocchio"
+    check = "from tsid import tsid_pywrap; import pinocchio; import numba"
     return (
         subprocess.run([str(python), "-c", check], capture_output=True, check=False).returncode == 0
     )
@@ -67,5 +69,5 @@ def ensure(create: bool = True, log=print) -> tuple[Path | None, str]:
             tail = " ".join((result.stderr or result.stdout).strip().splitlines()[-3:])
             return None, f"could not create {VENV_NAME} ({' '.join(command[:4])} ...): {tail}"
     if not works(python):
-        return None, f"{VENV_NAME} was created but `from tsid import tsid_pywrap` fails"
+        return None, f"{VENV_NAME} was created but TSID, Pinocchio or numba does not import"
     return python, "created"

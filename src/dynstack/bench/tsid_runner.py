@@ -20,7 +20,9 @@ TSID solves a 2-level weighted QP: the contacts (and joint bounds) are hard (pri
 the tasks are one weighted sum (priority 1), weights a decade apart in the order of the
 dynstack hierarchy. The state is integrated as dynstack's RigidContactIntegrator does:
 semi-implicit Euler on the manifold, then the A-metric projection of v onto the contact
-constraints.
+constraints, by the same numba kernel (``dynstack/sim/_projection_kernels.py``, loaded
+by path: it imports only numpy and numba; its cache goes to the venv's
+``numba-cache``), so that the two loops do the same work between their cycles.
 
 The per-cycle time is what TSID spends on a control cycle: setting the references,
 ``computeProblemData`` (Pinocchio's computeAllTerms and every task and contact) and
@@ -29,9 +31,12 @@ The per-cycle time is what TSID spends on a control cycle: setting the reference
 reference − current, world axes, masked), the solver statuses and the versions.
 """
 
+import importlib.util
 import json
+import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -68,12 +73,25 @@ def vector_sample(value, velocity, acceleration):
     return sample
 
 
+def projection_kernels():
+    """dynstack's ``sim/_projection_kernels.py``, loaded by path (no dynstack import), its
+    numba cache in this venv (not the one of dynstack's venv, next to the file)."""
+    os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(sys.executable).parents[1] / "numba-cache"))
+    path = Path(__file__).resolve().parents[1] / "sim" / "_projection_kernels.py"
+    spec = importlib.util.spec_from_file_location("dynstack_projection_kernels", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # numba's cache imports the module back by name
+    spec.loader.exec_module(module)
+    return module
+
+
 class Integrator:
-    """dynstack's RigidContactIntegrator, on Pinocchio 3 (same equations)."""
+    """dynstack's RigidContactIntegrator, on Pinocchio 3 (same equations, same kernel)."""
 
     def __init__(self, model, frames, dt):
         self.model, self.data, self.dt = model, model.createData(), dt
         self.frame_ids = [model.getFrameId(f) for f in frames]
+        self.kernels = projection_kernels()
 
     def step(self, q, v, qdd):
         dt, model, data = self.dt, self.model, self.data
@@ -86,9 +104,11 @@ class Integrator:
         J6 = np.vstack(
             [pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED) for i in self.frame_ids]
         )
-        Ainv_Jt = np.linalg.solve(A, J6.T)
-        impulse = np.linalg.lstsq(J6 @ Ainv_Jt, J6 @ v_next, rcond=None)[0]
-        return q_next, v_next - Ainv_Jt @ impulse
+        projected = np.empty(model.nv)
+        if not self.kernels.contact_consistent_velocity(A, J6, v_next,
+                                                        self.kernels.RANK_THRESHOLD, projected):
+            raise SystemExit("the inertia is not positive definite")
+        return q_next, projected
 
 
 def build_robot(spec):

@@ -20,7 +20,7 @@ from dynstack._clock import monotonic_seconds
 from dynstack.formulations._contact_kernels import force_diagnostics, write_contact_rows
 from dynstack.formulations._red_kernels import OK, decode_command, reduced_levels
 from dynstack.hqp._hcod_kernels import (STATUS_OPTIMAL, default_iteration_cap, solve_hierarchy,
-                                        warm_iteration_budget)
+                                        unmanaged, warm_iteration_budget)
 from dynstack.tasks._kernels import se3_error
 from dynstack.tasks._row_writers import sample_trajectories, write_task_rows
 
@@ -158,6 +158,14 @@ def red_cycle_solved(t, floats, float_layout, ints, int_layout, q, v, com, com_v
     returned (boxing them costs about 2 µs a cycle): a caller that needs them, to solve
     again, gets the same ones from :func:`red_cycle_levels`.
     """
+    # the caller's arrays, alive during the call, as unmanaged views (the kernels' views
+    # of them then cost no atomic reference counting: _hcod_kernels.unmanaged)
+    floats, float_layout = unmanaged(floats), unmanaged(float_layout)
+    ints, int_layout = unmanaged(ints), unmanaged(int_layout)
+    q, v, com, com_velocity = unmanaged(q), unmanaged(v), unmanaged(com), unmanaged(com_velocity)
+    com_drift, J_com = unmanaged(com_drift), unmanaged(J_com)
+    A, parent = unmanaged(A), unmanaged(parent)
+    b, c_lower = unmanaged(b), unmanaged(c_lower)
     task_weights, task_floats = _part1(floats, float_layout, 0), _part1(floats, float_layout, 1)
     trajectory_data, samples = _part1(floats, float_layout, 2), _part1(floats, float_layout, 3)
     contact_floats = _part1(floats, float_layout, 4)

@@ -295,15 +295,17 @@ def matrix_view(buffer, rows, cols):
 
 @njit(cache=True)
 def unmanaged(array):
-    """``array`` (float64, C-contiguous) as an unmanaged view: one without a reference
+    """``array`` (C-contiguous, any dtype) as an unmanaged view: one without a reference
     count, whose own views (slices, rows, ``matrix_view``) cost no atomic increment and
-    decrement either. :func:`solve_hierarchy` takes its workspace and A so (the atomic
-    reference counting of the views made in its loops was about 15 % of a warm waist RED
-    solve: 70.8 → 59 µs); it must not outlive ``array`` (the kernel returns none of them,
-    and A is float64 and C-contiguous: ``validate_stacked``)."""
+    decrement either. :func:`solve_hierarchy` and the fused cycle
+    (:func:`dynstack.formulations._cycle_kernels.red_cycle_solved`) take their arguments
+    so: the atomic reference counting of the views made in their loops was about 15 % of
+    a warm waist RED solve (70.8 → 59 µs with A and the workspace unmanaged). A view must
+    not outlive ``array``: those kernels return none to Python (their arrays are made
+    there)."""
     if not array.flags.c_contiguous:
         raise ValueError("unmanaged: the array must be C-contiguous")
-    return carray(_address_as_pointer(array.ctypes.data), array.shape, np.float64)
+    return carray(_address_as_pointer(array.ctypes.data), array.shape, array.dtype)
 
 
 @njit(cache=True)
@@ -1582,7 +1584,12 @@ def solve_hierarchy(
     m, n = A.shape
     n_real = ends.shape[0] - 1
     n_levels = n_real + 1 if min_norm else n_real
-    A, floats = unmanaged(A), unmanaged(floats)  # the caller's arrays: alive during the call
+    # the caller's arrays, alive during the call, as unmanaged views (:func:`unmanaged`)
+    A, lower, upper, ends = unmanaged(A), unmanaged(lower), unmanaged(upper), unmanaged(ends)
+    warm_activity, x, violations = unmanaged(warm_activity), unmanaged(x), unmanaged(violations)
+    activity, level_norms = unmanaged(activity), unmanaged(level_norms)
+    floats, ints = unmanaged(floats), unmanaged(ints)
+    sides, flags = unmanaged(sides), unmanaged(flags)
     vectors_m, vectors_n, matrices_mn, matrices_nn, update_floats = carve_floats(floats, m, n)
     row_norm, tolerance, Ax = vectors_m[0], vectors_m[1], vectors_m[2]
     hard_lower, hard_upper = vectors_m[3], vectors_m[4]

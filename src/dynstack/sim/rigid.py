@@ -9,14 +9,17 @@ configuration manifold:
 then enforces the contacts on the velocity: v⁺ is replaced by its projection, in the
 metric of the inertia A, on the velocities that do not move the active contact frames
 (J6 v = 0). This is the inelastic impact law: it leaves v⁺ untouched when the command
-already satisfies the contact, and it absorbs the impact when a contact is made.
+already satisfies the contact, and it absorbs the impact when a contact is made. The
+projection is one numba call (:mod:`dynstack.sim._projection_kernels`): through LAPACK it
+slowed the controller's next cycle.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import cho_factor, cho_solve
+
+from dynstack.sim._projection_kernels import RANK_THRESHOLD, contact_consistent_velocity
 
 
 class RigidContactIntegrator:
@@ -43,7 +46,7 @@ class RigidContactIntegrator:
         robot = self.robot
         robot.update(q, v)
         J6 = np.vstack([robot.jacobian(c.frame) for c in contacts])
-        factor = cho_factor(robot.A, lower=True, check_finite=False)
-        Ainv_Jt = cho_solve(factor, J6.T, check_finite=False)
-        impulse = np.linalg.lstsq(J6 @ Ainv_Jt, J6 @ v, rcond=None)[0]
-        return v - Ainv_Jt @ impulse
+        projected = np.empty(robot.nv)
+        if not contact_consistent_velocity(robot.A, J6, v, RANK_THRESHOLD, projected):
+            raise ValueError(f"the inertia of {robot.name} is not positive definite at q")
+        return projected
