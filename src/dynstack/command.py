@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,7 +40,10 @@ class LevelReport:
 
     @property
     def norm(self) -> float:
-        return float(np.linalg.norm(self.violation))
+        """‖violation‖ (numpy's ``norm`` computes the same √(v·v), at several times the cost
+        on these short vectors, read every cycle by the scenarios' log)."""
+        violation = self.violation
+        return math.sqrt(violation.dot(violation))
 
 
 @dataclass

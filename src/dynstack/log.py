@@ -37,40 +37,44 @@ from pathlib import Path
 import numpy as np
 
 
+_MISSING = object()
+"""The cell of a column in a cycle that did not give it (NaN or '' in the frozen log)."""
+
+
 class Log:
     """Columns of a run, filled cycle by cycle (:meth:`append`) then frozen (:meth:`finish`)."""
 
     def __init__(self, meta: dict | None = None):
         self.meta = dict(meta or {})
         self._rows: dict[str, list] = {}
-        self._shapes: dict[str, tuple] = {}
         self.columns: dict[str, np.ndarray] = {}
         self._n = 0
 
     def append(self, **values) -> None:
-        """Add one cycle. Columns missing from this cycle are filled with NaN later."""
+        """Add one cycle. Columns missing from this cycle are filled with NaN later. The
+        values are kept as given (arrays are not copied) and made arrays by
+        :meth:`finish`: converting them in the loop cost the next control cycle time."""
+        n, rows = self._n, self._rows
         for key, value in values.items():
-            column = self._rows.get(key)
+            column = rows.get(key)
             if column is None:
-                column = self._rows[key] = [None] * self._n
-            value = np.asarray(value)
-            self._shapes.setdefault(key, value.shape)
+                column = rows[key] = [_MISSING] * n
             column.append(value)
-        self._n += 1
-        for column in self._rows.values():
-            if len(column) < self._n:
-                column.append(None)
+        self._n = n + 1
+        for column in rows.values():
+            if len(column) == n:
+                column.append(_MISSING)
 
     def finish(self) -> "Log":
         """Stack the rows into arrays (missing cells NaN for numbers, '' for strings)."""
         for key, column in self._rows.items():
-            shape = self._shapes[key]
-            sample = next(value for value in column if value is not None)
+            values = [None if value is _MISSING else np.asarray(value) for value in column]
+            sample = next(value for value in values if value is not None)
             if sample.dtype.kind in "US":
-                self.columns[key] = np.array(["" if value is None else str(value) for value in column])
+                self.columns[key] = np.array(["" if value is None else str(value) for value in values])
             else:
-                array = np.full((len(column),) + shape, np.nan)
-                for i, value in enumerate(column):
+                array = np.full((len(values),) + sample.shape, np.nan)
+                for i, value in enumerate(values):
                     if value is not None:
                         array[i] = value
                 self.columns[key] = array

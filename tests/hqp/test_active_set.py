@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dynstack.hqp import HQPStatus, Level, solve, validate_levels
+from dynstack.hqp import HQPStatus, Level, solve, validate_levels, validate_stacked
 from dynstack.hqp._hcod_kernels import UPDATE_MIN_HARD_ROWS
 from dynstack.hqp.active_set import solve_active_set
 
@@ -194,3 +194,18 @@ def test_badly_scaled_soft_rows_released_at_round_off(seed, n, sizes):
         assert mine_cost <= their_cost * (1 + 1e-6) + 1e-12
         if their_cost > mine_cost * (1 + 1e-6) + 1e-12:
             break  # the reference relaxed this level: the levels below are not comparable
+
+
+def test_strided_bounds_give_the_same_solution():
+    """Bounds that are strided views (``validate_stacked`` keeps the caller's arrays): the
+    kernel, which reads its arrays in C order, gets them contiguous."""
+    rng = np.random.default_rng(4)
+    A = rng.standard_normal((6, 9))
+    bounds = np.sort(rng.standard_normal((6, 2)), axis=1)  # columns: lower, upper
+    lower, upper = bounds[:, 0], bounds[:, 1]
+    assert not lower.flags.c_contiguous
+    ends = np.array([0, 3, 6])
+    reference = solve_active_set(validate_stacked(A, lower.copy(), upper.copy(), ends))
+    solution = solve_active_set(validate_stacked(A, lower, upper, ends))
+    assert solution.status == reference.status == HQPStatus.OPTIMAL
+    assert np.array_equal(solution.x, reference.x)

@@ -166,6 +166,8 @@ def solve_active_set(
         HQPSolution with ``iterations`` = number of active-set changes.
     """
     A, lower, upper, ends = problem.A, problem.lower, problem.upper, problem.ends
+    # the kernel reads its arrays unmanaged, which needs C order (no copy when they are)
+    lower, upper = np.ascontiguousarray(lower), np.ascontiguousarray(upper)
     key, level_rows = _layout(ends, min_norm)
     use_warm = warm_start is not None and warm_start.key == key
     warm = warm_start.activity if use_warm else NO_WARM_START
