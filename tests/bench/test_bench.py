@@ -272,5 +272,13 @@ def test_tsid_goals_compare_the_best_of_the_paired_runs():
     assert p90["value"] == pytest.approx(380.0 / 450.0) and p90["met"] is True
     alone = by_name["RED cycle median / TSID cycle median, the controllers alone (waist stack)"]
     assert alone["value"] == pytest.approx(110.0 / 200.0) and alone["met"] is True
+    absolute = by_name["RED cycle median in the closed loop (waist stack), µs"]
+    assert absolute["value"] == 230.0 and absolute["met"] is False  # the best RED median
+    assert "loaded" not in median["detail"]  # 240–300 µs: within the spread allowed
     without = {g["goal"]: g for g in goals(first_runs, [])}
     assert without["RED cycle median / TSID cycle median (waist stack)"]["value"] == 0.5
+    loaded = dict(paired, runs={"red": paired["runs"]["red"],
+                                "tsid": [run(389.0, 700.0), run(489.0, 800.0)]})
+    flagged = {g["goal"]: g for g in goals(first_runs + [loaded], [])}
+    assert "389–489 µs: the host was loaded" in flagged[
+        "RED cycle median / TSID cycle median (waist stack)"]["detail"]

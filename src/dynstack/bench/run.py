@@ -223,6 +223,23 @@ def paired_section(python, tsid_same_stack: dict, log) -> dict:
             "alone": alone, "best_alone": best_of(alone)}
 
 
+RED_CYCLE_TARGET_US = 160.0
+"""Issue 4's whole-cycle target for RED on this machine (µs, median, waist stack)."""
+
+LOAD_SPREAD = 1.25
+"""TSID's paired medians spreading wider than this (largest / smallest) mark a loaded host:
+the goals' ratios then pair RED and TSID runs made under different loads."""
+
+
+def _load_warning(tsid_runs) -> str:
+    """A warning for the goals' detail when TSID's paired medians spread (a loaded host)."""
+    medians = [run["median"] for run in tsid_runs]
+    if len(medians) < 2 or max(medians) <= LOAD_SPREAD * min(medians):
+        return ""
+    return (f" (TSID's medians spread {min(medians):.0f}–{max(medians):.0f} µs: the host "
+            "was loaded, re-run before quoting this ratio)")
+
+
 def goals(rows, ratio_rows) -> list[dict]:
     """The goals of issue 6 on this run (ratios of one run)."""
     out = []
@@ -242,6 +259,14 @@ def goals(rows, ratio_rows) -> list[dict]:
     paired = find(kind="paired_tsid")
     if paired:
         best, n = paired["best"], paired["cycles"]
+        warning = _load_warning(paired["runs"]["tsid"])
+        add(
+            "RED cycle median in the closed loop (waist stack), µs",
+            best["red"]["median"],
+            RED_CYCLE_TARGET_US,
+            f"the best of {PAIRED_RUNS} runs (fresh processes), on the {n} cycles TSID "
+            "completes; issue 4's target, 0.6 × TSID 1.7.1's 262 µs first measured here",
+        )
         for statistic, target in (("median", 0.6), ("p90", 1.0)):
             add(
                 f"RED cycle {statistic} / TSID cycle {statistic} (waist stack)",
@@ -249,7 +274,7 @@ def goals(rows, ratio_rows) -> list[dict]:
                 target,
                 f"{best['red'][statistic]:.0f} µs vs {best['tsid'][statistic]:.0f} µs: the "
                 f"best of {PAIRED_RUNS} alternating runs each (fresh processes), on the {n} "
-                f"cycles TSID completes",
+                f"cycles TSID completes{warning}",
             )
         if "best_alone" in paired:
             alone = paired["best_alone"]
