@@ -37,7 +37,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dynstack.hqp._hcod_kernels import apply_q, apply_reflectors_left, axpy, dot, null_columns
+from dynstack.hqp._hcod_kernels import (apply_q, apply_reflectors_left, axpy, dot, null_columns,
+                                        unmanaged)
 from dynstack.hqp.level import stacked_valid
 
 OK = 0
@@ -125,9 +126,12 @@ def pivoted_householder_qr(M, rank_threshold):
     R (rank, c) upper trapezoidal in pivoted column order; perm (c,); rank).
     """
     n, c = M.shape
-    W = M.T.copy()  # rows of W are the columns of M: contiguous column operations
+    columns = M.T.copy()  # rows are the columns of M: contiguous column operations
     size = min(n, c)
     reflectors = np.zeros((size, n))
+    # the loops work on unmanaged views (no atomic reference counting of their row views);
+    # ``columns`` and ``reflectors`` are read again below, so they outlive them
+    W, H = unmanaged(columns), unmanaged(reflectors)
     beta = np.zeros(size)
     perm = np.arange(c)
     norms = np.zeros(c)
@@ -152,7 +156,7 @@ def pivoted_householder_qr(M, rank_threshold):
         if not length > rank_threshold * first or length == 0.0:
             break
         alpha = -length if W[j, j] >= 0.0 else length
-        v = reflectors[j]
+        v = H[j]
         v[j:] = W[j, j:]
         v[j] -= alpha
         vnorm2 = dot(v[j:], v[j:])
@@ -166,7 +170,7 @@ def pivoted_householder_qr(M, rank_threshold):
     R = np.zeros((rank, c))
     for col in range(c):
         for i in range(min(rank, col + 1)):
-            R[i, col] = W[col, i]
+            R[i, col] = columns[col, i]
     return reflectors[:rank], beta[:rank], R, perm, rank
 
 
