@@ -51,14 +51,17 @@ class Log:
         self._n = 0
 
     def append(self, **values) -> None:
-        """Add one cycle. Columns missing from this cycle are filled with NaN later. The
-        values are kept as given (arrays are not copied) and made arrays by
-        :meth:`finish`: converting them in the loop cost the next control cycle time."""
+        """Add one cycle. Columns missing from this cycle are filled with NaN later.
+        Numbers, strings and arrays are kept as given (arrays are not copied, as before)
+        and made arrays by :meth:`finish`: converting each in the loop cost the next
+        control cycle time; lists and tuples are copied into arrays now."""
         n, rows = self._n, self._rows
         for key, value in values.items():
             column = rows.get(key)
             if column is None:
                 column = rows[key] = [_MISSING] * n
+            if type(value) in (list, tuple):
+                value = np.array(value)
             column.append(value)
         self._n = n + 1
         for column in rows.values():
@@ -71,7 +74,8 @@ class Log:
             values = [None if value is _MISSING else np.asarray(value) for value in column]
             sample = next(value for value in values if value is not None)
             if sample.dtype.kind in "US":
-                self.columns[key] = np.array(["" if value is None else str(value) for value in values])
+                self.columns[key] = np.array(["" if value is None else str(value)
+                                              for value in values])
             else:
                 array = np.full((len(values),) + sample.shape, np.nan)
                 for i, value in enumerate(values):
