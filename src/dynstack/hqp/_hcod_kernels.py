@@ -294,6 +294,17 @@ def matrix_view(buffer, rows, cols):
 
 
 @njit(cache=True)
+def workspace_matrix(buffer, rows, cols):
+    """:func:`matrix_view` of an unmanaged ``buffer`` (:func:`unmanaged`), without numba's
+    ``reshape`` (a call to its C helper: 18 ns, against 1 here; about a hundred of them in
+    a warm waist solve). Like ``buffer``, the view has no reference count: only for
+    :func:`solve_hierarchy`'s own workspace, whose views never leave the call."""
+    if rows * cols > buffer.shape[0]:
+        raise ValueError("workspace_matrix: the workspace is too small")
+    return carray(_address_as_pointer(buffer.ctypes.data), (rows, cols), np.float64)
+
+
+@njit(cache=True)
 def unmanaged(array):
     """``array`` (C-contiguous, any dtype) as an unmanaged view: one without a reference
     count, whose own views (slices, rows, ``matrix_view``) cost no atomic increment and
@@ -1619,7 +1630,7 @@ def solve_hierarchy(
     zero_Ap[:] = 0.0
     zero_p[:] = 0.0
     z_current = 0
-    Z = matrix_view(z_buffers[0], n, n)  # not filled: read only once formed (identity False)
+    Z = workspace_matrix(z_buffers[0], n, n)  # not filled: read only once formed (identity False)
     identity = True  # Z is still I (no fix formed yet): products with it skipped
     role[:] = 0
     side[:] = 0
@@ -1634,12 +1645,12 @@ def solve_hierarchy(
     late[:] = False
     kept[:] = False
     released = -1
-    soft_V = matrix_view(soft_V_buffer, 0, n)
+    soft_V = workspace_matrix(soft_V_buffer, 0, n)
     soft_beta = soft_beta_buffer[:0]
     soft_rank = 0
     # Z_eff = Z Q_p[:, pending_rank:]: the fixes since Z was last formed, kept as one
     # sequence of reflectors (each fix's acting after the columns of the previous ones)
-    pending_V = matrix_view(pending_V_buffer, 0, n)
+    pending_V = workspace_matrix(pending_V_buffer, 0, n)
     pending_beta = pending_beta_buffer[:0]
     pending_rank = 0
     reusable = False
@@ -1650,8 +1661,8 @@ def solve_hierarchy(
     n_projected = 0
     # the hard rows' factor of the last step (independent_hard_rows)
     hard = candidates[:0]
-    W_h = matrix_view(hard_W_buffer, 0, n)
-    V_h = matrix_view(hard_V_buffer, 0, n)
+    W_h = workspace_matrix(hard_W_buffer, 0, n)
+    V_h = workspace_matrix(hard_V_buffer, 0, n)
     beta_h = hard_beta_buffer[:0]
     # the candidates of the last independent_hard_rows call, factored on the current
     # basis (0: none); its factor's leading rows are reused by the next call (levels
@@ -1718,7 +1729,7 @@ def solve_hierarchy(
                 identity = False
                 pending_rank = 0
                 n_previous = 0  # a new basis: nothing factored on it yet
-                pending_V = matrix_view(pending_V_buffer, 0, Z.shape[1])
+                pending_V = workspace_matrix(pending_V_buffer, 0, Z.shape[1])
                 pending_beta = pending_beta_buffer[:0]
             if (not updating and iterations - level_start >= UPDATE_AFTER_STEPS
                     and count >= update_min_hard_rows):
@@ -1818,7 +1829,7 @@ def solve_hierarchy(
                 p = offset  # min-norm solution of no row: y = 0
                 moving = any_gap
             else:
-                A_S = matrix_view(rows_buffer, n_soft, n)
+                A_S = workspace_matrix(rows_buffer, n_soft, n)
                 t = t_buffer[:n_soft]
                 for c in range(n_soft):
                     A_S[c] = A[S[c]]
@@ -1830,7 +1841,7 @@ def solve_hierarchy(
                 if identity:
                     G = A_S  # factored in place: A_S is not needed any more
                 else:
-                    G = matrix_view(projected_buffer, n_soft, Z.shape[1])
+                    G = workspace_matrix(projected_buffer, n_soft, Z.shape[1])
                     np.dot(A_S, Z, G)
                 if pending_rank > 0:
                     apply_reflectors_right(G, pending_V, pending_beta, pending_rank)
@@ -1843,7 +1854,7 @@ def solve_hierarchy(
                         # S: kept before the hard rows' reflectors change G (with no hard
                         # row the soft factor itself is reused, see reusable; the last
                         # level has no fix)
-                        saved = matrix_view(kept_projection_buffer, n_soft, G.shape[1])
+                        saved = workspace_matrix(kept_projection_buffer, n_soft, G.shape[1])
                         saved[:, :] = G
                         kept_projection = n_soft
                     apply_reflectors_right(G, V_h, beta_h, n_hard)
@@ -2063,15 +2074,15 @@ def solve_hierarchy(
             if fixed_are_soft and kept_projection == n_fixed:
                 # their projection A_S Z_eff, kept by the last step (on the same basis:
                 # Z_eff changes only at the start of a pass)
-                projected_rows = matrix_view(kept_projection_buffer, n_fixed,
+                projected_rows = workspace_matrix(kept_projection_buffer, n_fixed,
                                              Z.shape[1] - pending_rank)
             else:
-                fixed_rows = matrix_view(rows_buffer, n_fixed, n)
+                fixed_rows = workspace_matrix(rows_buffer, n_fixed, n)
                 for c in range(n_fixed):
                     fixed_rows[c] = A[candidates[c]]
                 projected_rows = fixed_rows
                 if not identity:
-                    projected_rows = matrix_view(projected_buffer, n_fixed, Z.shape[1])
+                    projected_rows = workspace_matrix(projected_buffer, n_fixed, Z.shape[1])
                     np.dot(fixed_rows, Z, projected_rows)
                 if pending_rank > 0:
                     apply_reflectors_right(projected_rows, pending_V, pending_beta,
@@ -2087,7 +2098,7 @@ def solve_hierarchy(
         if fix_rank > 0:
             # Z_eff ← Z_eff Q[:, rank:]: the fix's reflectors join the pending ones (Z is
             # formed when a level has many rows to project, see above)
-            pending_V = matrix_view(pending_V_buffer, pending_rank + fix_rank, Z.shape[1])
+            pending_V = workspace_matrix(pending_V_buffer, pending_rank + fix_rank, Z.shape[1])
             for j in range(fix_rank):
                 row = pending_rank + j
                 pending_V[row, row:] = fix_V[j, j:]
