@@ -265,8 +265,8 @@ class Contact:
     def point_positions(self, robot) -> np.ndarray:
         """(k, 3) world positions of the contact points."""
         self._register(robot)
-        placement = robot.placement(self.frame)
-        return placement.translation + self.points @ placement.rotation.T
+        homogeneous = robot.frame_motion(self.frame)[0]
+        return homogeneous[:3, 3] + self.points @ homogeneous[:3, :3].T
 
     def X(self, robot) -> np.ndarray:
         """(3k, 6) map of Sec. III-E: J_points = X J6; point i rows [I₃, −[r_i]×].

@@ -127,13 +127,14 @@ class _FrameReader:
 
 
 class _FrameCache:
-    """The quantities of one registered frame at update number ``stamp``: placement
-    (pin.SE3) and its homogeneous matrix, LOCAL_WORLD_ALIGNED Jacobian, velocity and
-    classical acceleration at q̈ = 0, read as :meth:`Robot.read_frames` reads them (so
-    both give the same numbers). All are new objects (never views of ``data``), so
-    values kept from an earlier cycle stay valid."""
+    """The quantities of one registered frame at update number ``stamp``: its homogeneous
+    placement matrix (and the pin.SE3 of it, made on first use), LOCAL_WORLD_ALIGNED
+    Jacobian, velocity and classical acceleration at q̈ = 0, read as
+    :meth:`Robot.read_frames` reads them (so both give the same numbers). All are new
+    objects (never views of ``data``), so values kept from an earlier cycle stay valid."""
 
-    __slots__ = ("frame_id", "stamp", "placement", "homogeneous", "jacobian", "velocity", "drift")
+    __slots__ = ("frame_id", "stamp", "_placement", "homogeneous", "jacobian", "velocity",
+                 "drift")
 
     def __init__(self, frame_id: int) -> None:
         self.frame_id = frame_id
@@ -145,8 +146,16 @@ class _FrameCache:
         robot.read_frames((self.frame_id,), homogeneous, jacobian, velocity, drift)
         self.homogeneous, self.jacobian = homogeneous[0], jacobian[0]
         self.velocity, self.drift = velocity[0], drift[0]
-        self.placement = pin.SE3(self.homogeneous)
+        self._placement = None
         self.stamp = stamp
+
+    @property
+    def placement(self) -> pin.SE3:
+        """The placement as a pin.SE3, made when first asked (the readers of every cycle,
+        task errors and support points, use ``homogeneous``)."""
+        if self._placement is None:
+            self._placement = pin.SE3(self.homogeneous)
+        return self._placement
 
 
 class Robot:

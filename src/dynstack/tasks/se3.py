@@ -81,7 +81,7 @@ class SE3Task(Task):
         """The masked placement error (p_ref − p, log3(R_ref Rᵀ))[mask], world axes."""
         reference, _ = self._sample(t)
         error = np.empty(6)
-        se3_error(reference, robot.placement(self.frame).homogeneous, error)
+        se3_error(reference, robot.frame_motion(self.frame)[0], error)
         return error[self._rows]
 
     def compute(self, robot, contacts, t: float) -> TaskRows:
