@@ -64,9 +64,10 @@ class Log:
                 value = np.array(value)
             column.append(value)
         self._n = n + 1
-        for column in rows.values():
-            if len(column) == n:
-                column.append(_MISSING)
+        if len(rows) > len(values):  # some columns were not given (keys are unique)
+            for column in rows.values():
+                if len(column) == n:
+                    column.append(_MISSING)
 
     def finish(self) -> "Log":
         """Stack the rows into arrays (missing cells NaN for numbers, '' for strings)."""
