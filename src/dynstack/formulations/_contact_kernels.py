@@ -40,21 +40,24 @@ def write_point_rows(points, rotation, translation, J6, X, J, positions):
     k = points.shape[0]
     nv = J6.shape[1]
     for i in range(k):
-        r = np.empty(3)
-        for a in range(3):
-            r[a] = rotation[a, 0] * points[i, 0] + rotation[a, 1] * points[i, 1] + rotation[a, 2] * points[i, 2]
-            positions[i, a] = translation[a] + r[a]
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        rx = rotation[0, 0] * px + rotation[0, 1] * py + rotation[0, 2] * pz
+        ry = rotation[1, 0] * px + rotation[1, 1] * py + rotation[1, 2] * pz
+        rz = rotation[2, 0] * px + rotation[2, 1] * py + rotation[2, 2] * pz
+        positions[i, 0], positions[i, 1], positions[i, 2] = (translation[0] + rx,
+                                                             translation[1] + ry,
+                                                             translation[2] + rz)
         row = 3 * i
         X[row, 0] = X[row + 1, 1] = X[row + 2, 2] = 1.0
         # −[r]× = [[0, r_z, −r_y], [−r_z, 0, r_x], [r_y, −r_x, 0]]
-        X[row, 4], X[row, 5] = r[2], -r[1]
-        X[row + 1, 3], X[row + 1, 5] = -r[2], r[0]
-        X[row + 2, 3], X[row + 2, 4] = r[1], -r[0]
+        X[row, 4], X[row, 5] = rz, -ry
+        X[row + 1, 3], X[row + 1, 5] = -rz, rx
+        X[row + 2, 3], X[row + 2, 4] = ry, -rx
         for col in range(nv):
             wx, wy, wz = J6[3, col], J6[4, col], J6[5, col]
-            J[row, col] = J6[0, col] + r[2] * wy - r[1] * wz
-            J[row + 1, col] = J6[1, col] - r[2] * wx + r[0] * wz
-            J[row + 2, col] = J6[2, col] + r[1] * wx - r[0] * wy
+            J[row, col] = J6[0, col] + rz * wy - ry * wz
+            J[row + 1, col] = J6[1, col] - rz * wx + rx * wz
+            J[row + 2, col] = J6[2, col] + ry * wx - rx * wy
 
 
 @njit(cache=True)
