@@ -2075,7 +2075,7 @@ def solve_hierarchy(
                 # their projection A_S Z_eff, kept by the last step (on the same basis:
                 # Z_eff changes only at the start of a pass)
                 projected_rows = workspace_matrix(kept_projection_buffer, n_fixed,
-                                             Z.shape[1] - pending_rank)
+                                                  Z.shape[1] - pending_rank)
             else:
                 fixed_rows = workspace_matrix(rows_buffer, n_fixed, n)
                 for c in range(n_fixed):

@@ -32,6 +32,8 @@ RANK_THRESHOLD = 1e-10
 the largest column norm counts as dependent (its contact row repeats others)."""
 
 
+# the solver's dot and axpy (dynstack.hqp._hcod_kernels) are not imported: this module
+# must load without dynstack (the TSID runner), and theirs reassociate (fastmath)
 @njit(cache=True)
 def _dot(a, b):
     total = 0.0
