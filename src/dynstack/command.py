@@ -78,8 +78,6 @@ class Command:
     skipped: list[str] = field(default_factory=list)
     x: np.ndarray | None = None
     fallback: str | None = None
-    compiled: bool = False
-    """True when the cycle ran the compiled path (:mod:`dynstack.compiled_cycle`)."""
 
     @property
     def f(self) -> np.ndarray:

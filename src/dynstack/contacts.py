@@ -23,7 +23,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pinocchio as pin
 
-from dynstack.tasks._kernels import se3_error
+from dynstack.tasks._kernels import contact_rhs, se3_error
 
 #: Friction-pyramid rows use the pyramid inscribed in the cone: |t_j · f| <= μ/√2 n · f
 #: for two orthogonal tangents, which implies ‖f_t‖ <= μ n · f.
@@ -59,7 +59,7 @@ def _nonnegative(argname: str, value) -> float:
 
 def placement_error(reference: pin.SE3, placement: pin.SE3) -> np.ndarray:
     """e = (p_ref − p, log3(R_ref Rᵀ)) in world axes (linear, angular): reference minus
-    current, by the kernel the compiled cycle's contact correctors use
+    current, by the kernel of the contact correctors
     (:func:`dynstack.tasks._kernels.se3_error`)."""
     error = np.empty(6)
     se3_error(reference.homogeneous, placement.homogeneous, error)
@@ -114,24 +114,72 @@ class Contact:
         if not isinstance(frame, str) or not frame:
             raise ValueError(f"frame must be a frame name, got {frame!r}")
         self.frame = frame
-        points = np.array(points, dtype=float)
+        self._parameters = None
+        self.points = points
+        self.mu = mu
+        self.normal = normal
+        self.f_min = f_min
+        self.kp = kp
+        self.kd = kd
+        self.friction = friction
+        self.reference = reference
+        self._registered_on = None
+
+    @property
+    def points(self) -> np.ndarray:
+        """(k, 3) contact points in the frame (read-only; changed by assignment)."""
+        return self._points
+
+    @points.setter
+    def points(self, value) -> None:
+        points = np.array(value, dtype=float)
         if points.ndim != 2 or points.shape[1] != 3 or points.shape[0] < 1:
             raise ValueError(f"points has shape {points.shape}, expected (k, 3) with k >= 1")
         if not np.isfinite(points).all():
             raise ValueError("points contains NaN or inf")
-        points.flags.writeable = False  # changed by assignment only (the compiled cycle)
-        self.points = points
-        self._force_rows = self._force_lower = None
-        self.mu = mu
-        self.normal = normal
-        self.f_min = f_min
-        self.kp = _nonnegative("kp", kp)
-        self.kd = _nonnegative("kd", kd)
-        self.friction = friction
-        if reference is not None and not isinstance(reference, pin.SE3):
-            raise ValueError(f"reference must be a pin.SE3, got {type(reference).__name__}")
-        self.reference = None if reference is None else reference.copy()
-        self._registered_on = None
+        points.flags.writeable = False
+        self._points = points
+        self._force_rows = self._force_lower = self._parameters = None
+
+    @property
+    def kp(self) -> float:
+        return self._kp
+
+    @kp.setter
+    def kp(self, value) -> None:
+        self._kp, self._parameters = _nonnegative("kp", value), None
+
+    @property
+    def kd(self) -> float:
+        return self._kd
+
+    @kd.setter
+    def kd(self, value) -> None:
+        self._kd, self._parameters = _nonnegative("kd", value), None
+
+    @property
+    def reference(self) -> pin.SE3 | None:
+        """The placement the kp-corrector holds (None until set)."""
+        return self._reference
+
+    @reference.setter
+    def reference(self, value) -> None:
+        if value is not None and not isinstance(value, pin.SE3):
+            raise ValueError(f"reference must be a pin.SE3, got {type(value).__name__}")
+        if value is not None and not np.isfinite(value.homogeneous).all():
+            raise ValueError(f"reference contains NaN or inf: {value}")
+        self._reference = None if value is None else value.copy()
+        self._parameters = None
+
+    def corrector_parameters(self) -> np.ndarray:
+        """(kp, kd, the reference's homogeneous matrix (16, row-major; I when there is
+        none), the points (3k, row-major)): what the contact kernel reads
+        (:func:`dynstack.formulations._contact_kernels.write_contact_motion`)."""
+        if self._parameters is None:
+            reference = np.eye(4) if self._reference is None else self._reference.homogeneous
+            self._parameters = np.concatenate(((self._kp, self._kd), reference.ravel(),
+                                               self._points.ravel()))
+        return self._parameters
 
     @classmethod
     def from_surface(cls, robot, surface_name: str, name: str | None = None, **kwargs) -> Contact:
@@ -305,12 +353,11 @@ class Contact:
             (J6 (6, nv), rhs (6,)).
         """
         self._register(robot)
-        _, jacobian, velocity, drift = robot.frame_motion(self.frame)
-        rhs = -drift
-        if self.kd:
-            rhs = rhs - self.kd * velocity
-        if self.kp:
-            rhs = rhs + self.kp * self.error(robot)
+        if self.reference is None and self.kp:
+            self.set_reference(robot)
+        homogeneous, jacobian, velocity, drift = robot.frame_motion(self.frame)
+        rhs = np.empty(6)
+        contact_rhs(self.corrector_parameters(), homogeneous, velocity, drift, rhs)
         return jacobian, rhs
 
     def _build_force_inequality(self) -> None:

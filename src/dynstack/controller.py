@@ -1,15 +1,20 @@
 """The control loop's entry point: state in, torques (and all the rest) out.
 
-``Controller.step(q, v, t)`` does, once per cycle (the names are the keys of
-``Command.timings.phases``):
+``Controller.step(q, v, t)`` runs one cycle, the same steps for every stack whatever its
+tasks are (the names are the keys of ``Command.timings.phases``):
 
 1. ``robot_update``: ``robot.update(q, v)`` (Pinocchio: A, b, Jacobians, drifts, COM);
-2. ``task_rows``: the rows of every task level on (q̈, τ, f);
-3. ``contacts``: the active contacts stacked (J6, corrector, point map X, C f ≥ c);
+2. ``task_rows``: every task writes its rows on (q̈, τ, f) into its slice of the stacked
+   rows of the stack's plan (:class:`dynstack.plan.StackPlan`, made again only when the
+   levels, their tasks or the contacts change);
+3. ``contacts``: the active contacts evaluated (J6, corrector, point map X, C f ≥ c);
 4. ``levels``: the formulation's maps and hard levels, and every level on x stacked
    in one array (``Formulation.build_levels``);
 5. the solver call (timed apart: the paper's "solver" cost);
 6. ``decode``: q̈, τ, point forces, wrenches, CoP/ZMP and per-level violations.
+
+A formulation may do 4 to 6 in one compiled call (``Formulation.fused_cycle``: RED with
+the ``active_set`` backend); a cycle that call cannot finish is done by 4 to 6.
 """
 
 from __future__ import annotations
@@ -21,49 +26,12 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from dynstack.command import Command, LevelReport, Timings
-from dynstack.compiled_cycle import CompiledCycle, NotCompiled, plan_for
-from dynstack.formulations import ContactSet, make_formulation, project_rows
-from dynstack.hqp import Level, row_violation, validate_levels
+from dynstack.formulations import make_formulation, project_rows
+from dynstack.hqp import SOLVERS, Level, row_violation, validate_levels
+from dynstack.plan import StackPlan
 from dynstack.robot.model import all_finite
 from dynstack.stack import Stack, _close_matches
-from dynstack.tasks.base import TaskRows
-
-
-class _StackedRows:
-    """The rows of a level's tasks, one under the other, on (q̈, τ, f)."""
-
-    __slots__ = ("E_qdd", "E_tau", "E_f", "lower", "upper")
-
-    def __init__(self, parts, nv: int, na: int):
-        sizes = [p.lower.shape[0] for p in parts]
-        m = sum(sizes)
-        self.lower = np.concatenate([p.lower for p in parts])
-        self.upper = np.concatenate([p.upper for p in parts])
-        self.E_qdd = self._stack([p.E_qdd for p in parts], sizes, m, nv)
-        self.E_tau = self._stack([p.E_tau for p in parts], sizes, m, na)
-        self.E_f = None
-        if any(p.E_f for p in parts):
-            self.E_f = {}
-            row = 0
-            for p, size in zip(parts, sizes):
-                for name, block in (p.E_f or {}).items():
-                    full = self.E_f.setdefault(name, np.zeros((m, block.shape[1])))
-                    full[row : row + size] = block
-                row += size
-
-    @staticmethod
-    def _stack(blocks, sizes, m, n):
-        if all(block is None for block in blocks):
-            return None
-        if len(blocks) == 1:
-            return blocks[0]
-        out = np.zeros((m, n))
-        row = 0
-        for block, size in zip(blocks, sizes):
-            if block is not None:
-                out[row : row + size] = block
-            row += size
-        return out
+from dynstack.tasks.base import LayoutChanged, TaskRows
 
 
 CONTACT_TRANSITION_TIME = 0.1
@@ -81,13 +49,6 @@ class _Transition:
     duration: float
     start: float | None = None
     initial: float = 0.0
-
-
-def _level_rows(level, robot, contacts, t):
-    """The rows of one level: its task's own rows, or its tasks' rows stacked."""
-    if len(level.tasks) == 1:
-        return level.tasks[0].compute(robot, contacts, t)
-    return _StackedRows([task.compute(robot, contacts, t) for task in level.tasks], robot.nv, robot.na)
 
 
 class SolverFailure(RuntimeError):
@@ -131,9 +92,10 @@ class Controller:
         single_thread_blas: pin BLAS to one thread (see :func:`pin_blas_to_one_thread`).
         strict: raise :class:`SolverFailure` when the solver fails, instead of falling back.
         fallback_damping: gain K of the safe fallback's damping level q̈ = −K q̇.
-        compiled: run the compiled cycle (:mod:`dynstack.compiled_cycle`) on the cycles it
-            covers (RED, tasks with row writers); the same results as the generic path, in
-            less time. A plain attribute, may be changed between steps.
+        dt: the control period (s), optional. With it, ``step(q, v)`` without ``t`` runs
+            at the controller's own clock: 0 at the first step, then ``dt`` more at each;
+            without it ``t`` is required (time never stands still silently: contact
+            ramps and trajectories read it).
 
         **formulation_options: passed to the formulation (e.g. ``rank_threshold``,
             ``drop_inequalities`` for pinv, ``minimize_torque`` for hqp).
@@ -157,8 +119,12 @@ class Controller:
     def __init__(self, robot, formulation: str = "red", solver: str = "active_set",
                  stack: Stack | None = None, warm_start: bool = True,
                  single_thread_blas: bool = True, strict: bool = False,
-                 fallback_damping: float = 10.0, compiled: bool = True,
+                 fallback_damping: float = 10.0, dt: float | None = None,
                  **formulation_options):
+        if solver not in SOLVERS:
+            raise ValueError(f"solver {solver!r} is unknown, expected one of {SOLVERS}")
+        if dt is not None and not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         if single_thread_blas:
             pin_blas_to_one_thread()
         if not fallback_damping >= 0:
@@ -172,13 +138,14 @@ class Controller:
         self.stack = stack if stack is not None else Stack()
         self.contacts: dict = {}
         self.warm_start = warm_start
+        self.dt = None if dt is None else float(dt)
+        self._clock = 0.0
         self._warm = None
         self._warm_shape = None
-        self._contact_set: ContactSet | None = None
+        self._plan: StackPlan | None = None
+        self._fused = None
         self._new_contacts: list = []
         self._transitions: dict[str, _Transition] = {}
-        self.compiled = compiled
-        self._compiled_cycle: CompiledCycle | NotCompiled | None = None
 
     # -- contacts -------------------------------------------------------------------------
     def add_contact(self, contact, keep_reference: bool = False, ramp: float = 0.0) -> None:
@@ -256,95 +223,140 @@ class Controller:
         return self.stack.remove(name)
 
     # -- the cycle ------------------------------------------------------------------------
-    def step(self, q, v, t: float = 0.0) -> Command:
-        """One control cycle at state (q, v), time t. See the module docstring."""
+    def step(self, q, v, t: float | None = None) -> Command:
+        """One control cycle at state (q, v), time t (see the module docstring); ``t``
+        defaults to the controller's clock when it has a ``dt``."""
         if len(self.stack) == 0:
             raise ValueError("the stack is empty: push at least one task level before step()")
+        if t is None:
+            if self.dt is None:
+                raise ValueError("step() needs the time t (or give the Controller dt= to "
+                                 "keep its own clock)")
+            t = self._clock
+        t = float(t)
         clock = time.perf_counter
         start = clock()
         robot = self.robot
         robot.update(q, v)
+        if self.dt is not None:
+            self._clock = t + self.dt
         for contact in self._new_contacts:
             if contact.name in self.contacts:
                 contact.set_reference(robot)
         self._new_contacts.clear()
         updated = clock()
         force_bounds = self._normal_force_bounds(t) if self._transitions else None
-        if self.compiled:
-            bound_names = tuple(sorted(force_bounds)) if force_bounds else ()
-            cycle = self._compiled_cycle
-            if cycle is None or not cycle.fits(self, bound_names):
-                cycle = self._compiled_cycle = plan_for(self, bound_names)
-            command = cycle.step(self, t, force_bounds, start, updated, clock)
-            if command is not None:
-                self._previous = command
-                return command
-        return self._generic_step(t, force_bounds, start, updated, clock)
-
-    def _generic_step(self, t, force_bounds, start, updated, clock) -> Command:
-        """The cycle after ``Robot.update`` on the generic path (the module docstring)."""
-        robot = self.robot
-        contact_list = list(self.contacts.values())
-        task_rows = [_level_rows(level, robot, self.contacts, t) for level in self.stack]
-        needs_tau = any(rows.E_tau is not None for rows in task_rows)
-        needs_forces = any(rows.E_f for rows in task_rows)
+        plan = self._planned(tuple(sorted(force_bounds)) if force_bounds else (), force_bounds)
+        try:
+            plan.write_task_rows(robot, self.contacts, t)
+        except LayoutChanged:
+            self._plan = None
+            plan = self._planned(plan.contact_set.bound_names, force_bounds)
+            plan.write_task_rows(robot, self.contacts, t)
         rows_done = clock()
-        contact_set = ContactSet(robot, contact_list, force_bounds, previous=self._contact_set)
-        self._contact_set = contact_set
+        plan.contact_set.update(robot, force_bounds)
         contacts_done = clock()
-        problem, levels = self.formulation.build_levels(
-            robot, contact_set, task_rows, [level.name for level in self.stack], needs_tau, needs_forces
-        )
-        built = clock()
+        times = (start, updated, rows_done, contacts_done)
+        command = None
+        if self._fused is not None:
+            command = self._fused_step(plan, t, times, clock)
+        if command is None:
+            command = self._step(plan, t, times, clock)
+        self._previous = command
+        return command
 
+    def _planned(self, bound_names: tuple, force_bounds) -> StackPlan:
+        """The plan of the stack and contacts (made again when they changed)."""
+        plan = self._plan
+        if plan is None or not plan.fits(self.stack, self.contacts, bound_names):
+            plan = self._plan = StackPlan(self.robot, self.stack, self.contacts, bound_names,
+                                          force_bounds)
+            self._fused = self.formulation.fused_cycle(self.robot, plan, self.solver)
+        return plan
+
+    def _fused_step(self, plan, t: float, times, clock) -> Command | None:
+        """Levels, solve and decoding in the formulation's one call, warm-started from the
+        last cycle; None when that call cannot finish the cycle (:meth:`_step` then does)."""
+        fused = self._fused
+        warm, warm_n = (self._warm, self._warm_shape[0]) if (
+            self.warm_start and self._warm_shape is not None
+            and self._warm_shape[1] == fused.ends_bytes) else (None, -1)
+        result = fused.run(self.robot, plan, warm, warm_n)
+        if result is None:
+            return None
+        x, violations, iterations, n, decoded, built, solved, activity = result
+        self._warm, self._warm_shape = activity, (n, fused.ends_bytes)
+        qdd_part, tau_part, f_part, wrench_part, cop_part = fused.parts
+        ends = fused.level_ends
+        reports = [LevelReport(name, violations[ends[k]:ends[k + 1]])
+                   for k, name in enumerate(fused.names)]
+        return self._command(
+            plan, t, x, decoded[qdd_part], decoded[tau_part], decoded[f_part],
+            decoded[wrench_part].reshape(-1, 6), decoded[cop_part].reshape(-1, 3),
+            decoded[fused.zmp_start:], reports[:1], reports[1:], "OPTIMAL", iterations, [], None,
+            (*times, built, solved), clock)
+
+    def _step(self, plan, t: float, times, clock) -> Command:
+        """Levels, solve (with the fallbacks) and decoding, each by the formulation."""
+        robot, contact_set = self.robot, plan.contact_set
+        problem, levels = self.formulation.build_levels(
+            robot, contact_set, plan.level_rows, plan.names, plan.needs_tau, plan.needs_forces)
+        built = clock()
         shape = (levels.n, levels.ends.tobytes())
         warm = self._warm if (self.warm_start and shape == self._warm_shape) else None
-        solver_start = clock()
         solution = self.formulation.solve(levels, self.solver, warm)
         fallback = None
         if not (solution.ok and all_finite(solution.x)):
             solution, fallback = self._fallback(problem, solution)
-        solver_end = clock()
-        solver_time = solver_end - solver_start
+        solved = clock()
         self._warm, self._warm_shape = (solution.active_set, shape) if fallback is None else (None, None)
         if fallback == "previous_command":
-            return self._repeat_previous(t, solution.status, solver_time, clock() - start)
-
+            return self._repeat_previous(t, solution.status, solved - built, solved - times[0])
         qdd, tau, f = self.formulation.decode(problem, solution.x)
-        forces = contact_set.split(f)
-        if contact_list:
-            names = [c.name for c in contact_list]
-            contact_wrenches, contact_cops, zmp = contact_set.diagnostics(f)
-            wrenches = dict(zip(names, contact_wrenches))
-            cops = dict(zip(names, contact_cops))
+        if contact_set.n_contacts:
+            wrenches, cops, zmp = contact_set.diagnostics(f)
         else:
-            wrenches, cops, zmp = {}, {}, None
+            wrenches, cops, zmp = np.zeros((0, 6)), np.zeros((0, 3)), None
         # every level's rows at x: on x the rows of a task level are its physical rows
         # E_qdd q̈ + E_tau τ + E_f f, shifted by the maps' offsets, so this is their violation
         violations = solution.violations if fallback is None else None
         if violations is None:
             violations = levels.violations(solution.x)
+        reports = [LevelReport(name, values) for name, values in zip(levels.names, violations)]
         n_hard = len(problem.hard_levels)
-        hard_reports = [LevelReport(levels.names[k], violations[k]) for k in range(n_hard)]
-        reports = [LevelReport(levels.names[k], violations[k])
-                   for k in range(n_hard, n_hard + len(task_rows))]
+        return self._command(plan, t, solution.x, qdd, tau, f, wrenches, cops, zmp,
+                             reports[:n_hard], reports[n_hard : n_hard + len(plan.names)],
+                             solution.status, solution.iterations,
+                             solution.skipped, fallback, (*times, built, solved), clock,
+                             ok=solution.ok)
+
+    def _command(self, plan, t, x, qdd, tau, f, wrenches, cops, zmp, hard_reports,
+                 task_reports, status, iterations, skipped, fallback, times, clock,
+                 ok=True) -> Command:
+        """The Command of a cycle, with the violations of the formulation's hard levels and
+        of the stack's task levels; ``times``: the clock at the start, after the update,
+        the rows, the contacts, the levels and the solve."""
+        contact_set = plan.contact_set
+        names = [contact.name for contact in contact_set.contacts]
+        points = f.reshape(-1, 3)
+        forces = {name: points[block.start // 3 : block.stop // 3]
+                  for name, block in contact_set.force_slices.items()}
+        start, updated, rows_done, contacts_done, built, solved = times
         end = clock()
-        total = end - start
+        solver_time = solved - built
         phases = {
             "robot_update": updated - start, "task_rows": rows_done - updated,
             "contacts": contacts_done - rows_done, "levels": built - contacts_done,
-            "decode": end - solver_end,
+            "decode": end - solved,
         }
-        command = Command(
-            t=t, qdd=qdd, tau=tau, forces=forces, wrenches=wrenches, cops=cops, zmp=zmp,
-            levels=reports, hard_levels=hard_reports,
-            timings=Timings(formulation=total - solver_time, solver=solver_time, phases=phases),
-            status=solution.status, iterations=solution.iterations,
-            ok=solution.ok and fallback is None, formulation=self.formulation.name,
-            skipped=solution.skipped, x=solution.x, fallback=fallback,
+        return Command(
+            t=t, qdd=qdd, tau=tau, forces=forces, wrenches=dict(zip(names, wrenches)),
+            cops=dict(zip(names, cops)), zmp=zmp, levels=task_reports, hard_levels=hard_reports,
+            timings=Timings(formulation=end - start - solver_time, solver=solver_time,
+                            phases=phases),
+            status=status, iterations=iterations, ok=ok and fallback is None,
+            formulation=self.formulation.name, skipped=skipped, x=x, fallback=fallback,
         )
-        self._previous = command
-        return command
 
     def _fallback(self, problem, failed):
         """A safe substitute for a failed solution (see the class docstring)."""

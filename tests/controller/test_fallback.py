@@ -20,11 +20,9 @@ def talos():
 def standing_controller(robot, **options):
     """Standing on both feet, the arms moving (so that damping them is feasible).
 
-    The generic cycle: the failures these tests inject fail the first n solver calls, a
-    failure a second call does not repeat, while the compiled cycle hands a failed cycle
-    to the generic one, which solves again (its fallbacks are tested, with failures that
-    repeat, in test_compiled_cycle)."""
-    options.setdefault("compiled", False)
+    The failures these tests inject fail the formulation's first n solver calls: the
+    formulation's one-call cycle (``fused_cycle``, RED with active_set) is switched off,
+    so that every cycle solves through ``Formulation.solve``."""
     rng = np.random.default_rng(0)
     v = np.zeros(robot.nv)
     for i, name in enumerate(robot.actuated_joint_names):
@@ -32,6 +30,7 @@ def standing_controller(robot, **options):
             v[robot.nv - robot.na + i] = 0.2 * rng.standard_normal()
     robot.update(robot.q_ref, v)
     controller = Controller(robot, **options)
+    controller.formulation.fused_cycle = lambda robot, plan, solver: None
     for surface in ("left_sole", "right_sole"):
         controller.add_contact(Contact.from_surface(robot, surface))
     controller.push_level("com", ComTask(robot, kp=10.0))

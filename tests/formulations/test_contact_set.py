@@ -27,41 +27,46 @@ def test_wrenches_cops_and_zmp_match_the_contact_methods(robots):
     assert np.isnan(contact_set.cops(pulling)[:2]).all()  # the soles (normal +z) are pulled
 
 
-def test_stacked_rows_match_each_contact_and_survive_reuse(robots):
+def test_stacked_rows_match_each_contact_after_an_update(robots):
     robot = robots("talos")
     rng = np.random.default_rng(2)
     q = robot.q_ref.copy()
     q[7:] += 0.05 * rng.standard_normal(robot.nv - 6)
     robot.update(q, 0.1 * rng.standard_normal(robot.nv))
     contacts = [Contact.from_surface(robot, name) for name in ("left_sole", "right_sole", "left_hand")]
-    first = ContactSet(robot, contacts, {"right_sole": 120.0})
+    updated = ContactSet(robot, contacts, {"right_sole": 120.0})
+    assert updated.c_lower.min() == -120.0
     q[7:] += 0.05
     robot.update(q, np.zeros(robot.nv))
-    reused = ContactSet(robot, contacts, {"right_sole": 80.0}, previous=first)
-    assert reused._layout is first._layout
+    updated.update(robot, {"right_sole": 80.0})
     fresh = ContactSet(robot, contacts, {"right_sole": 80.0})
-    for name in ("J6", "rhs6", "X", "J", "C", "c_lower", "positions"):
-        np.testing.assert_array_equal(getattr(reused, name), getattr(fresh, name))
-    for contact in contacts:
-        block = reused.force_slices[contact.name]
-        np.testing.assert_allclose(reused.J[block], contact.jacobian(robot), atol=1e-14)
-        np.testing.assert_allclose(reused.positions[block.start // 3 : block.stop // 3],
+    for name in ("J6", "rhs6", "X", "J", "C", "c_lower", "positions", "origins"):
+        np.testing.assert_array_equal(getattr(updated, name), getattr(fresh, name))
+    for j, contact in enumerate(contacts):
+        block = updated.force_slices[contact.name]
+        np.testing.assert_allclose(updated.J[block], contact.jacobian(robot), atol=1e-14)
+        np.testing.assert_allclose(updated.positions[block.start // 3 : block.stop // 3],
                                    contact.point_positions(robot), atol=1e-14)
+        J6, rhs = contact.motion_rows(robot)
+        np.testing.assert_array_equal(updated.J6[6 * j : 6 * j + 6], J6)
+        np.testing.assert_array_equal(updated.rhs6[6 * j : 6 * j + 6], rhs)
     # the bound row: −Σ n·f ≥ −80 on the right sole only
-    assert reused.c_lower.min() == -80.0 and first.c_lower.min() == -120.0
-    without_bound = ContactSet(robot, contacts, previous=reused)
-    assert without_bound._layout is not reused._layout
-    assert without_bound.C.shape[0] == reused.C.shape[0] - 1
+    assert updated.c_lower.min() == -80.0
+    assert updated.fits(contacts, ("right_sole",)) and not updated.fits(contacts, ())
+    without_bound = ContactSet(robot, contacts)
+    assert without_bound.C.shape[0] == updated.C.shape[0] - 1
 
 
-def test_a_contact_whose_force_rows_change_gets_a_new_layout(robots):
+def test_a_contact_whose_force_rows_change_no_longer_fits(robots):
     robot = robots("talos")
     robot.update(robot.q_ref, np.zeros(robot.nv))
     contacts = [Contact.from_surface(robot, name, friction=True) for name in ("left_sole", "right_sole")]
     previous = ContactSet(robot, contacts)
     for mu in (0.3, 0.9, 0.3, 0.9):  # rebuilt rows may land where freed ones were
         contacts[1].mu = mu
-        current = ContactSet(robot, contacts, previous=previous)
-        np.testing.assert_array_equal(current.C, ContactSet(robot, contacts).C)
+        assert not previous.fits(contacts, ())
+        current = ContactSet(robot, contacts)
+        mu_rows = contacts[1].force_inequality()[0]
+        np.testing.assert_array_equal(current.C[-mu_rows.shape[0]:, -mu_rows.shape[1]:], mu_rows)
         previous = current
-    assert ContactSet(robot, contacts, previous=previous)._layout is previous._layout
+    assert previous.fits(contacts, ())

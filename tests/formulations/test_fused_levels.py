@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from formulation_cases import random_state, seven_level_controller
 
-from dynstack.controller import _level_rows
 from dynstack.formulations import ContactSet, Formulation
 from dynstack.formulations import base
 from dynstack.formulations.red import ReducedHQP
+from dynstack.plan import StackPlan
 from dynstack.tasks import EffortRegularization, ForceRegularization, TorqueLimits, Weighted
 
 
@@ -19,8 +19,9 @@ def fused_and_generic(robot, controller, q, v, needs_tau_and_forces, monkeypatch
     stack_levels) and the generic path (build, then stack_levels)."""
     controller.step(q, v, 0.0)  # sets the contact references
     robot.update(q, v)
-    task_rows = [_level_rows(level, robot, controller.contacts, 0.0) for level in controller.stack]
-    names = [level.name for level in controller.stack]
+    plan = StackPlan(robot, controller.stack, controller.contacts, ())
+    plan.write_task_rows(robot, controller.contacts, 0.0)
+    task_rows, names = plan.level_rows, list(plan.names)
     contact_set = ContactSet(robot, list(controller.contacts.values()))
     red = ReducedHQP()
     needs = (needs_tau_and_forces, needs_tau_and_forces)

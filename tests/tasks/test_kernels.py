@@ -196,7 +196,7 @@ def test_se3_rows_match_numpy(robot, mask):
             E_qdd, desired = numpy_se3_rows(task, robot, t)
             np.testing.assert_array_equal(rows.E_qdd, E_qdd)
             _close(rows.lower, desired)
-            assert rows.upper is rows.lower
+            np.testing.assert_array_equal(rows.upper, rows.lower)
             _close(task.error(robot, t),
                    placement_error(task.reference.sample(t)[0], robot.placement(frame))[
                        np.flatnonzero(task.mask)])
@@ -290,7 +290,7 @@ def test_posture_and_damping_rows_match_numpy_bitwise(robot):
         for task in tasks:
             rows = task.compute(robot, {}, t)
             np.testing.assert_array_equal(rows.lower, numpy_posture_desired(task, robot, t))
-            assert rows.upper is rows.lower
+            np.testing.assert_array_equal(rows.upper, rows.lower)
 
 
 def test_posture_of_one_joint_with_a_scalar_trajectory(robot):

@@ -9,6 +9,26 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from dynstack.tasks._kernels import contact_rhs
+
+
+@njit(cache=True)
+def write_contact_motion(table, floats, frame_H, frame_J, frame_v, frame_drift, J6_all,
+                         rhs_all, origins, X_all, J_all, positions_all):
+    """Every contact's rows of the contact set (:class:`ContactSet`): its motion rows
+    J6 q̈ = rhs (:func:`contact_rhs`), its frame origin and its point rows
+    (:func:`write_contact_rows`). Row j of ``table``: the contact's frame slot in the
+    frame arrays (``Robot.frame_batch``), first point, number of points and offset of its
+    ``Contact.corrector_parameters`` in ``floats``."""
+    rhs = np.empty(6)
+    for j in range(table.shape[0]):
+        slot, first, k, fo = table[j, 0], table[j, 1], table[j, 2], table[j, 3]
+        placement = frame_H[slot]
+        contact_rhs(floats[fo:], placement, frame_v[slot], frame_drift[slot], rhs)
+        points = floats[fo + 18 : fo + 18 + 3 * k].reshape((k, 3))
+        write_contact_rows(points, placement[:3, :3], placement[:3, 3], frame_J[slot], rhs, j,
+                           first, J6_all, rhs_all, origins, X_all, J_all, positions_all)
+
 
 @njit(cache=True)
 def write_contact_rows(points, rotation, translation, J6, rhs, j, first, J6_all, rhs_all,

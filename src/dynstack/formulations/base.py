@@ -63,6 +63,12 @@ class Formulation(ABC):
         levels = stack_levels(problem, task_rows, task_names, robot.nv)
         return problem, levels
 
+    def fused_cycle(self, robot, plan, solver: str):
+        """An object whose ``run`` does the levels, the solve and the decoding of ``plan``'s
+        cycles in one compiled call, or None (the default): the cycle then calls
+        :meth:`build_levels`, :meth:`solve` and :meth:`decode`."""
+        return None
+
     @abstractmethod
     def decode(self, problem: Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q̈, τ, f) from the solution x."""

@@ -36,7 +36,9 @@ from __future__ import annotations
 import numpy as np
 
 from dynstack.hqp import Level, StackedProblem, validate_stacked
-from dynstack.formulations import _red_kernels as kernels
+from dynstack.hqp._hcod_kernels import make_workspace
+from dynstack.hqp.active_set import DEFAULT_SETTINGS, NO_WARM_START, ActiveSet, warm_start_key
+from dynstack.formulations import _cycle_kernels, _red_kernels as kernels
 from dynstack.formulations._lapack import FactorizationError
 from dynstack.formulations.base import Formulation, Problem
 from dynstack.formulations.contact_set import ContactSet
@@ -112,6 +114,13 @@ class ReducedHQP(Formulation):
         if status == kernels.INVALID_LEVELS:  # raises, naming the level and row
             return problem, validate_stacked(A_x, lower, upper, level_ends, names)
         return problem, StackedProblem(A_x, lower, upper, level_ends, names)
+
+    def fused_cycle(self, robot, plan, solver: str):
+        """A :class:`SolvedCycle` when the ``active_set`` backend solves a free-floating
+        robot whose contacts can carry its base (3K ≥ 6 point forces), else None."""
+        if solver != "active_set" or not robot.has_free_flyer or plan.contact_set.n_forces < 6:
+            return None
+        return SolvedCycle(robot, plan, self)
 
     def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
         status, L, V, delta_c, BV, B_delta_c, rank_G = kernels.reduce_motion(
@@ -212,3 +221,64 @@ class ReducedHQP(Formulation):
         info = problem.info
         return kernels.decode_command(maps.qdd.matrix, maps.qdd.offset, info["A"], info["b"],
                                       problem.contact_set.J, F, f0, x, info["na"])
+
+
+class SolvedCycle:
+    """RED's levels, the ``active_set`` solve and the decoding of one stack's cycles in one
+    compiled call (:func:`_cycle_kernels.red_cycle_solved`), with the workspace of the
+    largest problem of the plan: m rows, n = n_u + n_ψ ≤ nv + 3K − 6 columns.
+
+    :meth:`run` returns None when the levels or the solve need the backend's Python
+    entry (a rank-deficient force map, a solve not optimal at once): the cycle then
+    builds the same levels by :meth:`ReducedHQP.build_levels` and solves them with the
+    backend's retries and the Controller's fallbacks.
+    """
+
+    def __init__(self, robot, plan, formulation: ReducedHQP):
+        contact_set = plan.contact_set
+        n_ineq = contact_set.C.shape[0]
+        self.level_ends = np.concatenate(([0], n_ineq + plan.level_ends)).astype(np.int64)
+        self.names = (FORCE_LEVEL_NAME, *plan.names)
+        m = int(self.level_ends[-1])
+        self.n_max = robot.nv + contact_set.n_forces - 6
+        self.workspace = make_workspace(m, self.n_max)
+        self.level_norms = np.empty(len(self.level_ends) - 1)
+        self.warm_key = warm_start_key(self.level_ends)
+        self.ends_bytes = self.level_ends.tobytes()
+        self.activity_shape = (len(self.level_ends), m)
+        self.formulation = formulation
+        self.unloaded = contact_set.unloaded
+        nv, na, n_c = robot.nv, robot.na, contact_set.n_contacts
+        sizes = (nv, na, contact_set.n_forces, 6 * n_c, 3 * n_c)
+        starts = np.cumsum((0, *sizes))
+        self.parts = tuple(slice(int(a), int(b)) for a, b in zip(starts, starts[1:]))
+        self.zmp_start = int(starts[-1])
+
+    def run(self, robot, plan, warm, warm_n: int):
+        """(x, violations, iterations, n, decoded, clock after the levels, clock after the
+        solve, the new warm start) of the cycle, or None (class docstring). ``warm``: an
+        ActiveSet of a problem with ``warm_n`` columns, or None."""
+        contact_set = plan.contact_set
+        warm_activity = NO_WARM_START
+        if isinstance(warm, ActiveSet) and warm.key == self.warm_key:
+            warm_activity = warm.activity
+        else:
+            warm_n = -1
+        x = np.empty(self.n_max)
+        violations = np.empty(self.activity_shape[1])
+        activity = np.empty(self.activity_shape, dtype=np.int8)
+        floats, ints, sides, flags = self.workspace
+        (status, solve_status, iterations, n, built, solved,
+         decoded) = _cycle_kernels.red_cycle_solved(
+            robot.A, robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J,
+            contact_set.C, contact_set.c_lower, plan.E, plan.E_tau, plan.E_f, plan.lower,
+            plan.upper, self.formulation.rank_threshold, self.level_ends, contact_set.positions,
+            contact_set.normals, contact_set.point_starts, contact_set.origins, robot.na,
+            self.unloaded, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations, activity,
+            floats, ints, sides, flags, self.level_norms)
+        if status == kernels.NOT_POSITIVE_DEFINITE:
+            raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
+        if not decoded.size:
+            return None
+        return (x[:n], violations, iterations, n, decoded, built, solved,
+                ActiveSet(self.warm_key, activity))

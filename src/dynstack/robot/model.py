@@ -25,17 +25,14 @@ functions, which read ``data.a``: the accelerations at q̈ = 0 without gravity. 
 that pass is saved (3.7 µs on Talos).
 
 Frame quantities (placement, LOCAL_WORLD_ALIGNED Jacobian, velocity and classical
-acceleration at q̈ = 0) are computed lazily, frame by frame: the first read of any of them
-after an update computes the four, so a cycle pays only for the frames its tasks and
-contacts read (nothing for a frame read once while building a scenario), and a task
-reads all four with one lookup (:meth:`Robot.frame_motion`). :meth:`Robot.read_frames`
-(the compiled cycle's reading) computes them for a list of frames at once. Both make one
-numba call on read-only views of the joints' placements, velocities, accelerations (with
-gravity) and Jacobians in ``data`` (:mod:`dynstack.robot._frame_kernels`; Pinocchio's
-frame functions take 22 µs for the waist cycle's 5 frames, the call 1.6), so the generic and the
-compiled cycle read the same numbers. The values are those of an evaluation right after
-the update, as long as no other code runs a Pinocchio algorithm on ``Robot.data`` (it is
-the Robot's own cache).
+acceleration at q̈ = 0) of the registered frames are read lazily, all at once: the first
+read of any of them after an update computes the four of every registered frame in one
+numba call (:meth:`Robot.frame_batch`) on read-only views of the joints' placements,
+velocities, accelerations (with gravity) and Jacobians in ``data``
+(:mod:`dynstack.robot._frame_kernels`). A task reads its frame's four with one lookup
+(:meth:`Robot.frame_motion`); the control cycle hands the batch to its contact kernel.
+The values are those of an evaluation right after the update, as long as no other code
+runs a Pinocchio algorithm on ``Robot.data`` (it is the Robot's own cache).
 """
 
 from __future__ import annotations
@@ -127,25 +124,25 @@ class _FrameReader:
 
 
 class _FrameCache:
-    """The quantities of one registered frame at update number ``stamp``: its homogeneous
-    placement matrix (and the pin.SE3 of it, made on first use), LOCAL_WORLD_ALIGNED
-    Jacobian, velocity and classical acceleration at q̈ = 0, read as
-    :meth:`Robot.read_frames` reads them (so both give the same numbers). All are new
-    objects (never views of ``data``), so values kept from an earlier cycle stay valid."""
+    """The quantities of one registered frame at update number ``stamp``: views of its
+    row of the Robot's frame batch (:meth:`Robot.frame_batch`): the homogeneous placement
+    matrix (and the pin.SE3 of it, made on first use), LOCAL_WORLD_ALIGNED Jacobian,
+    velocity and classical acceleration at q̈ = 0. The batch is new at every update
+    (never a view of ``data``), so values kept from an earlier cycle stay valid."""
 
-    __slots__ = ("frame_id", "stamp", "_placement", "homogeneous", "jacobian", "velocity",
-                 "drift")
+    __slots__ = ("frame_id", "slot", "stamp", "_placement", "homogeneous", "jacobian",
+                 "velocity", "drift")
 
-    def __init__(self, frame_id: int) -> None:
+    def __init__(self, frame_id: int, slot: int) -> None:
         self.frame_id = frame_id
+        self.slot = slot
         self.stamp = -1
 
-    def refresh(self, robot, stamp: int) -> None:
-        homogeneous, jacobian = np.empty((1, 4, 4)), np.empty((1, 6, robot.nv))
-        velocity, drift = np.empty((1, 6)), np.empty((1, 6))
-        robot.read_frames((self.frame_id,), homogeneous, jacobian, velocity, drift)
-        self.homogeneous, self.jacobian = homogeneous[0], jacobian[0]
-        self.velocity, self.drift = velocity[0], drift[0]
+    def refresh(self, batch, stamp: int) -> None:
+        slot = self.slot
+        homogeneous, jacobian, velocity, drift = batch
+        self.homogeneous, self.jacobian = homogeneous[slot], jacobian[slot]
+        self.velocity, self.drift = velocity[slot], drift[slot]
         self._placement = None
         self.stamp = stamp
 
@@ -227,6 +224,7 @@ class Robot:
         self._joint_dofs = np.array(model.nvs, dtype=np.int64)
         self._frame_cache: dict[str, _FrameCache] = {}
         self._frame_readers: dict[tuple[int, ...], _FrameReader] = {}
+        self._frames, self._frames_stamp = (np.empty((0, 4, 4)),), -1
         # views of data's memory that do not keep it alive: data is held with them
         self._joint_views, self._views_of = _joint_views(self.data), self.data
         self._stamp = 0  # number of successful updates: frame values of older stamps are stale
@@ -248,7 +246,7 @@ class Robot:
         ValueError (with close matches) for an unknown frame.
         """
         if name not in self._frame_cache:
-            self._frame_cache[name] = _FrameCache(self._frame_id(name))
+            self._frame_cache[name] = _FrameCache(self._frame_id(name), len(self._frame_cache))
 
     @property
     def registered_frames(self) -> list[str]:
@@ -287,6 +285,26 @@ class Robot:
         for frame in frames:
             self.register_frame(frame)
         return tuple(self._frame_cache[frame].frame_id for frame in frames)
+
+    def frame_slot(self, frame: str) -> int:
+        """The row of ``frame`` (registering it) in the arrays of :meth:`frame_batch`."""
+        self.register_frame(frame)
+        return self._frame_cache[frame].slot
+
+    def frame_batch(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(homogeneous (n, 4, 4), jacobian (n, 6, nv), velocity (n, 6), drift (n, 6)):
+        the :meth:`frame_motion` of every registered frame at the last update, row
+        :meth:`frame_slot` for each. Read in one call at the first access after an update
+        (or after a new frame is registered); new arrays at every update."""
+        batch = self._frames
+        if self._frames_stamp != self._stamp or batch[0].shape[0] != len(self._frame_cache):
+            ids = tuple(cache.frame_id for cache in self._frame_cache.values())
+            n = len(ids)
+            batch = (np.empty((n, 4, 4)), np.empty((n, 6, self.nv)), np.empty((n, 6)),
+                     np.empty((n, 6)))
+            self.read_frames(ids, *batch)
+            self._frames, self._frames_stamp = batch, self._stamp
+        return batch
 
     def read_frames(self, frame_ids, homogeneous, jacobian, velocity, drift) -> None:
         """Write the :meth:`frame_motion` of frames ``frame_ids`` (:meth:`frame_ids`) at
@@ -352,7 +370,7 @@ class Robot:
             self.register_frame(frame)
             cache = self._frame_cache[frame]
         if cache.stamp != self._stamp:
-            cache.refresh(self, self._stamp)
+            cache.refresh(self.frame_batch(), self._stamp)
         return cache
 
     def _frame_id(self, name: str) -> int:

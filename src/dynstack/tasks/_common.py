@@ -27,9 +27,8 @@ def gain(argname: str, value, size: int) -> np.ndarray:
 
 class Gain:
     """A task's gain attribute (``kp``, ``kd``): every assignment is validated by
-    :func:`gain` and stored as a read-only float array of the task's size (a scalar is
-    broadcast), the form the numba kernels read. Read-only: a gain changes by assignment
-    (``task.kp = 30.0``), which the compiled cycle sees; ``task.kp[0] = 1.0`` raises.
+    :func:`gain` and stored as a float array of the task's size (a scalar is broadcast),
+    the form the numba kernels read. The cycle reads it at every step.
 
     Args:
         size: the number of rows the gain weighs, or a function task -> that number.
@@ -45,9 +44,7 @@ class Gain:
 
     def __set__(self, task, value) -> None:
         size = self.size(task) if callable(self.size) else self.size
-        array = gain(self.name, value, size)
-        array.flags.writeable = False  # changed by assignment only (see tasks.compiled)
-        task.__dict__[self.name] = array
+        task.__dict__[self.name] = gain(self.name, value, size)
 
 
 def positive(argname: str, value) -> float:

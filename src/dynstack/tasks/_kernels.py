@@ -352,3 +352,83 @@ def momentum_rows(base, com, A, b, v, gravity_wrench, momentum_ref, rate_ref, kd
             momentum += centroidal[i, j] * v[j]
         desired[i] = (rate_ref[i] + kd[i] * (momentum_ref[i] - momentum)
                       - (drift[i] + gravity_wrench[i]))
+
+
+# ---------------------------------------------------------------- rows in place
+@njit(cache=True)
+def _equalities(lower, upper):
+    for r in range(lower.shape[0]):
+        upper[r] = lower[r]
+
+
+@njit(cache=True)
+def se3_rows(reference, reference_motion, placement, jacobian, velocity, drift, kp, kd, axes,
+             E, lower, upper):
+    """``SE3Task``'s rows into its block: E[r] = J6[axes[r]], lower = upper =
+    (:func:`se3_desired`)[axes[r]]."""
+    desired = np.empty(6)
+    se3_desired(reference, reference_motion, placement, velocity, drift, kp, kd, desired)
+    for r in range(axes.shape[0]):
+        axis = axes[r]
+        E[r] = jacobian[axis]
+        lower[r] = desired[axis]
+        upper[r] = desired[axis]
+
+
+@njit(cache=True)
+def com_rows(com_ref, velocity_ref, acceleration_ref, com, com_velocity, com_drift, J_com, kp,
+             kd, rows, E, lower, upper):
+    """``ComTask``'s rows into its block: E = R J_com, lower = upper = R (the PD law of
+    :func:`pd_desired` on the COM)."""
+    desired = np.empty(3)
+    pd_desired(com_ref, velocity_ref, acceleration_ref, com, com_velocity, com_drift, kp, kd,
+               desired)
+    selected_rows(rows, J_com, desired, E, lower)
+    _equalities(lower, upper)
+
+
+@njit(cache=True)
+def joint_space_rows(position_ref, velocity_ref, acceleration_ref, q, v, idx_q, idx_v, kp, kd,
+                     E, lower, upper):
+    """``PostureTask``'s rows into its block: E[r, idx_v[r]] = 1, lower = upper =
+    a_ref + kd (v_ref − v_j) + kp (q_ref − q_j)."""
+    for r in range(idx_q.shape[0]):
+        j = idx_v[r]
+        E[r, j] = 1.0
+        lower[r] = (acceleration_ref[r] + kd[r] * (velocity_ref[r] - v[j])
+                    + kp[r] * (position_ref[r] - q[idx_q[r]]))
+        upper[r] = lower[r]
+
+
+@njit(cache=True)
+def joint_limit_rows(q, v, idx_q, idx_v, horizon, dt, lower_position, upper_position,
+                     velocity_limit, E, lower, upper):
+    """``JointLimits``' rows into its block: E[r, idx_v[r]] = 1 and the bounds of
+    :func:`joint_limit_bounds` at the selected joints' (q, v)."""
+    m = idx_q.shape[0]
+    position, speed = np.empty(m), np.empty(m)
+    for r in range(m):
+        position[r] = q[idx_q[r]]
+        speed[r] = v[idx_v[r]]
+        E[r, idx_v[r]] = 1.0
+    joint_limit_bounds(position, speed, horizon, dt, lower_position, upper_position,
+                       velocity_limit, lower, upper)
+
+
+@njit(cache=True)
+def contact_rhs(parameters, placement, velocity, drift, out):
+    """out (6,) = −J̇6 q̇ − kd v6 + kp e: the right-hand side of a contact's motion rows
+    J6 q̈ = rhs (eq. 10 with a corrector), e = :func:`se3_error` of the reference;
+    ``parameters`` = (kp, kd, the reference (16, homogeneous, row-major), ...)
+    (``Contact.corrector_parameters``); ``placement`` (4, 4) homogeneous."""
+    kp, kd = parameters[0], parameters[1]
+    for a in range(6):
+        out[a] = -drift[a]
+    if kd != 0.0:
+        for a in range(6):
+            out[a] = out[a] - kd * velocity[a]
+    if kp != 0.0:
+        error = np.empty(6)
+        se3_error(parameters[2:18].reshape((4, 4)), placement, error)
+        for a in range(6):
+            out[a] = out[a] + kp * error[a]

@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks import _row_writers
-from dynstack.tasks._common import Gain, VectorReference, compact_index, vector
-from dynstack.tasks._kernels import pd_desired, selected_rows
-from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import (CompiledRows, float_parameters, int_parameters, is_constant,
-                                     vector_sampler)
+from dynstack.tasks._common import Gain, VectorReference, vector
+from dynstack.tasks._kernels import com_rows
+from dynstack.tasks.base import RowLayout, Task
 
 
 class ComTask(Task):
@@ -47,8 +44,6 @@ class ComTask(Task):
             if not mask.any():
                 raise ValueError("mask selects no axis")
             rows = np.eye(3)[mask.astype(bool)]
-            rows.flags.writeable = False
-            axes = compact_index(np.flatnonzero(mask))
         else:
             rows = np.array(rows, dtype=float)
             if rows.ndim == 1:
@@ -57,9 +52,7 @@ class ComTask(Task):
                 raise ValueError(f"rows has shape {rows.shape}, expected (m, 3)")
             if not np.isfinite(rows).all():
                 raise ValueError("rows contains NaN or inf")
-            axes = None
         self.rows = rows
-        self._mask_rows, self._axes = rows, axes
         self.reference = robot.com.copy() if reference is None else reference
 
     @classmethod
@@ -93,25 +86,11 @@ class ComTask(Task):
         com_ref, _, _ = self._reference.sample(t)
         return self.rows @ (com_ref - robot.com)
 
-    def compute(self, robot, contacts, t: float) -> TaskRows:
+    def row_layout(self, robot, contacts) -> RowLayout:
+        return RowLayout(self.rows.shape[0])
+
+    def write_rows(self, robot, contacts, t: float, block) -> None:
         com_ref, velocity_ref, acceleration_ref = self._reference_sample(t)
-        desired = np.empty(3)
-        pd_desired(com_ref, velocity_ref, acceleration_ref, robot.com, robot.com_velocity,
-                   robot.com_drift, self.kp, self.kd, desired)
-        if self._axes is not None and self.rows is self._mask_rows:  # R: rows of I₃
-            desired = desired[self._axes]
-            return TaskRows.unchecked(E_qdd=robot.J_com[self._axes], lower=desired, upper=desired)
-        m = self.rows.shape[0]
-        E_qdd, selected = np.empty((m, robot.nv)), np.empty(m)
-        selected_rows(self.rows, robot.J_com, desired, E_qdd, selected)
-        return TaskRows.unchecked(E_qdd=E_qdd, lower=selected, upper=selected)
-
-    def compiled_key(self) -> tuple:
-        return (self.kp, self.kd, self._reference, self.rows)
-
-    def compiled_rows(self, robot, contacts) -> CompiledRows:
-        rows = np.asarray(self.rows, dtype=float)
-        return CompiledRows(_row_writers.COM, None, rows.shape[0], int_parameters(),
-                            float_parameters(self.kp, self.kd, rows), 9,
-                            vector_sampler(self._reference_sample, 3),
-                            is_constant(self._reference), trajectory=self._reference)
+        com_rows(com_ref, velocity_ref, acceleration_ref, robot.com, robot.com_velocity,
+                 robot.com_drift, robot.J_com, self.kp, self.kd, self.rows, block.E_qdd,
+                 block.lower, block.upper)

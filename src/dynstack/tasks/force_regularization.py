@@ -7,8 +7,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from dynstack.tasks._common import positive
-from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import CompiledRows, constant_force_rows
+from dynstack.tasks.base import RowLayout, Task
 
 
 class ForceRegularization(Task):
@@ -29,7 +28,6 @@ class ForceRegularization(Task):
 
     def __init__(self, robot, weight: float = 1.0, reference=None, name="force_regularization"):
         super().__init__(robot, name)
-        self._layout, self._blocks, self._targets = None, None, {}
         self.weight = weight
         if reference is not None and reference != "zero" and not isinstance(reference, Mapping):
             raise ValueError(
@@ -45,7 +43,6 @@ class ForceRegularization(Task):
     @weight.setter
     def weight(self, value) -> None:
         self._weight = positive("weight", value)
-        self._layout = None
 
     def reference_forces(self, contacts: Mapping) -> dict[str, np.ndarray]:
         """The reference point forces of each active contact, name -> (3k,)."""
@@ -67,43 +64,19 @@ class ForceRegularization(Task):
                 forces[name] = np.tile(share, contact.n_points)
         return forces
 
-    def compute(self, robot, contacts: Mapping, t: float) -> TaskRows:
+    def row_layout(self, robot, contacts: Mapping) -> RowLayout:
         if not contacts:
             raise ValueError("ForceRegularization needs at least one active contact")
-        layout = tuple((name, contact.n_forces) for name, contact in contacts.items())
-        if layout != self._layout:
-            self._layout, self._blocks, self._targets = layout, self._identity_blocks(layout), {}
-        # The weight-sharing and zero targets depend on the layout and the weight only:
-        # built once per layout (read-only); a dict reference is read at every call.
-        cached = self.reference is None or (isinstance(self.reference, str)
-                                            and self.reference == "zero")
-        target = self._targets.get(self.reference) if cached else None
-        if target is None:
-            reference = self.reference_forces(contacts)
-            target = self.weight * np.concatenate([reference[name] for name in contacts])
-            if cached:
-                target.flags.writeable = False
-                self._targets[self.reference] = target
-        return TaskRows.unchecked(E_f=self._blocks, lower=target, upper=target)
+        return RowLayout(sum(contact.n_forces for contact in contacts.values()),
+                         on_forces=True, on_qdd=False)
 
-    def compiled_key(self) -> tuple:
-        return (self._weight, self.reference)
-
-    def compiled_rows(self, robot, contacts) -> CompiledRows | None:
-        """Constant rows for these contacts, unless the reference is a dict (read at every
-        cycle, it may change in place): then None."""
-        if isinstance(self.reference, Mapping) or not contacts:
-            return None
-        return constant_force_rows(self.compute(robot, contacts, 0.0), contacts)
-
-    def _identity_blocks(self, layout) -> dict[str, np.ndarray]:
-        """E_f = w I split by contact: the block of contact c holds its columns of w I."""
-        n_rows = sum(n_forces for _, n_forces in layout)
-        blocks, start = {}, 0
-        for name, n_forces in layout:
-            block = np.zeros((n_rows, n_forces))
-            block[start : start + n_forces] = self.weight * np.eye(n_forces)
-            block.flags.writeable = False
-            blocks[name] = block
-            start += n_forces
-        return blocks
+    def write_rows(self, robot, contacts: Mapping, t: float, block) -> None:
+        reference = self.reference_forces(contacts)
+        np.fill_diagonal(block.E_f, self._weight)
+        start = 0
+        for name in contacts:
+            size = reference[name].shape[0]
+            block.lower[start : start + size] = reference[name]
+            start += size
+        block.lower *= self._weight
+        block.upper[:] = block.lower

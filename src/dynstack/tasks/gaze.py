@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks import _row_writers
 from dynstack.tasks._common import Gain, VectorReference, vector
 from dynstack.tasks._kernels import gaze_rows
-from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import (CompiledRows, float_parameters, int_parameters, is_constant,
-                                     vector_sampler)
+from dynstack.tasks.base import RowLayout, Task
 
 
 def _camera_basis(axis: np.ndarray) -> np.ndarray:
@@ -87,20 +84,12 @@ class GazeTask(Task):
         """0 − s: the reference (image centre) minus the feature."""
         return -self.feature(robot, t)
 
-    def compute(self, robot, contacts, t: float) -> TaskRows:
+    def row_layout(self, robot, contacts) -> RowLayout:
+        return RowLayout(2)
+
+    def write_rows(self, robot, contacts, t: float, block) -> None:
         target, target_velocity, target_acceleration = self._target_sample(t)
-        frame = self.frame
-        E_qdd, desired = np.empty((2, robot.nv)), np.empty(2)
-        homogeneous, jacobian, velocity, drift = robot.frame_motion(frame)
+        homogeneous, jacobian, velocity, drift = robot.frame_motion(self.frame)
         gaze_rows(homogeneous, velocity, drift, jacobian, self._basis, target, target_velocity,
-                  target_acceleration, self.kp, self.kd, E_qdd, desired)
-        return TaskRows.unchecked(E_qdd=E_qdd, lower=desired, upper=desired)
-
-    def compiled_key(self) -> tuple:
-        return (self.frame, self.kp, self.kd, self._target, self._basis)
-
-    def compiled_rows(self, robot, contacts) -> CompiledRows:
-        return CompiledRows(_row_writers.GAZE, self.frame, 2, int_parameters(),
-                            float_parameters(self.kp, self.kd, self._basis), 9,
-                            vector_sampler(self._target_sample, 3), is_constant(self._target),
-                            trajectory=self._target)
+                  target_acceleration, self.kp, self.kd, block.E_qdd, block.lower)
+        block.upper[:] = block.lower

@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks import _row_writers
 from dynstack.tasks._common import actuated_joints, compact_index, positive
-from dynstack.tasks._kernels import joint_limit_bounds
-from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import CompiledRows, float_parameters, int_parameters, no_sample
+from dynstack.tasks._kernels import joint_limit_bounds, joint_limit_rows
+from dynstack.tasks.base import RowLayout, Task
 
 #: Default position-limit horizon, in control steps: h = DEFAULT_HORIZON_STEPS · dt.
 DEFAULT_HORIZON_STEPS = 10
@@ -66,18 +64,13 @@ class JointLimits(Task):
         if self.horizon < self.dt:
             raise ValueError(f"horizon ({self.horizon}) must be at least dt ({self.dt})")
         actuated, idx_q, idx_v = actuated_joints(robot, joints)
-        self._idx_q, self._idx_v = compact_index(idx_q), compact_index(idx_v)
+        self._q_indices, self._v_indices = idx_q.astype(np.int64), idx_v.astype(np.int64)
+        self._idx_q = compact_index(idx_q)
         self.joints = [robot.actuated_joint_names[i] for i in actuated]
         self.lower_position = np.asarray(robot.lower_position_limit, dtype=float)[actuated]
         self.upper_position = np.asarray(robot.upper_position_limit, dtype=float)[actuated]
         velocity_limit = np.asarray(robot.velocity_limit, dtype=float)[actuated]
         self.velocity_limit = np.where(velocity_limit > 0, velocity_limit, np.inf)
-        for limits in (self.lower_position, self.upper_position, self.velocity_limit):
-            limits.flags.writeable = False  # changed by assignment only (see tasks.compiled)
-        selection = np.zeros((len(actuated), robot.nv))
-        selection[np.arange(len(actuated)), idx_v] = 1.0
-        selection.flags.writeable = False
-        self._selection = selection
 
     def bounds(self, q_joints: np.ndarray, v_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) on q̈ of the selected joints at positions/velocities q, v.
@@ -96,18 +89,10 @@ class JointLimits(Task):
         q = robot.q[self._idx_q]
         return np.maximum(q - self.upper_position, 0.0) + np.minimum(q - self.lower_position, 0.0)
 
-    def compute(self, robot, contacts, t: float) -> TaskRows:
-        lower, upper = self.bounds(robot.q[self._idx_q], robot.v[self._idx_v])
-        return TaskRows.unchecked(E_qdd=self._selection, lower=lower, upper=upper)
+    def row_layout(self, robot, contacts) -> RowLayout:
+        return RowLayout(len(self.joints))
 
-    def compiled_key(self) -> tuple:
-        return (self.dt, self.horizon, self.lower_position, self.upper_position,
-                self.velocity_limit)
-
-    def compiled_rows(self, robot, contacts) -> CompiledRows:
-        idx_q, idx_v = np.arange(robot.nq)[self._idx_q], np.arange(robot.nv)[self._idx_v]
-        return CompiledRows(
-            _row_writers.JOINT_LIMITS, None, idx_q.size, int_parameters(idx_q, idx_v),
-            float_parameters(self.horizon, self.dt, self.lower_position, self.upper_position,
-                             self.velocity_limit),
-            0, no_sample, True)
+    def write_rows(self, robot, contacts, t: float, block) -> None:
+        joint_limit_rows(robot.q, robot.v, self._q_indices, self._v_indices, self.horizon,
+                         self.dt, self.lower_position, self.upper_position, self.velocity_limit,
+                         block.E_qdd, block.lower, block.upper)

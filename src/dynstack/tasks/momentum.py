@@ -6,7 +6,7 @@ import numpy as np
 
 from dynstack.tasks._common import Gain, VectorReference, compact_index
 from dynstack.tasks._kernels import momentum_rows
-from dynstack.tasks.base import Task, TaskRows
+from dynstack.tasks.base import RowLayout, Task
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -90,11 +90,15 @@ class MomentumTask(Task):
         momentum_ref, _, _ = self._reference.sample(t)
         return (momentum_ref - self.momentum(robot))[self._rows]
 
-    def compute(self, robot, contacts, t: float) -> TaskRows:
+    def row_layout(self, robot, contacts) -> RowLayout:
+        return RowLayout(np.arange(6)[self._rows].size)
+
+    def write_rows(self, robot, contacts, t: float, block) -> None:
         momentum_ref, rate_ref, _ = self._reference_sample(t)
         centroidal, desired = np.empty((6, robot.nv)), np.empty(6)
-        momentum_rows(robot.placement(self.base_frame).homogeneous, robot.com, robot.A[:6],
+        momentum_rows(robot.frame_motion(self.base_frame)[0], robot.com, robot.A[:6],
                       robot.b[:6], robot.v, self._gravity_wrench, momentum_ref, rate_ref,
                       self.kd, centroidal, desired)
-        desired = desired[self._rows]
-        return TaskRows.unchecked(E_qdd=centroidal[self._rows], lower=desired, upper=desired)
+        block.E_qdd[:] = centroidal[self._rows]
+        block.lower[:] = desired[self._rows]
+        block.upper[:] = block.lower

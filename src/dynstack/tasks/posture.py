@@ -11,11 +11,8 @@ from dynstack.tasks._common import (
     compact_index,
     is_trajectory,
 )
-from dynstack.tasks import _row_writers
-from dynstack.tasks._kernels import pd_desired
-from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import (CompiledRows, float_parameters, int_parameters, is_constant,
-                                     vector_sampler)
+from dynstack.tasks._kernels import joint_space_rows
+from dynstack.tasks.base import RowLayout, Task
 from dynstack.tasks.trajectories import Constant
 
 
@@ -40,17 +37,13 @@ class PostureTask(Task):
     def __init__(self, robot, q_ref, kp=1.0, kd=None, joints=None, name="posture"):
         super().__init__(robot, name)
         self._actuated, idx_q, idx_v = actuated_joints(robot, joints)
+        self._q_indices, self._v_indices = idx_q.astype(np.int64), idx_v.astype(np.int64)
         self._idx_q, self._idx_v = compact_index(idx_q), compact_index(idx_v)
         self.joints = [robot.actuated_joint_names[i] for i in self._actuated]
         n = len(self.joints)
         self.kp = kp
         self.kd = 2.0 * np.sqrt(self.kp) if kd is None else kd
-        self._zero_drift = np.zeros(n)
         self._nq, self._na = robot.nq, robot.na
-        selection = np.zeros((n, robot.nv))
-        selection[np.arange(n), idx_v] = 1.0
-        selection.flags.writeable = False
-        self._selection = selection
         self.q_ref = q_ref
 
     @property
@@ -86,20 +79,11 @@ class PostureTask(Task):
         position_ref, _, _ = self._q_ref.sample(t)
         return position_ref - robot.q[self._idx_q]
 
-    def compute(self, robot, contacts, t: float) -> TaskRows:
+    def row_layout(self, robot, contacts) -> RowLayout:
+        return RowLayout(len(self.joints))
+
+    def write_rows(self, robot, contacts, t: float, block) -> None:
         position_ref, velocity_ref, acceleration_ref = self._sample(t)
-        desired = np.empty(self.kp.shape[0])
-        pd_desired(position_ref, velocity_ref, acceleration_ref, robot.q[self._idx_q],
-                   robot.v[self._idx_v], self._zero_drift, self.kp, self.kd, desired)
-        return TaskRows.unchecked(E_qdd=self._selection, lower=desired, upper=desired)
-
-    def compiled_key(self) -> tuple:
-        return (self.kp, self.kd, self._q_ref)
-
-    def compiled_rows(self, robot, contacts) -> CompiledRows:
-        n = len(self.joints)
-        idx_q, idx_v = np.arange(robot.nq)[self._idx_q], np.arange(robot.nv)[self._idx_v]
-        return CompiledRows(_row_writers.JOINT_SPACE, None, n, int_parameters(idx_q, idx_v),
-                            float_parameters(self.kp, self.kd), 3 * n,
-                            vector_sampler(self._sample, n), is_constant(self._q_ref),
-                            trajectory=self._q_ref)
+        joint_space_rows(position_ref, velocity_ref, acceleration_ref, robot.q, robot.v,
+                         self._q_indices, self._v_indices, self.kp, self.kd, block.E_qdd,
+                         block.lower, block.upper)

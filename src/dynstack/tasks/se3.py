@@ -5,11 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.tasks import _row_writers
 from dynstack.tasks._common import Gain, compact_index, is_trajectory
-from dynstack.tasks._kernels import se3_desired, se3_error
-from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import CompiledRows, float_parameters, int_parameters, is_constant
+from dynstack.tasks._kernels import se3_error, se3_rows
+from dynstack.tasks.base import RowLayout, Task
 from dynstack.tasks.trajectories import Constant
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
@@ -56,7 +54,8 @@ class SE3Task(Task):
         if not mask.any():
             raise ValueError("mask selects no axis")
         self.mask = mask.astype(bool)
-        self._rows = compact_index(np.flatnonzero(self.mask))
+        self._axes = np.flatnonzero(self.mask)
+        self._rows = compact_index(self._axes)
         self.reference = robot.placement(frame) if reference is None else reference
 
     @property
@@ -67,6 +66,8 @@ class SE3Task(Task):
     @reference.setter
     def reference(self, value):
         if isinstance(value, pin.SE3):
+            if not np.isfinite(value.homogeneous).all():
+                raise ValueError(f"reference contains NaN or inf: {value}")
             value = Constant(value)
         elif not is_trajectory(value):
             raise ValueError(
@@ -84,31 +85,14 @@ class SE3Task(Task):
         se3_error(reference, robot.frame_motion(self.frame)[0], error)
         return error[self._rows]
 
-    def compute(self, robot, contacts, t: float) -> TaskRows:
+    def row_layout(self, robot, contacts) -> RowLayout:
+        return RowLayout(self._axes.size)
+
+    def write_rows(self, robot, contacts, t: float, block) -> None:
         reference, reference_motion = self._sample(t)
-        frame, rows = self.frame, self._rows
-        homogeneous, jacobian, velocity, drift = robot.frame_motion(frame)
-        desired = np.empty(6)
-        se3_desired(reference, reference_motion, homogeneous, velocity, drift, self.kp, self.kd,
-                    desired)
-        desired = desired[rows]
-        return TaskRows.unchecked(E_qdd=jacobian[rows], lower=desired, upper=desired)
-
-    def compiled_key(self) -> tuple:
-        return (self.frame, self.kp, self.kd, self._reference)
-
-    def compiled_rows(self, robot, contacts) -> CompiledRows:
-        sample_homogeneous = self._sample
-
-        def sample(t: float, out: np.ndarray) -> None:
-            homogeneous, motion = sample_homogeneous(t)
-            out[:16] = homogeneous.ravel()
-            out[16:] = motion.ravel()
-
-        axes = np.flatnonzero(self.mask)
-        return CompiledRows(_row_writers.SE3, self.frame, axes.size, int_parameters(axes),
-                            float_parameters(self.kp, self.kd), 28, sample,
-                            is_constant(self._reference), trajectory=self._reference)
+        homogeneous, jacobian, velocity, drift = robot.frame_motion(self.frame)
+        se3_rows(reference, reference_motion, homogeneous, jacobian, velocity, drift, self.kp,
+                 self.kd, self._axes, block.E_qdd, block.lower, block.upper)
 
 
 def _homogeneous_sampler(trajectory):

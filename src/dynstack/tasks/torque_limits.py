@@ -4,25 +4,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import CompiledRows, constant_torque_rows
+from dynstack.tasks.base import RowLayout, Task, TaskRows
 
 
 class ConstantTorqueTask(Task):
     """A task whose rows are constant and on τ only (``self._rows``, built once by the
-    subclass): the same rows every cycle, and their row writer
-    (:func:`dynstack.tasks.compiled.constant_torque_rows`)."""
+    subclass): the same rows every cycle."""
 
     _rows: TaskRows
 
-    def compute(self, robot, contacts, t: float) -> TaskRows:
-        return self._rows
+    def row_layout(self, robot, contacts) -> RowLayout:
+        return RowLayout(self._rows.n_rows, on_tau=True, on_qdd=False)
 
-    def compiled_key(self) -> tuple:
-        return (self._rows,)
-
-    def compiled_rows(self, robot, contacts) -> CompiledRows:
-        return constant_torque_rows(self._rows)
+    def write_rows(self, robot, contacts, t: float, block) -> None:
+        rows = self._rows
+        block.E_tau[:] = rows.E_tau
+        block.lower[:] = rows.lower
+        block.upper[:] = rows.upper
 
 
 class TorqueLimits(ConstantTorqueTask):

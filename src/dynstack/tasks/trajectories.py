@@ -49,8 +49,7 @@ class Constant:
             shape) or a ``pin.SE3`` (velocity and acceleration are zero 6-vectors).
 
     The value is a copy, read-only for an array: a task's constant reference changes by
-    assigning a new one (``task.reference = ...``), never in place (the compiled cycle
-    reads a constant once).
+    assigning a new one (``task.reference = ...``), which validates it.
     """
 
     def __init__(self, value):

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 from dynstack.tasks._common import positive
-from dynstack.tasks.base import Task, TaskRows
-from dynstack.tasks.compiled import CompiledRows, has_row_writer
+from dynstack.tasks.base import RowLayout, Task, fill_rows
 
 
 class Weighted(Task):
@@ -26,20 +25,12 @@ class Weighted(Task):
         self.task = task
         self.weight = positive("weight", weight)
 
-    def compute(self, robot, contacts, t: float) -> TaskRows:
-        rows, w = self.task.compute(robot, contacts, t), self.weight
-        return TaskRows.unchecked(
-            E_qdd=None if rows.E_qdd is None else w * rows.E_qdd,
-            E_tau=None if rows.E_tau is None else w * rows.E_tau,
-            E_f=None if rows.E_f is None else {c: w * b for c, b in rows.E_f.items()},
-            lower=w * rows.lower, upper=w * rows.upper)
+    def row_layout(self, robot, contacts) -> RowLayout:
+        return self.task.row_layout(robot, contacts)
+
+    def write_rows(self, robot, contacts, t: float, block) -> None:
+        fill_rows(self.task, robot, contacts, t, block)
+        block.scale(self.weight)
 
     def error(self, robot, t: float):
         return self.task.error(robot, t)
-
-    def compiled_key(self) -> tuple:
-        return (self.task, self.weight, *self.task.compiled_key())
-
-    def compiled_rows(self, robot, contacts) -> CompiledRows | None:
-        rows = self.task.compiled_rows(robot, contacts) if has_row_writer(self.task) else None
-        return None if rows is None else rows._replace(weight=rows.weight * self.weight)
