@@ -252,7 +252,11 @@ class Controller:
         except LayoutChanged:
             self._plan = None
             plan = self._planned(plan.contact_set.bound_names, force_bounds)
-            plan.write_task_rows(robot, self.contacts, t)
+            try:
+                plan.write_task_rows(robot, self.contacts, t)
+            except LayoutChanged as error:  # its layout and its rows of one cycle differ
+                raise ValueError(f"{error}: its compute() gave different layouts at two "
+                                 "calls of the same cycle") from None
         rows_done = clock()
         plan.contact_set.update(robot, force_bounds)
         contacts_done = clock()

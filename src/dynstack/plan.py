@@ -121,8 +121,9 @@ class StackPlan:
         for write, block, task, level_name in self.writers:
             try:
                 write(robot, contacts, t, block)
-            except LayoutChanged:
-                raise
+            except LayoutChanged as error:
+                raise LayoutChanged(f"task {task.name!r} of level {level_name!r} gave rows "
+                                    f"that do not fit the plan") from error
             except ValueError as error:
                 raise _named(error, task, level_name) from error
 

@@ -309,6 +309,8 @@ class Task:
         """The number of rows and the variables they involve for the active ``contacts``,
         at the robot's last update (the default asks :meth:`compute` at t = 0)."""
         rows = self.compute(robot, contacts, 0.0)
+        if not isinstance(rows, TaskRows):
+            raise ValueError(f"compute() returned {type(rows).__name__}, expected TaskRows")
         return RowLayout(rows.n_rows, rows.E_tau is not None, bool(rows.E_f),
                          rows.E_qdd is not None)
 
