@@ -39,7 +39,7 @@ class StackPlan:
     """
 
     def __init__(self, robot, stack, contacts: dict, bound_names: tuple, force_bounds=None):
-        self.key = plan_key(stack, contacts, bound_names)
+        self._stack, self._version = stack, stack.version
         self.contact_set = ContactSet(robot, list(contacts.values()), force_bounds,
                                       bound_names=bound_names)
         self.names = tuple(level.name for level in stack)
@@ -63,9 +63,20 @@ class StackPlan:
         self._level_rows(layouts, [len(level.tasks) for level in stack])
 
     def _allocate(self, robot, m: int) -> None:
-        self.E = np.zeros((m, robot.nv))
-        self.E_tau = np.zeros((m if self.needs_tau else 0, robot.na))
-        self.E_f = np.zeros((m if self.needs_forces else 0, self.contact_set.n_forces))
+        """E, E_tau, E_f one after the other in one buffer (zeroed at once every cycle)."""
+        widths = (robot.nv, robot.na if self.needs_tau else 0,
+                  self.contact_set.n_forces if self.needs_forces else 0)
+        self._blocks_buffer = np.zeros(m * sum(widths))
+        parts, start = [], 0
+        for width in widths:
+            rows = m if width else 0
+            parts.append(self._blocks_buffer[start : start + rows * width].reshape(rows, width))
+            start += rows * width
+        if not self.needs_tau:
+            parts[1] = np.zeros((0, robot.na))
+        if not self.needs_forces:
+            parts[2] = np.zeros((0, self.contact_set.n_forces))
+        self.E, self.E_tau, self.E_f = parts
         self.lower, self.upper = np.zeros(m), np.zeros(m)
 
     def _blocks(self, robot, tasks, layouts) -> None:
@@ -102,10 +113,11 @@ class StackPlan:
                 E_f=E_f, lower=self.lower[rows], upper=self.upper[rows]))
 
     def fits(self, stack, contacts: dict, bound_names: tuple) -> bool:
-        """True while the stack's levels and tasks, the contacts and the contacts in
-        transition are those this plan was made for."""
-        return (plan_key(stack, contacts, bound_names) == self.key
-                and self.contact_set.fits(list(contacts.values()), bound_names))
+        """True while the stack (unchanged since: ``Stack.version``), the contacts and the
+        contacts in transition are those this plan was made for."""
+        if stack is not self._stack or stack.version != self._version:
+            return False
+        return self.contact_set.fits(contacts, bound_names)
 
     def write_task_rows(self, robot, contacts: dict, t: float) -> None:
         """Every task's rows at the robot's last update and time t into its slice.
@@ -115,9 +127,7 @@ class StackPlan:
             ValueError: naming the task and its level, for rows a task's ``compute``
                 returned of the wrong width, with a NaN or an inverted bound.
         """
-        self.E.fill(0.0)
-        self.E_tau.fill(0.0)
-        self.E_f.fill(0.0)
+        self._blocks_buffer.fill(0.0)
         for write, block, task, level_name in self.writers:
             try:
                 write(robot, contacts, t, block)
@@ -126,13 +136,6 @@ class StackPlan:
                                     f"that do not fit the plan") from error
             except ValueError as error:
                 raise _named(error, task, level_name) from error
-
-
-def plan_key(stack, contacts: dict, bound_names: tuple) -> tuple:
-    """What a plan is made for: the levels' names and tasks, the contacts, the contacts in
-    transition (compared by identity: a task or contact is the same object)."""
-    return (tuple((level.name, *level.tasks) for level in stack), tuple(contacts.values()),
-            bound_names)
 
 
 def _checked_writer(task, nv: int, na: int):

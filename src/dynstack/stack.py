@@ -3,15 +3,32 @@
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass, field
 
 
-@dataclass
 class TaskLevel:
-    """One priority level: the tasks whose rows are solved together, with equal weight."""
+    """One priority level: the tasks whose rows are solved together, with equal weight.
 
-    name: str
-    tasks: list = field(default_factory=list)
+    ``tasks`` is a tuple, changed by assignment (``level.tasks = [task]``), which tells the
+    stack it changed (:attr:`Stack.version`).
+    """
+
+    def __init__(self, name: str, tasks=(), stack: Stack | None = None):
+        self.name = name
+        self._stack = stack
+        self.tasks = tasks
+
+    @property
+    def tasks(self) -> tuple:
+        return self._tasks
+
+    @tasks.setter
+    def tasks(self, tasks) -> None:
+        self._tasks = tuple(tasks)
+        if self._stack is not None:
+            self._stack.version += 1
+
+    def __repr__(self) -> str:
+        return f"TaskLevel({self.name!r}, {list(self._tasks)!r})"
 
 
 class Stack:
@@ -19,6 +36,8 @@ class Stack:
 
     def __init__(self, levels=()):
         self.levels: list[TaskLevel] = []
+        self.version = 0
+        """Incremented at every change of the levels or of a level's tasks."""
         for level in levels:
             if isinstance(level, TaskLevel):
                 self.push(level.name, level.tasks)
@@ -44,8 +63,9 @@ class Stack:
         for task in task_list:
             if not hasattr(task, "compute"):
                 raise ValueError(f"level {name!r}: {task!r} is not a task (no compute method)")
-        level = TaskLevel(name, task_list)
+        level = TaskLevel(name, task_list, self)
         self.levels.insert(position, level)
+        self.version += 1
         return level
 
     def index(self, name: str) -> int:
@@ -57,7 +77,10 @@ class Stack:
 
     def remove(self, name: str) -> TaskLevel:
         """Remove and return the level called ``name``."""
-        return self.levels.pop(self.index(name))
+        level = self.levels.pop(self.index(name))
+        level._stack = None
+        self.version += 1
+        return level
 
     def __getitem__(self, name: str) -> TaskLevel:
         for level in self.levels:

@@ -20,6 +20,9 @@ TINY = {
     "growth_formulations": ("red",),
     "growth_levels": False,
     "growth_contacts": False,
+    "one_cycle_cycles": 5,
+    "one_cycle_pairs": 1,
+    "one_cycle_baseline": False,
 }
 ROW_KEYS = {
     "scenario",
@@ -64,6 +67,10 @@ def test_rows_have_the_schema_and_finite_positive_times(result):
     for row in cases:
         if row["kind"] == "paired_tsid":  # the pairs of runs behind the TSID goals
             assert len(row["runs"]["red"]) == len(row["runs"]["tsid"]) > 0
+            continue
+        if row["kind"] == "user_task":  # fresh runs of a stack with a user's task
+            assert set(row["best"]) == {"builtin", "subclass", "scratch"}
+            assert all(0 < best["median_us"] <= best["p90_us"] for best in row["best"].values())
             continue
         assert "error" not in row, row.get("error")
         assert ROW_KEYS <= set(row), ROW_KEYS - set(row)
@@ -113,6 +120,8 @@ def test_ratios_and_goals_are_reported(result):
     names = [g["goal"] for g in result["goals"]]
     assert any("RED solver / explicit-HQP solver" in n for n in names)
     assert any("warm / cold" in n for n in names)
+    assert any("user's task (subclass)" in n for n in names)
+    assert any("user's task (scratch)" in n for n in names)
     for goal in result["goals"]:
         assert goal["met"] in (True, False, None)
 

@@ -81,7 +81,7 @@ def run_case(
     **controller_options,
 ):
     """Run ``cycles`` (+ warm-up) cycles of a scenario; return (row, log).
-    ``controller_options`` go to the Controller (e.g. ``compiled=False``)."""
+    ``controller_options`` go to the Controller (e.g. ``warm_start=False``)."""
     from dynstack.scenarios import make
 
     scenario = make(

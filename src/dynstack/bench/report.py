@@ -453,7 +453,7 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
             each = ", ".join(f"{red_run['median']:.0f} / {tsid_run['median']:.0f}"
                              for red_run, tsid_run in zip(r["runs"]["red"], r["runs"]["tsid"]))
             lines += ["", (
-                f"Side by side (the goals): RED (compiled, active_set) and TSID's same-stack run, "
+                f"Side by side (the goals): RED (active_set) and TSID's same-stack run, "
                 f"alternately, {len(r['runs']['red'])} times each on the {r['cycles']} cycles "
                 f"TSID completes, each run a fresh process; cycle medians RED / TSID per pair "
                 f"(µs): {each}; best medians "
@@ -524,12 +524,13 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
 READING = [
     (
         "- Reading: TSID's whole cycle is C++ behind one Python call per phase. dynstack's "
-        "RED cycle is the compiled cycle (`dynstack.compiled_cycle`): the "
-        "Pinocchio calls of `Robot.update`, one numba call for the frames (on views of "
-        "Pinocchio's joint data), then one numba call with the "
-        "active_set backend (task rows, contact rows and RED's levels, the solve, the "
-        "decoding; the solver time is the solve's, timed inside the call) and three with "
-        "another backend (the solve between them is the backend's Python entry). What is "
+        "cycle is the one cycle of every stack (`Controller.step`): the Pinocchio calls of "
+        "`Robot.update`, one numba call for the frames (on views of Pinocchio's joint "
+        "data), one call per task writing its rows into its slice (a numba kernel for the "
+        "built-in tasks), one numba call for the contact rows, then, for RED with the "
+        "active_set backend, one numba call for RED's levels, the solve and the decoding "
+        "(the solver time is the solve's, timed inside the call), and with another backend "
+        "the levels, the backend's Python entry and the decoding. What is "
         "left above their sum is the cost of those calls' Python and the cache misses "
         "between them: every phase runs noticeably slower inside the closed loop (with the "
         "integration and the logging between the cycles) than repeated in isolation."

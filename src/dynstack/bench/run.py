@@ -6,6 +6,8 @@ Sections (each prints its table as it goes; ``--json`` writes every row):
 2. HQP backends replayed on the problems captured from the scenarios;
 3. TSID on the same Talos stack as the waist scenario, next to dynstack RED;
 4. growth of the cycle cost with the robot, the levels and the contacts;
+5. the one control cycle: a stack with a user's own task against the same stack of
+   built-in tasks, and the waist cycle against a frozen earlier commit;
 
 then the goals of issue 6, each said met or MISSED.
 """
@@ -33,6 +35,8 @@ FULL = {
     "growth_levels": True,
     "growth_contacts": True,
     "profile": [("red", "active_set", 300), ("red", "daqp", 300)],
+    "one_cycle_cycles": 3000,
+    "one_cycle_pairs": 3,
 }
 QUICK = {
     "paper_cycles": {"waist": 150},
@@ -43,6 +47,8 @@ QUICK = {
     "growth_levels": False,
     "growth_contacts": False,
     "profile": [],
+    "one_cycle_cycles": 100,
+    "one_cycle_pairs": 1,
 }
 
 
@@ -102,15 +108,6 @@ def paper_section(config, log) -> tuple[list, list]:
                 )
     paper_ratios = ratios(rows)
     waist = config["paper_cycles"].get("waist", 0)
-    if "waist" in config["paper_cycles"] and "active_set" in config["paper_solvers"]:
-        # the same RED run on the generic path: what the compiled cycle saves
-        start = time.perf_counter()
-        row, _ = run_case("waist", "red", "active_set", waist if waist is not None else 10**9,
-                          compiled=False)
-        row["kind"] = "generic_path"
-        rows.append(row)
-        log(f"  ran waist/red/active_set on the generic path in "
-            f"{time.perf_counter() - start:.1f} s")
     if waist_red_log is not None:
         # the same states stepped back to back: the controller alone, caches warm
         start = time.perf_counter()
@@ -191,7 +188,7 @@ then times its controller alone on the run's states (RED:
 
 
 def paired_section(python, tsid_same_stack: dict, log) -> dict:
-    """The row of :data:`PAIRED_RUNS` alternating runs of RED (compiled, active_set) and
+    """The row of :data:`PAIRED_RUNS` alternating runs of RED (active_set) and
     TSID on the cycles TSID's same-stack run completes: each run's cycle median and p90
     in the closed loop ("runs", "best") and of its controller alone on the states of the
     run ("alone", "best_alone")."""
@@ -299,6 +296,10 @@ def goals(rows, ratio_rows) -> list[dict]:
             1.0,
             f"{red['cycle_us']['p90']:.0f} µs vs {tsid['cycle_us']['p90']:.0f} µs",
         )
+    from dynstack.bench.one_cycle import one_cycle_goals
+
+    for goal in one_cycle_goals(rows):
+        add(*goal)
     for entry in ratio_rows:
         if entry["scenario"] == "waist":
             add(
@@ -306,7 +307,7 @@ def goals(rows, ratio_rows) -> list[dict]:
                 entry["red_solver_over_hqp_solver"],
                 0.25,
                 "medians, same backend" + (
-                    "; RED's solve timed inside the compiled call, HQP's with the backend's "
+                    "; RED's solve timed inside its one compiled call, HQP's with the backend's "
                     "Python entry (`Formulation.solve`) around its kernel"
                     if entry["solver"] == "active_set" else ""),
             )
@@ -364,16 +365,15 @@ def time_notes(rows, profiles) -> list[str]:
         None,
     )
     tsid = next((r for r in rows if r.get("kind") == "tsid"), None)
-    generic = next((r for r in rows if r.get("kind") == "generic_path"), None)
-    if red and generic:
+    user = next((r for r in rows if r.get("kind") == "user_task"), None)
+    if user:
+        best = user["best"]
         notes.append(
-            f"- Waist stack, RED with active_set: the compiled cycle (`Command.compiled`) "
-            f"takes {red['cycle_us']['median']:.0f} µs median "
-            f"({red['cycle_us']['p90']:.0f} p90), the same run on the generic path "
-            f"(`compiled=False`) {generic['cycle_us']['median']:.0f} µs "
-            f"({generic['cycle_us']['p90']:.0f}): "
-            f"{red['cycle_us']['median'] / generic['cycle_us']['median']:.2f} × its median."
-        )
+            "- A stack with a task of one's own (the posture level of "
+            "`dynstack.bench.user_task`): cycle medians "
+            + ", ".join(f"{variant} {best[variant]['median_us']:.0f} µs"
+                        for variant in ("builtin", "subclass", "scratch"))
+            + " (the best of the alternating fresh runs): every stack runs the one cycle.")
     if red and red.get("replayed"):
         replayed = red["replayed"]["cycle_us"]
         notes.append(
@@ -436,7 +436,7 @@ def main(
 
     log("\n1. The paper's comparison (Sec. IV), µs per cycle")
     paper_rows, ratio_rows = paper_section(config, log)
-    print_rows([r for r in paper_rows if r.get("kind") != "generic_path"], log)
+    print_rows(paper_rows, log)
     for entry in ratio_rows:
         log(
             f"  {entry['scenario']}/{entry['solver']}: HQP solver / PINV solver = "
@@ -497,15 +497,25 @@ def main(
         log=log,
     )
 
+    log("\n5. The one control cycle: a user's task, and the waist against a frozen commit")
+    from dynstack.bench.one_cycle import baseline_runs, user_task_runs
+
+    one_cycle_rows = [user_task_runs(config["one_cycle_cycles"], config["one_cycle_pairs"], log)]
+    baseline = None
+    if config.get("one_cycle_baseline", True):
+        baseline = baseline_runs(config["one_cycle_cycles"], config["one_cycle_pairs"], log)
+    if baseline is not None:
+        one_cycle_rows.append(baseline)
+
     for kind, group in (("paper", paper_rows), ("tsid", tsid_rows), ("growth", growth_rows)):
         for r in group:
             r.setdefault("kind", kind)
-    rows = paper_rows + backend_rows + tsid_rows + growth_rows
+    rows = paper_rows + backend_rows + tsid_rows + growth_rows + one_cycle_rows
     goal_rows = goals(rows, ratio_rows)
 
     profiles = []
     if config.get("profile"):
-        log("\n5. Where the time goes (py-spy, samples inside Controller.step)")
+        log("\n6. Where the time goes (py-spy, samples inside Controller.step)")
         from dynstack.bench.profile import profile
 
         for formulation, solver, cycles in config["profile"]:

@@ -58,6 +58,8 @@ class ContactSet:
                              contact.n_points, offset)
             offset += 18 + contact.n_forces
         self.floats = np.empty(offset)
+        self._parameter_slots = [(contact, slice(int(row[3]), int(row[3]) + 18 + contact.n_forces))
+                                 for contact, row in zip(self.contacts, self.table)]
         self.update(robot, bounds)
 
     def _force_rows(self, contacts) -> None:
@@ -103,11 +105,10 @@ class ContactSet:
         force, for each of ``bound_names``) and, with ``write_rows``, the rows
         (:func:`write_contact_motion`; a fused kernel may write them itself)."""
         floats = self.floats
-        for contact, (_, _, _, offset) in zip(self.contacts, self.table):
+        for contact, part in self._parameter_slots:
             if contact.reference is None and contact.kp:
                 contact.set_reference(robot)
-            parameters = contact.corrector_parameters()
-            floats[offset : offset + parameters.shape[0]] = parameters
+            floats[part] = contact.corrector_parameters()
         self.c_lower = self._c_lower
         if self._bound_rows:
             self.c_lower = self._c_lower.copy()
@@ -118,12 +119,16 @@ class ContactSet:
                                  self.origins, self.X, self.J, self.positions)
 
     def fits(self, contacts, bound_names) -> bool:
-        """True for the same contacts, in the same order, with the same force rows (a
-        contact rebuilds them when mu, the normal, f_min, friction or its points change)
-        and the same contacts in transition."""
-        return (tuple(bound_names) == self.bound_names and len(contacts) == len(self._sources)
-                and all(c is source and c.force_inequality()[0] is rows
-                        for c, (source, rows) in zip(contacts, self._sources)))
+        """True for the same contacts (a list, or a dict of them), in the same order, with
+        the same force rows (a contact rebuilds them when mu, the normal, f_min, friction
+        or its points change) and the same contacts in transition."""
+        if bound_names != self.bound_names or len(contacts) != len(self._sources):
+            return False
+        for contact, (source, rows) in zip(contacts.values() if isinstance(contacts, dict)
+                                           else contacts, self._sources):
+            if contact is not source or contact.force_inequality()[0] is not rows:
+                return False
+        return True
     def diagnostics(self, f: np.ndarray, ground_height: float = 0.0):
         """(wrenches (m, 6), cops (m, 3), zmp (3,)) of f: see the three methods below."""
         return force_diagnostics(np.ascontiguousarray(f, dtype=float), self.positions, self.normals,

@@ -225,6 +225,7 @@ class Robot:
         self._frame_cache: dict[str, _FrameCache] = {}
         self._frame_readers: dict[tuple[int, ...], _FrameReader] = {}
         self._frames, self._frames_stamp = (np.empty((0, 4, 4)),), -1
+        self._batch_reader: _FrameReader | None = None
         # views of data's memory that do not keep it alive: data is held with them
         self._joint_views, self._views_of = _joint_views(self.data), self.data
         self._stamp = 0  # number of successful updates: frame values of older stamps are stale
@@ -298,11 +299,17 @@ class Robot:
         (or after a new frame is registered); new arrays at every update."""
         batch = self._frames
         if self._frames_stamp != self._stamp or batch[0].shape[0] != len(self._frame_cache):
-            ids = tuple(cache.frame_id for cache in self._frame_cache.values())
-            n = len(ids)
+            n = len(self._frame_cache)
+            if self._batch_reader is None or len(self._batch_reader.frame_ids) != n:
+                ids = tuple(cache.frame_id for cache in self._frame_cache.values())
+                self._batch_reader = _FrameReader(self.model, ids)
             batch = (np.empty((n, 4, 4)), np.empty((n, 6, self.nv)), np.empty((n, 6)),
                      np.empty((n, 6)))
-            self.read_frames(ids, *batch)
+            views = self._current_joint_views()
+            if views is None:
+                self._batch_reader.read_by_pinocchio(self.model, self.data, *batch)
+            else:
+                self._batch_reader.read(views, *batch)
             self._frames, self._frames_stamp = batch, self._stamp
         return batch
 

@@ -13,7 +13,7 @@ prints its cycle times as JSON. Variants of the posture level:
 It uses the public API only, so the same script times any version of dynstack (set
 PYTHONPATH to its ``src``): run it alternately in fresh processes to compare them.
 
-    python benchmarks/bench_user_task.py --variant subclass --cycles 3000
+    python -m dynstack.bench.user_task --variant subclass --cycles 3000
 """
 
 from __future__ import annotations

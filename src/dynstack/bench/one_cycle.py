@@ -1,0 +1,139 @@
+"""The bench's section on the one control cycle, in fresh processes run alternately:
+
+- a stack with a user's own task (:mod:`dynstack.bench.user_task`: a subclass of
+  ``PostureTask`` overriding ``compute``, and a ``Task`` written from scratch) against the
+  same stack of built-in tasks;
+- the waist scenario (RED, active_set) on this code against a frozen copy of an earlier
+  commit (:data:`BASELINE_COMMIT`, taken from the repository's history by ``git
+  archive``), both run by :mod:`dynstack.bench.fresh_run` of their own version.
+
+Each figure is the best median and p90 of :data:`PAIRS` runs per side: the machine is
+shared, and the runs of one pair are made one after the other, under the same load.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
+from dynstack.bench.common import json_from_child
+
+BASELINE_COMMIT = "3a49aed"
+"""The main of before the one cycle (two cycles, a compiled one for built-in tasks)."""
+
+PAIRS = 3
+"""Alternating runs per side."""
+
+VARIANTS = ("builtin", "subclass", "scratch")
+
+
+def _best(runs: list[dict]) -> dict:
+    return {key: min(run[key] for run in runs) for key in ("median_us", "p90_us")}
+
+
+def user_task_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict:
+    """{"runs": variant -> [its runs' {median_us, p90_us}], "best": variant -> best} of
+    :mod:`dynstack.bench.user_task`, the variants alternating in fresh processes."""
+    runs = {variant: [] for variant in VARIANTS}
+    for _ in range(pairs):
+        for variant in VARIANTS:
+            out = json_from_child([sys.executable, "-m", "dynstack.bench.user_task",
+                                   "--variant", variant, "--cycles", str(cycles)],
+                                  f"user task run ({variant})")
+            runs[variant].append({"median_us": out["median_us"], "p90_us": out["p90_us"]})
+    log("  cycle medians per run (µs): " + "; ".join(
+        f"{variant} " + ", ".join(f"{run['median_us']:.0f}" for run in runs[variant])
+        for variant in VARIANTS))
+    return {"kind": "user_task", "cycles": cycles, "runs": runs,
+            "best": {variant: _best(runs[variant]) for variant in VARIANTS}}
+
+
+def baseline_source(commit: str = BASELINE_COMMIT) -> Path | None:
+    """The ``src`` folder of ``commit`` extracted from the repository's history (kept in
+    ``out/baseline-<commit>`` so that its numba cache outlives the run), or None when
+    this is not a git checkout holding that commit."""
+    root = Path(__file__).resolve().parents[3]
+    target = root / "out" / f"baseline-{commit}"
+    if (target / "src" / "dynstack").is_dir():
+        return target / "src"
+    try:
+        archive = subprocess.run(["git", "-C", str(root), "archive", commit, "src"],
+                                 capture_output=True, check=True, timeout=120).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    target.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryFile() as file:
+        file.write(archive)
+        file.seek(0)
+        with tarfile.open(fileobj=file) as tar:
+            tar.extractall(target, filter="data")
+    return target / "src"
+
+
+def _fresh_waist(cycles: int, source: Path | None) -> dict:
+    """:mod:`dynstack.bench.fresh_run`'s waist run (RED, active_set) of the dynstack in
+    ``source`` (None: this one)."""
+    command = [sys.executable, "-m", "dynstack.bench.fresh_run", "waist", "red", "active_set",
+               str(cycles)]
+    if source is None:
+        return json_from_child(command, "waist run (this code)")
+    previous = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = str(source)
+    try:
+        return json_from_child(command, f"waist run ({BASELINE_COMMIT})")
+    finally:
+        if previous is None:
+            os.environ.pop("PYTHONPATH")
+        else:
+            os.environ["PYTHONPATH"] = previous
+
+
+def baseline_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict | None:
+    """{"runs": {"this", "baseline"} -> [{median_us, p90_us}], "best"} of the waist scenario
+    on this code and on :data:`BASELINE_COMMIT`, alternating in fresh processes (after one
+    run of the baseline that compiles its kernels); None without the baseline's source."""
+    source = baseline_source()
+    if source is None:
+        log(f"  no baseline: commit {BASELINE_COMMIT} is not in this checkout's history")
+        return None
+    _fresh_waist(50, source)  # its first run compiles its kernels
+    runs = {"this": [], "baseline": []}
+    for _ in range(pairs):
+        for side, where in (("this", None), ("baseline", source)):
+            out = _fresh_waist(cycles, where)["cycle_us"]
+            runs[side].append({"median_us": out["median"], "p90_us": out["p90"]})
+    log(f"  waist cycle medians per pair, this / {BASELINE_COMMIT} (µs): " + ", ".join(
+        f"{a['median_us']:.0f} / {b['median_us']:.0f}"
+        for a, b in zip(runs["this"], runs["baseline"])))
+    return {"kind": "baseline", "commit": BASELINE_COMMIT, "cycles": cycles, "runs": runs,
+            "best": {side: _best(runs[side]) for side in runs}}
+
+
+def one_cycle_goals(rows: list[dict]) -> list[tuple]:
+    """(goal, value, target, detail) of the one cycle's rows."""
+    out = []
+    user = next((r for r in rows if r.get("kind") == "user_task"), None)
+    if user:
+        best = user["best"]
+        for variant, what in (("subclass", "a subclass of PostureTask overriding compute"),
+                              ("scratch", "a Task written from scratch")):
+            out.append((
+                f"cycle median with a user's task ({variant}) / with built-in tasks only",
+                best[variant]["median_us"] / best["builtin"]["median_us"], 1.25,
+                f"{best[variant]['median_us']:.0f} µs vs {best['builtin']['median_us']:.0f} "
+                f"µs, the posture level {what}; the best of {len(user['runs']['builtin'])} "
+                f"alternating runs each (fresh processes), {user['cycles']} cycles"))
+    baseline = next((r for r in rows if r.get("kind") == "baseline"), None)
+    if baseline:
+        best = baseline["best"]
+        out.append((
+            f"waist cycle median / the same on {baseline['commit']} (RED, active_set)",
+            best["this"]["median_us"] / best["baseline"]["median_us"], 1.10,
+            f"{best['this']['median_us']:.0f} µs vs {best['baseline']['median_us']:.0f} µs: "
+            f"the best of {len(baseline['runs']['this'])} alternating runs each (fresh "
+            f"processes), {baseline['cycles']} cycles"))
+    return out
