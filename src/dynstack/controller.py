@@ -291,9 +291,7 @@ class Controller:
         x, violations, iterations, n, decoded, built, solved, activity = result
         self._warm, self._warm_shape = activity, (n, fused.ends_bytes)
         qdd_part, tau_part, f_part, wrench_part, cop_part = fused.parts
-        ends = fused.level_ends
-        reports = [LevelReport(name, violations[ends[k]:ends[k + 1]])
-                   for k, name in enumerate(fused.names)]
+        reports = [LevelReport(name, violations[rows]) for name, rows in fused.level_slices]
         return self._command(
             plan, t, x, decoded[qdd_part], decoded[tau_part], decoded[f_part],
             decoded[wrench_part].reshape(-1, 6), decoded[cop_part].reshape(-1, 3),
@@ -313,7 +311,8 @@ class Controller:
         if not (solution.ok and all_finite(solution.x)):
             solution, fallback = self._fallback(problem, solution)
         solved = clock()
-        self._warm, self._warm_shape = (solution.active_set, shape) if fallback is None else (None, None)
+        self._warm, self._warm_shape = ((solution.active_set, shape) if fallback is None
+                                        else (None, None))
         if fallback == "previous_command":
             return self._repeat_previous(t, solution.status, solved - built, solved - times[0])
         qdd, tau, f = self.formulation.decode(problem, solution.x)
@@ -343,8 +342,7 @@ class Controller:
         contact_set = plan.contact_set
         names = [contact.name for contact in contact_set.contacts]
         points = f.reshape(-1, 3)
-        forces = {name: points[block.start // 3 : block.stop // 3]
-                  for name, block in contact_set.force_slices.items()}
+        forces = {name: points[rows] for name, rows in contact_set.point_rows}
         start, updated, rows_done, contacts_done, built, solved = times
         end = clock()
         solver_time = solved - built

@@ -49,8 +49,8 @@ def test_its_row_is_the_second_derivative_of_the_height_difference(talos):
     rows = task.compute(robot, {}, 0.0)
     # d²/dt² (z_a − z_b) along q(t) = q ⊕ (v t + a t²/2) is E a − (rows' right-hand side)
     h = 1e-4
-    difference = [np.subtract(*_heights(robot, pin.integrate(robot.model, q, v * s + a * s * s / 2), frames))
-                  for s in (-h, 0.0, h)]
+    along = [pin.integrate(robot.model, q, v * s + a * s * s / 2) for s in (-h, 0.0, h)]
+    difference = [np.subtract(*_heights(robot, point, frames)) for point in along]
     second = (difference[0] - 2 * difference[1] + difference[2]) / h**2
     drift = -rows.lower[0]
     np.testing.assert_allclose(rows.E_qdd[0] @ a + drift, second, rtol=1e-4, atol=1e-4)

@@ -27,7 +27,8 @@ class ContactSet:
     their normal-force bounds), then evaluated at every cycle by :meth:`update` into the
     same arrays. The constructor evaluates it at the robot's last update.
 
-    Attributes: ``force_slices`` (name -> columns of f), ``point_starts``, ``normals``
+    Attributes: ``force_slices`` (name -> columns of f), ``point_rows`` ((name, its rows
+    of f as a (K, 3) array)), ``point_starts``, ``normals``
     (K, 3), ``C`` and ``c_lower`` (C f ≥ c_lower), ``J6``, ``rhs6``, ``X``, ``J``,
     ``positions`` (K, 3), ``origins`` (m, 3), and the kernel's ``table`` and ``floats``.
     """
@@ -67,6 +68,7 @@ class ContactSet:
         total-normal-force row for each contact of ``bound_names``."""
         n_forces = sum(c.n_forces for c in contacts)
         self.force_slices: dict[str, slice] = {}
+        self.point_rows: list[tuple[str, slice]] = []  # name, its rows of f as (K, 3)
         self.point_starts = np.zeros(len(contacts), dtype=np.int64)
         self.normals = np.zeros((n_forces // 3, 3))
         blocks = []
@@ -76,6 +78,7 @@ class ContactSet:
         for j, contact in enumerate(contacts):
             block = slice(offset, offset + contact.n_forces)
             self.force_slices[contact.name] = block
+            self.point_rows.append((contact.name, slice(block.start // 3, block.stop // 3)))
             self.point_starts[j] = offset // 3
             self.normals[offset // 3 : (offset + contact.n_forces) // 3] = contact.normal
             C, lower = contact.force_inequality()

@@ -239,6 +239,9 @@ class SolvedCycle:
         n_ineq = contact_set.C.shape[0]
         self.level_ends = np.concatenate(([0], n_ineq + plan.level_ends)).astype(np.int64)
         self.names = (FORCE_LEVEL_NAME, *plan.names)
+        ends = [int(end) for end in self.level_ends]
+        self.level_slices = [(name, slice(a, b)) for name, a, b in zip(self.names, ends,
+                                                                       ends[1:])]
         m = int(self.level_ends[-1])
         self.n_max = robot.nv + contact_set.n_forces - 6
         self.workspace = make_workspace(m, self.n_max)

@@ -40,7 +40,6 @@ class PostureTask(Task):
         self._q_indices, self._v_indices = idx_q.astype(np.int64), idx_v.astype(np.int64)
         self._idx_q, self._idx_v = compact_index(idx_q), compact_index(idx_v)
         self.joints = [robot.actuated_joint_names[i] for i in self._actuated]
-        n = len(self.joints)
         self.kp = kp
         self.kd = 2.0 * np.sqrt(self.kp) if kd is None else kd
         self._nq, self._na = robot.nq, robot.na
