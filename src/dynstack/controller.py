@@ -13,8 +13,9 @@ tasks are (the names are the keys of ``Command.timings.phases``):
 5. the solver call (timed apart: the paper's "solver" cost);
 6. ``decode``: q̈, τ, point forces, wrenches, CoP/ZMP and per-level violations.
 
-A formulation may do 4 to 6 in one compiled call (``Formulation.fused_cycle``: RED with
-the ``active_set`` backend); a cycle that call cannot finish is done by 4 to 6.
+A formulation may do the contact rows and 4 to 6 in one compiled call
+(``Formulation.fused_cycle``: RED with the ``active_set`` backend); a cycle that call
+cannot finish is done by 4 to 6.
 """
 
 from __future__ import annotations
@@ -258,7 +259,8 @@ class Controller:
                 raise ValueError(f"{error}: its compute() gave different layouts at two "
                                  "calls of the same cycle") from None
         rows_done = clock()
-        plan.contact_set.update(robot, force_bounds)
+        # a fused call writes the contact rows itself
+        plan.contact_set.update(robot, force_bounds, write_rows=self._fused is None)
         contacts_done = clock()
         times = (start, updated, rows_done, contacts_done)
         command = None

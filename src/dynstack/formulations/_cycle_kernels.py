@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from dynstack._clock import monotonic_seconds
-from dynstack.formulations._contact_kernels import force_diagnostics
+from dynstack.formulations._contact_kernels import force_diagnostics, write_contact_motion
 from dynstack.formulations._red_kernels import OK, decode_command, reduced_levels
 from dynstack.hqp._hcod_kernels import (STATUS_OPTIMAL, default_iteration_cap, solve_hierarchy,
                                         warm_iteration_budget)
@@ -32,14 +32,17 @@ def red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals, p
 
 
 @njit(cache=True)
-def red_cycle_solved(A, parent, b, J6, rhs6, J, C, c_lower, E, E_tau, E_f, task_lower,
+def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, frame_drift, A,
+                     parent, b, J6, rhs6, J, C, c_lower, E, E_tau, E_f, task_lower,
                      task_upper, rank_threshold, level_ends, positions, normals, point_starts,
-                     origins, na, unloaded, settings, warm_activity, warm_n, x_buffer,
+                     origins, X, na, unloaded, settings, warm_activity, warm_n, x_buffer,
                      violations, activity, workspace_floats, workspace_ints, sides, flags,
                      level_norms):
-    """:func:`reduced_levels` on the contact set's and the tasks' rows, the ``active_set``
-    kernel's solve of its levels (:func:`dynstack.hqp._hcod_kernels.solve_hierarchy`, the
-    last freedom on min ||x||), then :func:`red_cycle_decode`: in one call.
+    """The contact set's rows (:func:`write_contact_motion`, from the frame arrays of
+    ``Robot.frame_batch``), :func:`reduced_levels` on them and the tasks' rows, the
+    ``active_set`` kernel's solve of its levels
+    (:func:`dynstack.hqp._hcod_kernels.solve_hierarchy`, the last freedom on min ||x||),
+    then :func:`red_cycle_decode`: in one call.
 
     ``settings``: (rank threshold, feasibility and dual tolerances, the hard rows from
     which factors are updated, the warm start's budget in m + n) of the backend's
@@ -53,9 +56,12 @@ def red_cycle_solved(A, parent, b, J6, rhs6, J, C, c_lower, E, E_tau, E_f, task_
     Returns (levels status, solve status (−1 when not solved), iterations, n, the clock
     after the levels and after the solve (:func:`dynstack._clock.monotonic_seconds`), the
     decoded command of :func:`red_cycle_decode`, empty unless the solve is optimal with a
-    finite x). A caller that needs the levels and maps, to solve again with the backend's
-    retries, gets the same ones from :func:`reduced_levels`.
+    finite x). The contact rows are written in every case; a caller that needs the levels
+    and maps, to solve again with the backend's retries, gets the same ones from
+    :func:`reduced_levels`.
     """
+    write_contact_motion(contact_table, contact_floats, frame_H, frame_J, frame_v, frame_drift,
+                         J6, rhs6, origins, X, J, positions)
     (status, _, _, _, BV, B_delta_c, _, F, f0, A_x, lower, upper) = reduced_levels(
         A, parent, b, J6, rhs6, J, C, c_lower, E, E_tau, E_f, task_lower, task_upper,
         rank_threshold, level_ends)

@@ -224,8 +224,8 @@ class ReducedHQP(Formulation):
 
 
 class SolvedCycle:
-    """RED's levels, the ``active_set`` solve and the decoding of one stack's cycles in one
-    compiled call (:func:`_cycle_kernels.red_cycle_solved`), with the workspace of the
+    """RED's contact rows, levels, the ``active_set`` solve and the decoding of one stack's
+    cycles in one compiled call (:func:`_cycle_kernels.red_cycle_solved`), with the workspace of the
     largest problem of the plan: m rows, n = n_u + n_ψ ≤ nv + 3K − 6 columns.
 
     :meth:`run` returns None when the levels or the solve need the backend's Python
@@ -259,8 +259,9 @@ class SolvedCycle:
 
     def run(self, robot, plan, warm, warm_n: int):
         """(x, violations, iterations, n, decoded, clock after the levels, clock after the
-        solve, the new warm start) of the cycle, or None (class docstring). ``warm``: an
-        ActiveSet of a problem with ``warm_n`` columns, or None."""
+        solve, the new warm start) of the cycle, or None (class docstring; the contact
+        set's rows are written either way). ``warm``: an ActiveSet of a problem with
+        ``warm_n`` columns, or None."""
         contact_set = plan.contact_set
         warm_activity = NO_WARM_START
         if isinstance(warm, ActiveSet) and warm.key == self.warm_key:
@@ -273,10 +274,12 @@ class SolvedCycle:
         floats, ints, sides, flags = self.workspace
         (status, solve_status, iterations, n, built, solved,
          decoded) = _cycle_kernels.red_cycle_solved(
-            robot.A, robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J,
+            contact_set.table, contact_set.floats, *robot.frame_batch(), robot.A,
+            robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J,
             contact_set.C, contact_set.c_lower, plan.E, plan.E_tau, plan.E_f, plan.lower,
             plan.upper, self.formulation.rank_threshold, self.level_ends, contact_set.positions,
-            contact_set.normals, contact_set.point_starts, contact_set.origins, robot.na,
+            contact_set.normals, contact_set.point_starts, contact_set.origins, contact_set.X,
+            robot.na,
             self.unloaded, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations, activity,
             floats, ints, sides, flags, self.level_norms)
         if status == kernels.NOT_POSITIVE_DEFINITE:

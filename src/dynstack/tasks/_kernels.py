@@ -362,17 +362,33 @@ def _equalities(lower, upper):
 
 
 @njit(cache=True)
-def se3_rows(reference, reference_motion, placement, jacobian, velocity, drift, kp, kd, axes,
-             E, lower, upper):
+def se3_rows(reference, reference_motion, frame_H, frame_J, frame_v, frame_drift, slot, kp, kd,
+             axes, E, lower, upper):
     """``SE3Task``'s rows into its block: E[r] = J6[axes[r]], lower = upper =
-    (:func:`se3_desired`)[axes[r]]."""
+    (:func:`se3_desired`)[axes[r]], for the frame of row ``slot`` of the frame arrays
+    (``Robot.frame_batch``)."""
     desired = np.empty(6)
-    se3_desired(reference, reference_motion, placement, velocity, drift, kp, kd, desired)
+    se3_desired(reference, reference_motion, frame_H[slot], frame_v[slot], frame_drift[slot],
+                kp, kd, desired)
+    jacobian = frame_J[slot]
     for r in range(axes.shape[0]):
         axis = axes[r]
         E[r] = jacobian[axis]
         lower[r] = desired[axis]
         upper[r] = desired[axis]
+
+
+@njit(cache=True)
+def se3_keyframe_rows(times, positions, position_deltas, rotations, rotation_deltas, t,
+                      frame_H, frame_J, frame_v, frame_drift, slot, kp, kd, axes, E, lower,
+                      upper):
+    """:func:`se3_rows` with the reference sampled at t from minimum-jerk keyframes
+    (:func:`min_jerk_se3_sample`, ``trajectories.se3_keyframes``)."""
+    reference, reference_motion = np.empty((4, 4)), np.empty((2, 6))
+    min_jerk_se3_sample(times, positions, position_deltas, rotations, rotation_deltas, t,
+                        reference, reference_motion)
+    se3_rows(reference, reference_motion, frame_H, frame_J, frame_v, frame_drift, slot, kp, kd,
+             axes, E, lower, upper)
 
 
 @njit(cache=True)

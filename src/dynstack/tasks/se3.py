@@ -6,9 +6,9 @@ import numpy as np
 import pinocchio as pin
 
 from dynstack.tasks._common import Gain, compact_index, is_trajectory
-from dynstack.tasks._kernels import se3_error, se3_rows
+from dynstack.tasks._kernels import se3_error, se3_keyframe_rows, se3_rows
 from dynstack.tasks.base import RowLayout, Task
-from dynstack.tasks.trajectories import Constant
+from dynstack.tasks.trajectories import Constant, se3_keyframes
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -55,6 +55,7 @@ class SE3Task(Task):
             raise ValueError("mask selects no axis")
         self.mask = mask.astype(bool)
         self._axes = np.flatnonzero(self.mask)
+        self._slot = robot.frame_slot(frame)
         self._rows = compact_index(self._axes)
         self.reference = robot.placement(frame) if reference is None else reference
 
@@ -75,6 +76,7 @@ class SE3Task(Task):
                 f"got {type(value).__name__}"
             )
         self._reference = value
+        self._keyframes = se3_keyframes(value)
         sampler = getattr(value, "sample_homogeneous", None)
         self._sample = sampler if sampler is not None else _homogeneous_sampler(value)
 
@@ -89,9 +91,13 @@ class SE3Task(Task):
         return RowLayout(self._axes.size)
 
     def write_rows(self, robot, contacts, t: float, block) -> None:
+        if self._keyframes is not None:  # a MinJerkSE3 or a constant: sampled in the kernel
+            se3_keyframe_rows(*self._keyframes, float(t), *robot.frame_batch(), self._slot,
+                              self.kp, self.kd, self._axes, block.E_qdd, block.lower,
+                              block.upper)
+            return
         reference, reference_motion = self._sample(t)
-        homogeneous, jacobian, velocity, drift = robot.frame_motion(self.frame)
-        se3_rows(reference, reference_motion, homogeneous, jacobian, velocity, drift, self.kp,
+        se3_rows(reference, reference_motion, *robot.frame_batch(), self._slot, self.kp,
                  self.kd, self._axes, block.E_qdd, block.lower, block.upper)
 
 

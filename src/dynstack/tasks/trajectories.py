@@ -168,3 +168,19 @@ class MinJerkSE3:
         min_jerk_se3_sample(self.times, self._positions, self._position_deltas, self._rotations,
                             self._rotation_deltas, float(t), homogeneous, motion)
         return homogeneous, motion
+
+
+def se3_keyframes(trajectory):
+    """(times, positions, position deltas, rotations, rotation deltas) of a
+    :class:`MinJerkSE3`, or of a :class:`Constant` placement as two equal keyframes (the
+    arrays ``tasks._kernels.min_jerk_se3_sample`` reads: its sample is then the constant,
+    bitwise); None for any other trajectory."""
+    if type(trajectory) is MinJerkSE3:
+        return (trajectory.times, trajectory._positions, trajectory._position_deltas,
+                trajectory._rotations, trajectory._rotation_deltas)
+    if type(trajectory) is Constant and isinstance(trajectory.value, pin.SE3):
+        placement = trajectory.value
+        zeros = np.zeros((1, 3))
+        return (np.array([0.0, 1.0]), np.array([placement.translation] * 2), zeros,
+                np.array([placement.rotation] * 2), zeros)
+    return None
