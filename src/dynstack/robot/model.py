@@ -43,10 +43,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from numpy.lib.stride_tricks import as_strided
 
-from dynstack.robot._frame_kernels import (JOINT_PLACEMENT_SIZE, com_terms_from_joints,
-                                           frames_from_joints)
+from dynstack.robot._data_views import joint_views
+from dynstack.robot._frame_kernels import com_terms_from_joints, frames_from_joints
 from dynstack.robot._state_kernels import state_is_valid
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -107,7 +106,7 @@ class _FrameReader:
                 self.supports[k, first : first + model.nvs[joint]] = 1
 
     def read(self, joint_views, homogeneous, jacobian, velocity, drift) -> None:
-        """The frames' quantities from the joints' (:func:`_joint_views`), in one call."""
+        """The frames' quantities from the joints' (``_data_views.joint_views``), in one call."""
         placements, velocities, accelerations, jacobians = joint_views
         frames_from_joints(placements, velocities, accelerations, jacobians, self.parents,
                            self.local_rotations, self.local_translations, self.supports,
@@ -227,7 +226,7 @@ class Robot:
         self._frames, self._frames_stamp = (np.empty((0, 4, 4)),), -1
         self._batch_reader: _FrameReader | None = None
         # views of data's memory that do not keep it alive: data is held with them
-        self._joint_views, self._views_of = _joint_views(self.data), self.data
+        self._joint_views, self._views_of = joint_views(self.data), self.data
         self._stamp = 0  # number of successful updates: frame values of older stamps are stale
         for frame in list(self.frames.values()) + [s.frame for s in self.surfaces.values()]:
             self._require_frame(frame)
@@ -319,7 +318,7 @@ class Robot:
         velocity (n, 6) and drift (n, 6), without the per-frame cache (what the compiled
         cycle reads every cycle): one numba call on views of the joints' quantities in
         ``data`` (:mod:`dynstack.robot._frame_kernels`), or Pinocchio's frame functions
-        frame by frame when those views are not available (:func:`_joint_views`)."""
+        frame by frame when those views are not available (``_data_views.joint_views``)."""
         reader = self._frame_readers.get(frame_ids)
         if reader is None:
             reader = self._frame_readers[frame_ids] = _FrameReader(self.model, frame_ids)
@@ -331,10 +330,10 @@ class Robot:
             reader.read(views, homogeneous, jacobian, velocity, drift)
 
     def _current_joint_views(self):
-        """The joint views of ``self.data`` (:func:`_joint_views`), remade when a new Data
+        """The joint views of ``self.data`` (``_data_views.joint_views``), remade when a new Data
         was assigned (the old views would dangle), or None when not available."""
         if self._views_of is not self.data:
-            self._joint_views, self._views_of = _joint_views(self.data), self.data
+            self._joint_views, self._views_of = joint_views(self.data), self.data
         return self._joint_views
 
     # ------------------------------------------------------------------ update
@@ -421,53 +420,6 @@ def all_finite(x: np.ndarray) -> bool:
     case (NaN/inf always make it non-finite; only an overflow needs the entrywise test):
     in a control cycle it costs a fraction of ``np.isfinite(x).all()``."""
     return math.isfinite(x @ x) or bool(np.isfinite(x).all())
-
-
-def _address(array: np.ndarray) -> int:
-    return array.__array_interface__["data"][0]
-
-
-def _joint_views(data):
-    """(placements (n_joints, 12), velocities (n_joints, 6), accelerations at q̈ = 0 with
-    gravity (n_joints, 6), joint Jacobians (6, nv)): read-only numpy views of ``data.oMi``,
-    ``data.v``, ``data.a_gf`` and ``data.J`` (layouts in
-    :mod:`dynstack.robot._frame_kernels`),
-    valid for the life of ``data``; None unless every joint's element is where the views
-    put it (an SE3 stored as R column-major then its translation, a motion as its linear
-    then its angular part, each vector of elements evenly spaced).
-
-    Pinocchio's bindings return each element as a view of ``data``; one view spans them
-    all once their addresses are checked."""
-    n_joints = len(data.oMi)
-    rotations = [data.oMi[i].rotation for i in range(n_joints)]
-    translations = [data.oMi[i].translation for i in range(n_joints)]
-    if n_joints < 2 or rotations[0].strides != (8, 24):
-        return None
-    first = _address(rotations[0])
-    step = _address(rotations[1]) - first
-    if step < 8 * JOINT_PLACEMENT_SIZE or any(
-            _address(rotations[i]) != first + i * step
-            or _address(translations[i]) != first + i * step + 72 for i in range(n_joints)):
-        return None
-    placements = as_strided(rotations[0], shape=(n_joints, JOINT_PLACEMENT_SIZE),
-                            strides=(step, 8), writeable=False)
-    motions = []
-    for vector in (data.v, data.a_gf):
-        linear = [vector[i].linear for i in range(n_joints)]
-        angular = [vector[i].angular for i in range(n_joints)]
-        first = _address(linear[0])
-        step = _address(linear[1]) - first
-        if step < 48 or any(_address(linear[i]) != first + i * step
-                            or _address(angular[i]) != first + i * step + 24
-                            for i in range(n_joints)):
-            return None
-        motions.append(as_strided(linear[0], shape=(n_joints, 6), strides=(step, 8),
-                                  writeable=False))
-    jacobians = data.J
-    if jacobians.shape != (6, data.M.shape[0]) or _address(jacobians) != _address(data.J):
-        return None
-    jacobians.flags.writeable = False
-    return placements, motions[0], motions[1], jacobians
 
 
 def _parent_dofs(model: pin.Model) -> np.ndarray:
