@@ -303,8 +303,13 @@ class Controller:
     def _step(self, plan, t: float, times, clock) -> Command:
         """Levels, solve (with the fallbacks) and decoding, each by the formulation."""
         robot, contact_set = self.robot, plan.contact_set
-        problem, levels = self.formulation.build_levels(
-            robot, contact_set, plan.level_rows, plan.names, plan.needs_tau, plan.needs_forces)
+        try:
+            problem, levels = self.formulation.build_levels(
+                robot, contact_set, plan.level_rows, plan.names, plan.needs_tau,
+                plan.needs_forces)
+        except ValueError:  # invalid levels: name the task that made them so, if one did
+            plan.raise_for_invalid_task()
+            raise
         built = clock()
         shape = (levels.n, levels.ends.tobytes())
         warm = self._warm if (self.warm_start and shape == self._warm_shape) else None

@@ -20,7 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from dynstack.formulations import ContactSet
-from dynstack.tasks.base import LayoutChanged, RowBlock, TaskRows, checked_copy
+from dynstack.tasks.base import (LayoutChanged, RowBlock, TaskRows, checked_copy,
+                                 invalid_values)
 
 
 class StackPlan:
@@ -125,7 +126,7 @@ class StackPlan:
         Raises:
             LayoutChanged: a task's rows no longer fit its slice (plan again).
             ValueError: naming the task and its level, for rows a task's ``compute``
-                returned of the wrong width, with a NaN or an inverted bound.
+                returned of the wrong shape (their values: :meth:`raise_for_invalid_task`).
         """
         self._blocks_buffer.fill(0.0)
         for write, block, task, level_name in self.writers:
@@ -136,6 +137,18 @@ class StackPlan:
                                     f"that do not fit the plan") from error
             except ValueError as error:
                 raise _named(error, task, level_name) from error
+
+
+    def raise_for_invalid_task(self) -> None:
+        """Raise a ValueError naming the first task whose rows of this cycle hold a NaN,
+        an inf or an inverted bound (the tasks that give them by ``compute``: the built-in
+        ones write theirs from a checked state and references); nothing if none does."""
+        for write, block, task, level_name in self.writers:
+            if task.writes_in_place():
+                continue
+            problem = invalid_values(block)
+            if problem is not None:
+                raise _named(ValueError(problem), task, level_name)
 
 
 def _checked_writer(task, nv: int, na: int):

@@ -2,7 +2,8 @@
 
 A script, not a test: one closed-loop run (Talos, RED, active_set, 1 kHz, the rigid
 integrator) of a five-level stack that is none of the scenarios, in this process, and
-prints its cycle times as JSON. Variants of the posture level:
+prints its cycle times as JSON (wall clock, and the thread's CPU time, which a loaded
+host inflates less). Variants of the posture level:
 
 - ``builtin``: ``PostureTask``;
 - ``subclass``: a subclass of ``PostureTask`` that overrides ``compute`` and calls
@@ -87,18 +88,20 @@ def main() -> None:
     robot.update(q, v)
     controller = make_controller(robot, args.variant)
     simulator = RigidContactIntegrator(robot, dt=1e-3)
-    times, statuses = [], set()
+    times, cpu_times, statuses = [], [], set()
     for i in range(args.cycles + args.warmup):
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.thread_time()
         command = controller.step(q, v, i * 1e-3)
-        elapsed = time.perf_counter() - start
+        elapsed, cpu = time.perf_counter() - start, time.thread_time() - cpu_start
         if i >= args.warmup:
             times.append(elapsed)
+            cpu_times.append(cpu)
         statuses.add(command.status)
         q, v = simulator.step(q, v, command.qdd, controller.contacts.values())
     times_us = np.array(times) * 1e6
     print(json.dumps({"variant": args.variant, "median_us": float(np.median(times_us)),
                       "p90_us": float(np.percentile(times_us, 90)),
+                      "cpu_median_us": float(np.median(cpu_times)) * 1e6,
                       "statuses": sorted(statuses), "final_qdd_norm":
                       float(np.linalg.norm(command.qdd))}))
 

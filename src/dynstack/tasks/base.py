@@ -238,13 +238,15 @@ class RowBlock:
     def empty(cls, layout: RowLayout, nv: int, na: int, contacts: Mapping) -> RowBlock:
         """A zeroed block of its own for ``layout`` (what :meth:`Task.compute` fills)."""
         m = layout.n_rows
-        columns, start = {}, 0
-        for name, contact in contacts.items():
-            columns[name] = slice(start, start + contact.n_forces)
-            start += contact.n_forces
-        return cls(np.zeros((m, nv)), np.zeros((m, na)) if layout.on_tau else None,
-                   np.zeros((m, start)) if layout.on_forces else None, columns,
-                   np.zeros(m), np.zeros(m), layout.on_qdd)
+        columns, E_f = {}, None
+        if layout.on_forces:
+            start = 0
+            for name, contact in contacts.items():
+                columns[name] = slice(start, start + contact.n_forces)
+                start += contact.n_forces
+            E_f = np.zeros((m, start))
+        return cls(np.zeros((m, nv)), np.zeros((m, na)) if layout.on_tau else None, E_f,
+                   columns, np.zeros(m), np.zeros(m), layout.on_qdd)
 
     def rows(self) -> TaskRows:
         """The block as a ``TaskRows`` (its arrays, not copies; no q̈ block for rows that
@@ -361,18 +363,47 @@ class LayoutChanged(Exception):
 
 
 def checked_copy(rows, block: RowBlock, nv: int, na: int, contacts: Mapping) -> None:
-    """Copy a task's ``rows`` (from its ``compute``) into ``block`` after checking them.
+    """Copy a task's ``rows`` (from its ``compute``) into ``block`` after checking their
+    shapes (their values are checked by :func:`invalid_values`, when the cycle's levels
+    turn out invalid: a NaN reaches them whatever the formulation).
 
     Raises LayoutChanged when they do not fit the block, and ValueError for rows that are
-    not a ``TaskRows``, or have a block of the wrong width, a NaN or an inverted bound.
+    not a ``TaskRows``, or have a block of the wrong width.
     """
     if not isinstance(rows, TaskRows):
         raise ValueError(f"compute() returned {type(rows).__name__}, expected TaskRows")
     if (rows.n_rows != block.lower.shape[0] or (rows.E_tau is not None and block.E_tau is None)
             or (rows.E_f and block.E_f is None)):
         raise LayoutChanged
-    rows.check(nv, na, contacts)
+    m = block.lower.shape[0]
+    for argname, rows_block, width in (("E_qdd", rows.E_qdd, nv), ("E_tau", rows.E_tau, na)):
+        if rows_block is not None:
+            _check_block(argname, rows_block, m, width, False)
+    for name, rows_block in (rows.E_f or {}).items():
+        if name not in contacts:
+            raise ValueError(f"E_f refers to contact {name!r}, which is not active "
+                             f"(active: {sorted(contacts)})")
+        _check_block(f"E_f[{name!r}]", rows_block, m, contacts[name].n_forces, False)
+    for argname, bound in (("lower", rows.lower), ("upper", rows.upper)):
+        if getattr(bound, "shape", None) != (m,):
+            raise ValueError(f"{argname} has shape {getattr(bound, 'shape', None)}, "
+                             f"expected ({m},)")
     copy_rows(rows, block)
+
+
+def invalid_values(block: RowBlock) -> str | None:
+    """What is wrong with the values of a block (a NaN or inf in a row block, a NaN or an
+    inverted bound), or None."""
+    for argname, array in (("E_qdd", block.E_qdd), ("E_tau", block.E_tau), ("E_f", block.E_f)):
+        if array is not None and not _finite(array):
+            return f"{argname} contains NaN or inf"
+    if _has_nan(block.lower) or _has_nan(block.upper):
+        return "lower/upper contain NaN"
+    inverted = np.flatnonzero(~(block.lower <= block.upper))
+    if inverted.size:
+        i = inverted[0]
+        return f"lower > upper on row {i} ({block.lower[i]} > {block.upper[i]})"
+    return None
 
 
 def fill_rows(task, robot, contacts: Mapping, t: float, block: RowBlock) -> None:
