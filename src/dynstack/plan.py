@@ -64,20 +64,15 @@ class StackPlan:
         self._level_rows(layouts, [len(level.tasks) for level in stack])
 
     def _allocate(self, robot, m: int) -> None:
-        """E, E_tau, E_f one after the other in one buffer (zeroed at once every cycle)."""
-        widths = (robot.nv, robot.na if self.needs_tau else 0,
-                  self.contact_set.n_forces if self.needs_forces else 0)
-        self._blocks_buffer = np.zeros(m * sum(widths))
-        parts, start = [], 0
-        for width in widths:
-            rows = m if width else 0
-            parts.append(self._blocks_buffer[start : start + rows * width].reshape(rows, width))
-            start += rows * width
-        if not self.needs_tau:
-            parts[1] = np.zeros((0, robot.na))
-        if not self.needs_forces:
-            parts[2] = np.zeros((0, self.contact_set.n_forces))
-        self.E, self.E_tau, self.E_f = parts
+        """E, E_tau, E_f one after the other in one buffer (zeroed at once every cycle);
+        E_tau and E_f have no rows when no task is on τ or f."""
+        nv, na, nf = robot.nv, robot.na, self.contact_set.n_forces
+        m_tau, m_f = (m if self.needs_tau else 0), (m if self.needs_forces else 0)
+        self._blocks_buffer = np.zeros(m * nv + m_tau * na + m_f * nf)
+        ends = np.cumsum([m * nv, m_tau * na, m_f * nf])
+        self.E = self._blocks_buffer[: ends[0]].reshape(m, nv)
+        self.E_tau = self._blocks_buffer[ends[0] : ends[1]].reshape(m_tau, na)
+        self.E_f = self._blocks_buffer[ends[1] : ends[2]].reshape(m_f, nf)
         self.lower, self.upper = np.zeros(m), np.zeros(m)
 
     def _blocks(self, robot, tasks, layouts) -> None:
@@ -94,7 +89,6 @@ class StackPlan:
             write = task.write_rows if task.writes_in_place() else _checked_writer(task, nv, na)
             self.writers.append((write, block, task, level_name))
             row += layout.n_rows
-        self._layouts = layouts
 
     def _level_rows(self, layouts, tasks_per_level) -> None:
         """Each level's rows as a TaskRows of views of the stacked arrays."""
