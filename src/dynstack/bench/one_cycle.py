@@ -3,9 +3,10 @@
 - a stack with a user's own task (:mod:`dynstack.bench.user_task`: a subclass of
   ``PostureTask`` overriding ``compute``, and a ``Task`` written from scratch) against the
   same stack of built-in tasks;
-- the waist scenario (RED, active_set) on this code against a frozen copy of an earlier
+- the same stack of built-in tasks on this code against a frozen copy of an earlier
   commit (:data:`BASELINE_COMMIT`, taken from the repository's history by ``git
-  archive``), both run by :mod:`dynstack.bench.fresh_run` of their own version.
+  archive``): :mod:`dynstack.bench.user_task` uses the public API only, so the same
+  script runs on both versions (the scenarios' stacks may differ between them).
 
 Each figure is the best median and p90 of :data:`PAIRS` runs per side: the machine is
 shared, and the runs of one pair are made one after the other, under the same load.
@@ -74,17 +75,17 @@ def baseline_source(commit: str = BASELINE_COMMIT) -> Path | None:
     return target / "src"
 
 
-def _fresh_waist(cycles: int, source: Path | None) -> dict:
-    """:mod:`dynstack.bench.fresh_run`'s waist run (RED, active_set) of the dynstack in
-    ``source`` (None: this one)."""
-    command = [sys.executable, "-m", "dynstack.bench.fresh_run", "waist", "red", "active_set",
-               str(cycles)]
+def _stack_run(cycles: int, source: Path | None) -> dict:
+    """:mod:`dynstack.bench.user_task`'s built-in stack (this file of it) run on the
+    dynstack in ``source`` (None: this one), in a fresh process."""
+    command = [sys.executable, str(Path(__file__).with_name("user_task.py")), "--variant",
+               "builtin", "--cycles", str(cycles)]
     if source is None:
-        return json_from_child(command, "waist run (this code)")
+        return json_from_child(command, "built-in stack (this code)")
     previous = os.environ.get("PYTHONPATH")
     os.environ["PYTHONPATH"] = str(source)
     try:
-        return json_from_child(command, f"waist run ({BASELINE_COMMIT})")
+        return json_from_child(command, f"built-in stack ({BASELINE_COMMIT})")
     finally:
         if previous is None:
             os.environ.pop("PYTHONPATH")
@@ -93,20 +94,21 @@ def _fresh_waist(cycles: int, source: Path | None) -> dict:
 
 
 def baseline_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict | None:
-    """{"runs": {"this", "baseline"} -> [{median_us, p90_us}], "best"} of the waist scenario
-    on this code and on :data:`BASELINE_COMMIT`, alternating in fresh processes (after one
-    run of the baseline that compiles its kernels); None without the baseline's source."""
+    """{"runs": {"this", "baseline"} -> [{median_us, p90_us}], "best"} of the built-in
+    stack on this code and on :data:`BASELINE_COMMIT`, alternating in fresh processes
+    (after one run of the baseline that compiles its kernels); None without the
+    baseline's source."""
     source = baseline_source()
     if source is None:
         log(f"  no baseline: commit {BASELINE_COMMIT} is not in this checkout's history")
         return None
-    _fresh_waist(50, source)  # its first run compiles its kernels
+    _stack_run(50, source)  # its first run compiles its kernels
     runs = {"this": [], "baseline": []}
     for _ in range(pairs):
         for side, where in (("this", None), ("baseline", source)):
-            out = _fresh_waist(cycles, where)["cycle_us"]
-            runs[side].append({"median_us": out["median"], "p90_us": out["p90"]})
-    log(f"  waist cycle medians per pair, this / {BASELINE_COMMIT} (µs): " + ", ".join(
+            out = _stack_run(cycles, where)
+            runs[side].append({"median_us": out["median_us"], "p90_us": out["p90_us"]})
+    log(f"  built-in stack cycle medians per pair, this / {BASELINE_COMMIT} (µs): " + ", ".join(
         f"{a['median_us']:.0f} / {b['median_us']:.0f}"
         for a, b in zip(runs["this"], runs["baseline"])))
     return {"kind": "baseline", "commit": BASELINE_COMMIT, "cycles": cycles, "runs": runs,
@@ -131,7 +133,8 @@ def one_cycle_goals(rows: list[dict]) -> list[tuple]:
     if baseline:
         best = baseline["best"]
         out.append((
-            f"waist cycle median / the same on {baseline['commit']} (RED, active_set)",
+            f"built-in stack's cycle median / the same on {baseline['commit']} (RED, "
+            "active_set)",
             best["this"]["median_us"] / best["baseline"]["median_us"], 1.10,
             f"{best['this']['median_us']:.0f} µs vs {best['baseline']['median_us']:.0f} µs: "
             f"the best of {len(baseline['runs']['this'])} alternating runs each (fresh "

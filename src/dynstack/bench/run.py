@@ -7,7 +7,7 @@ Sections (each prints its table as it goes; ``--json`` writes every row):
 3. TSID on the same Talos stack as the waist scenario, next to dynstack RED;
 4. growth of the cycle cost with the robot, the levels and the contacts;
 5. the one control cycle: a stack with a user's own task against the same stack of
-   built-in tasks, and the waist cycle against a frozen earlier commit;
+   built-in tasks, and that stack against a frozen earlier commit;
 
 then the goals of issue 6, each said met or MISSED.
 """
@@ -497,7 +497,7 @@ def main(
         log=log,
     )
 
-    log("\n5. The one control cycle: a user's task, and the waist against a frozen commit")
+    log("\n5. The one control cycle: a user's task, and the stack against a frozen commit")
     from dynstack.bench.one_cycle import baseline_runs, user_task_runs
 
     one_cycle_rows = [user_task_runs(config["one_cycle_cycles"], config["one_cycle_pairs"], log)]
