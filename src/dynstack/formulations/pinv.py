@@ -1,6 +1,6 @@
 """Projected inverse dynamics with recursive pseudo-inverses (paper Sec. II-B, eq. 11-16).
 
-The decision variable is x = τ. The contact forces are eliminated first (11):
+The decision variable is x = τ (or a change of variable of τ, below). The contact forces are eliminated first (11):
 
     (J6 A⁻¹ J6ᵀ) f6 = rhs6 − J6 A⁻¹ (Sᵀ τ − b),
 
@@ -15,7 +15,20 @@ equality level k is then solved in the freedom the levels above left (15-16):
     τ ← τ + Z (A_k Z)⁺ (b_k − A_k τ),   Z ← Z · basis of ker(A_k Z),
 
 starting from τ = 0 and Z = I, so the last freedom is spent on the smallest ‖τ‖
-(the pseudo-inverse, W = I, in eq. 14; eq. 7 for a robot without contact).
+(``weighting="identity"``, the default: the pseudo-inverse, W = I in eq. 14; eq. 7 for
+a fixed-base robot without contact).
+
+``weighting="paper"`` weights every inverse by eq. (14)'s W = S A⁻¹ N Sᵀ, the choice of
+the paper's reference [15]: each level is then solved in the metric τᵀ W τ, so the
+solution is "the minimal W-norm solution" the paper names below eq. (14), and the
+projectors of eq. (15-16) are taken along W. W is symmetric positive semi-definite
+(A⁻¹ N = B P Bᵀ with the paper's B and P, eq. 21-26); its kernel holds the torques
+that only change the internal contact forces (no q̈), on which the metric is completed
+by ‖W‖ times the Euclidean norm, so a stack of motion tasks leaves them at zero (the
+generalized inverse W⁺ Xᵀ (X W⁺ Xᵀ)⁺ of X = J A⁻¹ N Sᵀ). For a fixed-base robot
+without contact, W = A⁻¹ and one task gives eq. (8), τ = Jᵀ Λ (ë* − J̇ q̇ + J A⁻¹ b).
+It is computed as a change of variable: x = y with τ = T y and ‖y‖² = τᵀ M τ
+(M the completed metric), so the same recursion runs on y.
 
 The method cannot take inequalities (no unilaterality, no ZMP, no joint limits):
 they raise unless ``drop_inequalities=True``, in which case the inequality rows are
@@ -32,7 +45,27 @@ from dynstack.formulations.contact_set import ContactSet
 from dynstack.formulations.maps import AffineMap, PhysicalMaps
 
 DEFAULT_RANK_THRESHOLD = 1e-8
-"""Relative singular-value threshold of every pseudo-inverse of this formulation."""
+"""Relative singular-value threshold of every pseudo-inverse of this formulation (and
+the relative eigenvalue threshold of the kernel of W with ``weighting="paper"``)."""
+
+WEIGHTINGS = ("identity", "paper")
+"""The metrics of the torque: ``identity`` (W = I, eq. 7 on a fixed base) and ``paper``
+(eq. 14's W = S A⁻¹ N Sᵀ, eq. 8 on a fixed base)."""
+
+
+def torque_metric_basis(W: np.ndarray, threshold: float) -> np.ndarray:
+    """T with Tᵀ M T = I, M = W + ‖W‖ Π the completed metric of ``weighting="paper"``.
+
+    W (na × na) symmetric positive semi-definite; Π the projector on its kernel (the
+    eigenvalues ≤ ``threshold`` × the largest). With τ = T y, ‖y‖² = τᵀ M τ, which is
+    τᵀ W τ on the range of W. An all-zero W gives T = I.
+    """
+    eigenvalues, U = np.linalg.eigh(0.5 * (W + W.T))
+    largest = eigenvalues[-1] if eigenvalues.size else 0.0
+    if not largest > 0:
+        return np.eye(W.shape[0])
+    metric = np.where(eigenvalues > threshold * largest, eigenvalues, largest)
+    return U / np.sqrt(metric)
 
 
 def _pinv(M: np.ndarray, threshold: float) -> np.ndarray:
@@ -45,16 +78,28 @@ def _pinv(M: np.ndarray, threshold: float) -> np.ndarray:
 
 
 class ProjectedPseudoInverse(Formulation):
-    """Paper Sec. II-B (PINV)."""
+    """Paper Sec. II-B (PINV).
+
+    Args:
+        drop_inequalities: skip the inequality rows (listed in ``Command.skipped``)
+            instead of raising.
+        rank_threshold: relative singular-value threshold of the pseudo-inverses.
+        weighting: the torque metric of eq. (14): ``"identity"`` (W = I, the default)
+            or ``"paper"`` (W = S A⁻¹ N Sᵀ, the paper's [15]).
+    """
 
     name = "pinv"
     accepts_inequalities = False
 
-    def __init__(self, drop_inequalities: bool = False, rank_threshold: float = DEFAULT_RANK_THRESHOLD):
+    def __init__(self, drop_inequalities: bool = False, rank_threshold: float = DEFAULT_RANK_THRESHOLD,
+                 weighting: str = "identity"):
         if not rank_threshold > 0:
             raise ValueError(f"rank_threshold must be > 0, got {rank_threshold!r}")
+        if weighting not in WEIGHTINGS:
+            raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
         self.drop_inequalities = drop_inequalities
         self.rank_threshold = rank_threshold
+        self.weighting = weighting
 
     def build(self, robot, contact_set: ContactSet, needs_tau: bool, needs_forces: bool) -> Problem:
         nv, na = robot.nv, robot.na
@@ -79,13 +124,21 @@ class ProjectedPseudoInverse(Formulation):
             wrench_matrix = -Lambda_c @ J6_Ainv_St
             wrench_offset = Lambda_c @ (contact_set.rhs6 + J6_Ainv_b)
             split = _pinv(contact_set.X.T, self.rank_threshold)
-            forces = AffineMap(split @ wrench_matrix, split @ wrench_offset, slice(0, na))
+            force_matrix, force_offset = split @ wrench_matrix, split @ wrench_offset
         else:
             qdd_matrix, qdd_offset = Ainv_St, -Ainv_b
+        T = None  # τ = x
+        if self.weighting == "paper":
+            T = torque_metric_basis(qdd_matrix[actuated], self.rank_threshold)  # W = S A⁻¹ N Sᵀ
+            qdd_matrix = qdd_matrix @ T
+        if contact_set.n_contacts:
+            if T is not None:
+                force_matrix = force_matrix @ T
+            forces = AffineMap(force_matrix, force_offset, slice(0, na))
         maps = PhysicalMaps(
             n_x=na,
             qdd=AffineMap(qdd_matrix, qdd_offset, slice(0, na)),
-            tau=AffineMap(None, np.zeros(na), slice(0, na)),
+            tau=AffineMap(T, np.zeros(na), slice(0, na)),
             forces=forces,
         )
         return Problem(maps=maps, hard_levels=[], contact_set=contact_set)
@@ -108,10 +161,12 @@ class ProjectedPseudoInverse(Formulation):
     def solve(self, levels, solver: str = "pinv", warm_start=None) -> Solution:
         """Recursive pseudo-inverses (15-16) over the equality rows of the stacked ``levels``.
 
+        Starting from x = 0, the result is the hierarchical least-squares solution of
+        smallest ‖x‖: ‖τ‖, or τᵀ M τ with ``weighting="paper"`` (x = y, τ = T y).
         ``solver`` and ``warm_start`` are ignored: the pseudo-inverse recursion is the solver.
         """
         n = levels.n
-        tau = np.zeros(n)
+        x = np.zeros(n)
         Z = np.eye(n)
         skipped = []
         for k, name in enumerate(levels.names):
@@ -124,15 +179,15 @@ class ProjectedPseudoInverse(Formulation):
             U, s, Wt = np.linalg.svd(AZ, full_matrices=True)
             rank = int(np.count_nonzero(s > self.rank_threshold * s[0])) if s.size and s[0] > 0 else 0
             if rank:
-                z = Wt[:rank].T @ ((U[:, :rank].T @ (b_k - A_k @ tau)) / s[:rank])
-                tau = tau + Z @ z
+                z = Wt[:rank].T @ ((U[:, :rank].T @ (b_k - A_k @ x)) / s[:rank])
+                x = x + Z @ z
             Z = Z @ Wt[rank:].T
         return Solution(
-            x=tau, status="OPTIMAL", iterations=len(levels.names), active_set=None, ok=True,
+            x=x, status="OPTIMAL", iterations=len(levels.names), active_set=None, ok=True,
             skipped=skipped,
         )
 
     def decode(self, problem: Problem, x: np.ndarray):
         maps = problem.maps
         f = maps.forces.apply(x) if maps.forces is not None else np.zeros(0)
-        return maps.qdd.apply(x), x.copy(), f
+        return maps.qdd.apply(x), maps.tau.apply(x), f
