@@ -27,8 +27,11 @@ dynamics and contact hold by construction. If the contacts cannot balance the ba
 (no contact, or D of rank < 6), the unbalanced directions become a first equality
 level ("underactuation") on u.
 
-The solver's last freedom is spent on min ‖(u, ψ)‖; ‖u‖ = ‖B⁻¹ q̈‖ = ‖q̈‖_A, so with no
-contact RED picks the inertia-weighted solution of eq. (8).
+The solver's last freedom is spent on min ‖(u, ψ)‖. Without contact u = B⁻¹ q̈ and
+‖u‖² = q̈ᵀ A q̈, so on a fixed base RED gives the least q̈ᵀ A q̈: one task gives
+q̈ = A⁻¹ Jᵀ Λ (ë* − J̇ q̇), τ = Jᵀ Λ (ë* − J̇ q̇) + b with Λ = (J A⁻¹ Jᵀ)⁻¹. That is not
+eq. (8), τ = Jᵀ Λ (ë* − J̇ q̇ + J A⁻¹ b), the least τᵀ A⁻¹ τ; a last level C⁻¹ τ = 0
+(A = C Cᵀ) turns it into eq. (8) (docs/formulations.md, "Fixed-base laws").
 """
 
 from __future__ import annotations
