@@ -6,7 +6,7 @@ import pytest
 
 from robot_test_states import random_state
 
-from dynstack.robot import load_robot
+from dynstack.robot import QUATERNION_NORM_TOLERANCE, load_robot
 from dynstack.robot import model as model_module
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -208,13 +208,52 @@ def test_update_validates_its_arguments(robots):
         broken_v[3] = bad
         with pytest.raises(ValueError, match="v contains NaN or inf"):
             robot.update(q, broken_v)
-    scaled = q.copy()
-    scaled[3:7] *= 1.0 + 1e-5
-    with pytest.raises(ValueError, match="quaternion"):
-        robot.update(scaled, v)
-    nearly_unit = q.copy()
-    nearly_unit[3:7] *= 1.0 + 1e-7
-    robot.update(nearly_unit, v)
+
+
+@pytest.mark.parametrize("scale", [1.0 - 0.9 * QUATERNION_NORM_TOLERANCE, 1.0 + 1e-7,
+                                   1.0 + 0.9 * QUATERNION_NORM_TOLERANCE])
+def test_a_quaternion_within_the_tolerance_is_normalised(robots, scale):
+    robot = robots("talos")
+    rng = np.random.default_rng(3)
+    q, v = random_state(robot, rng)
+    given = q.copy()
+    given[3:7] *= scale
+    passed = given.copy()
+    robot.update(passed, v)
+    np.testing.assert_array_equal(passed, given)  # the caller's array is not modified
+    assert abs(np.linalg.norm(robot.q[3:7]) - 1.0) <= 1e-15
+    np.testing.assert_allclose(robot.q[3:7], q[3:7], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(robot.q[:3], q[:3])
+    np.testing.assert_array_equal(robot.q[7:], q[7:])
+    # the cache is that of the unit quaternion (Pinocchio's own crba and rnea)
+    data = robot.model.createData()
+    A = pin.crba(robot.model, data, q)
+    A = np.triu(A) + np.triu(A, 1).T
+    np.testing.assert_allclose(robot.A, A, rtol=0, atol=1e-12 * np.abs(A).max())
+    b = pin.rnea(robot.model, data, q, v, np.zeros(robot.nv))
+    np.testing.assert_allclose(robot.b, b, rtol=0, atol=1e-12 * (1 + np.abs(b).max()))
+
+
+@pytest.mark.parametrize("scale", [1.0 - 1.1 * QUATERNION_NORM_TOLERANCE,
+                                   1.0 + 1.1 * QUATERNION_NORM_TOLERANCE, 2.0, 0.0])
+def test_a_quaternion_beyond_the_tolerance_raises_before_any_change(robots, scale):
+    robot = robots("talos")
+    rng = np.random.default_rng(4)
+    q, v = random_state(robot, rng)
+    robot.update(q, v)
+    before = {name: np.copy(getattr(robot, name))
+              for name in ("q", "v", "A", "b", "com", "com_velocity", "com_drift", "J_com")}
+    hand = robot.frames["right_hand"]
+    placement = robot.placement(hand).homogeneous.copy()
+    jacobian = robot.jacobian(hand).copy()
+    bad = q.copy()
+    bad[3:7] *= scale
+    with pytest.raises(ValueError, match=r"quaternion, its norm is .* expected 1 within 0\.001"):
+        robot.update(bad, v)
+    for name, value in before.items():
+        np.testing.assert_array_equal(getattr(robot, name), value, err_msg=name)
+    np.testing.assert_array_equal(robot.placement(hand).homogeneous, placement)
+    np.testing.assert_array_equal(robot.jacobian(hand), jacobian)
 
 
 def test_failed_update_keeps_the_previous_state(robots):

@@ -50,14 +50,15 @@ from numpy.lib.stride_tricks import as_strided
 
 from dynstack.robot._frame_kernels import (JOINT_PLACEMENT_SIZE, com_terms_from_joints,
                                            frames_from_joints)
-from dynstack.robot._state_kernels import state_is_valid
+from dynstack.robot._state_kernels import normalize_state
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
-QUATERNION_NORM_TOLERANCE = 1e-6
-"""Largest accepted | ‖quat‖ − 1 | of the free-flyer quaternion in ``update``. The
-configuration is refused rather than silently normalised: a drifting integrator is a bug
-the caller must see."""
+QUATERNION_NORM_TOLERANCE = 1e-3
+"""Largest | ‖quat‖ − 1 | (relative to the unit norm) of the free-flyer quaternion that
+``update`` accepts; it divides such a quaternion by its norm. Round-off, a logged or
+single-precision state and an integrator between its renormalisations stay far below
+it; a norm off by more is a caller's bug (a wrong layout or integration), refused."""
 
 
 @dataclass(frozen=True)
@@ -316,12 +317,17 @@ class Robot:
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Evaluate the model at (q, v): one call per control cycle.
 
+        The free-flyer quaternion q[3:7] is normalised when its norm is within
+        ``QUATERNION_NORM_TOLERANCE`` of 1 (``Robot.q`` is then the normalised copy; the
+        caller's array is not modified).
+
         Raises ValueError when q or v have the wrong shape, contain NaN/inf, or when the
-        free-flyer quaternion is not unit within ``QUATERNION_NORM_TOLERANCE``.
+        quaternion's norm is farther from 1; the Robot's state and cache are then those of
+        the previous update.
         """
         q, v = np.array(q, dtype=float), np.array(v, dtype=float)
         if (q.shape != (self.nq,) or v.shape != (self.nv,)
-                or not state_is_valid(q, v, self.has_free_flyer, QUATERNION_NORM_TOLERANCE)):
+                or not normalize_state(q, v, self.has_free_flyer, QUATERNION_NORM_TOLERANCE)):
             self._raise_invalid_state(q, v)
         self.q, self.v = q, v
         model, data = self.model, self.data
@@ -372,7 +378,8 @@ class Robot:
         self._checked(v, "v", self.nv)
         norm = math.sqrt(q[3:7] @ q[3:7])
         raise ValueError(f"q[3:7] is the free-flyer quaternion, its norm is {norm!r}, "
-                         f"expected 1 within {QUATERNION_NORM_TOLERANCE} for {self.name}")
+                         f"expected 1 within {QUATERNION_NORM_TOLERANCE} for {self.name} "
+                         "(QUATERNION_NORM_TOLERANCE: a norm within it is normalised)")
 
     def _checked(self, value, label: str, size: int) -> np.ndarray:
         array = np.array(value, dtype=float)
