@@ -18,6 +18,7 @@ import pinocchio as pin
 import pytest
 
 from dynstack import Contact, Controller
+from dynstack.formulations.pinv import torque_metric_basis
 from dynstack.tasks import SE3Task
 
 KP = 20.0
@@ -111,3 +112,23 @@ def test_the_two_metrics_differ_and_paper_leaves_ker_w_alone(case):
     kernel = U[:, eigenvalues <= 1e-10 * eigenvalues[-1]]
     assert kernel.shape[1] > 0
     assert np.abs(kernel.T @ paper).max() <= 1e-9 * (1 + np.abs(paper).max())
+
+
+def test_torque_metric_basis_whitens_the_completed_metric():
+    """Tᵀ M T = I with M = W + ‖W‖ Π (Π the projector on ker W): ‖y‖² = τᵀ W τ on
+    range(W), ‖W‖ ‖τ‖² on ker W; an all-zero W gives T = I."""
+    rng = np.random.default_rng(7)
+    n, rank = 8, 5
+    R = rng.standard_normal((n, rank))
+    W = R @ R.T
+    T = torque_metric_basis(W, 1e-8)
+    eigenvalues, U = np.linalg.eigh(W)
+    kernel = U[:, :n - rank]
+    M = W + eigenvalues[-1] * kernel @ kernel.T
+    np.testing.assert_allclose(T.T @ M @ T, np.eye(n), atol=1e-10)
+    y = rng.standard_normal(n)
+    tau = T @ y
+    range_part = tau - kernel @ (kernel.T @ tau)
+    np.testing.assert_allclose(range_part @ W @ range_part + eigenvalues[-1] * np.sum((kernel.T @ tau) ** 2),
+                               y @ y, rtol=1e-10)
+    np.testing.assert_array_equal(torque_metric_basis(np.zeros((3, 3)), 1e-8), np.eye(3))

@@ -1,6 +1,7 @@
 """Projected inverse dynamics with recursive pseudo-inverses (paper Sec. II-B, eq. 11-16).
 
-The decision variable is x = τ (or a change of variable of τ, below). The contact forces are eliminated first (11):
+The decision variable is x = τ (or a change of variable of τ, below). The contact
+forces are eliminated first (11):
 
     (J6 A⁻¹ J6ᵀ) f6 = rhs6 − J6 A⁻¹ (Sᵀ τ − b),
 
@@ -20,7 +21,7 @@ a fixed-base robot without contact).
 
 ``weighting="paper"`` weights every inverse by eq. (14)'s W = S A⁻¹ N Sᵀ, the choice of
 the paper's reference [15]: each level is then solved in the metric τᵀ W τ, so the
-solution is "the minimal W-norm solution" the paper names below eq. (14), and the
+solution is "the minimal W-norm solution" that Sec. II-B-2 says (14) is, and the
 projectors of eq. (15-16) are taken along W. W is symmetric positive semi-definite
 (A⁻¹ N = B P Bᵀ with the paper's B and P, eq. 21-26); its kernel holds the torques
 that only change the internal contact forces (no q̈), on which the metric is completed
