@@ -59,6 +59,7 @@ def test_rows_have_the_schema_and_finite_positive_times(result):
         ("waist", "hqp"),
         ("waist", "red"),
     }
+    assert [r["weighting"] for r in paper if r["formulation"] == "pinv"] == ["paper"]  # eq. (14)
     assert any(r["kind"] == "backend_replay" for r in cases)
     assert any(r["kind"] == "growth" for r in cases)
     for row in cases:

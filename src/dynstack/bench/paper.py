@@ -1,7 +1,10 @@
 """The paper's cost comparison (Sec. IV): per scenario and formulation, the formulation
 and solver time of every control cycle, from the run log's ``formulation_time`` and
 ``solver_time`` columns (the controller's own split: solver = the HQP or
-pseudo-inverse call; formulation = the rest of the cycle, Pinocchio included)."""
+pseudo-inverse call; formulation = the rest of the cycle, Pinocchio included).
+
+PINV runs as the paper's (Sec. II-B, eq. 14): ``weighting="paper"``, W = S A⁻¹ N Sᵀ
+(:data:`PINV_OPTIONS`), with its inequalities dropped (the scenarios' default for pinv)."""
 
 from __future__ import annotations
 
@@ -9,6 +12,15 @@ import numpy as np
 
 from dynstack.bench.common import WARMUP_CYCLES, stats
 from dynstack.command import PHASES
+
+
+PINV_OPTIONS = {"weighting": "paper"}
+"""The formulation options of PINV in the paper comparison (eq. 14's weighting)."""
+
+
+def formulation_options(formulation: str, options: dict) -> dict:
+    """``options`` with :data:`PINV_OPTIONS` under them for pinv (an explicit option wins)."""
+    return {**PINV_OPTIONS, **options} if formulation == "pinv" else dict(options)
 
 
 def _hook_active_tasks(scenario) -> list:
@@ -81,9 +93,11 @@ def run_case(
     **controller_options,
 ):
     """Run ``cycles`` (+ warm-up) cycles of a scenario; return (row, log).
-    ``controller_options`` go to the Controller (e.g. ``compiled=False``)."""
+    ``controller_options`` go to the Controller (e.g. ``compiled=False``); pinv gets
+    :data:`PINV_OPTIONS` unless they say otherwise."""
     from dynstack.scenarios import make
 
+    controller_options = formulation_options(formulation, controller_options)
     scenario = make(
         scenario_name,
         robot=robot,
@@ -96,7 +110,10 @@ def run_case(
     scenario.duration = n * dt
     active = _hook_active_tasks(scenario)
     log = scenario.run()
-    return row_from_log(log, active, warm=scenario.controller.warm_start, warmup=warmup), log
+    row = row_from_log(log, active, warm=scenario.controller.warm_start, warmup=warmup)
+    if formulation == "pinv":
+        row["weighting"] = scenario.controller.formulation.weighting
+    return row, log
 
 
 def replayed_times(log, warmup: int = WARMUP_CYCLES, **controller_options) -> dict:
@@ -111,6 +128,7 @@ def replayed_times(log, warmup: int = WARMUP_CYCLES, **controller_options) -> di
     from dynstack.scenarios import make
 
     meta = log.meta
+    controller_options = formulation_options(meta["formulation"], controller_options)
     scenario = make(meta["scenario"], robot=meta["robot"], formulation=meta["formulation"],
                     solver=meta["solver"], dt=meta["dt"], **controller_options)
     controller = scenario.controller

@@ -18,6 +18,17 @@ def _save(fig, path: Path) -> Path:
     plt.close(fig)
     return path
 
+def _pinv_weighting(cases) -> str:
+    """The sentence on PINV's torque metric in the paper rows of ``cases``."""
+    weightings = {r.get("weighting") for r in cases
+                  if r.get("kind") == "paper" and r.get("formulation") == "pinv"}
+    if weightings == {"paper"}:
+        return ("PINV weights its inverses as the paper's eq. (14), W = S A⁻¹ N Sᵀ "
+                "(`weighting=\"paper\"`), its inequalities dropped.")
+    return ("PINV's weighting is not recorded in this run (runs before the `weighting` "
+            "option: W = I), its inequalities dropped.")
+
+
 def _f(value, digits=0):
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
@@ -243,7 +254,8 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
         "",
         (
             "Formulation = the whole cycle but the solver call (Pinocchio included); solver = "
-            "the HQP call (HQP, RED) or the pseudo-inverse (PINV). Talos, dt = 1 ms; waist: "
+            f"the HQP call (HQP, RED) or the pseudo-inverse (PINV). {_pinv_weighting(cases)} "
+            "Talos, dt = 1 ms; waist: "
             "the whole scenario, lotus and arm_step: their first cycles (see `cycles`)."
         ),
         "",
