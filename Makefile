@@ -1,14 +1,25 @@
 # Two commands do all the set-up on a fresh machine: `make test` and `make demo`.
-# Both create .venv when missing and install dynstack with its test extras into it.
+# Both create the venv when missing and install dynstack with its test extras into it.
+# PYTHON: the interpreter that makes the venv (3.11 to 3.13; default python3.11);
+# VENV: its folder (default .venv). One venv per Python version, e.g.
+#     make test PYTHON=python3.13 VENV=.venv-py3.13
 PYTHON ?= python3.11
-VENV := .venv
+VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# The interpreter's own path; a pyenv shim (python3.13) runs only the versions pyenv has
+# selected, so when PYTHON does not run as it is, pyenv is asked which installed version
+# provides it.
+PYTHON_PATH = $(PYTHON) -c 'import sys; print(sys.executable)' 2>/dev/null \
+	|| PYENV_VERSION=$$(pyenv whence $(PYTHON) 2>/dev/null | tail -n 1) \
+	   $(PYTHON) -c 'import sys; print(sys.executable)' 2>/dev/null
 
 .PHONY: test demo bench clean clean-kernels
 
 $(STAMP): pyproject.toml
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	test -x $(PY) || { python=$$($(PYTHON_PATH)) \
+	    || { echo "$(PYTHON) does not run, nor through pyenv" >&2; exit 1; }; \
+	  "$$python" -m venv $(VENV); }
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
