@@ -132,3 +132,20 @@ def test_torque_metric_basis_whitens_the_completed_metric():
     np.testing.assert_allclose(range_part @ W @ range_part + eigenvalues[-1] * np.sum((kernel.T @ tau) ** 2),
                                y @ y, rtol=1e-10)
     np.testing.assert_array_equal(torque_metric_basis(np.zeros((3, 3)), 1e-8), np.eye(3))
+
+
+def test_on_a_full_stack_the_weighting_does_not_change_the_torques(robots):
+    """Exp. A's 7-level stack ends with damping, which fixes q̈: the levels fix τ up to
+    ker W, on which both metrics are Euclidean, so both weightings give one τ."""
+    from formulation_cases import random_state, seven_level_controller
+
+    robot = robots("talos")
+    torques = {}
+    for weighting in ("identity", "paper"):
+        rng = np.random.default_rng(11)
+        q, v = random_state(robot, rng)
+        controller = seven_level_controller(robot, q, v, rng, formulation="pinv",
+                                            drop_inequalities=True, weighting=weighting)
+        torques[weighting] = controller.step(q, v, 0.0).tau
+    scale = 1.0 + np.abs(torques["identity"]).max()
+    assert np.abs(torques["identity"] - torques["paper"]).max() <= 1e-8 * scale
