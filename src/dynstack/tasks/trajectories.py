@@ -9,19 +9,24 @@ convention of ``Robot.velocity``/``Robot.drift``).
 Before the first keyframe time the first keyframe is held, after the last the last one
 is held (zero velocity and acceleration).
 
-Placement trajectories (``MinJerkSE3``, ``Constant`` of a ``pin.SE3``) also offer
-``sample_homogeneous(t) -> (H (4, 4), motion (2, 6))``: the same sample as arrays, the
-homogeneous matrix of the placement and the rows (velocity, acceleration), without
-building a ``pin.SE3`` (what ``SE3Task`` reads every cycle). The sampling arithmetic
-runs in the numba kernels of ``dynstack.tasks._kernels``.
+Recorded references (``Sampled``, ``SampledSE3``, from arrays or from CSV/NPZ files such
+as a run's log) are C2 cubic splines through the samples, on SE(3) for placements.
+
+Placement trajectories (``MinJerkSE3``, ``SampledSE3``, ``Constant`` of a ``pin.SE3``)
+also offer ``sample_homogeneous(t) -> (H (4, 4), motion (2, 6))``: the same sample as
+arrays, the homogeneous matrix of the placement and the rows (velocity, acceleration),
+without building a ``pin.SE3`` (what ``SE3Task`` reads every cycle). The min-jerk sampling
+arithmetic runs in the numba kernels of ``dynstack.tasks._kernels``.
 """
 
 from __future__ import annotations
 
 from itertools import pairwise
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from scipy.interpolate import CubicSpline
 
 from dynstack.tasks._kernels import min_jerk_sample, min_jerk_se3_sample
 
@@ -169,3 +174,284 @@ class MinJerkSE3:
         min_jerk_se3_sample(self.times, self._positions, self._position_deltas, self._rotations,
                             self._rotation_deltas, float(t), homogeneous, motion)
         return homogeneous, motion
+
+
+# -- sampled references -----------------------------------------------------------------
+
+def _sample_times(times) -> np.ndarray:
+    times = np.array(times, dtype=float)
+    if times.ndim != 1 or times.shape[0] < 2:
+        raise ValueError(f"times has shape {times.shape}, expected (n,) with n >= 2 samples")
+    if not np.isfinite(times).all():
+        raise ValueError("times contains NaN or inf")
+    if (np.diff(times) <= 0).any():
+        first = int(np.flatnonzero(np.diff(times) <= 0)[0])
+        raise ValueError(f"times must be strictly increasing, got t[{first}] = {times[first]!r} "
+                         f"then t[{first + 1}] = {times[first + 1]!r}")
+    return times
+
+
+class _CubicPieces:
+    """A C2 cubic spline through samples (n, d), as (4, n − 1, d) polynomial coefficients
+    (scipy's ``CubicSpline``, boundary condition ``bc_type``), evaluated with its first two
+    derivatives; the first and last samples are held outside [t_0, t_{n−1}]."""
+
+    def __init__(self, times: np.ndarray, values: np.ndarray, bc_type):
+        spline = CubicSpline(times, values, axis=0, bc_type=bc_type)
+        self.times = times
+        self.coefficients = np.ascontiguousarray(spline.c)  # (4, n − 1, d), highest power first
+        self.first, self.last = values[0].copy(), values[-1].copy()
+        for array in (self.times, self.coefficients, self.first, self.last):
+            array.flags.writeable = False
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        times = self.times
+        if not t > times[0]:  # also NaN: the first sample
+            return self.first.copy(), np.zeros_like(self.first), np.zeros_like(self.first)
+        if t >= times[-1]:
+            return self.last.copy(), np.zeros_like(self.last), np.zeros_like(self.last)
+        i = int(np.searchsorted(times, t, side="right")) - 1
+        s = t - times[i]
+        c3, c2, c1, c0 = self.coefficients[:, i]
+        value = ((c3 * s + c2) * s + c1) * s + c0
+        velocity = (3.0 * c3 * s + 2.0 * c2) * s + c1
+        acceleration = 6.0 * c3 * s + 2.0 * c2
+        return value, velocity, acceleration
+
+
+def _read_table(path, time: str, key: str | None, columns) -> tuple[np.ndarray, np.ndarray]:
+    """(times (n,), values (n, ...)) from a CSV file with a header row or an NPZ archive.
+
+    CSV: ``time`` names the time column, ``columns`` the value columns (default: all the
+    others, in file order). NPZ: ``time`` is the key of the (n,) times, ``key`` the key of
+    the values (n, ...), ``columns`` optional indices into their second axis.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".npz":
+        if key is None:
+            raise ValueError(f"{path}: give key=, the NPZ array of the values")
+        with np.load(path, allow_pickle=False) as data:
+            missing = [k for k in (time, key) if k not in data.files]
+            if missing:
+                raise ValueError(f"{path} has no array {missing}; it has {sorted(data.files)}")
+            times, values = np.array(data[time], dtype=float), np.array(data[key], dtype=float)
+        if columns is not None:
+            values = values[:, columns]
+        return times, values
+    with open(path, newline="") as stream:
+        header = [name.strip() for name in stream.readline().split(",")]
+    if time not in header:
+        raise ValueError(f"{path}: no time column {time!r} in the header {header}")
+    names = [name for name in header if name != time] if columns is None else list(columns)
+    unknown = [name for name in names if name not in header]
+    if unknown:
+        raise ValueError(f"{path}: no column(s) {unknown} in the header {header}")
+    table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if table.shape[1] != len(header):
+        raise ValueError(f"{path}: {table.shape[1]} values per row, {len(header)} in the header")
+    return table[:, header.index(time)], table[:, [header.index(name) for name in names]]
+
+
+class Sampled:
+    """A recorded time series of vectors (joint positions, a COM path...), interpolated by
+    a C2 cubic spline: position, velocity and acceleration are continuous and the
+    velocity and acceleration are the spline's exact derivatives.
+
+    ``sample(t) -> (value, velocity, acceleration)`` as :class:`MinJerk`; the first
+    sample is held before ``times[0]``, the last one after ``times[-1]`` (zero velocity
+    and acceleration there).
+
+    Args:
+        times: (n,) strictly increasing sample times, n >= 2.
+        values: (n, d) samples (or (n,) for a scalar).
+        bc_type: the spline's end conditions (scipy's ``CubicSpline``): ``"not-a-knot"``
+            (default: exact for cubic data), ``"clamped"`` (zero end velocities),
+            ``"natural"`` (zero end accelerations).
+    """
+
+    def __init__(self, times, values, bc_type="not-a-knot"):
+        values = np.array(values, dtype=float)
+        times = _sample_times(times)
+        if values.ndim not in (1, 2) or values.shape[0] != times.shape[0]:
+            raise ValueError(f"values has shape {values.shape}, expected ({times.shape[0]}, d) "
+                             f"or ({times.shape[0]},), one row per time")
+        if not np.isfinite(values).all():
+            raise ValueError("values contains NaN or inf")
+        self.times, self.values = times, values
+        self._scalar = values.ndim == 1
+        self._pieces = _CubicPieces(times, values.reshape(times.shape[0], -1), bc_type)
+        self.times.flags.writeable = self.values.flags.writeable = False
+
+    @classmethod
+    def load(cls, path, key: str | None = None, time: str = "t", columns=None, **options):
+        """The samples of a CSV or NPZ file (a ``dynstack run`` log is an NPZ: e.g.
+        ``Sampled.load("out/waist_red.npz", key="q", columns=slice(7, None))``, its
+        actuated joint positions).
+
+        Args:
+            path: ``*.npz`` (arrays ``time`` and ``key``) or a CSV file with a header row.
+            key: the NPZ array of the values (n, ...); unused for CSV.
+            time: the time column (CSV) or array (NPZ), default ``"t"``.
+            columns: CSV: the names of the value columns (default all but ``time``);
+                NPZ: indices or a slice into the values' second axis (default all).
+            **options: the constructor's (``bc_type``).
+        """
+        times, values = _read_table(path, time, key, columns)
+        return cls(times, values, **options)
+
+    def sample(self, t: float):
+        value, velocity, acceleration = self._pieces.evaluate(float(t))
+        if self._scalar:
+            return float(value[0]), float(velocity[0]), float(acceleration[0])
+        return value, velocity, acceleration
+
+
+def _left_jacobian_terms(phi: np.ndarray, phi_dot: np.ndarray, phi_ddot: np.ndarray):
+    """World angular velocity and acceleration of R(t) = exp3(φ(t)) R0.
+
+    With θ = |φ|, the left Jacobian of SO(3) J(φ) = I + a [φ]× + b [φ]×²,
+    a = (1 − cos θ)/θ², b = (θ − sin θ)/θ³, ω = J(φ) φ̇ and
+
+        ω̇ = J(φ) φ̈ + (a'/θ)(φ·φ̇) φ × φ̇ + (b'/θ)(φ·φ̇) φ × (φ × φ̇) + b φ̇ × (φ × φ̇),
+
+    a'/θ = (θ sin θ − 2(1 − cos θ))/θ⁴, b'/θ = ((1 − cos θ) θ − 3(θ − sin θ))/θ⁵ (their
+    Taylor series below θ = 1e-3)."""
+    theta2 = float(phi @ phi)
+    theta = np.sqrt(theta2)
+    if theta < 1e-3:
+        a = 0.5 - theta2 / 24.0
+        b = 1.0 / 6.0 - theta2 / 120.0
+        da = -1.0 / 12.0 + theta2 / 180.0
+        db = -1.0 / 60.0 + theta2 / 1260.0
+    else:
+        sin, cos = np.sin(theta), np.cos(theta)
+        a = (1.0 - cos) / theta2
+        b = (theta - sin) / (theta2 * theta)
+        da = (theta * sin - 2.0 * (1.0 - cos)) / (theta2 * theta2)
+        db = ((1.0 - cos) * theta - 3.0 * (theta - sin)) / (theta2 * theta2 * theta)
+
+    def jacobian_times(x):
+        cross = np.cross(phi, x)
+        return x + a * cross + b * np.cross(phi, cross)
+
+    omega = jacobian_times(phi_dot)
+    cross = np.cross(phi, phi_dot)
+    rate = float(phi @ phi_dot)
+    omega_dot = (jacobian_times(phi_ddot) + da * rate * cross
+                 + db * rate * np.cross(phi, cross) + b * np.cross(phi_dot, cross))
+    return omega, omega_dot
+
+
+class SampledSE3:
+    """A recorded time series of placements, interpolated on SE(3).
+
+    The position is a C2 cubic spline of the sampled origins (:class:`Sampled`); the
+    rotation a C2 cubic spline φ(t) of the rotation vectors φ_k = log3(R_k R_0ᵀ) (in the
+    tangent space at the first sample, unwrapped so that consecutive vectors differ by
+    less than π), mapped back by R(t) = exp3(φ(t)) R_0: the curve passes through every
+    sample and stays on SO(3). World axes, (linear, angular), as :class:`MinJerkSE3`:
+    velocity (ṗ, ω), acceleration (p̈, ω̇), with ω = J(φ) φ̇ (J the left Jacobian of
+    SO(3)) and ω̇ its exact time derivative.
+
+    Args:
+        times: (n,) strictly increasing sample times, n >= 2.
+        placements: n ``pin.SE3`` samples.
+        bc_type: the splines' end conditions (see :class:`Sampled`).
+
+    ``sample(t)`` returns ``(pin.SE3, velocity (6,), acceleration (6,))``;
+    ``sample_homogeneous(t)`` the same as ``(H (4, 4), motion (2, 6))``. The first
+    sample is held before ``times[0]``, the last one after ``times[-1]``.
+    """
+
+    def __init__(self, times, placements, bc_type="not-a-knot"):
+        placements = list(placements)
+        for i, placement in enumerate(placements):
+            if not isinstance(placement, pin.SE3):
+                raise ValueError(
+                    f"placements[{i}] is a {type(placement).__name__}, expected pin.SE3")
+        times = _sample_times(times)
+        if len(placements) != times.shape[0]:
+            raise ValueError(f"times has {times.shape[0]} entries but there are "
+                             f"{len(placements)} placements")
+        self.times = times
+        self.placements = [placement.copy() for placement in placements]
+        self._origin = placements[0].rotation.copy()
+        rotation_vectors = np.empty((len(placements), 3))
+        previous = np.zeros(3)
+        for k, placement in enumerate(placements):
+            rotation_vectors[k] = previous = _unwrapped(
+                pin.log3(placement.rotation @ self._origin.T), previous)
+        translations = np.array([p.translation for p in placements])
+        self._pieces = _CubicPieces(times, np.hstack((translations, rotation_vectors)), bc_type)
+        self._origin.flags.writeable = self.times.flags.writeable = False
+
+    @classmethod
+    def load(cls, path, key: str | None = None, time: str = "t",
+             columns=("x", "y", "z", "qx", "qy", "qz", "qw"), **options):
+        """The placements of a CSV or NPZ file.
+
+        CSV: a header row, the time column ``time`` and the seven ``columns`` (position,
+        then the unit quaternion in Pinocchio's order x, y, z, w). NPZ: the arrays
+        ``time`` (n,) and ``key``, either (n, 7) as in the CSV or (n, 4, 4) homogeneous
+        matrices (``columns`` is ignored).
+        """
+        if str(path).lower().endswith(".npz"):
+            times, values = _read_table(path, time, key, None)
+        else:
+            times, values = _read_table(path, time, key, list(columns))
+        if values.shape[1:] == (4, 4):
+            placements = [pin.SE3(matrix) for matrix in values]
+        elif values.shape[1:] == (7,):
+            placements = [pin.XYZQUATToSE3(row) for row in values]
+        else:
+            raise ValueError(f"{path}: values of shape {values.shape[1:]}, expected (7,) "
+                             "(x, y, z, qx, qy, qz, qw) or (4, 4)")
+        return cls(times, placements, **options)
+
+    @classmethod
+    def from_states(cls, robot, frame: str, times, qs, **options):
+        """The placements of ``frame`` at the configurations ``qs`` (n, nq) of ``robot``
+        (e.g. a :class:`dynstack.log.Log`'s ``t`` and ``q``): forward kinematics on a data
+        of its own, the robot's cache is left as it is."""
+        qs = np.asarray(qs, dtype=float)
+        if qs.ndim != 2 or qs.shape[1] != robot.nq:
+            raise ValueError(f"qs has shape {qs.shape}, expected (n, {robot.nq}) for {robot.name}")
+        model = robot.model
+        data = model.createData()
+        if not model.existFrame(frame):
+            raise ValueError(f"{robot.name} has no frame {frame!r}")
+        frame_id = model.getFrameId(frame)
+        placements = []
+        for q in qs:
+            pin.framesForwardKinematics(model, data, q)
+            placements.append(data.oMf[frame_id].copy())
+        return cls(times, placements, **options)
+
+    def sample(self, t: float):
+        homogeneous, motion = self.sample_homogeneous(t)
+        return pin.SE3(homogeneous), motion[0], motion[1]
+
+    def sample_homogeneous(self, t: float):
+        """(H (4, 4), motion (2, 6)): :meth:`sample` as arrays (see the module docstring)."""
+        value, velocity, acceleration = self._pieces.evaluate(float(t))
+        phi = value[3:]
+        homogeneous = np.eye(4)
+        homogeneous[:3, :3] = pin.exp3(phi) @ self._origin
+        homogeneous[:3, 3] = value[:3]
+        motion = np.empty((2, 6))
+        motion[0, :3], motion[1, :3] = velocity[:3], acceleration[:3]
+        motion[0, 3:], motion[1, 3:] = _left_jacobian_terms(phi, velocity[3:], acceleration[3:])
+        return homogeneous, motion
+
+
+def _unwrapped(phi: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """The rotation vector of exp3(φ) (φ from log3, |φ| <= π) closest to ``previous``:
+    φ + 2πk φ/|φ| for the integer k that minimises the distance."""
+    theta = float(np.linalg.norm(phi))
+    if theta < 1e-12:
+        axis = previous / max(float(np.linalg.norm(previous)), 1e-300)
+        k = np.round(float(previous @ axis) / (2.0 * np.pi))
+        return phi + 2.0 * np.pi * k * axis if k else phi
+    axis = phi / theta
+    k = np.round((float(previous @ axis) - theta) / (2.0 * np.pi))
+    return phi + 2.0 * np.pi * k * axis
