@@ -6,7 +6,9 @@ of the active *ground* contact points (|z| <= ``GROUND_TOLERANCE``) projected on
 ground; when a contact off the ground is active (a hand on a table, Exp. C) the ZMP
 criterion is not defined (Sec. IV-C) and the cycle is counted as N/A. The commanded
 torques are compared with the robot's effort limits (``meta["effort_limit"]``, the URDF's):
-neither the paper's formulations nor the rigid simulation bound them, a motor does.
+every scenario bounds them by its first level (``torque_limits``), which RED and the
+explicit HQP enforce; PINV drops every inequality level (``meta["dropped_levels"]``) and
+the table says so, next to the effort it then exceeds.
 """
 
 from __future__ import annotations
@@ -214,6 +216,7 @@ def summarize(log) -> dict:
         "goals_not_reached": sum(1 for g in goals if g["passed"] is None),
         "effort_ratio_max": effort_ratio_max,
         "effort_exceeded_cycles": effort_exceeded_cycles,
+        "dropped_levels": dict(meta.get("dropped_levels", {})),
         "nan": bool(nan_columns),
         "nan_columns": nan_columns,
         "statuses": dict(statuses),
@@ -262,6 +265,11 @@ def format_table(summaries) -> str:
              "  ".join("-" * w for w in widths)]
     lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
     for s in summaries:
+        if s.get("dropped_levels"):
+            dropped = ", ".join(f"{name} ({rows} rows)"
+                                for name, rows in sorted(s["dropped_levels"].items()))
+            lines.append(f"  levels dropped: {s['scenario']}/{s['formulation']} takes "
+                         f"equalities only and dropped {dropped}")
         if s.get("effort_exceeded_cycles"):
             lines.append(f"  effort exceeded: {s['scenario']}/{s['formulation']} on "
                          f"{s['effort_exceeded_cycles']}/{s['cycles']} cycles, up to "

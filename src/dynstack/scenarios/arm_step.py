@@ -18,7 +18,7 @@ Phases (``PHASE_TIMES``, s) and the number of contact bodies:
    left sole's toe: outside the left sole, inside the support of the sole and the hand.
 3. *step* [2.8, 4.4] (2: left sole, hand): the right sole contact is released (its
    normal force ramped to 0 over ``CONTACT_RAMP_TIME`` before the lift) and a 6D task of
-   the right sole inserted at the highest task priority (just below the joint and torque limits);
+   the right sole inserted at the highest task priority (just below the torque and joint limits);
    min-jerk: up ``STEP_HEIGHT`` with the toe pitched down ``TOE_OFF_PITCH``, forward
    ``STEP_LENGTH`` flat, down to ``LANDING_CLEARANCE`` above the ground.
 4. *land* [4.4, 4.6] (2): the foot task holds the landing placement while the
@@ -43,7 +43,7 @@ Phases (``PHASE_TIMES``, s) and the number of contact bodies:
 Stack (the paper's (40), on the point forces with a friction pyramid of ``MU``, is the
 formulation's hard level)::
 
-    (40) ≺ joint limits ≺ torque limits ≺ foot in flight ≺ held joints
+    (40) ≺ torque limits ≺ joint limits ≺ foot in flight ≺ held joints
          ≺ [left arm, once free] ≺ left hand ≺ COM ≺ hand orientation
          ≺ [waist ×5, torso ×5, posture] ≺ effort
 
@@ -61,7 +61,7 @@ torso weight the hand orientation was made with the trunk (torso pitch on its �
 limit). ``EffortRegularization`` at the bottom picks, among the contact forces the
 levels above leave free (the internal forces between the soles and the hand, which
 nothing bounded), the ones with the least Σ (τ_j / τmax_j)². The torque limits (the
-URDF efforts, ``TorqueLimits``) are a guard: the motion needs at most 0.93 of them in
+URDF efforts, ``TorqueLimits``, the first level of every scenario) are a guard: the motion needs at most 0.93 of them in
 the rigid run and they never bind there (on the first motion, which needed up to 182 ×,
 the same level saturated the arm and the run diverged at 8.9 s).
 
@@ -117,7 +117,7 @@ import pinocchio as pin
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
 from dynstack.tasks import (ComTask, EffortRegularization, JointLimits, PostureTask, SE3Task,
-                            TorqueLimits, Weighted)
+                            Weighted)
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
@@ -273,7 +273,6 @@ class ArmStepScenario(Scenario):
                         name="waist")
 
         controller.push_level("joint_limits", JointLimits(robot, dt=self.dt))
-        controller.push_level("torque_limits", TorqueLimits(robot))
         held = [n for n in robot.actuated_joint_names if n.startswith(HELD_JOINTS)]
         controller.push_level("held", PostureTask(robot, robot.q_ref, kp=KP_POSTURE,
                                                   kd=KD_POSTURE, joints=held, name="held"))
@@ -372,7 +371,7 @@ class ArmStepScenario(Scenario):
     def _lift(self, side: str) -> None:
         if f"{side}_sole" in self.controller.contacts:
             self.controller.remove_contact(f"{side}_sole")
-        self.controller.insert_level(f"{side}_foot", self.feet[side], after="torque_limits")
+        self.controller.insert_level(f"{side}_foot", self.feet[side], after="joint_limits")
 
     def _land(self, side: str) -> None:
         self.controller.remove_level(f"{side}_foot")

@@ -5,6 +5,13 @@ initial state, a duration and a table of phases. Each cycle it may change its
 contacts and references (:meth:`Scenario.on_cycle`), asks the controller for a
 command, records it and integrates the commanded accelerations with the contacts
 enforced (:class:`RigidContactIntegrator`), as the paper did in simulation.
+
+Every scenario's stack starts with the same first task level, ``torque_limits``
+(:class:`TorqueLimits`: |τ| ≤ the URDF effort, a hard bound for RED and the explicit
+HQP, below only the formulation's own hard levels). PINV takes equalities only: it drops
+that level (and every inequality row) and the log says so (``meta["dropped_levels"]``,
+one entry per level and the number of rows dropped), so that the summary reports the
+effort it could not bound.
 """
 
 from __future__ import annotations
@@ -19,6 +26,10 @@ from dynstack.controller import Controller
 from dynstack.log import Log
 from dynstack.robot import load_robot
 from dynstack.sim import RigidContactIntegrator
+from dynstack.tasks import TorqueLimits
+
+#: Name of the first task level of every scenario (|τ| ≤ the URDF effort).
+TORQUE_LIMITS_LEVEL = "torque_limits"
 
 
 @dataclass
@@ -67,13 +78,15 @@ class Scenario(ABC):
         self.tracked_tasks: list = []
         self.column_hooks: list = []
         """Callables ``(t, q, v, command) -> dict`` of extra log columns, per cycle."""
+        self.controller.push_level(TORQUE_LIMITS_LEVEL, TorqueLimits(self.robot))
         self.build()
         self.duration = float(duration) if duration is not None else self.default_duration
         self.integrator = RigidContactIntegrator(self.robot, self.dt)
 
     @abstractmethod
     def build(self) -> None:
-        """Add the contacts and the task levels; fill ``phases`` and ``tracked_tasks``."""
+        """Add the contacts and the task levels below ``torque_limits`` (already the first
+        level); fill ``phases`` and ``tracked_tasks``."""
 
     def on_cycle(self, t: float) -> None:
         """Change contacts and references before the cycle at time ``t`` (default: nothing)."""
@@ -144,4 +157,16 @@ class Scenario(ABC):
             row[f"violation/{report.name}"] = report.norm
         for hook in self.column_hooks:
             row.update(hook(t, q, v, command))
+        if command.skipped:
+            _record_dropped(log.meta, command.skipped)
         log.append(**row)
+
+
+def _record_dropped(meta: dict, skipped) -> None:
+    """Add a command's skipped rows (``"<level>: <n> inequality rows"``) to
+    ``meta["dropped_levels"]`` ({level: largest number of rows dropped in one cycle})."""
+    dropped = meta.setdefault("dropped_levels", {})
+    for entry in skipped:
+        name, _, rest = entry.rpartition(": ")
+        count = int(rest.split()[0]) if rest.split() and rest.split()[0].isdigit() else 0
+        dropped[name] = max(dropped.get(name, 0), count)

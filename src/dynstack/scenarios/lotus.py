@@ -2,13 +2,13 @@
 
 From double support the robot moves its COM over the left foot, lifts the right foot
 (the right sole contact is removed and replaced by a 6D task on the sole, inserted at
-the highest task priority, right after the contact-force inequality (40)), brings it
-near the left knee while both hands come close to contact in front of the chest, holds
-the pose 2 s, then goes back: hands home, right sole above its initial placement,
-landing, re-contact, COM back between the feet. The paper's stack, with the foot task
-on top during single support:
+the highest task priority, right after the contact-force inequality (40) and the
+torque limits), brings it near the left knee while both hands come close to contact in
+front of the chest, holds the pose 2 s, then goes back: hands home, right sole above its
+initial placement, landing, re-contact, COM back between the feet. The paper's stack,
+with the foot task on top during single support:
 
-    (40) ≺ [right foot] ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ gaze ≺ friction
+    (40) ≺ torque limits ≺ [right foot] ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ gaze ≺ friction
 
 The paper tracked motion-capture trajectories of the arms, of the right leg and of the
 "overall posture" [18]; none is available here, so every reference is a piecewise

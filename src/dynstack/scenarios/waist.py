@@ -15,7 +15,7 @@ kept on the segment between the feet (one row); the waist is driven through the 
 corners of a rectangle in the lateral–vertical plane; the damping ("friction") task
 closes the stack:
 
-    (40) ≺ joint limits ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ damping
+    (40) ≺ torque limits ≺ joint limits ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ damping
 
 Distances scaled from HRP-2 to Talos (both in metres, world frame, robot facing +x):
 
