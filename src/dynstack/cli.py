@@ -12,22 +12,29 @@ Every option is checked, and every scenario built, before anything runs; the out
 directory is created only once the runs are done; run/compare/demo end by writing the
 report of the output directory (``--no-report`` to skip). A bad input prints one line
 ``dynstack: error: ...`` on stderr and exits with status 2.
+
+When stdout is a terminal, run/compare/demo draw a tqdm bar per run and bench one over its
+sections, on stderr (``--quiet``: none); otherwise nothing but the table is printed. A
+first control cycle that lasts more than COMPILE_NOTICE_DELAY is compiling the numba
+kernels (no cache yet): COMPILE_NOTICE is printed once on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import sys
-import time
+import threading
 from pathlib import Path
 
 FORMULATIONS = ("red", "hqp", "pinv")
 SOLVERS = ("active_set", "daqp", "cascade")
 SIMULATORS = ("rigid", "mujoco")
 EXIT_USAGE = 2
-PROGRESS_DELAY = 1.0  # s: runs shorter than this show no progress bar
-PROGRESS_WIDTH = 30
+COMPILE_NOTICE = "dynstack: compiling kernels, first run only"
+COMPILE_NOTICE_DELAY = 3.0  # s: a first control cycle slower than this is compiling kernels
+BENCH_SECTIONS = 5  # numbered sections of dynstack.bench.main (the last one optional)
 
 
 class UsageError(Exception):
@@ -115,42 +122,103 @@ def build_parser() -> argparse.ArgumentParser:
                        help="write docs/benchmarks.md and docs/img/bench_*.png")
     bench.add_argument("--no-tsid-venv", action="store_true",
                        help="do not create .venv-tsid when missing (no TSID rows then)")
+    bench.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
 
-class ProgressBar:
-    """``waist/red [#####.....] 52%`` on stderr, shown once a run has lasted PROGRESS_DELAY.
+def show_progress(quiet: bool = False, stdout=None) -> bool:
+    """Whether to draw progress bars: stdout is a terminal and ``--quiet`` was not given.
+    Otherwise (a pipe, a file, CI) nothing is drawn and the output is the table alone."""
+    stdout = stdout if stdout is not None else sys.stdout
+    return not quiet and bool(getattr(stdout, "isatty", lambda: False)())
 
-    On a stream that is not a terminal (a log file, CI) the bar is not redrawn: a run that
-    lasted PROGRESS_DELAY gets one line, ``waist/red done (7.0 s)``, when it ends.
-    ``animated`` overrides that choice (None: whether the stream is a terminal).
+
+def _terminal_size() -> dict:
+    """tqdm's ``ncols`` and ``nrows``: the terminal's, 80 × 24 when it tells none (a fresh
+    pseudo-terminal says 0 × 0, and tqdm then draws nothing)."""
+    size = shutil.get_terminal_size((80, 24))
+    return {"ncols": size.columns or 80, "nrows": size.lines or 24}
+
+
+_compile_announced = False
+
+
+def announce_compile(stream=None) -> None:
+    """Print COMPILE_NOTICE on stderr, once per process."""
+    global _compile_announced
+    if _compile_announced:
+        return
+    _compile_announced = True
+    stream = stream or sys.stderr
+    stream.write(COMPILE_NOTICE + "\n")
+    stream.flush()
+
+
+class RunProgress:
+    """The ``progress(fraction)`` callback of one run (``Scenario.run``, ``run_in_mujoco``).
+
+    With ``show`` a tqdm bar of the run's cycles on ``stream`` (stderr by default), labelled
+    ``label``. Whatever ``show``: when the first call (made after the first control cycle)
+    has not come COMPILE_NOTICE_DELAY seconds after construction, the first cycle is
+    compiling numba kernels and :func:`announce_compile` says so (once per process).
     """
 
-    def __init__(self, label: str, stream=None, delay: float = PROGRESS_DELAY,
-                 animated: bool | None = None):
-        self.label, self.stream, self.delay = label, stream or sys.stderr, delay
-        if animated is None:
-            animated = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.animated = animated
-        self.start = time.perf_counter()
-        self.shown = False
+    def __init__(self, label: str, cycles: int, show: bool, stream=None,
+                 notice_delay: float = COMPILE_NOTICE_DELAY):
+        stream = stream or sys.stderr
+        self.bar = None
+        if show:
+            from tqdm import tqdm
+            self.bar = tqdm(total=max(int(cycles), 1), desc=label, unit="cycle", file=stream,
+                            mininterval=0.2, leave=True, **_terminal_size())
+        self._timer = threading.Timer(notice_delay, announce_compile, kwargs={"stream": stream})
+        self._timer.daemon = True
+        self._timer.start()
 
     def __call__(self, fraction: float) -> None:
-        if not self.shown and time.perf_counter() - self.start < self.delay:
-            return
-        self.shown = True
-        if not self.animated:
-            return
-        filled = int(round(PROGRESS_WIDTH * min(max(fraction, 0.0), 1.0)))
-        bar = "#" * filled + "." * (PROGRESS_WIDTH - filled)
-        self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:.0f}%")
-        self.stream.flush()
+        self._stop_timer()
+        if self.bar is not None:
+            done = int(round(self.bar.total * min(max(fraction, 0.0), 1.0)))
+            if done > self.bar.n:
+                self.bar.update(done - self.bar.n)
+
+    def _stop_timer(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
 
     def close(self) -> None:
-        if self.shown:
-            lead = "" if self.animated else f"{self.label} done"
-            self.stream.write(f"{lead}  ({time.perf_counter() - self.start:.1f} s)\n")
-            self.stream.flush()
+        self._stop_timer()
+        if self.bar is not None:
+            self.bar.close()
+
+
+class BenchProgress:
+    """``log`` of ``dynstack.bench.main`` with a tqdm bar of its numbered sections
+    (lines ``"\\n<k>. title"``) when ``show``; the lines are printed above the bar."""
+
+    def __init__(self, show: bool, sections: int = BENCH_SECTIONS, stream=None):
+        self.bar = None
+        if show:
+            from tqdm import tqdm
+            self.bar = tqdm(total=sections, desc="bench", unit="section", file=stream or sys.stderr,
+                            leave=True, **_terminal_size())
+
+    def __call__(self, message: str = "") -> None:
+        if self.bar is None:
+            print(message)
+            return
+        title = message.lstrip("\n")
+        number = title.split(".", 1)[0]
+        if message.startswith("\n") and number.isdigit():
+            self.bar.update(max(int(number) - 1 - self.bar.n, 0))
+            self.bar.set_description(f"bench {title.split('(')[0].strip()}"[:60])
+        self.bar.write(message, file=sys.stdout)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.update(self.bar.total - self.bar.n)
+            self.bar.close()
 
 
 def _build(args, formulations: list[str]) -> list:
@@ -166,9 +234,10 @@ def _build(args, formulations: list[str]) -> list:
 def _run_all(args, scenarios) -> list:
     from dynstack.sim import run_with_torque_check
     logs = []
+    show = show_progress(args.quiet)
     for scenario in scenarios:
         label = f"{scenario.name}/{scenario.controller.formulation.name}"
-        bar = None if args.quiet else ProgressBar(label)
+        bar = RunProgress(label, round(scenario.duration / scenario.dt), show)
         try:
             if getattr(args, "sim", "rigid") == "mujoco":
                 from dynstack.sim.mujoco import run_in_mujoco
@@ -178,8 +247,7 @@ def _run_all(args, scenarios) -> list:
             else:
                 logs.append(scenario.run(progress=bar))
         finally:
-            if bar is not None:
-                bar.close()
+            bar.close()
     return logs
 
 
@@ -234,8 +302,12 @@ def main(argv=None) -> int:
         args = build_parser().parse_args(argv)
         if args.command == "bench":
             from dynstack.bench import main as bench_main
-            bench_main(quick=args.quick, json_path=args.json, docs=args.docs,
-                       create_tsid_venv=not args.no_tsid_venv)
+            progress = BenchProgress(show_progress(args.quiet))
+            try:
+                bench_main(quick=args.quick, json_path=args.json, docs=args.docs,
+                           create_tsid_venv=not args.no_tsid_venv, log=progress)
+            finally:
+                progress.close()
             return 0
         if args.command == "report":
             from dynstack.report import write_report

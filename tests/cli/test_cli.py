@@ -4,10 +4,12 @@ writes the log, the figures and the table."""
 import io
 import subprocess
 import sys
+import time
 
 import pytest
 
-from dynstack.cli import ProgressBar, main
+from dynstack import cli
+from dynstack.cli import RunProgress, main
 from dynstack.log import Log
 
 BAD_ARGUMENTS = [
@@ -68,31 +70,83 @@ def test_run_writes_log_figures_and_table(tmp_path, capsys):
     assert str(out) in captured.out
 
 
-def test_progress_bar_format():
+def test_run_progress_bar_counts_cycles():
     stream = io.StringIO()
-    bar = ProgressBar("waist/red", stream=stream, delay=0.0, animated=True)
-    bar(0.52)
+    bar = RunProgress("waist/red", 200, show=True, stream=stream)
+    for fraction in (0.1, 0.52, 1.0):
+        bar(fraction)
+    assert bar.bar.n == 200
     bar.close()
     text = stream.getvalue()
-    assert "waist/red [" in text and "] 52%" in text
-    filled = text.split("[")[1].split("]")[0]
-    assert len(filled) == 30 and filled.count("#") == round(0.52 * 30)
+    assert "waist/red" in text and "100%" in text and "200/200" in text
 
 
-def test_progress_bar_silent_on_short_runs():
+def test_run_progress_hidden_draws_nothing():
     stream = io.StringIO()
-    bar = ProgressBar("waist/red", stream=stream, delay=10.0, animated=True)
+    bar = RunProgress("waist/red", 200, show=False, stream=stream)
+    bar(0.5)
     bar(1.0)
     bar.close()
     assert stream.getvalue() == ""
 
 
-def test_progress_bar_one_line_when_not_a_terminal():
-    stream = io.StringIO()  # isatty() is False: a log file, CI
-    bar = ProgressBar("waist/red", stream=stream, delay=0.0)
-    for fraction in (0.1, 0.5, 1.0):
-        bar(fraction)
-    bar.close()
-    text = stream.getvalue()
-    assert "[" not in text and "\r" not in text
-    assert text.startswith("waist/red done  (") and text.endswith(" s)\n")
+def test_compile_notice_once_when_the_first_cycle_is_slow(monkeypatch):
+    monkeypatch.setattr(cli, "_compile_announced", False)
+    stream = io.StringIO()
+    slow = RunProgress("waist/red", 10, show=False, stream=stream, notice_delay=0.05)
+    time.sleep(0.5)  # the first cycle compiling
+    slow(0.1)
+    slow.close()
+    again = RunProgress("waist/hqp", 10, show=False, stream=stream, notice_delay=0.0)
+    time.sleep(0.2)
+    again.close()
+    fast = RunProgress("waist/pinv", 10, show=False, stream=io.StringIO(), notice_delay=0.3)
+    fast(0.1)
+    time.sleep(0.5)
+    fast.close()
+    assert stream.getvalue() == cli.COMPILE_NOTICE + "\n"
+    monkeypatch.setattr(cli, "_compile_announced", False)
+    quiet = io.StringIO()
+    fast = RunProgress("waist/pinv", 10, show=False, stream=quiet, notice_delay=0.3)
+    fast(0.1)  # the first cycle came in time: no notice
+    time.sleep(0.5)
+    assert quiet.getvalue() == ""
+
+
+RUN = ["run", "waist", "--duration", "0.05", "--dt", "0.005", "--no-report"]
+
+
+def test_not_a_terminal_prints_the_table_alone(tmp_path):
+    """stdout and stderr pipes: stdout is the table and the file list, stderr is empty."""
+    result = subprocess.run([sys.executable, "-m", "dynstack", *RUN, "--out", str(tmp_path)],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.replace(cli.COMPILE_NOTICE + "\n", "") == ""
+    lines = result.stdout.splitlines()
+    assert lines[0].split()[:3] == ["scenario", "formulation", "solver"]
+    assert "\r" not in result.stdout and "cycle/s" not in result.stdout
+
+
+def test_a_terminal_shows_the_bar(tmp_path):
+    """On a pseudo-terminal the tqdm bar of the run's 10 cycles is drawn."""
+    import os
+    import pty
+
+    leader, follower = pty.openpty()
+    process = subprocess.Popen([sys.executable, "-m", "dynstack", *RUN, "--out", str(tmp_path)],
+                               stdin=follower, stdout=follower, stderr=follower, close_fds=True)
+    os.close(follower)
+    chunks = []
+    while True:
+        try:
+            chunk = os.read(leader, 4096)
+        except OSError:  # EIO: the child closed the terminal
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    os.close(leader)
+    assert process.wait(timeout=600) == 0
+    text = b"".join(chunks).decode(errors="replace")
+    assert "waist/red" in text and "10/10" in text and "100%" in text, text
+    assert "scenario" in text and "formulation" in text
