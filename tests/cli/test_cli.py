@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from dynstack import cli
@@ -150,3 +151,28 @@ def test_a_terminal_shows_the_bar(tmp_path):
     text = b"".join(chunks).decode(errors="replace")
     assert "waist/red" in text and "10/10" in text and "100%" in text, text
     assert "scenario" in text and "formulation" in text
+
+
+def test_compile_notice_comes_during_a_numba_compile(monkeypatch):
+    """The notice's timer thread runs while numba compiles (the compiler lets it have the
+    GIL): the notice is written before the compile returns."""
+    import numba
+
+    monkeypatch.setattr(cli, "_compile_announced", False)
+    stream = io.StringIO()
+
+    @numba.njit(cache=False)
+    def kernel(x):
+        total = 0.0
+        for i in range(x.shape[0]):
+            total += np.sin(x[i]) * np.cos(x[i]) ** 2
+        return total
+
+    progress = RunProgress("waist/red", 10, show=False, stream=stream, notice_delay=0.02)
+    start = time.perf_counter()
+    kernel(np.arange(3.0))  # compiles now
+    seen_during_compile = stream.getvalue()
+    progress(0.1)
+    progress.close()
+    assert time.perf_counter() - start > 0.02  # the compile outlasted the delay
+    assert seen_during_compile == cli.COMPILE_NOTICE + "\n"
