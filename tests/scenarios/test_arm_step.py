@@ -96,3 +96,10 @@ def test_the_motion_needs_less_than_the_urdf_efforts(step_log):
     hand_force = step_log["force/left_hand"][:, :, 2].sum(axis=1)
     loaded = np.isfinite(hand_force) & (step_log["phase"] != "reach")
     assert np.nanmax(hand_force[loaded]) > 0.03 * step_log.meta["mass"] * 9.81  # it does carry
+
+
+def test_the_limits_lead_the_stack_and_the_feet_come_right_below():
+    scenario = make("arm_step", formulation="red", dt=DT, duration=PHASE_TIMES["lift"] + DT)
+    assert scenario.controller.stack.names[:2] == ["torque_limits", "joint_limits"]
+    scenario._lift("right")  # the right sole's task, inserted at the highest task priority
+    assert scenario.controller.stack.names[:3] == ["torque_limits", "joint_limits", "right_foot"]

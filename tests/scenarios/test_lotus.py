@@ -9,6 +9,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from dynstack.scenarios import make
+from dynstack.summary import EFFORT_TOLERANCE, summarize
 
 HORIZON = 2.0  # s, past the lift-off at SHIFT_TIME = 1.5 s
 DT = 2e-3  # s
@@ -85,9 +86,19 @@ def test_completed_phases_reach_their_goals(run):
             assert np.linalg.norm(log[f"error/{task}"][last]) <= bound, (phase.name, task)
 
 
+def test_torques_within_the_efforts(run):
+    """The stack's first level bounds |τ| by the URDF efforts."""
+    scenario, log = run
+    assert scenario.controller.stack.names[0] == "torque_limits"
+    summary = summarize(log)
+    assert summary["effort_exceeded_cycles"] == 0
+    assert summary["effort_ratio_max"] <= 1.0 + EFFORT_TOLERANCE
+
+
 def test_pinv_runs_with_contacts_enforced():
     scenario = make("lotus", formulation="pinv", dt=DT, duration=HORIZON)
     log = scenario.run()
+    assert "torque_limits" in summarize(log)["dropped_levels"]
     for key in ("q", "v", "qdd", "tau"):
         assert np.isfinite(log[key]).all(), key
     support = log["support/left_sole"]

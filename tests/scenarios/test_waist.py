@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from dynstack.scenarios import make
-from dynstack.summary import summarize
+from dynstack.summary import EFFORT_TOLERANCE, format_table, summarize
 
 REACH_HORIZON = 2.5  # s: the reach phase and its hold
 
@@ -49,5 +49,32 @@ def test_red_and_hqp_make_the_same_motion(reach_logs):
 
 def test_pinv_runs_with_the_inequalities_dropped():
     log = make("waist", formulation="pinv", dt=0.002, duration=0.5).run()
-    assert not summarize(log)["nan"]
+    summary = summarize(log)
+    assert not summary["nan"]
     assert np.isfinite(log["tau"]).all()
+    # it cannot bound τ: the torque and joint limits are dropped, and the table says so
+    assert set(summary["dropped_levels"]) == {"torque_limits", "joint_limits"}
+    assert summary["dropped_levels"]["torque_limits"] == log["tau"].shape[1]
+    assert ("waist/pinv takes equalities only and dropped joint_limits"
+            in format_table([summary]))
+
+
+EFFORT_HORIZON = 1.0  # s at dt = 1 ms: the exact hierarchy asks the right shoulder
+# (arm_right_2) for 1.32 × its effort at t = 0.732-0.739 s when nothing bounds τ
+
+
+@pytest.mark.parametrize("formulation", ["red", "hqp"])
+def test_the_torques_stay_within_the_efforts(formulation):
+    """The first level bounds |τ| by the URDF efforts: on the cycles where the reach
+    needs more, the torques sit on the bound, and the same run without that level
+    exceeds it (so the run does reach the limit)."""
+    scenario = make("waist", formulation=formulation, dt=1e-3, duration=EFFORT_HORIZON)
+    assert scenario.controller.stack.names[0] == "torque_limits"
+    summary = summarize(scenario.run())
+    assert summary["effort_exceeded_cycles"] == 0
+    assert summary["effort_ratio_max"] <= 1.0 + EFFORT_TOLERANCE
+    assert summary["effort_ratio_max"] >= 1.0 - 1e-9  # on the bound at the hard cycles
+    assert set(summary["statuses"]) == {"OPTIMAL"}
+    unbounded = make("waist", formulation=formulation, dt=1e-3, duration=EFFORT_HORIZON)
+    unbounded.controller.remove_level("torque_limits")
+    assert summarize(unbounded.run())["effort_ratio_max"] > 1.2

@@ -4,10 +4,10 @@ project's own solver (the default) and with DAQP.
 
 With the paper's frictionless normal rows the active_set run fell at t = 0.73 s (the
 internal forces were traded for the damping level, |τ| ~ 1e5 N·m); the soles now carry
-the friction pyramid (docs/mujoco.md). The exact strict hierarchy still asks the right
-shoulder for up to 1.16 × its 22.3 N·m effort for a few ms of the hands' reach (the
-rigid run 1.32 ×), which MuJoCo's motors clamp; DAQP's row-weighted answer stays below
-0.52 ×: only its run is held to the efforts.
+the friction pyramid (docs/mujoco.md). Without a bound on τ the exact strict hierarchy
+asked the right shoulder for up to 1.16 × its 22.3 N·m effort for a few ms of the hands'
+reach (the rigid run 1.32 ×), which MuJoCo's motors clamped; the stack's first level now
+bounds |τ| by the efforts, and both solvers' runs are held to them.
 
 arm_step (the redesigned motion, docs/mujoco.md) runs whole in MuJoCo: it stands, with
 every torque within the efforts and every phase goal met.
@@ -130,14 +130,11 @@ def test_waist_in_mujoco_stays_balanced(waist_runs):
     # MuJoCo's own contact forces put the ZMP where the controller predicted it
     assert summary["zmp_cycles"] >= 0.9 * len(log)
     assert summary["zmp_error_median"] <= 0.01
-    # the torques stay within the URDF efforts (the actuators' force range); the exact
-    # hierarchy exceeds the right shoulder's for a few ms (module docstring)
+    # the torques stay within the URDF efforts (the actuators' force range: MuJoCo's
+    # motors clamp nothing), the stack's torque_limits level (module docstring)
     robot = load_robot("talos")
     ratio = np.abs(log["tau"]) / robot.effort_limit
-    if solver == "daqp":
-        assert ratio.max() <= 1.0 + 1e-9
-    else:
-        assert np.count_nonzero(ratio.max(axis=1) > 1.0) <= 10 and ratio.max() <= 1.25
+    assert ratio.max() <= 1.0 + 1e-6
 
 
 def test_arm_step_in_mujoco_stands_within_the_efforts():
