@@ -9,7 +9,8 @@ separate script run by the TSID venv's Python, and prints JSON.
 
 The TSID stack: two Contact6d soles on the same 5 cm × 3 cm rectangles (hard, priority
 0, with TSID's friction pyramid, mu as dynstack's contact), the joint bounds
-(TaskJointPosVelAccBounds, priority 0), then one weighted level: right hand (1e4),
+(TaskJointPosVelAccBounds, priority 0), |τ| within the URDF efforts as dynstack's first
+level (TaskActuationBounds, priority 0), then one weighted level: right hand (1e4),
 left hand (1e3), COM (1e2, one row, the normal of the feet segment), waist (1e1),
 damping as a posture task with kp = 0 (1e-1); force regularisation 1e-5.
 """
@@ -34,6 +35,7 @@ WEIGHTS = {
 FORCE_REGULARIZATION_WEIGHT = 1e-5
 MAX_NORMAL_FORCE = 1e4  # N, TSID needs one; far above Talos' weight
 ACCELERATION_BOUND = 1e3  # rad/s², TaskJointPosVelAccBounds needs one; never reached here
+MAX_EFFORT = 1e6  # N·m, TaskActuationBounds' bound of a joint without a URDF effort
 RUNNER = Path(__file__).with_name("tsid_runner.py")
 
 
@@ -154,6 +156,8 @@ def make_input(cycles: int, dt: float = 1e-3) -> dict:
             "a_max": [ACCELERATION_BOUND] * robot.na,
             "dynstack_horizon_s": float(limits.horizon),
         },
+        "effort_limit": np.where(np.isfinite(robot.effort_limit), robot.effort_limit,
+                                 MAX_EFFORT).tolist(),
         "hold": {
             "time": REACH_TIME,
             "tasks": {"right_hand_reach": "right_hand", "left_hand_reach": "left_hand"},
@@ -206,6 +210,7 @@ def tsid_row(output: dict, warmup: int = WARMUP_CYCLES) -> dict:
             ("OPTIMAL" if k == "0" else f"status {k}"): v for k, v in output["statuses"].items()
         },
         "ok": status_ok,
-        "tsid": {k: output[k] for k in ("joint_bounds", "n_var", "n_eq", "n_in", "versions")},
+        "tsid": {k: output.get(k) for k in ("joint_bounds", "actuation_bounds", "n_var", "n_eq",
+                                            "n_in", "versions")},
         "weights": WEIGHTS,
     }

@@ -146,6 +146,7 @@ class WaistStack:
             invdyn.addRigidContact(contact, spec["force_regularization_weight"], 1.0, 0)
             self.contacts.append(contact)
         self.bounds_kind = self._add_joint_bounds(spec.get("joint_bounds"), robot)
+        self.actuation_kind = self._add_actuation_bounds(spec.get("effort_limit"), robot)
         self.tasks = []  # (spec, tsid task)
         for t in spec["tasks"]:
             if t["kind"] == "se3":
@@ -192,6 +193,21 @@ class WaistStack:
         self.invdyn.addMotionTask(bounds, 1.0, 0, 0.0)
         self.bounds = bounds  # TSID holds a C++ reference: the task must outlive it
         return kind
+
+    def _add_actuation_bounds(self, effort, robot):
+        """|τ| <= ``effort`` at priority 0 (TaskActuationBounds), as dynstack's first
+        level; "" without (no effort given, or a TSID without that task)."""
+        if not effort:
+            return ""
+        effort = np.array(effort, float)
+        try:
+            bounds = tsid.TaskActuationBounds("actuation_bounds", robot)
+            bounds.setBounds(-effort, effort)
+            self.invdyn.addActuationTask(bounds, 1.0, 0, 0.0)
+        except Exception:  # noqa: BLE001 - an older TSID: the comparison says so
+            return ""
+        self.actuation_bounds = bounds  # TSID holds a C++ reference: the task must outlive it
+        return "TaskActuationBounds"
 
     def cycle(self, i, t_now, q, v, held):
         """One control cycle at (q, v): the references of cycle i (``held``: the hold
@@ -318,6 +334,7 @@ def main(path):
             "states": states,
             "statuses": statuses,
             "joint_bounds": stack.bounds_kind,
+            "actuation_bounds": stack.actuation_kind,
             "n_var": invdyn.nVar,
             "n_eq": invdyn.nEq,
             "n_in": invdyn.nIn,
