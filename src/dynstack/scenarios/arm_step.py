@@ -61,9 +61,10 @@ torso weight the hand orientation was made with the trunk (torso pitch on its �
 limit). ``EffortRegularization`` at the bottom picks, among the contact forces the
 levels above leave free (the internal forces between the soles and the hand, which
 nothing bounded), the ones with the least Σ (τ_j / τmax_j)². The torque limits (the
-URDF efforts, ``TorqueLimits``, the first level of every scenario) are a guard: the motion needs at most 0.93 of them in
-the rigid run and they never bind there (on the first motion, which needed up to 182 ×,
-the same level saturated the arm and the run diverged at 8.9 s).
+URDF efforts, ``TorqueLimits``, the first level of every scenario) are a guard: the
+motion needs at most 0.93 of them in the rigid run and they never bind there (on the
+first motion, which needed up to 182 ×, the same level saturated the arm and the run
+diverged at 8.9 s).
 
 Talos replaces HRP-2; the numbers (metres, world frame):
 

@@ -16,7 +16,8 @@ Placement trajectories (``MinJerkSE3``, ``SampledSE3``, ``Constant`` of a ``pin.
 also offer ``sample_homogeneous(t) -> (H (4, 4), motion (2, 6))``: the same sample as
 arrays, the homogeneous matrix of the placement and the rows (velocity, acceleration),
 without building a ``pin.SE3`` (what ``SE3Task`` reads every cycle). The min-jerk sampling
-arithmetic runs in the numba kernels of ``dynstack.tasks._kernels``.
+arithmetic runs in the numba kernels of ``dynstack.tasks._kernels``, the sampled ones in
+this module's (``cubic_sample``, ``sampled_se3_sample``).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 from scipy.interpolate import CubicSpline
 
 from dynstack.tasks._kernels import min_jerk_sample, min_jerk_se3_sample
@@ -204,19 +206,32 @@ class _CubicPieces:
         for array in (self.times, self.coefficients, self.first, self.last):
             array.flags.writeable = False
 
-    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        times = self.times
-        if not t > times[0]:  # also NaN: the first sample
-            return self.first.copy(), np.zeros_like(self.first), np.zeros_like(self.first)
-        if t >= times[-1]:
-            return self.last.copy(), np.zeros_like(self.last), np.zeros_like(self.last)
-        i = int(np.searchsorted(times, t, side="right")) - 1
-        s = t - times[i]
-        c3, c2, c1, c0 = self.coefficients[:, i]
-        value = ((c3 * s + c2) * s + c1) * s + c0
-        velocity = (3.0 * c3 * s + 2.0 * c2) * s + c1
-        acceleration = 6.0 * c3 * s + 2.0 * c2
-        return value, velocity, acceleration
+    def evaluate(self, t: float) -> np.ndarray:
+        """(3, d): value, velocity and acceleration at t (:func:`cubic_sample`)."""
+        out = np.empty((3, self.first.shape[0]))
+        cubic_sample(self.times, self.coefficients, self.first, self.last, t, out)
+        return out
+
+
+@njit(cache=True)
+def cubic_sample(times, coefficients, first, last, t, out):
+    """out (3, d) = the value, velocity and acceleration at t of the cubic pieces
+    ``coefficients`` (4, n − 1, d) on ``times`` (n,), highest power first; ``first`` or
+    ``last`` (d,) with zero derivatives outside [t_0, t_{n−1}] (NaN: the first)."""
+    n = times.shape[0]
+    if not t > times[0] or t >= times[n - 1]:
+        held = last if t >= times[n - 1] else first
+        for j in range(held.shape[0]):
+            out[0, j], out[1, j], out[2, j] = held[j], 0.0, 0.0
+        return
+    i = np.searchsorted(times, t, side="right") - 1
+    s = t - times[i]
+    for j in range(first.shape[0]):
+        c3, c2, c1, c0 = (coefficients[0, i, j], coefficients[1, i, j], coefficients[2, i, j],
+                          coefficients[3, i, j])
+        out[0, j] = ((c3 * s + c2) * s + c1) * s + c0
+        out[1, j] = (3.0 * c3 * s + 2.0 * c2) * s + c1
+        out[2, j] = 6.0 * c3 * s + 2.0 * c2
 
 
 def _read_table(path, time: str, key: str | None, columns) -> tuple[np.ndarray, np.ndarray]:
@@ -300,46 +315,89 @@ class Sampled:
         return cls(times, values, **options)
 
     def sample(self, t: float):
-        value, velocity, acceleration = self._pieces.evaluate(float(t))
+        out = self._pieces.evaluate(float(t))
         if self._scalar:
-            return float(value[0]), float(velocity[0]), float(acceleration[0])
-        return value, velocity, acceleration
+            return float(out[0, 0]), float(out[1, 0]), float(out[2, 0])
+        return out[0], out[1], out[2]
 
 
-def _left_jacobian_terms(phi: np.ndarray, phi_dot: np.ndarray, phi_ddot: np.ndarray):
-    """World angular velocity and acceleration of R(t) = exp3(φ(t)) R0.
+@njit(cache=True)
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
-    With θ = |φ|, the left Jacobian of SO(3) J(φ) = I + a [φ]× + b [φ]×²,
-    a = (1 − cos θ)/θ², b = (θ − sin θ)/θ³, ω = J(φ) φ̇ and
+
+@njit(cache=True)
+def rotation_sample(sample, origin, homogeneous, motion):
+    """The rotation part of a :class:`SampledSE3` sample: R = exp3(φ) R0 into
+    ``homogeneous[:3, :3]``, ω and ω̇ into ``motion[0, 3:]``, ``motion[1, 3:]``, from
+    ``sample`` (3, 6) = (φ, φ̇, φ̈) in its columns 3:6.
+
+    With θ = |φ| and J(φ) = I + a [φ]× + b [φ]×² the left Jacobian of SO(3),
+    a = (1 − cos θ)/θ², b = (θ − sin θ)/θ³: ω = J(φ) φ̇ and
 
         ω̇ = J(φ) φ̈ + (a'/θ)(φ·φ̇) φ × φ̇ + (b'/θ)(φ·φ̇) φ × (φ × φ̇) + b φ̇ × (φ × φ̇),
 
     a'/θ = (θ sin θ − 2(1 − cos θ))/θ⁴, b'/θ = ((1 − cos θ) θ − 3(θ − sin θ))/θ⁵ (their
-    Taylor series below θ = 1e-3)."""
-    theta2 = float(phi @ phi)
+    Taylor series below θ = 1e-3). exp3 by Rodrigues: I + (sin θ/θ) [φ]× + a [φ]×².
+    """
+    p0, p1, p2 = sample[0, 3], sample[0, 4], sample[0, 5]
+    d0, d1, d2 = sample[1, 3], sample[1, 4], sample[1, 5]
+    theta2 = p0 * p0 + p1 * p1 + p2 * p2
     theta = np.sqrt(theta2)
     if theta < 1e-3:
+        sinc = 1.0 - theta2 / 6.0
         a = 0.5 - theta2 / 24.0
         b = 1.0 / 6.0 - theta2 / 120.0
         da = -1.0 / 12.0 + theta2 / 180.0
         db = -1.0 / 60.0 + theta2 / 1260.0
     else:
         sin, cos = np.sin(theta), np.cos(theta)
+        sinc = sin / theta
         a = (1.0 - cos) / theta2
         b = (theta - sin) / (theta2 * theta)
         da = (theta * sin - 2.0 * (1.0 - cos)) / (theta2 * theta2)
         db = ((1.0 - cos) * theta - 3.0 * (theta - sin)) / (theta2 * theta2 * theta)
+    E = np.empty((3, 3))  # exp3(φ)
+    E[0, 0] = 1.0 - a * (p1 * p1 + p2 * p2)
+    E[1, 1] = 1.0 - a * (p0 * p0 + p2 * p2)
+    E[2, 2] = 1.0 - a * (p0 * p0 + p1 * p1)
+    E[0, 1], E[1, 0] = a * p0 * p1 - sinc * p2, a * p0 * p1 + sinc * p2
+    E[0, 2], E[2, 0] = a * p0 * p2 + sinc * p1, a * p0 * p2 - sinc * p1
+    E[1, 2], E[2, 1] = a * p1 * p2 - sinc * p0, a * p1 * p2 + sinc * p0
+    for r in range(3):
+        for c in range(3):
+            homogeneous[r, c] = (E[r, 0] * origin[0, c] + E[r, 1] * origin[1, c]
+                                 + E[r, 2] * origin[2, c])
+    # ω = J φ̇
+    c0, c1, c2 = _cross(p0, p1, p2, d0, d1, d2)  # φ × φ̇
+    cc0, cc1, cc2 = _cross(p0, p1, p2, c0, c1, c2)  # φ × (φ × φ̇)
+    motion[0, 3] = d0 + a * c0 + b * cc0
+    motion[0, 4] = d1 + a * c1 + b * cc1
+    motion[0, 5] = d2 + a * c2 + b * cc2
+    # ω̇ = J φ̈ + ...
+    e0, e1, e2 = sample[2, 3], sample[2, 4], sample[2, 5]
+    f0, f1, f2 = _cross(p0, p1, p2, e0, e1, e2)
+    ff0, ff1, ff2 = _cross(p0, p1, p2, f0, f1, f2)
+    g0, g1, g2 = _cross(d0, d1, d2, c0, c1, c2)  # φ̇ × (φ × φ̇)
+    rate = p0 * d0 + p1 * d1 + p2 * d2
+    motion[1, 3] = e0 + a * f0 + b * ff0 + da * rate * c0 + db * rate * cc0 + b * g0
+    motion[1, 4] = e1 + a * f1 + b * ff1 + da * rate * c1 + db * rate * cc1 + b * g1
+    motion[1, 5] = e2 + a * f2 + b * ff2 + da * rate * c2 + db * rate * cc2 + b * g2
 
-    def jacobian_times(x):
-        cross = np.cross(phi, x)
-        return x + a * cross + b * np.cross(phi, cross)
 
-    omega = jacobian_times(phi_dot)
-    cross = np.cross(phi, phi_dot)
-    rate = float(phi @ phi_dot)
-    omega_dot = (jacobian_times(phi_ddot) + da * rate * cross
-                 + db * rate * np.cross(phi, cross) + b * np.cross(phi_dot, cross))
-    return omega, omega_dot
+@njit(cache=True)
+def sampled_se3_sample(times, coefficients, first, last, origin, t, homogeneous, motion):
+    """A :class:`SampledSE3` sample at t: H (4, 4) and motion (2, 6) = ((ṗ, ω), (p̈, ω̇))
+    from the cubic pieces of (p, φ) (:func:`cubic_sample`, :func:`rotation_sample`)."""
+    sample = np.empty((3, 6))
+    cubic_sample(times, coefficients, first, last, t, sample)
+    rotation_sample(sample, origin, homogeneous, motion)
+    for j in range(3):
+        homogeneous[j, 3] = sample[0, j]
+        motion[0, j] = sample[1, j]
+        motion[1, j] = sample[2, j]
+        homogeneous[3, j] = 0.0
+    homogeneous[3, 3] = 1.0
 
 
 class SampledSE3:
@@ -433,14 +491,10 @@ class SampledSE3:
 
     def sample_homogeneous(self, t: float):
         """(H (4, 4), motion (2, 6)): :meth:`sample` as arrays (see the module docstring)."""
-        value, velocity, acceleration = self._pieces.evaluate(float(t))
-        phi = value[3:]
-        homogeneous = np.eye(4)
-        homogeneous[:3, :3] = pin.exp3(phi) @ self._origin
-        homogeneous[:3, 3] = value[:3]
-        motion = np.empty((2, 6))
-        motion[0, :3], motion[1, :3] = velocity[:3], acceleration[:3]
-        motion[0, 3:], motion[1, 3:] = _left_jacobian_terms(phi, velocity[3:], acceleration[3:])
+        homogeneous, motion = np.empty((4, 4)), np.empty((2, 6))
+        pieces = self._pieces
+        sampled_se3_sample(pieces.times, pieces.coefficients, pieces.first, pieces.last,
+                           self._origin, float(t), homogeneous, motion)
         return homogeneous, motion
 
 
