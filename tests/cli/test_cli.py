@@ -114,6 +114,26 @@ def test_compile_notice_once_when_the_first_cycle_is_slow(monkeypatch):
     assert quiet.getvalue() == ""
 
 
+def test_bench_progress_counts_sections(capsys):
+    stream = io.StringIO()
+    progress = cli.BenchProgress(show=True, sections=3, stream=stream)
+    for line in ("dynstack bench (quick)", "\n1. The paper's comparison", "  ran waist/red",
+                 "\n2. HQP backends", "\n3. TSID"):
+        progress(line)
+    assert progress.bar.n == 2  # sections 1 and 2 are done, the third is running
+    progress.close()
+    assert "3/3" in stream.getvalue()
+    out = capsys.readouterr().out  # the bench's lines still go to stdout, above the bar
+    assert "  ran waist/red" in out and "2. HQP backends" in out
+
+
+def test_bench_progress_hidden_prints_the_lines_alone(capsys):
+    progress = cli.BenchProgress(show=False)
+    progress("\n1. The paper's comparison")
+    progress.close()
+    assert capsys.readouterr().out == "\n1. The paper's comparison\n"
+
+
 RUN = ["run", "waist", "--duration", "0.05", "--dt", "0.005", "--no-report"]
 
 
