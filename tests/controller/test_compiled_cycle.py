@@ -201,7 +201,9 @@ def test_waist_switch_to_the_hold_tasks_matches_the_generic_path():
     commands = compare_scenario("waist", first, n_cycles=100, q=q, v=v)
     before, after = commands[39], commands[40]
     assert [r.name for r in before.levels] == [r.name for r in after.levels]
-    assert before.levels[1].violation.shape == (3,) and after.levels[1].violation.shape == (6,)
+    right_hand = [r.name for r in before.levels].index("right_hand")
+    assert before.levels[right_hand].violation.shape == (3,)
+    assert after.levels[right_hand].violation.shape == (6,)
 
 
 def test_lotus_lift_off_matches_the_generic_path():
@@ -214,7 +216,7 @@ def test_lotus_lift_off_matches_the_generic_path():
     commands = compare_scenario("lotus", first, n_cycles=lift + 40 - first, q=q, v=v)
     assert list(commands[0].forces) == ["left_sole", "right_sole"]
     assert list(commands[-1].forces) == ["left_sole"]
-    assert commands[-1].levels[0].name == "right_foot"
+    assert [r.name for r in commands[-1].levels][:2] == ["torque_limits", "right_foot"]
 
 
 # -- a hand-built Talos stack with every supported kind of task --------------------------------
