@@ -33,7 +33,7 @@ SOLVERS = ("active_set", "daqp", "cascade")
 SIMULATORS = ("rigid", "mujoco")
 EXIT_USAGE = 2
 COMPILE_NOTICE = "dynstack: compiling kernels, first run only"
-COMPILE_NOTICE_DELAY = 3.0  # s: a first control cycle slower than this is compiling kernels
+COMPILE_NOTICE_DELAY = 5.0  # s: a first cycle slower than this compiles kernels (cached: < 1 s)
 BENCH_SECTIONS = 5  # numbered sections of dynstack.bench.main (the last one optional)
 
 
