@@ -25,8 +25,9 @@ key                        shape          meaning
 
 ``meta`` (a JSON string in the file) holds the scenario, robot, formulation, solver,
 dt, mass, ``effort_limit`` (the actuated joints' effort limits, N·m, None where the URDF
-gives none), the phase table and ``normals`` (the world normal of every contact that was
-active, for the support-polygon and ZMP computations).
+gives none), the phase table, ``normals`` (the world normal of every contact that was
+active, for the support-polygon and ZMP computations) and, for a formulation that drops
+inequality rows (pinv), ``dropped_levels`` ({level: rows dropped}).
 """
 
 from __future__ import annotations
