@@ -14,7 +14,9 @@ The paper tracked motion-capture trajectories of the arms, of the right leg and 
 "overall posture" [18]; none is available here, so every reference is a piecewise
 minimum-jerk interpolation of keyframes (velocity and acceleration zero at each
 keyframe), and the overall posture is a joint-space keyframe trajectory tracked by the
-last ("friction") level: joint damping plus a pull towards that posture. Both feet use
+last ("friction") level: joint damping plus a pull towards that posture (a recorded
+motion can replace any of them: ``Sampled``, ``SampledSE3`` in
+``dynstack.tasks.trajectories`` read CSV or NPZ time series). Both feet use
 the full Talos soles (21 cm × 13.8 cm, ``robot.surfaces``) with the friction pyramid
 of the default ``mu``, no corrector (the rigid integrator holds them). In single support
 (40) keeps the ZMP in the left sole; the COM reference is the centre of that sole,
