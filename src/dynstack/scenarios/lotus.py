@@ -9,6 +9,14 @@ initial placement, landing, re-contact, COM back between the feet. The paper's s
 with the foot task on top during single support:
 
     (40) ≺ torque limits ≺ [right foot] ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ gaze ≺ friction
+         ≺ force regularization
+
+The last level picks, among the contact forces the levels above leave free (the internal
+forces between the soles), those closest to an even share of the weight
+(``ForceRegularization``). Without it the formulations leave them to their own last
+step: the explicit HQP's least-τ choice put the re-made right sole's tangential forces on
+the friction pyramid's edge while its normal force was ramped up (t = 8.75 s), and in
+MuJoCo the sole slipped 1.1 cm and the run left RED's (gaze goal missed).
 
 The paper tracked motion-capture trajectories of the arms, of the right leg and of the
 "overall posture" [18]; none is available here, so every reference is a piecewise
@@ -60,7 +68,7 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
-from dynstack.tasks import ComTask, DampingTask, GazeTask, SE3Task
+from dynstack.tasks import ComTask, DampingTask, ForceRegularization, GazeTask, SE3Task
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 SHIFT_TIME = 1.5  # s, COM over the left sole (and back)
@@ -177,6 +185,7 @@ class LotusScenario(Scenario):
         kp = np.where(trunk, TRUNK_KP, POSTURE_KP)
         kd = np.where(trunk, 2.0 * np.sqrt(TRUNK_KP), DAMPING_KD)
         controller.push_level("damping", DampingTask(robot, kd=kd, posture=posture, kp=kp))
+        controller.push_level("force_regularization", ForceRegularization(robot))
         self.tracked_tasks = [self.foot_task, hands["right_hand"], hands["left_hand"], com, waist,
                               gaze]
 
