@@ -2,19 +2,29 @@
 
 From double support the robot moves its COM over the left foot, lifts the right foot
 (the right sole contact is removed and replaced by a 6D task on the sole, inserted at
-the highest task priority, right after the contact-force inequality (40)), brings it
-near the left knee while both hands come close to contact in front of the chest, holds
-the pose 2 s, then goes back: hands home, right sole above its initial placement,
-landing, re-contact, COM back between the feet. The paper's stack, with the foot task
-on top during single support:
+the highest task priority, right after the contact-force inequality (40) and the
+torque limits), brings it near the left knee while both hands come close to contact in
+front of the chest, holds the pose 2 s, then goes back: hands home, right sole above its
+initial placement, landing, re-contact, COM back between the feet. The paper's stack,
+with the foot task on top during single support:
 
-    (40) ≺ [right foot] ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ gaze ≺ friction
+    (40) ≺ torque limits ≺ [right foot] ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ gaze ≺ friction
+         ≺ force regularization
+
+The last level picks, among the contact forces the levels above leave free (the internal
+forces between the soles), those closest to an even share of the weight
+(``ForceRegularization``). Without it the formulations leave them to their own last
+step: the explicit HQP's least-τ choice put the re-made right sole's tangential forces on
+the friction pyramid's edge while its normal force was ramped up (t = 8.75 s), and in
+MuJoCo the sole slipped 1.1 cm and the run left RED's (gaze goal missed).
 
 The paper tracked motion-capture trajectories of the arms, of the right leg and of the
 "overall posture" [18]; none is available here, so every reference is a piecewise
 minimum-jerk interpolation of keyframes (velocity and acceleration zero at each
 keyframe), and the overall posture is a joint-space keyframe trajectory tracked by the
-last ("friction") level: joint damping plus a pull towards that posture. Both feet use
+last ("friction") level: joint damping plus a pull towards that posture (a recorded
+motion can replace any of them: ``Sampled``, ``SampledSE3`` in
+``dynstack.tasks.trajectories`` read CSV or NPZ time series). Both feet use
 the full Talos soles (21 cm × 13.8 cm, ``robot.surfaces``) with the friction pyramid
 of the default ``mu``, no corrector (the rigid integrator holds them). In single support
 (40) keeps the ZMP in the left sole; the COM reference is the centre of that sole,
@@ -58,7 +68,7 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
-from dynstack.tasks import ComTask, DampingTask, GazeTask, SE3Task
+from dynstack.tasks import ComTask, DampingTask, ForceRegularization, GazeTask, SE3Task
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 SHIFT_TIME = 1.5  # s, COM over the left sole (and back)
@@ -175,6 +185,7 @@ class LotusScenario(Scenario):
         kp = np.where(trunk, TRUNK_KP, POSTURE_KP)
         kd = np.where(trunk, 2.0 * np.sqrt(TRUNK_KP), DAMPING_KD)
         controller.push_level("damping", DampingTask(robot, kd=kd, posture=posture, kp=kp))
+        controller.push_level("force_regularization", ForceRegularization(robot))
         self.tracked_tasks = [self.foot_task, hands["right_hand"], hands["left_hand"], com, waist,
                               gaze]
 
