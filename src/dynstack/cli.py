@@ -114,7 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--docs", action="store_true",
                        help="write docs/benchmarks.md and docs/img/bench_*.png")
     bench.add_argument("--no-tsid-venv", action="store_true",
-                       help="do not create .venv-tsid when missing (no TSID rows then)")
+                       help="do not create .venv-tsid or .venv-placo when missing (no TSID "
+                            "or PlaCo rows then)")
     return parser
 
 

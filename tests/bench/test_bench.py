@@ -1,5 +1,5 @@
 """The benchmark machinery on tiny runs: JSON schema, finite positive figures, replay
-agreement between backends, and the TSID runner when its venv exists."""
+agreement between backends, and the TSID and PlaCo runners when their venvs exist."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from dynstack.bench import backends, tsid_env
+from dynstack.bench import backends, placo_env, tsid_env
 from dynstack.bench.run import main
 
 TINY = {
@@ -68,6 +68,9 @@ def test_rows_have_the_schema_and_finite_positive_times(result):
         if row["kind"] == "paired_tsid":  # the pairs of runs behind the TSID goals
             assert len(row["runs"]["red"]) == len(row["runs"]["tsid"]) > 0
             continue
+        if row["kind"] == "paired_placo":  # the pairs of runs behind the PlaCo goals
+            assert len(row["runs"]["red"]) == len(row["runs"]["placo"]) > 0
+            continue
         if row["kind"] == "user_task":  # fresh runs of a stack with a user's task
             assert set(row["best"]) == {"builtin", "subclass", "scratch"}
             assert all(0 < best["median_us"] <= best["p90_us"] for best in row["best"].values())
@@ -82,7 +85,7 @@ def test_rows_have_the_schema_and_finite_positive_times(result):
             math.isfinite(row["formulation_us"][k]) and row["formulation_us"][k] >= 0
             for k in STAT_KEYS
         )
-        if row["formulation"] != "tsid":
+        if row["formulation"] not in ("tsid", "placo"):  # the peers report no iterations
             assert all(math.isfinite(row["iterations"][k]) for k in STAT_KEYS)
         assert all(
             math.isfinite(row["max_task_error"][k]) and row["max_task_error"][k] >= 0
@@ -225,6 +228,67 @@ def test_tsid_replay_steps_the_runs_states_to_the_same_accelerations():
     assert output["replay_qdd_difference"] < 1e-9
     row = tsid_row(output, warmup=5)
     assert row["replayed_cycle_us"]["median"] > 0
+
+
+PLACO_PYTHON = placo_env.venv_python()
+
+
+@pytest.mark.skipif(
+    not placo_env.works(PLACO_PYTHON), reason=".venv-placo is missing (made by `dynstack bench`)"
+)
+def test_placo_runner_tracks_the_waist_stack():
+    """PlaCo on the TSID runner's input: every cycle solved, the tasks on their references,
+    and its replay (the controller alone) doing the run's work, across the hold switch."""
+    from dynstack.bench.placo_compare import make_placo_input, placo_row, run_placo
+
+    spec = make_placo_input(40)
+    spec["hold"]["time"] = 0.02  # the hold switch inside the 40 cycles
+    spec["replay"] = True
+    output = run_placo(PLACO_PYTHON, spec)
+    assert output["cycles"] == 40
+    row = placo_row(output, warmup=5)
+    assert row["formulation"] == "placo" and row["ok"]
+    assert row["cycle_us"]["median"] > 0 and row["solver_us"]["median"] > 0
+    assert {"right_hand_reach", "left_hand_reach", "right_hand", "left_hand", "com",
+            "waist"} <= set(row["task_errors"])
+    assert row["max_task_error"]["max"] < 0.02  # the hands, COM and waist start on their references
+    assert output["settings"]["torque_cost"] == pytest.approx(1e-5)  # not PlaCo's 1e-3
+    assert len(output["replayed_cycle_us"]) == 40
+    assert output["replay_qdd_difference"] < 1e-9
+
+
+def test_placo_goals_compare_the_best_of_the_paired_runs():
+    """With paired RED / PlaCo runs, the RED/PlaCo goals are the ratios of each one's best
+    median; without them, of the first runs."""
+    from dynstack.bench.run import goals
+
+    def run(median, p90):
+        return {"median": median, "p90": p90}
+
+    paired = {"kind": "paired_placo", "cycles": 100,
+              "runs": {"red": [run(250.0, 400.0), run(230.0, 380.0)],
+                       "placo": [run(600.0, 900.0), run(500.0, 800.0)]},
+              "best": {"red": run(230.0, 380.0), "placo": run(500.0, 800.0)},
+              "best_alone": {"red": run(110.0, 150.0), "placo": run(400.0, 600.0)}}
+    first_runs = [
+        {"kind": "paper", "scenario": "waist", "formulation": "red", "solver": "active_set",
+         "cycle_us": run(250.0, 400.0)},
+        {"kind": "placo", "formulation": "placo", "variant": "same_stack",
+         "cycle_us": run(1000.0, 1500.0)},
+    ]
+    by_name = {g["goal"]: g for g in goals(first_runs + [paired], [])}
+    median = by_name["RED cycle median / PlaCo cycle median (waist stack)"]
+    assert median["value"] == pytest.approx(230.0 / 500.0) and median["met"] is True
+    alone = by_name["RED cycle median / PlaCo cycle median, the controllers alone (waist stack)"]
+    assert alone["value"] == pytest.approx(110.0 / 400.0) and alone["met"] is True
+    assert "loaded" not in median["detail"]
+    without = {g["goal"]: g for g in goals(first_runs, [])}
+    assert without["RED cycle median / PlaCo cycle median (waist stack)"]["value"] == 0.25
+    loaded = dict(paired, runs={"red": paired["runs"]["red"],
+                                "placo": [run(500.0, 800.0), run(700.0, 900.0)]})
+    flagged = {g["goal"]: g for g in goals(first_runs + [loaded], [])}
+    assert "PlaCo's medians spread 500–700 µs: the host was loaded" in flagged[
+        "RED cycle median / PlaCo cycle median (waist stack)"]["detail"]
 
 
 def test_where_cold_iterates_keeps_only_the_iterating_problems():

@@ -4,7 +4,7 @@ Sections (each prints its table as it goes; ``--json`` writes every row):
 
 1. the paper's comparison (Sec. IV): scenario × formulation × HQP backend;
 2. HQP backends replayed on the problems captured from the scenarios;
-3. TSID on the same Talos stack as the waist scenario, next to dynstack RED;
+3. TSID and PlaCo on the same Talos stack as the waist scenario, next to dynstack RED;
 4. growth of the cycle cost with the robot, the levels and the contacts;
 5. the one control cycle: a stack with a user's own task against the same stack of
    built-in tasks, and the waist cycle against a frozen earlier commit;
@@ -177,6 +177,16 @@ def tsid_section(paper_rows, create_venv: bool, log) -> tuple[list, dict]:
     return rows, {"ran": True, "venv": why, "python": str(python)}
 
 
+def placo_section(red_rows, create_venv: bool, log) -> tuple[list, dict]:
+    """PlaCo's rows next to TSID's: :func:`dynstack.bench.placo_compare.placo_section` on
+    the cycles of the waist RED run (and the warm-up)."""
+    from dynstack.bench.common import WARMUP_CYCLES
+    from dynstack.bench.placo_compare import placo_section as run_placo_section
+
+    cycles = (red_rows[0]["cycles"] if red_rows else 150) + WARMUP_CYCLES
+    return run_placo_section(cycles, create_venv, log)
+
+
 PAIRED_RUNS = 3
 """RED's waist cycle and TSID's same-stack run, each on the cycles TSID completes, are run
 alternately this many times, and the goals compare each one's best median and p90: the
@@ -228,12 +238,12 @@ LOAD_SPREAD = 1.25
 the goals' ratios then pair RED and TSID runs made under different loads."""
 
 
-def _load_warning(tsid_runs) -> str:
-    """A warning for the goals' detail when TSID's paired medians spread (a loaded host)."""
-    medians = [run["median"] for run in tsid_runs]
+def _load_warning(peer_runs, peer: str = "TSID") -> str:
+    """A warning for the goals' detail when the peer's paired medians spread (a loaded host)."""
+    medians = [run["median"] for run in peer_runs]
     if len(medians) < 2 or max(medians) <= LOAD_SPREAD * min(medians):
         return ""
-    return (f" (TSID's medians spread {min(medians):.0f}–{max(medians):.0f} µs: the host "
+    return (f" ({peer}'s medians spread {min(medians):.0f}–{max(medians):.0f} µs: the host "
             "was loaded, re-run before quoting this ratio)")
 
 
@@ -296,6 +306,10 @@ def goals(rows, ratio_rows) -> list[dict]:
             1.0,
             f"{red['cycle_us']['p90']:.0f} µs vs {tsid['cycle_us']['p90']:.0f} µs",
         )
+    from dynstack.bench.placo_compare import placo_goals
+
+    for goal in placo_goals(rows, _load_warning):
+        add(*goal)
     from dynstack.bench.one_cycle import one_cycle_goals
 
     for goal in one_cycle_goals(rows):
@@ -470,7 +484,7 @@ def main(
             )
         )
 
-    log("\n3. TSID on the waist stack, next to dynstack RED")
+    log("\n3. TSID and PlaCo on the waist stack, next to dynstack RED")
     tsid_rows, tsid_info = tsid_section(paper_rows, create_tsid_venv, log)
     red_rows = [
         r
@@ -478,8 +492,10 @@ def main(
         if r["scenario"] == "waist" and r["formulation"] == "red" and "error" not in r
     ]
     tsid_runs = [r for r in tsid_rows if r.get("kind") != "paired_tsid"]
-    print_rows(red_rows + tsid_runs, log)
-    for r in red_rows + tsid_runs:
+    placo_rows, placo_info = placo_section(red_rows, create_tsid_venv, log)
+    peer_runs = tsid_runs + [r for r in placo_rows if r.get("kind") != "paired_placo"]
+    print_rows(red_rows + peer_runs, log)
+    for r in red_rows + peer_runs:
         errors = ", ".join(f"{k} {v['max'] * 1e3:.2f}" for k, v in sorted(r["task_errors"].items()))
         log(
             f"  {r['formulation']}/{r.get('variant', r['solver'])} max task errors (×1e-3): {errors}"
@@ -507,10 +523,11 @@ def main(
     if baseline is not None:
         one_cycle_rows.append(baseline)
 
-    for kind, group in (("paper", paper_rows), ("tsid", tsid_rows), ("growth", growth_rows)):
+    for kind, group in (("paper", paper_rows), ("tsid", tsid_rows), ("placo", placo_rows),
+                        ("growth", growth_rows)):
         for r in group:
             r.setdefault("kind", kind)
-    rows = paper_rows + backend_rows + tsid_rows + growth_rows + one_cycle_rows
+    rows = paper_rows + backend_rows + tsid_rows + placo_rows + growth_rows + one_cycle_rows
     goal_rows = goals(rows, ratio_rows)
 
     profiles = []
@@ -544,6 +561,7 @@ def main(
         "ratios": ratio_rows,
         "goals": goal_rows,
         "tsid": tsid_info,
+        "placo": placo_info,
         "profiles": profiles,
         "notes": notes,
         "elapsed_s": time.perf_counter() - began,
