@@ -129,6 +129,22 @@ def test_ratios_and_goals_are_reported(result):
         assert goal["met"] in (True, False, None)
 
 
+def test_the_report_shows_the_peers_or_why_not(result, tmp_path):
+    """Section 3 of the markdown holds PlaCo's row and its paired runs when the PlaCo venv
+    ran, else the reason it did not."""
+    from dynstack.bench.report import markdown
+
+    text = markdown(result, {}, tmp_path)
+    section = text.split("## 3. TSID and PlaCo on the same stack")[1].split("## 4.")[0]
+    if result["placo"]["ran"]:
+        assert "| placo | same_stack |" in section
+        assert "RED (active_set) and PlaCo side by side, in the loop" in section
+        names = [g["goal"] for g in result["goals"]]
+        assert "RED cycle median / PlaCo cycle median (waist stack)" in names
+    else:
+        assert f"PlaCo was not run: {result['placo']['reason']}" in section
+
+
 @pytest.fixture(scope="module")
 def red_problems():
     return backends.capture("waist", "red", cycles=6, skip=40)

@@ -165,14 +165,14 @@ def placo_goals(rows, load_warning) -> list[tuple]:
         return [
             ("RED cycle median / PlaCo cycle median (waist stack)",
              best["red"]["median"] / best["placo"]["median"], 0.6,
-             f"{best['red']['median']:.0f} µs vs {best['placo']['median']:.0f} µs: the best of "
-             f"{PAIRED_RUNS} alternating runs each (fresh processes), on the {n} cycles PlaCo "
-             f"completes{load_warning(paired['runs']['placo'], 'PlaCo')}"),
+             (f"{best['red']['median']:.0f} µs vs {best['placo']['median']:.0f} µs: the best "
+              f"of {PAIRED_RUNS} alternating runs each (fresh processes), on the {n} cycles "
+              f"PlaCo completes{load_warning(paired['runs']['placo'], 'PlaCo')}")),
             ("RED cycle median / PlaCo cycle median, the controllers alone (waist stack)",
              alone["red"]["median"] / alone["placo"]["median"], 0.6,
-             f"{alone['red']['median']:.0f} µs vs {alone['placo']['median']:.0f} µs: each "
-             "controller stepped through the states of its own run back to back; the best of "
-             f"the {PAIRED_RUNS} paired runs"),
+             (f"{alone['red']['median']:.0f} µs vs {alone['placo']['median']:.0f} µs: each "
+              "controller stepped through the states of its own run back to back; the best of "
+              f"the {PAIRED_RUNS} paired runs")),
         ]
     placo = next((r for r in rows if r.get("kind") == "placo" and "error" not in r), None)
     red = next((r for r in rows if r.get("kind") == "paper" and "error" not in r

@@ -101,7 +101,7 @@ def placo_robot(urdf):
     """PlaCo's RobotWrapper of ``urdf`` (free-flyer base), its geometry stripped: the
     dynamics need the kinematic tree and the inertias only, and PlaCo would otherwise
     resolve every mesh of the URDF."""
-    text = re.sub(r"<(visual|collision)\b.*?</\1>", "", Path(urdf).read_text(), flags=re.S)
+    text = re.sub(r"<(visual|collision)\b.*?</\1>", "", Path(urdf).read_text(), flags=re.DOTALL)
     return placo.RobotWrapper("", placo.Flags.ignore_collisions, text)
 
 

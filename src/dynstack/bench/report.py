@@ -113,7 +113,7 @@ def _plots(result, folder: Path) -> dict[str, Path]:
         ax.legend(fontsize=8)
         written["backends"] = _save(fig, folder / "bench_backends.png")
 
-    tsid = [r for r in cases if r.get("kind") == "tsid"]
+    tsid = [r for r in cases if r.get("kind") in ("tsid", "placo")]  # the peers
     red = [r for r in paper if r["scenario"] == "waist" and r["formulation"] == "red"]
     if tsid and red:
         rows = red + tsid
@@ -136,7 +136,8 @@ def _plots(result, folder: Path) -> dict[str, Path]:
         ax1.plot(x, [r["cycle_us"]["p90"] for r in rows], "k_", markersize=20, label="cycle p90")
         ax1.set_xticks(x, labels, fontsize=8)
         ax1.set_ylabel("µs per cycle (median)")
-        ax1.set_title("waist stack: dynstack RED vs TSID")
+        peers = dict.fromkeys({"tsid": "TSID", "placo": "PlaCo"}[r["formulation"]] for r in tsid)
+        ax1.set_title("waist stack: dynstack RED vs " + " and ".join(peers))
         ax1.legend(fontsize=8)
         names = sorted({n for r in rows for n in r["task_errors"]})
         width = 0.8 / len(rows)
@@ -365,7 +366,8 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
     if "backends" in images:
         lines += ["", f"![backends]({images['backends'].relative_to(docs)})"]
     tsid = [r for r in cases if r.get("kind") == "tsid"]
-    lines += ["", "## 3. TSID on the same stack", ""]
+    placo = [r for r in cases if r.get("kind") == "placo"]
+    lines += ["", "## 3. TSID and PlaCo on the same stack", ""]
     if tsid:
         t = tsid[0]
         red = [
@@ -426,23 +428,24 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
                     _f(r["max_task_error"]["median"], 5),
                     _f(r["max_task_error"]["max"], 5),
                 ]
-                for r in red + tsid
+                for r in red + tsid + placo
             ],
         )
-        names = sorted({n for r in red + tsid for n in r["task_errors"]})
+        names = sorted({n for r in red + tsid + placo for n in r["task_errors"]})
         lines += [
             "",
             "Largest error per task (m or rad; reach tasks: before the hold, hold tasks: after):",
             "",
         ]
         lines += _table(
-            ["task", *[f"{r['formulation']} {r.get('variant', r['solver'])}" for r in red + tsid]],
+            ["task", *[f"{r['formulation']} {r.get('variant', r['solver'])}"
+                       for r in red + tsid + placo]],
             [
                 [
                     n,
                     *[
                         _f(r["task_errors"].get(n, {}).get("max", float("nan")), 5)
-                        for r in red + tsid
+                        for r in red + tsid + placo
                     ],
                 ]
                 for n in names
@@ -476,6 +479,7 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
             lines += ["", f"![TSID]({images['tsid'].relative_to(docs)})"]
     else:
         lines += [f"TSID was not run: {result.get('tsid', {}).get('reason', 'unknown')}"]
+    lines += _placo_lines(result, cases, paper, tables=not tsid)
     growth = [r for r in cases if r.get("kind") == "growth"]
     lines += [
         "",
@@ -519,6 +523,54 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
     if result.get("notes"):
         lines += ["", "## Where the time goes", "", *result["notes"], *READING]
     return "\n".join(lines) + "\n"
+
+
+def _placo_lines(result, cases, paper, tables: bool) -> list[str]:
+    """Section 3's PlaCo paragraphs: its stack, its paired runs with RED, and (``tables``:
+    when TSID's tables, which hold PlaCo's rows, are not there) its rows next to RED's."""
+    placo = [r for r in cases if r.get("kind") == "placo"]
+    if not placo:
+        return ["", f"PlaCo was not run: {result.get('placo', {}).get('reason', 'unknown')}"]
+    p = placo[0]
+    info, settings = p["placo"], p["placo"]["settings"]
+    lines = ["", (
+        f"PlaCo {info['versions']['placo']} (pin {info['versions']['pin']}, its own venv "
+        "`.venv-placo`), the same stack, input, integrator and task errors as TSID's: two "
+        "planar contacts (hard frame tasks of zero gains on the soles, the ZMP in the same "
+        "5 cm × 3 cm rectangles, a friction pyramid of the same mu on each 6D wrench), the "
+        "joint position and velocity limits (hard), then one weighted level with TSID's "
+        f"weights, contact forces and moments regularised by {settings['weight_forces']:g}, "
+        f"torques by `torque_cost` = {settings['torque_cost']:g} (PlaCo's default 1e-3 makes "
+        "Talos sag); every gain set (PlaCo's default kp is 1000). PlaCo's cycle = setting the "
+        "references + the state and `update_kinematics` (the form./data column) + "
+        "`solver.solve` (every task's update, the QP's assembly and its solve by qpmad) + "
+        f"reading q̈; its QP: {info['n_var']} variables, {info['n_in']} inequalities, the "
+        f"equalities eliminated before the solve. It ran {p['cycles_run']} cycles"
+        + (" (the whole motion, the hands held in 6D)." if p.get("completed") else
+           " and stopped: its QP failed.")
+    )]
+    if tables:
+        red = [r for r in paper if r["scenario"] == "waist" and r["formulation"] == "red"
+               and "error" not in r]
+        lines += [""] + _table(
+            ["", "variant / solver", "cycles", *TIMING_COLUMNS, "max task error med",
+             "max task error max"],
+            [[r["formulation"], r.get("variant", r["solver"]), r["cycles"], *_timing_cells(r),
+              _f(r["max_task_error"]["median"], 5), _f(r["max_task_error"]["max"], 5)]
+             for r in red + placo])
+    for r in (r for r in cases if r.get("kind") == "paired_placo"):
+        for label, runs, best in (("in the loop", r["runs"], r["best"]),
+                                  ("the controllers alone", r["alone"], r["best_alone"])):
+            each = ", ".join(f"{a['median']:.0f} / {b['median']:.0f}"
+                             for a, b in zip(runs["red"], runs["placo"]))
+            lines += ["", (
+                f"RED (active_set) and PlaCo side by side, {label}: alternately, "
+                f"{len(runs['red'])} times each on the {r['cycles']} cycles PlaCo completes, "
+                f"each run a fresh process; cycle medians RED / PlaCo per pair (µs): {each}; "
+                f"best medians {best['red']['median']:.0f} / {best['placo']['median']:.0f}, "
+                f"best p90 {best['red']['p90']:.0f} / {best['placo']['p90']:.0f}."
+            )]
+    return lines
 
 
 READING = [
