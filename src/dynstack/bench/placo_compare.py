@@ -27,7 +27,7 @@ from dynstack.bench.common import WARMUP_CYCLES, json_from_child, stats
 from dynstack.bench.tsid_compare import FORCE_REGULARIZATION_WEIGHT, WEIGHTS, make_input
 
 PLACO_SETTINGS = {
-    # PlaCo's default, 1e-3, trades the COM and waist tasks for smaller torques: Talos sags
+    # PlaCo's default, 1e-3, trades the COM and waist tracking for smaller torques
     "torque_cost": 1e-5,
     "weight_forces": FORCE_REGULARIZATION_WEIGHT,  # TSID's force regularisation
     "weight_moments": FORCE_REGULARIZATION_WEIGHT,

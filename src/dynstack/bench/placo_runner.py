@@ -17,7 +17,8 @@ soles, by a frame task of zero gains each, and the floating base's torque) and h
 inequalities (the soles' unilaterality, ZMP rectangle and friction pyramid on their
 6D wrench, the joint position and velocity limits), then one weighted sum of the soft
 tasks (the same weights as TSID's), the contacts' force and moment regularisation and
-PlaCo's torque regularisation ``torque_cost`` (1e-3 by default: Talos sags under it).
+PlaCo's torque regularisation ``torque_cost`` (its default, 1e-3, trades the COM and
+waist tracking for smaller torques).
 Every gain is set explicitly (PlaCo's default kp is 1000). The state is integrated as
 the TSID runner does: dynstack's RigidContactIntegrator's equations, its projection by
 the same numba kernel (``dynstack/sim/_projection_kernels.py``, loaded by path), from
