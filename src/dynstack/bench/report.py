@@ -545,9 +545,9 @@ def _placo_lines(result, cases, paper, tables: bool) -> list[str]:
         "default kp is 1000). PlaCo's cycle = setting the references + the state and `update_kinematics` (the form./data column) + "
         "`solver.solve` (every task's update, the QP's assembly and its solve by qpmad) + "
         f"reading q̈; its QP: {info['n_var']} variables, {info['n_in']} inequalities, the "
-        f"equalities eliminated before the solve. It ran {p['cycles_run']} cycles"
-        + (" (the whole motion, the hands held in 6D)." if p.get("completed") else
-           " and stopped: its QP failed.")
+        "equalities eliminated before the solve. "
+        + (f"It solved every one of the {p['cycles_run']} cycles asked." if p.get("completed")
+           else f"It stopped after {p['cycles_run']} cycles: its QP failed.")
     )]
     if tables:
         red = [r for r in paper if r["scenario"] == "waist" and r["formulation"] == "red"
