@@ -107,7 +107,6 @@ def paper_section(config, log) -> tuple[list, list]:
                     f"{time.perf_counter() - start:.1f} s"
                 )
     paper_ratios = ratios(rows)
-    waist = config["paper_cycles"].get("waist", 0)
     if waist_red_log is not None:
         # the same states stepped back to back: the controller alone, caches warm
         start = time.perf_counter()
