@@ -115,21 +115,25 @@ class TaskRows:
         """True when every row is an equality (``lower == upper``)."""
         return bool(np.array_equal(self.lower, self.upper))
 
-    def check(self, nv: int, na: int, contacts: Mapping | None = None) -> None:
-        """Validate the block widths against the robot (nv, na) and the active contacts,
-        and, for rows made by :meth:`unchecked`, every value.
+    def check(self, nv: int, na: int, contacts: Mapping | None = None,
+              values: bool | None = None) -> None:
+        """Validate the shapes against the robot (nv, na) and the active contacts, and the
+        values (finite blocks, no NaN bound, ``lower <= upper``) when ``values`` is True;
+        by default, only for rows made by :meth:`unchecked` (the constructor checked them).
 
         Args:
             nv: size of q̈.
             na: number of actuated joints (size of τ).
             contacts: the active contacts (name -> Contact); when given, every key of
                 ``E_f`` must be one of them with a block of width ``3 k``.
+            values: check the values too (default: ``not`` validated at construction).
 
         Raises:
-            ValueError: naming the block whose shape is wrong or which is not finite.
+            ValueError: naming the block or bound whose shape or values are wrong.
         """
         m = self.n_rows
-        values = not self._finite
+        if values is None:
+            values = not self._finite
         for argname, block, width in (("E_qdd", self.E_qdd, nv), ("E_tau", self.E_tau, na)):
             if block is not None:
                 _check_block(argname, block, m, width, values)
@@ -143,11 +147,11 @@ class TaskRows:
                     f"(active: {sorted(contacts)})"
                 )
             _check_block(f"E_f[{name!r}]", block, m, contacts[name].n_forces, values)
+        for argname, bound in (("lower", self.lower), ("upper", self.upper)):
+            if getattr(bound, "shape", None) != (m,):
+                raise ValueError(f"{argname} has shape {getattr(bound, 'shape', None)}, "
+                                 f"expected ({m},)")
         if values:
-            if not isinstance(self.lower, np.ndarray) or self.lower.shape != (m,):
-                raise ValueError(f"lower must be an array of shape ({m},)")
-            if not isinstance(self.upper, np.ndarray) or self.upper.shape != (m,):
-                raise ValueError(f"upper has shape {np.shape(self.upper)}, expected ({m},)")
             if _has_nan(self.lower) or _has_nan(self.upper):
                 raise ValueError("lower/upper contain NaN")
             if self.upper is not self.lower and (self.lower > self.upper).any():
@@ -375,19 +379,7 @@ def checked_copy(rows, block: RowBlock, nv: int, na: int, contacts: Mapping) -> 
     if (rows.n_rows != block.lower.shape[0] or (rows.E_tau is not None and block.E_tau is None)
             or (rows.E_f and block.E_f is None)):
         raise LayoutChanged
-    m = block.lower.shape[0]
-    for argname, rows_block, width in (("E_qdd", rows.E_qdd, nv), ("E_tau", rows.E_tau, na)):
-        if rows_block is not None:
-            _check_block(argname, rows_block, m, width, False)
-    for name, rows_block in (rows.E_f or {}).items():
-        if name not in contacts:
-            raise ValueError(f"E_f refers to contact {name!r}, which is not active "
-                             f"(active: {sorted(contacts)})")
-        _check_block(f"E_f[{name!r}]", rows_block, m, contacts[name].n_forces, False)
-    for argname, bound in (("lower", rows.lower), ("upper", rows.upper)):
-        if getattr(bound, "shape", None) != (m,):
-            raise ValueError(f"{argname} has shape {getattr(bound, 'shape', None)}, "
-                             f"expected ({m},)")
+    rows.check(nv, na, contacts, values=False)
     copy_rows(rows, block)
 
 
