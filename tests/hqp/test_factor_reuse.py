@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 from dynstack.hqp import HQPStatus, solve
-from dynstack.hqp import _hcod_kernels as kernels
+from dynstack import _linalg_kernels as linalg
+from dynstack.hqp import _factor_kernels as factor_kernels
+from dynstack.hqp import _working_set_kernels as working_set
 
 from .generators import ROBOT_44, ROBOT_94, assert_same_violations, robot_like_sequence
 
@@ -35,7 +37,7 @@ class HardRows:
     def factor(self, candidates, A=None):
         W_buffer, V_buffer, beta, kept, rows, projected = self.buffers
         candidates = np.asarray(candidates, dtype=np.int64)
-        hard, W, V, b, self.n_previous = kernels.independent_hard_rows(
+        hard, W, V, b, self.n_previous = factor_kernels.independent_hard_rows(
             self.A if A is None else A, self.Z, self.identity, self.pending_V,
             self.pending_beta, self.pending_V.shape[0], candidates, candidates.shape[0],
             np.linalg.norm(self.A, axis=1), THRESHOLD, W_buffer, V_buffer, beta, kept, rows,
@@ -60,7 +62,7 @@ def problem(rng, n, r, m, pending):
     pending_V, pending_beta = np.zeros((0, r)), np.zeros(0)
     if pending:
         fixed = rng.standard_normal((pending, n)) @ Z
-        _, V, beta, _, rank = kernels.pivoted_lq(
+        _, V, beta, _, rank = linalg.pivoted_lq(
             fixed.copy(), 1.0, THRESHOLD, np.zeros(n * n), np.zeros(n),
             np.zeros(pending, dtype=np.int64), np.zeros(pending), np.zeros(pending),
             np.zeros(pending * n), np.zeros(pending))
@@ -136,17 +138,17 @@ def test_warm_starts_reusing_the_first_trial_match_cold_solves(shape):
 
 def test_a_trial_lists_the_previously_factored_rows_first():
     m, first = 12, 10
-    role = np.full(m, kernels.HARD, dtype=np.int8)
-    role[3] = kernels.FIXED
-    side = np.full(m, kernels.AT_LOWER, dtype=np.int8)
-    side[6] = kernels.INACTIVE
+    role = np.full(m, working_set.HARD, dtype=np.int8)
+    role[3] = working_set.FIXED
+    side = np.full(m, working_set.AT_LOWER, dtype=np.int8)
+    side[6] = working_set.INACTIVE
     late = np.zeros(m, dtype=np.bool_)
     late[1] = True
     previous = np.array([8, 2, 6, 5, 0, 0, 0, 0, 0, 0, 0, 0], dtype=np.int64)
     listed = np.zeros(m, dtype=np.bool_)
     candidates = np.zeros(m, dtype=np.int64)
     # 6 is inactive, 3 fixed, 1 late (last); the rows of the previous list first
-    count = kernels.hard_candidates(role, side, late, first, previous, 4, listed, candidates)
+    count = working_set.hard_candidates(role, side, late, first, previous, 4, listed, candidates)
     np.testing.assert_array_equal(candidates[:count], [8, 2, 5, 0, 4, 7, 9, 1])
-    count = kernels.hard_candidates(role, side, late, first, previous, 0, listed, candidates)
+    count = working_set.hard_candidates(role, side, late, first, previous, 0, listed, candidates)
     np.testing.assert_array_equal(candidates[:count], [0, 2, 4, 5, 7, 8, 9, 1])

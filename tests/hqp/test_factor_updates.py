@@ -12,7 +12,10 @@ import numpy as np
 import pytest
 
 from dynstack.hqp import HQPStatus, solve
-from dynstack.hqp import _hcod_kernels as kernels
+from dynstack import _linalg_kernels as linalg
+from dynstack.hqp import _factor_kernels as factor_kernels
+from dynstack.hqp import _update_kernels as update_kernels
+from dynstack.hqp import _working_set_kernels as working_set
 
 from .generators import (
     KINDS,
@@ -40,7 +43,7 @@ class Factor:
     def __init__(self, Z, identity, A, soft):
         n = Z.shape[0]
         self.A, self.soft = A, soft
-        self.basis = kernels.start_basis(Z, identity, np.empty((n, n)))
+        self.basis = update_kernels.start_basis(Z, identity, np.empty((n, n)))
         self.L = np.zeros((n, n))
         self.soft_rows = self.A[soft] @ self.basis.T
         self.order = np.zeros(A.shape[0], dtype=np.int64)
@@ -49,7 +52,7 @@ class Factor:
 
     def append(self, i):
         limit = THRESHOLD * max(np.linalg.norm(self.A[i]), 1.0)
-        added = kernels.append_hard_row(self.A[i], limit, self.basis, self.L, self.count,
+        added = update_kernels.append_hard_row(self.A[i], limit, self.basis, self.L, self.count,
                                         self.soft_rows, *self.vectors)
         if added:
             self.order[self.count] = i
@@ -57,7 +60,7 @@ class Factor:
         return added
 
     def remove(self, position):
-        kernels.remove_hard_row(position, self.L, self.count, self.order, self.basis,
+        update_kernels.remove_hard_row(position, self.L, self.count, self.order, self.basis,
                                 self.soft_rows)
         self.count -= 1
 
@@ -85,7 +88,7 @@ def check_against_fresh(factor, Z, identity):
         return
     # unpivoted, same order: every row kept, the same triangle up to column signs
     m = A.shape[0]
-    hard, W, _, _, _ = kernels.independent_hard_rows(
+    hard, W, _, _, _ = factor_kernels.independent_hard_rows(
         A, Z, identity, np.zeros((0, r)), np.zeros(0), 0, rows, h, np.linalg.norm(A, axis=1),
         THRESHOLD, np.zeros(n * n), np.zeros(n * n), np.zeros(n), np.zeros(m, dtype=np.int64),
         np.zeros(m * n), np.zeros(m * n), np.zeros(m, dtype=np.int64), 0, 0,
@@ -96,12 +99,12 @@ def check_against_fresh(factor, Z, identity):
     np.testing.assert_allclose(L * signs, fresh, atol=1e-10 * scale)
     # row-pivoted (the refactoring path's soft and fixed rows): same rank, same null space
     M = (A[rows] @ Z).copy()
-    _, V, beta, _, rank = kernels.pivoted_lq(
+    _, V, beta, _, rank = linalg.pivoted_lq(
         M, scale, THRESHOLD, np.zeros(n * n), np.zeros(n), np.zeros(h, dtype=np.int64),
         np.zeros(h), np.zeros(h), np.zeros(h * n), np.zeros(h),
     )
     assert rank == h
-    Q_null = kernels.null_columns(V, beta, rank, r)
+    Q_null = linalg.null_columns(V, beta, rank, r)
     np.testing.assert_allclose(Z @ Q_null @ Q_null.T @ Z.T, null_projector, atol=1e-10)
 
 
@@ -157,21 +160,21 @@ def test_update_hard_factor_follows_the_working_set():
     A[25:] = A[5:10] + A[10:15]
     soft = np.arange(m - 2, m)
     factor = Factor(Z, identity, A, soft)
-    role = np.full(m, kernels.HARD, dtype=np.int8)
+    role = np.full(m, working_set.HARD, dtype=np.int8)
     side = np.zeros(m, dtype=np.int8)
     state = np.zeros(m, dtype=np.int8)
     for _ in range(80):
         i = int(rng.integers(m - 2))
-        side[i] = kernels.AT_UPPER if side[i] == kernels.INACTIVE else kernels.INACTIVE
-        candidates = np.flatnonzero(side[: m - 2] != kernels.INACTIVE).astype(np.int64)
-        factor.count = kernels.update_hard_factor(
+        side[i] = working_set.AT_UPPER if side[i] == working_set.INACTIVE else working_set.INACTIVE
+        candidates = np.flatnonzero(side[: m - 2] != working_set.INACTIVE).astype(np.int64)
+        factor.count = update_kernels.update_hard_factor(
             A, role, side, candidates, len(candidates), state[: m - 2], factor.order,
             factor.count, np.linalg.norm(A, axis=1), THRESHOLD, factor.basis, factor.L,
             factor.soft_rows, *factor.vectors,
         )
         rows = factor.rows
-        assert set(rows) | set(np.flatnonzero(state == kernels.DEPENDENT)) == set(candidates)
-        assert set(np.flatnonzero(state == kernels.FACTORED)) == set(rows)
+        assert set(rows) | set(np.flatnonzero(state == update_kernels.DEPENDENT)) == set(candidates)
+        assert set(np.flatnonzero(state == update_kernels.FACTORED)) == set(rows)
         C = factor.basis.T
         h = factor.count
         # every working-set row lies in the span of the factored ones

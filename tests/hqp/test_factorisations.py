@@ -14,7 +14,8 @@ matrices.
 import numpy as np
 import pytest
 
-from dynstack.hqp import _hcod_kernels as kernels
+from dynstack import _linalg_kernels as linalg
+from dynstack.hqp import _factor_kernels as factor_kernels
 
 THRESHOLD = 1e-9
 
@@ -35,13 +36,11 @@ def lq(M, tall_ratio=None):
             np.zeros(h), np.zeros(h * r), np.zeros(h))
     W = M.copy()
     scale = max(1.0, np.linalg.norm(M, axis=1).max())
-    width = kernels.live_width(W)
+    width = linalg.live_width(W)
     if tall_ratio is None:
-        out = kernels.pivoted_lq(W, scale, THRESHOLD, *args)
-    elif h >= tall_ratio * width:
-        out = kernels.transposed_pivoted_lq(W, width, scale, THRESHOLD, *args)
+        out = linalg.pivoted_lq(W, scale, THRESHOLD, *args)
     else:
-        out = kernels.rowwise_pivoted_lq(W, width, scale, THRESHOLD, *args[:5])
+        out = linalg.pivoted_qr_rows(W, width, h >= tall_ratio * width, scale, THRESHOLD, *args)
     W, V, beta, perm, rank = out
     return W.copy(), V[:rank].copy(), beta[:rank].copy(), perm.copy(), rank
 
@@ -109,10 +108,10 @@ def reflectors(rng, count, r, width):
 def test_apply_reflectors_right_is_the_product_with_q(r, count, width):
     rng = np.random.default_rng(r + count + width)
     V, beta = reflectors(rng, count, r, width)
-    assert kernels.reflector_width(V, count) == width
+    assert linalg.reflector_width(V, count) == width
     X = rng.standard_normal((7, r))
     expected = X @ explicit_q(V, beta, r)
-    kernels.apply_reflectors_right(X, V, beta, count)
+    linalg.apply_reflectors_right(X, V, beta, count)
     np.testing.assert_allclose(X, expected, atol=1e-12)
 
 
@@ -127,7 +126,7 @@ def test_basis_times_null_is_the_product_with_q(identity, n, r, rank, width):
     Z = np.eye(n) if identity else np.linalg.qr(rng.standard_normal((n, r)))[0].copy()
     expected = (Z @ explicit_q(V, beta, r))[:, rank:]
     buffer, scratch = np.zeros(n * n), np.zeros((3, n * n))
-    out = kernels.basis_times_null(Z, identity, V, beta, rank, buffer, scratch)
+    out = factor_kernels.basis_times_null(Z, identity, V, beta, rank, buffer, scratch)
     np.testing.assert_allclose(out, expected, atol=1e-12)
     # the columns from the reflectors' width on are Z's own, exactly
     np.testing.assert_array_equal(out[:, width - rank :], Z[:, width:])
@@ -135,18 +134,18 @@ def test_basis_times_null_is_the_product_with_q(identity, n, r, rank, width):
 
 def test_live_width():
     M = np.zeros((3, 6))
-    assert kernels.live_width(M) == 0
+    assert linalg.live_width(M) == 0
     M[1, 2] = -1e-300
-    assert kernels.live_width(M) == 3
+    assert linalg.live_width(M) == 3
     M[2, 5] = 1.0
-    assert kernels.live_width(M) == 6
+    assert linalg.live_width(M) == 6
 
 
 def least_squares(G, t):
     """min_norm_least_squares on a copy of G, with its own workspace: (y, V, beta, rank)."""
     h, r = G.shape
     n = max(h, r)
-    y, V, beta, rank = kernels.min_norm_least_squares(
+    y, V, beta, rank = factor_kernels.min_norm_least_squares(
         G.copy(), t.copy(), max(1.0, np.linalg.norm(G, axis=1).max()), THRESHOLD,
         np.zeros(n * n), np.zeros(n), np.zeros(n), np.zeros(h, dtype=np.int64),
         np.zeros((4, h)), np.zeros(h * n + n * n))
@@ -189,7 +188,7 @@ def test_the_tall_path_solves_full_rank_blocks_only():
         before, t_before = G.copy(), t.copy()
         y = np.full(20, 7.0)
         limit = (THRESHOLD * np.linalg.norm(G, axis=1).max()) ** 2
-        assert kernels.tall_full_rank_least_squares(G, width, t, limit, *args, y) == solved
+        assert factor_kernels.tall_full_rank_least_squares(G, width, t, limit, *args, y) == solved
         np.testing.assert_array_equal(G, before)
         np.testing.assert_array_equal(t, t_before)
         if solved:

@@ -36,6 +36,7 @@ import json
 import os
 import sys
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -74,10 +75,17 @@ def vector_sample(value, velocity, acceleration):
 
 
 def projection_kernels():
-    """dynstack's ``sim/_projection_kernels.py``, loaded by path (no dynstack import), its
-    numba cache in this venv (not the one of dynstack's venv, next to the file)."""
+    """dynstack's ``sim/_projection_kernels.py``, loaded by path with the one dynstack
+    module it imports (``_linalg_kernels``: ``dynstack`` is registered as a bare package
+    of that folder, its ``__init__`` not run), its numba cache in this venv (not the one
+    of dynstack's venv, next to the file)."""
     os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(sys.executable).parents[1] / "numba-cache"))
-    path = Path(__file__).resolve().parents[1] / "sim" / "_projection_kernels.py"
+    root = Path(__file__).resolve().parents[1]
+    if "dynstack" not in sys.modules:
+        package = types.ModuleType("dynstack")
+        package.__path__ = [str(root)]
+        sys.modules["dynstack"] = package
+    path = root / "sim" / "_projection_kernels.py"
     spec = importlib.util.spec_from_file_location("dynstack_projection_kernels", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # numba's cache imports the module back by name

@@ -19,8 +19,9 @@ from numba import njit
 from dynstack._clock import monotonic_seconds
 from dynstack.formulations._contact_kernels import force_diagnostics, write_contact_rows
 from dynstack.formulations._red_kernels import OK, decode_command, reduced_levels
+from dynstack._linalg_kernels import unmanaged
 from dynstack.hqp._hcod_kernels import (STATUS_OPTIMAL, default_iteration_cap, solve_hierarchy,
-                                        unmanaged, warm_iteration_budget)
+                                        warm_iteration_budget)
 from dynstack.tasks._kernels import se3_error
 from dynstack.tasks._row_writers import sample_trajectories, write_task_rows
 

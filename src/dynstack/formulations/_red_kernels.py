@@ -27,9 +27,9 @@ on x (rows on q̈, τ and f) into one stacked array.
 
 Every kernel returns a status instead of raising: ``OK``, ``NOT_POSITIVE_DEFINITE``,
 ``FORCE_RANK_DEFICIENT``, ``INVALID_LEVELS``.
-Inner loops run over 1-D row slices through the solver's ``dot``/``axpy`` so that LLVM
-vectorises them; products with Q and null-space bases use the solver's reflector
-kernels (``apply_q``, ``apply_reflectors_left``, ``null_columns``).
+Inner loops run over 1-D row slices through :mod:`dynstack._linalg_kernels`'s
+``dot``/``axpy`` so that LLVM vectorises them; the QR and the products with Q and
+null-space bases are its reflector kernels too.
 """
 
 from __future__ import annotations
@@ -37,8 +37,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dynstack.hqp._hcod_kernels import (apply_q, apply_reflectors_left, axpy, dot, null_columns,
-                                        unmanaged)
+from dynstack._linalg_kernels import (apply_q, apply_reflectors_left, axpy, dot, null_columns,
+                                      pivoted_lq, unmanaged)
 from dynstack.hqp.level import stacked_valid
 
 OK = 0
@@ -123,50 +123,27 @@ def pivoted_householder_qr(M, rank_threshold):
     A pivot column whose remaining norm is ≤ ``rank_threshold`` × the first pivot's norm
     counts as zero (the rank is the number of pivots before it). Returns (reflectors
     (rank, n) with H_j = I − β_j v_j v_jᵀ, v_j zero before entry j; beta (rank,);
-    R (rank, c) upper trapezoidal in pivoted column order; perm (c,); rank).
+    R (rank, c) upper trapezoidal in pivoted column order; perm (c,); rank). It is the
+    row-pivoted LQ of Mᵀ (:func:`dynstack._linalg_kernels.pivoted_lq`), the first pivot
+    being the largest column.
     """
     n, c = M.shape
     columns = M.T.copy()  # rows are the columns of M: contiguous column operations
     size = min(n, c)
     reflectors = np.zeros((size, n))
-    # the loops work on unmanaged views (no atomic reference counting of their row views);
-    # ``columns`` and ``reflectors`` are read again below, so they outlive them
-    W, H = unmanaged(columns), unmanaged(reflectors)
     beta = np.zeros(size)
-    perm = np.arange(c)
-    norms = np.zeros(c)
-    for col in range(c):
-        norms[col] = dot(W[col], W[col])
-    rank = 0
+    perm = np.empty(c, dtype=np.int64)
+    norms, reference, column = np.empty(c), np.empty(c), np.empty(c)
+    transposed = np.empty(c * n)
     first = 0.0
-    for j in range(size):
-        pivot = j
-        for col in range(j + 1, c):
-            if norms[col] > norms[pivot]:
-                pivot = col
-        if pivot != j:
-            for i in range(n):
-                W[j, i], W[pivot, i] = W[pivot, i], W[j, i]
-            perm[j], perm[pivot] = perm[pivot], perm[j]
-            norms[j], norms[pivot] = norms[pivot], norms[j]
-        # recompute the pivot's remaining norm exactly (downdates lose accuracy)
-        length = np.sqrt(dot(W[j, j:], W[j, j:]))
-        if j == 0:
-            first = length
-        if not length > rank_threshold * first or length == 0.0:
-            break
-        alpha = -length if W[j, j] >= 0.0 else length
-        v = H[j]
-        v[j:] = W[j, j:]
-        v[j] -= alpha
-        vnorm2 = dot(v[j:], v[j:])
-        beta[j] = 2.0 / vnorm2 if vnorm2 > 0.0 else 0.0
-        W[j, j] = alpha
-        W[j, j + 1 :] = 0.0
-        for col in range(j + 1, c):
-            axpy(-beta[j] * dot(v[j:], W[col, j:]), v[j:], W[col, j:])
-            norms[col] -= W[col, j] * W[col, j]
-        rank = j + 1
+    for col in range(c):
+        first = max(first, dot(columns[col], columns[col]))
+    # the factorisation works on unmanaged views (no atomic reference counting of their
+    # row views); the arrays above outlive the call
+    _, _, _, _, rank = pivoted_lq(unmanaged(columns), np.sqrt(first), rank_threshold,
+                                  unmanaged(reflectors.reshape(size * n)), unmanaged(beta),
+                                  unmanaged(perm), unmanaged(norms), unmanaged(reference),
+                                  unmanaged(transposed), unmanaged(column))
     R = np.zeros((rank, c))
     for col in range(c):
         for i in range(min(rank, col + 1)):

@@ -18,34 +18,21 @@ pseudo-inverse.
 Why not numpy and scipy: the same arithmetic through ``cho_factor``, ``cho_solve`` and
 ``lstsq`` called LAPACK between the control cycles of a scenario, and that alone made
 the next controller cycle about 17 µs slower (waist scenario, the two versions
-alternating cycle by cycle; a matrix product through BLAS cost nothing). This module
-imports only numpy and numba, so that the TSID runner of the benchmark
-(:mod:`dynstack.bench.tsid_runner`, another venv, no dynstack) loads it by path and
-integrates its loop with the same code.
+alternating cycle by cycle; a matrix product through BLAS cost nothing). This module and
+:mod:`dynstack._linalg_kernels`, whose ``dot`` and ``axpy`` it uses (inlined: strict IEEE
+sums here, this module's kernels are not ``fastmath``), import nothing else of dynstack,
+so that the TSID runner of the benchmark (:mod:`dynstack.bench.tsid_runner`, another
+venv) loads the two by path and integrates its loop with the same code.
 """
 
 import numpy as np
 from numba import njit
 
+from dynstack._linalg_kernels import axpy, dot
+
 RANK_THRESHOLD = 1e-10
 """A column of Y = L⁻¹ J6ᵀ whose part off the previous columns' span is at most this ×
 the largest column norm counts as dependent (its contact row repeats others)."""
-
-
-# the solver's dot and axpy (dynstack.hqp._hcod_kernels) are not imported: this module
-# must load without dynstack (the TSID runner), and theirs reassociate (fastmath)
-@njit(cache=True)
-def _dot(a, b):
-    total = 0.0
-    for k in range(a.shape[0]):
-        total += a[k] * b[k]
-    return total
-
-
-@njit(cache=True)
-def _axpy(alpha, x, y):
-    for k in range(x.shape[0]):
-        y[k] += alpha * x[k]
 
 
 @njit(cache=True)
@@ -58,35 +45,35 @@ def contact_consistent_velocity(A, J6, v, rank_threshold, out):
     n, m = A.shape[0], J6.shape[0]
     L = np.zeros((n, n))
     for j in range(n):
-        pivot = A[j, j] - _dot(L[j, :j], L[j, :j])
+        pivot = A[j, j] - dot(L[j, :j], L[j, :j])
         if not pivot > 0.0:
             return False
         pivot = np.sqrt(pivot)
         L[j, j] = pivot
         for i in range(j + 1, n):
-            L[i, j] = (A[i, j] - _dot(L[i, :j], L[j, :j])) / pivot
+            L[i, j] = (A[i, j] - dot(L[i, :j], L[j, :j])) / pivot
     w = np.zeros(n)  # Lᵀ v
     for i in range(n):
-        _axpy(v[i], L[i, : i + 1], w[: i + 1])
+        axpy(v[i], L[i, : i + 1], w[: i + 1])
     basis = np.empty((m, n))  # orthonormal rows spanning the columns of Y = L⁻¹ J6ᵀ
     count = 0
     residual = np.empty(n)
     largest = 0.0
     for r in range(m):
         for i in range(n):  # L residual = J6[r]ᵀ, forward substitution
-            residual[i] = (J6[r, i] - _dot(L[i, :i], residual[:i])) / L[i, i]
-        norm = np.sqrt(_dot(residual, residual))
+            residual[i] = (J6[r, i] - dot(L[i, :i], residual[:i])) / L[i, i]
+        norm = np.sqrt(dot(residual, residual))
         largest = max(largest, norm)
         for _ in range(2):  # classical Gram-Schmidt, twice (orthogonal to round-off)
             for k in range(count):
-                _axpy(-_dot(basis[k], residual), basis[k], residual)
-        norm = np.sqrt(_dot(residual, residual))
+                axpy(-dot(basis[k], residual), basis[k], residual)
+        norm = np.sqrt(dot(residual, residual))
         if norm > rank_threshold * largest:
             basis[count] = residual / norm
             count += 1
     for k in range(count):
-        _axpy(-_dot(basis[k], w), basis[k], w)
+        axpy(-dot(basis[k], w), basis[k], w)
     for i in range(n - 1, -1, -1):  # Lᵀ out = w, back substitution by rows of L
         out[i] = w[i] / L[i, i]
-        _axpy(-out[i], L[i, :i], w[:i])
+        axpy(-out[i], L[i, :i], w[:i])
     return True
