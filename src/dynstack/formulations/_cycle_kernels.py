@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from dynstack._clock import monotonic_seconds
+from dynstack._linalg_kernels import unmanaged
 from dynstack.formulations._contact_kernels import force_diagnostics, write_contact_motion
 from dynstack.formulations._red_kernels import OK, decode_command, reduced_levels
 from dynstack.hqp._hcod_kernels import (STATUS_OPTIMAL, default_iteration_cap, solve_hierarchy,
@@ -60,6 +61,17 @@ def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, f
     and maps, to solve again with the backend's retries, gets the same ones from
     :func:`reduced_levels`.
     """
+    # the caller's arrays, alive during the call, as unmanaged views (their views in the
+    # kernels' loops then cost no atomic reference counting: _linalg_kernels.unmanaged)
+    contact_table, contact_floats = unmanaged(contact_table), unmanaged(contact_floats)
+    frame_H, frame_J = unmanaged(frame_H), unmanaged(frame_J)
+    frame_v, frame_drift = unmanaged(frame_v), unmanaged(frame_drift)
+    A, parent, b = unmanaged(A), unmanaged(parent), unmanaged(b)
+    J6, rhs6, J, C = unmanaged(J6), unmanaged(rhs6), unmanaged(J), unmanaged(C)
+    c_lower, E, E_tau, E_f = unmanaged(c_lower), unmanaged(E), unmanaged(E_tau), unmanaged(E_f)
+    task_lower, task_upper = unmanaged(task_lower), unmanaged(task_upper)
+    positions, normals = unmanaged(positions), unmanaged(normals)
+    point_starts, origins, X = unmanaged(point_starts), unmanaged(origins), unmanaged(X)
     write_contact_motion(contact_table, contact_floats, frame_H, frame_J, frame_v, frame_drift,
                          J6, rhs6, origins, X, J, positions)
     (status, _, _, _, BV, B_delta_c, _, F, f0, A_x, lower, upper) = reduced_levels(
