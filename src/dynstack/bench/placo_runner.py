@@ -32,9 +32,7 @@ runner's definitions: reference − current, world axes, masked), the statuses a
 versions.
 """
 
-import importlib.util
 import json
-import os
 import re
 import sys
 import time
@@ -44,58 +42,10 @@ import numpy as np
 import pinocchio as pin
 import placo
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the peers' shared helpers
+from peer_common import Integrator, placement_error, se3  # noqa: E402
+
 AXES = "xyz"
-
-
-def se3(entry):
-    return pin.SE3(np.array(entry["rotation"], dtype=float), np.array(entry["translation"], float))
-
-
-def placement_error(reference, placement):
-    return np.concatenate(
-        (
-            reference.translation - placement.translation,
-            pin.log3(reference.rotation @ placement.rotation.T),
-        )
-    )
-
-
-def projection_kernels():
-    """dynstack's ``sim/_projection_kernels.py``, loaded by path (no dynstack import), its
-    numba cache in this venv (as the TSID runner loads it)."""
-    os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(sys.executable).parents[1] / "numba-cache"))
-    path = Path(__file__).resolve().parents[1] / "sim" / "_projection_kernels.py"
-    spec = importlib.util.spec_from_file_location("dynstack_projection_kernels", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # numba's cache imports the module back by name
-    spec.loader.exec_module(module)
-    return module
-
-
-class Integrator:
-    """dynstack's RigidContactIntegrator on this venv's Pinocchio 3: the TSID runner's."""
-
-    def __init__(self, model, frames, dt):
-        self.model, self.data, self.dt = model, model.createData(), dt
-        self.frame_ids = [model.getFrameId(f) for f in frames]
-        self.kernels = projection_kernels()
-
-    def step(self, q, v, qdd):
-        dt, model, data = self.dt, self.model, self.data
-        v_next = v + dt * qdd
-        q_next = pin.integrate(model, q, dt * (v + 0.5 * dt * qdd))
-        pin.computeJointJacobians(model, data, q_next)
-        pin.updateFramePlacements(model, data)
-        A = pin.crba(model, data, q_next)
-        A = np.triu(A) + np.triu(A, 1).T
-        J6 = np.vstack(
-            [pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED) for i in self.frame_ids]
-        )
-        projected = np.empty(model.nv)
-        if not self.kernels.contact_consistent_velocity(A, J6, v_next,
-                                                        self.kernels.RANK_THRESHOLD, projected):
-            raise SystemExit("the inertia is not positive definite")
-        return q_next, projected
 
 
 def placo_robot(urdf):
