@@ -210,11 +210,11 @@ def test_equal_norm_rows():
     assert not backends.equal_norm_rows([unequal])
 
 
-TSID_PYTHON = tsid_env.venv_python()
+TSID_PYTHON = tsid_env.VENV.python()
 
 
 @pytest.mark.skipif(
-    not tsid_env.works(TSID_PYTHON), reason=".venv-tsid is missing (made by `dynstack bench`)"
+    not tsid_env.VENV.works(TSID_PYTHON), reason=".venv-tsid is missing (made by `dynstack bench`)"
 )
 def test_tsid_runner_tracks_the_waist_stack():
     from dynstack.bench.tsid_compare import make_input, run_tsid, tsid_row
@@ -230,7 +230,7 @@ def test_tsid_runner_tracks_the_waist_stack():
 
 
 @pytest.mark.skipif(
-    not tsid_env.works(TSID_PYTHON), reason=".venv-tsid is missing (made by `dynstack bench`)"
+    not tsid_env.VENV.works(TSID_PYTHON), reason=".venv-tsid is missing (made by `dynstack bench`)"
 )
 def test_tsid_replay_steps_the_runs_states_to_the_same_accelerations():
     """The controller alone: a fresh TSID formulation on the run's states gives the run's
@@ -247,11 +247,11 @@ def test_tsid_replay_steps_the_runs_states_to_the_same_accelerations():
     assert row["replayed_cycle_us"]["median"] > 0
 
 
-PLACO_PYTHON = placo_env.venv_python()
+PLACO_PYTHON = placo_env.VENV.python()
 
 
 @pytest.mark.skipif(
-    not placo_env.works(PLACO_PYTHON), reason=".venv-placo is missing (made by `dynstack bench`)"
+    not placo_env.VENV.works(PLACO_PYTHON), reason=".venv-placo is missing (made by `dynstack bench`)"
 )
 def test_placo_runner_tracks_the_waist_stack():
     """PlaCo on the TSID runner's input: every cycle solved, the tasks on their references,

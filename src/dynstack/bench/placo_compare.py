@@ -99,7 +99,7 @@ def placo_section(cycles: int, create_venv: bool, log) -> tuple[list, dict]:
     PlaCo completes; ([], why) when the PlaCo venv cannot be made or every run failed."""
     from dynstack.bench import placo_env
 
-    python, why = placo_env.ensure(create=create_venv, log=log)
+    python, why = placo_env.VENV.ensure(create=create_venv, log=log)
     if python is None:
         log(f"  PlaCo: not run: {why}. The bench goes on without PlaCo rows.")
         return [], {"ran": False, "reason": why}

@@ -8,32 +8,14 @@ integrator, as in the TSID venv (:mod:`dynstack.bench.tsid_env`).
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from dynstack.bench.peer_venv import PeerVenv, repo_root
+from dynstack.bench.peer_venv import PeerVenv
 
 PACKAGES = (
     "placo==0.10.2",
     "example-robot-data",
-    "numba",  # the integrator's projection kernel (placo_runner.projection_kernels)
+    "numba",  # the integrator's projection kernel (peer_common.projection_kernels)
 )
 VENV_NAME = ".venv-placo"
 VENV = PeerVenv(VENV_NAME, "PlaCo", PACKAGES,
                 "import placo; import pinocchio; import numba")
 
-
-def venv_python(root: Path | None = None) -> Path:
-    return VENV.python(root)
-
-
-def works(python: Path) -> bool:
-    """True when ``python`` imports PlaCo, Pinocchio and numba."""
-    return VENV.works(python)
-
-
-def ensure(create: bool = True, log=print) -> tuple[Path | None, str]:
-    """The PlaCo venv's Python, made if missing (and ``create``); or (None, why not)."""
-    return VENV.ensure(create, log)
-
-
-__all__ = ["PACKAGES", "VENV", "VENV_NAME", "ensure", "repo_root", "venv_python", "works"]

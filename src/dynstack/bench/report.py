@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from dynstack.bench.tsid_env import repo_root
+from dynstack.bench.peer_venv import repo_root
 
 
 

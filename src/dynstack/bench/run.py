@@ -129,7 +129,7 @@ def tsid_section(paper_rows, create_venv: bool, log) -> tuple[list, dict]:
     from dynstack.bench.common import WARMUP_CYCLES
     from dynstack.bench.tsid_compare import make_input, run_tsid, tsid_row
 
-    python, why = tsid_env.ensure(create=create_venv, log=log)
+    python, why = tsid_env.VENV.ensure(create=create_venv, log=log)
     if python is None:
         log(f"  TSID: not run: {why}. The bench goes on without TSID rows.")
         return [], {"ran": False, "reason": why}

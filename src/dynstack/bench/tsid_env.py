@@ -10,9 +10,7 @@ tsid``. (tsid 1.10.0 builds from source against pin 4 and aborts in RobotWrapper
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from dynstack.bench.peer_venv import PeerVenv, repo_root
+from dynstack.bench.peer_venv import PeerVenv
 
 PACKAGES = (
     "tsid==1.7.1",
@@ -20,25 +18,9 @@ PACKAGES = (
     "cmeel-urdfdom<5",
     "cmeel-tinyxml2<11",
     "example-robot-data",
-    "numba",  # the integrator's projection kernel (tsid_runner.projection_kernels)
+    "numba",  # the integrator's projection kernel (peer_common.projection_kernels)
 )
 VENV_NAME = ".venv-tsid"
 VENV = PeerVenv(VENV_NAME, "TSID", PACKAGES,
                 "from tsid import tsid_pywrap; import pinocchio; import numba")
 
-
-def venv_python(root: Path | None = None) -> Path:
-    return VENV.python(root)
-
-
-def works(python: Path) -> bool:
-    """True when ``python`` imports TSID, Pinocchio and numba."""
-    return VENV.works(python)
-
-
-def ensure(create: bool = True, log=print) -> tuple[Path | None, str]:
-    """The TSID venv's Python, made if missing (and ``create``); or (None, why not)."""
-    return VENV.ensure(create, log)
-
-
-__all__ = ["PACKAGES", "VENV", "VENV_NAME", "ensure", "repo_root", "venv_python", "works"]
