@@ -16,15 +16,13 @@ wrenches' regularisation and the torque regularisation.
 
 from __future__ import annotations
 
-import json
-import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 
-from dynstack.bench.common import WARMUP_CYCLES, json_from_child, stats
-from dynstack.bench.tsid_compare import FORCE_REGULARIZATION_WEIGHT, WEIGHTS, make_input
+from dynstack.bench.common import WARMUP_CYCLES
+from dynstack.bench.tsid_compare import (FORCE_REGULARIZATION_WEIGHT, make_input,
+                                         peer_row, run_peer)
 
 PLACO_SETTINGS = {
     # PlaCo's default, 1e-3, trades the COM and waist tracking for smaller torques
@@ -47,50 +45,15 @@ def make_placo_input(cycles: int, dt: float = 1e-3) -> dict:
 
 def run_placo(python: Path, spec: dict, timeout: float = 1800.0) -> dict:
     """Run the PlaCo runner on ``spec`` with the PlaCo venv's ``python``; its JSON output."""
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "placo_input.json"
-        path.write_text(json.dumps(spec))
-        return json_from_child([str(python), str(RUNNER), str(path)], "PlaCo runner", timeout,
-                               keep_pythonpath=False)
+    return run_peer(RUNNER, python, spec, "PlaCo runner", timeout)
 
 
 def placo_row(output: dict, warmup: int = WARMUP_CYCLES) -> dict:
     """The bench row of a PlaCo run (``"formulation": "placo"``)."""
-    times = {k: np.asarray(v, float) for k, v in output["times"].items()}
-    n = times["cycle_us"].size
-    keep = slice(min(warmup, max(n - 1, 0)), None)
-    worst = np.asarray(output["max_task_error"], float)
-    per_task = {}
-    for name, e in output["errors"].items():
-        e = np.asarray(e, float)
-        per_task[name] = stats(
-            e[warmup:] if name.endswith("_reach") or name in ("com", "waist") else e
-        )
-    return {
-        "scenario": "waist",
-        "robot": "talos",
-        "formulation": "placo",
-        "variant": "same_stack",
-        "solver": "DynamicsSolver (QP: qpmad)",
-        "warm": False,
-        "cycles": int(times["cycle_us"][keep].size),
-        "dt": None,
-        "cycles_run": int(n),
-        "formulation_us": stats(times["problem_data_us"][keep]),
-        "solver_us": stats(times["solver_us"][keep]),
-        "cycle_us": stats(times["cycle_us"][keep]),
-        "replayed_cycle_us": (None if output.get("replayed_cycle_us") is None
-                              else stats(np.asarray(output["replayed_cycle_us"])[keep])),
-        "iterations": stats([np.nan]),
-        "max_task_error": stats(worst[keep]),
-        "task_errors": per_task,
-        "statuses": {
-            ("OPTIMAL" if k == "0" else k): v for k, v in output["statuses"].items()
-        },
-        "ok": set(output["statuses"]) <= {"0"},
-        "placo": {k: output[k] for k in ("settings", "n_var", "n_eq", "n_in", "versions")},
-        "weights": WEIGHTS,
-    }
+    row = peer_row(output, "placo", "DynamicsSolver (QP: qpmad)", "", warmup)
+    row["variant"] = "same_stack"
+    row["placo"] = {k: output[k] for k in ("settings", "n_var", "n_eq", "n_in", "versions")}
+    return row
 
 
 def placo_section(cycles: int, create_venv: bool, log) -> tuple[list, dict]:

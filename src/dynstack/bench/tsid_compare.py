@@ -166,17 +166,26 @@ def make_input(cycles: int, dt: float = 1e-3) -> dict:
     }
 
 
-def run_tsid(python: Path, spec: dict, timeout: float = 1800.0) -> dict:
-    """Run the TSID runner on ``spec`` with the TSID venv's ``python``; its JSON output."""
+def run_peer(runner: Path, python: Path, spec: dict, what: str,
+             timeout: float = 1800.0) -> dict:
+    """Run a peer's ``runner`` on ``spec`` with its venv's ``python``; its JSON output."""
     with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "tsid_input.json"
+        path = Path(folder) / "input.json"
         path.write_text(json.dumps(spec))
-        return json_from_child([str(python), str(RUNNER), str(path)], "TSID runner", timeout,
+        return json_from_child([str(python), str(runner), str(path)], what, timeout,
                                keep_pythonpath=False)
 
 
-def tsid_row(output: dict, warmup: int = WARMUP_CYCLES) -> dict:
-    """The bench row of a TSID run (``"formulation": "tsid"``)."""
+def run_tsid(python: Path, spec: dict, timeout: float = 1800.0) -> dict:
+    """Run the TSID runner on ``spec`` with the TSID venv's ``python``; its JSON output."""
+    return run_peer(RUNNER, python, spec, "TSID runner", timeout)
+
+
+def peer_row(output: dict, formulation: str, solver: str, status_label: str = "",
+             warmup: int = WARMUP_CYCLES) -> dict:
+    """The bench row of a peer's run (TSID's or PlaCo's runner output): its times after
+    ``warmup``, task errors and statuses (a status k other than "0" is shown as
+    ``status_label + k``)."""
     times = {k: np.asarray(v, float) for k, v in output["times"].items()}
     n = times["cycle_us"].size
     keep = slice(min(warmup, max(n - 1, 0)), None)
@@ -188,12 +197,11 @@ def tsid_row(output: dict, warmup: int = WARMUP_CYCLES) -> dict:
         per_task[name] = stats(
             e[warmup:] if name.endswith("_reach") or name in ("com", "waist") else e
         )
-    status_ok = set(output["statuses"]) <= {"0"}
     return {
         "scenario": "waist",
         "robot": "talos",
-        "formulation": "tsid",
-        "solver": "eiquadprog-fast (SolverHQuadProgFast)",
+        "formulation": formulation,
+        "solver": solver,
         "warm": False,
         "cycles": int(times["cycle_us"][keep].size),
         "dt": None,
@@ -207,10 +215,17 @@ def tsid_row(output: dict, warmup: int = WARMUP_CYCLES) -> dict:
         "max_task_error": stats(worst[keep]),
         "task_errors": per_task,
         "statuses": {
-            ("OPTIMAL" if k == "0" else f"status {k}"): v for k, v in output["statuses"].items()
+            ("OPTIMAL" if k == "0" else f"{status_label}{k}"): v
+            for k, v in output["statuses"].items()
         },
-        "ok": status_ok,
-        "tsid": {k: output.get(k) for k in ("joint_bounds", "actuation_bounds", "n_var", "n_eq",
-                                            "n_in", "versions")},
+        "ok": set(output["statuses"]) <= {"0"},
         "weights": WEIGHTS,
     }
+
+
+def tsid_row(output: dict, warmup: int = WARMUP_CYCLES) -> dict:
+    """The bench row of a TSID run (``"formulation": "tsid"``)."""
+    row = peer_row(output, "tsid", "eiquadprog-fast (SolverHQuadProgFast)", "status ", warmup)
+    row["tsid"] = {k: output.get(k) for k in ("joint_bounds", "actuation_bounds", "n_var",
+                                              "n_eq", "n_in", "versions")}
+    return row
