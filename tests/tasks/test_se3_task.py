@@ -128,3 +128,64 @@ def test_bad_inputs(robot):
     misspelt = frame[:-1] + ("x" if frame[-1] != "x" else "y")
     with pytest.raises(ValueError, match=frame):
         SE3Task(robot, misspelt)
+
+
+def _in_frame_axes(rotation, six):
+    """R6ᵀ six: a (6,) or (6, n) in world axes, in the axes of a frame of rotation R."""
+    return np.concatenate((rotation.T @ six[:3], rotation.T @ six[3:]))
+
+
+@pytest.mark.parametrize("mask", [None, (0, 0, 1, 0, 0, 0), (1, 0, 1, 0, 1, 1)])
+def test_local_axes_rows_are_the_jacobian_and_drift_in_the_frame(robot, reference, mask):
+    rng = np.random.default_rng(11)
+    q, v = random_state(robot, rng)
+    frame = robot.frames["left_foot"]
+    robot.update(q, v)
+    rows = SE3Task(robot, frame, kp=0.0, kd=0.0, mask=mask, local=True).compute(robot, {}, 0.0)
+    selected = np.ones(6, bool) if mask is None else np.array(mask, bool)
+    rotation = reference.placement(q, frame).rotation
+
+    linear = jacobian_fd(robot, q, lambda qq: reference.placement(qq, frame).translation)
+    angular = jacobian_fd(
+        robot, q, lambda qq: reference.placement(qq, frame).rotation, rotation_difference
+    )
+    assert_close(rows.E_qdd, _in_frame_axes(rotation, np.vstack((linear, angular)))[selected],
+                 what="E_qdd in the frame's axes")
+    linear_drift = second_derivative(
+        lambda s: reference.placement(along(robot, q, v, s), frame).translation
+    )
+    angular_drift = first_derivative(
+        lambda s: reference.velocity(along(robot, q, v, s), v, frame)[3:]
+    )
+    drift = _in_frame_axes(rotation, np.concatenate((linear_drift, angular_drift)))
+    assert_close(-rows.lower, drift[selected], what="drift in the frame's axes")
+
+
+def test_local_axes_gains_weigh_the_frames_axes(robot, reference):
+    rng = np.random.default_rng(12)
+    q, v = random_state(robot, rng)
+    frame = robot.frames["right_hand"]
+    robot.update(q, v)
+    current = reference.placement(q, frame)
+    target = pin.SE3(pin.exp3(np.array([0.2, 0.1, -0.3])) @ current.rotation,
+                     current.translation + [0.03, -0.04, 0.05])
+    kp, kd = np.array([1.0, 20.0, 300.0, 4.0, 50.0, 6.0]), np.array([2.0, 0.5, 9.0, 1.0, 3.0, 7.0])
+    mask = (1, 1, 1, 1, 0, 1)
+    task = SE3Task(robot, frame, target, kp=kp, kd=kd, mask=mask, local=True)
+    free = SE3Task(robot, frame, target, kp=0.0, kd=0.0, mask=mask, local=True)
+    rows, free_rows = task.compute(robot, {}, 0.0), free.compute(robot, {}, 0.0)
+    error = np.concatenate((target.translation - current.translation,
+                            pin.log3(target.rotation @ current.rotation.T)))
+    local_error = _in_frame_axes(current.rotation, error)
+    local_velocity = _in_frame_axes(current.rotation, reference.velocity(q, v, frame))
+    selected = np.array(mask, bool)
+    assert_close(rows.lower - free_rows.lower,
+                 (kp * local_error - kd * local_velocity)[selected], what="PD terms, frame axes")
+    assert_close(task.error(robot, 0.0), local_error[selected], what="error in the frame's axes")
+    world = SE3Task(robot, frame, target, kp=kp, kd=kd, mask=mask)
+    assert not np.allclose(world.compute(robot, {}, 0.0).lower, rows.lower)
+
+
+def test_local_must_be_a_boolean(robot):
+    with pytest.raises(ValueError, match="local must be True or False"):
+        SE3Task(robot, robot.frames["left_hand"], local="yes")

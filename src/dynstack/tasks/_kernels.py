@@ -174,26 +174,42 @@ def min_jerk_se3_sample(times, positions, position_deltas, rotations, rotation_d
 
 # ---------------------------------------------------------------- tasks
 @njit(cache=True)
-def se3_desired(reference, reference_motion, placement, velocity, drift, kp, kd, out):
-    """out (6,) = a_ref + kd (v_ref − v6) + kp e − J̇6 q̇ with e = (p_ref − p, log3(R_ref Rᵀ)).
+def se3_desired(reference, reference_motion, placement, velocity, drift, kp, kd, local, out):
+    """out (6,) = a_ref − J̇6 q̇ + kd (v_ref − v6) + kp e with e = (p_ref − p, log3(R_ref Rᵀ)),
+    in world axes, or with ``local`` each of the three terms in the frame's axes (R6ᵀ ·,
+    R6 = diag(R, R), R the frame's rotation) before the per-axis gains apply.
 
     ``reference``, ``placement``: (4, 4) homogeneous; ``reference_motion``: (2, 6) the
     reference velocity and acceleration (``SE3Task``)."""
-    error = np.empty((3, 3))
+    rotation_error = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
-            error[i, j] = (reference[i, 0] * placement[j, 0] + reference[i, 1] * placement[j, 1]
-                           + reference[i, 2] * placement[j, 2])
-    rx, ry, rz = _log3(error)
-    for i in range(3):
-        out[i] = (reference_motion[1, i] + kd[i] * (reference_motion[0, i] - velocity[i])
-                  + kp[i] * (reference[i, 3] - placement[i, 3]) - drift[i])
-    out[3] = (reference_motion[1, 3] + kd[3] * (reference_motion[0, 3] - velocity[3])
-              + kp[3] * rx - drift[3])
-    out[4] = (reference_motion[1, 4] + kd[4] * (reference_motion[0, 4] - velocity[4])
-              + kp[4] * ry - drift[4])
-    out[5] = (reference_motion[1, 5] + kd[5] * (reference_motion[0, 5] - velocity[5])
-              + kp[5] * rz - drift[5])
+            rotation_error[i, j] = (reference[i, 0] * placement[j, 0]
+                                    + reference[i, 1] * placement[j, 1]
+                                    + reference[i, 2] * placement[j, 2])
+    error, velocity_error, feedforward = np.empty(6), np.empty(6), np.empty(6)
+    error[3], error[4], error[5] = _log3(rotation_error)
+    for i in range(6):
+        if i < 3:
+            error[i] = reference[i, 3] - placement[i, 3]
+        velocity_error[i] = reference_motion[0, i] - velocity[i]
+        feedforward[i] = reference_motion[1, i] - drift[i]
+    if local:
+        _to_frame_axes(placement, error)
+        _to_frame_axes(placement, velocity_error)
+        _to_frame_axes(placement, feedforward)
+    for i in range(6):
+        out[i] = feedforward[i] + kd[i] * velocity_error[i] + kp[i] * error[i]
+
+
+@njit(cache=True)
+def _to_frame_axes(placement, motion):
+    """motion (6,) ← R6ᵀ motion: its linear and angular parts from world axes to the axes
+    of the frame whose rotation is placement[:3, :3]."""
+    for part in (0, 3):
+        x, y, z = motion[part], motion[part + 1], motion[part + 2]
+        for i in range(3):
+            motion[part + i] = placement[0, i] * x + placement[1, i] * y + placement[2, i] * z
 
 
 @njit(cache=True)
@@ -363,32 +379,39 @@ def _equalities(lower, upper):
 
 @njit(cache=True)
 def se3_rows(reference, reference_motion, frame_H, frame_J, frame_v, frame_drift, slot, kp, kd,
-             axes, E, lower, upper):
+             local, axes, E, lower, upper):
     """``SE3Task``'s rows into its block: E[r] = J6[axes[r]], lower = upper =
     (:func:`se3_desired`)[axes[r]], for the frame of row ``slot`` of the frame arrays
-    (``Robot.frame_batch``)."""
+    (``Robot.frame_batch``); with ``local``, J6 and the desired acceleration are in the
+    frame's axes (R6ᵀ J6, R6ᵀ (·))."""
     desired = np.empty(6)
-    se3_desired(reference, reference_motion, frame_H[slot], frame_v[slot], frame_drift[slot],
-                kp, kd, desired)
+    placement = frame_H[slot]
+    se3_desired(reference, reference_motion, placement, frame_v[slot], frame_drift[slot],
+                kp, kd, local, desired)
     jacobian = frame_J[slot]
     for r in range(axes.shape[0]):
         axis = axes[r]
-        E[r] = jacobian[axis]
+        if local:
+            part, column = (axis // 3) * 3, axis % 3
+            E[r] = (placement[0, column] * jacobian[part] + placement[1, column] * jacobian[part + 1]
+                    + placement[2, column] * jacobian[part + 2])
+        else:
+            E[r] = jacobian[axis]
         lower[r] = desired[axis]
         upper[r] = desired[axis]
 
 
 @njit(cache=True)
 def se3_keyframe_rows(times, positions, position_deltas, rotations, rotation_deltas, t,
-                      frame_H, frame_J, frame_v, frame_drift, slot, kp, kd, axes, E, lower,
-                      upper):
+                      frame_H, frame_J, frame_v, frame_drift, slot, kp, kd, local, axes, E,
+                      lower, upper):
     """:func:`se3_rows` with the reference sampled at t from minimum-jerk keyframes
     (:func:`min_jerk_se3_sample`, ``trajectories.se3_keyframes``)."""
     reference, reference_motion = np.empty((4, 4)), np.empty((2, 6))
     min_jerk_se3_sample(times, positions, position_deltas, rotations, rotation_deltas, t,
                         reference, reference_motion)
     se3_rows(reference, reference_motion, frame_H, frame_J, frame_v, frame_drift, slot, kp, kd,
-             axes, E, lower, upper)
+             local, axes, E, lower, upper)
 
 
 @njit(cache=True)

@@ -14,7 +14,7 @@ AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
 class SE3Task(Task):
-    """Drive a frame's placement to a reference, on the selected world axes.
+    """Drive a frame's placement to a reference, on the selected world or local axes.
 
     With J6, J̇6 q̇ (``Robot.jacobian``/``Robot.drift``, LOCAL_WORLD_ALIGNED) and v6 the
     frame velocity, the rows are eq. (3) with the PD law as ë*::
@@ -25,6 +25,14 @@ class SE3Task(Task):
     everything in world axes, (linear, angular). The rotation error is the world-axes
     rotation vector taking the current orientation to the reference.
 
+    With ``local=True`` the rows are those equations in the frame's own axes at the
+    current state (TSID's ``useLocalFrame``): with R6 = diag(R, R), R the frame's rotation,
+
+        (R6ᵀ J6)[mask] q̈ = (R6ᵀ (a_ref − J̇6 q̇) + kd R6ᵀ (v_ref − v6) + kp R6ᵀ e)[mask]
+
+    so the mask and per-axis gains select and weigh the frame's x, y, z (e.g. a foot's
+    height along its own normal, a gripper's approach axis).
+
     Args:
         robot: the Robot.
         frame: the controlled frame.
@@ -32,18 +40,23 @@ class SE3Task(Task):
             acc6)`` (see ``dynstack.tasks.trajectories``); default: the current placement.
         kp, kd: non-negative gains, scalars or (6,) per axis; kd defaults to 2√kp
             (critical damping of the unit-mass error dynamics ë = −kp e − kd ė).
-        mask: 6 booleans on (x, y, z, rx, ry, rz), world-aligned; default all True.
-            E.g. ``(1, 1, 1, 0, 0, 0)`` position only, ``(1, 1, 1, 1, 0, 0)`` position and
-            rotation about x.
+        mask: 6 booleans on (x, y, z, rx, ry, rz), world-aligned (or the frame's axes
+            with ``local``); default all True. E.g. ``(1, 1, 1, 0, 0, 0)`` position only,
+            ``(1, 1, 1, 1, 0, 0)`` position and rotation about x.
+        local: mask, gains and error on the frame's own axes instead of the world's.
         name: default ``"se3_<frame>"``.
     """
 
     kp = Gain(6)
     kd = Gain(6)
 
-    def __init__(self, robot, frame: str, reference=None, kp=10.0, kd=None, mask=None, name=None):
+    def __init__(self, robot, frame: str, reference=None, kp=10.0, kd=None, mask=None,
+                 name=None, local: bool = False):
         super().__init__(robot, name or f"se3_{frame}", (frame,))
         self.frame = frame
+        if not isinstance(local, (bool, np.bool_)):
+            raise ValueError(f"local must be True or False, got {local!r}")
+        self.local = bool(local)
         self.kp = kp
         self.kd = 2.0 * np.sqrt(self.kp) if kd is None else kd
         if mask is None:
@@ -81,10 +94,15 @@ class SE3Task(Task):
         self._sample = sampler if sampler is not None else _homogeneous_sampler(value)
 
     def error(self, robot, t: float) -> np.ndarray:
-        """The masked placement error (p_ref − p, log3(R_ref Rᵀ))[mask], world axes."""
+        """The masked placement error (p_ref − p, log3(R_ref Rᵀ))[mask], in world axes
+        (in the frame's axes, R6ᵀ e, with ``local``)."""
         reference, _ = self._sample(t)
+        placement = robot.frame_motion(self.frame)[0]
         error = np.empty(6)
-        se3_error(reference, robot.frame_motion(self.frame)[0], error)
+        se3_error(reference, placement, error)
+        if self.local:
+            rotation = placement[:3, :3]
+            error = np.concatenate((rotation.T @ error[:3], rotation.T @ error[3:]))
         return error[self._rows]
 
     def row_layout(self, robot, contacts) -> RowLayout:
@@ -93,12 +111,12 @@ class SE3Task(Task):
     def write_rows(self, robot, contacts, t: float, block) -> None:
         if self._keyframes is not None:  # a MinJerkSE3 or a constant: sampled in the kernel
             se3_keyframe_rows(*self._keyframes, float(t), *robot.frame_batch(), self._slot,
-                              self.kp, self.kd, self._axes, block.E_qdd, block.lower,
-                              block.upper)
+                              self.kp, self.kd, self.local, self._axes, block.E_qdd,
+                              block.lower, block.upper)
             return
         reference, reference_motion = self._sample(t)
         se3_rows(reference, reference_motion, *robot.frame_batch(), self._slot, self.kp,
-                 self.kd, self._axes, block.E_qdd, block.lower, block.upper)
+                 self.kd, self.local, self._axes, block.E_qdd, block.lower, block.upper)
 
 
 def _homogeneous_sampler(trajectory):
