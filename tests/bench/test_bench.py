@@ -23,6 +23,7 @@ TINY = {
     "one_cycle_cycles": 5,
     "one_cycle_pairs": 1,
     "one_cycle_baseline": False,
+    "task_cost_cycles": 5,
 }
 ROW_KEYS = {
     "scenario",
@@ -71,6 +72,10 @@ def test_rows_have_the_schema_and_finite_positive_times(result):
             continue
         if row["kind"] == "paired_placo":  # the pairs of runs behind the PlaCo goals
             assert len(row["runs"]["red"]) == len(row["runs"]["placo"]) > 0
+            continue
+        if row["kind"] == "task_cost":  # one more level on the five-level stack
+            assert all(0 < value for value in (*row["rows_us"], *row["cycle_us"]))
+            assert row["cycle_us"][0] > row["rows_us"][0]
             continue
         if row["kind"] == "user_task":  # fresh runs of a stack with a user's task
             assert set(row["best"]) == {"builtin", "subclass", "scratch"}

@@ -37,6 +37,7 @@ FULL = {
     "profile": [("red", "active_set", 300), ("red", "daqp", 300)],
     "one_cycle_cycles": 3000,
     "one_cycle_pairs": 3,
+    "task_cost_cycles": 2000,
 }
 QUICK = {
     "paper_cycles": {"waist": 150},
@@ -49,6 +50,7 @@ QUICK = {
     "profile": [],
     "one_cycle_cycles": 100,
     "one_cycle_pairs": 1,
+    "task_cost_cycles": 100,
 }
 
 
@@ -313,6 +315,10 @@ def goals(rows, ratio_rows) -> list[dict]:
 
     for goal in one_cycle_goals(rows):
         add(*goal)
+    from dynstack.bench.task_cost import task_cost_goals
+
+    for goal in task_cost_goals(rows):
+        add(*goal)
     for entry in ratio_rows:
         if entry["scenario"] == "waist":
             add(
@@ -521,6 +527,14 @@ def main(
         baseline = baseline_runs(config["one_cycle_cycles"], config["one_cycle_pairs"], log)
     if baseline is not None:
         one_cycle_rows.append(baseline)
+    from dynstack.bench.task_cost import task_cost
+
+    cost_rows = task_cost(config["task_cost_cycles"])
+    one_cycle_rows += cost_rows
+    for row in cost_rows:
+        log(f"  one more level, {row['task']}: task rows {row['rows_us'][1]:.1f} µs vs "
+            f"{row['rows_us'][0]:.1f} µs, cycle {row['cycle_us'][1]:.0f} vs "
+            f"{row['cycle_us'][0]:.0f} µs (medians)")
 
     for kind, group in (("paper", paper_rows), ("tsid", tsid_rows), ("placo", placo_rows),
                         ("growth", growth_rows)):

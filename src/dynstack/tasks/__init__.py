@@ -13,6 +13,7 @@ from dynstack.tasks.gaze import GazeTask
 from dynstack.tasks.joint_limits import JointLimits
 from dynstack.tasks.momentum import MomentumTask
 from dynstack.tasks.posture import PostureTask
+from dynstack.tasks.relative_se3 import RelativeSE3Task
 from dynstack.tasks.se3 import SE3Task
 from dynstack.tasks.torque_limits import TorqueLimits
 from dynstack.tasks.weighted import Weighted
@@ -26,6 +27,7 @@ __all__ = [
     "JointLimits",
     "MomentumTask",
     "PostureTask",
+    "RelativeSE3Task",
     "SE3Task",
     "Task",
     "TaskRows",

@@ -59,14 +59,7 @@ class SE3Task(Task):
         self.local = bool(local)
         self.kp = kp
         self.kd = 2.0 * np.sqrt(self.kp) if kd is None else kd
-        if mask is None:
-            mask = (True,) * 6
-        mask = np.array(mask)
-        if mask.shape != (6,) or not np.isin(mask, (0, 1)).all():
-            raise ValueError(f"mask must be 6 booleans on {AXES}, got {mask!r}")
-        if not mask.any():
-            raise ValueError("mask selects no axis")
-        self.mask = mask.astype(bool)
+        self.mask = axis_mask(mask)
         self._axes = np.flatnonzero(self.mask)
         self._slot = robot.frame_slot(frame)
         self._rows = compact_index(self._axes)
@@ -79,19 +72,8 @@ class SE3Task(Task):
 
     @reference.setter
     def reference(self, value):
-        if isinstance(value, pin.SE3):
-            if not np.isfinite(value.homogeneous).all():
-                raise ValueError(f"reference contains NaN or inf: {value}")
-            value = Constant(value)
-        elif not is_trajectory(value):
-            raise ValueError(
-                "reference must be a pin.SE3 or a trajectory with sample(t), "
-                f"got {type(value).__name__}"
-            )
-        self._reference = value
-        self._keyframes = se3_keyframes(value)
-        sampler = getattr(value, "sample_homogeneous", None)
-        self._sample = sampler if sampler is not None else _homogeneous_sampler(value)
+        self._reference, self._sample = placement_reference(value)
+        self._keyframes = se3_keyframes(self._reference)
 
     def error(self, robot, t: float) -> np.ndarray:
         """The masked placement error (p_ref − p, log3(R_ref Rᵀ))[mask], in world axes
@@ -119,7 +101,38 @@ class SE3Task(Task):
                  self.kd, self.local, self._axes, block.E_qdd, block.lower, block.upper)
 
 
-def _homogeneous_sampler(trajectory):
+def axis_mask(mask) -> np.ndarray:
+    """The (6,) bool mask on :data:`AXES` of ``mask`` (None: every axis).
+
+    Raises ValueError for anything but 6 booleans selecting at least one axis."""
+    if mask is None:
+        mask = (True,) * 6
+    mask = np.array(mask)
+    if mask.shape != (6,) or not np.isin(mask, (0, 1)).all():
+        raise ValueError(f"mask must be 6 booleans on {AXES}, got {mask!r}")
+    if not mask.any():
+        raise ValueError("mask selects no axis")
+    return mask.astype(bool)
+
+
+def placement_reference(value):
+    """(trajectory, ``t -> (H (4, 4), motion (2, 6))``) of a placement reference: a
+    ``pin.SE3`` (wrapped in ``Constant``) or a trajectory with ``sample(t) -> (SE3,
+    velocity (6,), acceleration (6,))``.
+
+    Raises ValueError for anything else, or an SE3 holding NaN or inf."""
+    if isinstance(value, pin.SE3):
+        if not np.isfinite(value.homogeneous).all():
+            raise ValueError(f"reference contains NaN or inf: {value}")
+        value = Constant(value)
+    elif not is_trajectory(value):
+        raise ValueError("reference must be a pin.SE3 or a trajectory with sample(t), "
+                         f"got {type(value).__name__}")
+    sampler = getattr(value, "sample_homogeneous", None)
+    return value, (sampler if sampler is not None else homogeneous_sampler(value))
+
+
+def homogeneous_sampler(trajectory):
     """``t -> (H (4, 4), motion (2, 6))`` of a trajectory that only has ``sample``."""
 
     def sample(t: float):
