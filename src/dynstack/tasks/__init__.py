@@ -6,6 +6,7 @@ One file per kind of task; trajectories for references in
 
 from dynstack.tasks.base import Task, TaskRows
 from dynstack.tasks.com import ComTask
+from dynstack.tasks.cop import CoPTask
 from dynstack.tasks.damping import DampingTask
 from dynstack.tasks.effort import EffortRegularization
 from dynstack.tasks.force_regularization import ForceRegularization
@@ -20,6 +21,7 @@ from dynstack.tasks.weighted import Weighted
 
 __all__ = [
     "ComTask",
+    "CoPTask",
     "DampingTask",
     "EffortRegularization",
     "ForceRegularization",
