@@ -29,6 +29,7 @@ from threadpoolctl import threadpool_limits
 from dynstack.command import Command, LevelReport, Timings
 from dynstack.formulations import make_formulation, project_rows
 from dynstack.hqp import SOLVERS, Level, row_violation, validate_levels
+from dynstack.level_fade import LevelFade
 from dynstack.plan import StackPlan
 from dynstack.robot.model import all_finite
 from dynstack.stack import Stack, _close_matches
@@ -147,6 +148,7 @@ class Controller:
         self._fused = None
         self._new_contacts: list = []
         self._transitions: dict[str, _Transition] = {}
+        self._fades: dict[str, LevelFade] = {}
 
     # -- contacts -------------------------------------------------------------------------
     def add_contact(self, contact, keep_reference: bool = False, ramp: float = 0.0) -> None:
@@ -208,20 +210,104 @@ class Controller:
         return bounds
 
     # -- stack ----------------------------------------------------------------------------
-    def push_level(self, name: str, tasks):
-        """Append a task level of lowest priority (a task or a list of tasks)."""
-        return self.stack.push(name, tasks)
+    def push_level(self, name: str, tasks, fade_in: float = 0.0):
+        """Append a task level of lowest priority (a task or a list of tasks), at once or
+        fading in over ``fade_in`` s (:mod:`dynstack.level_fade`)."""
+        fade = self._fade("in", fade_in)
+        return self._faded_in(self.stack.push(name, tasks), fade)
 
-    def insert_level(self, name: str, tasks, before: str | None = None, after: str | None = None):
-        """Insert a task level just before or just after the level called ``before``/``after``."""
+    def insert_level(self, name: str, tasks, before: str | None = None, after: str | None = None,
+                     fade_in: float = 0.0):
+        """Insert a task level just before or just after the level called ``before``/``after``,
+        at once or fading in over ``fade_in`` s."""
         if (before is None) == (after is None):
             raise ValueError("give exactly one of before= or after=")
         position = self.stack.index(before) if before is not None else self.stack.index(after) + 1
-        return self.stack.insert(position, name, tasks)
+        fade = self._fade("in", fade_in)
+        return self._faded_in(self.stack.insert(position, name, tasks), fade)
 
-    def remove_level(self, name: str):
-        """Remove and return the task level called ``name``."""
+    def remove_level(self, name: str, fade_out: float = 0.0):
+        """Remove and return the task level called ``name``: at once, or over ``fade_out``
+        s, its rows relaxed until they no longer bind (:mod:`dynstack.level_fade`); it is
+        then removed by the cycle that ends the fade."""
+        if fade_out:
+            level = self.stack[name]
+            self._fades[name] = self._fade("out", fade_out)
+            return level
+        self._fades.pop(name, None)
         return self.stack.remove(name)
+
+    def _fade(self, kind: str, duration: float) -> LevelFade | None:
+        return LevelFade(kind, float(duration)) if duration else None
+
+    def _faded_in(self, level, fade: LevelFade | None):
+        if fade is not None:
+            self._fades[level.name] = fade
+        return level
+
+    def _end_fades(self, t: float) -> None:
+        """Forget the fades that end at t, removing the levels that faded out."""
+        for name, fade in list(self._fades.items()):
+            if fade.done(t):
+                del self._fades[name]
+                if fade.kind == "out" and name in self.stack.names:
+                    self.stack.remove(name)
+
+    def _relax_fading_levels(self, plan, t: float, force_bounds) -> None:
+        """Widen the bounds of the fading levels around their values at the solution of
+        this cycle's stack without them (:class:`~dynstack.level_fade.LevelFade`); that
+        of the previous command when nothing else is left or that solve fails."""
+        for name in [name for name in self._fades if name not in plan.names]:
+            del self._fades[name]  # removed from the stack by other means
+        if not self._fades:
+            return
+        free = self._solution_without(plan, self._fades, force_bounds)
+        if free is None:
+            previous = self._previous
+            if previous is None:
+                return
+            free = previous.qdd, previous.tau, previous.forces
+        values = self._row_values(plan, *free)
+        for name, fade in self._fades.items():
+            rows = self._level_slice(plan, name)
+            fade.relax(t, plan.lower[rows], plan.upper[rows], values[rows])
+
+    @staticmethod
+    def _level_slice(plan, name: str) -> slice:
+        """The stacked rows of level ``name`` in the plan."""
+        k = plan.names.index(name)
+        return slice(int(plan.level_ends[k]), int(plan.level_ends[k + 1]))
+
+    @staticmethod
+    def _row_values(plan, qdd, tau, forces) -> np.ndarray:
+        """E q̈ + E_tau τ + E_f f of every stacked row; ``forces``: contact name -> point
+        forces (a contact missing from it carries none)."""
+        values = plan.E @ qdd
+        if plan.needs_tau:
+            values += plan.E_tau @ tau
+        if plan.needs_forces:
+            f = np.concatenate([np.ravel(forces.get(contact.name, np.zeros(contact.n_forces)))
+                                for contact in plan.contact_set.contacts])
+            values += plan.E_f @ f
+        return values
+
+    def _solution_without(self, plan, names, force_bounds):
+        """(q̈, τ, forces) of this cycle's stack without the levels ``names``, solved cold;
+        None when no other level is left or that solve fails."""
+        keep = [k for k, name in enumerate(plan.names) if name not in names]
+        if not keep:
+            return None
+        contact_set = plan.contact_set
+        contact_set.update(self.robot, force_bounds)
+        problem, levels = self.formulation.build_levels(
+            self.robot, contact_set, [plan.level_rows[k] for k in keep],
+            [plan.names[k] for k in keep], plan.needs_tau, plan.needs_forces)
+        solution = self.formulation.solve(levels, self.solver, None)
+        if not (solution.ok and all_finite(solution.x)):
+            return None
+        qdd, tau, f = self.formulation.decode(problem, solution.x)
+        points = f.reshape(-1, 3)
+        return qdd, tau, {name: points[rows] for name, rows in contact_set.point_rows}
 
     # -- the cycle ------------------------------------------------------------------------
     def step(self, q, v, t: float | None = None) -> Command:
@@ -246,6 +332,8 @@ class Controller:
                 contact.set_reference(robot)
         self._new_contacts.clear()
         updated = clock()
+        if self._fades:
+            self._end_fades(t)
         force_bounds = self._normal_force_bounds(t) if self._transitions else None
         plan = self._planned(tuple(sorted(force_bounds)) if force_bounds else (), force_bounds)
         try:
@@ -258,6 +346,9 @@ class Controller:
             except LayoutChanged as error:  # its layout and its rows of one cycle differ
                 raise ValueError(f"{error}: its compute() gave different layouts at two "
                                  "calls of the same cycle") from None
+        if self._fades:
+            self._relax_fading_levels(plan, t, force_bounds)
+            self._warm = None  # moving bounds: the last working set may pin a row off them
         rows_done = clock()
         # a fused call writes the contact rows itself
         plan.contact_set.update(robot, force_bounds, write_rows=self._fused is None)
