@@ -348,7 +348,6 @@ class Controller:
                                  "calls of the same cycle") from None
         if self._fades:
             self._relax_fading_levels(plan, t, force_bounds)
-            self._warm = None  # moving bounds: the last working set may pin a row off them
         rows_done = clock()
         # a fused call writes the contact rows itself
         plan.contact_set.update(robot, force_bounds, write_rows=self._fused is None)

@@ -46,3 +46,40 @@ def test_warm_start_of_another_shape_is_ignored():
     small = random_hierarchy(np.random.default_rng(0), 4, [2, 3], kind="mixed")
     other = random_hierarchy(np.random.default_rng(1), 4, [3, 3], kind="mixed")
     assert_same_violations(solve(other, warm_start=solve(small).active_set), solve(other), other)
+
+
+@pytest.mark.parametrize("relaxed", [(0.0, 5.0), (-np.inf, 5.0), (0.0, np.inf)])
+def test_warm_start_releases_a_former_equality_whose_bounds_opened(relaxed):
+    """A row that was an equality at the last call and is now an interval is not kept
+    pinned by the warm start: the level below gets what a cold solve gives it."""
+    first = Level(np.array([[1.0, 0.0]]), [1.0], [1.0], name="was equality")
+    second = Level(np.eye(2), [3.0, 2.0], [3.0, 2.0], name="below")
+    before = solve([first, second])
+    np.testing.assert_allclose(before.x, [1.0, 2.0], atol=1e-12)
+    opened = Level(np.array([[1.0, 0.0]]), [relaxed[0]], [relaxed[1]], name="was equality")
+    warm = solve([opened, second], warm_start=before.active_set)
+    cold = solve([opened, second])
+    assert warm.status == HQPStatus.OPTIMAL
+    np.testing.assert_allclose(cold.x, [3.0, 2.0], atol=1e-12)
+    np.testing.assert_allclose(warm.x, cold.x, atol=1e-12)
+
+
+def test_warm_start_on_a_fading_level_captured_in_a_controller():
+    """The problem of a cycle where a level's equality rows had become intervals (a level
+    fading out): warm from the previous cycle, the posture level's violation was 3.386
+    against 3.3016 cold and by the cascade."""
+    from pathlib import Path
+
+    data = np.load(Path(__file__).parent / "data" / "fading_level_warm.npz")
+    from dynstack.hqp import solve_stacked
+    from dynstack.hqp.active_set import ActiveSet
+
+    ends = data["ends"]
+    warm = ActiveSet((tuple(int(e) for e in ends), bool(data["min_norm"])),
+                     data["warm_activity"])
+    args = (data["A"], data["lower"], data["upper"], ends)
+    warm_solution = solve_stacked(*args, warm_start=warm)
+    cascade = solve_stacked(*args, solver="cascade")
+    assert warm_solution.status == HQPStatus.OPTIMAL
+    np.testing.assert_allclose([np.linalg.norm(v) for v in warm_solution.violations],
+                               [np.linalg.norm(v) for v in cascade.violations], atol=1e-6)

@@ -70,10 +70,20 @@ def guess_sides(warm, first, last, lower, upper, role, side):
     A helper, not an inline loop: inline, LLVM compiled the whole warm path ~2 µs per
     level slower than the cold one for the same work."""
     for i in range(first, last):
-        side[i] = EQUALITY if lower[i] == upper[i] else warm[i]
+        side[i] = _guessed_side(warm[i], lower[i], upper[i])
     for i in range(first):
         if role[i] == HARD:
-            side[i] = warm[i]
+            side[i] = _guessed_side(warm[i], lower[i], upper[i])
+
+
+@njit(cache=True)
+def _guessed_side(warm_side, lower, upper):
+    """A row's side from its warm one: EQUALITY for equal bounds; a row that was an
+    equality and now has an interval starts out of the working set (its bounds opened:
+    kept as an equality, no dual check would ever release it)."""
+    if lower == upper:
+        return EQUALITY
+    return INACTIVE if warm_side == EQUALITY else warm_side
 
 
 @njit(cache=True)
