@@ -16,7 +16,7 @@ import numpy as np
 from dynstack import load_robot
 from dynstack.bench.user_task import make_controller
 from dynstack.sim import RigidContactIntegrator
-from dynstack.tasks import CoPTask, RelativeSE3Task, SE3Task
+from dynstack.tasks import CoPTask, RelativeSE3Task, SE3Task, SelfCollisionAvoidance
 
 TASK_COST_GOAL_US = 10.0
 """Largest task rows cost of one new task per cycle at the waist stack's sizes (µs)."""
@@ -31,6 +31,8 @@ def new_tasks(robot) -> dict:
         "SE3 in local axes (head rotation)": lambda: SE3Task(
             robot, frames["head"], kp=20.0, mask=(0, 0, 0, 1, 1, 0), local=True),
         "CoP of the left sole (at its centre)": lambda: CoPTask(robot, "left_sole"),
+        "self-collision, right gripper / torso (mesh hulls)": lambda: SelfCollisionAvoidance(
+            robot, [(frames["right_hand"], frames["chest"])], influence=1.0),
     }
 
 

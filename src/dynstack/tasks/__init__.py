@@ -16,6 +16,7 @@ from dynstack.tasks.momentum import MomentumTask
 from dynstack.tasks.posture import PostureTask
 from dynstack.tasks.relative_se3 import RelativeSE3Task
 from dynstack.tasks.se3 import SE3Task
+from dynstack.tasks.self_collision import SelfCollisionAvoidance
 from dynstack.tasks.torque_limits import TorqueLimits
 from dynstack.tasks.weighted import Weighted
 
@@ -31,6 +32,7 @@ __all__ = [
     "PostureTask",
     "RelativeSE3Task",
     "SE3Task",
+    "SelfCollisionAvoidance",
     "Task",
     "TaskRows",
     "TorqueLimits",

@@ -1,0 +1,153 @@
+"""SelfCollisionAvoidance: its rows against finite differences and closed forms (two
+spheres on the robot), and a closed loop in which a hand driven through the torso stops
+at the margin."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from shared_references import random_state
+from task_references import Reference, along, first_derivative, second_derivative
+
+import dynstack
+from dynstack import Contact, Controller
+from dynstack.sim import RigidContactIntegrator
+from dynstack.tasks import ComTask, PostureTask, SE3Task, SelfCollisionAvoidance
+
+RADII = (0.06, 0.11)
+OFFSETS = (np.array([0.02, -0.01, 0.03]), np.array([0.05, 0.0, 0.1]))
+
+
+def spheres(robot, bodies):
+    """A geometry model of one sphere on each of two bodies (at OFFSETS in their frames)."""
+    geometry = pin.GeometryModel()
+    for body, radius, offset in zip(bodies, RADII, OFFSETS):
+        frame = robot.model.frames[robot.model.getFrameId(body)]
+        placement = frame.placement * pin.SE3(np.eye(3), offset)
+        obj = pin.GeometryObject(f"{body}_sphere", frame.parentJoint,
+                                 robot.model.getFrameId(body), placement,
+                                 pin.hppfcl.Sphere(radius) if hasattr(pin, "hppfcl")
+                                 else __import__("coal").Sphere(radius))
+        geometry.addGeometryObject(obj)
+    return geometry
+
+
+def centre(reference, q, body, k):
+    return reference.placement(q, body).act(OFFSETS[k])
+
+
+@pytest.fixture()
+def bodies(robot):
+    return robot.frames["right_hand"], robot.frames["chest"]
+
+
+def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies):
+    rng = np.random.default_rng(41)
+    q, v = random_state(robot, rng)
+    robot.update(q, v)
+    reference = Reference(robot.model)
+    task = SelfCollisionAvoidance(robot, [bodies], influence=10.0,
+                                  geometry_model=spheres(robot, bodies))
+    result = task.distances(robot)[0]
+
+    def distance(qq):
+        return (np.linalg.norm(centre(reference, qq, bodies[1], 1)
+                               - centre(reference, qq, bodies[0], 0)) - sum(RADII))
+
+    assert result.min_distance == pytest.approx(distance(q), abs=1e-9)
+    rows = task.compute(robot, {}, 0.0)
+    rate = first_derivative(lambda s: distance(along(robot, q, v, s)))
+    assert rows.E_qdd[0] @ v == pytest.approx(rate, rel=1e-5, abs=1e-7)
+
+    normal = np.asarray(result.normal)
+    accelerations = [second_derivative(lambda s, k=k: centre(reference, along(robot, q, v, s),
+                                                             bodies[k], k)) for k in (0, 1)]
+    spin = 0.0
+    for k, body in enumerate(bodies):
+        omega = reference.velocity(q, v, body)[3:]
+        spin += RADII[k] * (omega @ omega - (omega @ normal) ** 2)
+    drift = normal @ (accelerations[1] - accelerations[0]) + spin
+    expected_lower = (-task.speed * (distance(q) - task.margin)
+                      / (task.influence - task.margin) - rate) / task.dt - drift
+    assert rows.lower[0] == pytest.approx(expected_lower, rel=1e-4, abs=1e-3)
+    assert rows.upper[0] == np.inf
+
+
+def test_mesh_distance_rate_by_finite_differences(robot, bodies):
+    """Convex hulls of the URDF's collision meshes: ḋ = E v (the witness points move
+    along the hulls' faces; d is differentiable away from the hulls' edges)."""
+    rng = np.random.default_rng(42)
+    q, v = random_state(robot, rng)
+    robot.update(q, v)
+    task = SelfCollisionAvoidance(robot, [bodies], influence=10.0)
+    rows = task.compute(robot, {}, 0.0)
+
+    def distance(s):
+        robot.update(along(robot, q, v, s), v)
+        return task.distances(robot)[0].min_distance
+
+    rate = first_derivative(distance, step=1e-6)
+    robot.update(q, v)
+    assert rows.E_qdd[0] @ v == pytest.approx(rate, rel=1e-3, abs=1e-5)
+
+
+def _hand_through_torso(robot, avoid: bool, geometry=None, seconds: float = 1.5,
+                        dt: float = 2e-3):
+    """Talos standing, the right hand driven to the chest frame's origin (inside the
+    torso); the smallest distance between the right gripper and the torso over the run."""
+    controller = Controller(robot)
+    for surface in ("left_sole", "right_sole"):
+        controller.add_contact(Contact.from_surface(robot, surface))
+    hand, chest = robot.frames["right_hand"], robot.frames["chest"]
+    avoidance = SelfCollisionAvoidance(robot, [(hand, chest)], margin=0.04, influence=0.25,
+                                       dt=dt, geometry_model=geometry)
+    if avoid:
+        controller.push_level("self_collision", avoidance)
+    controller.push_level("com", ComTask(robot, kp=20.0))
+    inside = pin.SE3(robot.placement(hand).rotation, robot.placement(chest).translation)
+    controller.push_level("hand", SE3Task(robot, hand, inside, kp=30.0, mask=(1, 1, 1, 0, 0, 0)))
+    controller.push_level("posture", PostureTask(robot, robot.q_ref, kp=1.0))
+    integrator = RigidContactIntegrator(robot, dt)
+    q, v = robot.q_ref.copy(), np.zeros(robot.nv)
+    closest = np.inf
+    for i in range(int(seconds / dt)):
+        command = controller.step(q, v, i * dt)
+        assert command.ok, command.status
+        closest = min(closest, avoidance.distances(robot)[0].min_distance)
+        q, v = integrator.step(q, v, command.qdd, controller.contacts.values())
+    return closest, avoidance.margin
+
+
+def test_a_hand_driven_into_a_torso_sphere_stops_at_the_margin():
+    """Spheres (smooth: the witness points move continuously): the damper's margin holds."""
+    robot = dynstack.load_robot("talos")
+    hand, chest = robot.frames["right_hand"], robot.frames["chest"]
+    proxies = spheres(robot, (hand, chest))
+    closest_free, margin = _hand_through_torso(robot, False, proxies)
+    closest, _ = _hand_through_torso(robot, True, proxies)
+    print(f"\nclosest gripper-torso sphere distance: {closest_free:.4f} m without, "
+          f"{closest:.4f} m with the avoidance (margin {margin} m)")
+    assert closest_free < 0.0
+    assert margin - 1e-3 <= closest < 0.25  # held inside the influence distance
+
+
+def test_a_hand_driven_through_the_torso_meshes_does_not_touch_it():
+    """The convex hulls of the URDF's meshes: the witness points jump between faces as
+    the hand slides along the torso, and each jump costs some of the margin."""
+    robot = dynstack.load_robot("talos")
+    closest_free, margin = _hand_through_torso(robot, avoid=False)
+    closest, _ = _hand_through_torso(robot, avoid=True)
+    print(f"\nclosest gripper-torso hull distance: {closest_free:.4f} m without, "
+          f"{closest:.4f} m with the avoidance (margin {margin} m)")
+    assert closest_free < 0.0  # the hand goes into the torso
+    assert closest >= margin - 0.01
+
+
+def test_bad_pairs(robot, bodies):
+    with pytest.raises(ValueError, match="pairs"):
+        SelfCollisionAvoidance(robot, [(bodies[0], bodies[0])])
+    with pytest.raises(ValueError, match="influence"):
+        SelfCollisionAvoidance(robot, [bodies], margin=0.2, influence=0.1)
+    with pytest.raises(ValueError, match="no collision geometry"):
+        SelfCollisionAvoidance(robot, [bodies], geometry_model=pin.GeometryModel())
