@@ -40,6 +40,7 @@ from __future__ import annotations
 import difflib
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -47,6 +48,8 @@ import pinocchio as pin
 from dynstack.robot._data_views import joint_views
 from dynstack.robot._frame_kernels import com_terms_from_joints, frames_from_joints
 from dynstack.robot._state_kernels import normalize_state
+from dynstack.robot.joints import (check_supported, position_limits_in_velocity_order,
+                                   unit_norm_slices)
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -54,7 +57,9 @@ QUATERNION_NORM_TOLERANCE = 1e-3
 """Largest | ‖quat‖ − 1 | (relative to the unit norm) of the free-flyer quaternion that
 ``update`` accepts; it divides such a quaternion by its norm. Round-off, a logged or
 single-precision state and an integrator between its renormalisations stay far below
-it; a norm off by more is a caller's bug (a wrong layout or integration), refused."""
+it; a norm off by more is a caller's bug (a wrong layout or integration), refused. The
+same tolerance holds for the unit coordinates of the other nq ≠ nv joints (continuous,
+spherical, planar: :mod:`dynstack.robot.joints`)."""
 
 
 @dataclass(frozen=True)
@@ -158,7 +163,8 @@ class _FrameCache:
 class Robot:
     """A Pinocchio model with its per-cycle cache of everything the tasks read.
 
-    Build one with :func:`dynstack.load_robot`. After construction the state is
+    Build one with :func:`dynstack.load_robot`, which also fills ``urdf_path``,
+    ``package_dirs``, ``source`` and ``notes``. After construction the state is
     ``(q_ref, 0)``, already evaluated, so accessors work before the first control cycle.
     Every update allocates fresh arrays, so values kept from an earlier cycle stay
     valid; the returned arrays are shared with other readers and must not be mutated.
@@ -166,7 +172,13 @@ class Robot:
     (for the COM terms) are read at construction: build a new Robot after changing them.
 
     Attributes:
-        name: catalogue name.
+        name: the robot's name (its catalogue name, or the URDF's robot name).
+        urdf_path: the URDF the model was built from (Path), None when not given.
+        package_dirs: list[str], the folders where the URDF's ``package://`` URIs resolve.
+        source: JSON-able ``{"robot": <catalogue name or path>, **keywords}`` such that
+            ``load_robot(source.pop("robot"), **source)`` rebuilds this robot; None for a
+            Robot made by this constructor directly.
+        notes: what the description adjusted and why.
         model, data: the Pinocchio model and its data (the cache of one evaluation;
             frame quantities are read from it lazily, so no other code may run a
             Pinocchio algorithm on it).
@@ -182,8 +194,11 @@ class Robot:
             right_hand, waist, chest, head, camera; tool for arms).
         surfaces: name -> :class:`ContactSurface`.
         lower_position_limit, upper_position_limit, velocity_limit, effort_limit:
-            (na,) limits of the actuated joints, in velocity order. A velocity or effort
-            limit the URDF leaves at 0 (unspecified, e.g. romeo's fingers) is +inf.
+            (na,) limits of the actuated joints, one per velocity dof, in velocity order.
+            A dof of an nq = nv joint has its coordinate's position limits; a dof of an
+            nq ≠ nv joint (continuous, spherical, planar) has ±inf position limits
+            (:mod:`dynstack.robot.joints`). A velocity or effort limit the URDF leaves at 0
+            (unspecified, e.g. romeo's fingers) is +inf.
         actuated_joint_names: names of the actuated joints, in velocity order.
         q, v: state of the last update.
         A: (nv, nv) symmetric joint-space inertia. b: (nv,) gravity + Coriolis,
@@ -193,18 +208,24 @@ class Robot:
     """
 
     def __init__(self, name: str, model: pin.Model, q_ref: np.ndarray,
-                 frames: dict[str, str], surfaces: dict[str, ContactSurface]) -> None:
+                 frames: dict[str, str], surfaces: dict[str, ContactSurface],
+                 urdf_path=None, package_dirs=(), notes: str = "") -> None:
         self.name = name
+        self.urdf_path = None if urdf_path is None else Path(urdf_path)
+        self.package_dirs = [str(folder) for folder in package_dirs]
+        self.source: dict | None = None
+        self.notes = notes
         self.model = model
         self.data = model.createData()
         self.nq = model.nq
         self.nv = model.nv
         self.has_free_flyer = (model.njoints > 1
                                and model.joints[1].shortname() == "JointModelFreeFlyer")
-        root_nq, root_nv = (7, 6) if self.has_free_flyer else (0, 0)
+        root_nv = 6 if self.has_free_flyer else 0
         self.na = self.nv - root_nv
         self.parent_dof = _parent_dofs(model)
-        self._check_no_continuous_joints(root_nv)
+        check_supported(model, name)
+        self._unit_norm = unit_norm_slices(model, 2 if self.has_free_flyer else 1)
         self.mass = float(pin.computeTotalMass(model))
         self.gravity = np.array(model.gravity.linear)
         self.frames = dict(frames)
@@ -212,8 +233,8 @@ class Robot:
         self.actuated_joint_names = [model.names[j] for j in range(1, model.njoints)
                                      if model.joints[j].idx_v >= root_nv
                                      for _ in range(model.joints[j].nv)]
-        self.lower_position_limit = np.array(model.lowerPositionLimit[root_nq:])
-        self.upper_position_limit = np.array(model.upperPositionLimit[root_nq:])
+        self.lower_position_limit, self.upper_position_limit = \
+            position_limits_in_velocity_order(model, root_nv)
         self.velocity_limit = _unspecified_as_infinite(model.velocityLimit[root_nv:])
         self.effort_limit = _unspecified_as_infinite(model.effortLimit[root_nv:])
         self._zero_acceleration = np.zeros(self.nv)
@@ -341,18 +362,20 @@ class Robot:
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Evaluate the model at (q, v): one call per control cycle.
 
-        The free-flyer quaternion q[3:7] is normalised when its norm is within
-        ``QUATERNION_NORM_TOLERANCE`` of 1 (``Robot.q`` is then the normalised copy; the
-        caller's array is not modified).
+        The free-flyer quaternion q[3:7], and the unit coordinates of the other nq ≠ nv
+        joints, are normalised when their norm is within ``QUATERNION_NORM_TOLERANCE`` of
+        1 (``Robot.q`` is then the normalised copy; the caller's array is not modified).
 
-        Raises ValueError when q or v have the wrong shape, contain NaN/inf, or when the
-        quaternion's norm is farther from 1; the Robot's state and cache are then those of
-        the previous update.
+        Raises ValueError when q or v have the wrong shape, contain NaN/inf, or when such
+        a norm is farther from 1; the Robot's state and cache are then those of the
+        previous update.
         """
         q, v = np.array(q, dtype=float), np.array(v, dtype=float)
         if (q.shape != (self.nq,) or v.shape != (self.nv,)
                 or not normalize_state(q, v, self.has_free_flyer, QUATERNION_NORM_TOLERANCE)):
             self._raise_invalid_state(q, v)
+        if self._unit_norm:
+            self._normalize_joints(q)
         self.q, self.v = q, v
         model, data = self.model, self.data
         # Pinocchio's bindings return these as new arrays (not views of data)
@@ -413,13 +436,17 @@ class Robot:
             raise ValueError(f"{label} contains NaN or inf for {self.name}: {array}")
         return array
 
-    def _check_no_continuous_joints(self, root_nv: int) -> None:
-        odd = [self.model.names[j] for j in range(1, self.model.njoints)
-               if self.model.joints[j].idx_v >= root_nv
-               and self.model.joints[j].nq != self.model.joints[j].nv]
-        if odd:
-            raise ValueError(f"{self.name} has joints with nq != nv ({', '.join(odd)}); "
-                             "per-joint limits in velocity order need nq == nv")
+    def _normalize_joints(self, q: np.ndarray) -> None:
+        """Divide the unit coordinates of the nq ≠ nv joints below the root by their norm,
+        in place; ValueError naming the joint when a norm is off by more than the
+        tolerance."""
+        for joint, start, stop in self._unit_norm:
+            norm = math.sqrt(q[start:stop] @ q[start:stop])
+            if not abs(norm - 1.0) <= QUATERNION_NORM_TOLERANCE:
+                raise ValueError(f"q[{start}:{stop}] holds the unit coordinates of joint "
+                                 f"{joint!r}, its norm is {norm!r}, expected 1 within "
+                                 f"{QUATERNION_NORM_TOLERANCE} for {self.name}")
+            q[start:stop] /= norm
 
 
 def all_finite(x: np.ndarray) -> bool:
