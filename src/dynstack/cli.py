@@ -1,6 +1,6 @@
 """The ``dynstack`` command line: run the paper's experiments, plot them, summarize them.
 
-    dynstack run SCENARIO [--formulation red] [--solver active_set] [--robot talos]
+    dynstack run SCENARIO [--formulation red] [--solver active_set] [--robot ROBOT]
                           [--dt 0.001] [--duration S] [--out DIR] [--check-torques]
                           [--sim rigid|mujoco]   # mujoco: the torques drive MuJoCo
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
@@ -8,7 +8,9 @@
     dynstack report RUN_DIR [--no-replay]  # RUN_DIR/index.html and the 3D replays
     dynstack bench [--quick] [--json FILE] [--docs]   # the benchmark suite (dynstack.bench)
 
-Every option is checked, and every scenario built, before anything runs; the output
+ROBOT is a catalogue name (default talos), a URDF file or a TOML description
+(``dynstack.load_robot``, docs/robots.md). Every option is checked, and every scenario
+built, before anything runs; the output
 directory is created only once the runs are done; run/compare/demo end by writing the
 report of the output directory (``--no-report`` to skip). A bad input prints one line
 ``dynstack: error: ...`` on stderr and exits with status 2.
@@ -84,7 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     def common(sub, default_out):
         sub.add_argument("--solver", choices=SOLVERS, default="active_set", help="HQP backend")
-        sub.add_argument("--robot", default="talos", help="robot name (default talos)")
+        sub.add_argument("--robot", default="talos",
+                         help="a catalogue name (default talos), a URDF file or a TOML "
+                         "description of the robot (docs/robots.md)")
         sub.add_argument("--dt", type=_positive("dt"), default=1e-3, help="control period, s")
         sub.add_argument("--duration", type=_positive("duration"), default=None,
                          help="simulated time, s (default: the scenario's)")

@@ -133,6 +133,7 @@ def catalogue_description(name: str) -> dict:
 
 
 def _toml_description(path: Path) -> dict:
+    """The description of a TOML file, its paths made absolute."""
     from dynstack.robot.catalogue import CATALOGUE
     try:
         description = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -152,7 +153,8 @@ def _toml_description(path: Path) -> dict:
     if base not in CATALOGUE:
         raise ValueError(f"{path}: robot {base!r} is not in the catalogue; known robots: "
                          f"{', '.join(CATALOGUE)}")
-    return {**catalogue_description(base), **description}
+    from dynstack.robot.catalogue import robots_folder
+    return {**_absolute_paths(catalogue_description(base), robots_folder()), **description}
 
 
 def _absolute_paths(description: dict, folder: Path) -> dict:
@@ -212,8 +214,9 @@ def build_robot(description: dict, folder: Path) -> Robot:
     tree = read_urdf_tree(urdf_path)
     package_dirs = (list(explicit_dirs) if explicit_dirs is not None
                     else default_package_dirs(urdf_path, tree.packages))
-    free_flyer = bool(description.get("free_flyer", tree.floats))
-    model = _model(urdf_path, free_flyer)
+    free_flyer = description.get("free_flyer")
+    model = _model(urdf_path, tree.floats if free_flyer is None else bool(free_flyer))
+    free_flyer = model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
     name = description.get("name") or tree.robot_name or urdf_path.stem
     frames = {str(role): str(frame) for role, frame in (description.get("frames") or {}).items()}
     for frame_name, added in (description.get("added_frames") or {}).items():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -68,18 +69,42 @@ def vector(argname: str, value, size: int) -> np.ndarray:
     return array
 
 
-def actuated_joints(robot, joints: Sequence[str] | None, argname: str = "joints"):
-    """Indices of actuated one-dof joints, in the order given (default: all of them).
+@dataclass(frozen=True)
+class JointSelection:
+    """Selected actuated joints and their index bookkeeping.
 
-    Returns:
-        (positions_in_actuated, idx_q, idx_v): for each joint its index among the ``na``
-        actuated joints, in the configuration ``q`` and in the velocity ``v``.
+    A row is one velocity dof of a selected joint (one per joint for one-dof joints).
+
+    Attributes:
+        joints: the joint names, in the order given.
+        dofs: (m,) each row's index among the ``na`` actuated velocities.
+        idx_v: (m,) each row's index in v.
+        idx_q: (m,) each row's coordinate in q: the matching coordinate of an nq = nv
+            joint; the joint's first coordinate for an nq ≠ nv joint (whose dof is no
+            coordinate: its position differs through ``pin.difference``).
+        configuration: (k,) the coordinates in q of the selected joints, joint after
+            joint (k = m when every joint has nq = nv).
+        vector_space: whether every selected joint has nq = nv (then q_ref − q,
+            coordinate by coordinate, is ``pin.difference``).
+    """
+
+    joints: list[str]
+    dofs: np.ndarray
+    idx_v: np.ndarray
+    idx_q: np.ndarray
+    configuration: np.ndarray
+    vector_space: bool
+
+
+def actuated_joints(robot, joints: Sequence[str] | None, argname: str = "joints") -> JointSelection:
+    """The :class:`JointSelection` of actuated joints ``joints``, in the order given
+    (default: all of them, in velocity order).
 
     Raises:
         ValueError: a joint that is not actuated (with close matches), a repeated joint,
-            or a joint whose configuration is not one angle (nq != nv or nv != 1).
+            a string instead of a list, or an empty list.
     """
-    names = list(robot.actuated_joint_names)
+    names = list(dict.fromkeys(robot.actuated_joint_names))
     if joints is None:
         joints = names
     elif isinstance(joints, str):
@@ -90,22 +115,25 @@ def actuated_joints(robot, joints: Sequence[str] | None, argname: str = "joints"
     if len(set(joints)) != len(joints):
         raise ValueError(f"{argname} contains repeated joints: {joints}")
     model = robot.model
-    positions, idx_q, idx_v = [], [], []
+    first_actuated = robot.nv - robot.na
+    dofs, idx_v, idx_q, configuration = [], [], [], []
+    vector_space = True
     for joint in joints:
         if joint not in names:
             close = difflib.get_close_matches(str(joint), names, n=3)
             hint = f"; did you mean {close}?" if close else ""
             raise ValueError(f"{argname}: {joint!r} is not an actuated joint of {robot.name}{hint}")
         model_joint = model.joints[model.getJointId(joint)]
-        if model_joint.nq != 1 or model_joint.nv != 1:
-            raise ValueError(
-                f"{argname}: joint {joint!r} has nq={model_joint.nq}, nv={model_joint.nv}; "
-                "only one-angle joints are supported"
-            )
-        positions.append(names.index(joint))
-        idx_q.append(model_joint.idx_q)
-        idx_v.append(model_joint.idx_v)
-    return (np.array(positions, dtype=int), np.array(idx_q, dtype=int), np.array(idx_v, dtype=int))
+        same = model_joint.nq == model_joint.nv
+        vector_space = vector_space and same
+        for k in range(model_joint.nv):
+            idx_v.append(model_joint.idx_v + k)
+            dofs.append(model_joint.idx_v + k - first_actuated)
+            idx_q.append(model_joint.idx_q + (k if same else 0))
+        configuration.extend(range(model_joint.idx_q, model_joint.idx_q + model_joint.nq))
+    return JointSelection(joints, np.array(dofs, dtype=np.int64), np.array(idx_v, dtype=np.int64),
+                          np.array(idx_q, dtype=np.int64), np.array(configuration, dtype=np.int64),
+                          vector_space)
 
 
 def compact_index(indices) -> slice | np.ndarray:

@@ -417,6 +417,19 @@ def joint_space_rows(position_ref, velocity_ref, acceleration_ref, q, v, idx_q, 
 
 
 @njit(cache=True)
+def joint_space_rows_from_error(error, velocity_ref, acceleration_ref, v, idx_v, kp, kd, E,
+                                lower, upper):
+    """``PostureTask``'s rows for joints whose configuration is not coordinates, from the
+    error e = q_ref ⊖ q per row: E[r, idx_v[r]] = 1, lower = upper =
+    a_ref + kd (v_ref − v_j) + kp e."""
+    for r in range(idx_v.shape[0]):
+        j = idx_v[r]
+        E[r, j] = 1.0
+        lower[r] = acceleration_ref[r] + kd[r] * (velocity_ref[r] - v[j]) + kp[r] * error[r]
+        upper[r] = lower[r]
+
+
+@njit(cache=True)
 def joint_limit_rows(q, v, idx_q, idx_v, horizon, dt, lower_position, upper_position,
                      velocity_limit, E, lower, upper):
     """``JointLimits``' rows into its block: E[r, idx_v[r]] = 1 and the bounds of

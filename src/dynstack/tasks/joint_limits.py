@@ -44,6 +44,10 @@ class JointLimits(Task):
     reach the limit at full speed. Infinite limits give infinite bounds; a velocity
     limit of 0 (unspecified in the URDF) is treated as no velocity limit.
 
+    One row per velocity dof of the selected joints. A dof of an nq ≠ nv joint
+    (continuous, spherical, planar) has infinite position limits
+    (:attr:`Robot.lower_position_limit`): only its velocity limit bounds it.
+
     Args:
         robot: the Robot (limits from ``lower_position_limit``, ``upper_position_limit``,
             ``velocity_limit``).
@@ -63,17 +67,19 @@ class JointLimits(Task):
         )
         if self.horizon < self.dt:
             raise ValueError(f"horizon ({self.horizon}) must be at least dt ({self.dt})")
-        actuated, idx_q, idx_v = actuated_joints(robot, joints)
-        self._q_indices, self._v_indices = idx_q.astype(np.int64), idx_v.astype(np.int64)
-        self._idx_q = compact_index(idx_q)
-        self.joints = [robot.actuated_joint_names[i] for i in actuated]
+        selection = actuated_joints(robot, joints)
+        actuated = selection.dofs
+        self._q_indices, self._v_indices = selection.idx_q, selection.idx_v
+        self._idx_q = compact_index(selection.idx_q)
+        self.joints = list(selection.joints)
         self.lower_position = np.asarray(robot.lower_position_limit, dtype=float)[actuated]
         self.upper_position = np.asarray(robot.upper_position_limit, dtype=float)[actuated]
         velocity_limit = np.asarray(robot.velocity_limit, dtype=float)[actuated]
         self.velocity_limit = np.where(velocity_limit > 0, velocity_limit, np.inf)
 
     def bounds(self, q_joints: np.ndarray, v_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper) on q̈ of the selected joints at positions/velocities q, v.
+        """(lower, upper) on q̈ of the rows at positions ``q[idx_q]`` and velocities
+        ``v[idx_v]`` of each row (a dof of an nq ≠ nv joint: any finite position).
 
         Evaluated joint by joint by ``_kernels.joint_limit_bounds``.
         """
@@ -85,12 +91,13 @@ class JointLimits(Task):
         return lower, upper
 
     def error(self, robot, t: float) -> np.ndarray:
-        """Signed position-limit violation per joint (q − q_u above, q − q_l below, else 0)."""
+        """Signed position-limit violation per row (q − q_u above, q − q_l below, else 0;
+        0 for a dof of an nq ≠ nv joint)."""
         q = robot.q[self._idx_q]
         return np.maximum(q - self.upper_position, 0.0) + np.minimum(q - self.lower_position, 0.0)
 
     def row_layout(self, robot, contacts) -> RowLayout:
-        return RowLayout(len(self.joints))
+        return RowLayout(len(self._v_indices))
 
     def write_rows(self, robot, contacts, t: float, block) -> None:
         joint_limit_rows(robot.q, robot.v, self._q_indices, self._v_indices, self.horizon,

@@ -1,0 +1,110 @@
+"""The joint-space tasks on joints with nq != nv (a continuous wheel, a spherical
+shoulder) beside a revolute elbow: the posture error is pin.difference, its rows drive q
+to q_ref on the manifold (integrated with pin.integrate), damping is −kd v on every dof,
+and the joint limits bound only the velocity of the unbounded joints."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from robot.urdf_samples import wheel_and_ball_model
+
+from dynstack.robot import Robot
+from dynstack.tasks import DampingTask, JointLimits, PostureTask
+from dynstack.tasks.trajectories import Constant
+
+
+@pytest.fixture
+def robot():
+    model = wheel_and_ball_model()
+    return Robot("wheel_and_ball", model, pin.neutral(model), {"tool": "tip"}, {})
+
+
+def _state(model, seed):
+    rng = np.random.default_rng(seed)
+    np.random.seed(seed)  # pin.randomConfiguration draws from numpy's global generator
+    return pin.randomConfiguration(model), rng.normal(size=model.nv)
+
+
+def test_posture_error_is_pin_difference_and_its_rows_are_the_pd_law(robot):
+    model = robot.model
+    q, v = _state(model, 1)
+    q_ref, _ = _state(model, 2)
+    robot.update(q, v)
+    task = PostureTask(robot, q_ref, kp=4.0, kd=1.5)
+    rows = task.compute(robot, {}, 0.0)
+    error = pin.difference(model, q, q_ref)
+    np.testing.assert_allclose(task.error(robot, 0.0), error, atol=1e-12)
+    np.testing.assert_allclose(pin.integrate(model, q, task.error(robot, 0.0)), q_ref, atol=1e-12)
+    np.testing.assert_array_equal(rows.E_qdd, np.eye(model.nv))
+    np.testing.assert_allclose(rows.lower, 4.0 * error - 1.5 * v, atol=1e-12)
+    np.testing.assert_array_equal(rows.lower, rows.upper)
+    # the wheel's error is the angle difference wrapped to (-pi, pi]
+    wheel = np.arctan2(q_ref[1], q_ref[0]) - np.arctan2(q[1], q[0])
+    assert error[0] == pytest.approx((wheel + np.pi) % (2 * np.pi) - np.pi, abs=1e-12)
+
+
+def test_posture_on_the_spherical_joint_alone_takes_its_quaternion(robot):
+    model = robot.model
+    q, v = _state(model, 3)
+    q_ref, _ = _state(model, 4)
+    robot.update(q, v)
+    ball = model.joints[model.getJointId("ball")]
+    quaternion = q_ref[ball.idx_q:ball.idx_q + 4]
+    for reference in (quaternion, q_ref, Constant(quaternion)):
+        task = PostureTask(robot, reference, kp=2.0, kd=0.0, joints=["ball"])
+        rows = task.compute(robot, {}, 0.0)
+        assert rows.E_qdd.shape == (3, model.nv)
+        np.testing.assert_array_equal(rows.E_qdd[:, ball.idx_v:ball.idx_v + 3], np.eye(3))
+        # the rotation that takes the current shoulder to the reference, in its own frame
+        expected = pin.log3(pin.Quaternion(q[ball.idx_q:ball.idx_q + 4]).matrix().T
+                            @ pin.Quaternion(quaternion).matrix())
+        np.testing.assert_allclose(rows.lower, 2.0 * expected, atol=1e-12)
+    with pytest.raises(ValueError, match=r"expected \(7,\) a configuration.*\(4,\) the selected"):
+        PostureTask(robot, np.zeros(3), joints=["ball"])
+
+
+def test_posture_rows_bring_the_robot_to_q_ref_on_the_manifold(robot):
+    model = robot.model
+    q, _ = _state(model, 5)
+    q_ref, _ = _state(model, 6)
+    v = np.zeros(model.nv)
+    robot.update(q, v)
+    task = PostureTask(robot, q_ref, kp=25.0, kd=10.0)
+    dt = 1e-3
+    for i in range(3000):
+        robot.update(q, v)
+        qdd = task.compute(robot, {}, i * dt).lower
+        v = v + dt * qdd
+        q = pin.integrate(model, q, dt * v)
+    assert np.abs(pin.difference(model, q, q_ref)).max() < 1e-3
+
+
+def test_damping_is_minus_kd_v_on_every_dof(robot):
+    q, v = _state(robot.model, 7)
+    robot.update(q, v)
+    rows = DampingTask(robot, kd=3.0).compute(robot, {}, 0.0)
+    np.testing.assert_array_equal(rows.E_qdd, np.eye(robot.nv))
+    np.testing.assert_allclose(rows.lower, -3.0 * v, atol=1e-15)
+    np.testing.assert_allclose(DampingTask(robot, kd=3.0).error(robot, 0.0), -v)
+
+
+def test_joint_limits_bound_only_the_velocity_of_unbounded_joints(robot):
+    model = robot.model
+    q, v = _state(model, 8)
+    elbow = model.joints[model.getJointId("elbow")]
+    q[elbow.idx_q] = 1.9  # near its upper limit 2.0
+    v[elbow.idx_v] = 2.0
+    robot.update(q, v)
+    dt = 1e-3
+    task = JointLimits(robot, dt=dt)
+    rows = task.compute(robot, {}, 0.0)
+    np.testing.assert_array_equal(rows.E_qdd, np.eye(model.nv))
+    unbounded = [0, 1, 2, 3]  # the wheel's and the shoulder's dofs
+    np.testing.assert_allclose(rows.lower[unbounded], (-5.0 - v[unbounded]) / dt)
+    np.testing.assert_allclose(rows.upper[unbounded], (5.0 - v[unbounded]) / dt)
+    # the elbow, 0.1 rad from its limit at 2 rad/s: the prediction over h = 10 dt
+    h = 10 * dt
+    assert rows.upper[4] == pytest.approx(2 * (0.1 - 2.0 * h) / h**2)
+    np.testing.assert_array_equal(task.error(robot, 0.0), np.zeros(model.nv))
