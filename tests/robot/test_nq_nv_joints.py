@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from urdf_samples import FEET, biped_urdf, wheel_and_ball_model
+from urdf_samples import FEET, biped_urdf, random_state, wheel_and_ball_model
 
 from dynstack.robot import QUATERNION_NORM_TOLERANCE, Robot, load_robot
 from dynstack.robot.joints import unit_norm_slices
@@ -16,13 +16,6 @@ from dynstack.robot.joints import unit_norm_slices
 def make_robot(free_flyer: bool = False) -> Robot:
     model = wheel_and_ball_model(free_flyer)
     return Robot("wheel_and_ball", model, pin.neutral(model), {"tool": "tip"}, {})
-
-
-def random_state(model, seed):
-    rng = np.random.default_rng(seed)
-    np.random.seed(seed)  # pin.randomConfiguration draws from numpy's global generator
-    q = pin.randomConfiguration(model)
-    return q, rng.normal(size=model.nv)
 
 
 def test_sizes_and_limits_in_velocity_order():

@@ -101,3 +101,15 @@ def wheel_and_ball_model(free_flyer: bool = False) -> pin.Model:
     model.velocityLimit = np.full(model.nv, 5.0)
     model.effortLimit = np.full(model.nv, 50.0)
     return model
+
+
+def random_state(model: pin.Model, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A reproducible (q, v): q = neutral ⊕ a normal tangent step (every joint's unit
+    coordinates stay unit), the one-coordinate joints clipped into their limits."""
+    rng = np.random.default_rng(seed)
+    q = pin.integrate(model, pin.neutral(model), 1.5 * rng.normal(size=model.nv))
+    for joint in model.joints[1:]:
+        if joint.nq == joint.nv == 1:
+            i = joint.idx_q
+            q[i] = np.clip(q[i], model.lowerPositionLimit[i], model.upperPositionLimit[i])
+    return q, rng.normal(size=model.nv)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from robot.urdf_samples import wheel_and_ball_model
+from robot.urdf_samples import random_state, wheel_and_ball_model
 
 from dynstack.robot import Robot
 from dynstack.tasks import DampingTask, JointLimits, PostureTask
@@ -21,22 +21,17 @@ def robot():
     return Robot("wheel_and_ball", model, pin.neutral(model), {"tool": "tip"}, {})
 
 
-def _state(model, seed):
-    rng = np.random.default_rng(seed)
-    np.random.seed(seed)  # pin.randomConfiguration draws from numpy's global generator
-    return pin.randomConfiguration(model), rng.normal(size=model.nv)
-
-
 def test_posture_error_is_pin_difference_and_its_rows_are_the_pd_law(robot):
     model = robot.model
-    q, v = _state(model, 1)
-    q_ref, _ = _state(model, 2)
+    q, v = random_state(model, 1)
+    q_ref, _ = random_state(model, 2)
     robot.update(q, v)
     task = PostureTask(robot, q_ref, kp=4.0, kd=1.5)
     rows = task.compute(robot, {}, 0.0)
     error = pin.difference(model, q, q_ref)
     np.testing.assert_allclose(task.error(robot, 0.0), error, atol=1e-12)
-    np.testing.assert_allclose(pin.integrate(model, q, task.error(robot, 0.0)), q_ref, atol=1e-12)
+    reached = pin.integrate(model, q, task.error(robot, 0.0))
+    np.testing.assert_allclose(pin.difference(model, reached, q_ref), 0.0, atol=1e-12)
     np.testing.assert_array_equal(rows.E_qdd, np.eye(model.nv))
     np.testing.assert_allclose(rows.lower, 4.0 * error - 1.5 * v, atol=1e-12)
     np.testing.assert_array_equal(rows.lower, rows.upper)
@@ -47,8 +42,8 @@ def test_posture_error_is_pin_difference_and_its_rows_are_the_pd_law(robot):
 
 def test_posture_on_the_spherical_joint_alone_takes_its_quaternion(robot):
     model = robot.model
-    q, v = _state(model, 3)
-    q_ref, _ = _state(model, 4)
+    q, v = random_state(model, 3)
+    q_ref, _ = random_state(model, 4)
     robot.update(q, v)
     ball = model.joints[model.getJointId("ball")]
     quaternion = q_ref[ball.idx_q:ball.idx_q + 4]
@@ -67,8 +62,8 @@ def test_posture_on_the_spherical_joint_alone_takes_its_quaternion(robot):
 
 def test_posture_rows_bring_the_robot_to_q_ref_on_the_manifold(robot):
     model = robot.model
-    q, _ = _state(model, 5)
-    q_ref, _ = _state(model, 6)
+    q, _ = random_state(model, 5)
+    q_ref, _ = random_state(model, 6)
     v = np.zeros(model.nv)
     robot.update(q, v)
     task = PostureTask(robot, q_ref, kp=25.0, kd=10.0)
@@ -82,7 +77,7 @@ def test_posture_rows_bring_the_robot_to_q_ref_on_the_manifold(robot):
 
 
 def test_damping_is_minus_kd_v_on_every_dof(robot):
-    q, v = _state(robot.model, 7)
+    q, v = random_state(robot.model, 7)
     robot.update(q, v)
     rows = DampingTask(robot, kd=3.0).compute(robot, {}, 0.0)
     np.testing.assert_array_equal(rows.E_qdd, np.eye(robot.nv))
@@ -92,7 +87,7 @@ def test_damping_is_minus_kd_v_on_every_dof(robot):
 
 def test_joint_limits_bound_only_the_velocity_of_unbounded_joints(robot):
     model = robot.model
-    q, v = _state(model, 8)
+    q, v = random_state(model, 8)
     elbow = model.joints[model.getJointId("elbow")]
     q[elbow.idx_q] = 1.9  # near its upper limit 2.0
     v[elbow.idx_v] = 2.0
