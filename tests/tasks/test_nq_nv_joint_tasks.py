@@ -103,3 +103,40 @@ def test_joint_limits_bound_only_the_velocity_of_unbounded_joints(robot):
     h = 10 * dt
     assert rows.upper[4] == pytest.approx(2 * (0.1 - 2.0 * h) / h**2)
     np.testing.assert_array_equal(task.error(robot, 0.0), np.zeros(model.nv))
+
+
+def test_a_biped_with_continuous_knees_lowers_its_com_on_the_red_cycle(tmp_path):
+    from robot.urdf_samples import FEET, biped_urdf
+
+    from dynstack import Contact, Controller, load_robot
+    from dynstack.sim import RigidContactIntegrator
+    from dynstack.tasks import ComTask
+
+    path = tmp_path / "continuous_knees.urdf"
+    path.write_text(biped_urdf(knee_kind="continuous"))
+    bent = [np.cos(-0.4), np.sin(-0.4)]
+    robot = load_robot(path, frames=FEET, posture={"l_hip": 0.2, "l_knee": bent, "l_ankle": 0.2,
+                                                   "r_hip": 0.2, "r_knee": bent, "r_ankle": 0.2})
+    controller = Controller(robot, formulation="red")
+    for sole in ("left_sole", "right_sole"):
+        controller.add_contact(Contact.from_surface(robot, sole))
+    controller.push_level("limits", JointLimits(robot, dt=1e-3))
+    target = robot.com + [0.02, 0.0, -0.03]
+    controller.push_level("com", ComTask(robot, reference=target, kp=20.0))
+    controller.push_level("posture", PostureTask(robot, robot.q_ref, kp=5.0))
+    feet = {frame: robot.placement(frame).homogeneous.copy() for frame in FEET.values()}
+    q, v = robot.q_ref.copy(), np.zeros(robot.nv)
+    simulator = RigidContactIntegrator(robot, dt=1e-3)
+    for i in range(1500):
+        command = controller.step(q, v, i * 1e-3)
+        assert command.ok, command.status
+        q, v = simulator.step(q, v, command.qdd, controller.contacts.values())
+    robot.update(q, np.zeros(robot.nv))
+    np.testing.assert_allclose(robot.com, target, atol=1e-3)
+    for frame, start in feet.items():
+        np.testing.assert_allclose(robot.placement(frame).homogeneous, start, atol=1e-6)
+    for side in ("l", "r"):  # the knees bent further, their (cos, sin) still unit
+        knee = robot.model.joints[robot.model.getJointId(f"{side}_knee")]
+        cos, sin = q[knee.idx_q:knee.idx_q + 2]
+        assert np.hypot(cos, sin) == pytest.approx(1.0, abs=1e-12)
+        assert np.arctan2(sin, cos) < -0.5
