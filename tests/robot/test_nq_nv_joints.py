@@ -99,3 +99,13 @@ def test_a_urdf_with_continuous_knees_loads_stands_and_has_unbounded_knees(tmp_p
     for role in FEET.values():
         np.testing.assert_allclose(data.oMf[model.getFrameId(role)].rotation, np.eye(3),
                                    atol=1e-12)
+
+
+def test_a_composite_joint_is_refused_by_name():
+    model = pin.Model()
+    composite = pin.JointModelComposite(pin.JointModelRX())
+    composite.addJoint(pin.JointModelRY())
+    joint = model.addJoint(0, composite, pin.SE3.Identity(), "gimbal")
+    model.appendBodyToJoint(joint, pin.Inertia.FromBox(1.0, 0.1, 0.1, 0.1), pin.SE3.Identity())
+    with pytest.raises(ValueError, match=r"gimbal has unsupported joints: gimbal \(JointModelComposite"):
+        Robot("gimbal", model, pin.neutral(model), {}, {})
