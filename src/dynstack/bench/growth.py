@@ -5,7 +5,8 @@ runs it): both soles in contact (full sole rectangles),
 
     joint limits ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ damping
 
-the hands and the COM held where they are, the waist going down WAIST_DROP in
+the hands and the COM's ground projection held where they are (a COM held at its
+height would contradict the waist below it), the waist going down WAIST_DROP in
 WAIST_TIME (minimum jerk) so that the problem changes every cycle; integrated with the
 rigid-contact integrator like the scenarios. Three sweeps:
 
@@ -61,7 +62,8 @@ def build(
             robot, robot.frames["right_hand"], kp=50.0, name="right_hand"
         ),
         "left_hand": lambda: SE3Task(robot, robot.frames["left_hand"], kp=50.0, name="left_hand"),
-        "com": lambda: ComTask(robot, reference=robot.com.copy(), kp=10.0, name="com"),
+        "com": lambda: ComTask(robot, reference=robot.com.copy(), kp=10.0, mask=(1, 1, 0),
+                               name="com"),
         "waist": lambda: SE3Task(
             robot,
             waist,
