@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-import pytest
 
 from dynstack import load_robot
 from dynstack.robot import robots_folder
@@ -21,7 +20,7 @@ DOC = Path(__file__).resolve().parents[2] / "docs" / "robots.md"
 def _blocks(language):
     text = DOC.read_text(encoding="utf-8")
     section = text[text.index("## Bring your own robot"):]
-    return re.findall(rf"```{language}\n(.*?)```", section, flags=re.S)
+    return re.findall(rf"```{language}\n(.*?)```", section, flags=re.DOTALL)
 
 
 def _run(blocks, namespace):
@@ -84,7 +83,7 @@ def test_talos_by_the_path_of_its_urdf_reaches():
 
 
 def test_the_toml_example_holds_valid_keys():
-    (toml,) = re.findall(r"```toml\n(.*?)```", DOC.read_text(encoding="utf-8"), flags=re.S)
+    (toml,) = re.findall(r"```toml\n(.*?)```", DOC.read_text(encoding="utf-8"), flags=re.DOTALL)
     description = tomllib.loads(toml)
     folder = robots_folder() / "alexander_description"
     urdf = folder / description.pop("urdf")

@@ -9,8 +9,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-from urdf_samples import (FEET, FOOT_BOX, FOOT_BOX_CENTRE, SOLE, STANDING_PELVIS_HEIGHT,
-                          biped_urdf)
+from urdf_samples import FEET, FOOT_BOX, FOOT_BOX_CENTRE, SOLE, STANDING_PELVIS_HEIGHT, biped_urdf
 
 from dynstack.robot import CATALOGUE, load_robot, robots_folder
 

@@ -11,8 +11,8 @@ See ``docs/robots.md`` for descriptions and ``docs/interfaces.md`` section 2 for
 contract.
 """
 
-from dynstack.robot.catalogue import CATALOGUE, package_dirs, robot_names, robots_folder
 from dynstack.robot.building import stand_on_ground
+from dynstack.robot.catalogue import CATALOGUE, package_dirs, robot_names, robots_folder
 from dynstack.robot.loader import KEYWORDS, load_robot
 from dynstack.robot.model import QUATERNION_NORM_TOLERANCE, ContactSurface, Robot
 

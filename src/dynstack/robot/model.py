@@ -48,8 +48,11 @@ import pinocchio as pin
 from dynstack.robot._data_views import joint_views
 from dynstack.robot._frame_kernels import com_terms_from_joints, frames_from_joints
 from dynstack.robot._state_kernels import normalize_state
-from dynstack.robot.joints import (check_supported, position_limits_in_velocity_order,
-                                   unit_norm_slices)
+from dynstack.robot.joints import (
+    check_supported,
+    position_limits_in_velocity_order,
+    unit_norm_slices,
+)
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

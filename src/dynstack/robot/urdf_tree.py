@@ -9,7 +9,7 @@ outside the URDF specification is refused here with a ValueError naming the culp
 from __future__ import annotations
 
 import re
-import xml.etree.ElementTree as ElementTree
+from xml.etree import ElementTree
 from dataclasses import dataclass
 from pathlib import Path
 

@@ -45,7 +45,7 @@ class PostureTask(Task):
     def __init__(self, robot, q_ref, kp=1.0, kd=None, joints=None, name="posture"):
         super().__init__(robot, name)
         selection = actuated_joints(robot, joints)
-        self._selection = selection
+        self._selection, self._vector_space = selection, selection.vector_space
         self._rows = len(selection.idx_v)
         self._q_indices, self._v_indices = selection.idx_q, selection.idx_v
         self._idx_q, self._idx_v = compact_index(selection.idx_q), compact_index(selection.idx_v)
@@ -112,7 +112,7 @@ class PostureTask(Task):
     def error(self, robot, t: float) -> np.ndarray:
         """q_ref ⊖ q on the selected dofs (q_ref − q for nq = nv joints)."""
         position_ref, _, _ = self._q_ref.sample(t)
-        if self._selection.vector_space:
+        if self._vector_space:
             return position_ref - robot.q[self._idx_q]
         return self._difference(robot, np.asarray(position_ref, dtype=float))
 
@@ -121,7 +121,7 @@ class PostureTask(Task):
 
     def write_rows(self, robot, contacts, t: float, block) -> None:
         position_ref, velocity_ref, acceleration_ref = self._sample(t)
-        if self._selection.vector_space:
+        if self._vector_space:
             joint_space_rows(position_ref, velocity_ref, acceleration_ref, robot.q, robot.v,
                              self._q_indices, self._v_indices, self.kp, self.kd, block.E_qdd,
                              block.lower, block.upper)
