@@ -163,7 +163,11 @@ def test_bad_descriptions_raise_naming_the_culprit(tmp_path, biped):
     _raises("SRDF file not found", biped, frames=FEET, srdf="nowhere.srdf", q_ref="x")
     bare = tmp_path / "bare.urdf"
     bare.write_text(biped_urdf("none"))
-    _raises(r"left_foot \(frame 'l_foot'\): no usable sole", bare, frames=FEET)
+    _raises(r"left_foot \(frame 'l_foot'\): no usable sole, its body has no", bare, frames=FEET)
+    narrow = tmp_path / "narrow.urdf"
+    narrow.write_text(biped_urdf(foot_box=(0.2, 0.01, 0.04)))
+    _raises(r"left_foot \(frame 'l_foot'\): no usable sole.*expected at least 0.02 m", narrow,
+            frames=FEET)
     loop = tmp_path / "loop.urdf"
     loop.write_text(biped_urdf(extra='  <joint name="tie" type="fixed"><parent link="l_foot"/>'
                                      '<child link="r_foot"/></joint>\n'))

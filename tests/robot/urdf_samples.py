@@ -35,11 +35,12 @@ def _joint(name: str, parent: str, child: str, xyz: str, kind: str = "revolute",
 
 
 def biped_urdf(foot_geometry: str = "collision", root_world: bool = False,
-               extra: str = "", name: str = "box_biped", knee_kind: str = "revolute") -> str:
+               extra: str = "", name: str = "box_biped", knee_kind: str = "revolute",
+               foot_box=FOOT_BOX) -> str:
     """The biped's URDF text. ``foot_geometry``: "collision", "visual", "both" (a smaller
     visual box too) or "none"; ``root_world``: fixed to a ``world`` link; ``extra``: more
     URDF elements."""
-    box = " ".join(map(str, FOOT_BOX))
+    box = " ".join(map(str, foot_box))
     centre = " ".join(map(str, FOOT_BOX_CENTRE))
     collision = f'<collision><origin xyz="{centre}"/><geometry><box size="{box}"/></geometry></collision>'
     visual = f'<visual><origin xyz="{centre}"/><geometry><box size="{box}"/></geometry></visual>'
