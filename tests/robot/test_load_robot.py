@@ -191,3 +191,20 @@ def test_a_failed_load_changes_nothing():
     assert repr(CATALOGUE["talos"]) == repr(before)
     np.testing.assert_array_equal(load_robot("talos").q_ref, reference.q_ref)
 
+
+
+def test_a_package_uri_resolves_through_package_dirs(tmp_path):
+    share = robots_folder().parent.parent
+    uri = "package://example-robot-data/robots/alexander_description"
+    (tmp_path / "alexander.toml").write_text(
+        f'urdf = "{uri}/urdf/alexander_v1.lowerBodyOnly.urdf"\n'
+        f'srdf = "{uri}/srdf/alexander.srdf"\nq_ref = "default"\n'
+        f'package_dirs = ["{share}"]\n'
+        '[frames]\nleft_foot = "LEFT_FOOT"\nright_foot = "RIGHT_FOOT"\n')
+    robot = load_robot(tmp_path / "alexander.toml")
+    assert robot.urdf_path == share / uri.removeprefix("package://") / "urdf" / \
+        "alexander_v1.lowerBodyOnly.urdf"
+    assert robot.package_dirs == [str(share)]
+    with pytest.raises(ValueError, match="URDF package://example-robot-data/.* not found in "
+                                         "package_dirs"):
+        load_robot(tmp_path / "alexander.toml", package_dirs=[str(tmp_path)])
