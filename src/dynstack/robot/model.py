@@ -213,6 +213,7 @@ class Robot:
     def __init__(self, name: str, model: pin.Model, q_ref: np.ndarray,
                  frames: dict[str, str], surfaces: dict[str, ContactSurface],
                  urdf_path=None, package_dirs=(), notes: str = "") -> None:
+        check_supported(model, name)
         self.name = name
         self.urdf_path = None if urdf_path is None else Path(urdf_path)
         self.package_dirs = [str(folder) for folder in package_dirs]
@@ -227,7 +228,6 @@ class Robot:
         root_nv = 6 if self.has_free_flyer else 0
         self.na = self.nv - root_nv
         self.parent_dof = _parent_dofs(model)
-        check_supported(model, name)
         self._unit_norm = unit_norm_slices(model, 2 if self.has_free_flyer else 1)
         self.mass = float(pin.computeTotalMass(model))
         self.gravity = np.array(model.gravity.linear)
