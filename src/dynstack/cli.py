@@ -291,7 +291,7 @@ def _execute(args, formulations: list[str]) -> int:
         print(format_mujoco_summary(logs))
     if not args.no_report:
         from dynstack.report import write_report
-        written.append(write_report(args.out))
+        written.append(write_report(args.out, robot=scenarios[0].robot))
     print(f"\nwrote {len(written)} files to {Path(args.out).resolve()}:")
     for path in written:
         print(f"  {path}")

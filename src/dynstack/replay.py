@@ -1,7 +1,11 @@
 """3D replay of a run: one self-contained HTML page (meshcat + three.js inlined, no server).
 
-``write_replay(log, path, fps=25) -> Path`` draws the robot of ``log.meta["robot"]`` with
-its URDF visual meshes (Pinocchio's ``pinocchio.visualize.MeshcatVisualizer``), and,
+``write_replay(log, path, fps=25, robot=None) -> Path`` draws the robot that ran (the
+Robot passed, else the one ``log.meta["robot_source"]`` describes, rebuilt by
+``load_robot``) with its own URDF visual meshes: Pinocchio's geometry model of the
+Robot's model, URDF and package dirs, drawn by ``pinocchio.visualize.MeshcatVisualizer``
+(.dae, .stl and .obj files as meshcat's mesh-file objects, any other mesh coal reads as
+its triangles; q of any joint, nq ≠ nv included, through Pinocchio's kinematics), and,
 animated over the run, the contact points (orange spheres), the point contact forces
 (arrows, :data:`FORCE_SCALE` m per N), the COM (red sphere, drawn through the robot) and
 its projection on the floor (red disc), the ZMP (blue disc) and the support polygon (the
@@ -238,10 +242,39 @@ def _rotation_y_to(direction) -> list[float]:
     return list(q / np.linalg.norm(q))
 
 
+def replay_robot(log, robot=None):
+    """The Robot the replay of ``log`` draws: ``robot`` when given, else the one
+    ``log.meta["robot_source"]`` describes (``load_robot(source["robot"], **rest)``).
+
+    Raises ValueError when neither is there, when ``robot`` is not the log's (its name
+    or nq), or when it has no URDF to take the meshes from.
+    """
+    meta = log.meta
+    if robot is None:
+        source = meta.get("robot_source")
+        if not source:
+            raise ValueError(f"cannot replay a log of {meta.get('robot', 'an unnamed robot')!r} "
+                             "without its robot: the log has no meta['robot_source'] to "
+                             "rebuild it from; pass robot= (the Robot that ran)")
+        from dynstack.robot import load_robot
+
+        source = dict(source)
+        robot = load_robot(source.pop("robot"), **source)
+    elif meta.get("robot") not in (None, robot.name):
+        raise ValueError(f"the log is of robot {meta['robot']!r}, the robot passed is "
+                         f"{robot.name!r}")
+    columns = np.shape(log["q"])[1]
+    if columns != robot.nq:
+        raise ValueError(f"q has {columns} columns, expected nq = {robot.nq} for {robot.name}")
+    if getattr(robot, "urdf_path", None) is None:
+        raise ValueError(f"robot {robot.name!r} has no urdf_path: the replay draws the "
+                         "URDF's visual meshes")
+    return robot
+
+
 def _visual_model(robot):
-    import pinocchio as pin
-    return pin.buildGeomFromUrdf(robot.model, str(robot.urdf_path), pin.GeometryType.VISUAL,
-                                 package_dirs=robot.package_dirs)
+    from dynstack.sim.visuals import visual_model
+    return visual_model(robot)
 
 
 def _legend(log, fps: float, n_frames: int) -> str:
@@ -282,8 +315,9 @@ _SCRIPT = """
 """
 
 
-def build_replay(log, fps: float = DEFAULT_FPS):
-    """The ``meshcat.Visualizer`` (on a :class:`StaticWindow`) holding the replay of ``log``."""
+def build_replay(log, fps: float = DEFAULT_FPS, robot=None):
+    """The ``meshcat.Visualizer`` (on a :class:`StaticWindow`) holding the replay of
+    ``log``, drawing ``robot`` (default: rebuilt from the log, :func:`replay_robot`)."""
     with warnings.catch_warnings():  # meshcat imports its server: zmq.eventloop deprecation
         warnings.simplefilter("ignore", DeprecationWarning)
         import meshcat
@@ -292,17 +326,12 @@ def build_replay(log, fps: float = DEFAULT_FPS):
     from meshcat.animation import Animation
     from pinocchio.visualize import MeshcatVisualizer
 
-    from dynstack.robot import load_robot
-
     if len(log) == 0:
         raise ValueError("the log has no cycle to replay")
     if not (np.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be a positive number, got {fps!r}")
-    robot = load_robot(log.meta.get("robot", "talos"))
+    robot = replay_robot(log, robot)
     q_log = np.asarray(log["q"], dtype=float)
-    if q_log.shape[1] != robot.nq:
-        raise ValueError(f"q has {q_log.shape[1]} columns, expected nq = {robot.nq} for "
-                         f"{robot.name}")
     rows = frame_indices(log["t"], fps)
     window = StaticWindow()
     vis = meshcat.Visualizer(window=window)
@@ -455,10 +484,11 @@ def _support_polygons(support: dict, rows) -> tuple[np.ndarray, list[np.ndarray]
     return index, polygons
 
 
-def write_replay(log, path, fps: float = DEFAULT_FPS) -> Path:
-    """Write the 3D replay of ``log`` (a :class:`dynstack.log.Log`) to the HTML file ``path``."""
+def write_replay(log, path, fps: float = DEFAULT_FPS, robot=None) -> Path:
+    """Write the 3D replay of ``log`` (a :class:`dynstack.log.Log`) to the HTML file ``path``,
+    drawing ``robot`` (default: rebuilt from the log, :func:`replay_robot`)."""
     path = Path(path)
-    html_text = build_replay(log, fps=fps).static_html()
+    html_text = build_replay(log, fps=fps, robot=robot).static_html()
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(html_text, encoding="utf-8")
     return path

@@ -95,6 +95,12 @@ def _html_table(header, rows) -> str:
     return f'<table class="summary">\n<tr>{head}</tr>\n{body}\n</table>'
 
 
+def _ran_on(log: Log, robot) -> bool:
+    """Whether ``log`` is a run of ``robot`` (same name and configuration size)."""
+    return (robot is not None and log.meta.get("robot") == robot.name
+            and log["q"].shape[1] == robot.nq)
+
+
 def _run_line(log: Log, log_path: Path, replay: Path | None) -> str:
     meta = log.meta
     duration = float(log["t"][-1] - log["t"][0] + meta.get("dt", 0.0)) if len(log) else 0.0
@@ -123,8 +129,12 @@ a.replay { font-weight: bold; }
 """
 
 
-def write_report(run_dir, replays: bool = True, fps: float | None = None) -> Path:
-    """Write ``run_dir/index.html`` (and the missing or outdated replays); return its path."""
+def write_report(run_dir, replays: bool = True, fps: float | None = None, robot=None) -> Path:
+    """Write ``run_dir/index.html`` (and the missing or outdated replays); return its path.
+
+    A replay draws ``robot`` (the Robot that ran, e.g. the scenario's) for the logs of
+    that robot, and rebuilds the robot from the log's ``meta["robot_source"]`` for the
+    others (:func:`dynstack.replay.replay_robot`)."""
     from dynstack import replay as replay_module
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -138,7 +148,9 @@ def write_report(run_dir, replays: bool = True, fps: float | None = None) -> Pat
         target = replay_path(path)
         if replays and len(log) and (not target.exists()
                                      or target.stat().st_mtime < path.stat().st_mtime):
-            replay_module.write_replay(log, target, fps=fps or replay_module.DEFAULT_FPS)
+            ran = robot if _ran_on(log, robot) else None
+            replay_module.write_replay(log, target, fps=fps or replay_module.DEFAULT_FPS,
+                                       robot=ran)
         items.append(_run_line(log, path, target if target.exists() else None))
     header, rows, notes = table_cells(format_table([summarize(log) for log in logs]))
     sections = []

@@ -1,4 +1,5 @@
-"""The MuJoCo check (dynstack.sim.mujoco): the same Talos in MuJoCo, and 2 s of the waist
+"""The MuJoCo check (dynstack.sim.mujoco): the state maps of Talos (the model itself:
+test_mujoco_model.py), and 2 s of the waist
 scenario driven by the controller's torques against the rigid simulation, with the
 project's own solver (the default) and with DAQP.
 
@@ -42,31 +43,6 @@ def _random_state(robot, rng):
     return q, rng.normal(size=robot.nv)
 
 
-def test_mass_and_joint_order(talos):
-    robot, mj = talos
-    model = mj.model
-    assert model.nq == robot.nq and model.nv == robot.nv and model.nu == robot.na
-    assert np.isclose(model.body_mass.sum(), robot.mass, rtol=1e-12)
-    assert model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
-    # MuJoCo orders the URDF's joints differently (torso first): the maps are permutations
-    hinges = [model.joint(j).name for j in range(1, model.njnt)]
-    assert sorted(hinges) == sorted(robot.actuated_joint_names)
-    assert hinges != robot.actuated_joint_names
-    assert sorted(mj.qvel_index) == list(range(6, robot.nv))
-    assert sorted(mj.qpos_index) == list(range(7, robot.nq))
-    for k, name in enumerate(robot.actuated_joint_names):
-        joint = model.joint(name)
-        assert model.jnt_dofadr[joint.id] == mj.qvel_index[k]
-        assert model.jnt_qposadr[joint.id] == mj.qpos_index[k]
-        np.testing.assert_allclose(model.jnt_range[joint.id], [robot.lower_position_limit[k],
-                                                               robot.upper_position_limit[k]])
-    assert [model.actuator(i).name for i in mj.actuator_index] == [
-        f"motor_{n}" for n in robot.actuated_joint_names]
-    np.testing.assert_allclose(model.actuator_ctrlrange[mj.actuator_index, 1], robot.effort_limit)
-    assert not model.dof_damping.any() and not model.dof_armature.any()
-    assert not model.dof_frictionloss.any()
-
-
 def test_state_maps_round_trip_and_base_velocity(talos):
     robot, mj = talos
     rng = np.random.default_rng(1)
@@ -82,31 +58,6 @@ def test_state_maps_round_trip_and_base_velocity(talos):
     mujoco.mj_objectVelocity(mj.model, mj.data, mujoco.mjtObj.mjOBJ_XBODY, body, velocity, 1)
     np.testing.assert_allclose(velocity[3:], v[:3], atol=1e-12)
     np.testing.assert_allclose(velocity[:3], v[3:6], atol=1e-12)
-
-
-def test_inertia_and_bias_agree_with_pinocchio(talos):
-    robot, mj = talos
-    rng = np.random.default_rng(0)
-    for _ in range(5):
-        q, v = _random_state(robot, rng)
-        A, b = mj.dynamics(q, v)
-        robot.update(q, v)
-        assert np.abs(A - robot.A).max() <= 1e-6 * np.abs(robot.A).max()
-        assert np.linalg.norm(b - robot.b) <= 1e-6 * np.linalg.norm(robot.b)
-
-
-def test_sole_boxes_under_the_sole_frames(talos):
-    robot, mj = talos
-    mj.set_state(robot.q_ref, np.zeros(robot.nv))
-    robot.update(robot.q_ref, np.zeros(robot.nv))
-    for name in ("left_sole", "right_sole"):
-        geom = mj.surface_geoms[name]
-        rotation = mj.data.geom_xmat[geom].reshape(3, 3)
-        bottom = mj.data.geom_xpos[geom][2] - mj.model.geom_size[geom][2]
-        assert np.isclose(bottom, -mj.settings.sink, atol=1e-12)
-        np.testing.assert_allclose(rotation[:, 2], [0.0, 0.0, 1.0], atol=1e-12)
-        sole = robot.placement(robot.surfaces[name].frame).translation
-        assert abs(sole[2]) < 1e-12
 
 
 @pytest.fixture(scope="module", params=SOLVERS)

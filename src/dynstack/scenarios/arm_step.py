@@ -117,6 +117,7 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
+from dynstack.sim.environment import Environment, EnvironmentBox
 from dynstack.tasks import (ComTask, EffortRegularization, JointLimits, PostureTask, SE3Task,
                             Weighted)
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
@@ -329,6 +330,14 @@ class ArmStepScenario(Scenario):
         self.default_duration = T["end"]
 
     # -- contact switches (on_cycle events) -------------------------------------------------
+    def environment(self) -> Environment:
+        """The floor and a 0.4 m x 0.4 m table whose top is at ``TABLE_HEIGHT``, the hand
+        contact 0.1 m from its near corner, clear of the feet."""
+        x, y = HAND_ON_TABLE
+        half_height = 0.5 * TABLE_HEIGHT
+        table = EnvironmentBox("table", (x + 0.1, y + 0.1, half_height), (0.2, 0.2, half_height))
+        return Environment(boxes=(table,))
+
     def on_cycle(self, t: float) -> None:
         """Run the contact/level switches whose time has come (see the module docstring)."""
         events = self._events

@@ -26,6 +26,7 @@ from dynstack.controller import Controller
 from dynstack.log import Log
 from dynstack.robot import load_robot
 from dynstack.sim import RigidContactIntegrator
+from dynstack.sim.environment import Environment
 from dynstack.tasks import TorqueLimits
 
 #: Name of the first task level of every scenario (|τ| ≤ the URDF effort).
@@ -91,6 +92,11 @@ class Scenario(ABC):
     def on_cycle(self, t: float) -> None:
         """Change contacts and references before the cycle at time ``t`` (default: nothing)."""
 
+    def environment(self) -> Environment:
+        """The static world the scenario's contacts assume (default: the floor, z = 0),
+        which a simulator such as MuJoCo builds."""
+        return Environment()
+
     def phase_at(self, t: float) -> str:
         for phase in self.phases:
             if phase.start <= t < phase.end:
@@ -101,6 +107,7 @@ class Scenario(ABC):
         return {
             "scenario": self.name,
             "robot": self.robot.name,
+            "robot_source": getattr(self.robot, "source", None),
             "formulation": self.controller.formulation.name,
             "solver": self.controller.solver if self.controller.formulation.name != "pinv" else "pinv",
             "dt": self.dt,
