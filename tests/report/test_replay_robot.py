@@ -22,6 +22,11 @@ def _log(robot, source, rows=3):
     return log.finish()
 
 
+def _payload(data):
+    """A mesh file's content as meshcat packs it (bytes in a msgpack extension, or text)."""
+    return data.data if isinstance(data, umsgpack.Ext) else data
+
+
 def _mesh_payloads(vis) -> list:
     """The mesh data of every object of the page (mesh-file geometries and objects)."""
     page = vis.static_html()
@@ -32,9 +37,10 @@ def _mesh_payloads(vis) -> list:
         if command.get("type") != "set_object":
             continue
         obj = command["object"]
-        out += [g["data"] for g in obj.get("geometries", []) if "data" in g]
-        if "data" in obj.get("object", {}):
-            out.append(obj["object"]["data"])
+        out += [_payload(g["data"]) for g in obj.get("geometries", [])
+                if g.get("type") == "_meshfile_geometry"]
+        if obj.get("object", {}).get("type") == "_meshfile_object":
+            out.append(_payload(obj["object"]["data"]))
     return out
 
 

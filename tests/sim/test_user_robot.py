@@ -96,6 +96,11 @@ def test_stands_in_mujoco_under_red_torques(standing, user_robot):
     assert np.max(np.abs(log["tau"]) / user_robot.effort_limit) <= 1.0 + 1e-6
 
 
+def _payload(data):
+    """A mesh file's content as meshcat packs it (bytes in a msgpack extension, or text)."""
+    return data.data if isinstance(data, umsgpack.Ext) else data
+
+
 def _commands(page: str) -> list[dict]:
     block = page.split("var commands = [", 1)[1].split("];", 1)[0]
     return [umsgpack.unpackb(base64.b64decode(s)) for s in re.findall(r'"([A-Za-z0-9+/=]+)"', block)]
@@ -107,8 +112,8 @@ def test_replay_embeds_the_users_meshes(standing, user_robot, tmp_path):
     for command in _commands(path.read_text()):
         if command.get("type") == "set_object":
             for geometry in command["object"].get("geometries", []):
-                if "data" in geometry:
-                    embedded.add(bytes(geometry["data"]))
+                if geometry.get("type") == "_meshfile_geometry":
+                    embedded.add(_payload(geometry["data"]))
     files = {obj.meshPath for obj in visual_model(user_robot).geometryObjects
              if obj.meshPath.lower().endswith(".stl")}
     assert len(files) >= 20
