@@ -29,6 +29,7 @@ def model_agreement(robot, states: int = 5, seed: int = 0) -> dict:
     mj = build_mujoco_model(robot)
     model, data = robot.model, robot.model.createData()
     rng = np.random.default_rng(seed)
+    pin.seed(seed)
     frames = set(robot.frames.values()) | {s.frame for s in robot.surfaces.values()}
     out = {"nv": mj.model.nv, "nu": mj.model.nu, "mass_mujoco": float(mj.model.body_mass.sum()),
            "mass_pinocchio": robot.mass, "A": 0.0, "b": 0.0, "qdd": 0.0, "sites": 0.0}

@@ -1,5 +1,6 @@
 """build_mujoco_model on the catalogue's humanoids (talos, g1 with its added sole frames,
-romeo with its 24 locked hand joints and .dae meshes): MuJoCo's own parse of the URDF
+romeo with its 24 locked hand joints and .dae meshes, icub with its point-mass links,
+simple_humanoid with its replaced joint limits): MuJoCo's own parse of the URDF
 against the Pinocchio model the controller uses: joints, masses, frames (sites), the
 joint-space inertia and bias, forward dynamics under random torques, the contact boxes,
 and the visual meshes handed over from Pinocchio's geometry model."""
@@ -14,7 +15,7 @@ from dynstack.robot import load_robot
 from dynstack.sim.environment import Environment, EnvironmentBox
 from dynstack.sim.mujoco import build_mujoco_model
 
-ROBOTS = ("talos", "g1", "romeo")
+ROBOTS = ("talos", "g1", "romeo", "icub", "simple_humanoid")
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
@@ -98,7 +99,7 @@ def test_inertia_bias_and_forward_dynamics_agree(built):
 
 def test_surface_boxes_lie_on_the_surfaces(built):
     """One face of each box is centred on its surface, normal to it; at q_ref the sole
-    boxes' bottoms lie at z = −sink."""
+    boxes' bottoms lie ``sink`` below the soles, on the ground."""
     robot, mj = built
     mj.set_state(robot.q_ref, np.zeros(robot.nv))
     robot.update(robot.q_ref, np.zeros(robot.nv))
@@ -112,10 +113,12 @@ def test_surface_boxes_lie_on_the_surfaces(built):
         centre = placement.act(surface.points.mean(axis=0))
         assert min(np.linalg.norm(face - centre) for face in faces) < 1e-9
     for side in ("left_foot", "right_foot"):
-        sole = [n for n, s in robot.surfaces.items() if s.frame == robot.frames[side]][0]
-        geom = mj.surface_geoms[sole]
+        sole = next(s for s in robot.surfaces.values() if s.frame == robot.frames[side])
+        centre = robot.placement(sole.frame).act(sole.points.mean(axis=0))
+        assert abs(centre[2]) < 1e-6  # the catalogue's soles on the ground at q_ref
+        geom = mj.surface_geoms[sole.name]
         bottom = mj.data.geom_xpos[geom][2] - mj.model.geom_size[geom][2]
-        assert np.isclose(bottom, -mj.settings.sink, atol=1e-9)
+        assert np.isclose(bottom, centre[2] - mj.settings.sink, atol=1e-8)  # icub: 4e-7 rad tilt
 
 
 def test_environment_is_what_is_declared():

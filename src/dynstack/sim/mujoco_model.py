@@ -46,6 +46,10 @@ ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
 WORLD_CONTYPE, WORLD_CONAFFINITY = 0, 1
 #: MuJoCo geom group of the visual geoms (drawn by the viewer, never colliding).
 VISUAL_GROUP = 2
+#: Smallest principal moment of inertia MuJoCo is given, kg·m²: a URDF link with a mass
+#: whose inertia tensor is not positive definite (icub's point masses) gets its moments
+#: below it raised to it, since MuJoCo refuses such a body; Pinocchio takes it as it is.
+INERTIA_FLOOR = 1e-14
 #: Mesh files MuJoCo reads itself; other formats go through coal's vertices and triangles.
 MUJOCO_MESH_FORMATS = (".stl", ".obj")
 #: A surface frame whose parent joint lies farther than this on the −normal side of the
@@ -217,6 +221,7 @@ def build_mujoco_model(robot, settings: ContactSettings | None = None,
     _set_options(mujoco, spec, settings, robot)
     for equality in list(spec.equalities):  # the URDF's mimic joints: Pinocchio's are free
         spec.delete(equality)
+    _floor_inertias(spec)
     _lock_missing_joints(spec, robot)
     _check_joints(spec, robot)
     if robot.has_free_flyer:
@@ -257,6 +262,29 @@ def _set_options(mujoco, spec, settings: ContactSettings, robot) -> None:
     spec.option.iterations = settings.iterations
     spec.option.tolerance = settings.tolerance
     spec.option.gravity = np.array(robot.gravity, dtype=float)
+
+
+def _floor_inertias(spec) -> None:
+    """Raise the principal moments of each body inertia that is not positive definite
+    to :data:`INERTIA_FLOOR` where they are below it (the same principal axes); leave
+    the others as the URDF gives them."""
+    for body in spec.bodies:
+        full = np.asarray(body.fullinertia, dtype=float)
+        if np.isfinite(full).all():
+            tensor = np.array([[full[0], full[3], full[4]], [full[3], full[1], full[5]],
+                               [full[4], full[5], full[2]]])
+        else:
+            rotation = pin.Quaternion(*body.iquat).normalized().toRotationMatrix()
+            tensor = rotation @ np.diag(np.asarray(body.inertia, dtype=float)) @ rotation.T
+        moments, axes = np.linalg.eigh(tensor)
+        if body.mass <= 0 or moments.min() >= INERTIA_FLOOR:
+            continue
+        if np.linalg.det(axes) < 0:
+            axes[:, 0] = -axes[:, 0]
+        quaternion = pin.Quaternion(axes)
+        body.fullinertia = np.full(6, np.nan)
+        body.inertia = np.maximum(moments, INERTIA_FLOOR)
+        body.iquat = [quaternion.w, quaternion.x, quaternion.y, quaternion.z]
 
 
 def _lock_missing_joints(spec, robot) -> None:
