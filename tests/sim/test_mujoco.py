@@ -1,7 +1,6 @@
 """The MuJoCo check (dynstack.sim.mujoco): the state maps of Talos (the model itself:
-test_mujoco_model.py), and 2 s of the waist
-scenario driven by the controller's torques against the rigid simulation, with the
-project's own solver (the default) and with DAQP.
+test_mujoco_model.py), and 2 s of the waist scenario driven by the controller's torques
+against the rigid simulation, with the project's own solver (the default) and with DAQP.
 
 With the paper's frictionless normal rows the active_set run fell at t = 0.73 s (the
 internal forces were traded for the damping level, |τ| ~ 1e5 N·m); the soles now carry

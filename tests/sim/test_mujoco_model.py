@@ -164,3 +164,17 @@ def test_romeo_visual_meshes_from_pinocchio_geometry():
         np.testing.assert_allclose(world.min(axis=0), expected.min(axis=0), atol=1e-5)
         np.testing.assert_allclose(world.max(axis=0), expected.max(axis=0), atol=1e-5)
     assert meshes >= 20
+
+
+def test_an_unstable_step_raises():
+    """MuJoCo resets a state it finds unstable and goes on; the step says so instead."""
+    robot = load_robot("talos")
+    mj = build_mujoco_model(robot)
+    mj.step()  # at rest on the floor: fine
+    mj.data.qvel[10] = 1e12
+    with pytest.raises(FloatingPointError, match="BADQVEL"):
+        mj.step()
+    mj.set_state(robot.q_ref, np.zeros(robot.nv))  # clears the warning
+    mj.step()
+    with pytest.raises(ValueError, match="tau has shape"):
+        mj.apply_torque(np.zeros(robot.na + 1))

@@ -107,7 +107,7 @@ def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = No
         scenario.on_cycle(t)
         command = controller.step(q, v, t)
         mj.apply_torque(command.tau)
-        mujoco.mj_step(mj.model, mj.data)
+        mj.step()
         # the contact forces of this step are those the torques τ of this cycle produced
         contacts = mj.contact_forces()
         extra = {"zmp_measured": measured_zmp(contacts), "base_height": q[2],

@@ -10,10 +10,12 @@
   joint the model lacks (locked, ``pin.buildReducedModel``) is removed and its child
   body placed from Pinocchio's link frames at ``q_ref``; the equality constraints
   MuJoCo makes of mimic joints are removed (Pinocchio's URDF parser leaves those joints
-  free); the joint ranges are the model's position limits (none for unbounded joints);
-  a Pinocchio joint MuJoCo lacks raises ValueError; a free joint on the root body for a free-flyer robot, named as
-  Pinocchio's root joint; joint damping, friction loss, stiffness and armature 0
-  (Pinocchio has none);
+  free); a massive link whose inertia is not positive definite gets the principal
+  moments below :data:`INERTIA_FLOOR` raised to it (MuJoCo refuses it as it is); the
+  joint ranges are the model's position limits (none for unbounded joints); a
+  Pinocchio joint MuJoCo lacks raises ValueError; a free joint on the root body for a
+  free-flyer robot, named as Pinocchio's root joint; joint damping, friction loss,
+  stiffness and armature 0 (Pinocchio has none);
 * one ``motor`` actuator per actuated dof, in Pinocchio's velocity order, force range
   ± the Robot's effort limit;
 * a site at every frame the Robot names (roles, contact surfaces, added frames
@@ -127,11 +129,27 @@ class MujocoRobot:
         return self.state_map.from_pinocchio(q, v)
 
     def set_state(self, q, v) -> None:
-        """Write (q, v) into MuJoCo (only at t = 0) and recompute the derived quantities."""
+        """Write (q, v) into MuJoCo (only at t = 0), clear its warnings and recompute the
+        derived quantities."""
         mujoco = import_mujoco()
         self.data.qpos[:], self.data.qvel[:] = self.from_pinocchio(q, v)
         self.data.ctrl[:] = 0.0
+        for warning in self.data.warning:
+            warning.number = 0
         mujoco.mj_forward(self.model, self.data)
+
+    def step(self) -> None:
+        """One MuJoCo step (``mj_step``). Raises FloatingPointError when MuJoCo found its
+        position, velocity or acceleration not finite or huge: it then resets its state
+        to the model's reference and goes on, which a check must not take for a run."""
+        mujoco = import_mujoco()
+        mujoco.mj_step(self.model, self.data)
+        for kind in ("BADQPOS", "BADQVEL", "BADQACC"):
+            warning = self.data.warning[getattr(mujoco.mjtWarning, f"mjWARN_{kind}")]
+            if warning.number > 0:
+                raise FloatingPointError(f"MuJoCo's state of {self.robot.name} became unstable "
+                                         f"({kind} at dof {warning.lastinfo}, t = "
+                                         f"{self.data.time:.3f} s); MuJoCo reset it")
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.to_pinocchio(self.data.qpos, self.data.qvel)
@@ -141,6 +159,11 @@ class MujocoRobot:
         return joint_space_dynamics(self.model, self.data, self.state_map, q, v)
 
     def apply_torque(self, tau) -> None:
+        """Set the motors to the (na,) torques ``tau`` (Pinocchio's actuated dof order)."""
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != self.actuator_index.shape:
+            raise ValueError(f"tau has shape {tau.shape}, expected {self.actuator_index.shape} "
+                             f"for {self.robot.name}")
         self.data.ctrl[self.actuator_index] = tau
 
     def contact_forces(self):
