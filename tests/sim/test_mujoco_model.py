@@ -166,8 +166,9 @@ def test_romeo_visual_meshes_from_pinocchio_geometry():
     assert meshes >= 20
 
 
-def test_an_unstable_step_raises():
+def test_an_unstable_step_raises(tmp_path, monkeypatch):
     """MuJoCo resets a state it finds unstable and goes on; the step says so instead."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to ./MUJOCO_LOG.TXT
     robot = load_robot("talos")
     mj = build_mujoco_model(robot)
     mj.step()  # at rest on the floor: fine
