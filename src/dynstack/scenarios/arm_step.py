@@ -1,4 +1,4 @@
-"""Experiment C of the paper (Sec. IV-C), "arm-contact step", on Talos.
+"""Experiment C of the paper (Sec. IV-C), "arm-contact step", on any humanoid of roles.
 
 The robot puts its left hand on a table, then makes a step with the right leg that is
 too long to be made on the left foot alone under the ZMP and joint limits: "When the
@@ -117,27 +117,27 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
+from dynstack.scenarios.body import Body, reach_posture
 from dynstack.tasks import (ComTask, EffortRegularization, JointLimits, PostureTask, SE3Task,
                             Weighted)
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
-TABLE_HEIGHT = 0.75  # m, table top (z of the hand contact plane)
-HAND_ON_TABLE = np.array([0.30, 0.41])  # m, (x, y) of the hand contact centre
-HAND_APPROACH = 0.05  # m above the table before going down onto it
-HAND_RELEASE_LIFT = 0.10  # m, hand raised when it leaves the table
-#: rad, yaw of the flat hand about the world z axis from the flat start orientation:
-#: the one the arm takes when the yaw is left free (−1.667 rad measured); tracked, so
-#: that the hand orientation error is well defined (a masked rotation component drifts)
-HAND_YAW = -1.67
-STEP_LENGTH = 0.60  # m, forward displacement of the right sole
-STEP_HEIGHT = 0.08  # m, sole lift during a step
+HAND_ON_TABLE = np.array([0.3734, 0.3255])  # arm lengths, (x, y) from the left shoulder
+TABLE_DEPTH = 0.5331  # arm lengths of the table top below the crouched left shoulder
+HAND_APPROACH = 0.0645  # arm lengths above the table before going down onto it
+HAND_RELEASE_LIFT = 0.1289  # arm lengths, hand raised when it leaves the table
+STEP_LENGTH = 0.7389  # leg lengths, forward displacement of the right sole
+STEP_HEIGHT = 0.0985  # leg lengths, sole lift during a step
 TOE_OFF_PITCH = 0.4  # rad, toe-down pitch of the lifted rear foot (its ankle's dorsiflexion limit)
-LANDING_CLEARANCE = 0.0015  # m, sole height when the contact is made back
-CROUCH = 0.16  # m, COM drop during the reach (the leg reach of the right step)
-CROUCH_BETWEEN_FEET = 0.14  # m, COM drop below its initial height at the end of the triple
-CROUCH_RIGHT_FOOT = 0.14  # m, COM drop below its initial height over the right foot
-COM_ON_HAND = np.array([0.13, 0.07])  # m, (x, y) of the COM on the left sole + hand support
-COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.05, 0.01])  # m, COM (x, y) from the right sole centre
+LANDING_CLEARANCE = 0.00185  # leg lengths, sole height when the contact is made back
+CROUCH = 0.1970  # leg lengths, COM drop during the reach (the leg reach of the right step)
+CROUCH_BETWEEN_FEET = 0.1724  # leg lengths, COM drop below its initial height, triple end
+CROUCH_RIGHT_FOOT = 0.1724  # leg lengths, COM drop below its initial height over the right foot
+#: (sole lengths in front of the left sole's toe, leg lengths to the left of its frame):
+#: the COM on the left sole + hand support
+COM_ON_HAND = np.array([0.1429, -0.0185])
+#: (sole lengths, sole widths): the COM (x, y) from the centre of the landed right sole
+COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.2143, 0.0725])
 MU = 0.7  # friction coefficient of every contact (inner pyramid, see Contact)
 KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
 KP_POSTURE, KD_POSTURE = 10.0, 10.0
@@ -145,12 +145,6 @@ KP_POSTURE, KD_POSTURE = 10.0, 10.0
 #: rows of their level (1 let the pelvis roll 0.2 rad; 20 made the COM level infeasible
 #: in the triple contact)
 WAIST_WEIGHT, TORSO_WEIGHT = 5.0, 5.0
-#: posture reference of the left arm (else the URDF's half-sitting one): forearm roll
-#: and shoulder pitch that let the arm put the hand flat with the wrist
-#: (``arm_left_7_joint``, ±0.70 rad) off its limit (it braked on it with q_ref)
-POSTURE_OVERRIDES = {"arm_left_5_joint": -0.8, "arm_left_1_joint": -0.5}
-#: joints held at their reference just below the joint limits: they have no task
-HELD_JOINTS = ("arm_right", "head")
 #: hand contact corrector (1/s², 1/s): critically damped, 50 ms time constant
 KP_HAND_CONTACT, KD_HAND_CONTACT = 400.0, 40.0
 KP_SOLE_CONTACT, KD_SOLE_CONTACT = 100.0, 20.0  # sole contact corrector, 100 ms
@@ -165,19 +159,20 @@ PHASE_TIMES = {
 }
 
 
-def _flat_rotation(rotation: np.ndarray) -> np.ndarray:
-    """``rotation`` turned by the smallest rotation taking its z axis to the world's +z:
-    the hand surface (normal −z of the frame) then lies flat on the table."""
-    z_axis = rotation[:, 2]
-    axis = np.cross(z_axis, [0.0, 0.0, 1.0])
-    angle = np.arctan2(np.linalg.norm(axis), z_axis[2])
-    return pin.exp3(axis / np.linalg.norm(axis) * angle) @ rotation
+def hand_on_table(robot, body: Body, position: np.ndarray) -> np.ndarray:
+    """(nq,) ``q_ref`` with the left arm putting the hand surface flat (its normal down)
+    on ``position`` (:func:`reach_posture`, the body as at ``q_ref``): the posture the
+    arm's level below keeps, and the flat orientation the hand is turned to."""
+    surface = robot.surfaces["left_hand"]
+    return reach_posture(robot, robot.q_ref, [(surface.frame, position, 1.0)],
+                         body.arms["left"].joints, axis=surface.normal_in_frame,
+                         direction=(0.0, 0.0, -1.0))
 
 
-def _sole_step(start: pin.SE3, target: np.ndarray, times) -> MinJerkSE3:
-    """Up ``STEP_HEIGHT`` with the toe pitched down by ``TOE_OFF_PITCH``, over to above
+def _sole_step(start: pin.SE3, target: np.ndarray, times, height: float) -> MinJerkSE3:
+    """Up ``height`` with the toe pitched down by ``TOE_OFF_PITCH``, over to above
     ``target`` flat again, down to it (min-jerk, zero velocity at each keyframe)."""
-    lift = np.array([0.0, 0.0, STEP_HEIGHT])
+    lift = np.array([0.0, 0.0, height])
     toe_down = pin.exp3(np.array([0.0, TOE_OFF_PITCH, 0.0])) @ start.rotation
     return MinJerkSE3(times, [pin.SE3(start.rotation, start.translation),
                               pin.SE3(toe_down, start.translation + lift),
@@ -204,6 +199,8 @@ class ArmStepScenario(Scenario):
 
     def build(self) -> None:
         robot, controller, T = self.robot, self.controller, PHASE_TIMES
+        body = Body(robot)
+        leg, arm = body.leg_length, body.arm_length
         soles = {side: robot.surfaces[f"{side}_sole"] for side in ("left", "right")}
         self.sole_contacts = {
             side: Contact(f"{side}_sole", s.frame, s.points, mu=MU, friction=True,
@@ -218,54 +215,70 @@ class ArmStepScenario(Scenario):
                                           kp=KP_HAND_CONTACT, kd=KD_HAND_CONTACT)
 
         start = {side: robot.placement(s.frame) for side, s in soles.items()}
-        right_landing = start["right"].translation + [STEP_LENGTH, 0.0, LANDING_CLEARANCE]
-        left_landing = start["left"].translation + [STEP_LENGTH, 0.0, LANDING_CLEARANCE]
+        step = np.array([STEP_LENGTH * leg, 0.0, LANDING_CLEARANCE * leg])
+        right_landing = start["right"].translation + step
+        left_landing = start["left"].translation + step
         # where the soles are held once landed: the landing placement on the ground
         self.sole_on_ground = {
-            side: pin.SE3(start[side].rotation, landing - [0.0, 0.0, LANDING_CLEARANCE])
+            side: pin.SE3(start[side].rotation, landing - [0.0, 0.0, step[2]])
             for side, landing in (("right", right_landing), ("left", left_landing))}
         self.feet = {
             "right": SE3Task(robot, soles["right"].frame, kp=KP_FOOT, name="right_foot",
                              reference=_sole_step(start["right"], right_landing,
                                                   [T["lift"], T["step_up"], T["step_over"],
-                                                   T["step_down"]])),
+                                                   T["step_down"]], STEP_HEIGHT * leg)),
             "left": SE3Task(robot, soles["left"].frame, kp=KP_FOOT, name="left_foot",
                             reference=_sole_step(start["left"], left_landing,
                                                  [T["left_lift"], T["left_up"], T["left_over"],
-                                                  T["left_down"]])),
+                                                  T["left_down"]], STEP_HEIGHT * leg)),
         }
 
         hand_start = robot.placement(hand_surface.frame)
         rotation = hand_start.rotation
-        on_table = np.array([*HAND_ON_TABLE, TABLE_HEIGHT])
-        above = on_table + [0.0, 0.0, HAND_APPROACH]
-        released = on_table + [0.0, 0.0, HAND_RELEASE_LIFT]
+        shoulder = body.shoulder("left")
+        on_table = np.array([*(shoulder[:2] + HAND_ON_TABLE * arm),
+                             shoulder[2] - CROUCH * leg - TABLE_DEPTH * arm])
+        self.hand_on_table = on_table
+        """(3,) world centre of the hand contact on the table top."""
+        above = on_table + [0.0, 0.0, HAND_APPROACH * arm]
+        released = on_table + [0.0, 0.0, HAND_RELEASE_LIFT * arm]
         hand_path = MinJerkSE3(
             [0.0, T["above_table"], T["touch"], T["release"], T["hand_free"]],
             [hand_start] + [pin.SE3(rotation, p) for p in (above, on_table, on_table, released)])
         self.hand = SE3Task(robot, hand_surface.frame, reference=hand_path, kp=KP_HAND,
                             mask=(1, 1, 1, 0, 0, 0), name="left_hand")
-        flat_rotation = pin.exp3(np.array([0.0, 0.0, HAND_YAW])) @ _flat_rotation(rotation)
+        # the arm's posture and the hand's flat orientation on the table, the body as at
+        # q_ref: the table point raised by the crouch
+        q_on_table = hand_on_table(robot, body, on_table + [0.0, 0.0, CROUCH * leg])
+        data = robot.model.createData()
+        pin.framesForwardKinematics(robot.model, data, q_on_table)
+        flat_rotation = data.oMf[robot.model.getFrameId(hand_surface.frame)].rotation
         flat = pin.SE3(flat_rotation, hand_start.translation)
         self.hand_tilt = SE3Task(robot, hand_surface.frame, kp=KP_HAND, mask=(0, 0, 0, 1, 1, 1),
                                  reference=MinJerkSE3([0.0, T["above_table"]], [hand_start, flat]),
                                  name="left_hand_tilt")
 
         com0 = robot.com.copy()
-        low = com0[2] - CROUCH
+        low = com0[2] - CROUCH * leg
         between_feet = (start["left"].translation[:2] + right_landing[:2]) / 2
         middle_end = (left_landing[:2] + right_landing[:2]) / 2
         over_left = start["left"].translation[:2] + [soles["left"].points[:, 0].mean(), 0.0]
-        single = COM_ON_HAND if self.hand_contact else over_left
-        over_right = right_landing[:2] + COM_ON_RIGHT_FOOT_OFFSET
+        left_sole, right_sole = body.soles["left"], body.soles["right"]
+        on_hand = start["left"].translation[:2] + [
+            left_sole.forward + COM_ON_HAND[0] * left_sole.length, COM_ON_HAND[1] * leg]
+        single = on_hand if self.hand_contact else over_left
+        right_centre = [(right_sole.forward - right_sole.backward) / 2,
+                        (right_sole.left - right_sole.right) / 2]
+        over_right = (right_landing[:2] + right_centre
+                      + COM_ON_RIGHT_FOOT_OFFSET * [right_sole.length, right_sole.width])
         com_keyframes = [
             (0.0, [*com0[:2], com0[2]]),
             (T["touch"], [*com0[:2], low]),
             (T["lift"], [*single, low]),
             (T["right_contact"], [*single, low]),
-            (T["release"], [*between_feet, com0[2] - CROUCH_BETWEEN_FEET]),
-            (T["left_lift"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT]),
-            (T["left_contact"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT]),
+            (T["release"], [*between_feet, com0[2] - CROUCH_BETWEEN_FEET * leg]),
+            (T["left_lift"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT * leg]),
+            (T["left_contact"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT * leg]),
             (T["standing"], [*middle_end, com0[2]]),
         ]
         com_path = MinJerk([k[0] for k in com_keyframes], [k[1] for k in com_keyframes])
@@ -274,21 +287,18 @@ class ArmStepScenario(Scenario):
                         name="waist")
 
         controller.push_level("joint_limits", JointLimits(robot, dt=self.dt))
-        held = [n for n in robot.actuated_joint_names if n.startswith(HELD_JOINTS)]
+        held = body.joint_names("right_arm", "neck")
         controller.push_level("held", PostureTask(robot, robot.q_ref, kp=KP_POSTURE,
                                                   kd=KD_POSTURE, joints=held, name="held"))
-        left_arm = [n for n in robot.actuated_joint_names if n.startswith("arm_left")]
+        left_arm = body.joint_names("left_arm")
         self.left_arm_posture = PostureTask(robot, robot.q_ref, kp=KP_POSTURE, kd=KD_POSTURE,
                                             joints=left_arm, name="left_arm")
         controller.push_level("left_hand", self.hand)
         controller.push_level("com", com)
         controller.push_level("left_hand_tilt", self.hand_tilt)
-        q_posture = robot.q_ref.copy()
-        for joint, value in POSTURE_OVERRIDES.items():
-            q_posture[7 + robot.actuated_joint_names.index(joint)] = value
-        posture = PostureTask(robot, q_posture, kp=KP_POSTURE, kd=KD_POSTURE)
-        torso = PostureTask(robot, q_posture, kp=KP_POSTURE, kd=KD_POSTURE,
-                            joints=["torso_1_joint", "torso_2_joint"], name="torso")
+        posture = PostureTask(robot, q_on_table, kp=KP_POSTURE, kd=KD_POSTURE)
+        torso = PostureTask(robot, q_on_table, kp=KP_POSTURE, kd=KD_POSTURE,
+                            joints=body.joint_names("trunk"), name="torso")
         controller.push_level("posture", [Weighted(robot, waist, WAIST_WEIGHT),
                                           Weighted(robot, torso, TORSO_WEIGHT), posture])
         controller.push_level("effort", EffortRegularization(robot))
@@ -358,7 +368,8 @@ class ArmStepScenario(Scenario):
         # trunk, clear of the table (in MuJoCo the hand hit the table top at 6.64 s when
         # the posture brought it down)
         robot = self.robot
-        index = [7 + robot.actuated_joint_names.index(j) for j in self.left_arm_posture.joints]
+        model = robot.model
+        index = [model.joints[model.getJointId(j)].idx_q for j in self.left_arm_posture.joints]
         self.left_arm_posture.q_ref = np.asarray(robot.q)[index].copy()
         self.controller.insert_level("left_arm", self.left_arm_posture, after="held")
 

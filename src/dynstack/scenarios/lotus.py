@@ -1,4 +1,4 @@
-"""Experiment B of the paper (Sec. IV-B), "standing lotus", on Talos.
+"""Experiment B of the paper (Sec. IV-B), "standing lotus", on any humanoid of roles.
 
 From double support the robot moves its COM over the left foot, lifts the right foot
 (the right sole contact is removed and replaced by a 6D task on the sole, inserted at
@@ -25,40 +25,46 @@ keyframe), and the overall posture is a joint-space keyframe trajectory tracked 
 last ("friction") level: joint damping plus a pull towards that posture (a recorded
 motion can replace any of them: ``Sampled``, ``SampledSE3`` in
 ``dynstack.tasks.trajectories`` read CSV or NPZ time series). Both feet use
-the full Talos soles (21 cm × 13.8 cm, ``robot.surfaces``) with the friction pyramid
+the full soles (``robot.surfaces``) with the friction pyramid
 of the default ``mu``, no corrector (the rigid integrator holds them). In single support
 (40) keeps the ZMP in the left sole; the COM reference is the centre of that sole,
 reached by a slow shift with both feet down, so that (40) stays feasible (the measured
 ZMP stays about 6 cm inside the sole edges).
 
-Values used (metres, seconds, radians; world frame, robot facing +x, half-sitting
-start). The paper gives no distances for this experiment (motion capture on HRP-2,
-1.54 m); these are chosen for Talos (1.75 m, 90 kg) within its joint limits:
+Values used (seconds, radians; distances as fractions of sizes measured on the robot,
+:class:`~dynstack.scenarios.body.Body`, with the metres they give on Talos, 1.75 m,
+90 kg; world frame, robot facing +x, reference-posture start). The paper gives no
+distances for this experiment (motion capture on HRP-2, 1.54 m); these were chosen on
+Talos within its joint limits:
 
-* timeline: COM shift SHIFT_TIME = 1.5; right sole straight up FOOT_LIFT = 0.05 in
-  LIFTOFF_TIME = 0.5, then to the knee in KNEE_TIME = 1.5; hands start HANDS_LEAD = 0.5
-  before the foot arrives and take HANDS_TIME = 1.5 (through a halfway point); hold
-  HOLD_TIME = 2.0; return RETURN_TIME = 1.75 (hands home HANDS_HOME_LEAD = 0.25
-  earlier); landing
-  LANDING_TIME = 0.5; COM shift back 1.5; settle 0.5; 11.25 s in all, single support
-  from 1.5 to 8.75 s;
-* COM: horizontal (x, y) task, to the centre of the left sole polygon (a 0.08 m shift);
-* right sole: near the left knee at FOOT_FROM_KNEE = (0, −0.13, −0.15) from the left
-  knee frame (``leg_left_4_link`` at half-sitting, 0.40 m above the ground: the sole
-  at 0.25 m), level, yawed FOOT_YAW = −0.35 (toes out); it lands back at LANDING_CLEARANCE = 1 mm
-  above its initial placement, where the contact is made again;
-* hands (position only): HAND_FROM_CHEST = (0.27, ±0.06, 0.05) from the chest
-  (``torso_2_link`` at half-sitting, moved with the COM shift), i.e. 0.12 apart, through
-  HAND_VIA_FROM_CHEST = (0.35, ±0.30, −0.15) (out in front, where the joint-space path
-  of the arms passes); while the COM shifts, the hands' references move with it;
-* posture (last level): half-sitting, with the arm joints 1–4 at ARM_LOTUS_ANGLES =
-  (−0.46, 0.56, −0.6, −2.0) (left; right mirrored) in the pose; gains kp = 25, kd = 10,
-  stiffer on the torso and head (kp = 400, kd = 40) so that the trunk stays upright and
-  the arms, not the trunk, reach for the hands' points;
-* waist (``base_link``): orientation and height held (kp = 50); COM kp = 50; hands
-  kp = 100; right sole kp = 200 (kd = 2√kp everywhere but the posture);
-* gaze: the camera's optical axis on GAZE_TARGET = (2, 0, 1.6), ahead at eye height
-  (kp = 20).
+* timeline: COM shift SHIFT_TIME = 1.5; right sole straight up FOOT_LIFT leg lengths
+  (0.05 m) in LIFTOFF_TIME = 0.5, then to the knee in KNEE_TIME = 1.5; hands start
+  HANDS_LEAD = 0.5 before the foot arrives and take HANDS_TIME = 1.5 (through a halfway
+  point); hold HOLD_TIME = 2.0; return RETURN_TIME = 1.75 (hands home HANDS_HOME_LEAD =
+  0.25 earlier); landing LANDING_TIME = 0.5; COM shift back 1.5; settle 0.5; 11.25 s in
+  all, single support from 1.5 to 8.75 s;
+* COM: horizontal (x, y) task, to the centre of the left sole polygon (Talos: a 0.08 m
+  shift);
+* right sole: near the left knee (:meth:`Body.knee`, the leg joint farthest from the
+  hip and the ankle) at FOOT_FROM_KNEE leg lengths (Talos (0, −0.13, −0.15) from the
+  knee 0.40 m above the ground: the sole at 0.25 m), level, yawed FOOT_YAW = −0.35
+  (toes out); it lands back LANDING_CLEARANCE leg lengths (1 mm) above its initial
+  placement, where the contact is made again;
+* hands (position only): HAND_FROM_SHOULDERS arm lengths from the midpoint of the
+  shoulders (the arms' first joints, moved with the COM shift; Talos (0.27, ±0.06,
+  −0.18), 0.12 apart), through HAND_VIA_FROM_SHOULDERS (Talos (0.35, ±0.30, −0.38), out
+  in front, where the joint-space path of the arms passes); while the COM shifts, the
+  hands' references move with it;
+* posture (last level): the reference posture, with the arm joints from the shoulder
+  to the elbow in the pose at the configuration :func:`~dynstack.scenarios.body.reach_posture`
+  finds for the hands' points (the elbows pulled towards ELBOW_FROM_SHOULDER arm
+  lengths, Talos (0.14, ±0.23, −0.19): out to the sides); gains kp = 25, kd = 10,
+  stiffer on the trunk and neck joints (kp = 400, kd = 40) so that the trunk stays
+  upright and the arms, not the trunk, reach for the hands' points;
+* waist: orientation and height held (kp = 50); COM kp = 50; hands kp = 100; right
+  sole kp = 200 (kd = 2√kp everywhere but the posture);
+* gaze: the camera's optical axis on a point GAZE_DISTANCE eye heights ahead, at eye
+  height (Talos (2, 0, 1.6); kp = 20).
 """
 
 from __future__ import annotations
@@ -68,6 +74,7 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
+from dynstack.scenarios.body import SIDES, Body, lateral, reach_posture
 from dynstack.tasks import ComTask, DampingTask, ForceRegularization, GazeTask, SE3Task
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
@@ -83,19 +90,36 @@ LANDING_TIME = 0.5  # s, right sole down to LANDING_CLEARANCE
 RELEASE_TIME = 0.2  # s, the right sole's normal force ramped to 0 before lift-off
 CONTACT_RAMP_TIME = 0.2  # s, its normal force bound ramped up after the re-contact
 SETTLE_TIME = 0.5  # s, at the end
-FOOT_LIFT = 0.05  # m
-FOOT_FROM_KNEE = np.array([0.0, -0.13, -0.15])  # m, right sole centre from the left knee
+FOOT_LIFT = 0.0616  # leg lengths (Talos 0.05 m)
+FOOT_FROM_KNEE = np.array([0.0, -0.1601, -0.1847])  # leg lengths, right sole from the left knee
 FOOT_YAW = -0.35  # rad, about z (toes out)
-LANDING_CLEARANCE = 1e-3  # m above the initial sole placement when the contact is made
-HAND_FROM_CHEST = np.array([0.27, 0.06, 0.05])  # m (y mirrored for the right hand)
-HAND_VIA_FROM_CHEST = np.array([0.35, 0.30, -0.15])  # m, halfway, out in front (mirrored)
-GAZE_TARGET = np.array([2.0, 0.0, 1.6])  # m
-KNEE_FRAME = "leg_left_4_link"
+LANDING_CLEARANCE = 1.23e-3  # leg lengths above the initial sole placement at the contact
+HAND_FROM_SHOULDERS = np.array([0.3461, 0.0774, -0.2346])  # arm lengths (y mirrored: right)
+HAND_VIA_FROM_SHOULDERS = np.array([0.4492, 0.3868, -0.4925])  # arm lengths, halfway
+ELBOW_FROM_SHOULDER = np.array([0.179, 0.302, -0.247])  # arm lengths, elbow in the pose
+ELBOW_WEIGHT = 0.3  # of the elbow's pull against the hand's in the pose's reach_posture
+GAZE_DISTANCE = 1.246  # eye heights ahead
 DAMPING_KD = 10.0  # 1/s, the "friction" level
 POSTURE_KP = 25.0  # 1/s², its pull to the reference posture
-TRUNK_KP = 400.0  # 1/s², the same on the torso and head joints (kd = 2√kp there)
-TRUNK_JOINTS = ("torso_1_joint", "torso_2_joint", "head_1_joint", "head_2_joint")
-ARM_LOTUS_ANGLES = (-0.46, 0.56, -0.6, -2.0)  # rad, left arm joints 1-4 in the pose
+TRUNK_KP = 400.0  # 1/s², the same on the trunk and neck joints (kd = 2√kp there)
+
+
+def lotus_posture(robot, body: Body) -> np.ndarray:
+    """(nq,) the reference posture with each arm, shoulder to elbow, reaching its hand's
+    point in the pose (HAND_FROM_SHOULDERS), the elbow pulled out to ELBOW_FROM_SHOULDER
+    (:func:`reach_posture` at ``q_ref``, no COM shift)."""
+    middle = (body.shoulder("left") + body.shoulder("right")) / 2
+    q = robot.q_ref.copy()
+    for side in SIDES:
+        arm = body.arms[side]
+        mirror = np.array([1.0, lateral(side), 1.0])
+        hand = middle + HAND_FROM_SHOULDERS * mirror * body.arm_length
+        elbow = body.shoulder(side) + ELBOW_FROM_SHOULDER * mirror * body.arm_length
+        elbow_joint = arm.middle_joint()
+        q = reach_posture(robot, q, [(robot.frames[f"{side}_hand"], hand, 1.0),
+                                     (arm.joints[elbow_joint], elbow, ELBOW_WEIGHT)],
+                          arm.joints[:elbow_joint + 1])
+    return q
 
 
 class LotusScenario(Scenario):
@@ -105,6 +129,8 @@ class LotusScenario(Scenario):
 
     def build(self) -> None:
         robot, controller = self.robot, self.controller
+        body = Body(robot)
+        leg, arm = body.leg_length, body.arm_length
         # friction pyramids bound the internal forces (frictionless rows leave their
         # tangential parts free: docs/reliability.md, "Ill-conditioning")
         self.left_sole = Contact.from_surface(robot, "left_sole", friction=True)
@@ -136,52 +162,55 @@ class LotusScenario(Scenario):
 
         foot_frame = self.right_sole.frame
         foot_start = robot.placement(foot_frame)
-        robot.register_frame(KNEE_FRAME)
-        lifted = pin.SE3(foot_start.rotation, foot_start.translation + [0.0, 0.0, FOOT_LIFT])
+        lifted = pin.SE3(foot_start.rotation,
+                         foot_start.translation + [0.0, 0.0, FOOT_LIFT * leg])
         near_knee = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, FOOT_YAW) @ foot_start.rotation,
-                            robot.placement(KNEE_FRAME).translation + FOOT_FROM_KNEE)
+                            body.knee("left") + FOOT_FROM_KNEE * leg)
         landing = pin.SE3(foot_start.rotation,
-                          foot_start.translation + [0.0, 0.0, LANDING_CLEARANCE])
+                          foot_start.translation + [0.0, 0.0, LANDING_CLEARANCE * leg])
         foot_path = MinJerkSE3([t_lift, t_liftoff, t_knee, t_release, t_back, t_contact],
                                [foot_start, lifted, near_knee, near_knee, lifted, landing])
         self.foot_task = SE3Task(robot, foot_frame, reference=foot_path, kp=200.0,
                                  name="right_foot")
 
         shift = com_left - com_start
-        chest = robot.placement(robot.frames["chest"]).translation + shift
+        shoulders = (body.shoulder("left") + body.shoulder("right")) / 2 + shift
         hands = {}
-        for side, sign in (("left_hand", 1.0), ("right_hand", -1.0)):
-            frame = robot.frames[side]
+        for side in SIDES:
+            frame = robot.frames[f"{side}_hand"]
             start = robot.placement(frame)
             shifted = pin.SE3(start.rotation, start.translation + shift)
-            mirror = np.array([1.0, sign, 1.0])
-            via = pin.SE3(start.rotation, chest + HAND_VIA_FROM_CHEST * mirror)
-            target = pin.SE3(start.rotation, chest + HAND_FROM_CHEST * mirror)
+            mirror = np.array([1.0, lateral(side), 1.0]) * arm
+            via = pin.SE3(start.rotation, shoulders + HAND_VIA_FROM_SHOULDERS * mirror)
+            target = pin.SE3(start.rotation, shoulders + HAND_FROM_SHOULDERS * mirror)
             path = MinJerkSE3(
                 [0.0, t_lift, hands_start, t_hands_via, t_hands, t_release, t_release_via,
                  t_hands_home, t_contact, t_centred],
                 [start, shifted, shifted, via, target, target, via, shifted, shifted, start])
-            hands[side] = SE3Task(robot, frame, reference=path, kp=100.0,
-                                  mask=(1, 1, 1, 0, 0, 0), name=side)
+            hands[f"{side}_hand"] = SE3Task(robot, frame, reference=path, kp=100.0,
+                                            mask=(1, 1, 1, 0, 0, 0), name=f"{side}_hand")
 
-        rest = robot.q_ref[7:]
-        lotus = rest.copy()
-        for side, mirror in (("left", (1, 1, 1, 1)), ("right", (-1, -1, -1, 1))):  # elbows alike
-            for joint, (angle, sign) in enumerate(zip(ARM_LOTUS_ANGLES, mirror), start=1):
-                lotus[robot.actuated_joint_names.index(f"arm_{side}_{joint}_joint")] = sign * angle
+        rest = body.actuated_positions(robot.q_ref)
+        lotus = body.actuated_positions(lotus_posture(robot, body))
         posture = MinJerk([0.0, hands_start, t_hands, t_release, t_hands_home],
                           [rest, rest, lotus, lotus, rest])
 
         waist = SE3Task(robot, robot.frames["waist"], kp=50.0, mask=(0, 0, 1, 1, 1, 1),
                         name="waist")
-        gaze = GazeTask(robot, robot.frames["camera"], GAZE_TARGET, kp=20.0, name="gaze")
+        if "camera" not in robot.frames:
+            raise ValueError(f"{robot.name} has no camera role: the lotus gaze task needs an "
+                             "optical frame (z forward) in robot.frames['camera']")
+        eye = body.position(robot.frames["camera"])
+        ground = foot_start.translation[2]
+        gaze_target = np.array([GAZE_DISTANCE * (eye[2] - ground), 0.0, eye[2]])
+        gaze = GazeTask(robot, robot.frames["camera"], gaze_target, kp=20.0, name="gaze")
 
         controller.push_level("right_hand", hands["right_hand"])
         controller.push_level("left_hand", hands["left_hand"])
         controller.push_level("com", com)
         controller.push_level("waist", waist)
         controller.push_level("gaze", gaze)
-        trunk = np.isin(robot.actuated_joint_names, TRUNK_JOINTS)
+        trunk = np.isin(robot.actuated_joint_names, body.joint_names("trunk", "neck"))
         kp = np.where(trunk, TRUNK_KP, POSTURE_KP)
         kd = np.where(trunk, 2.0 * np.sqrt(TRUNK_KP), DAMPING_KD)
         controller.push_level("damping", DampingTask(robot, kd=kd, posture=posture, kp=kp))

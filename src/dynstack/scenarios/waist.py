@@ -1,4 +1,4 @@
-"""Experiment A of the paper (Sec. IV-A), "waist motion", on Talos.
+"""Experiment A of the paper (Sec. IV-A), "waist motion", on any humanoid of roles.
 
 Both feet flat on the ground for the whole motion; each support polygon is a tight
 5 cm × 3 cm rectangle centred under the ankle (the paper's allowance for the ankle
@@ -17,13 +17,17 @@ closes the stack:
 
     (40) ≺ torque limits ≺ joint limits ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ damping
 
-Distances scaled from HRP-2 to Talos (both in metres, world frame, robot facing +x):
+Distances are fractions of sizes measured on the robot (:class:`~dynstack.scenarios.body.Body`;
+metres on Talos in brackets, world frame, robot facing +x):
 
-* waist rectangle: y = ±WAIST_HALF_WIDTH (paper: ±0.10 on HRP-2), z from the
-  half-sitting height − WAIST_TOP_DROP down to − WAIST_BOTTOM_DROP (paper: a 0.30 m
-  stroke from 0.65 to 0.35 on HRP-2; Talos' ankle range allows the 0.16 m used here
-  with the tight ZMP rectangle);
-* hands: HAND_OFFSET in front of and below each shoulder (arm_*_1_link).
+* ankle rectangle: SUPPORT_LENGTH × SUPPORT_WIDTH of the sole's length and width
+  (Talos: 5 cm × 3 cm, the paper's);
+* waist rectangle: y = ±WAIST_HALF_WIDTH leg lengths (paper: ±0.10 on HRP-2; Talos
+  ±0.07), z from the reference waist height − WAIST_TOP_DROP down to
+  − WAIST_BOTTOM_DROP leg lengths (paper: a 0.30 m stroke from 0.65 to 0.35 on HRP-2;
+  Talos 0.02 → 0.18, what its ankle range allows with the tight ZMP rectangle);
+* hands: HAND_OFFSET arm lengths in front of, outside and below each shoulder (the
+  first joint of the arm; Talos (0.30, ±0.12, −0.35)).
 """
 
 from __future__ import annotations
@@ -33,28 +37,31 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
+from dynstack.scenarios.body import SIDES, Body, lateral
 from dynstack.tasks import ComTask, DampingTask, JointLimits, SE3Task
 from dynstack.tasks.trajectories import MinJerkSE3
 
-SUPPORT_HALF_LENGTH = 0.025  # m, along the foot (x): the paper's 5 cm
-SUPPORT_HALF_WIDTH = 0.015  # m, across the foot (y): the paper's 3 cm
-WAIST_HALF_WIDTH = 0.07  # m
-WAIST_TOP_DROP = 0.02  # m below the half-sitting waist height
-WAIST_BOTTOM_DROP = 0.18  # m below the half-sitting waist height
-HAND_OFFSET = np.array([0.30, 0.12, -0.35])  # m from the shoulder (y mirrored for the right)
+SUPPORT_LENGTH = 0.2381  # of the sole's length: Talos 5 cm, the paper's
+SUPPORT_WIDTH = 0.2174  # of the sole's width: Talos 3 cm, the paper's
+WAIST_HALF_WIDTH = 0.0862  # leg lengths (Talos 0.07 m)
+WAIST_TOP_DROP = 0.0246  # leg lengths below the reference waist height (Talos 0.02 m)
+WAIST_BOTTOM_DROP = 0.2217  # leg lengths below it (Talos 0.18 m)
+HAND_OFFSET = np.array([0.3868, 0.1547, -0.4512])  # arm lengths from the shoulder (y mirrored)
 REACH_TIME = 2.0  # s, hands to their fixed point
 HAND_GAIN = 100.0  # 1/s², hand tasks' kp (kd = 2 √kp)
 CORNER_TIME = 1.5  # s, per edge of the rectangle
 HOLD_TIME = 0.5  # s of stillness after the reach and at the end
-SHOULDER_FRAMES = {"left_hand": "arm_left_1_link", "right_hand": "arm_right_1_link"}
 SOLE_SURFACES = ("left_sole", "right_sole")
 
 
 def ankle_support(robot, surface_name: str, **contact_options) -> Contact:
-    """The sole contact reduced to the paper's 5 cm × 3 cm rectangle under the ankle
-    (``contact_options``: the :class:`Contact` arguments)."""
+    """The sole contact reduced to the paper's rectangle under the ankle: SUPPORT_LENGTH
+    × SUPPORT_WIDTH of the sole, centred on its frame (``contact_options``: the
+    :class:`Contact` arguments)."""
     surface = robot.surfaces[surface_name]
-    points = np.array([[sx * SUPPORT_HALF_LENGTH, sy * SUPPORT_HALF_WIDTH, 0.0]
+    extent = np.ptp(np.asarray(surface.points)[:, :2], axis=0)
+    half_length, half_width = SUPPORT_LENGTH * extent[0] / 2, SUPPORT_WIDTH * extent[1] / 2
+    points = np.array([[sx * half_length, sy * half_width, 0.0]
                        for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))])
     return Contact(surface_name, surface.frame, points, **contact_options)
 
@@ -69,17 +76,18 @@ class WaistScenario(Scenario):
         for surface in SOLE_SURFACES:
             controller.add_contact(ankle_support(robot, surface, kp=0.0, kd=0.0, friction=True))
 
+        body = Body(robot)
         self.reach_tasks, self.hold_tasks = {}, {}
-        for side, shoulder in SHOULDER_FRAMES.items():
-            frame = robot.frames[side]
-            robot.register_frame(shoulder)
+        for side in SIDES:
+            frame = robot.frames[f"{side}_hand"]
             start = robot.placement(frame)
-            offset = HAND_OFFSET * np.array([1.0, 1.0 if side == "left_hand" else -1.0, 1.0])
-            target = pin.SE3(start.rotation, robot.placement(shoulder).translation + offset)
+            offset = HAND_OFFSET * body.arm_length * np.array([1.0, lateral(side), 1.0])
+            target = pin.SE3(start.rotation, body.shoulder(side) + offset)
             trajectory = MinJerkSE3([0.0, REACH_TIME], [start, target])
-            self.reach_tasks[side] = SE3Task(robot, frame, reference=trajectory, kp=HAND_GAIN,
-                                             mask=(1, 1, 1, 0, 0, 0), name=f"{side}_reach")
-            self.hold_tasks[side] = SE3Task(robot, frame, kp=HAND_GAIN, name=side)
+            name = f"{side}_hand"
+            self.reach_tasks[name] = SE3Task(robot, frame, reference=trajectory, kp=HAND_GAIN,
+                                             mask=(1, 1, 1, 0, 0, 0), name=f"{name}_reach")
+            self.hold_tasks[name] = SE3Task(robot, frame, kp=HAND_GAIN, name=name)
         hands = self.reach_tasks
 
         left, right = (robot.placement(robot.surfaces[s].frame).translation for s in SOLE_SURFACES)
@@ -87,17 +95,17 @@ class WaistScenario(Scenario):
 
         waist_frame = robot.frames["waist"]
         start = robot.placement(waist_frame)
-        top = start.translation[2] - WAIST_TOP_DROP
-        bottom = start.translation[2] - WAIST_BOTTOM_DROP
-        x = start.translation[0]
+        top = start.translation[2] - WAIST_TOP_DROP * body.leg_length
+        bottom = start.translation[2] - WAIST_BOTTOM_DROP * body.leg_length
+        x, half_width = start.translation[0], WAIST_HALF_WIDTH * body.leg_length
         corners = [
             start.translation,
             start.translation,
-            [x, WAIST_HALF_WIDTH, top],
-            [x, -WAIST_HALF_WIDTH, top],
-            [x, -WAIST_HALF_WIDTH, bottom],
-            [x, WAIST_HALF_WIDTH, bottom],
-            [x, WAIST_HALF_WIDTH, top],
+            [x, half_width, top],
+            [x, -half_width, top],
+            [x, -half_width, bottom],
+            [x, half_width, bottom],
+            [x, half_width, top],
         ]
         t_first = REACH_TIME + HOLD_TIME
         times = [0.0] + [t_first + i * CORNER_TIME for i in range(len(corners) - 1)]

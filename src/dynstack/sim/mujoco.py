@@ -382,13 +382,10 @@ def environment_of(scenario) -> list[EnvironmentBox]:
     """The static boxes a scenario's world holds besides the floor (arm_step's table)."""
     if scenario.name != "arm_step":
         return []
-    from dynstack.scenarios import arm_step
-
-    # a 0.4 m x 0.4 m table whose top is at TABLE_HEIGHT, the hand contact 0.1 m from its
-    # near corner, clear of the feet (y >= 0.25, the left sole reaches y = 0.154)
-    x, y = arm_step.HAND_ON_TABLE
-    half = (0.2, 0.2, 0.5 * arm_step.TABLE_HEIGHT)
-    return [EnvironmentBox("table", (x + 0.1, y + 0.1, 0.5 * arm_step.TABLE_HEIGHT), half)]
+    # a 0.4 m x 0.4 m table whose top is at the hand's table point, the hand contact 0.1 m
+    # from its near corner, clear of the feet (Talos: y >= 0.25, the left sole at y = 0.154)
+    x, y, top = scenario.hand_on_table
+    return [EnvironmentBox("table", (x + 0.1, y + 0.1, 0.5 * top), (0.2, 0.2, 0.5 * top))]
 
 
 def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = None,

@@ -1,0 +1,146 @@
+"""The sizes and joint groups the scenarios measure (dynstack.scenarios.body), against
+Pinocchio's own computations: Jacobian sparsity, forward kinematics, joint names."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from dynstack.robot import Robot, load_robot
+from dynstack.scenarios.body import SIDES, Body, reach_posture
+
+HUMANOIDS = ("talos", "g1", "romeo", "icub", "simple_humanoid")
+
+
+@pytest.fixture(scope="module", params=HUMANOIDS)
+def body(request):
+    return Body(load_robot(request.param))
+
+
+def _moving_joints(robot, frame: str) -> set[str]:
+    """The actuated joints whose column of ``frame``'s Jacobian is not zero (Pinocchio)."""
+    model, data = robot.model, robot.model.createData()
+    pin.computeJointJacobians(model, data, robot.q_ref)
+    pin.updateFramePlacements(model, data)
+    jacobian = pin.getFrameJacobian(model, data, model.getFrameId(frame), pin.LOCAL)
+    moving = np.flatnonzero(np.abs(jacobian).sum(axis=0) > 0)
+    return {robot.actuated_joint_names[i - 6] for i in moving if i >= 6}
+
+
+def test_limbs_are_the_joints_that_move_their_end(body):
+    robot = body.robot
+    for side in SIDES:
+        arm = _moving_joints(robot, robot.frames[f"{side}_hand"])
+        assert arm == set(body.trunk) | set(body.arms[side].joints)
+        leg = _moving_joints(robot, robot.surfaces[f"{side}_sole"].frame)
+        assert leg == set(body.legs[side].joints)
+    head = _moving_joints(robot, robot.frames["head"])
+    assert head == set(body.trunk) | set(body.neck)
+
+
+def test_lengths_do_not_depend_on_the_posture(body):
+    """A limb's straight length is a property of the model: the same Body measured at
+    another configuration gives the same lengths, and it bounds the distance from the
+    limb's first joint to its end (triangle inequality)."""
+    robot = body.robot
+    rng = np.random.default_rng(0)
+    model = robot.model
+    q = robot.q_ref.copy()
+    lower = np.maximum(model.lowerPositionLimit[7:], -np.pi)
+    upper = np.minimum(model.upperPositionLimit[7:], np.pi)
+    q[7:] = rng.uniform(lower, upper)
+    other = Body(Robot(robot.name, robot.model, q, robot.frames, robot.surfaces))
+    assert other.leg_length == pytest.approx(body.leg_length, abs=1e-12)
+    assert other.arm_length == pytest.approx(body.arm_length, abs=1e-12)
+    for limbs in (other.legs, other.arms):
+        for limb in limbs.values():
+            assert np.linalg.norm(limb.end - limb.root) <= limb.length + 1e-12
+    moved = np.linalg.norm(other.legs["left"].end - body.legs["left"].end)
+    assert moved > 1e-3  # the two measures are at different postures
+
+
+@pytest.mark.parametrize("name", ["g1", "romeo", "icub", "simple_humanoid"])
+def test_the_middle_joints_are_the_knees_and_elbows(name):
+    """Found from the geometry alone, the middle joints are the ones the URDFs name so."""
+    body = Body(load_robot(name))
+    for side in SIDES:
+        leg, arm = body.legs[side], body.arms[side]
+        assert "knee" in leg.joints[leg.middle_joint()].lower()
+        assert "elbow" in arm.joints[arm.middle_joint()].lower()
+
+
+def test_talos_sizes_are_its_documented_ones():
+    """Talos' leg: hip pitch axis 0.812 m above the sole with the leg straight (all leg
+    joints at 0, Pinocchio's forward kinematics); knee frame leg_left_4_link."""
+    robot = load_robot("talos")
+    body = Body(robot)
+    model, data = robot.model, robot.model.createData()
+    q = robot.q_ref.copy()
+    for joint in body.legs["left"].joints:
+        q[model.joints[model.getJointId(joint)].idx_q] = 0.0
+    pin.framesForwardKinematics(model, data, q)
+    hip = data.oMi[model.getJointId(body.legs["left"].joints[0])].translation
+    sole = data.oMf[model.getFrameId("left_sole_link")].translation
+    assert body.leg_length == pytest.approx(np.linalg.norm(hip - sole), abs=1e-9)
+    np.testing.assert_allclose(body.knee("left"), robot.placement("leg_left_4_link").translation,
+                               atol=1e-12)
+    np.testing.assert_allclose(body.shoulder("left"),
+                               robot.placement("arm_left_1_link").translation, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_reach_posture_reaches_a_reachable_point(name):
+    """The point a random arm configuration puts the hand at (Pinocchio's forward
+    kinematics) is reached, moving the given joints only, within their limits."""
+    robot = load_robot(name)
+    body = Body(robot)
+    model, data = robot.model, robot.model.createData()
+    joints = body.arms["left"].joints
+    idx_q = [model.joints[model.getJointId(j)].idx_q for j in joints]
+    rng = np.random.default_rng(1)
+    goal_q = robot.q_ref.copy()
+    lower, upper = model.lowerPositionLimit[idx_q], model.upperPositionLimit[idx_q]
+    goal_q[idx_q] = robot.q_ref[idx_q] + 0.3 * (rng.uniform(lower, upper) - robot.q_ref[idx_q])
+    frame = robot.frames["left_hand"]
+    pin.framesForwardKinematics(model, data, goal_q)
+    target = data.oMf[model.getFrameId(frame)].translation.copy()
+    q = reach_posture(robot, robot.q_ref, [(frame, target, 1.0)], joints)
+    pin.framesForwardKinematics(model, data, q)
+    assert np.linalg.norm(data.oMf[model.getFrameId(frame)].translation - target) < 1e-6
+    others = np.setdiff1d(np.arange(model.nq), idx_q)
+    np.testing.assert_array_equal(q[others], robot.q_ref[others])
+    assert (q[idx_q] >= lower).all() and (q[idx_q] <= upper).all()
+
+
+def test_reach_posture_turns_the_axis():
+    """With an axis and a direction the hand surface's normal ends along it."""
+    robot = load_robot("talos")
+    surface = robot.surfaces["left_hand"]
+    body = Body(robot)
+    target = body.shoulder("left") + [0.3, 0.25, -0.42]
+    q = reach_posture(robot, robot.q_ref, [(surface.frame, target, 1.0)],
+                      body.arms["left"].joints, axis=surface.normal_in_frame,
+                      direction=(0.0, 0.0, -1.0))
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    placement = data.oMf[model.getFrameId(surface.frame)]
+    np.testing.assert_allclose(placement.rotation @ surface.normal_in_frame, [0, 0, -1],
+                               atol=1e-6)
+    np.testing.assert_allclose(placement.translation, target, atol=1e-6)
+
+
+def test_a_missing_role_is_named():
+    robot = load_robot("g1")
+    frames = {role: frame for role, frame in robot.frames.items() if role != "chest"}
+    partial = Robot(robot.name, robot.model, robot.q_ref, frames, robot.surfaces)
+    with pytest.raises(ValueError, match="lacks chest"):
+        Body(partial)
+
+
+def test_a_hand_not_below_the_chest_is_refused():
+    robot = load_robot("talos")
+    frames = {**robot.frames, "left_hand": robot.frames["left_foot"]}
+    swapped = Robot(robot.name, robot.model, robot.q_ref, frames, robot.surfaces)
+    with pytest.raises(ValueError, match="is not below"):
+        Body(swapped)
