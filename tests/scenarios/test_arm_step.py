@@ -53,6 +53,15 @@ def test_red_hand_contact_and_long_step(step_log):
     check_run(step_log, [2, 3, 2], ["reach", "shift", "step"])
 
 
+@pytest.mark.parametrize("robot", ["g1", "romeo"])
+def test_red_hand_contact_on_other_humanoids(robot):
+    """The reach and the shift onto the hand, the table and the distances measured on
+    another robot (body.py): 2 soles -> + hand (3), both goals met."""
+    log = make("arm_step", robot=robot, formulation="red", dt=DT,
+               duration=PHASE_TIMES["lift"]).run()
+    check_run(log, [2, 3], ["reach", "shift"])
+
+
 def test_hqp_hand_contact():
     """The explicit HQP through the reach and the first 0.2 s of the hand contact."""
     log = make("arm_step", formulation="hqp", dt=DT, duration=PHASE_TIMES["contact"] + 0.2).run()

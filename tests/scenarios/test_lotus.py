@@ -34,9 +34,15 @@ def test_distance_outside():
     assert distance_outside(np.array([2.0, 2.0]), square) == pytest.approx(np.sqrt(2.0))
 
 
-@pytest.fixture(scope="module", params=["red", "hqp"])
+#: (robot, formulation): both formulations on Talos, RED on two other humanoids whose
+#: distances the scenario measures on them (body.py)
+RUNS = [("talos", "red"), ("talos", "hqp"), ("g1", "red"), ("romeo", "red")]
+
+
+@pytest.fixture(scope="module", params=RUNS, ids=["-".join(run) for run in RUNS])
 def run(request):
-    scenario = make("lotus", formulation=request.param, dt=DT, duration=HORIZON)
+    robot, formulation = request.param
+    scenario = make("lotus", robot=robot, formulation=formulation, dt=DT, duration=HORIZON)
     return scenario, scenario.run()
 
 

@@ -1,4 +1,5 @@
-"""The paper's three experiments (Sec. IV) on Talos, one file each.
+"""The paper's three experiments (Sec. IV), one file each, on any humanoid whose roles
+and sole surfaces are given (distances are fractions of sizes measured on it, body.py).
 
 ``make(name, robot="talos", formulation="red", solver=..., dt=...) -> Scenario``;
 ``scenario.run(progress=...) -> Log``.

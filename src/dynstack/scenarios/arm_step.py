@@ -4,18 +4,18 @@ The robot puts its left hand on a table, then makes a step with the right leg th
 too long to be made on the left foot alone under the ZMP and joint limits: "When the
 arm is in contact with the table, the ZMP is not defined anymore, but the constraint
 (40) is still valid." The contact set varies between 1 and 3 bodies (Sec. IV-C). World
-frame: the robot faces +x, z up, the soles start at y = ±0.085 on z = 0.
+frame: the robot faces +x, z up, the soles start on z = 0 (Talos: at y = ±0.085).
 
 Phases (``PHASE_TIMES``, s) and the number of contact bodies:
 
 1. *reach* [0, 1.8] (2): the COM crouches by ``CROUCH`` while the left hand goes,
    min-jerk, ``HAND_APPROACH`` above its table point, then down onto it (position
-   task); an orientation task (one level below the COM) turns the hand plate flat, at
-   the yaw ``HAND_YAW``.
+   task); an orientation task (one level below the COM) turns the hand plate flat, in
+   the orientation the arm gives it on the table point (:func:`hand_on_table`).
 2. *shift* [1.8, 2.8] (3): the hand contact is added (the catalogue's 6 cm × 3 cm
    ``left_hand`` rectangle, 4 points, normal +z world: the table pushes up) and the hand
-   tasks removed; the COM moves forward-left to ``COM_ON_HAND``, 3 cm in front of the
-   left sole's toe: outside the left sole, inside the support of the sole and the hand.
+   tasks removed; the COM moves forward-left to ``COM_ON_HAND``, in front of the
+   left sole's toe (Talos: 3 cm): outside the left sole, inside the support of the sole and the hand.
 3. *step* [2.8, 4.4] (2: left sole, hand): the right sole contact is released (its
    normal force ramped to 0 over ``CONTACT_RAMP_TIME`` before the lift) and a 6D task of
    the right sole inserted at the highest task priority (just below the torque and joint limits);
@@ -50,7 +50,7 @@ formulation's hard level)::
 Why this stack (each change was measured on the rigid run, then in MuJoCo, see
 docs/mujoco.md): a strict hierarchy uses every joint the levels above leave free to
 reduce the violation of an infeasible level, and the lowest levels then see huge
-accelerations. The right arm and the head (``HELD_JOINTS``) have no task of their own:
+accelerations. The right arm and the neck (``Body.joint_names("right_arm", "neck")``) have no task of their own:
 held at high priority, they can no longer be spun to buy a little of a lower level (the
 first design asked the right elbow for up to 181 × its effort). The same for the left
 arm once its hand is free. The waist orientation and the torso are in the posture's
@@ -66,21 +66,26 @@ motion needs at most 0.93 of them in the rigid run and they never bind there (on
 first motion, which needed up to 182 ×, the same level saturated the arm and the run
 diverged at 8.9 s).
 
-Talos replaces HRP-2; the numbers (metres, world frame):
+Talos replaced HRP-2, and the motion was designed on it; every distance is a fraction of
+a size measured on the robot (:class:`~dynstack.scenarios.body.Body`: the straight leg
+and arm lengths, the left shoulder, the soles' extents), chosen so that Talos gets the
+numbers below (metres, world frame):
 
-* table top at ``TABLE_HEIGHT`` = 0.75, hand contact centred at ``HAND_ON_TABLE`` =
-  (0.30, 0.41): forward-left, where the crouched robot's left arm puts the hand with
-  the upper arm down and the forearm forward (the elbow 0.26 m behind the hand, the
-  wrist right above it);
-* step: the right sole goes ``STEP_LENGTH`` = 0.60 straight forward (to x = 0.60,
+* hand contact centred ``HAND_ON_TABLE`` arm lengths forward-left of the left shoulder
+  and ``TABLE_DEPTH`` below the crouched shoulder: (0.30, 0.41), table top 0.75, where
+  the crouched robot's left arm puts the hand with the upper arm down and the forearm
+  forward; the arm's posture reference (and the hand's flat orientation) are those of
+  :func:`hand_on_table`, the configuration nearest ``q_ref`` that puts the hand flat
+  there;
+* step: the right sole goes ``STEP_LENGTH`` (0.60) straight forward (to x = 0.60,
   y = −0.085), then the left sole follows to x = 0.60, y = 0.085. Leg geometry: hip
   pitch axis 0.812 m above the sole with the leg straight, 0.748 m in the initial
   posture; crouched by 0.16 it is at ≈ 0.59 m, and a bent leg (≤ 0.77 m) reaches
   √(0.77² − 0.59²) ≈ 0.49 m forward of the hip: the hip must be ≥ 0.11 m in front of
   the left sole for the right sole to land 0.60 m ahead. With the COM over the left
-  sole (:func:`without_hand`) the COM task is missed by 3–4 cm; with ``COM_ON_HAND`` =
-  (0.13, 0.07) it is met;
-* the COM goes ``CROUCH`` = 0.16 down during the reach and stays there until the
+  sole (:func:`without_hand`) the COM task is missed by 3–4 cm; with ``COM_ON_HAND``
+  ((0.13, 0.07)) it is met;
+* the COM goes ``CROUCH`` (0.16) down during the reach and stays there until the
   triple contact, where it rises to 0.14 below its initial height (at 0.16 the left
   ankle reaches its −1.31 rad limit as the body moves over the wide stance).
 
@@ -118,8 +123,14 @@ import pinocchio as pin
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
 from dynstack.scenarios.body import Body, reach_posture
-from dynstack.tasks import (ComTask, EffortRegularization, JointLimits, PostureTask, SE3Task,
-                            Weighted)
+from dynstack.tasks import (
+    ComTask,
+    EffortRegularization,
+    JointLimits,
+    PostureTask,
+    SE3Task,
+    Weighted,
+)
 from dynstack.tasks.trajectories import MinJerk, MinJerkSE3
 
 HAND_ON_TABLE = np.array([0.3734, 0.3255])  # arm lengths, (x, y) from the left shoulder

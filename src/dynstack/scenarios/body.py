@@ -18,6 +18,9 @@ import pinocchio as pin
 
 SIDES = ("left", "right")
 
+VERTICAL = 0.85
+"""|z| of a joint's unit world axis above which :meth:`Body.yaw_range` counts it as a yaw."""
+
 COINCIDENT = 1e-2
 """m: joint origins closer than this are one articulation (e.g. a two-axis elbow)."""
 
@@ -138,6 +141,25 @@ class Body:
         leg = self.legs[side]
         return leg.origins[leg.middle_joint()].copy()
 
+    def yaw_range(self, side: str) -> tuple[float, float]:
+        """(lowest, highest) rotation of the ``side`` sole about the vertical from
+        ``q_ref`` that the leg's yaw joints allow: the sums, over the leg joints whose
+        axis is within VERTICAL of the world z axis at ``q_ref``, of their position
+        limits' distances to their ``q_ref`` value (signed by the axis direction)."""
+        model, q = self.robot.model, self.robot.q_ref
+        pin.computeJointJacobians(model, self._data, q)
+        lowest = highest = 0.0
+        for joint in self.legs[side].joints:
+            joint_model = model.joints[model.getJointId(joint)]
+            axis_z = self._data.J[5, joint_model.idx_v]
+            if abs(axis_z) < VERTICAL:
+                continue
+            below = model.lowerPositionLimit[joint_model.idx_q] - q[joint_model.idx_q]
+            above = model.upperPositionLimit[joint_model.idx_q] - q[joint_model.idx_q]
+            low, high = sorted((below * np.sign(axis_z), above * np.sign(axis_z)))
+            lowest, highest = lowest + low, highest + high
+        return float(lowest), float(highest)
+
     def joint_names(self, *groups: str) -> list[str]:
         """The joints of ``groups`` among "trunk", "neck", "left_arm", "right_arm",
         "left_leg", "right_leg", in that order of the arguments."""
@@ -149,12 +171,10 @@ class Body:
             raise ValueError(f"unknown joint groups {unknown}; expected among {list(chains)}")
         return [joint for group in groups for joint in chains[group]]
 
-    def actuated_positions(self, q: np.ndarray) -> np.ndarray:
-        """(na,) the actuated joints' positions in ``q``, in velocity order (what a
-        posture reference over all joints takes; one-angle joints)."""
-        model = self.robot.model
-        return np.array([q[model.joints[model.getJointId(name)].idx_q]
-                         for name in self.robot.actuated_joint_names])
+    def actuated_configuration(self, q: np.ndarray) -> np.ndarray:
+        """The actuated joints' part of the configuration ``q`` (without the free
+        flyer's 7 coordinates): what a posture reference over all joints takes."""
+        return np.array(q[7 if self.robot.has_free_flyer else 0:], dtype=float)
 
     # ---------------------------------------------------------------- internals
     def _frame_id(self, frame: str) -> int:

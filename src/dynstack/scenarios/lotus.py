@@ -48,8 +48,9 @@ Talos within its joint limits:
 * right sole: near the left knee (:meth:`Body.knee`, the leg joint farthest from the
   hip and the ankle) at FOOT_FROM_KNEE leg lengths (Talos (0, −0.13, −0.15) from the
   knee 0.40 m above the ground: the sole at 0.25 m), level, yawed FOOT_YAW = −0.35
-  (toes out); it lands back LANDING_CLEARANCE leg lengths (1 mm) above its initial
-  placement, where the contact is made again;
+  (toes out; at most YAW_SHARE of what the hip's yaw joints allow,
+  :meth:`Body.yaw_range`); it lands back LANDING_CLEARANCE leg lengths (1 mm) above
+  its initial placement, where the contact is made again;
 * hands (position only): HAND_FROM_SHOULDERS arm lengths from the midpoint of the
   shoulders (the arms' first joints, moved with the COM shift; Talos (0.27, ±0.06,
   −0.18), 0.12 apart), through HAND_VIA_FROM_SHOULDERS (Talos (0.35, ±0.30, −0.38), out
@@ -93,6 +94,7 @@ SETTLE_TIME = 0.5  # s, at the end
 FOOT_LIFT = 0.0616  # leg lengths (Talos 0.05 m)
 FOOT_FROM_KNEE = np.array([0.0, -0.1601, -0.1847])  # leg lengths, right sole from the left knee
 FOOT_YAW = -0.35  # rad, about z (toes out)
+YAW_SHARE = 0.8  # of the right leg's yaw range the foot's yaw may use (Body.yaw_range)
 LANDING_CLEARANCE = 1.23e-3  # leg lengths above the initial sole placement at the contact
 HAND_FROM_SHOULDERS = np.array([0.3461, 0.0774, -0.2346])  # arm lengths (y mirrored: right)
 HAND_VIA_FROM_SHOULDERS = np.array([0.4492, 0.3868, -0.4925])  # arm lengths, halfway
@@ -164,7 +166,8 @@ class LotusScenario(Scenario):
         foot_start = robot.placement(foot_frame)
         lifted = pin.SE3(foot_start.rotation,
                          foot_start.translation + [0.0, 0.0, FOOT_LIFT * leg])
-        near_knee = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, FOOT_YAW) @ foot_start.rotation,
+        foot_yaw = max(FOOT_YAW, YAW_SHARE * body.yaw_range("right")[0])
+        near_knee = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, foot_yaw) @ foot_start.rotation,
                             body.knee("left") + FOOT_FROM_KNEE * leg)
         landing = pin.SE3(foot_start.rotation,
                           foot_start.translation + [0.0, 0.0, LANDING_CLEARANCE * leg])
@@ -190,8 +193,8 @@ class LotusScenario(Scenario):
             hands[f"{side}_hand"] = SE3Task(robot, frame, reference=path, kp=100.0,
                                             mask=(1, 1, 1, 0, 0, 0), name=f"{side}_hand")
 
-        rest = body.actuated_positions(robot.q_ref)
-        lotus = body.actuated_positions(lotus_posture(robot, body))
+        rest = body.actuated_configuration(robot.q_ref)
+        lotus = body.actuated_configuration(lotus_posture(robot, body))
         posture = MinJerk([0.0, hands_start, t_hands, t_release, t_hands_home],
                           [rest, rest, lotus, lotus, rest])
 

@@ -46,7 +46,7 @@ def run_one(robot: str, scenario: str, formulation: str = "red", dt: float = 1e-
         run = make(scenario, robot=robot, formulation=formulation, dt=dt)
         run.column_hooks.append(level_rows)
         log = run.run()
-    except Exception as error:  # a run that stops is a result of the table
+    except Exception as error:  # noqa: BLE001 (a run that stops is a result of the table)
         result["error"] = f"{type(error).__name__}: {error}"
         result["traceback"] = traceback.format_exc(limit=3)
         return result
@@ -110,6 +110,27 @@ def markdown(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def sizes_markdown(robots) -> str:
+    """The sizes the scenarios measure on each robot (:class:`Body`), one row each."""
+    from dynstack.robot import load_robot
+    from dynstack.scenarios.body import Body
+
+    lines = [("| robot | mass kg | height m | leg m | arm m | sole m | shoulder z m | knee z m | "
+              "arm, leg, trunk, neck joints |"),
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for name in robots:
+        robot = load_robot(name)
+        body = Body(robot)
+        sole = body.soles["left"]
+        joints = (len(body.arms["left"].joints), len(body.legs["left"].joints),
+                  len(body.trunk), len(body.neck))
+        lines.append(f"| {name} | {robot.mass:.1f} | {body.height:.2f} | {body.leg_length:.3f} | "
+                     f"{body.arm_length:.3f} | {sole.length:.3f} × {sole.width:.3f} | "
+                     f"{body.shoulder('left')[2]:.3f} | {body.knee('left')[2]:.3f} | "
+                     f"{', '.join(map(str, joints))} |")
+    return "\n".join(lines)
+
+
 def write_docs(text: str, path: Path = DOCS) -> None:
     """Replace the block between MARKERS of ``path`` with ``text``."""
     content = path.read_text()
@@ -139,6 +160,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if not (args.dt > 0 and args.jobs >= 1):
         parser.error("--dt must be positive and --jobs at least 1")
+    sizes = sizes_markdown(args.robots)
+    print(sizes)
     pairs = [(robot, scenario) for robot in args.robots for scenario in args.scenarios]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures = [pool.submit(run_one, robot, scenario, args.formulation, args.dt)
@@ -148,8 +171,8 @@ def main(argv=None) -> int:
             results.append(future.result())
             print(json.dumps({k: v for k, v in results[-1].items() if k != "traceback"}),
                   file=sys.stderr, flush=True)
-    text = markdown(results)
-    print(text)
+    text = sizes + "\n\n" + markdown(results)
+    print(markdown(results))
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))
     if args.docs:
