@@ -36,6 +36,18 @@ def level_rows(t, q, v, command) -> dict:
     return {**sizes, "rows/all": total, "levels/count": len(command.levels)}
 
 
+def _progress(label: str):
+    """A ``Scenario.run`` progress callback printing ``label`` and each tenth on stderr."""
+    tenths = [0]
+
+    def report(fraction: float) -> None:
+        if fraction >= (tenths[0] + 1) / 10:
+            tenths[0] = int(fraction * 10)
+            print(f"{label}: {tenths[0] * 10} %", file=sys.stderr, flush=True)
+
+    return report
+
+
 def run_one(robot: str, scenario: str, formulation: str = "red", dt: float = 1e-3) -> dict:
     """The figures of one whole run (or the error that stopped it)."""
     from dynstack.scenarios import make
@@ -45,7 +57,7 @@ def run_one(robot: str, scenario: str, formulation: str = "red", dt: float = 1e-
     try:
         run = make(scenario, robot=robot, formulation=formulation, dt=dt)
         run.column_hooks.append(level_rows)
-        log = run.run()
+        log = run.run(progress=_progress(f"{robot}/{scenario}"))
     except Exception as error:  # noqa: BLE001 (a run that stops is a result of the table)
         result["error"] = f"{type(error).__name__}: {error}"
         result["traceback"] = traceback.format_exc(limit=3)

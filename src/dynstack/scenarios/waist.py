@@ -13,7 +13,7 @@ rotation feature about a fixed axis is not well defined once the other two rotat
 free: holding all three is the well-defined version of the paper's task); the COM is
 kept on the segment between the feet (one row); the waist is driven through the four
 corners of a rectangle in the lateral–vertical plane; the damping ("friction") task
-closes the stack:
+closes the stack (with a pull of the trunk and neck joints to their reference, TRUNK_KP):
 
     (40) ≺ torque limits ≺ joint limits ≺ right hand ≺ left hand ≺ COM ≺ waist ≺ damping
 
@@ -51,19 +51,29 @@ REACH_TIME = 2.0  # s, hands to their fixed point
 HAND_GAIN = 100.0  # 1/s², hand tasks' kp (kd = 2 √kp)
 CORNER_TIME = 1.5  # s, per edge of the rectangle
 HOLD_TIME = 0.5  # s of stillness after the reach and at the end
+DAMPING_KD = 10.0  # 1/s, the "friction" level
+#: 1/s², its pull of the trunk and neck joints to the reference posture (nothing else holds
+#: them: without it a light trunk is pitched to its joint limit to help the hands' reach)
+TRUNK_KP = 25.0  # (kd = 2√kp there)
 SOLE_SURFACES = ("left_sole", "right_sole")
 
 
 def ankle_support(robot, surface_name: str, **contact_options) -> Contact:
     """The sole contact reduced to the paper's rectangle under the ankle: SUPPORT_LENGTH
-    × SUPPORT_WIDTH of the sole, centred on its frame (``contact_options``: the
-    :class:`Contact` arguments)."""
+    × SUPPORT_WIDTH of the sole, centred on its frame, moved forward or back (inside the
+    sole) just enough that the COM of the current posture lies over its inner half
+    along the foot (``contact_options``: the :class:`Contact` arguments)."""
     surface = robot.surfaces[surface_name]
-    extent = np.ptp(np.asarray(surface.points)[:, :2], axis=0)
+    points = np.asarray(surface.points)
+    extent = np.ptp(points[:, :2], axis=0)
     half_length, half_width = SUPPORT_LENGTH * extent[0] / 2, SUPPORT_WIDTH * extent[1] / 2
-    points = np.array([[sx * half_length, sy * half_width, 0.0]
-                       for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))])
-    return Contact(surface_name, surface.frame, points, **contact_options)
+    placement = robot.placement(surface.frame)
+    com_x = (placement.rotation.T @ (robot.com - placement.translation))[0]
+    centre = np.clip(0.0, com_x - half_length / 2, com_x + half_length / 2)
+    centre = np.clip(centre, points[:, 0].min() + half_length, points[:, 0].max() - half_length)
+    corners = np.array([[centre + sx * half_length, sy * half_width, 0.0]
+                        for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))])
+    return Contact(surface_name, surface.frame, corners, **contact_options)
 
 
 class WaistScenario(Scenario):
@@ -118,7 +128,10 @@ class WaistScenario(Scenario):
         controller.push_level("left_hand", hands["left_hand"])
         controller.push_level("com", com)
         controller.push_level("waist", waist)
-        controller.push_level("damping", DampingTask(robot, kd=10.0))
+        trunk = np.isin(robot.actuated_joint_names, body.joint_names("trunk", "neck"))
+        kp = np.where(trunk, TRUNK_KP, 0.0)
+        kd = np.where(trunk, 2.0 * np.sqrt(TRUNK_KP), DAMPING_KD)
+        controller.push_level("damping", DampingTask(robot, kd=kd, posture=robot.q_ref, kp=kp))
         self.tracked_tasks = [*self.reach_tasks.values(), *self.hold_tasks.values(), com, waist]
         self._holding = False
 
