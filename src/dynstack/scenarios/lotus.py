@@ -62,7 +62,9 @@ Talos within its joint limits:
   lengths, Talos (0.14, ±0.23, −0.19): out to the sides); gains kp = 25, kd = 10,
   stiffer on the trunk and neck joints (kp = 400, kd = 40) so that the trunk stays
   upright and the arms, not the trunk, reach for the hands' points;
-* waist: orientation and height held (kp = 50); COM kp = 50; hands kp = 100; right
+* waist: orientation and height held (kp = 50), the height lowered during the shift
+  when it would stretch the right leg towards a straight knee (:func:`waist_drop`; 0
+  on Talos); COM kp = 50; hands kp = 100; right
   sole kp = 200 (kd = 2√kp everywhere but the posture);
 * gaze: the camera's optical axis on a point GAZE_DISTANCE eye heights ahead, at eye
   height (Talos (2, 0, 1.6); kp = 20).
@@ -101,9 +103,25 @@ HAND_VIA_FROM_SHOULDERS = np.array([0.4492, 0.3868, -0.4925])  # arm lengths, ha
 ELBOW_FROM_SHOULDER = np.array([0.179, 0.302, -0.247])  # arm lengths, elbow in the pose
 ELBOW_WEIGHT = 0.3  # of the elbow's pull against the hand's in the pose's reach_posture
 GAZE_DISTANCE = 1.246  # eye heights ahead
+STRETCH_TOLERANCE = 0.01  # leg lengths the COM shift may stretch the right leg (waist_drop)
 DAMPING_KD = 10.0  # 1/s, the "friction" level
 POSTURE_KP = 25.0  # 1/s², its pull to the reference posture
 TRUNK_KP = 400.0  # 1/s², the same on the trunk and neck joints (kd = 2√kp there)
+
+
+def waist_drop(body: Body, shift: np.ndarray) -> float:
+    """How far the waist goes down while the COM is shifted by ``shift`` over the left
+    sole, m: 0 unless the shift would stretch the right leg (hip joint to ankle joint) by
+    more than STRETCH_TOLERANCE leg lengths; then what keeps its q_ref length (a straight
+    knee is singular)."""
+    leg = body.legs["right"]
+    hip, ankle = leg.root, leg.origins[-1]
+    reference = np.linalg.norm(hip - ankle)
+    moved = hip + [shift[0], shift[1], 0.0] - ankle
+    if np.linalg.norm(moved) - reference <= STRETCH_TOLERANCE * body.leg_length:
+        return 0.0
+    horizontal = np.linalg.norm(moved[:2])
+    return float(moved[2] - np.sqrt(max(reference**2 - horizontal**2, 0.0)))
 
 
 def lotus_posture(robot, body: Body) -> np.ndarray:
@@ -198,8 +216,13 @@ class LotusScenario(Scenario):
         posture = MinJerk([0.0, hands_start, t_hands, t_release, t_hands_home],
                           [rest, rest, lotus, lotus, rest])
 
-        waist = SE3Task(robot, robot.frames["waist"], kp=50.0, mask=(0, 0, 1, 1, 1, 1),
-                        name="waist")
+        waist_start = robot.placement(robot.frames["waist"])
+        drop = waist_drop(body, shift)
+        lowered = pin.SE3(waist_start.rotation, waist_start.translation - [0.0, 0.0, drop])
+        waist_path = MinJerkSE3([0.0, t_lift, t_contact, t_centred],
+                                [waist_start, lowered, lowered, waist_start])
+        waist = SE3Task(robot, robot.frames["waist"], reference=waist_path, kp=50.0,
+                        mask=(0, 0, 1, 1, 1, 1), name="waist")
         if "camera" not in robot.frames:
             raise ValueError(f"{robot.name} has no camera role: the lotus gaze task needs an "
                              "optical frame (z forward) in robot.frames['camera']")

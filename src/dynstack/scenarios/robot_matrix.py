@@ -41,10 +41,12 @@ def _progress(label: str):
     tenths = [0]
 
     def report(fraction: float) -> None:
+        report.fraction = fraction
         if fraction >= (tenths[0] + 1) / 10:
             tenths[0] = int(fraction * 10)
             print(f"{label}: {tenths[0] * 10} %", file=sys.stderr, flush=True)
 
+    report.fraction = 0.0
     return report
 
 
@@ -54,11 +56,15 @@ def run_one(robot: str, scenario: str, formulation: str = "red", dt: float = 1e-
     from dynstack.summary import summarize
 
     result = {"robot": robot, "scenario": scenario, "formulation": formulation, "dt": dt}
+    progress = _progress(f"{robot}/{scenario}")
     try:
         run = make(scenario, robot=robot, formulation=formulation, dt=dt)
         run.column_hooks.append(level_rows)
-        log = run.run(progress=_progress(f"{robot}/{scenario}"))
+        log = run.run(progress=progress)
     except Exception as error:  # noqa: BLE001 (a run that stops is a result of the table)
+        if "run" in locals():
+            t = progress.fraction * run.duration
+            result["stopped_at"] = f"t ≈ {t:.1f} s ({run.phase_at(t)})"
         result["error"] = f"{type(error).__name__}: {error}"
         result["traceback"] = traceback.format_exc(limit=3)
         return result
@@ -90,7 +96,7 @@ def run_one(robot: str, scenario: str, formulation: str = "red", dt: float = 1e-
 def cell(result: dict) -> str:
     """One cell of the table."""
     if "error" in result:
-        return f"stopped: {result['error'][:60]}"
+        return f"stopped at {result.get('stopped_at', '?')}"
     text = (f"{result['goals_passed']}/{result['goals_total']} goals, "
             f"{result['nan_cycles']} NaN, {result['failed_cycles']} failed, "
             f"{result['effort_ratio_max']:.2f} τmax, "
@@ -118,7 +124,8 @@ def markdown(results: list[dict]) -> str:
     stopped = [r for r in results if "error" in r]
     if stopped:
         lines += ["", "Runs that stopped:", ""]
-        lines += [f"- {r['robot']} / {r['scenario']}: {r['error']}" for r in stopped]
+        lines += [f"- {r['robot']} / {r['scenario']} at {r.get('stopped_at', '?')}: {r['error']}"
+                  for r in stopped]
     return "\n".join(lines)
 
 
