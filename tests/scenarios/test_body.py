@@ -144,3 +144,26 @@ def test_a_hand_not_below_the_chest_is_refused():
     swapped = Robot(robot.name, robot.model, robot.q_ref, frames, robot.surfaces)
     with pytest.raises(ValueError, match="is not below"):
         Body(swapped)
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_the_lotus_waist_drop_keeps_the_right_leg_length(name):
+    """Lowered by waist_drop and moved by the COM shift, the right hip joint is as far from
+    the right ankle joint as at q_ref (g1, whose shift would stretch it), or the waist is
+    not lowered (Talos: the shift stretches its leg by less than the tolerance)."""
+    from dynstack.scenarios.lotus import STRETCH_TOLERANCE, waist_drop
+
+    body = Body(load_robot(name))
+    leg = body.legs["right"]
+    hip, ankle = leg.root, leg.origins[-1]
+    shift = np.array([0.0, body.legs["left"].end[1] - 0.5 * (leg.end[1] + body.legs["left"].end[1]),
+                      0.0])
+    drop = waist_drop(body, shift)
+    stretched = np.linalg.norm(hip + shift - ankle) - np.linalg.norm(hip - ankle)
+    if stretched <= STRETCH_TOLERANCE * body.leg_length:
+        assert drop == 0.0
+    else:
+        moved = hip + shift - [0.0, 0.0, drop]
+        assert np.linalg.norm(moved - ankle) == pytest.approx(np.linalg.norm(hip - ankle),
+                                                              abs=1e-9)
+    assert (drop == 0.0) == (name == "talos")
