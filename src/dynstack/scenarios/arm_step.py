@@ -77,8 +77,7 @@ numbers below (metres, world frame):
   forward; the arm's posture reference (and the hand's flat orientation) are those of
   :func:`hand_on_table`, the configuration nearest ``q_ref`` that puts the hand flat
   there;
-* step: the right sole goes ``STEP_LENGTH`` (0.60; :func:`step_length` shortens it on a
-  robot whose rear leg would be stretched more than Talos') straight forward (to x = 0.60,
+* step: the right sole goes ``STEP_LENGTH`` (0.60) straight forward (to x = 0.60,
   y = −0.085), then the left sole follows to x = 0.60, y = 0.085. Leg geometry: hip
   pitch axis 0.812 m above the sole with the leg straight, 0.748 m in the initial
   posture; crouched by 0.16 it is at ≈ 0.59 m, and a bent leg (≤ 0.77 m) reaches
@@ -139,7 +138,6 @@ TABLE_DEPTH = 0.5331  # arm lengths of the table top below the crouched left sho
 HAND_APPROACH = 0.0645  # arm lengths above the table before going down onto it
 HAND_RELEASE_LIFT = 0.1289  # arm lengths, hand raised when it leaves the table
 STEP_LENGTH = 0.7389  # leg lengths, forward displacement of the right sole
-REAR_STRETCH = 1.083  # the longest rear-leg stretch of step_length (Talos' at its step)
 STEP_HEIGHT = 0.0985  # leg lengths, sole lift during a step
 TOE_OFF_PITCH = 0.4  # rad, toe-down pitch of the lifted rear foot (its ankle's dorsiflexion limit)
 LANDING_CLEARANCE = 0.00185  # leg lengths, sole height when the contact is made back
@@ -180,24 +178,6 @@ def hand_on_table(robot, body: Body, position: np.ndarray) -> np.ndarray:
     return reach_posture(robot, robot.q_ref, [(surface.frame, position, 1.0)],
                          body.arms["left"].joints, axis=surface.normal_in_frame,
                          direction=(0.0, 0.0, -1.0))
-
-
-def step_length(body: Body) -> float:
-    """The right step, m: STEP_LENGTH leg lengths, shortened where the rear (left) leg
-    would be stretched more than on Talos when the COM goes over the right sole
-    (``REAR_STRETCH``: the distance from the left hip joint, lowered by
-    CROUCH_RIGHT_FOOT above the COM target, to the left ankle joint, in straight
-    hip-to-ankle lengths)."""
-    leg, sole = body.legs["left"], body.soles["right"]
-    hip, ankle = leg.root, leg.origins[-1]
-    straight = float(np.linalg.norm(np.diff(leg.origins, axis=0), axis=1).sum())
-    behind = ((sole.forward - sole.backward) / 2 + COM_ON_RIGHT_FOOT_OFFSET[0] * sole.length
-              - ankle[0])
-    lateral = body.legs["right"].end[1] - ankle[1]
-    vertical = hip[2] - CROUCH_RIGHT_FOOT * body.leg_length - ankle[2]
-    reach = (REAR_STRETCH * straight) ** 2 - lateral**2 - vertical**2
-    longest = np.sqrt(max(reach, 0.0)) - behind
-    return float(min(STEP_LENGTH * body.leg_length, longest))
 
 
 def _sole_step(start: pin.SE3, target: np.ndarray, times, height: float) -> MinJerkSE3:
@@ -246,7 +226,7 @@ class ArmStepScenario(Scenario):
                                           kp=KP_HAND_CONTACT, kd=KD_HAND_CONTACT)
 
         start = {side: robot.placement(s.frame) for side, s in soles.items()}
-        step = np.array([step_length(body), 0.0, LANDING_CLEARANCE * leg])
+        step = np.array([STEP_LENGTH * leg, 0.0, LANDING_CLEARANCE * leg])
         right_landing = start["right"].translation + step
         left_landing = start["left"].translation + step
         # where the soles are held once landed: the landing placement on the ground
