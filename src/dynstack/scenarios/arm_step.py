@@ -11,7 +11,7 @@ Phases (``PHASE_TIMES``, s) and the number of contact bodies:
 1. *reach* [0, 1.8] (2): the COM crouches by ``CROUCH`` while the left hand goes,
    min-jerk, ``HAND_APPROACH`` above its table point, then down onto it (position
    task); an orientation task (one level below the COM) turns the hand plate flat, in
-   the orientation the arm gives it on the table point (:func:`hand_on_table`).
+   the orientation the arm gives it on the table point (:func:`arm_on_table`).
 2. *shift* [1.8, 2.8] (3): the hand contact is added (the catalogue's 6 cm × 3 cm
    ``left_hand`` rectangle, 4 points, normal +z world: the table pushes up) and the hand
    tasks removed; the COM moves forward-left to ``COM_ON_HAND``, in front of the
@@ -75,7 +75,7 @@ numbers below (metres, world frame):
   and ``TABLE_DEPTH`` below the crouched shoulder: (0.30, 0.41), table top 0.75, where
   the crouched robot's left arm puts the hand with the upper arm down and the forearm
   forward; the arm's posture reference (and the hand's flat orientation) are those of
-  :func:`hand_on_table`, the configuration nearest ``q_ref`` that puts the hand flat
+  :func:`arm_on_table`, the configuration nearest ``q_ref`` that puts the hand flat
   there;
 * step: the right sole goes ``STEP_LENGTH`` (0.60) straight forward (to x = 0.60,
   y = −0.085), then the left sole follows to x = 0.60, y = 0.085. Leg geometry: hip
@@ -170,7 +170,7 @@ PHASE_TIMES = {
 }
 
 
-def hand_on_table(robot, body: Body, position: np.ndarray) -> np.ndarray:
+def arm_on_table(robot, body: Body, position: np.ndarray) -> np.ndarray:
     """(nq,) ``q_ref`` with the left arm putting the hand surface flat (its normal down)
     on ``position`` (:func:`reach_posture`, the body as at ``q_ref``): the posture the
     arm's level below keeps, and the flat orientation the hand is turned to."""
@@ -260,7 +260,7 @@ class ArmStepScenario(Scenario):
                             mask=(1, 1, 1, 0, 0, 0), name="left_hand")
         # the arm's posture and the hand's flat orientation on the table, the body as at
         # q_ref: the table point raised by the crouch
-        q_on_table = hand_on_table(robot, body, on_table + [0.0, 0.0, CROUCH * leg])
+        q_on_table = arm_on_table(robot, body, on_table + [0.0, 0.0, CROUCH * leg])
         data = robot.model.createData()
         pin.framesForwardKinematics(robot.model, data, q_on_table)
         flat_rotation = data.oMf[robot.model.getFrameId(hand_surface.frame)].rotation
