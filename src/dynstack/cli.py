@@ -3,6 +3,7 @@
     dynstack run SCENARIO [--formulation red] [--solver active_set] [--robot talos]
                           [--dt 0.001] [--duration S] [--out DIR] [--check-torques]
                           [--sim rigid|mujoco]   # mujoco: the torques drive MuJoCo
+                          [--steps N --stride L --turn DEG]   # walk only
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
     dynstack report RUN_DIR [--no-replay]  # RUN_DIR/index.html and the 3D replays
@@ -60,6 +61,43 @@ def _positive(kind: str):
     return parse
 
 
+def _count(kind: str):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be an integer, got {text!r}") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{kind} must be at least 1, got {text!r}")
+        return value
+    return parse
+
+
+def _finite(kind: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{kind} must be a finite number, got {text!r}")
+        return value
+    return parse
+
+
+WALK_OPTIONS = ("steps", "stride", "turn")
+
+
+def _walk_options(args) -> dict:
+    """The walk's options given on the command line (an error for another scenario)."""
+    given = {name: getattr(args, name) for name in WALK_OPTIONS
+             if getattr(args, name, None) is not None}
+    if given and args.scenario != "walk":
+        raise ValueError(f"--{'/--'.join(given)} only apply to the walk scenario, "
+                         f"not {args.scenario!r}")
+    return given
+
+
 def _formulation_list(text: str) -> list[str]:
     names = [name.strip() for name in text.split(",") if name.strip()]
     unknown = [name for name in names if name not in FORMULATIONS]
@@ -104,6 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--sim", choices=SIMULATORS, default="rigid",
                      help="rigid: the commanded accelerations integrated with rigid contacts; "
                      "mujoco: the torques drive MuJoCo (docs/mujoco.md)")
+    run.add_argument("--steps", type=_count("steps"), default=None,
+                     help="walk: number of steps before the closing one (default 10)")
+    run.add_argument("--stride", type=_finite("stride"), default=None,
+                     help="walk: forward advance per step, m (default: from the leg size)")
+    run.add_argument("--turn", type=_finite("turn"), default=None,
+                     help="walk: total change of heading, degrees (positive: left)")
     common(run, "out")
     compare = commands.add_parser("compare", help="run one scenario with several formulations")
     compare.add_argument("scenario", choices=scenarios)
@@ -225,9 +269,10 @@ class BenchProgress:
 def _build(args, formulations: list[str]) -> list:
     """Every scenario of the command, built (so that a bad option fails before any run)."""
     from dynstack.scenarios import make
+    options = _walk_options(args)
     try:
         return [make(args.scenario, robot=args.robot, formulation=f, solver=args.solver,
-                     dt=args.dt, duration=args.duration) for f in formulations]
+                     dt=args.dt, duration=args.duration, **options) for f in formulations]
     except ImportError as error:  # a scenario listed but not written yet
         raise ValueError(f"scenario {args.scenario!r} is not available: {error}") from None
 
@@ -267,6 +312,10 @@ def _write(args, logs) -> list[Path]:
         written.append(plots.plot_com_zmp(log, out / f"{stem}_com_zmp.png"))
         written.append(plots.plot_forces(log, out / f"{stem}_forces.png"))
         written.append(plots.plot_task_errors(log, out / f"{stem}_task_errors.png"))
+        if "walk" in log.meta:
+            from dynstack import walk_plots
+            written.append(walk_plots.plot_walk_top(log, out / f"{stem}_walk_top.png"))
+            written.append(walk_plots.plot_walk_cops(log, out / f"{stem}_walk_cop.png"))
     timing_stem = f"{scenario}_{logs[0].meta['formulation']}" if len(logs) == 1 else scenario
     if logs[0].meta.get("sim") == "mujoco":
         timing_stem += "_mujoco"
@@ -289,6 +338,11 @@ def _execute(args, formulations: list[str]) -> int:
     if getattr(args, "sim", "rigid") == "mujoco":
         from dynstack.sim.mujoco import format_mujoco_summary
         print(format_mujoco_summary(logs))
+    for log in logs:
+        if "walk" in log.meta:
+            from dynstack.walking.targets import format_walk_targets, walk_targets
+            print(format_walk_targets(walk_targets(log), f"walk targets ({log.meta['formulation']}"
+                                      f", {log.meta.get('sim', 'rigid')})"))
     if not args.no_report:
         from dynstack.report import write_report
         written.append(write_report(args.out))

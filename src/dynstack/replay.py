@@ -354,6 +354,8 @@ def build_replay(log, fps: float = DEFAULT_FPS):
                 g.TriangularMeshGeometry(vertices, faces),
                 g.MeshBasicMaterial(color=COLOURS["polygon"], opacity=0.6))
 
+    _draw_footprints(markers, log.meta, g)
+
     # the animation, one frame per displayed row
     animation = Animation(default_framerate=fps)
     data = viz.data
@@ -428,6 +430,20 @@ def _place(node, position) -> None:
         return
     node.set_property("visible", "boolean", True)
     node.set_property("position", "vector3", [float(x) for x in position])
+
+
+FOOTPRINT_COLOUR = 0x555555  # dark grey
+
+
+def _draw_footprints(markers, meta: dict, geometry) -> None:
+    """The planned footprints of a walk (``meta["walk"]["footprints"]``: polygons (k, 2)
+    on the ground), as static outlines 1 mm above it; nothing for another scenario."""
+    for k, footprint in enumerate(meta.get("walk", {}).get("footprints", [])):
+        polygon = np.asarray(footprint["polygon"], dtype=float)
+        vertices = np.column_stack([polygon, np.full(len(polygon), 0.001)])
+        outline = np.vstack([vertices, vertices[:1]]).T.astype(np.float32)
+        markers[f"footprints/{k}"].set_object(geometry.Line(
+            geometry.PointsGeometry(outline), geometry.LineBasicMaterial(color=FOOTPRINT_COLOUR)))
 
 
 def _support_polygons(support: dict, rows) -> tuple[np.ndarray, list[np.ndarray]]:

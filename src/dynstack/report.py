@@ -37,6 +37,8 @@ FIGURES = (
     ("Contact forces", "_forces.png"),
     ("Task errors", "_task_errors.png"),
     ("Torque check: ‖q̈(τ) − q̈ commanded‖", "_torque_check.png"),
+    ("Walk: footprints, COM, ZMP reference and ZMP (top view)", "_walk_top.png"),
+    ("Walk: centre of pressure of each sole", "_walk_cop.png"),
 )
 REPLAY_SUFFIX = "_replay.html"
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")

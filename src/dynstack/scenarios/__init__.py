@@ -14,6 +14,7 @@ SCENARIOS = {
     "waist": "dynstack.scenarios.waist:WaistScenario",
     "lotus": "dynstack.scenarios.lotus:LotusScenario",
     "arm_step": "dynstack.scenarios.arm_step:ArmStepScenario",
+    "walk": "dynstack.scenarios.walk:WalkScenario",
 }
 
 
