@@ -35,7 +35,7 @@ SIMULATORS = ("rigid", "mujoco")
 EXIT_USAGE = 2
 COMPILE_NOTICE = "dynstack: compiling kernels, first run only"
 COMPILE_NOTICE_DELAY = 5.0  # s: a first cycle slower than this compiles kernels (cached: < 1 s)
-BENCH_SECTIONS = 5  # numbered sections of dynstack.bench.main (the last one optional)
+BENCH_SECTIONS = 6  # numbered sections of dynstack.bench.main (the last one optional)
 
 
 class UsageError(Exception):

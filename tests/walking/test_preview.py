@@ -76,6 +76,21 @@ def test_com_converges_to_a_constant_zmp_and_the_zmp_follows_the_reference():
     assert com[int(1.9 / dt)] > 0.005 and abs(zmp[int(1.0 / dt)]) < 1e-3
 
 
+def test_a_reference_that_moves_within_the_first_horizon_is_tracked_from_the_start():
+    """The walk's case: the COM at rest on a non-zero ZMP reference that changes 0.5 s
+    later (a position-form servo without its constant jumps there)."""
+    dt = 0.005
+    gains = preview_gains(dt, HEIGHT, G)
+    t = np.arange(0.0, 5.0, dt)
+    reference = np.interp(t, [0.0, 0.5, 0.7, 5.0], [0.05, 0.05, 0.15, 0.15])
+    states, zmp = preview_trajectory(reference, gains, np.array([0.05]))
+    # the ZMP steps back to push the COM ahead of the ramp it sees 0.5 s away (2.7 cm);
+    # the position-form law without its constant sent it 27 cm away (c̈ ≈ 3 m/s²)
+    assert np.abs(zmp - reference).max() < 0.03
+    assert np.abs(states[:, 2]).max() < 1.0  # m/s²
+    assert abs(states[-1, 0] - 0.15) < 1e-4
+
+
 def test_model_matrices_integrate_constant_jerk_exactly():
     dt = 0.01
     A, B, C = lipm_matrices(dt, HEIGHT, G)

@@ -8,6 +8,8 @@ Sections (each prints its table as it goes; ``--json`` writes every row):
 4. growth of the cycle cost with the robot, the levels and the contacts;
 5. the one control cycle: a stack with a user's own task against the same stack of
    built-in tasks, and that stack against a frozen earlier commit;
+6. the walk's RED cycle against the waist's, and the walk with hqp and daqp
+   (:mod:`dynstack.bench.walk`; when the config has ``walk_pairs``);
 
 then the goals of issue 6, each said met or MISSED.
 """
@@ -37,6 +39,8 @@ FULL = {
     "profile": [("red", "active_set", 300), ("red", "daqp", 300)],
     "one_cycle_cycles": 3000,
     "one_cycle_pairs": 3,
+    "walk_cycles": None,  # the whole walk (and the whole waist motion)
+    "walk_pairs": 2,
 }
 QUICK = {
     "paper_cycles": {"waist": 150},
@@ -49,6 +53,8 @@ QUICK = {
     "profile": [],
     "one_cycle_cycles": 100,
     "one_cycle_pairs": 1,
+    "walk_cycles": 150,
+    "walk_pairs": 1,
 }
 
 
@@ -522,16 +528,30 @@ def main(
     if baseline is not None:
         one_cycle_rows.append(baseline)
 
+    walk_rows, walk_ratio = [], None
+    if config.get("walk_pairs"):
+        log("\n6. The walk: RED cycle against the waist's (alternating runs), hqp and daqp")
+        from dynstack.bench.walk import walk_section
+
+        walk_rows, walk_ratio = walk_section(config.get("walk_cycles"), config["walk_pairs"],
+                                             log)
+        print_rows(walk_rows, log)
+        verdict = ("met" if walk_ratio["walk_over_waist"] <= walk_ratio["goal"] else "MISSED")
+        log(f"  walk / waist RED cycle median: {_fmt(walk_ratio['walk_over_waist'], 2)} (goal "
+            f"≤ {walk_ratio['goal']}) {verdict}; pairs (walk, waist, ratio): "
+            + ", ".join(f"({w:.0f}, {k:.0f}, {r:.2f})" for w, k, r in walk_ratio["pairs"]))
+
     for kind, group in (("paper", paper_rows), ("tsid", tsid_rows), ("placo", placo_rows),
                         ("growth", growth_rows)):
         for r in group:
             r.setdefault("kind", kind)
-    rows = paper_rows + backend_rows + tsid_rows + placo_rows + growth_rows + one_cycle_rows
+    rows = (paper_rows + backend_rows + tsid_rows + placo_rows + growth_rows + one_cycle_rows
+            + walk_rows)
     goal_rows = goals(rows, ratio_rows)
 
     profiles = []
     if config.get("profile"):
-        log("\n6. Where the time goes (py-spy, samples inside Controller.step)")
+        log("\n7. Where the time goes (py-spy, samples inside Controller.step)")
         from dynstack.bench.profile import profile
 
         for formulation, solver, cycles in config["profile"]:
@@ -562,6 +582,7 @@ def main(
         "tsid": tsid_info,
         "placo": placo_info,
         "profiles": profiles,
+        "walk": walk_ratio,
         "notes": notes,
         "elapsed_s": time.perf_counter() - began,
     }

@@ -7,17 +7,19 @@ The cart-table model of one horizontal axis, sampled at T with the jerk u as inp
 A = [[1, T, T²/2], [0, 1, T], [0, 0, 1]], B = (T³/6, T²/2, T), C = (1, 0, −z_c/g), z_c
 the constant COM height above the ground and p the ZMP. The preview servo (Katayama's
 augmented system, as in Kajita's paper) adds the integral of the ZMP error e = p − p_ref
-to the state: X = (Σe, x), Ã = [[1, C A], [0, A]], B̃ = (C B, B), and minimises
-Σ q_e e² + r u². With P the solution of the discrete algebraic Riccati equation of
+to the state, in increments: X_k = (e_k, x_k − x_{k−1}), Ã = [[1, C A], [0, A]],
+B̃ = (C B, B), input Δu_k = u_k − u_{k−1}, and minimises Σ q_e e_k² + r Δu_k². With P the solution of the discrete algebraic Riccati equation of
 (Ã, B̃, diag(q_e, 0, 0, 0), r)::
 
-    u_k = −G_i Σ_{j≤k} e_j − G_x x_k − Σ_{j=1}^{N} G_d(j) p_ref(k + j)
+    Δu_k = −G_i e_k − G_x (x_k − x_{k−1}) − Σ_{j=1}^{N} G_d(j) (p_ref(k + j) − p_ref(k + j − 1))
 
     K = (r + B̃ᵀ P B̃)⁻¹ B̃ᵀ P Ã = (G_i, G_x),   A_c = Ã − B̃ K,
     G_d(1) = −G_i,  G_d(j) = (r + B̃ᵀ P B̃)⁻¹ B̃ᵀ X_{j−1},  X_1 = −A_cᵀ P Ĩ,  X_j = A_cᵀ X_{j−1},
 
-Ĩ = (1, 0, 0, 0) (the preview of the reference's increments, summed into positions).
-
+Ĩ = (1, 0, 0, 0), u_k = u_{k−1} + Δu_k: the law in increments, from a system at rest
+before k = 0 (u_{−1} = 0, x_{−1} = x_0, p_ref(−1) = p_ref(0)). Its sum over k, the
+position form of Kajita's paper, needs a constant Σ_j G_d(j) p_ref(j − 1) besides, which
+is not 0 when the reference changes within the first horizon (the walk's does).
 The references past the end of the given one are held at its last value.
 """
 
@@ -29,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-#: Weights of Kajita's paper: ZMP error 1, jerk 1e-6 (SI units).
+#: Weights of Kajita's paper: ZMP error 1, jerk increment 1e-6 (SI units).
 ZMP_ERROR_WEIGHT = 1.0
 JERK_WEIGHT = 1e-6
 #: Preview horizon (s): the gains G_d(j) have vanished well before it (≈ 2 time constants
@@ -117,7 +119,8 @@ def preview_trajectory(zmp_reference, gains: PreviewGains, initial) -> tuple[np.
         zmp_reference: (n,) or (n, d) reference p_ref at the times k T, k = 0..n−1 (one
             column per horizontal axis).
         gains: :func:`preview_gains`.
-        initial: (d,) COM position at k = 0 (at rest) or (3, d) (c, ċ, c̈).
+        initial: (d,) COM position at k = 0 (at rest) or (3, d) (c, ċ, c̈), the state
+            held before k = 0.
 
     Returns:
         (states (n, 3, d): (c, ċ, c̈) at k T, zmp (n, d): C x_k, the model's ZMP).
@@ -140,13 +143,14 @@ def preview_trajectory(zmp_reference, gains: PreviewGains, initial) -> tuple[np.
     padded = np.vstack([reference, np.repeat(reference[-1:], n_preview, axis=0)])
     states = np.empty((n, 3, d))
     zmp = np.empty((n, d))
-    integral = np.zeros(d)
+    increments = np.diff(np.vstack([reference[:1], padded]), axis=0)  # Δp_ref(k), k = 0..
+    u, previous = np.zeros(d), state.copy()
     for k in range(n):
         states[k] = state
         zmp[k] = C @ state
-        integral += zmp[k] - reference[k]
-        u = (-gains.integral * integral - gains.state @ state
-             - gains.preview @ padded[k + 1:k + 1 + n_preview])
+        u = u - (gains.integral * (zmp[k] - reference[k]) + gains.state @ (state - previous)
+                 + gains.preview @ increments[k + 1:k + 1 + n_preview])
+        previous = state
         state = A @ state + np.outer(B, u)
     if squeeze:
         return states[:, :, 0], zmp[:, 0]
