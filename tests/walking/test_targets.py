@@ -25,11 +25,16 @@ def synthetic_log(zmp_xy, slip=0.0, final_base=(1.0, 0.0), status="OPTIMAL", tau
 
 def test_zmp_fraction_matches_a_point_in_polygon_test():
     rng = np.random.default_rng(3)
-    zmp = rng.uniform(-0.12, 0.12, size=(400, 2))
+    zmp = rng.uniform(-0.12, 0.12, size=(600, 2))
+    # away from the edges by more than the tolerance (ZMP_TOLERANCE, 1 mm)
+    zmp = zmp[np.abs(np.abs(zmp).max(axis=1) - 0.1) > 2e-3][:400]
     targets = walk_targets(synthetic_log(zmp))
     inside = Path(SQUARE[:, :2]).contains_points(zmp)
     assert targets["zmp_inside"] == pytest.approx(inside.mean())
     assert targets["zmp_cycles"] == 400
+    # 0.5 mm outside an edge counts as inside, 1.5 mm does not
+    assert walk_targets(synthetic_log(np.array([[0.1005, 0.0]])))["zmp_inside"] == 1.0
+    assert walk_targets(synthetic_log(np.array([[0.1015, 0.0]])))["zmp_inside"] == 0.0
     assert not targets["met"]  # about 70 % inside
 
 

@@ -27,7 +27,10 @@ FALL_HEIGHT_FRACTION = 0.8
 BASE_TOLERANCE = 0.05  # m
 SLIP_TOLERANCE = 5e-3  # m per stance
 ZMP_INSIDE = 0.98  # fraction of the cycles
-ZMP_TOLERANCE = 1e-4  # m outside the polygon still counted inside (round-off on the edges)
+#: m outside the polygon still counted inside: a sole that landed holds its contact at the
+#: landing clearance (1 mm) above the ground in the rigid simulation, which moves the ZMP on
+#: z = 0 by up to μ × 1 mm from the centre of pressure of its points
+ZMP_TOLERANCE = 1e-3
 
 
 def zmp_inside_fraction(log, zmp) -> tuple[float, int]:
