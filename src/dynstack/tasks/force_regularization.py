@@ -34,6 +34,7 @@ class ForceRegularization(Task):
                 f"reference must be None, 'zero' or a dict name -> forces, got {reference!r}"
             )
         self.reference = reference
+        self._rows_cache = None
         self._weight_force = -robot.mass * np.asarray(robot.gravity, dtype=float)
 
     @property
@@ -71,12 +72,18 @@ class ForceRegularization(Task):
                          on_forces=True, on_qdd=False)
 
     def write_rows(self, robot, contacts: Mapping, t: float, block) -> None:
-        reference = self.reference_forces(contacts)
+        # the weight sharing and "zero" targets depend on the contact layout alone: built
+        # once per layout (a dict reference is read at every call)
+        if isinstance(self.reference, Mapping):
+            layout = None
+        else:
+            layout = (tuple((name, contact.n_points) for name, contact in contacts.items()),
+                      self._weight, self.reference)
+        cached = self._rows_cache
+        if layout is None or cached is None or cached[0] != layout:
+            reference = self.reference_forces(contacts)
+            lower = self._weight * np.concatenate([reference[name] for name in contacts])
+            cached = self._rows_cache = (layout, lower)
         np.fill_diagonal(block.E_f, self._weight)
-        start = 0
-        for name in contacts:
-            size = reference[name].shape[0]
-            block.lower[start : start + size] = reference[name]
-            start += size
-        block.lower *= self._weight
-        block.upper[:] = block.lower
+        block.lower[:] = cached[1]
+        block.upper[:] = cached[1]
