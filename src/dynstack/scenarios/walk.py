@@ -16,14 +16,16 @@ footprint; at touchdown the task is removed and the contact made again on the fo
 ``ramp``. Stack::
 
     (40) ≺ torque limits ≺ joint limits ≺ [swing foot] ≺ COM ≺ base orientation
-         ≺ posture ≺ force regularization
+         ≺ posture [≺ force regularization, hqp and pinv]
 
 (the torque limits are the first level of every scenario; they and the joint limits are
 both bounds on the motion the robot can make, and hold together in this motion). The
-base orientation follows the mean heading of the feet. The force regularization picks,
-among the double-support force distributions the levels above leave free, the one
-closest to an even share (as in ``lotus``: without it a strict hierarchy leaves the
-internal forces to the solver's last step).
+base orientation follows the mean heading of the feet. With the explicit HQP (and PINV)
+a force regularization closes the stack: it picks, among the double-support force
+distributions the levels above leave free, the one closest to an even share (as in
+``lotus``, where the explicit HQP's own last step put forces on the friction pyramid's
+edge). RED spends its last freedom on min ‖(u, ψ)‖, the least internal forces K ψ, and
+the level would add 24 rows to every RED cycle.
 
 Sizes are measured on the robot: the durations are multiples of the pendulum's time
 constant √(z_c / g), the default stride and the step height fractions of the waist height
@@ -200,7 +202,8 @@ class WalkScenario(Scenario):
         controller.push_level("com", com)
         controller.push_level("base_orientation", base)
         controller.push_level("posture", PostureTask(robot, robot.q_ref, kp=KP_POSTURE))
-        controller.push_level("force_regularization", ForceRegularization(robot))
+        if controller.formulation.name != "red":
+            controller.push_level("force_regularization", ForceRegularization(robot))
         self.tracked_tasks = [*self.swing.values(), com, base]
         self.column_hooks.append(self._reference_columns)
 
