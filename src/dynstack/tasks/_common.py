@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from dynstack.tasks.trajectories import Constant, MinJerk
+from dynstack.tasks.trajectories import Constant, MinJerk, Sampled
 
 
 def gain(argname: str, value, size: int) -> np.ndarray:
@@ -123,10 +123,11 @@ def is_trajectory(value) -> bool:
 
 
 def array_sampler(trajectory, size: int):
-    """``trajectory.sample`` when it returns float arrays of shape (size,) (``Constant``
-    and ``MinJerk`` of vectors), else a wrapper broadcasting its samples to such arrays:
-    what the numba kernels of the tasks take."""
-    if isinstance(trajectory, (Constant, MinJerk)) and np.shape(trajectory.sample(0.0)[0]) == (size,):
+    """``trajectory.sample`` when it returns float arrays of shape (size,) (``Constant``,
+    ``MinJerk`` and ``Sampled`` of vectors), else a wrapper broadcasting its samples to
+    such arrays: what the numba kernels of the tasks take."""
+    if (isinstance(trajectory, (Constant, MinJerk, Sampled))
+            and np.shape(trajectory.sample(0.0)[0]) == (size,)):
         return trajectory.sample
 
     def sample(t: float):

@@ -19,17 +19,20 @@ import math
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 #: Largest distance (rad) of the end rotation from a world-z rotation of the start one.
 ROTATION_TOLERANCE = 1e-6
 
 
+@njit(cache=True)
 def _min_jerk(s: float) -> tuple[float, float, float]:
     """σ(s), σ'(s), σ''(s) of 10 s³ − 15 s⁴ + 6 s⁵."""
     return (s ** 3 * (10 - 15 * s + 6 * s * s), 30 * s * s * (1 - s) ** 2,
             60 * s * (1 - s) * (1 - 2 * s))
 
 
+@njit(cache=True)
 def _bump(s: float) -> tuple[float, float, float]:
     """b(s), b'(s), b''(s) of 64 s³ (1 − s)³."""
     return (64 * s ** 3 * (1 - s) ** 3, 192 * s * s * (1 - s) ** 2 * (1 - 2 * s),
@@ -43,6 +46,35 @@ def _yaw_of(rotation: np.ndarray) -> float:
 def _rz(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@njit(cache=True)
+def swing_sample(start, delta, turn, height, lift, touchdown, t, H, motion):
+    """H (4, 4), motion (2, 6) = the placement, velocity and acceleration at ``t`` of the
+    swing from the placement ``start`` (4, 4) by ``delta`` (3,) and ``turn`` (rad about
+    world z), ``height`` above the straight line at mid-swing (module docstring)."""
+    duration = touchdown - lift
+    s = min(max((t - lift) / duration, 0.0), 1.0)
+    sigma, dsigma, ddsigma = _min_jerk(s)
+    bump, dbump, ddbump = _bump(s)
+    rate, rate2 = (1.0 / duration, 1.0 / duration ** 2) if 0.0 < s < 1.0 else (0.0, 0.0)
+    c, sn = math.cos(sigma * turn), math.sin(sigma * turn)
+    for j in range(3):
+        H[0, j] = c * start[0, j] - sn * start[1, j]
+        H[1, j] = sn * start[0, j] + c * start[1, j]
+        H[2, j] = start[2, j]
+        H[j, 3] = start[j, 3] + sigma * delta[j]
+        H[3, j] = 0.0
+        motion[0, j] = dsigma * rate * delta[j]
+        motion[1, j] = ddsigma * rate2 * delta[j]
+        motion[0, 3 + j] = 0.0
+        motion[1, 3 + j] = 0.0
+    H[3, 3] = 1.0
+    H[2, 3] += height * bump
+    motion[0, 2] += height * dbump * rate
+    motion[1, 2] += height * ddbump * rate2
+    motion[0, 5] = dsigma * rate * turn
+    motion[1, 5] = ddsigma * rate2 * turn
 
 
 class SwingTrajectory:
@@ -69,26 +101,14 @@ class SwingTrajectory:
         self.lift, self.touchdown, self.height = float(lift), float(touchdown), float(height)
         self._turn = turn
         self._delta = end.translation - start.translation
+        self._start_h = start.homogeneous.copy()
 
     def sample_homogeneous(self, t: float):
-        """(H (4, 4), motion (2, 6): velocity and acceleration) at ``t``."""
-        duration = self.touchdown - self.lift
-        s = min(max((t - self.lift) / duration, 0.0), 1.0)
-        sigma, dsigma, ddsigma = _min_jerk(s)
-        bump, dbump, ddbump = _bump(s)
-        inside = 0.0 < s < 1.0
-        rate, rate2 = (1.0 / duration, 1.0 / duration ** 2) if inside else (0.0, 0.0)
-        H = np.eye(4)
-        H[:3, 3] = self.start.translation + sigma * self._delta
-        H[2, 3] += self.height * bump
-        H[:3, :3] = _rz(sigma * self._turn) @ self.start.rotation
-        motion = np.zeros((2, 6))
-        motion[0, :3] = dsigma * rate * self._delta
-        motion[0, 2] += self.height * dbump * rate
-        motion[0, 5] = dsigma * rate * self._turn
-        motion[1, :3] = ddsigma * rate2 * self._delta
-        motion[1, 2] += self.height * ddbump * rate2
-        motion[1, 5] = ddsigma * rate2 * self._turn
+        """(H (4, 4), motion (2, 6): velocity and acceleration) at ``t``
+        (:func:`swing_sample`)."""
+        H, motion = np.empty((4, 4)), np.empty((2, 6))
+        swing_sample(self._start_h, self._delta, self._turn, self.height, self.lift,
+                     self.touchdown, float(t), H, motion)
         return H, motion
 
     def sample(self, t: float):
