@@ -15,6 +15,7 @@ SCENARIOS = {
     "waist": "dynstack.scenarios.waist:WaistScenario",
     "lotus": "dynstack.scenarios.lotus:LotusScenario",
     "arm_step": "dynstack.scenarios.arm_step:ArmStepScenario",
+    "walk": "dynstack.scenarios.walk:WalkScenario",
 }
 
 
