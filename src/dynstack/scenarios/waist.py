@@ -60,19 +60,21 @@ SOLE_SURFACES = ("left_sole", "right_sole")
 
 def ankle_support(robot, surface_name: str, **contact_options) -> Contact:
     """The sole contact reduced to the paper's rectangle under the ankle: SUPPORT_LENGTH
-    × SUPPORT_WIDTH of the sole, centred on its frame, moved forward or back (inside the
-    sole) just enough that the COM of the current posture lies over its inner half
-    along the foot (``contact_options``: the :class:`Contact` arguments)."""
+    × SUPPORT_WIDTH of the sole, centred on its frame (the ankle), stretched forward or
+    back (inside the sole) just enough that the COM of the current posture lies at least
+    a quarter of that length inside it (``contact_options``: the :class:`Contact`
+    arguments). The ankle stays inside: a rectangle shifted off it to the COM leaves the
+    ZMP no room on the ankle's side, where the reach takes it."""
     surface = robot.surfaces[surface_name]
     points = np.asarray(surface.points)
     extent = np.ptp(points[:, :2], axis=0)
     half_length, half_width = SUPPORT_LENGTH * extent[0] / 2, SUPPORT_WIDTH * extent[1] / 2
     placement = robot.placement(surface.frame)
     com_x = (placement.rotation.T @ (robot.com - placement.translation))[0]
-    centre = np.clip(0.0, com_x - half_length / 2, com_x + half_length / 2)
-    centre = np.clip(centre, points[:, 0].min() + half_length, points[:, 0].max() - half_length)
-    corners = np.array([[centre + sx * half_length, sy * half_width, 0.0]
-                        for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))])
+    front = np.clip(max(half_length, com_x + half_length / 2), None, points[:, 0].max())
+    back = np.clip(min(-half_length, com_x - half_length / 2), points[:, 0].min(), None)
+    corners = np.array([[x, sy * half_width, 0.0]
+                        for x, sy in ((front, 1), (front, -1), (back, -1), (back, 1))])
     return Contact(surface_name, surface.frame, corners, **contact_options)
 
 
