@@ -40,9 +40,9 @@ def test_waist_reach_keeps_balance_and_meets_its_goals(reach_logs, formulation):
     assert np.all(np.abs(total_fz - weight) < 0.3 * weight)
 
 
-#: the scenario's sizes measured on each (body.py); g1's reach breaks down in the tight
-#: ankle rectangles (docs/scenarios.md, "What does not run")
-OTHER_HUMANOIDS = ("romeo",)
+#: the scenario's sizes measured on each (body.py); g1's COM stands 4.8 cm in front of its
+#: ankles, which the ankle rectangle must then stretch to (test_ankle_support_...)
+OTHER_HUMANOIDS = ("romeo", "g1")
 
 
 @pytest.mark.parametrize("robot", OTHER_HUMANOIDS)
@@ -100,3 +100,31 @@ def test_the_torques_stay_within_the_efforts(formulation):
     unbounded = make("waist", formulation=formulation, dt=1e-3, duration=EFFORT_HORIZON)
     unbounded.controller.remove_level("torque_limits")
     assert summarize(unbounded.run())["effort_ratio_max"] > 1.2
+
+
+@pytest.mark.parametrize("robot_name", ["talos", "g1", "romeo"])
+def test_ankle_support_holds_the_ankle_and_the_com_inside_the_sole(robot_name):
+    """The rectangle's corners, recomputed from the sole and the COM in closed form: the
+    paper's SUPPORT_LENGTH x SUPPORT_WIDTH around the ankle (the sole frame's origin),
+    its front and back edges moved out to a quarter length past the COM's projection,
+    never past the sole; Talos (COM 6 mm from its ankle) keeps the centred rectangle."""
+    from dynstack.robot import load_robot
+    from dynstack.scenarios import waist
+
+    robot = load_robot(robot_name)
+    surface = robot.surfaces["left_sole"]
+    sole = np.asarray(surface.points)
+    length, width = np.ptp(sole[:, 0]), np.ptp(sole[:, 1])
+    half = waist.SUPPORT_LENGTH * length / 2
+    placement = robot.placement(surface.frame)
+    com_x = (placement.rotation.T @ (robot.com - placement.translation))[0]
+    contact = waist.ankle_support(robot, "left_sole")
+    corners = np.asarray(contact.points)
+    front, back = corners[:, 0].max(), corners[:, 0].min()
+    assert front == pytest.approx(min(max(half, com_x + half / 2), sole[:, 0].max()))
+    assert back == pytest.approx(max(min(-half, com_x - half / 2), sole[:, 0].min()))
+    assert np.ptp(corners[:, 1]) == pytest.approx(waist.SUPPORT_WIDTH * width)
+    assert back <= 0.0 <= front
+    if robot_name == "talos":
+        assert (front, back) == pytest.approx((half, -half), abs=1e-12)
+    assert back + half / 2 - 1e-12 <= com_x <= front - half / 2 + 1e-12
