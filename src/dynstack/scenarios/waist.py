@@ -21,7 +21,8 @@ Distances are fractions of sizes measured on the robot (:class:`~dynstack.scenar
 metres on Talos in brackets, world frame, robot facing +x):
 
 * ankle rectangle: SUPPORT_LENGTH × SUPPORT_WIDTH of the sole's length and width
-  (Talos: 5 cm × 3 cm, the paper's);
+  (Talos: 5 cm × 3 cm, the paper's), lengthened towards the COM where the COM stands
+  off the ankle (:func:`ankle_support`);
 * waist rectangle: y = ±WAIST_HALF_WIDTH leg lengths (paper: ±0.10 on HRP-2; Talos
   ±0.07), z from the reference waist height − WAIST_TOP_DROP down to
   − WAIST_BOTTOM_DROP leg lengths (paper: a 0.30 m stroke from 0.65 to 0.35 on HRP-2;
