@@ -27,14 +27,19 @@ def reach_logs():
 @pytest.mark.parametrize("formulation", ["red", "hqp"])
 def test_waist_reach_keeps_balance_and_meets_its_goals(reach_logs, formulation):
     log = reach_logs[formulation]
+    assert summarize(log)["zmp_defined_cycles"] == len(log)
+    assert_balanced_reach(log)
+
+
+def assert_balanced_reach(log):
+    """No NaN, the ZMP in the support rectangles, unilateral forces, the reach goals met
+    and the feet carrying the robot's weight (no free fall, no jump)."""
     summary = summarize(log)
     assert not summary["nan"], summary["nan_columns"]
-    assert summary["zmp_defined_cycles"] == len(log)
     assert summary["zmp_outside_mm"] <= 1.0
     assert summary["min_normal_force"] >= -1e-6
     reach_goals = [g for g in summary["goals"] if g["phase"] == "reach"]
     assert reach_goals and all(g["passed"] for g in reach_goals), reach_goals
-    # the feet carry the robot's weight (no free fall, no jump)
     total_fz = sum(log[f"force/{c}"][..., 2].sum(axis=1) for c in log.names("force"))
     weight = log.meta["mass"] * 9.81
     assert np.all(np.abs(total_fz - weight) < 0.3 * weight)
@@ -50,16 +55,8 @@ def test_waist_reach_on_other_humanoids(robot):
     """The same reach, its distances measured on another robot (dt = 4 ms): balance kept
     in the tight ankle rectangles, the reach goals met, the weight on the feet."""
     log = make("waist", robot=robot, formulation="red", dt=0.004, duration=REACH_HORIZON).run()
-    summary = summarize(log)
-    assert not summary["nan"], summary["nan_columns"]
-    assert set(summary["statuses"]) == {"OPTIMAL"}
-    assert summary["zmp_outside_mm"] <= 1.0
-    assert summary["min_normal_force"] >= -1e-6
-    reach_goals = [g for g in summary["goals"] if g["phase"] == "reach"]
-    assert reach_goals and all(g["passed"] for g in reach_goals), reach_goals
-    total_fz = sum(log[f"force/{c}"][..., 2].sum(axis=1) for c in log.names("force"))
-    weight = log.meta["mass"] * 9.81
-    assert np.all(np.abs(total_fz - weight) < 0.3 * weight)
+    assert set(summarize(log)["statuses"]) == {"OPTIMAL"}
+    assert_balanced_reach(log)
 
 
 def test_red_and_hqp_make_the_same_motion(reach_logs):
