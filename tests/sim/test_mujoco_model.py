@@ -171,10 +171,12 @@ def test_an_unstable_step_raises(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to ./MUJOCO_LOG.TXT
     robot = load_robot("talos")
     mj = build_mujoco_model(robot)
-    mj.step()  # at rest on the floor: fine
+    for _ in range(3):
+        mj.step()  # at rest on the floor: fine
     mj.data.qvel[10] = 1e12
-    with pytest.raises(FloatingPointError, match="BADQVEL"):
-        mj.step()
+    with pytest.raises(FloatingPointError, match=r"BADQVEL .*t = 0\.003 s"):
+        mj.step()  # the time of the step that failed, not that of the reset state
+    assert mj.data.time < 0.003  # MuJoCo went on from its reset state
     mj.set_state(robot.q_ref, np.zeros(robot.nv))  # clears the warning
     mj.step()
     with pytest.raises(ValueError, match="tau has shape"):

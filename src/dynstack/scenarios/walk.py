@@ -44,6 +44,7 @@ import pinocchio as pin
 
 from dynstack.contacts import Contact
 from dynstack.scenarios.base import Phase, Scenario
+from dynstack.scenarios.body import Body
 from dynstack.tasks import ComTask, ForceRegularization, JointLimits, PostureTask, SE3Task
 from dynstack.tasks.trajectories import Sampled, SampledSE3
 from dynstack.walking import SwingTrajectory, plan_footsteps, preview_gains, preview_trajectory
@@ -62,6 +63,8 @@ KP_POSTURE = 10.0
 KP_SOLE_CONTACT, KD_SOLE_CONTACT = 100.0, 20.0  # sole contact corrector (rigid contacts hold)
 FOOT_GOAL, COM_GOAL = 5e-3, 2e-2  # error norms at the end of a swing and of the walk
 BASE_SAMPLE_DT = 0.02  # s, sampling of the base orientation reference
+#: rad, the least knee bend the walk starts from (Talos stands at 0.86, romeo at 0.70)
+WALK_KNEE_BEND = 0.7
 
 
 def _yaw(rotation) -> float:
@@ -70,6 +73,26 @@ def _yaw(rotation) -> float:
 
 def _rz(angle: float) -> np.ndarray:
     return pin.rpy.rpyToMatrix(0.0, 0.0, angle)
+
+
+def walking_crouch(body: Body) -> float:
+    """How far (m) the walk lowers the COM before the first step: the drop of the hip
+    that bends a planar leg, of the robot's thigh and shank (the joints before and after
+    the knee), by ``WALK_KNEE_BEND`` from its reference posture (the larger of the two
+    legs); 0 for a robot whose reference knees bend as much (Talos, romeo). A stance knee
+    near straight is singular, and the walk's constant COM height stretches it further at
+    the end of each stance: g1, whose reference knees are nearly straight (0.06 rad),
+    fell in MuJoCo in its second step; lowered by this (2.8 cm) it walks, its knees bent
+    by 0.41 rad (its pelvis moves back as it crouches, so they bend less than the planar
+    leg's)."""
+    crouch = 0.0
+    for leg in body.legs.values():
+        k = leg.middle_joint()
+        hip, knee, ankle = leg.origins[k - 1], leg.origins[k], leg.origins[k + 1]
+        thigh, shank = np.linalg.norm(knee - hip), np.linalg.norm(ankle - knee)
+        bent = math.sqrt(thigh ** 2 + shank ** 2 + 2 * thigh * shank * math.cos(WALK_KNEE_BEND))
+        crouch = max(crouch, float(np.linalg.norm(ankle - hip)) - bent)
+    return crouch
 
 
 def sole_surfaces(robot) -> dict:
@@ -98,6 +121,8 @@ class WalkScenario(Scenario):
         single_support, double_support: durations, s (default: from the pendulum's time
             constant).
         step_height: swing height, m (default ``STEP_HEIGHT_FRACTION`` of the waist height).
+        crouch: how far the COM goes down during the start phase, m; the walk runs at the
+            lowered height (default :func:`walking_crouch`: 0 on Talos, 2.8 cm on g1).
     """
 
     name = "walk"
@@ -105,10 +130,10 @@ class WalkScenario(Scenario):
     def __init__(self, robot="talos", steps: int = 10, stride: float | None = None,
                  turn: float = 0.0, lateral: float = 0.0, single_support: float | None = None,
                  double_support: float | None = None, step_height: float | None = None,
-                 **options):
+                 crouch: float | None = None, **options):
         self.walk_options = {"steps": steps, "stride": stride, "turn": turn, "lateral": lateral,
                                  "single_support": single_support, "double_support": double_support,
-                                 "step_height": step_height}
+                                 "step_height": step_height, "crouch": crouch}
         super().__init__(robot, **options)
 
     # -- plan -------------------------------------------------------------------------------
@@ -119,7 +144,8 @@ class WalkScenario(Scenario):
         self.ground = float(np.mean([p.translation[2] for p in placements.values()]))
         waist = robot.placement(robot.frames["waist"])
         waist_height = waist.translation[2] - self.ground
-        height = float(robot.com[2] - self.ground)
+        crouch = walking_crouch(Body(robot)) if o["crouch"] is None else float(o["crouch"])
+        height = float(robot.com[2] - self.ground) - crouch
         gravity = float(np.linalg.norm(robot.gravity))
         tau = math.sqrt(height / gravity)
         stride = STRIDE_FRACTION * waist_height if o["stride"] is None else float(o["stride"])
@@ -141,7 +167,10 @@ class WalkScenario(Scenario):
         zmp_ref = self.plan.zmp_reference(times, centres, robot.com[:2])
         gains = preview_gains(PREVIEW_DT, height, gravity)
         states, _ = preview_trajectory(zmp_ref, gains, robot.com[:2])
-        com = np.column_stack([states[:, 0, :], np.full(len(times), robot.com[2])])
+        start = self.plan.steps[0].lift
+        s = np.clip(times / (0.8 * start), 0.0, 1.0)
+        z = robot.com[2] - crouch * s ** 3 * (10 - 15 * s + 6 * s * s)
+        com = np.column_stack([states[:, 0, :], z])
         self.com_reference = Sampled(times, com)
         self._zmp_times, self._zmp_ref = times, zmp_ref
         # the base's (root joint's) planned final position: its initial offset from the

@@ -143,13 +143,14 @@ class MujocoRobot:
         position, velocity or acceleration not finite or huge: it then resets its state
         to the model's reference and goes on, which a check must not take for a run."""
         mujoco = import_mujoco()
+        time = self.data.time  # MuJoCo's reset sets it back to 0
         mujoco.mj_step(self.model, self.data)
         for kind in ("BADQPOS", "BADQVEL", "BADQACC"):
             warning = self.data.warning[getattr(mujoco.mjtWarning, f"mjWARN_{kind}")]
             if warning.number > 0:
                 raise FloatingPointError(f"MuJoCo's state of {self.robot.name} became unstable "
                                          f"({kind} at dof {warning.lastinfo}, t = "
-                                         f"{self.data.time:.3f} s); MuJoCo reset it")
+                                         f"{time:.3f} s); MuJoCo reset it")
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.to_pinocchio(self.data.qpos, self.data.qvel)
