@@ -3,7 +3,7 @@
     dynstack run SCENARIO [--formulation red] [--solver active_set] [--robot ROBOT]
                           [--dt 0.001] [--duration S] [--out DIR] [--check-torques]
                           [--sim rigid|mujoco]   # mujoco: the torques drive MuJoCo
-                          [--steps N --stride L --turn DEG]   # walk only
+                          [--steps N --stride L --lateral L --turn DEG]   # walk only
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
     dynstack report RUN_DIR [--no-replay]  # RUN_DIR/index.html and the 3D replays
@@ -87,7 +87,7 @@ def _finite(kind: str):
     return parse
 
 
-WALK_OPTIONS = ("steps", "stride", "turn")
+WALK_OPTIONS = ("steps", "stride", "lateral", "turn")
 
 
 def _walk_options(args) -> dict:
@@ -150,6 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="walk: number of steps before the closing one (default 10)")
     run.add_argument("--stride", type=_finite("stride"), default=None,
                      help="walk: forward advance per step, m (default: from the leg size)")
+    run.add_argument("--lateral", type=_finite("lateral"), default=None,
+                     help="walk: leftward advance per step, m (default 0)")
     run.add_argument("--turn", type=_finite("turn"), default=None,
                      help="walk: total change of heading, degrees (positive: left)")
     common(run, "out")
