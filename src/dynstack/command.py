@@ -51,7 +51,8 @@ class Command:
     """Accelerations, torques and contact forces of one cycle, with their diagnostics.
 
     ``forces`` maps each active contact to its point forces (k, 3), world frame, applied
-    by the environment on the robot; ``wrenches`` the resulting 6D wrench (force,
+    by the environment on the robot (a :class:`~dynstack.surface_contact.SurfaceContact`:
+    its wrench (F, M) (6,) at the surface's centre); ``wrenches`` the resulting 6D wrench (force,
     moment) at the contact frame origin in world axes; ``cops`` the centre of pressure
     of each contact (NaN for a contact that carries at most
     :func:`dynstack.contacts.unloaded_force`) and ``zmp`` the global ZMP (None without
@@ -81,7 +82,7 @@ class Command:
 
     @property
     def f(self) -> np.ndarray:
-        """All point forces stacked in contact order (3K,)."""
+        """All the contacts' blocks of f stacked in contact order."""
         if not self.forces:
             return np.zeros(0)
         return np.concatenate([v.ravel() for v in self.forces.values()])

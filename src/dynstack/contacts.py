@@ -1,5 +1,10 @@
 """Rigid contacts of robot bodies through sets of 3D point forces.
 
+(A surface contact whose force variable is one 6D wrench instead:
+:class:`dynstack.surface_contact.SurfaceContact`, a subclass; what the contact set and
+the formulations read of a contact is the same for both: ``n_forces``, ``X``,
+``force_inequality``, ``normal_force_row``.)
+
 Sign convention (``docs/interfaces.md``): f_i is the force the environment applies ON
 the robot at contact point i, in world axes, so the dynamics read
 
@@ -34,6 +39,16 @@ UNLOADED_FORCE_FRACTION = 1e-9
 weight carries no load: its CoP is NaN, and so is the ZMP when F_z is that small. Below
 it a CoP is a ratio of rounding errors (a foot the solver unloads keeps forces of about
 1e-12 N, and their CoP can land anywhere)."""
+
+
+POINTS = 0
+"""``Contact.kernel_kind`` of a contact with a point force at each of its points."""
+
+WRENCH = 1
+"""``Contact.kernel_kind`` of a contact with one wrench (force, moment) at one point."""
+
+CONTACT_MODELS = ("points", "wrench")
+"""The force models of a surface contact (:meth:`Contact.from_surface`)."""
 
 
 def unloaded_force(robot) -> float:
@@ -173,16 +188,27 @@ class Contact:
 
     def corrector_parameters(self) -> np.ndarray:
         """(kp, kd, the reference's homogeneous matrix (16, row-major; I when there is
-        none), the points (3k, row-major)): what the contact kernel reads
-        (:func:`dynstack.formulations._contact_kernels.write_contact_motion`)."""
+        none), the points of :attr:`kernel_points` (row-major)): what the contact kernel
+        reads (:func:`dynstack.formulations._contact_kernels.write_contact_motion`)."""
         if self._parameters is None:
             reference = np.eye(4) if self._reference is None else self._reference.homogeneous
             self._parameters = np.concatenate(((self._kp, self._kd), reference.ravel(),
-                                               self._points.ravel()))
+                                               self.kernel_points.ravel()))
         return self._parameters
 
+    kernel_kind = POINTS
+    """How the contact kernel writes this contact's rows of X and J
+    (:mod:`dynstack.formulations._contact_kernels`): a point force per point of
+    :attr:`kernel_points`."""
+
+    @property
+    def kernel_points(self) -> np.ndarray:
+        """(k, 3) the points, in the frame, at which the kernel writes point rows."""
+        return self._points
+
     @classmethod
-    def from_surface(cls, robot, surface_name: str, name: str | None = None, **kwargs) -> Contact:
+    def from_surface(cls, robot, surface_name: str, name: str | None = None,
+                     model: str = "points", **kwargs) -> Contact:
         """A contact on one of ``robot.surfaces`` (its frame, points and normal).
 
         The surface normal (given in the frame) is rotated to the world at the current
@@ -193,8 +219,13 @@ class Contact:
             robot: the Robot (after ``update``).
             surface_name: key of ``robot.surfaces``, e.g. ``"left_sole"``.
             name: the contact's name, default the surface name.
+            model: ``"points"`` (a point force at each corner, this class) or
+                ``"wrench"`` (one 6D wrench in the contact wrench cone of the surface's
+                rectangle: :class:`dynstack.surface_contact.SurfaceContact`).
             **kwargs: the other :class:`Contact` arguments.
         """
+        if model not in CONTACT_MODELS:
+            raise ValueError(f"model must be one of {CONTACT_MODELS}, got {model!r}")
         surfaces = robot.surfaces
         if surface_name not in surfaces:
             raise ValueError(
@@ -203,6 +234,10 @@ class Contact:
             )
         surface = surfaces[surface_name]
         robot.register_frame(surface.frame)
+        if model == "wrench":
+            from dynstack.surface_contact import SurfaceContact
+
+            return SurfaceContact.from_surface(robot, surface_name, name=name, **kwargs)
         if "normal" not in kwargs:
             rotation = robot.placement(surface.frame).rotation
             kwargs["normal"] = rotation @ np.asarray(surface.normal_in_frame, dtype=float)
@@ -225,6 +260,23 @@ class Contact:
     def n_forces(self) -> int:
         """Size of this contact's block of f: 3 k."""
         return 3 * self.points.shape[0]
+
+    @property
+    def force_shape(self) -> tuple[int, ...]:
+        """The shape of this contact's block of f in ``Command.forces``: (k, 3)."""
+        return (self.points.shape[0], 3)
+
+    def normal_force_row(self) -> np.ndarray:
+        """(n_forces,) the row r with r · f_c = the total normal force Σ n · f_i."""
+        return np.tile(self.normal, self.n_points)
+
+    def normal_force(self, f) -> float:
+        """The total normal force Σ n · f_i of this contact's block ``f``."""
+        return float(np.asarray(f, dtype=float).ravel() @ self.normal_force_row())
+
+    def uniform_load(self, force) -> np.ndarray:
+        """(n_forces,) the block of f in which every point carries the 3D ``force``."""
+        return np.tile(np.asarray(force, dtype=float), self.n_points)
 
     # -- force-row parameters (setting one rebuilds the force rows) -------------------------
 
@@ -448,7 +500,7 @@ def _stacked_forces(contacts: Sequence[Contact], forces) -> list[np.ndarray]:
     expected = sum(c.n_forces for c in contacts)
     if forces.shape[0] != expected:
         raise ValueError(
-            f"forces has {forces.shape[0]} entries, expected {expected} (3 per contact point)"
+            f"forces has {forces.shape[0]} entries, expected {expected} (the contacts' n_forces)"
         )
     split = np.cumsum([c.n_forces for c in contacts])[:-1]
     return np.split(forces, split)
@@ -466,7 +518,8 @@ def zmp(robot, contacts, forces, ground_height: float = 0.0) -> np.ndarray:
     Args:
         robot: the Robot (after ``update``).
         contacts: the contacts, a dict name -> Contact or a sequence of Contacts.
-        forces: dict name -> (3k,) point forces, or all of them stacked in contact order.
+        forces: dict name -> the contact's block of f ((3k,) point forces, or a surface
+            contact's (6,) wrench), or all of them stacked in contact order.
         ground_height: h, the height of the ground plane.
 
     Returns:
@@ -478,9 +531,10 @@ def zmp(robot, contacts, forces, ground_height: float = 0.0) -> np.ndarray:
     total_force = np.zeros(3)
     total_moment = np.zeros(3)
     for contact, f in zip(contact_list, _stacked_forces(contact_list, forces)):
-        point_forces = contact._forces(f)
-        total_force += point_forces.sum(axis=0)
-        total_moment += np.cross(contact.point_positions(robot), point_forces).sum(axis=0)
+        wrench = contact.wrench(robot, f)
+        origin = robot.placement(contact.frame).translation
+        total_force += wrench[:3]
+        total_moment += wrench[3:] + np.cross(origin, wrench[:3])
     if total_force[2] <= unloaded_force(robot):
         return np.full(3, np.nan)
     h = float(ground_height)

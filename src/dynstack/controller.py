@@ -194,7 +194,7 @@ class Controller:
                 previous = self._previous
                 if previous is not None and name in previous.forces:
                     contact = self.contacts[name]
-                    transition.initial = float((previous.forces[name] @ contact.normal).sum())
+                    transition.initial = contact.normal_force(previous.forces[name])
                 else:
                     transition.initial = weight
             fraction = (t - transition.start) / transition.duration
@@ -280,8 +280,8 @@ class Controller:
 
     @staticmethod
     def _row_values(plan, qdd, tau, forces) -> np.ndarray:
-        """E q̈ + E_tau τ + E_f f of every stacked row; ``forces``: contact name -> point
-        forces (a contact missing from it carries none)."""
+        """E q̈ + E_tau τ + E_f f of every stacked row; ``forces``: contact name -> its block
+        of f (a contact missing from it carries none)."""
         values = plan.E @ qdd
         if plan.needs_tau:
             values += plan.E_tau @ tau
@@ -306,8 +306,7 @@ class Controller:
         if not (solution.ok and all_finite(solution.x)):
             return None
         qdd, tau, f = self.formulation.decode(problem, solution.x)
-        points = f.reshape(-1, 3)
-        return qdd, tau, {name: points[rows] for name, rows in contact_set.point_rows}
+        return qdd, tau, contact_set.split(f)
 
     # -- the cycle ------------------------------------------------------------------------
     def step(self, q, v, t: float | None = None) -> Command:
@@ -438,8 +437,7 @@ class Controller:
         the rows, the contacts, the levels and the solve."""
         contact_set = plan.contact_set
         names = [contact.name for contact in contact_set.contacts]
-        points = f.reshape(-1, 3)
-        forces = {name: points[rows] for name, rows in contact_set.point_rows}
+        forces = contact_set.split(f)
         start, updated, rows_done, contacts_done, built, solved = times
         end = clock()
         solver_time = solved - built

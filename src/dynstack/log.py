@@ -11,7 +11,10 @@ key                        shape          meaning
 ``tau``                    (N, na)        commanded joint torques, N·m
 ``com``                    (N, 3)         centre of mass, m (world)
 ``zmp``                    (N, 3)         global ZMP on the ground, m (NaN without contact)
-``force/<contact>``        (N, k, 3)      point forces on the robot, N (NaN when inactive)
+``force/<contact>``        (N, k, 3)      point forces on the robot, N (NaN when inactive);
+                                          a surface contact's: k = 1, its resultant (at
+                                          its CoP)
+``wrench/<contact>``       (N, 6)         a surface contact's wrench (F, M) at its centre
 ``cop/<contact>``          (N, 3)         centre of pressure of the contact (NaN when inactive)
 ``error/<task>``           (N, m)         task error (reference − current)
 ``violation/<level>``      (N,)           ‖violation‖ of the level's rows by the command

@@ -2,6 +2,12 @@
 
 Both are tens of scalar operations per contact point: in numpy, the call overhead of
 the dozen small array operations each needs is most of their cost.
+
+A contact's block of f is a run of 3-vectors ("slots", the rows of ``positions`` and
+``normals``). Its kind (column 4 of the contact table, ``Contact.kernel_kind``) says
+what they are: ``POINTS``, one point force per point; ``WRENCH``, the force then the
+moment of one wrench at a point c (:class:`dynstack.surface_contact.SurfaceContact`),
+two slots both at c.
 """
 
 from __future__ import annotations
@@ -9,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from dynstack.contacts import WRENCH
 from dynstack.tasks._kernels import contact_rhs
 
 
@@ -17,9 +24,10 @@ def write_contact_motion(table, floats, frame_H, frame_J, frame_v, frame_drift, 
                          rhs_all, origins, X_all, J_all, positions_all):
     """Every contact's rows of the contact set (:class:`ContactSet`): its motion rows
     J6 q̈ = rhs (:func:`contact_rhs`), its frame origin and its point rows
-    (:func:`write_contact_rows`). Row j of ``table``: the contact's frame slot in the
-    frame arrays (``Robot.frame_batch``), first point, number of points and offset of its
-    ``Contact.corrector_parameters`` in ``floats``."""
+    (:func:`write_contact_rows`), then for a ``WRENCH`` contact the moment rows
+    (:func:`write_moment_rows`). Row j of ``table``: the contact's frame slot in the
+    frame arrays (``Robot.frame_batch``), first slot, number of points, offset of its
+    ``Contact.corrector_parameters`` in ``floats`` and kind."""
     rhs = np.empty(6)
     for j in range(table.shape[0]):
         slot, first, k, fo = table[j, 0], table[j, 1], table[j, 2], table[j, 3]
@@ -28,6 +36,20 @@ def write_contact_motion(table, floats, frame_H, frame_J, frame_v, frame_drift, 
         points = floats[fo + 18 : fo + 18 + 3 * k].reshape((k, 3))
         write_contact_rows(points, placement[:3, :3], placement[:3, 3], frame_J[slot], rhs, j,
                            first, J6_all, rhs_all, origins, X_all, J_all, positions_all)
+        if table[j, 4] == WRENCH:
+            write_moment_rows(frame_J[slot], j, first + 1, X_all, J_all, positions_all)
+
+
+@njit(cache=True)
+def write_moment_rows(J6, j, slot, X_all, J_all, positions_all):
+    """The moment rows of contact j's wrench, in slot ``slot`` (the one after its force):
+    X = [0, I₃] (the moment acts through the angular velocity: J = J6's angular rows),
+    and the slot's position, that of the force's slot."""
+    row = 3 * slot
+    for a in range(3):
+        X_all[row + a, 6 * j + 3 + a] = 1.0
+        J_all[row + a] = J6[3 + a]
+        positions_all[slot, a] = positions_all[slot - 1, a]
 
 
 @njit(cache=True)
@@ -81,26 +103,28 @@ def write_point_rows(points, rotation, translation, J6, X, J, positions):
 
 
 @njit(cache=True)
-def force_diagnostics(f, positions, normals, point_starts, frame_origins, ground_height,
-                      unloaded):
-    """Wrenches, centres of pressure and the ZMP of the stacked point forces f.
+def force_diagnostics(f, positions, normals, table, frame_origins, ground_height, unloaded):
+    """Wrenches, centres of pressure and the ZMP of the stacked contact forces f.
 
     Returns (wrenches (m, 6): (Σ f_i, Σ r_i × f_i) at each contact frame origin, r_i the
     offset of point i from it; cops (m, 3): Σ (n·f_i) x_i / Σ n·f_i, NaN when that sum is
     ≤ ``unloaded`` (:func:`dynstack.contacts.unloaded_force`); zmp (3,): the point of
     z = h where the moment of all the forces has no horizontal component, NaN when
-    F_z ≤ ``unloaded``).
+    F_z ≤ ``unloaded``). A ``WRENCH`` contact's rows: :func:`wrench_diagnostics`.
+    ``table``: the contact table of :func:`write_contact_motion`.
     """
-    m = point_starts.shape[0]
-    n_points = positions.shape[0]
+    m = table.shape[0]
     wrenches = np.zeros((m, 6))
     cops = np.zeros((m, 3))
     force = np.zeros(3)
-    moment_x = 0.0
-    moment_y = 0.0
+    moments = np.zeros(2)
     for j in range(m):
-        first = point_starts[j]
-        last = point_starts[j + 1] if j + 1 < m else n_points
+        first = table[j, 1]
+        if table[j, 4] == WRENCH:
+            wrench_diagnostics(f, positions[first], normals[first], 3 * first,
+                               frame_origins[j], unloaded, wrenches[j], cops[j], force, moments)
+            continue
+        last = first + table[j, 2]
         pressure_total = 0.0
         for i in range(first, last):
             fx, fy, fz = f[3 * i], f[3 * i + 1], f[3 * i + 2]
@@ -122,13 +146,42 @@ def force_diagnostics(f, positions, normals, point_starts, frame_origins, ground
             force[0] += fx
             force[1] += fy
             force[2] += fz
-            moment_x += py * fz - pz * fy
-            moment_y += pz * fx - px * fz
+            moments[0] += py * fz - pz * fy
+            moments[1] += pz * fx - px * fz
         for a in range(3):
             cops[j, a] = cops[j, a] / pressure_total if pressure_total > unloaded else np.nan
     zmp = np.full(3, np.nan)
     if force[2] > unloaded:
-        zmp[0] = (ground_height * force[0] - moment_y) / force[2]
-        zmp[1] = (ground_height * force[1] + moment_x) / force[2]
+        zmp[0] = (ground_height * force[0] - moments[1]) / force[2]
+        zmp[1] = (ground_height * force[1] + moments[0]) / force[2]
         zmp[2] = ground_height
     return wrenches, cops, zmp
+
+
+@njit(cache=True)
+def wrench_diagnostics(f, c, normal, start, origin, unloaded, wrench, cop, force, moments):
+    """One wrench (F, M) = f[start : start + 6] at the point c: its wrench at the frame
+    ``origin``, (F, M + (c − o) × F), into ``wrench``; its CoP c + n × M / (n · F) on the
+    plane through c orthogonal to n (NaN when n · F ≤ ``unloaded``) into ``cop``; F and
+    the x, y components of c × F + M (the moment at the world origin) added to ``force``
+    and ``moments``."""
+    fx, fy, fz = f[start], f[start + 1], f[start + 2]
+    mx, my, mz = f[start + 3], f[start + 4], f[start + 5]
+    rx, ry, rz = c[0] - origin[0], c[1] - origin[1], c[2] - origin[2]
+    wrench[0], wrench[1], wrench[2] = fx, fy, fz
+    wrench[3] = mx + ry * fz - rz * fy
+    wrench[4] = my + rz * fx - rx * fz
+    wrench[5] = mz + rx * fy - ry * fx
+    nx, ny, nz = normal[0], normal[1], normal[2]
+    pressure = nx * fx + ny * fy + nz * fz
+    if pressure > unloaded:
+        cop[0] = c[0] + (ny * mz - nz * my) / pressure
+        cop[1] = c[1] + (nz * mx - nx * mz) / pressure
+        cop[2] = c[2] + (nx * my - ny * mx) / pressure
+    else:
+        cop[0] = cop[1] = cop[2] = np.nan
+    force[0] += fx
+    force[1] += fy
+    force[2] += fz
+    moments[0] += c[1] * fz - c[2] * fy + mx
+    moments[1] += c[2] * fx - c[0] * fz + my

@@ -21,13 +21,13 @@ from dynstack.hqp._hcod_kernels import (STATUS_OPTIMAL, default_iteration_cap, s
 
 
 @njit(cache=True)
-def red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals, point_starts,
+def red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals, contact_table,
                      origins, unloaded):
     """q̈, τ, f, the wrenches, the CoPs and the ZMP in one array (:func:`one_array`):
     :func:`decode_command`, then :func:`force_diagnostics` of f on the ground z = 0 (no
     CoP for a contact carrying at most ``unloaded`` newtons)."""
     qdd, tau, f = decode_command(BV, B_delta_c, A, b, J, F, f0, x, na)
-    wrenches, cops, zmp = force_diagnostics(f, positions, normals, point_starts, origins, 0.0,
+    wrenches, cops, zmp = force_diagnostics(f, positions, normals, contact_table, origins, 0.0,
                                             unloaded)
     return one_array(qdd, tau, f, wrenches, cops, zmp)
 
@@ -35,10 +35,9 @@ def red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals, p
 @njit(cache=True)
 def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, frame_drift, A,
                      parent, b, J6, rhs6, J, C, c_lower, E, E_tau, E_f, task_lower,
-                     task_upper, rank_threshold, level_ends, positions, normals, point_starts,
-                     origins, X, na, unloaded, settings, warm_activity, warm_n, x_buffer,
-                     violations, activity, workspace_floats, workspace_ints, sides, flags,
-                     level_norms):
+                     task_upper, rank_threshold, level_ends, positions, normals, origins, X, na,
+                     unloaded, settings, warm_activity, warm_n, x_buffer, violations, activity,
+                     workspace_floats, workspace_ints, sides, flags, level_norms):
     """The contact set's rows (:func:`write_contact_motion`, from the frame arrays of
     ``Robot.frame_batch``), :func:`reduced_levels` on them and the tasks' rows, the
     ``active_set`` kernel's solve of its levels
@@ -71,7 +70,7 @@ def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, f
     c_lower, E, E_tau, E_f = unmanaged(c_lower), unmanaged(E), unmanaged(E_tau), unmanaged(E_f)
     task_lower, task_upper = unmanaged(task_lower), unmanaged(task_upper)
     positions, normals = unmanaged(positions), unmanaged(normals)
-    point_starts, origins, X = unmanaged(point_starts), unmanaged(origins), unmanaged(X)
+    origins, X = unmanaged(origins), unmanaged(X)
     write_contact_motion(contact_table, contact_floats, frame_H, frame_J, frame_v, frame_drift,
                          J6, rhs6, origins, X, J, positions)
     (status, _, _, _, BV, B_delta_c, _, F, f0, A_x, lower, upper) = reduced_levels(
@@ -95,7 +94,7 @@ def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, f
     decoded = np.zeros(0)
     if solve_status == STATUS_OPTIMAL and np.all(np.isfinite(x)):
         decoded = red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals,
-                                   point_starts, origins, unloaded)
+                                   contact_table, origins, unloaded)
     return status, solve_status, iterations, n, levels_done, solved, decoded
 
 

@@ -1,12 +1,14 @@
 """The active contacts of one control cycle, stacked.
 
-With m contacts of k_j points each (K = Σ k_j points): the 6D contact Jacobians J6
-(6m × nv, LOCAL_WORLD_ALIGNED), their motion right-hand sides (J6 q̈ = rhs), the
-block-diagonal point map X (3K × 6m, paper III-E, J_points = X J6), the point
-Jacobian J = X J6 and the unilateral/friction rows C f ≥ c_lower (eq. 19 / 40).
+With m contacts whose blocks of f have n_j entries (3 k_j for k_j point forces, 6 for a
+surface contact's wrench; N = Σ n_j): the 6D contact Jacobians J6 (6m × nv,
+LOCAL_WORLD_ALIGNED), their motion right-hand sides (J6 q̈ = rhs), the block-diagonal
+map X (N × 6m, paper III-E, J = X J6), the Jacobian J of f and the unilateral/friction
+rows C f ≥ c_lower (eq. 19 / 40; a surface contact's contact wrench cone).
 
 A contact in transition (being released or being made, see ``Controller``) also gets
-an upper bound on its total normal force, −Σ_i n·f_i ≥ −F_max, one more row of C.
+an upper bound on its total normal force, −Σ_i n·f_i ≥ −F_max (``normal_force_row``), one
+more row of C.
 
 Sign convention: f is the force applied BY the environment ON the robot, so the
 dynamics read A q̈ + b = Sᵀ τ + Jᵀ f (the paper's eq. 9 with the sign of f flipped).
@@ -27,10 +29,11 @@ class ContactSet:
     their normal-force bounds), then evaluated at every cycle by :meth:`update` into the
     same arrays. The constructor evaluates it at the robot's last update.
 
-    Attributes: ``force_slices`` (name -> columns of f), ``point_rows`` ((name, its rows
-    of f as a (K, 3) array)), ``point_starts``, ``normals``
-    (K, 3), ``C`` and ``c_lower`` (C f ≥ c_lower), ``J6``, ``rhs6``, ``X``, ``J``,
-    ``positions`` (K, 3), ``origins`` (m, 3), and the kernel's ``table`` and ``floats``.
+    Attributes: ``force_slices`` (name -> columns of f), ``C`` and ``c_lower``
+    (C f ≥ c_lower), ``J6``, ``rhs6``, ``X``, ``J``, ``origins`` (m, 3), f's 3-vector
+    slots' ``positions`` and ``normals`` (N/3, 3), and the kernel's ``table`` (per
+    contact: frame slot, first slot, number of kernel points, offset in ``floats``, kind:
+    :mod:`dynstack.formulations._contact_kernels`) and ``floats``.
     """
 
     def __init__(self, robot, contacts, normal_force_bounds: dict[str, float] | None = None,
@@ -42,7 +45,7 @@ class ContactSet:
             bound_names = sorted(name for name in bounds
                                  if any(c.name == name for c in self.contacts))
         self.bound_names = tuple(bound_names)
-        self._force_rows(self.contacts)
+        self._force_rows(robot, self.contacts)
         self.n_contacts = len(self.contacts)
         self.n_forces = self.normals.shape[0] * 3
         nv = robot.nv
@@ -52,41 +55,40 @@ class ContactSet:
         self.J = np.empty((self.n_forces, nv))
         self.positions = np.empty((self.n_forces // 3, 3))
         self.origins = np.empty((self.n_contacts, 3))
-        self.table = np.zeros((self.n_contacts, 4), dtype=np.int64)
+        self.table = np.zeros((self.n_contacts, 5), dtype=np.int64)
         offset = 0
+        self._parameter_slots = []
         for j, contact in enumerate(self.contacts):
-            self.table[j] = (robot.frame_slot(contact.frame), self.point_starts[j],
-                             contact.n_points, offset)
-            offset += 18 + contact.n_forces
+            k = contact.kernel_points.shape[0]
+            self.table[j] = (robot.frame_slot(contact.frame), self.force_slices[contact.name].start // 3,
+                             k, offset, contact.kernel_kind)
+            self._parameter_slots.append((contact, slice(offset, offset + 18 + 3 * k)))
+            offset += 18 + 3 * k
         self.floats = np.empty(offset)
-        self._parameter_slots = [(contact, slice(int(row[3]), int(row[3]) + 18 + contact.n_forces))
-                                 for contact, row in zip(self.contacts, self.table)]
         self.update(robot, bounds)
 
-    def _force_rows(self, contacts) -> None:
-        """The force slices, point ranges, normals and C, c_lower of ``contacts``, with a
+    def _force_rows(self, robot, contacts) -> None:
+        """The force slices, slot normals and C, c_lower of ``contacts``, with a
         total-normal-force row for each contact of ``bound_names``."""
         n_forces = sum(c.n_forces for c in contacts)
         self.force_slices: dict[str, slice] = {}
-        self.point_rows: list[tuple[str, slice]] = []  # name, its rows of f as (K, 3)
-        self.point_starts = np.zeros(len(contacts), dtype=np.int64)
+        self._shapes: list[tuple[str, slice, tuple]] = []  # name, block, Command shape
         self.normals = np.zeros((n_forces // 3, 3))
         blocks = []
         self._sources = []  # (contact, its force rows): what fits() compares
         self._bound_rows: dict[str, int] = {}
         offset = n_rows = 0
-        for j, contact in enumerate(contacts):
+        for contact in contacts:
             block = slice(offset, offset + contact.n_forces)
             self.force_slices[contact.name] = block
-            self.point_rows.append((contact.name, slice(block.start // 3, block.stop // 3)))
-            self.point_starts[j] = offset // 3
+            self._shapes.append((contact.name, block, contact.force_shape))
+            C, lower = contact.force_inequality(robot)
             self.normals[offset // 3 : (offset + contact.n_forces) // 3] = contact.normal
-            C, lower = contact.force_inequality()
             self._sources.append((contact, C))
             blocks.append((block, C, lower))
             n_rows += C.shape[0]
             if contact.name in self.bound_names:
-                total_normal = -np.tile(contact.normal, contact.n_points)[None, :]
+                total_normal = -contact.normal_force_row()[None, :]
                 self._bound_rows[contact.name] = n_rows
                 blocks.append((block, total_normal, np.zeros(1)))
                 n_rows += 1
@@ -132,19 +134,21 @@ class ContactSet:
             if contact is not source or contact.force_inequality()[0] is not rows:
                 return False
         return True
+
     def diagnostics(self, f: np.ndarray, ground_height: float = 0.0):
         """(wrenches (m, 6), cops (m, 3), zmp (3,)) of f: see the three methods below."""
         return force_diagnostics(np.ascontiguousarray(f, dtype=float), self.positions, self.normals,
-                                 self.point_starts, self.origins, float(ground_height),
-                                 self.unloaded)
+                                 self.table, self.origins, float(ground_height), self.unloaded)
 
     def wrenches(self, f: np.ndarray) -> np.ndarray:
-        """(m, 6) wrench (Σ f_i, Σ r_i × f_i) of each contact at its frame origin: Xᵀ f."""
+        """(m, 6) wrench (Σ f_i, Σ r_i × f_i) of each contact at its frame origin: Xᵀ f
+        (a surface contact's (F, M + r_c × F))."""
         return self.diagnostics(f)[0]
 
     def cops(self, f: np.ndarray) -> np.ndarray:
-        """(m, 3) centre of pressure of each contact, Σ (n·f_i) x_i / Σ n·f_i (NaN when the
-        contact is unloaded: :func:`dynstack.contacts.unloaded_force`)."""
+        """(m, 3) centre of pressure of each contact, Σ (n·f_i) x_i / Σ n·f_i (a surface
+        contact's c + n × M / n·F; NaN when the contact is unloaded:
+        :func:`dynstack.contacts.unloaded_force`)."""
         return self.diagnostics(f)[1]
 
     def zmp(self, f: np.ndarray, ground_height: float = 0.0) -> np.ndarray:
@@ -153,6 +157,7 @@ class ContactSet:
         return self.diagnostics(f, ground_height)[2]
 
     def split(self, f: np.ndarray) -> dict[str, np.ndarray]:
-        """Per-contact point forces, each (k_j, 3), from the stacked vector f."""
-        return {name: f[block].reshape(-1, 3) for name, block in self.force_slices.items()}
+        """Per-contact blocks of the stacked vector f, each of its contact's
+        ``force_shape`` ((k_j, 3) point forces, a surface contact's (6,) wrench): views."""
+        return {name: f[block].reshape(shape) for name, block, shape in self._shapes}
 

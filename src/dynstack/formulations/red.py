@@ -281,7 +281,7 @@ class SolvedCycle:
             robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J,
             contact_set.C, contact_set.c_lower, plan.E, plan.E_tau, plan.E_f, plan.lower,
             plan.upper, self.formulation.rank_threshold, self.level_ends, contact_set.positions,
-            contact_set.normals, contact_set.point_starts, contact_set.origins, contact_set.X,
+            contact_set.normals, contact_set.origins, contact_set.X,
             robot.na,
             self.unloaded, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations, activity,
             floats, ints, sides, flags, self.level_norms)

@@ -153,7 +153,11 @@ class Scenario(ABC):
         for name, contact in controller.contacts.items():
             if name not in normals:
                 normals[name] = contact.normal.tolist()
-            row[f"force/{name}"] = command.forces[name]
+            force = command.forces[name]
+            if force.ndim == 1:  # a surface contact's wrench (F, M): its resultant at the CoP
+                row[f"wrench/{name}"] = force
+                force = force[None, :3]
+            row[f"force/{name}"] = force
             row[f"cop/{name}"] = command.cops[name]
             row[f"support/{name}"] = contact.point_positions(robot)
         for task in self.tracked_tasks:

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from dynstack.tasks._common import VectorReference, positive
+from dynstack import contacts as contact_kinds  # its WRENCH, read at call time
 from dynstack.tasks._cop_kernels import cop_rows
 from dynstack.tasks.base import RowLayout, Task
 
@@ -21,7 +22,9 @@ class CoPTask(Task):
         w Σ_i ((x_i − p_ref)·t_k) (n·f_i) = 0,   k = 1, 2
 
     linear in f, and met by any distribution of the same shape whatever the load (an
-    unloaded contact meets it trivially). The reference's component along n plays no
+    unloaded contact meets it trivially). On a surface contact's wrench (F, M) at the
+    centre c (:class:`~dynstack.surface_contact.SurfaceContact`, CoP c + n × M / n·F)
+    the same quantity is w ((c − p_ref)·t_k) (n·F) + w (t_k × n)·M. The reference's component along n plays no
     part. In a level above the force distribution's own freedom it moves the pressure
     under a foot (walking heel to toe, centring the load) without asking for a wrench.
 
@@ -60,6 +63,21 @@ class CoPTask(Task):
     def write_rows(self, robot, contacts: Mapping, t: float, block) -> None:
         contact = self._active(contacts)
         reference = self._reference_sample(t)[0]
+        if contact.kernel_kind == contact_kinds.WRENCH:
+            self._write_wrench_rows(robot, contact, reference, block)
+            return
         cop_rows(robot.frame_batch()[0], robot.frame_slot(contact.frame), contact.points,
                  contact.normal, contact.tangents, reference, self.centred, self.weight,
                  block.force_columns[self.contact].start, block.E_f, block.lower, block.upper)
+
+    def _write_wrench_rows(self, robot, contact, reference, block) -> None:
+        """The two rows on a surface contact's wrench (class docstring)."""
+        centre = contact.centre(robot)
+        target = centre if self.centred else reference
+        normal, tangents = contact.normal, contact.tangents
+        first = block.force_columns[self.contact].start
+        for k in range(2):
+            block.E_f[k, first : first + 3] = self.weight * ((centre - target) @ tangents[k]) * normal
+            block.E_f[k, first + 3 : first + 6] = self.weight * np.cross(tangents[k], normal)
+        block.lower[:2] = 0.0
+        block.upper[:2] = 0.0

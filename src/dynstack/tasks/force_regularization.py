@@ -15,14 +15,15 @@ class ForceRegularization(Task):
 
     The default reference shares the robot's weight equally among all active contact
     points: f_ref,i = −m g / N (g the gravity vector, N the total number of points), the
-    forces of a static robot evenly supported. At the bottom of a stack it picks, among
+    forces of a static robot evenly supported (a surface contact's reference is the
+    wrench of its corners so loaded, ``Contact.uniform_load``). At the bottom of a stack it picks, among
     the force distributions the levels above leave free, the one closest to that.
 
     Args:
         robot: the Robot (``mass``, ``gravity``).
         weight: positive scale of the rows (relative to other rows of the same level).
-        reference: None (weight sharing), ``"zero"``, or a dict contact name -> (3k,)
-            reference forces (contacts missing from the dict use the weight sharing).
+        reference: None (weight sharing), ``"zero"``, or a dict contact name -> reference
+            block of f (``n_forces``; contacts missing from the dict use the weight sharing).
         name: default ``"force_regularization"``.
     """
 
@@ -46,7 +47,7 @@ class ForceRegularization(Task):
         self._weight = positive("weight", value)
 
     def reference_forces(self, contacts: Mapping) -> dict[str, np.ndarray]:
-        """The reference point forces of each active contact, name -> (3k,)."""
+        """The reference block of f of each active contact, name -> (n_forces,)."""
         n_points = sum(contact.n_points for contact in contacts.values())
         share = self._weight_force / max(n_points, 1)
         forces = {}
@@ -62,7 +63,7 @@ class ForceRegularization(Task):
                     )
                 forces[name] = force
             else:
-                forces[name] = np.tile(share, contact.n_points)
+                forces[name] = contact.uniform_load(share)
         return forces
 
     def row_layout(self, robot, contacts: Mapping) -> RowLayout:
@@ -77,7 +78,8 @@ class ForceRegularization(Task):
         if isinstance(self.reference, Mapping):
             layout = None
         else:
-            layout = (tuple((name, contact.n_points) for name, contact in contacts.items()),
+            layout = (tuple((name, contact.n_points, contact.n_forces)
+                            for name, contact in contacts.items()),
                       self._weight, self.reference)
         cached = self._rows_cache
         if layout is None or cached is None or cached[0] != layout:
