@@ -54,18 +54,29 @@ class Scenario(ABC):
         solver: HQP backend.
         dt: control and integration period, s (the paper ran at 5 ms; default 1 ms).
         duration: simulated time, s (default: the scenario's own).
+        contact_model: the sole contacts' force model, ``"points"`` (a point force per
+            corner) or ``"wrench"`` (one wrench in the rectangle's contact wrench cone,
+            :class:`~dynstack.surface_contact.SurfaceContact`), for the scenarios that
+            read it (``contact_models``).
         **formulation_options: passed to the formulation.
     """
 
     name: str = ""
     default_duration: float = 1.0
+    contact_models: tuple[str, ...] = ("points",)
+    """The sole contact models the scenario can build (``contact_model``)."""
 
     def __init__(self, robot="talos", formulation: str = "red", solver: str = "active_set",
-                 dt: float = 1e-3, duration: float | None = None, **formulation_options):
+                 dt: float = 1e-3, duration: float | None = None,
+                 contact_model: str = "points", **formulation_options):
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         if duration is not None and not (math.isfinite(duration) and duration > 0):
             raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+        if contact_model not in self.contact_models:
+            raise ValueError(f"contact_model {contact_model!r}: the {self.name} scenario takes "
+                             f"one of {self.contact_models}")
+        self.contact_model = contact_model
         self.robot = load_robot(robot) if isinstance(robot, str) else robot
         self.dt = float(dt)
         if formulation == "pinv":
@@ -108,6 +119,7 @@ class Scenario(ABC):
             "scenario": self.name,
             "robot": self.robot.name,
             "robot_source": getattr(self.robot, "source", None),
+            "contact_model": self.contact_model,
             "formulation": self.controller.formulation.name,
             "solver": self.controller.solver if self.controller.formulation.name != "pinv" else "pinv",
             "dt": self.dt,

@@ -75,7 +75,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.contacts import Contact
+from dynstack.contacts import CONTACT_MODELS, Contact
 from dynstack.scenarios.base import Phase, Scenario
 from dynstack.scenarios.body import SIDES, Body, lateral, reach_posture
 from dynstack.tasks import ComTask, DampingTask, ForceRegularization, GazeTask, SE3Task
@@ -146,6 +146,7 @@ class LotusScenario(Scenario):
     """Exp. B. Phases: shift, lift, hands, hold, return, land, shift back."""
 
     name = "lotus"
+    contact_models = CONTACT_MODELS
 
     def build(self) -> None:
         robot, controller = self.robot, self.controller
@@ -153,8 +154,9 @@ class LotusScenario(Scenario):
         leg, arm = body.leg_length, body.arm_length
         # friction pyramids bound the internal forces (frictionless rows leave their
         # tangential parts free: docs/reliability.md, "Ill-conditioning")
-        self.left_sole = Contact.from_surface(robot, "left_sole", friction=True)
-        self.right_sole = Contact.from_surface(robot, "right_sole", friction=True)
+        model = self.contact_model
+        self.left_sole = Contact.from_surface(robot, "left_sole", model=model, friction=True)
+        self.right_sole = Contact.from_surface(robot, "right_sole", model=model, friction=True)
         controller.add_contact(self.left_sole)
         controller.add_contact(self.right_sole)
 

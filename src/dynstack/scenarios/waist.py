@@ -36,9 +36,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.contacts import Contact
+from dynstack.contacts import CONTACT_MODELS, Contact
 from dynstack.scenarios.base import Phase, Scenario
 from dynstack.scenarios.body import SIDES, Body, lateral
+from dynstack.surface_contact import SurfaceContact
 from dynstack.tasks import ComTask, DampingTask, JointLimits, SE3Task
 from dynstack.tasks.trajectories import MinJerkSE3
 
@@ -59,12 +60,12 @@ TRUNK_KP = 25.0  # (kd = 2√kp there)
 SOLE_SURFACES = ("left_sole", "right_sole")
 
 
-def ankle_support(robot, surface_name: str, **contact_options) -> Contact:
+def ankle_support(robot, surface_name: str, model: str = "points", **contact_options) -> Contact:
     """The sole contact reduced to the paper's rectangle under the ankle: SUPPORT_LENGTH
     × SUPPORT_WIDTH of the sole, centred on its frame (the ankle), stretched forward or
     back (inside the sole) just enough that the COM of the current posture lies at least
-    a quarter of that length inside it (``contact_options``: the :class:`Contact`
-    arguments). The ankle stays inside: a rectangle shifted off it to the COM leaves the
+    a quarter of that length inside it (``model``: a :class:`Contact` of its corners or a
+    :class:`SurfaceContact` of the rectangle; ``contact_options``: their arguments). The ankle stays inside: a rectangle shifted off it to the COM leaves the
     ZMP no room on the ankle's side, where the reach takes it."""
     surface = robot.surfaces[surface_name]
     points = np.asarray(surface.points)
@@ -76,6 +77,9 @@ def ankle_support(robot, surface_name: str, **contact_options) -> Contact:
     back = np.clip(min(-half_length, com_x - half_length / 2), points[:, 0].min(), None)
     corners = np.array([[x, sy * half_width, 0.0]
                         for x, sy in ((front, 1), (front, -1), (back, -1), (back, 1))])
+    if model == "wrench":
+        return SurfaceContact(surface_name, surface.frame, corners,
+                              normal_in_frame=surface.normal_in_frame, **contact_options)
     return Contact(surface_name, surface.frame, corners, **contact_options)
 
 
@@ -83,11 +87,13 @@ class WaistScenario(Scenario):
     """Exp. A. Phases: reach (hands to their point), then the four edges of the rectangle."""
 
     name = "waist"
+    contact_models = CONTACT_MODELS
 
     def build(self) -> None:
         robot, controller, dt = self.robot, self.controller, self.dt
         for surface in SOLE_SURFACES:
-            controller.add_contact(ankle_support(robot, surface, kp=0.0, kd=0.0, friction=True))
+            controller.add_contact(ankle_support(robot, surface, self.contact_model, kp=0.0,
+                                                 kd=0.0, friction=True))
 
         body = Body(robot)
         self.reach_tasks, self.hold_tasks = {}, {}
