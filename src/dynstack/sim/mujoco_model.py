@@ -23,7 +23,8 @@
 * a box collision geom per contact surface (``robot.surfaces``) whose face lies on the
   surface rectangle (lowered by ``sink``), on the robot's side of it; the environment
   (:class:`dynstack.sim.environment.Environment`: the floor, static boxes); collisions
-  only between the surface boxes and the environment;
+  only between the surface boxes and the environment, and between the collision
+  geometries of the body pairs given as ``self_collision``;
 * with ``visuals``, the URDF's visual geometry as MuJoCo geoms that neither collide nor
   weigh: Pinocchio's geometry model (:func:`dynstack.sim.visuals.visual_model`: the
   Robot's package dirs, coal's mesh loader) resolves every mesh URI; MuJoCo reads the
@@ -35,12 +36,13 @@ from __future__ import annotations
 
 import re
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from dynstack.sim.environment import FLOOR, Environment
+from dynstack.sim.mujoco_geometry import (add_geometry_object, add_self_collision,
+                                          pair_contacts, pose)
 from dynstack.sim.mujoco_state import StateMap, joint_kind
 from dynstack.sim.visuals import visual_model
 
@@ -52,8 +54,6 @@ VISUAL_GROUP = 2
 #: whose inertia tensor is not positive definite (icub's point masses) gets its moments
 #: below it raised to it, since MuJoCo refuses such a body; Pinocchio takes it as it is.
 INERTIA_FLOOR = 1e-14
-#: Mesh files MuJoCo reads itself; other formats go through coal's vertices and triangles.
-MUJOCO_MESH_FORMATS = (".stl", ".obj")
 #: A surface frame whose parent joint lies farther than this on the −normal side of the
 #: surface has the robot on that side (a hand pressing along its normal), m.
 SIDE_TOLERANCE = 1e-3
@@ -109,7 +109,8 @@ class MujocoRobot:
 
     ``actuator_index[k]`` is the MuJoCo actuator of τ[k] (Pinocchio's actuated dof k);
     ``surface_geoms`` maps each contact surface to its box geom, ``environment_geoms``
-    the floor and the environment's boxes to theirs."""
+    the floor and the environment's boxes to theirs, ``self_collision_pairs`` each body
+    pair whose self-collision MuJoCo checks to its pairs of geom names."""
 
     robot: object
     model: object
@@ -119,6 +120,7 @@ class MujocoRobot:
     actuator_index: np.ndarray
     surface_geoms: dict[str, int] = field(default_factory=dict)
     environment_geoms: dict[str, int] = field(default_factory=dict)
+    self_collision_pairs: dict = field(default_factory=dict)
 
     def to_pinocchio(self, qpos, qvel) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) of Pinocchio from MuJoCo's (qpos, qvel) (:class:`StateMap`)."""
@@ -193,6 +195,12 @@ class MujocoRobot:
         return out
 
 
+    def self_contacts(self) -> dict:
+        """{(a, b): the largest penetration (m) of MuJoCo's contacts between the bodies of
+        each checked pair at its last step, or None where they do not touch}."""
+        return pair_contacts(self.model, self.data, self.self_collision_pairs)
+
+
 def joint_space_dynamics(model, data, state_map: StateMap, q, v) -> tuple[np.ndarray, np.ndarray]:
     """MuJoCo's (A, b) in Pinocchio's convention at Pinocchio's (q, v): A = Tᵀ M T and
     b = Tᵀ (M Ṫ v + bias), since qvel = T v, qacc = T q̈ + Ṫ v and the generalised
@@ -222,7 +230,8 @@ def urdf_for_mujoco(urdf_path) -> str:
 
 def build_mujoco_model(robot, settings: ContactSettings | None = None,
                        environment: Environment | None = None,
-                       visuals: bool = False) -> MujocoRobot:
+                       visuals: bool = False, self_collision=(),
+                       self_collision_geometry: pin.GeometryModel | None = None) -> MujocoRobot:
     """The MuJoCo model of ``robot`` (module docstring) at the state (q_ref, 0).
 
     Args:
@@ -230,6 +239,10 @@ def build_mujoco_model(robot, settings: ContactSettings | None = None,
         settings: options and contact parameters (default :class:`ContactSettings`).
         environment: the world (default: the floor alone).
         visuals: add the URDF's visual geometry (for MuJoCo's viewer; no dynamics).
+        self_collision: (frame a, frame b) body pairs whose collision geometry MuJoCo
+            collides (:func:`dynstack.sim.mujoco_geometry.add_self_collision`; read the
+            contacts with :meth:`MujocoRobot.self_contacts`); no other self-collision.
+        self_collision_geometry: their geometry (default: the URDF's collision geometry).
     """
     mujoco = import_mujoco()
     settings = settings or ContactSettings()
@@ -262,6 +275,11 @@ def build_mujoco_model(robot, settings: ContactSettings | None = None,
         _add_surface_box(mujoco, spec, robot, surface, settings, contact)
     if visuals:
         _add_visuals(mujoco, spec, robot)
+    geom_pairs = {}
+    if self_collision:
+        geom_pairs = add_self_collision(mujoco, spec, robot, [tuple(p) for p in self_collision],
+                                        lambda joint: _joint_body(spec, robot, joint), contact,
+                                        self_collision_geometry)
     model = spec.compile()
     data = mujoco.MjData(model)
     state_map = StateMap(robot.model, model)
@@ -271,7 +289,7 @@ def build_mujoco_model(robot, settings: ContactSettings | None = None,
     if environment.floor:
         environment_geoms[FLOOR] = model.geom(FLOOR).id
     mj = MujocoRobot(robot, model, data, settings, state_map, actuator_index, surface_geoms,
-                     environment_geoms)
+                     environment_geoms, geom_pairs)
     mj.set_state(robot.q_ref, np.zeros(robot.nv))
     return mj
 
@@ -413,15 +431,9 @@ def _joint_body(spec, robot, joint_id: int):
     return spec.joint(robot.model.names[joint_id]).parent
 
 
-def _pose(placement: pin.SE3) -> dict:
-    quaternion = pin.Quaternion(placement.rotation)
-    return {"pos": placement.translation.tolist(),
-            "quat": [quaternion.w, quaternion.x, quaternion.y, quaternion.z]}
-
-
 def _add_site(spec, robot, name: str, joint_id: int, placement: pin.SE3) -> None:
     _joint_body(spec, robot, joint_id).add_site(name=name, size=[0.005, 0.005, 0.005],
-                                                group=VISUAL_GROUP, **_pose(placement))
+                                                group=VISUAL_GROUP, **pose(placement))
 
 
 def surface_box(robot, surface, thickness: float, sink: float) -> tuple[pin.SE3, np.ndarray]:
@@ -450,7 +462,7 @@ def _add_surface_box(mujoco, spec, robot, surface, settings: ContactSettings,
     _joint_body(spec, robot, frame.parentJoint).add_geom(
         name=f"box_{surface.name}", type=mujoco.mjtGeom.mjGEOM_BOX, size=half.tolist(),
         mass=0.0, density=0.0, contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
-        **_pose(placement), **contact)
+        **pose(placement), **contact)
 
 
 def _in_plane_axis(points, normal) -> np.ndarray:
@@ -465,43 +477,9 @@ def _in_plane_axis(points, normal) -> np.ndarray:
 
 def _add_visuals(mujoco, spec, robot) -> None:
     """The URDF's visual geometry (Pinocchio's geometry model) as massless, non-colliding
-    geoms: meshes MuJoCo reads (:data:`MUJOCO_MESH_FORMATS`) from the file Pinocchio
-    resolved, other meshes (.dae, ...) as coal's vertices and triangles; boxes, spheres,
-    cylinders and capsules as MuJoCo's own."""
-    import coal
-
+    geoms (:func:`dynstack.sim.mujoco_geometry.add_geometry_object`)."""
     geometry = visual_model(robot)
     for k, obj in enumerate(geometry.geometryObjects):
-        shape = obj.geometry
-        options = dict(name=f"visual_{k}_{obj.name}", contype=0, conaffinity=0,
-                       group=VISUAL_GROUP, mass=0.0, density=0.0,
-                       rgba=[float(c) for c in obj.meshColor], **_pose(obj.placement))
-        if isinstance(shape, coal.BVHModelBase):
-            mesh = spec.add_mesh(name=f"mesh_{k}_{obj.name}",
-                                 inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL)
-            if Path(obj.meshPath).suffix.lower() in MUJOCO_MESH_FORMATS:
-                mesh.file = obj.meshPath
-                mesh.scale = [float(x) for x in obj.meshScale]
-            else:  # coal's vertices are already scaled
-                mesh.uservert = np.asarray(shape.vertices(), dtype=np.float32).ravel().tolist()
-                mesh.userface = [int(i) for t in range(shape.num_tris)
-                                 for i in _triangle(shape.tri_indices(t))]
-            options.update(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name)
-        elif isinstance(shape, coal.Box):
-            options.update(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(shape.halfSide))
-        elif isinstance(shape, coal.Sphere):
-            options.update(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[shape.radius, 0, 0])
-        elif isinstance(shape, coal.Cylinder):
-            options.update(type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                           size=[shape.radius, shape.halfLength, 0])
-        elif isinstance(shape, coal.Capsule):
-            options.update(type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                           size=[shape.radius, shape.halfLength, 0])
-        else:
-            raise ValueError(f"visual {obj.name!r} of {robot.name} is a "
-                             f"{type(shape).__name__}, which build_mujoco_model cannot draw")
-        _joint_body(spec, robot, obj.parentJoint).add_geom(**options)
-
-
-def _triangle(triangle) -> tuple[int, int, int]:
-    return triangle[0], triangle[1], triangle[2]
+        add_geometry_object(mujoco, spec, _joint_body(spec, robot, obj.parentJoint), obj,
+                            f"visual_{k}_{obj.name}", robot.name, contype=0, conaffinity=0,
+                            group=VISUAL_GROUP, rgba=[float(c) for c in obj.meshColor])
