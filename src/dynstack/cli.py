@@ -34,6 +34,7 @@ from pathlib import Path
 FORMULATIONS = ("red", "hqp", "pinv")
 SOLVERS = ("active_set", "daqp", "cascade")
 SIMULATORS = ("rigid", "mujoco")
+CONTACT_MODELS = ("points", "wrench")  # dynstack.contacts.CONTACT_MODELS (no import at start-up)
 EXIT_USAGE = 2
 COMPILE_NOTICE = "dynstack: compiling kernels, first run only"
 COMPILE_NOTICE_DELAY = 5.0  # s: a first cycle slower than this compiles kernels (cached: < 1 s)
@@ -132,6 +133,9 @@ def build_parser() -> argparse.ArgumentParser:
                          help="simulated time, s (default: the scenario's)")
         sub.add_argument("--out", default=default_out,
                          help=f"output directory (default {default_out})")
+        sub.add_argument("--contact-model", choices=CONTACT_MODELS, default="points",
+                         help="the soles' forces: points (one per corner, default) or wrench "
+                         "(one 6D wrench in the sole's contact wrench cone; waist, lotus)")
         sub.add_argument("--check-torques", action="store_true",
                          help="log |qdd(tau) - qdd_cmd| (Pinocchio's rigid-contact dynamics)")
         sub.add_argument("--log-scale", action="store_true", help="log scale on the timing figure")
@@ -276,7 +280,9 @@ def _build(args, formulations: list[str]) -> list:
     options = _walk_options(args)
     try:
         return [make(args.scenario, robot=args.robot, formulation=f, solver=args.solver,
-                     dt=args.dt, duration=args.duration, **options) for f in formulations]
+                     dt=args.dt, duration=args.duration,
+                     contact_model=getattr(args, "contact_model", "points"), **options)
+                for f in formulations]
     except ImportError as error:  # a scenario listed but not written yet
         raise ValueError(f"scenario {args.scenario!r} is not available: {error}") from None
 
