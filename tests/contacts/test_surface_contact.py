@@ -51,7 +51,8 @@ def corner_generators(corners, centre, normal, t_x, t_y, mu):
 def in_cone(generators, wrench, free=None) -> bool:
     """Whether ``wrench`` = generators λ (+ free μ) with λ ≥ 0 (an LP feasibility problem)."""
     matrix = generators if free is None else np.hstack((generators, free))
-    bounds = [(0, None)] * generators.shape[1] + [(None, None)] * (matrix.shape[1] - generators.shape[1])
+    n_free = matrix.shape[1] - generators.shape[1]
+    bounds = [(0, None)] * generators.shape[1] + [(None, None)] * n_free
     result = linprog(np.zeros(matrix.shape[1]), A_eq=matrix, b_eq=wrench, bounds=bounds,
                      method="highs")
     assert result.status in (0, 2), result.message

@@ -60,8 +60,9 @@ class ContactSet:
         self._parameter_slots = []
         for j, contact in enumerate(self.contacts):
             k = contact.kernel_points.shape[0]
-            self.table[j] = (robot.frame_slot(contact.frame), self.force_slices[contact.name].start // 3,
-                             k, offset, contact.kernel_kind)
+            first_slot = self.force_slices[contact.name].start // 3
+            self.table[j] = (robot.frame_slot(contact.frame), first_slot, k, offset,
+                             contact.kernel_kind)
             self._parameter_slots.append((contact, slice(offset, offset + 18 + 3 * k)))
             offset += 18 + 3 * k
         self.floats = np.empty(offset)

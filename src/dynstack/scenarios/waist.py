@@ -65,8 +65,9 @@ def ankle_support(robot, surface_name: str, model: str = "points", **contact_opt
     × SUPPORT_WIDTH of the sole, centred on its frame (the ankle), stretched forward or
     back (inside the sole) just enough that the COM of the current posture lies at least
     a quarter of that length inside it (``model``: a :class:`Contact` of its corners or a
-    :class:`SurfaceContact` of the rectangle; ``contact_options``: their arguments). The ankle stays inside: a rectangle shifted off it to the COM leaves the
-    ZMP no room on the ankle's side, where the reach takes it."""
+    :class:`SurfaceContact` of the rectangle; ``contact_options``: their arguments).
+    The ankle stays inside: a rectangle shifted off it to the COM leaves the ZMP no room
+    on the ankle's side, where the reach takes it."""
     surface = robot.surfaces[surface_name]
     points = np.asarray(surface.points)
     extent = np.ptp(points[:, :2], axis=0)

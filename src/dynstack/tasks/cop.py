@@ -24,9 +24,10 @@ class CoPTask(Task):
     linear in f, and met by any distribution of the same shape whatever the load (an
     unloaded contact meets it trivially). On a surface contact's wrench (F, M) at the
     centre c (:class:`~dynstack.surface_contact.SurfaceContact`, CoP c + n × M / n·F)
-    the same quantity is w ((c − p_ref)·t_k) (n·F) + w (t_k × n)·M. The reference's component along n plays no
-    part. In a level above the force distribution's own freedom it moves the pressure
-    under a foot (walking heel to toe, centring the load) without asking for a wrench.
+    the same quantity is w ((c − p_ref)·t_k) (n·F) + w (t_k × n)·M. The reference's
+    component along n plays no part. In a level above the force distribution's own
+    freedom it moves the pressure under a foot (walking heel to toe, centring the load)
+    without asking for a wrench.
 
     Args:
         robot: the Robot.
@@ -77,7 +78,8 @@ class CoPTask(Task):
         normal, tangents = contact.normal, contact.tangents
         first = block.force_columns[self.contact].start
         for k in range(2):
-            block.E_f[k, first : first + 3] = self.weight * ((centre - target) @ tangents[k]) * normal
+            lever = (centre - target) @ tangents[k]
+            block.E_f[k, first : first + 3] = self.weight * lever * normal
             block.E_f[k, first + 3 : first + 6] = self.weight * np.cross(tangents[k], normal)
         block.lower[:2] = 0.0
         block.upper[:2] = 0.0

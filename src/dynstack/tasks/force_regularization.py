@@ -16,8 +16,9 @@ class ForceRegularization(Task):
     The default reference shares the robot's weight equally among all active contact
     points: f_ref,i = −m g / N (g the gravity vector, N the total number of points), the
     forces of a static robot evenly supported (a surface contact's reference is the
-    wrench of its corners so loaded, ``Contact.uniform_load``). At the bottom of a stack it picks, among
-    the force distributions the levels above leave free, the one closest to that.
+    wrench of its corners so loaded, ``Contact.uniform_load``). At the bottom of a stack
+    it picks, among the force distributions the levels above leave free, the one
+    closest to that.
 
     Args:
         robot: the Robot (``mass``, ``gravity``).
