@@ -196,3 +196,23 @@ def test_compile_notice_comes_during_a_numba_compile(monkeypatch):
     progress.close()
     assert time.perf_counter() - start > 0.02  # the compile outlasted the delay
     assert seen_during_compile == cli.COMPILE_NOTICE + "\n"
+
+
+def test_run_with_the_wrench_contact_model_logs_the_soles_wrenches(tmp_path, capsys):
+    """--contact-model wrench: the soles' log holds their wrench (F, M) and, as force, its
+    resultant F; arm_step, which has no wrench model, is a one-line exit 2."""
+    out = tmp_path / "wrench"
+    status = main(["run", "waist", "--duration", "0.01", "--out", str(out), "--quiet",
+                   "--no-report", "--contact-model", "wrench"])
+    assert status == 0, capsys.readouterr().err
+    log = Log.load(out / "waist_red.npz")
+    assert log.meta["contact_model"] == "wrench"
+    wrench, force = log["wrench/left_sole"], log["force/left_sole"]
+    assert wrench.shape == (10, 6) and force.shape == (10, 1, 3)
+    np.testing.assert_array_equal(force[:, 0], wrench[:, :3])
+    assert (wrench[:, 2] > 0).all()
+    capsys.readouterr()
+    status = main(["run", "arm_step", "--duration", "0.01", "--out", str(tmp_path / "arm"),
+                   "--quiet", "--no-report", "--contact-model", "wrench"])
+    assert status == 2
+    assert "contact_model" in capsys.readouterr().err
