@@ -52,6 +52,7 @@ import numpy as np
 from numba import njit
 
 from dynstack._linalg_kernels import dot, rows_times, unmanaged
+from dynstack.hqp._forward_copies import StageDriverCompiler
 from dynstack.hqp._solver_state import (STATUS_DEGRADED, STATUS_ITERATION_LIMIT,  # noqa: F401
                                         STATUS_NUMERICAL_FAILURE, STATUS_OPTIMAL, Counters,
                                         Problem, Settings, carve, initial_basis,
@@ -89,7 +90,7 @@ def warm_iteration_budget(max_iterations, m, n, warm_budget):
     return min(max_iterations, int(warm_budget) * (m + n))
 
 
-@njit(cache=True)
+@njit(cache=True, pipeline_class=StageDriverCompiler)
 def solve_hierarchy(
     A,
     lower,
