@@ -7,7 +7,7 @@ view). A driver that passes named structures of arrays to a dozen stages per pas
 thousands of them per solve. :class:`ForwardCopies` runs after numba's SSA reconstruction
 and replaces such copies by the value copied (x = y, both defined once: every use of x
 reads y), so that a stage reads the caller's structures directly, as a single function
-would. :func:`stage_driver` is the ``njit`` options of such a driver.
+would. A driver is compiled with ``njit(pipeline_class=StageDriverCompiler)``.
 """
 
 from numba.core import ir
