@@ -24,7 +24,14 @@ and adds the columns
 ``foot_slip/<contact>``     (N,)      horizontal displacement of the contact frame since
                                       the contact was made, m (NaN while inactive)
 ``penetration``             (N,)      deepest MuJoCo contact penetration, m
+``unplanned_contacts``      (N,)      MuJoCo contacts between the robot and the world
+                                      other than those of the surfaces of the
+                                      controller's active contacts
 ==========================  ========  ==================================================
+
+With a :class:`~dynstack.sim.push.Push`, its force acts on the base body (at that body's
+centre of mass, ``xfrc_applied``) during the MuJoCo steps of its cycles
+(:meth:`Push.cycles`), and ``log.meta["push"]`` records it.
 """
 
 from __future__ import annotations
@@ -40,6 +47,7 @@ from dynstack.sim.mujoco_model import (
     import_mujoco,
 )
 from dynstack.sim.mujoco_state import StateMap
+from dynstack.sim.push import Push
 from dynstack.summary import effort_excess
 
 __all__ = ["ContactSettings", "Environment", "EnvironmentBox", "MujocoRobot", "StateMap",
@@ -77,14 +85,27 @@ def measured_zmp(contacts, ground_height: float = 0.0) -> np.ndarray:
     return np.array([x, y, ground_height])
 
 
+def _base_body(mj: MujocoRobot) -> int:
+    """MuJoCo's body of the free-flyer root (ValueError for a fixed-base robot)."""
+    if not mj.robot.has_free_flyer:
+        raise ValueError(f"a push acts on the base: {mj.robot.name} has a fixed base")
+    return int(mj.model.jnt_bodyid[mj.model.joint(mj.robot.model.names[1]).id])
+
+
+def _planned_surfaces(robot, contacts) -> set[str]:
+    """The robot's surfaces carried by the frames of the active contacts."""
+    frames = {contact.frame for contact in contacts.values()}
+    return {name for name, surface in robot.surfaces.items() if surface.frame in frames}
+
+
 def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = None,
-                  mujoco_robot: MujocoRobot | None = None) -> Log:
+                  mujoco_robot: MujocoRobot | None = None, push: Push | None = None) -> Log:
     """Run ``scenario`` as ``Scenario.run`` does, with MuJoCo in place of the rigid
     integrator: each cycle (q, v) is read from MuJoCo, ``on_cycle(t)``,
     ``controller.step(q, v, t)`` → τ, ``record``, τ applied to the motors, one MuJoCo step.
     MuJoCo's state is set once, at t = 0, to (scenario.q0, scenario.v0). The model is
     built from ``scenario.robot`` and ``scenario.environment()`` unless ``mujoco_robot``
-    is given.
+    is given. ``push``: a force on the base body during its cycles (module docstring).
     """
     mujoco = import_mujoco()
     robot, controller = scenario.robot, scenario.controller
@@ -97,6 +118,11 @@ def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = No
     meta = scenario.meta()
     meta["sim"] = "mujoco"
     meta["mujoco"] = {"version": mujoco.__version__, **mj.settings.as_dict()}
+    push_cycles, base_body = range(0), None
+    if push is not None:
+        base_body, push_cycles = _base_body(mj), push.cycles(scenario.dt)
+        meta["push"] = {"force": push.force, "direction": push.direction,
+                        "start": push.start, "duration": push.duration}
     log = _RowLog(meta)
     n_cycles = int(round(scenario.duration / scenario.dt))
     report_every = max(1, n_cycles // 100)
@@ -107,11 +133,16 @@ def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = No
         scenario.on_cycle(t)
         command = controller.step(q, v, t)
         mj.apply_torque(command.tau)
+        if base_body is not None:
+            mj.data.xfrc_applied[base_body, :3] = push.vector if i in push_cycles else 0.0
         mj.step()
         # the contact forces of this step are those the torques τ of this cycle produced
         contacts = mj.contact_forces()
+        planned = _planned_surfaces(robot, controller.contacts)
         extra = {"zmp_measured": measured_zmp(contacts), "base_height": q[2],
-                 "penetration": max((c[4] for c in contacts), default=0.0)}
+                 "penetration": max((c[4] for c in contacts), default=0.0),
+                 "unplanned_contacts": sum(1 for surface, env, *_ in contacts
+                                           if surface not in planned or env is None)}
         for name in list(slip_origin):
             if name not in controller.contacts:
                 del slip_origin[name]

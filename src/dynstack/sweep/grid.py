@@ -1,0 +1,132 @@
+"""The variations of a sweep: one :class:`Variation` per run, made as a grid or a sample.
+
+A variation is a flat record of scalars (it is one row of the results, and the key by
+which a rerun recognises a finished run, :meth:`Variation.key`):
+
+* ``scenario``, ``robot``, ``formulation``, ``duration`` (s; NaN: the scenario's own),
+  ``dt`` (s);
+* the push on the base (:class:`dynstack.sim.push.Push`): ``push_force`` N,
+  ``push_direction`` degrees from +x about the vertical, ``push_start`` s,
+  ``push_duration`` s;
+* errors of the controller's model: ``mass_scale`` multiplies the mass and the rotational
+  inertia of every body of the Pinocchio model the controller uses (MuJoCo keeps the
+  URDF's), 1 = no error;
+* ``friction``: the floor's (and soles') sliding friction coefficient in MuJoCo;
+* ``gain_scale``: every task gain kp of the stack is multiplied by it and every kd by its
+  square root (the damping ratios kept), 1 = the scenario's gains;
+* ``support``: ``"scenario"`` (as the scenario has them), ``"ankle"`` (the waist
+  scenario's 5 cm × 3 cm rectangles under the ankles) or ``"sole"`` (the full soles);
+* ``stack``: ``"paper"`` (the scenario's) or ``"hip"`` (a hip strategy added: a task that
+  damps the horizontal linear momentum, right below the joint limits,
+  :mod:`dynstack.sweep.run_one`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+SUPPORTS = ("scenario", "ankle", "sole")
+STACKS = ("paper", "hip")
+
+
+@dataclass(frozen=True)
+class Variation:
+    """One run of a sweep (module docstring)."""
+
+    scenario: str = "waist"
+    robot: str = "talos"
+    formulation: str = "red"
+    duration: float = math.nan
+    dt: float = 1e-3
+    push_force: float = 0.0
+    push_direction: float = 0.0
+    push_start: float = 0.3
+    push_duration: float = 0.1
+    mass_scale: float = 1.0
+    friction: float = 1.0
+    gain_scale: float = 1.0
+    support: str = "scenario"
+    stack: str = "paper"
+
+    def as_row(self) -> dict:
+        return asdict(self)
+
+    def key(self) -> str:
+        """A text that names the variation exactly (floats by their repr)."""
+        return "|".join(f"{f.name}={getattr(self, f.name)!r}" for f in fields(self))
+
+    @property
+    def push_impulse(self) -> float:
+        return self.push_force * self.push_duration
+
+
+def variation_fields() -> list[str]:
+    return [f.name for f in fields(Variation)]
+
+
+def parse_range(text: str, name: str = "range") -> list[float]:
+    """The values of ``"START:STOP:STEP"`` (STOP included when the steps reach it),
+    ``"A,B,C"`` or a single number (ValueError otherwise)."""
+    text = str(text).strip()
+    try:
+        if ":" in text:
+            parts = [float(p) for p in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = parts
+            if not step > 0 or stop < start:
+                raise ValueError(f"--{name} {text!r}: STEP must be > 0 and STOP >= START")
+            count = int(math.floor((stop - start) / step + 1e-9)) + 1
+            values = [start + k * step for k in range(count)]
+        else:
+            values = [float(p) for p in text.split(",") if p.strip()]
+    except ValueError as error:
+        if str(error):
+            raise
+        raise ValueError(f"--{name} takes START:STOP:STEP, a comma-separated list or a "
+                         f"number; got {text!r}") from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"--{name} {text!r}: no finite value")
+    return values
+
+
+def grid(**axes) -> list[Variation]:
+    """Every combination of ``axes`` (field name -> list of values), the last axis
+    varying fastest; a field not given keeps the :class:`Variation` default."""
+    _check_axes(axes)
+    names = list(axes)
+    return [Variation(**dict(zip(names, values)))
+            for values in itertools.product(*(list(axes[n]) for n in names))]
+
+
+def sample(count: int, seed: int = 0, **axes) -> list[Variation]:
+    """``count`` variations drawn at random (``numpy.random.default_rng(seed)``): a
+    numeric axis given as ``(low, high)`` is drawn uniformly in it, any other axis (a
+    list) is drawn from its values."""
+    _check_axes(axes)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(int(count)):
+        values = {}
+        for name, axis in axes.items():
+            if isinstance(axis, tuple) and len(axis) == 2 and all(
+                    isinstance(v, (int, float)) for v in axis):
+                values[name] = float(rng.uniform(*axis))
+            else:
+                values[name] = list(axis)[int(rng.integers(len(axis)))]
+        out.append(Variation(**values))
+    return out
+
+
+def _check_axes(axes: dict) -> None:
+    unknown = sorted(set(axes) - set(variation_fields()))
+    if unknown:
+        raise ValueError(f"unknown sweep parameter(s) {unknown}; expected among "
+                         f"{variation_fields()}")
+    empty = [name for name, axis in axes.items() if len(list(axis)) == 0]
+    if empty:
+        raise ValueError(f"sweep parameter(s) {empty} have no value")

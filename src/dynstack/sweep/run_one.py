@@ -1,0 +1,203 @@
+"""One run of a sweep: a pure function from a :class:`Variation` to one row of results.
+
+:func:`run_variation` builds the scenario the variation names (:func:`build_run`), runs it
+in MuJoCo with the push (:func:`dynstack.sim.mujoco.run_in_mujoco`) and reduces the log
+to the row's figures (:func:`row_figures`). ``dynstack run SCENARIO --sim mujoco --push``
+goes through the same :func:`row_figures`, so a sweep's row and a direct run agree by
+construction of the same code (the tests still compare them).
+
+Columns of a row, after the variation's own (:mod:`dynstack.sweep.grid`):
+
+==========================  ===============================================================
+``key``                     :meth:`Variation.key`, what a resumed sweep skips
+``survived``                :func:`dynstack.sweep.survival.verdict` (False on an error)
+``reason``, ``fail_time``   the first failed condition and when (s); "" and NaN otherwise
+``push_impulse``            force × duration, N·s
+``capture_bound``           m ω d(u) at the push start (:mod:`dynstack.sweep.capture`), N·s,
+                            from the true mass, the COM and the controller's support points
+``bound_fraction``          push_impulse / capture_bound
+``max_slip``                largest horizontal slip of a contact frame, m
+``zmp_excursion``           largest distance of MuJoCo's measured ZMP from where it was at
+                            the push start, m
+``zmp_error_max``           largest |measured − predicted ZMP|, m
+``effort_ratio_max``        largest |τ_i| / effort_i commanded
+``cycle_us_median``         median formulation + solver time of a control cycle, µs
+``base_drop``               base height at t = 0 minus its lowest, m
+``cycles``                  control cycles run
+``error``                   the exception's type and text (None when the run finished)
+``run_seconds``             wall time of the run, s
+==========================  ===============================================================
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+
+import numpy as np
+import pinocchio as pin
+
+from dynstack.sim.push import Push
+from dynstack.sweep.capture import capture_bound
+from dynstack.sweep.grid import STACKS, SUPPORTS, Variation
+from dynstack.sweep.survival import verdict
+
+#: 1/s, the hip strategy's damping of the horizontal linear momentum (ḣ = −kd h).
+HIP_KD = 10.0
+HIP_LEVEL = "hip_strategy"
+SOLE_NAMES = ("left_sole", "right_sole")
+FIGURES = ("survived", "reason", "fail_time", "push_impulse", "capture_bound",
+           "bound_fraction", "max_slip", "zmp_excursion", "zmp_error_max", "effort_ratio_max",
+           "cycle_us_median", "base_drop", "cycles")
+
+
+def scaled_robot(robot, mass_scale: float):
+    """A copy of ``robot`` whose Pinocchio model has every body's mass and rotational
+    inertia multiplied by ``mass_scale`` (the same URDF, so MuJoCo keeps the true ones)."""
+    from dynstack.robot.model import Robot
+    if not (math.isfinite(mass_scale) and mass_scale > 0):
+        raise ValueError(f"mass_scale must be a positive number, got {mass_scale!r}")
+    model = pin.Model(robot.model)
+    for j, inertia in enumerate(model.inertias):
+        model.inertias[j] = pin.Inertia(inertia.mass * mass_scale, inertia.lever,
+                                        inertia.inertia * mass_scale)
+    copy = Robot(robot.name, model, robot.q_ref, robot.frames, robot.surfaces,
+                 urdf_path=robot.urdf_path, package_dirs=robot.package_dirs, notes=robot.notes)
+    copy.source = robot.source
+    return copy
+
+
+def _scale_gains(scenario, scale: float) -> None:
+    """kp × scale, kd × √scale on every task of the stack and of the scenario's tracked
+    (and held) tasks."""
+    if not (math.isfinite(scale) and scale > 0):
+        raise ValueError(f"gain_scale must be a positive number, got {scale!r}")
+    tasks = [task for level in scenario.controller.stack for task in level.tasks]
+    tasks += list(scenario.tracked_tasks)
+    for task in {id(t): t for t in tasks}.values():
+        for name, factor in (("kp", scale), ("kd", math.sqrt(scale))):
+            if name in vars(task):
+                setattr(task, name, np.asarray(vars(task)[name]) * factor)
+
+
+def _set_support(scenario, support: str) -> None:
+    """Replace the active sole contacts by the ankle rectangles or the full soles (same
+    friction, gains and name); the scenario's own references to them follow."""
+    from dynstack.contacts import Contact
+    from dynstack.scenarios.waist import ankle_support
+    controller, robot = scenario.controller, scenario.robot
+    for name in [n for n in controller.contacts if n in SOLE_NAMES]:
+        old = controller.remove_contact(name)
+        options = dict(mu=old.mu, kp=old.kp, kd=old.kd, friction=old.friction)
+        new = (ankle_support(robot, name, **options) if support == "ankle"
+               else Contact.from_surface(robot, name, **options))
+        controller.add_contact(new)
+        for attribute, value in list(vars(scenario).items()):
+            if value is old:
+                setattr(scenario, attribute, new)
+
+
+def _add_hip_strategy(scenario) -> None:
+    """A level that damps the horizontal linear momentum (:class:`MomentumTask`, linear
+    x, y), right below the joint limits (or the torque limits): the levels below it, and
+    the angular momentum, are what it may use, the trunk rotating (a hip strategy)."""
+    from dynstack.scenarios.base import TORQUE_LIMITS_LEVEL
+    from dynstack.tasks.momentum import MomentumTask
+    controller = scenario.controller
+    after = "joint_limits" if "joint_limits" in controller.stack.names() else TORQUE_LIMITS_LEVEL
+    task = MomentumTask(scenario.robot, kd=HIP_KD, mask=(1, 1, 0, 0, 0, 0), name=HIP_LEVEL)
+    controller.insert_level(HIP_LEVEL, task, after=after)
+
+
+def build_run(variation: Variation):
+    """(scenario, push, MuJoCo settings, true mass) of ``variation`` (ValueError on a bad
+    parameter)."""
+    from dynstack.robot import load_robot
+    from dynstack.scenarios import make
+    from dynstack.sim.mujoco_model import ContactSettings
+    v = variation
+    if v.support not in SUPPORTS:
+        raise ValueError(f"support must be one of {SUPPORTS}, got {v.support!r}")
+    if v.stack not in STACKS:
+        raise ValueError(f"stack must be one of {STACKS}, got {v.stack!r}")
+    if not (math.isfinite(v.friction) and v.friction > 0):
+        raise ValueError(f"friction must be a positive number, got {v.friction!r}")
+    push = Push(v.push_force, v.push_direction, v.push_start, v.push_duration)
+    robot = load_robot(v.robot)
+    mass = robot.mass
+    if v.mass_scale != 1.0:
+        robot = scaled_robot(robot, v.mass_scale)
+    duration = None if math.isnan(v.duration) else v.duration
+    scenario = make(v.scenario, robot=robot, formulation=v.formulation, dt=v.dt,
+                    duration=duration)
+    if v.support != "scenario":
+        _set_support(scenario, v.support)
+    if v.stack == "hip":
+        _add_hip_strategy(scenario)
+    if v.gain_scale != 1.0:
+        _scale_gains(scenario, v.gain_scale)
+    settings = ContactSettings(timestep=scenario.dt)
+    settings.friction = (float(v.friction),) + tuple(settings.friction[1:])
+    return scenario, push, settings, mass
+
+
+def row_figures(log, scenario, push: Push, mass: float) -> dict:
+    """The figures of a finished MuJoCo run with ``push`` (module docstring)."""
+    from dynstack.sim.mujoco import mujoco_summary
+    robot = scenario.robot
+    summary = mujoco_summary(log)
+    result = verdict(log, robot, {c.frame for c in scenario.controller.contacts.values()})
+    start = min(push.cycles(scenario.dt)[0], len(log) - 1)
+    support = np.concatenate([log[f"support/{n}"][start] for n in log.names("support")
+                              if np.isfinite(log[f"support/{n}"][start]).all()])
+    bound = capture_bound(mass, log["com"][start], support, push.direction,
+                          gravity=float(np.linalg.norm(robot.gravity)))["bound"]
+    zmp = np.asarray(log["zmp_measured"])[:, :2]
+    excursion = np.linalg.norm(zmp - zmp[start], axis=1)
+    cycle_us = (np.asarray(log["formulation_time"]) + np.asarray(log["solver_time"])) * 1e6
+    return {
+        "survived": bool(result["survived"]), "reason": result["reason"],
+        "fail_time": result["time"], "push_impulse": push.impulse, "capture_bound": bound,
+        "bound_fraction": push.impulse / bound if bound > 0 else math.inf,
+        "max_slip": summary["max_slip"],
+        "zmp_excursion": float(np.nanmax(excursion)) if np.isfinite(excursion).any() else math.nan,
+        "zmp_error_max": summary["zmp_error_max"],
+        "effort_ratio_max": summary["effort_ratio_max"],
+        "cycle_us_median": float(np.median(cycle_us)), "base_drop": summary["base_drop"],
+        "cycles": len(log),
+    }
+
+
+def empty_figures() -> dict:
+    """The figures of a run that did not finish."""
+    return {"survived": False, "reason": "error", "fail_time": math.nan,
+            "push_impulse": math.nan, "capture_bound": math.nan, "bound_fraction": math.nan,
+            "max_slip": math.nan, "zmp_excursion": math.nan, "zmp_error_max": math.nan,
+            "effort_ratio_max": math.nan, "cycle_us_median": math.nan, "base_drop": math.nan,
+            "cycles": 0}
+
+
+def run_variation(variation: Variation | dict) -> dict:
+    """One row of results (module docstring). Never raises for a failing run: an
+    exception (a bad parameter, a MuJoCo instability, a solver failure) is the row's
+    ``error``, its figures NaN and ``survived`` False."""
+    from dynstack.sim.mujoco import run_in_mujoco
+    if isinstance(variation, dict):
+        variation = Variation(**variation)
+    row = {**variation.as_row(), "key": variation.key()}
+    began = time.perf_counter()
+    try:
+        scenario, push, settings, mass = build_run(variation)
+        log = run_in_mujoco(scenario, settings=settings, push=push)
+        row.update(row_figures(log, scenario, push, mass), error=None)
+    except Exception as error:  # the row records it and the sweep goes on
+        row.update(empty_figures(), error=_error_text(error))
+    row["run_seconds"] = time.perf_counter() - began
+    return row
+
+
+def _error_text(error: BaseException) -> str:
+    last = traceback.extract_tb(error.__traceback__)[-1:] if error.__traceback__ else []
+    where = f" (at {last[0].filename.rsplit('/', 1)[-1]}:{last[0].lineno})" if last else ""
+    return f"{type(error).__name__}: {error}{where}"

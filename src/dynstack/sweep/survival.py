@@ -1,0 +1,112 @@
+"""Whether a robot survived a MuJoCo run: the verdict of a push-recovery study.
+
+A run *survived* when every one of these holds (the constants below):
+
+1. **the base stays up**: the base height (q[2]) never drops below HEIGHT_FRACTION of its
+   height at t = 0, and the base's z axis never tilts more than TILT_LIMIT from its
+   direction at t = 0;
+2. **nothing but the planned contacts touches the world**: MuJoCo reports no contact
+   between the world and a robot surface that is not one of the controller's active
+   contacts at that cycle (the ``unplanned_contacts`` column), and no joint origin of a
+   body that carries no contact surface comes lower than CLEARANCE above the floor (the
+   MuJoCo model gives collision geometry to the contact surfaces only, so a knee, hand or
+   hip reaching the floor is seen through its joint);
+3. **it ends at rest over its feet**: at the last cycle, the instantaneous capture point
+   c + ċ/ω (ċ from the last two COM samples, ω = √(g/z)) lies inside the convex hull of
+   the robot surfaces of the active contacts (the physical soles, not the controller's
+   reduced rectangles), so a robot still tipping over when the run ends is not counted;
+4. the run ended without an error (a MuJoCo instability, a solver failure).
+
+:func:`verdict` returns the verdict with the first failed condition and its time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from dynstack.sweep.capture import edge_distance, support_polygon
+
+HEIGHT_FRACTION = 0.75  # of the base height at t = 0
+TILT_LIMIT = 30.0  # degrees
+CLEARANCE = 0.05  # m, lowest joint origin of a body without contact surface
+
+
+def _quaternion_z(q) -> np.ndarray:
+    """(3,) world z axis of the base whose free-flyer q has the quaternion q[3:7] (x, y, z, w)."""
+    x, y, z, w = q[3:7] / np.linalg.norm(q[3:7])
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
+def _surface_joints(robot) -> set[int]:
+    model = robot.model
+    return {model.frames[model.getFrameId(s.frame)].parentJoint for s in robot.surfaces.values()}
+
+
+def _lowest_free_joint(robot, qs) -> tuple[float, int]:
+    """(lowest height, row) of the origins of the joints that carry no contact surface."""
+    model, data = robot.model, robot.model.createData()
+    joints = [j for j in range(2 if robot.has_free_flyer else 1, model.njoints)
+              if j not in _surface_joints(robot)]
+    lowest, row = math.inf, -1
+    for i, q in enumerate(qs):
+        pin.forwardKinematics(model, data, q)
+        height = min(data.oMi[j].translation[2] for j in joints)
+        if height < lowest:
+            lowest, row = height, i
+    return lowest, row
+
+
+def _sole_polygon(robot, q, contact_frames) -> np.ndarray:
+    """The x-y convex hull of the robot surfaces on ``contact_frames`` at ``q``."""
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    points = []
+    for surface in robot.surfaces.values():
+        if surface.frame in contact_frames:
+            placement = data.oMf[model.getFrameId(surface.frame)]
+            points.extend(placement.act(p) for p in np.asarray(surface.points))
+    return support_polygon(np.array(points))
+
+
+def verdict(log, robot, contact_frames) -> dict:
+    """``{"survived": bool, "reason": str, "time": s or NaN}`` of a MuJoCo run log (with
+    the columns of :func:`dynstack.sim.mujoco.run_in_mujoco`) of ``robot``;
+    ``contact_frames``: the frames of the controller's active contacts at the end."""
+    t, q = np.asarray(log["t"]), np.asarray(log["q"])
+
+    def failed(reason, row):
+        return {"survived": False, "reason": reason, "time": float(t[row])}
+
+    height = q[:, 2]
+    low = np.flatnonzero(height < HEIGHT_FRACTION * height[0])
+    if low.size:
+        return failed(f"base below {HEIGHT_FRACTION:g} of its initial height", low[0])
+    z0 = _quaternion_z(q[0])
+    tilts = np.degrees(np.arccos(np.clip([_quaternion_z(x) @ z0 for x in q], -1, 1)))
+    tilted = np.flatnonzero(tilts > TILT_LIMIT)
+    if tilted.size:
+        return failed(f"base tilted more than {TILT_LIMIT:g} degrees", tilted[0])
+    touches = np.flatnonzero(np.asarray(log["unplanned_contacts"]) > 0)
+    if touches.size:
+        return failed("a surface that is no active contact touched the world", touches[0])
+    lowest, row = _lowest_free_joint(robot, q)
+    if lowest < CLEARANCE:
+        return failed(f"a joint without contact surface came {lowest * 1e3:.0f} mm above "
+                      "the floor", row)
+    com = np.asarray(log["com"])
+    if len(com) >= 2:
+        dt = t[-1] - t[-2]
+        height_com = com[-1, 2]
+        omega = math.sqrt(np.linalg.norm(robot.gravity) / height_com)
+        capture = com[-1, :2] + (com[-1, :2] - com[-2, :2]) / dt / omega
+        polygon = _sole_polygon(robot, q[-1], contact_frames)
+        towards = np.append(capture - com[-1, :2], 0.0)
+        if np.linalg.norm(towards) > 0 and (
+                edge_distance(polygon, com[-1, :2], towards) < np.linalg.norm(towards)):
+            return failed("the capture point at the end lies outside the soles", len(t) - 1)
+        if edge_distance(polygon, com[-1, :2], (1.0, 0.0)) == 0.0:
+            return failed("the COM at the end lies outside the soles", len(t) - 1)
+    return {"survived": True, "reason": "", "time": float("nan")}
