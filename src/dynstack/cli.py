@@ -4,10 +4,17 @@
                           [--dt 0.001] [--duration S] [--out DIR] [--check-torques]
                           [--sim rigid|mujoco]   # mujoco: the torques drive MuJoCo
                           [--steps N --stride L --turn DEG]   # walk only
+                          [--push FORCE,DIRECTION,START,DURATION]   # mujoco only
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
     dynstack report RUN_DIR [--no-replay]  # RUN_DIR/index.html and the 3D replays
     dynstack bench [--quick] [--json FILE] [--docs]   # the benchmark suite (dynstack.bench)
+    dynstack sweep SCENARIO --push-force 50:400:50 --push-direction 0:360:45 ... --out R.parquet
+                                         # push-recovery sweep on Ray (dynstack.sweep.command)
+
+``--push``: a push on the base in MuJoCo (N, degrees about the vertical from +x, s, s,
+:mod:`dynstack.sim.push`); the summary then says whether the robot survived
+(:mod:`dynstack.sweep.survival`).
 
 ROBOT is a catalogue name (default talos), a URDF file or a TOML description
 (``dynstack.load_robot``, docs/robots.md). Every option is checked, and every scenario
@@ -119,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="dynstack",
                      description="Whole-body inverse dynamics as a strict hierarchy of tasks "
                      "(Mansard, ICRA 2012): run and compare the paper's experiments.")
-    commands = parser.add_subparsers(dest="command", metavar="{run,compare,demo,report,bench}")
+    commands = parser.add_subparsers(dest="command", metavar="{run,compare,demo,report,bench,sweep}")
     commands.required = True
 
     def common(sub, default_out):
@@ -152,6 +159,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="walk: forward advance per step, m (default: from the leg size)")
     run.add_argument("--turn", type=_finite("turn"), default=None,
                      help="walk: total change of heading, degrees (positive: left)")
+    run.add_argument("--push", default=None, metavar="FORCE,DIRECTION,START,DURATION",
+                     help="--sim mujoco: push the base (N, degrees from +x, s, s), "
+                     "e.g. 150,90,1.0,0.1; the summary says whether the robot survived")
     common(run, "out")
     compare = commands.add_parser("compare", help="run one scenario with several formulations")
     compare.add_argument("scenario", choices=scenarios)
@@ -172,6 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="do not create .venv-tsid or .venv-placo when missing (no TSID "
                             "or PlaCo rows then)")
     bench.add_argument("--quiet", action="store_true", help="no progress bar")
+    from dynstack.sweep.command import add_sweep_parser
+    add_sweep_parser(commands, scenarios, _positive, _count)
     return parser
 
 
@@ -281,7 +293,31 @@ def _build(args, formulations: list[str]) -> list:
         raise ValueError(f"scenario {args.scenario!r} is not available: {error}") from None
 
 
-def _run_all(args, scenarios) -> list:
+def _push(args):
+    """The ``--push`` of a run (None without one; ValueError when malformed or without
+    ``--sim mujoco``)."""
+    text = getattr(args, "push", None)
+    if text is None:
+        return None
+    from dynstack.sim.push import parse_push
+    push = parse_push(text)
+    if getattr(args, "sim", "rigid") != "mujoco":
+        raise ValueError("--push acts in MuJoCo: it needs --sim mujoco")
+    return push
+
+
+def _push_summary(scenario, log, push) -> str:
+    """The verdict of a pushed run, with the impulse against the capture-point bound."""
+    from dynstack.sweep.run_one import row_figures
+    row = row_figures(log, scenario, push, scenario.robot.mass)
+    verdict = ("survived" if row["survived"] else
+               f"did not survive: {row['reason']} at t = {row['fail_time']:.3f} s")
+    return (f"push {push.force:g} N towards {push.direction:g}° at {push.start:g} s for "
+            f"{push.duration:g} s ({push.impulse:.3g} N·s, {row['bound_fraction']:.2f} of the "
+            f"capture-point bound {row['capture_bound']:.3g} N·s): {verdict}")
+
+
+def _run_all(args, scenarios, push=None) -> list:
     from dynstack.sim import run_with_torque_check
     logs = []
     show = show_progress(args.quiet)
@@ -291,7 +327,7 @@ def _run_all(args, scenarios) -> list:
         try:
             if getattr(args, "sim", "rigid") == "mujoco":
                 from dynstack.sim.mujoco import run_in_mujoco
-                logs.append(run_in_mujoco(scenario, progress=bar))
+                logs.append(run_in_mujoco(scenario, progress=bar, push=push))
             elif args.check_torques:
                 logs.append(run_with_torque_check(scenario, progress=bar))
             else:
@@ -335,13 +371,17 @@ def _execute(args, formulations: list[str]) -> int:
     if getattr(args, "sim", "rigid") == "mujoco" and args.check_torques:
         raise ValueError("--check-torques checks the rigid simulation; "
                          "it cannot go with --sim mujoco")
+    push = _push(args)
     scenarios = _build(args, formulations)
-    logs = _run_all(args, scenarios)
+    logs = _run_all(args, scenarios, push)
     written = _write(args, logs)
     print(format_table([summarize(log) for log in logs]))
     if getattr(args, "sim", "rigid") == "mujoco":
         from dynstack.sim.mujoco import format_mujoco_summary
         print(format_mujoco_summary(logs))
+    if push is not None:
+        for scenario, log in zip(scenarios, logs):
+            print(_push_summary(scenario, log, push))
     for log in logs:
         if "walk" in log.meta:
             from dynstack.walking.targets import format_walk_targets, walk_targets
@@ -368,6 +408,9 @@ def main(argv=None) -> int:
             finally:
                 progress.close()
             return 0
+        if args.command == "sweep":
+            from dynstack.sweep.command import run_sweep_command
+            return run_sweep_command(args, show_progress(args.quiet))
         if args.command == "report":
             from dynstack.report import write_report
             print(write_report(args.run_dir, replays=not args.no_replay))

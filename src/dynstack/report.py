@@ -39,6 +39,7 @@ FIGURES = (
     ("Torque check: ‖q̈(τ) − q̈ commanded‖", "_torque_check.png"),
     ("Walk: footprints, COM, ZMP reference and ZMP (top view)", "_walk_top.png"),
     ("Walk: centre of pressure of each sole", "_walk_cop.png"),
+    ("Push recovery: survival over push impulse × direction (dynstack sweep)", "_survival.png"),
 )
 REPLAY_SUFFIX = "_replay.html"
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")

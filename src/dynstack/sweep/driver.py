@@ -16,7 +16,9 @@ dies (a crash of the process) gives a row with Ray's error, and the sweep goes o
 
 Ray workers import ``dynstack`` as the driver does: the driver's ``PYTHONPATH`` (with the
 folder this ``dynstack`` was imported from put first) is passed to them through the
-runtime environment, with BLAS and numba on one thread per worker.
+runtime environment, with BLAS and numba on one thread per worker. A local Ray's workers
+run at the driver's priority (``RAY_worker_niceness`` 0 unless set; Ray's default, 15,
+leaves them only the time other jobs of the machine do not take).
 """
 
 from __future__ import annotations
@@ -76,6 +78,7 @@ def start_ray(workers: int | None = None, address: str | None = None) -> bool:
     else:
         if workers is not None and int(workers) < 1:
             raise ValueError(f"workers must be at least 1, got {workers!r}")
+        os.environ.setdefault("RAY_worker_niceness", "0")  # read by the raylet it starts
         ray.init(num_cpus=workers, **options)
     return True
 

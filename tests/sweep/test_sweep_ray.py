@@ -1,0 +1,87 @@
+"""A tiny sweep on a local Ray with 2 CPUs, checked against the same runs made directly.
+
+The runs are 0.3 s of the waist scenario in MuJoCo, pushed at 0.1 s for 0.1 s; the
+direct runs call :func:`run_variation` in this process (they also compile the numba
+kernels before the workers need them). The simulation is deterministic, so every figure
+but the timings must agree to round-off, and the verdicts exactly.
+"""
+
+import math
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from dynstack.sweep import Variation, grid, run_variation
+from dynstack.sweep.driver import read_results, run_sweep, start_ray
+from dynstack.sweep.run_one import FIGURES
+
+TIMINGS = ("cycle_us_median", "run_seconds")
+BASE = dict(scenario="waist", duration=0.3, push_start=0.1, push_duration=0.1)
+
+
+def _same(a, b):
+    if isinstance(a, float) or isinstance(b, float):
+        if math.isnan(a) and math.isnan(b):
+            return True
+        return a == pytest.approx(b, rel=1e-7, abs=1e-10)
+    return a == b
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    variations = grid(push_force=[0.0, 250.0], push_direction=[0.0, 90.0], **{
+        k: [v] for k, v in BASE.items()})
+    broken = Variation(**BASE, push_force=10.0, support="no_such_support")
+    direct = {v.key(): run_variation(v) for v in variations}
+    out = tmp_path_factory.mktemp("sweep") / "results.parquet"
+    import ray
+    assert start_ray(workers=2)  # kept up for the module's sweeps, shut down at its end
+    try:
+        table = run_sweep(variations + [broken], out, progress=False)
+        yield variations, broken, direct, out, table
+    finally:
+        ray.shutdown()
+
+
+def test_rows_match_the_direct_runs(swept):
+    variations, broken, direct, out, table = swept
+    rows = {row["key"]: row for row in table.to_pylist()}
+    assert len(rows) == len(variations) + 1
+    assert pq.ParquetFile(out).metadata.num_row_groups == len(variations) + 1
+    for key, expected in direct.items():
+        row = rows[key]
+        assert row["error"] is None, row["error"]
+        for name in FIGURES:
+            if name not in TIMINGS:
+                assert _same(row[name], expected[name]), (name, row[name], expected[name])
+    # the push must matter: the same direction with and without a push differ
+    pushed = [r for r in rows.values() if r["push_force"] == 250.0 and r["error"] is None]
+    still = [r for r in rows.values() if r["push_force"] == 0.0]
+    assert min(r["zmp_excursion"] for r in pushed) > 10 * max(r["zmp_excursion"] for r in still)
+    # the bound is the same for both forces of a direction (the state before the push)
+    for r in pushed:
+        twin = next(s for s in still if s["push_direction"] == r["push_direction"])
+        assert r["capture_bound"] == pytest.approx(twin["capture_bound"], rel=1e-9)
+        assert r["bound_fraction"] == pytest.approx(25.0 / r["capture_bound"])
+
+
+def test_failing_variation_is_recorded_and_the_sweep_goes_on(swept):
+    variations, broken, direct, out, table = swept
+    row = next(r for r in table.to_pylist() if r["key"] == broken.key())
+    assert row["survived"] is False
+    assert "support must be one of" in row["error"]
+    assert all(np.isnan(row[n]) for n in ("max_slip", "capture_bound"))
+
+
+def test_resume_skips_finished_rows(swept):
+    variations, broken, direct, out, table = swept
+    before = {r["key"]: r["run_seconds"] for r in table.to_pylist()}
+    extra = Variation(**BASE, push_force=50.0, push_direction=180.0)
+    resumed = run_sweep(variations + [broken, extra], out, progress=False)
+    after = {r["key"]: r["run_seconds"] for r in resumed.to_pylist()}
+    assert set(after) == set(before) | {extra.key()}
+    assert all(after[k] == before[k] or (np.isnan(after[k]) and np.isnan(before[k]))
+               for k in before)  # the old rows were copied, not rerun
+    assert read_results(out).num_rows == len(before) + 1
+    assert not out.with_name(out.name + ".partial").exists()
