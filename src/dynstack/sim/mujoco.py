@@ -99,13 +99,15 @@ def _planned_surfaces(robot, contacts) -> set[str]:
 
 
 def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = None,
-                  mujoco_robot: MujocoRobot | None = None, push: Push | None = None) -> Log:
+                  mujoco_robot: MujocoRobot | None = None, push: Push | None = None,
+                  stop=None) -> Log:
     """Run ``scenario`` as ``Scenario.run`` does, with MuJoCo in place of the rigid
     integrator: each cycle (q, v) is read from MuJoCo, ``on_cycle(t)``,
     ``controller.step(q, v, t)`` → τ, ``record``, τ applied to the motors, one MuJoCo step.
     MuJoCo's state is set once, at t = 0, to (scenario.q0, scenario.v0). The model is
     built from ``scenario.robot`` and ``scenario.environment()`` unless ``mujoco_robot``
     is given. ``push``: a force on the base body during its cycles (module docstring).
+    ``stop(t, q) -> bool``: True ends the run after that cycle (e.g. the robot fell).
     """
     mujoco = import_mujoco()
     robot, controller = scenario.robot, scenario.controller
@@ -156,6 +158,8 @@ def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = No
             raise FloatingPointError(f"MuJoCo state not finite at t = {t:.3f} s")
         if progress is not None and (i % report_every == 0 or i == n_cycles - 1):
             progress((i + 1) / n_cycles)
+        if stop is not None and stop(t, q):
+            break
     return log.finish()
 
 

@@ -2,7 +2,9 @@
 
 :func:`run_variation` builds the scenario the variation names (:func:`build_run`), runs it
 in MuJoCo with the push (:func:`dynstack.sim.mujoco.run_in_mujoco`) and reduces the log
-to the row's figures (:func:`row_figures`). ``dynstack run SCENARIO --sim mujoco --push``
+to the row's figures (:func:`row_figures`); a run stops at the cycle where the robot
+fell (:func:`dynstack.sweep.survival.fallen`: its verdict is then reached, and the
+figures are those of the run up to it). ``dynstack run SCENARIO --sim mujoco --push``
 goes through the same :func:`row_figures`, so a sweep's row and a direct run agree by
 construction of the same code (the tests still compare them).
 
@@ -41,7 +43,7 @@ import pinocchio as pin
 from dynstack.sim.push import Push
 from dynstack.sweep.capture import capture_bound
 from dynstack.sweep.grid import STACKS, SUPPORTS, Variation
-from dynstack.sweep.survival import verdict
+from dynstack.sweep.survival import fallen, verdict
 
 #: 1/s, the hip strategy's damping of the horizontal linear momentum (ḣ = −kd h).
 HIP_KD = 10.0
@@ -189,7 +191,9 @@ def run_variation(variation: Variation | dict) -> dict:
     began = time.perf_counter()
     try:
         scenario, push, settings, mass = build_run(variation)
-        log = run_in_mujoco(scenario, settings=settings, push=push)
+        q0 = scenario.q0.copy()
+        log = run_in_mujoco(scenario, settings=settings, push=push,
+                            stop=lambda t, q: fallen(q, q0))
         row.update(row_figures(log, scenario, push, mass), error=None)
     except Exception as error:  # the row records it and the sweep goes on
         row.update(empty_figures(), error=_error_text(error))

@@ -17,7 +17,9 @@ A run *survived* when every one of these holds (the constants below):
    reduced rectangles), so a robot still tipping over when the run ends is not counted;
 4. the run ended without an error (a MuJoCo instability, a solver failure).
 
-:func:`verdict` returns the verdict with the first failed condition and its time.
+:func:`verdict` returns the verdict with the earliest broken condition and its time
+(conditions 1 and 2 before 3); :func:`fallen` tells a run it may stop, its verdict
+reached.
 """
 
 from __future__ import annotations
@@ -45,18 +47,28 @@ def _surface_joints(robot) -> set[int]:
     return {model.frames[model.getFrameId(s.frame)].parentJoint for s in robot.surfaces.values()}
 
 
-def _lowest_free_joint(robot, qs) -> tuple[float, int]:
-    """(lowest height, row) of the origins of the joints that carry no contact surface."""
+def _free_joint_heights(robot, qs) -> np.ndarray:
+    """(N,) lowest height of the origins of the joints that carry no contact surface."""
     model, data = robot.model, robot.model.createData()
     joints = [j for j in range(2 if robot.has_free_flyer else 1, model.njoints)
               if j not in _surface_joints(robot)]
-    lowest, row = math.inf, -1
+    heights = np.empty(len(qs))
     for i, q in enumerate(qs):
         pin.forwardKinematics(model, data, q)
-        height = min(data.oMi[j].translation[2] for j in joints)
-        if height < lowest:
-            lowest, row = height, i
-    return lowest, row
+        heights[i] = min(data.oMi[j].translation[2] for j in joints)
+    return heights
+
+
+def _first(mask) -> int | None:
+    rows = np.flatnonzero(mask)
+    return int(rows[0]) if rows.size else None
+
+
+def fallen(q, q0) -> bool:
+    """Condition 1 broken at the free-flyer configuration ``q`` (``q0``: at t = 0): what
+    lets a run stop early, its verdict already reached."""
+    tilt = np.degrees(np.arccos(np.clip(_quaternion_z(q) @ _quaternion_z(q0), -1, 1)))
+    return bool(q[2] < HEIGHT_FRACTION * q0[2] or tilt > TILT_LIMIT)
 
 
 def _sole_polygon(robot, q, contact_frames) -> np.ndarray:
@@ -80,22 +92,21 @@ def verdict(log, robot, contact_frames) -> dict:
     def failed(reason, row):
         return {"survived": False, "reason": reason, "time": float(t[row])}
 
-    height = q[:, 2]
-    low = np.flatnonzero(height < HEIGHT_FRACTION * height[0])
-    if low.size:
-        return failed(f"base below {HEIGHT_FRACTION:g} of its initial height", low[0])
     z0 = _quaternion_z(q[0])
     tilts = np.degrees(np.arccos(np.clip([_quaternion_z(x) @ z0 for x in q], -1, 1)))
-    tilted = np.flatnonzero(tilts > TILT_LIMIT)
-    if tilted.size:
-        return failed(f"base tilted more than {TILT_LIMIT:g} degrees", tilted[0])
-    touches = np.flatnonzero(np.asarray(log["unplanned_contacts"]) > 0)
-    if touches.size:
-        return failed("a surface that is no active contact touched the world", touches[0])
-    lowest, row = _lowest_free_joint(robot, q)
-    if lowest < CLEARANCE:
-        return failed(f"a joint without contact surface came {lowest * 1e3:.0f} mm above "
-                      "the floor", row)
+    heights = _free_joint_heights(robot, q)
+    breaks = [
+        (_first(q[:, 2] < HEIGHT_FRACTION * q[0, 2]),
+         f"base below {HEIGHT_FRACTION:g} of its initial height"),
+        (_first(tilts > TILT_LIMIT), f"base tilted more than {TILT_LIMIT:g} degrees"),
+        (_first(np.asarray(log["unplanned_contacts"]) > 0),
+         "a surface that is no active contact touched the world"),
+        (_first(heights < CLEARANCE),
+         f"a joint without contact surface came within {CLEARANCE * 1e3:.0f} mm of the floor"),
+    ]
+    broken = [(row, reason) for row, reason in breaks if row is not None]
+    if broken:  # the earliest, so that a run stopped at its fall has the same verdict
+        return failed(*min(broken, key=lambda b: b[0])[::-1])
     com = np.asarray(log["com"])
     if len(com) >= 2:
         dt = t[-1] - t[-2]
