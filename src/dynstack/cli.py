@@ -5,6 +5,7 @@
                           [--sim rigid|mujoco]   # mujoco: the torques drive MuJoCo
                           [--steps N --stride L --turn DEG]   # walk only
                           [--push FORCE,DIRECTION,START,DURATION]   # mujoco only
+                          [--support scenario|ankle|sole] [--stack paper|hip]
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
     dynstack report RUN_DIR [--no-replay]  # RUN_DIR/index.html and the 3D replays
@@ -162,6 +163,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--push", default=None, metavar="FORCE,DIRECTION,START,DURATION",
                      help="--sim mujoco: push the base (N, degrees from +x, s, s), "
                      "e.g. 150,90,1.0,0.1; the summary says whether the robot survived")
+    run.add_argument("--support", choices=("scenario", "ankle", "sole"), default="scenario",
+                     help="the sole contacts: the scenario's, the ankle rectangles or the "
+                     "full soles (docs/robustness.md)")
+    run.add_argument("--stack", choices=("paper", "hip"), default="paper",
+                     help="hip: add the hip strategy level (docs/robustness.md)")
     common(run, "out")
     compare = commands.add_parser("compare", help="run one scenario with several formulations")
     compare.add_argument("scenario", choices=scenarios)
@@ -287,10 +293,16 @@ def _build(args, formulations: list[str]) -> list:
     from dynstack.scenarios import make
     options = _walk_options(args)
     try:
-        return [make(args.scenario, robot=args.robot, formulation=f, solver=args.solver,
-                     dt=args.dt, duration=args.duration, **options) for f in formulations]
+        scenarios = [make(args.scenario, robot=args.robot, formulation=f, solver=args.solver,
+                          dt=args.dt, duration=args.duration, **options) for f in formulations]
     except ImportError as error:  # a scenario listed but not written yet
         raise ValueError(f"scenario {args.scenario!r} is not available: {error}") from None
+    support, stack = getattr(args, "support", "scenario"), getattr(args, "stack", "paper")
+    if (support, stack) != ("scenario", "paper"):
+        from dynstack.sweep.run_one import adapt_scenario
+        for scenario in scenarios:
+            adapt_scenario(scenario, support, stack)
+    return scenarios
 
 
 def _push(args):

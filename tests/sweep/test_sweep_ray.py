@@ -85,3 +85,35 @@ def test_resume_skips_finished_rows(swept):
                for k in before)  # the old rows were copied, not rerun
     assert read_results(out).num_rows == len(before) + 1
     assert not out.with_name(out.name + ".partial").exists()
+
+
+def test_command_line_sweep_writes_rows_and_the_survival_map(swept, tmp_path, capsys):
+    from dynstack import cli
+    out = tmp_path / "cli.parquet"
+    code = cli.main(["sweep", "waist", "--push-force", "0,100", "--push-direction", "0:360:180",
+                     "--push-start", "0.1", "--duration", "0.3", "--out", str(out), "--quiet"])
+    printed = capsys.readouterr().out
+    assert code == 0
+    rows = read_results(out).to_pylist()
+    # 0:360:180 is 0, 180 and 360 = 0: two directions
+    assert sorted((r["push_force"], r["push_direction"]) for r in rows) == [
+        (0.0, 0.0), (0.0, 180.0), (100.0, 0.0), (100.0, 180.0)]
+    survived = sum(r["survived"] for r in rows)
+    assert f"4 runs in {out}: {survived} survived" in printed
+    png = out.with_name("cli_survival.png")
+    assert png.stat().st_size > 10_000
+
+
+def test_bisection_brackets_the_largest_survived_push(swept, tmp_path):
+    from dynstack.sweep.bisection import bisect_pushes
+    cell = Variation(**BASE, push_direction=0.0)
+    (result,) = bisect_pushes([cell], tmp_path / "bisect.parquet", low=0.0, high=1600.0,
+                              steps=2, progress=False)
+    by_force = {r["push_force"]: r for r in result["rows"]}
+    assert sorted(by_force) in ([400.0, 800.0, 1600.0], [800.0, 1200.0, 1600.0])
+    assert by_force[1600.0]["survived"] is False  # 160 N·s, 25 × the bound
+    lo, hi = result["largest_survived"], result["smallest_failed"]
+    assert lo == 0.0 or by_force[lo]["survived"]
+    assert by_force[hi]["survived"] is False and hi > lo
+    assert all(r["survived"] == (r["push_force"] <= lo) for r in result["rows"])
+    assert result["bound_fraction"] == pytest.approx(lo * 0.1 / by_force[hi]["capture_bound"])

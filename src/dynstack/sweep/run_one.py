@@ -112,6 +112,22 @@ def _add_hip_strategy(scenario) -> None:
     controller.insert_level(HIP_LEVEL, task, after=after)
 
 
+def adapt_scenario(scenario, support: str = "scenario", stack: str = "paper",
+                   gain_scale: float = 1.0) -> None:
+    """Apply a variation's support, stack and gains to a built scenario (module
+    :mod:`dynstack.sweep.grid`); ValueError on an unknown support or stack."""
+    if support not in SUPPORTS:
+        raise ValueError(f"support must be one of {SUPPORTS}, got {support!r}")
+    if stack not in STACKS:
+        raise ValueError(f"stack must be one of {STACKS}, got {stack!r}")
+    if support != "scenario":
+        _set_support(scenario, support)
+    if stack == "hip":
+        _add_hip_strategy(scenario)
+    if gain_scale != 1.0:
+        _scale_gains(scenario, gain_scale)
+
+
 def build_run(variation: Variation):
     """(scenario, push, MuJoCo settings, true mass) of ``variation`` (ValueError on a bad
     parameter)."""
@@ -119,10 +135,8 @@ def build_run(variation: Variation):
     from dynstack.scenarios import make
     from dynstack.sim.mujoco_model import ContactSettings
     v = variation
-    if v.support not in SUPPORTS:
+    if v.support not in SUPPORTS:  # before the scenario is built
         raise ValueError(f"support must be one of {SUPPORTS}, got {v.support!r}")
-    if v.stack not in STACKS:
-        raise ValueError(f"stack must be one of {STACKS}, got {v.stack!r}")
     if not (math.isfinite(v.friction) and v.friction > 0):
         raise ValueError(f"friction must be a positive number, got {v.friction!r}")
     push = Push(v.push_force, v.push_direction, v.push_start, v.push_duration)
@@ -133,12 +147,7 @@ def build_run(variation: Variation):
     duration = None if math.isnan(v.duration) else v.duration
     scenario = make(v.scenario, robot=robot, formulation=v.formulation, dt=v.dt,
                     duration=duration)
-    if v.support != "scenario":
-        _set_support(scenario, v.support)
-    if v.stack == "hip":
-        _add_hip_strategy(scenario)
-    if v.gain_scale != 1.0:
-        _scale_gains(scenario, v.gain_scale)
+    adapt_scenario(scenario, v.support, v.stack, v.gain_scale)
     settings = ContactSettings(timestep=scenario.dt)
     settings.friction = (float(v.friction),) + tuple(settings.friction[1:])
     return scenario, push, settings, mass

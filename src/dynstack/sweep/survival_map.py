@@ -34,7 +34,8 @@ def plot_survival_map(rows, path) -> Path:
         for j, formulation in enumerate(formulations):
             cell = [r for r in rows if (r["scenario"], r["support"], r["stack"]) == group
                     and r["formulation"] == formulation]
-            _panel(axes[i][j], cell, f"{group[0]} {formulation} ({group[1]}, {group[2]})")
+            _panel(axes[i][j], cell, f"{group[0]} {formulation} ({group[1]}, {group[2]}): "
+                   "impulse, N·s")
     figure.tight_layout()
     path = Path(path)
     figure.savefig(path, dpi=90)
