@@ -4,7 +4,8 @@ A *cell* is a variation without its force (a direction, a formulation, a support
 Survival is taken as monotone in the force within a cell: :func:`bisect_pushes` first
 runs every cell at ``high``; a cell that survives it is reported as surviving at least
 ``high`` (censored); the others are bisected ``steps`` times on (``low``, ``high``),
-``low`` taken as survived (0 N, no push, by default). Every round runs all cells at once
+``low`` taken as survived (0 N, no push, by default). A run that ended on an error
+counts as not survived, and the cell's ``errors`` says how many did. Every round runs all cells at once
 (one Ray task per run, :func:`dynstack.sweep.driver.run_sweep`), into the same Parquet
 file, so that a rerun reuses every run already made. The resolution is
 (high − low) / 2^steps.
@@ -24,7 +25,7 @@ def bisect_pushes(cells, out, low: float = 0.0, high: float = 600.0, steps: int 
     """One dict per cell: the cell's fields, ``largest_survived`` N (``low`` if none
     survived), ``smallest_failed`` N (None when ``high`` survived), their impulses,
     the cell's ``capture_bound`` N·s and ``bound_fraction`` (largest survived impulse /
-    bound), and ``rows``, the runs made."""
+    bound), ``errors`` (runs that ended on an error) and ``rows``, the runs made."""
     import ray
     if not (0 <= low < high):
         raise ValueError(f"bisection needs 0 <= low < high, got {low!r}, {high!r}")
@@ -67,4 +68,5 @@ def _summary(cell: Variation, bound: list, verdicts: dict) -> dict:
             "largest_survived_impulse": impulse,
             "smallest_failed_impulse": None if hi is None else hi * cell.push_duration,
             "capture_bound": capture, "bound_fraction": impulse / capture,
+            "errors": sum(1 for r in rows if r["error"] is not None),
             "rows": sorted(rows, key=lambda r: r["push_force"])}

@@ -107,7 +107,7 @@ def _add_hip_strategy(scenario) -> None:
     from dynstack.scenarios.base import TORQUE_LIMITS_LEVEL
     from dynstack.tasks.momentum import MomentumTask
     controller = scenario.controller
-    after = "joint_limits" if "joint_limits" in controller.stack.names() else TORQUE_LIMITS_LEVEL
+    after = "joint_limits" if "joint_limits" in controller.stack.names else TORQUE_LIMITS_LEVEL
     task = MomentumTask(scenario.robot, kd=HIP_KD, mask=(1, 1, 0, 0, 0, 0), name=HIP_LEVEL)
     controller.insert_level(HIP_LEVEL, task, after=after)
 
