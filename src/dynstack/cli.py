@@ -127,7 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="dynstack",
                      description="Whole-body inverse dynamics as a strict hierarchy of tasks "
                      "(Mansard, ICRA 2012): run and compare the paper's experiments.")
-    commands = parser.add_subparsers(dest="command", metavar="{run,compare,demo,report,bench,sweep}")
+    commands = parser.add_subparsers(dest="command",
+                                     metavar="{run,compare,demo,report,bench,sweep}")
     commands.required = True
 
     def common(sub, default_out):

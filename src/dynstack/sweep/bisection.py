@@ -5,7 +5,8 @@ Survival is taken as monotone in the force within a cell: :func:`bisect_pushes` 
 runs every cell at ``high``; a cell that survives it is reported as surviving at least
 ``high`` (censored); the others are bisected ``steps`` times on (``low``, ``high``),
 ``low`` taken as survived (0 N, no push, by default). A run that ended on an error
-counts as not survived, and the cell's ``errors`` says how many did. Every round runs all cells at once
+counts as not survived, and the cell's ``errors`` says how many did. Every round runs
+all cells at once
 (one Ray task per run, :func:`dynstack.sweep.driver.run_sweep`), into the same Parquet
 file, so that a rerun reuses every run already made. The resolution is
 (high − low) / 2^steps.

@@ -97,9 +97,10 @@ def format_bisection(cells) -> str:
     for c in cells:
         failed = ("> high" if c["smallest_failed"] is None else
                   f"{c['smallest_failed']:6.1f} N {c['smallest_failed_impulse']:5.2f} N·s")
+        survived = f"{c['largest_survived']:6.1f} N {c['largest_survived_impulse']:5.2f} N·s"
         lines.append(f"{c['push_direction']:7.0f}°  {c['formulation']:>11}  {c['support']:>8}  "
-                     f"{c['stack']:>5}  {c['largest_survived']:6.1f} N {c['largest_survived_impulse']:5.2f}"
-                     f" N·s  {failed:>18}  {c['capture_bound']:8.2f} N·s  {c['bound_fraction']:6.2f}"
+                     f"{c['stack']:>5}  {survived}  {failed:>18}  "
+                     f"{c['capture_bound']:8.2f} N·s  {c['bound_fraction']:6.2f}"
                      + (f"  ({c['errors']} runs ended on an error)" if c["errors"] else ""))
     return "\n".join(lines)
 
