@@ -1,6 +1,5 @@
 """The survival map, drawn from rows, shows on the report page of a run directory."""
 
-
 from dynstack import cli
 from dynstack.report import write_report
 from dynstack.sweep import Variation
