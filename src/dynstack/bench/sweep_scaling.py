@@ -13,6 +13,7 @@ target of docs/robustness.md: 2 workers give ≥ 1.7 × the runs per minute of 1
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 from dynstack.sweep.grid import grid
@@ -53,7 +54,8 @@ def main(argv=None) -> int:
         two = runs_per_minute(2, args.runs, args.duration)
         ratios.append(two / one)
         print(f"pair {k + 1}: 1 worker {one:.1f} runs/min, 2 workers {two:.1f} runs/min, "
-              f"ratio {two / one:.2f}", flush=True)
+              f"ratio {two / one:.2f} (load average {os.getloadavg()[0]:.1f} on "
+              f"{os.cpu_count()} CPUs)", flush=True)
     print(f"best ratio {max(ratios):.2f}, every pair {', '.join(f'{r:.2f}' for r in ratios)} "
           f"(target ≥ 1.7)")
     return 0
