@@ -24,9 +24,10 @@ and adds the columns
 ``foot_slip/<contact>``     (N,)      horizontal displacement of the contact frame since
                                       the contact was made, m (NaN while inactive)
 ``penetration``             (N,)      deepest MuJoCo contact penetration, m
-``unplanned_contacts``      (N,)      MuJoCo contacts between the robot and the world
-                                      other than those of the surfaces of the
-                                      controller's active contacts
+``touch/<surface>``         (N,)      1 when the robot surface's box touches the world
+                                      (the floor, a box), else 0
+``planned/<surface>``       (N,)      1 when the surface is carried by one of the
+                                      controller's active contacts, else 0
 ==========================  ========  ==================================================
 
 With a :class:`~dynstack.sim.push.Push`, its force acts on the base body (at that body's
@@ -141,10 +142,12 @@ def run_in_mujoco(scenario, progress=None, settings: ContactSettings | None = No
         # the contact forces of this step are those the torques τ of this cycle produced
         contacts = mj.contact_forces()
         planned = _planned_surfaces(robot, controller.contacts)
+        touching = {surface for surface, env, *_ in contacts if env is not None}
         extra = {"zmp_measured": measured_zmp(contacts), "base_height": q[2],
-                 "penetration": max((c[4] for c in contacts), default=0.0),
-                 "unplanned_contacts": sum(1 for surface, env, *_ in contacts
-                                           if surface not in planned or env is None)}
+                 "penetration": max((c[4] for c in contacts), default=0.0)}
+        for name in robot.surfaces:
+            extra[f"touch/{name}"] = float(name in touching)
+            extra[f"planned/{name}"] = float(name in planned)
         for name in list(slip_origin):
             if name not in controller.contacts:
                 del slip_origin[name]

@@ -33,6 +33,7 @@ import pyarrow.parquet as pq
 from dynstack.sweep.grid import Variation, variation_fields
 from dynstack.sweep.run_one import empty_figures, run_variation
 
+WAIT_SECONDS = 0.5  # longest wait for a result before the driver looks at signals again
 ONE_THREAD = {name: "1" for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                                      "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")}
 
@@ -116,7 +117,8 @@ def run_sweep(variations, out, workers: int | None = None, address: str | None =
         remote = ray.remote(num_cpus=1, max_retries=0)(run_variation)
         pending = {remote.remote(v.as_row()): v for v in todo}
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            # a bounded wait, so that Ctrl-C reaches this thread between two waits
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=WAIT_SECONDS)
             for ref in ready:
                 variation = pending.pop(ref)
                 try:

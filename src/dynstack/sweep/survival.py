@@ -5,9 +5,11 @@ A run *survived* when every one of these holds (the constants below):
 1. **the base stays up**: the base height (q[2]) never drops below HEIGHT_FRACTION of its
    height at t = 0, and the base's z axis never tilts more than TILT_LIMIT from its
    direction at t = 0;
-2. **nothing but the planned contacts touches the world**: MuJoCo reports no contact
-   between the world and a robot surface that is not one of the controller's active
-   contacts at that cycle (the ``unplanned_contacts`` column), and no joint origin of a
+2. **nothing but the planned contacts touches the world**: no robot surface touches
+   the world (MuJoCo, the ``touch/<surface>`` columns) farther than GRACE_TIME from a
+   cycle where it is one of the controller's active contacts (``planned/<surface>``: a
+   sole still on the floor just after its contact is released, or touching just
+   before the contact is made, is planned), and no joint origin of a
    body that carries no contact surface comes lower than CLEARANCE above the floor (the
    MuJoCo model gives collision geometry to the contact surfaces only, so a knee, hand or
    hip reaching the floor is seen through its joint);
@@ -34,6 +36,7 @@ from dynstack.sweep.capture import edge_distance, support_polygon
 HEIGHT_FRACTION = 0.75  # of the base height at t = 0
 TILT_LIMIT = 30.0  # degrees
 CLEARANCE = 0.05  # m, lowest joint origin of a body without contact surface
+GRACE_TIME = 0.1  # s, around an active contact, in which its surface may touch the world
 
 
 def _quaternion_z(q) -> np.ndarray:
@@ -57,6 +60,19 @@ def _free_joint_heights(robot, qs) -> np.ndarray:
         pin.forwardKinematics(model, data, q)
         heights[i] = min(data.oMi[j].translation[2] for j in joints)
     return heights
+
+
+def _unplanned_touches(log, t) -> np.ndarray:
+    """(N,) whether some surface touches the world farther than GRACE_TIME from a cycle
+    where it is planned (an active contact's)."""
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    reach = int(round(GRACE_TIME / dt))
+    window = np.ones(2 * reach + 1)
+    out = np.zeros(len(t), dtype=bool)
+    for name in log.names("touch"):
+        planned = np.convolve(np.asarray(log[f"planned/{name}"]) > 0, window, "same") > 0
+        out |= (np.asarray(log[f"touch/{name}"]) > 0) & ~planned
+    return out
 
 
 def _first(mask) -> int | None:
@@ -99,7 +115,7 @@ def verdict(log, robot, contact_frames) -> dict:
         (_first(q[:, 2] < HEIGHT_FRACTION * q[0, 2]),
          f"base below {HEIGHT_FRACTION:g} of its initial height"),
         (_first(tilts > TILT_LIMIT), f"base tilted more than {TILT_LIMIT:g} degrees"),
-        (_first(np.asarray(log["unplanned_contacts"]) > 0),
+        (_first(_unplanned_touches(log, t)),
          "a surface that is no active contact touched the world"),
         (_first(heights < CLEARANCE),
          f"a joint without contact surface came within {CLEARANCE * 1e3:.0f} mm of the floor"),
