@@ -301,8 +301,10 @@ def _build(args, formulations: list[str]) -> list:
     support, stack = getattr(args, "support", "scenario"), getattr(args, "stack", "paper")
     if (support, stack) != ("scenario", "paper"):
         from dynstack.sweep.run_one import adapt_scenario
+        push = _push(args)
         for scenario in scenarios:
-            adapt_scenario(scenario, support, stack)
+            adapt_scenario(scenario, support, stack,
+                           push_start=push.start if push is not None else 0.0)
     return scenarios
 
 

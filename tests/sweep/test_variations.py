@@ -48,3 +48,13 @@ def test_model_error_gains_and_friction():
     assert push.impulse == pytest.approx(1.0)
     with pytest.raises(ValueError, match="mass_scale"):
         build_run(Variation(mass_scale=0.0))
+
+
+def test_hip_level_comes_half_a_second_before_a_late_push():
+    scenario, *_ = build_run(Variation(stack="hip", push_start=1.0))
+    assert HIP_LEVEL not in scenario.controller.stack.names
+    scenario.on_cycle(0.499)
+    assert HIP_LEVEL not in scenario.controller.stack.names
+    scenario.on_cycle(0.5)
+    names = scenario.controller.stack.names
+    assert names.index(HIP_LEVEL) == names.index("right_hand") - 1

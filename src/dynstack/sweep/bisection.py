@@ -62,8 +62,7 @@ def bisect_pushes(cells, out, low: float = 0.0, high: float = 600.0, steps: int 
 def _summary(cell: Variation, bound: list, verdicts: dict) -> dict:
     lo, hi = bound
     rows = [row for probe, row in verdicts.items() if replace(probe, push_force=0.0) == cell]
-    capture = next((r["capture_bound"] for r in rows if r["capture_bound"] == r["capture_bound"]),
-                   float("nan"))
+    capture = next((r["capture_bound"] for r in rows if r["capture_bound"] > 0), float("nan"))
     impulse = lo * cell.push_duration
     return {**cell.as_row(), "largest_survived": lo, "smallest_failed": hi,
             "largest_survived_impulse": impulse,

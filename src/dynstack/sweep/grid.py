@@ -16,8 +16,8 @@ which a rerun recognises a finished run, :meth:`Variation.key`):
   square root (the damping ratios kept), 1 = the scenario's gains;
 * ``support``: ``"scenario"`` (as the scenario has them), ``"ankle"`` (the waist
   scenario's 5 cm × 3 cm rectangles under the ankles) or ``"sole"`` (the full soles);
-* ``stack``: ``"paper"`` (the scenario's) or ``"hip"`` (a hip strategy added: a task that
-  damps the horizontal linear momentum, right below the joint limits,
+* ``stack``: ``"paper"`` (the scenario's) or ``"hip"`` (a hip strategy added 0.5 s before
+  the push: a level that damps the horizontal linear momentum, above the task levels,
   :mod:`dynstack.sweep.run_one`).
 """
 

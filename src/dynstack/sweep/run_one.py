@@ -48,6 +48,8 @@ from dynstack.sweep.survival import fallen, verdict
 #: 1/s, the hip strategy's damping of the horizontal linear momentum (ḣ = −kd h).
 HIP_KD = 10.0
 HIP_LEVEL = "hip_strategy"
+#: s, how long before the push the hip level is added (the scenario is then at rest)
+HIP_LEAD = 0.5
 SOLE_NAMES = ("left_sole", "right_sole")
 FIGURES = ("survived", "reason", "fail_time", "push_impulse", "capture_bound",
            "bound_fraction", "max_slip", "zmp_excursion", "zmp_error_max", "effort_ratio_max",
@@ -100,22 +102,43 @@ def _set_support(scenario, support: str) -> None:
                 setattr(scenario, attribute, new)
 
 
-def _add_hip_strategy(scenario) -> None:
-    """A level that damps the horizontal linear momentum (:class:`MomentumTask`, linear
-    x, y), right below the joint limits (or the torque limits): the levels below it, and
-    the angular momentum, are what it may use, the trunk rotating (a hip strategy)."""
+def _insert_hip_level(scenario) -> None:
     from dynstack.scenarios.base import TORQUE_LIMITS_LEVEL
     from dynstack.tasks.momentum import MomentumTask
     controller = scenario.controller
-    after = "joint_limits" if "joint_limits" in controller.stack.names else TORQUE_LIMITS_LEVEL
+    names = controller.stack.names
     task = MomentumTask(scenario.robot, kd=HIP_KD, mask=(1, 1, 0, 0, 0, 0), name=HIP_LEVEL)
-    controller.insert_level(HIP_LEVEL, task, after=after)
+    if "right_hand" in names:
+        controller.insert_level(HIP_LEVEL, task, before="right_hand")
+    else:
+        after = "joint_limits" if "joint_limits" in names else TORQUE_LIMITS_LEVEL
+        controller.insert_level(HIP_LEVEL, task, after=after)
+
+
+def _add_hip_strategy(scenario, start: float = 0.0) -> None:
+    """A level that damps the horizontal linear momentum (:class:`MomentumTask`, linear
+    x, y, reference 0), above the task levels (right before the first hand level, else
+    right after the limits): the levels below it, and the angular momentum, are what it
+    may use to stop the COM, the trunk rotating (a hip strategy). It holds the COM
+    still, so it is added at ``start`` s (from the first cycle at or after it, by
+    ``on_cycle``; at once when ``start`` ≤ 0), once the scenario no longer moves its COM."""
+    if start <= 0:
+        _insert_hip_level(scenario)
+        return
+    scenario_cycle = scenario.on_cycle
+
+    def on_cycle(t: float) -> None:
+        scenario_cycle(t)
+        if t >= start and HIP_LEVEL not in scenario.controller.stack.names:
+            _insert_hip_level(scenario)
+    scenario.on_cycle = on_cycle
 
 
 def adapt_scenario(scenario, support: str = "scenario", stack: str = "paper",
-                   gain_scale: float = 1.0) -> None:
+                   gain_scale: float = 1.0, push_start: float = 0.0) -> None:
     """Apply a variation's support, stack and gains to a built scenario (module
-    :mod:`dynstack.sweep.grid`); ValueError on an unknown support or stack."""
+    :mod:`dynstack.sweep.grid`); the hip level comes HIP_LEAD s before ``push_start``
+    (at once when that is before t = 0). ValueError on an unknown support or stack."""
     if support not in SUPPORTS:
         raise ValueError(f"support must be one of {SUPPORTS}, got {support!r}")
     if stack not in STACKS:
@@ -123,7 +146,7 @@ def adapt_scenario(scenario, support: str = "scenario", stack: str = "paper",
     if support != "scenario":
         _set_support(scenario, support)
     if stack == "hip":
-        _add_hip_strategy(scenario)
+        _add_hip_strategy(scenario, push_start - HIP_LEAD)
     if gain_scale != 1.0:
         _scale_gains(scenario, gain_scale)
 
@@ -147,7 +170,7 @@ def build_run(variation: Variation):
     duration = None if math.isnan(v.duration) else v.duration
     scenario = make(v.scenario, robot=robot, formulation=v.formulation, dt=v.dt,
                     duration=duration)
-    adapt_scenario(scenario, v.support, v.stack, v.gain_scale)
+    adapt_scenario(scenario, v.support, v.stack, v.gain_scale, v.push_start)
     settings = ContactSettings(timestep=scenario.dt)
     settings.friction = (float(v.friction),) + tuple(settings.friction[1:])
     return scenario, push, settings, mass
