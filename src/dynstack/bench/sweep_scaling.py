@@ -1,6 +1,6 @@
 """Runs per minute of a push sweep on a local Ray with 1 and with 2 workers.
 
-    python -m dynstack.bench.sweep_scaling [--runs 8] [--duration 0.5] [--pairs 2]
+    python -m dynstack.bench.sweep_scaling [--runs 16] [--duration 1.0] [--pairs 3]
 
 Each measurement starts Ray with N CPUs, warms every worker up with one run (imports,
 numba caches, the robot), then times ``runs`` pushed waist runs of ``duration`` s (one
@@ -44,9 +44,9 @@ def runs_per_minute(workers: int, runs: int, duration: float) -> float:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=8, help="timed runs per measurement")
-    parser.add_argument("--duration", type=float, default=0.5, help="simulated s per run")
-    parser.add_argument("--pairs", type=int, default=2, help="alternations of 1 and 2 workers")
+    parser.add_argument("--runs", type=int, default=16, help="timed runs per measurement")
+    parser.add_argument("--duration", type=float, default=1.0, help="simulated s per run")
+    parser.add_argument("--pairs", type=int, default=3, help="alternations of 1 and 2 workers")
     args = parser.parse_args(argv)
     ratios = []
     for k in range(args.pairs):
