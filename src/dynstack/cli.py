@@ -3,7 +3,7 @@
     dynstack run SCENARIO [--formulation red] [--solver active_set] [--robot ROBOT]
                           [--dt 0.001] [--duration S] [--out DIR] [--check-torques]
                           [--sim rigid|mujoco]   # mujoco: the torques drive MuJoCo
-                          [--steps N --stride L --turn DEG]   # walk only
+                          [--steps N --stride L --lateral L --turn DEG]   # walk only
                           [--push FORCE,DIRECTION,START,DURATION]   # mujoco only
                           [--support scenario|ankle|sole] [--stack paper|hip]
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
@@ -42,6 +42,7 @@ from pathlib import Path
 FORMULATIONS = ("red", "hqp", "pinv")
 SOLVERS = ("active_set", "daqp", "cascade")
 SIMULATORS = ("rigid", "mujoco")
+CONTACT_MODELS = ("points", "wrench")  # dynstack.contacts.CONTACT_MODELS (no import at start-up)
 EXIT_USAGE = 2
 COMPILE_NOTICE = "dynstack: compiling kernels, first run only"
 COMPILE_NOTICE_DELAY = 5.0  # s: a first cycle slower than this compiles kernels (cached: < 1 s)
@@ -95,7 +96,7 @@ def _finite(kind: str):
     return parse
 
 
-WALK_OPTIONS = ("steps", "stride", "turn")
+WALK_OPTIONS = ("steps", "stride", "lateral", "turn")
 
 
 def _walk_options(args) -> dict:
@@ -141,6 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
                          help="simulated time, s (default: the scenario's)")
         sub.add_argument("--out", default=default_out,
                          help=f"output directory (default {default_out})")
+        sub.add_argument("--contact-model", choices=CONTACT_MODELS, default="points",
+                         help="the soles' forces: points (one per corner, default) or wrench "
+                         "(one 6D wrench in the sole's contact wrench cone; waist, lotus)")
         sub.add_argument("--check-torques", action="store_true",
                          help="log |qdd(tau) - qdd_cmd| (Pinocchio's rigid-contact dynamics)")
         sub.add_argument("--log-scale", action="store_true", help="log scale on the timing figure")
@@ -159,6 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="walk: number of steps before the closing one (default 10)")
     run.add_argument("--stride", type=_finite("stride"), default=None,
                      help="walk: forward advance per step, m (default: from the leg size)")
+    run.add_argument("--lateral", type=_finite("lateral"), default=None,
+                     help="walk: leftward advance per step, m (default 0)")
     run.add_argument("--turn", type=_finite("turn"), default=None,
                      help="walk: total change of heading, degrees (positive: left)")
     run.add_argument("--push", default=None, metavar="FORCE,DIRECTION,START,DURATION",
@@ -295,7 +301,9 @@ def _build(args, formulations: list[str]) -> list:
     options = _walk_options(args)
     try:
         scenarios = [make(args.scenario, robot=args.robot, formulation=f, solver=args.solver,
-                          dt=args.dt, duration=args.duration, **options) for f in formulations]
+                          dt=args.dt, duration=args.duration,
+                          contact_model=getattr(args, "contact_model", "points"), **options)
+                     for f in formulations]
     except ImportError as error:  # a scenario listed but not written yet
         raise ValueError(f"scenario {args.scenario!r} is not available: {error}") from None
     support, stack = getattr(args, "support", "scenario"), getattr(args, "stack", "paper")

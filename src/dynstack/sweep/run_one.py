@@ -87,15 +87,16 @@ def _scale_gains(scenario, scale: float) -> None:
 
 def _set_support(scenario, support: str) -> None:
     """Replace the active sole contacts by the ankle rectangles or the full soles (same
-    friction, gains and name); the scenario's own references to them follow."""
+    force model, friction, gains and name); the scenario's own references to them follow."""
     from dynstack.contacts import Contact
     from dynstack.scenarios.waist import ankle_support
     controller, robot = scenario.controller, scenario.robot
     for name in [n for n in controller.contacts if n in SOLE_NAMES]:
         old = controller.remove_contact(name)
         options = dict(mu=old.mu, kp=old.kp, kd=old.kd, friction=old.friction)
-        new = (ankle_support(robot, name, **options) if support == "ankle"
-               else Contact.from_surface(robot, name, **options))
+        model = getattr(scenario, "contact_model", "points")
+        new = (ankle_support(robot, name, model=model, **options) if support == "ankle"
+               else Contact.from_surface(robot, name, model=model, **options))
         controller.add_contact(new)
         for attribute, value in list(vars(scenario).items()):
             if value is old:
