@@ -1,17 +1,26 @@
 """A tiny sweep on a local Ray with 2 CPUs, checked against the same runs made directly.
 
-The runs are 0.3 s of the waist scenario in MuJoCo, pushed at 0.1 s for 0.1 s; the
-direct runs call :func:`run_variation` in this process (they also compile the numba
-kernels before the workers need them). The simulation is deterministic, so every figure
-but the timings must agree to round-off, and the verdicts exactly.
+The runs are 0.3 s of the waist scenario in MuJoCo, pushed at 0.1 s for 0.1 s. They are
+first run in this process, which compiles the numba kernels into their cache if need
+be; the direct runs are then made by :func:`run_variation` in a fresh Python process,
+which loads the kernels from that cache as the Ray workers do (kernels compiled in the
+process and kernels loaded from the cache give runs that differ at round-off, which 300
+cycles of a pushed robot amplify to 1e-3). The simulation is deterministic, so every
+figure but the timings must agree to round-off, and the verdicts exactly.
 """
 
+import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+import dynstack
 from dynstack.sweep import Variation, grid, run_variation
 from dynstack.sweep.driver import read_results, run_sweep, start_ray
 from dynstack.sweep.run_one import FIGURES
@@ -28,12 +37,27 @@ def _same(a, b):
     return a == b
 
 
+def _direct_runs(variations) -> dict:
+    """key -> row of each variation, run by run_variation in a fresh Python process."""
+    source = str(Path(dynstack.__file__).resolve().parents[1])
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([source, os.environ.get("PYTHONPATH", "")]))
+    script = ("import json, sys\n"
+              "from dynstack.sweep import Variation, run_variation\n"
+              "rows = [run_variation(Variation(**v)) for v in json.load(sys.stdin)]\n"
+              "print(json.dumps(rows))\n")
+    done = subprocess.run([sys.executable, "-c", script], input=json.dumps(
+        [v.as_row() for v in variations]), env=env, capture_output=True, text=True, check=True)
+    return {row["key"]: row for row in json.loads(done.stdout.splitlines()[-1])}
+
+
 @pytest.fixture(scope="module")
 def swept(tmp_path_factory):
     variations = grid(push_force=[0.0, 250.0], push_direction=[0.0, 90.0], **{
         k: [v] for k, v in BASE.items()})
     broken = Variation(**BASE, push_force=10.0, support="no_such_support")
-    direct = {v.key(): run_variation(v) for v in variations}
+    for variation in variations:  # the kernels compiled (and cached) before any worker
+        run_variation(variation)
+    direct = _direct_runs(variations)
     out = tmp_path_factory.mktemp("sweep") / "results.parquet"
     import ray
     assert start_ray(workers=2)  # kept up for the module's sweeps, shut down at its end
