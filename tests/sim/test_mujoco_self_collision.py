@@ -5,12 +5,11 @@ touches it without the avoidance rows."""
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from hand_into_torso import hand_into_torso
 
 import dynstack
-from dynstack import Contact, Controller
-from dynstack.tasks import ComTask, PostureTask, SE3Task, SelfCollisionAvoidance
+from dynstack.tasks import SelfCollisionAvoidance
 
 mujoco = pytest.importorskip("mujoco")
 
@@ -29,26 +28,15 @@ def pair_of(robot):
     return robot.frames["right_hand"], robot.frames["chest"]
 
 
-def hand_into_torso(robot, avoid: bool):
-    """The stack of tests/tasks/test_self_collision.py (COM, the right hand driven to the
-    chest frame's origin, posture; with ``avoid`` the avoidance level first) run in
-    MuJoCo; returns (the largest penetration MuJoCo reported between the pair's geoms,
-    None if they never touched; the smallest coal distance over the run; the margin)."""
+def hand_into_torso_in_mujoco(robot, avoid: bool):
+    """The stack of :func:`hand_into_torso` run in MuJoCo; returns (the largest
+    penetration MuJoCo reported between the pair's geoms, None if they never touched;
+    the smallest coal distance over the run; the margin)."""
     hand, chest = pair_of(robot)
     mj = build_mujoco_model(robot, ContactSettings(timestep=DT), self_collision=[(hand, chest)])
     mj.set_state(robot.q_ref, np.zeros(robot.nv))
     robot.update(robot.q_ref, np.zeros(robot.nv))
-    controller = Controller(robot)
-    for surface in ("left_sole", "right_sole"):
-        controller.add_contact(Contact.from_surface(robot, surface))
-    avoidance = SelfCollisionAvoidance(robot, [(hand, chest)], margin=0.04, influence=0.25,
-                                       dt=DT)
-    if avoid:
-        controller.push_level("self_collision", avoidance)
-    controller.push_level("com", ComTask(robot, kp=20.0))
-    inside = pin.SE3(robot.placement(hand).rotation, robot.placement(chest).translation)
-    controller.push_level("hand", SE3Task(robot, hand, inside, kp=30.0, mask=(1, 1, 1, 0, 0, 0)))
-    controller.push_level("posture", PostureTask(robot, robot.q_ref, kp=1.0))
+    controller, avoidance = hand_into_torso(robot, avoid, DT)
     deepest, closest = None, np.inf
     for i in range(int(SECONDS / DT)):
         q, v = mj.state()
@@ -83,8 +71,8 @@ def test_mujoco_geoms_are_the_avoidance_hulls(robot):
 
 
 def test_mujoco_sees_no_contact_with_the_avoidance_and_one_without(robot):
-    touching, closest_free, _ = hand_into_torso(robot, avoid=False)
-    held, closest, margin = hand_into_torso(robot, avoid=True)
+    touching, closest_free, _ = hand_into_torso_in_mujoco(robot, avoid=False)
+    held, closest, margin = hand_into_torso_in_mujoco(robot, avoid=True)
     print(f"\nMuJoCo, gripper-torso: without the avoidance deepest penetration "
           f"{touching} m (closest coal distance {closest_free:.4f} m); with it "
           f"{held} (closest {closest:.4f} m, margin {margin} m)")

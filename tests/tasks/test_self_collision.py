@@ -7,13 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from hand_into_torso import hand_into_torso
 from shared_references import random_state
 from task_references import Reference, along, first_derivative, second_derivative
 
 import dynstack
-from dynstack import Contact, Controller
 from dynstack.sim import RigidContactIntegrator
-from dynstack.tasks import ComTask, PostureTask, SE3Task, SelfCollisionAvoidance
+from dynstack.tasks import SelfCollisionAvoidance
 
 RADII = (0.06, 0.11)
 OFFSETS = (np.array([0.02, -0.01, 0.03]), np.array([0.05, 0.0, 0.1]))
@@ -96,18 +96,7 @@ def _hand_through_torso(robot, avoid: bool, geometry=None, seconds: float = 1.5,
                         dt: float = 2e-3):
     """Talos standing, the right hand driven to the chest frame's origin (inside the
     torso); the smallest distance between the right gripper and the torso over the run."""
-    controller = Controller(robot)
-    for surface in ("left_sole", "right_sole"):
-        controller.add_contact(Contact.from_surface(robot, surface))
-    hand, chest = robot.frames["right_hand"], robot.frames["chest"]
-    avoidance = SelfCollisionAvoidance(robot, [(hand, chest)], margin=0.04, influence=0.25,
-                                       dt=dt, geometry_model=geometry)
-    if avoid:
-        controller.push_level("self_collision", avoidance)
-    controller.push_level("com", ComTask(robot, kp=20.0))
-    inside = pin.SE3(robot.placement(hand).rotation, robot.placement(chest).translation)
-    controller.push_level("hand", SE3Task(robot, hand, inside, kp=30.0, mask=(1, 1, 1, 0, 0, 0)))
-    controller.push_level("posture", PostureTask(robot, robot.q_ref, kp=1.0))
+    controller, avoidance = hand_into_torso(robot, avoid, dt, geometry)
     integrator = RigidContactIntegrator(robot, dt)
     q, v = robot.q_ref.copy(), np.zeros(robot.nv)
     closest = np.inf
