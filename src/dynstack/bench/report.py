@@ -57,157 +57,203 @@ def _timing_cells(r):
 
 
 def _plots(result, folder: Path) -> dict[str, Path]:
+    """Write the figures of ``result`` into ``folder``; their paths by name (those drawn)."""
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
 
     folder.mkdir(parents=True, exist_ok=True)
     cases = [r for r in result["cases"] if "error" not in r]
     written = {}
 
     paper = [r for r in cases if r.get("kind") == "paper"]
-    scenarios = list(dict.fromkeys(r["scenario"] for r in paper))
     if paper:
-        fig, axes = plt.subplots(
-            1, len(scenarios), figsize=(4.5 * len(scenarios), 3.8), squeeze=False
-        )
-        for ax, scenario in zip(axes[0], scenarios):
-            rows = [r for r in paper if r["scenario"] == scenario]
-            labels = [
-                f"{r['formulation']}\n{r['solver'].replace('active_set', 'a.set')}" for r in rows
-            ]
-            x = np.arange(len(rows))
-            for shift, key, label, color in (
-                (-0.2, "formulation_us", "formulation", "tab:blue"),
-                (0.2, "solver_us", "solver", "tab:orange"),
-            ):
-                medians = [r[key]["median"] for r in rows]
-                ax.bar(x + shift, medians, 0.4, label=label, color=color)
-                above = [r[key]["p90"] - r[key]["median"] for r in rows]
-                ax.errorbar(x + shift, medians, yerr=[np.zeros(len(rows)), above],
-                            fmt="none", ecolor="k", capsize=3)
-            ax.set_xticks(x, labels, fontsize=8)
-            ax.set_yscale("log")
-            ax.set_title(f"{scenario} (median, bar to p90)")
-            ax.set_ylabel("µs per cycle")
-        axes[0][0].legend(fontsize=8)
-        written["paper"] = _save(fig, folder / "bench_paper.png")
+        written["paper"] = _save(_paper_figure(paper), folder / "bench_paper.png")
 
     backends = [r for r in cases if r.get("kind") == "backend_replay"]
     if backends:
-        groups = list(dict.fromkeys((r["scenario"], r["formulation"]) for r in backends))
-        fig, ax = plt.subplots(figsize=(7, 3.8))
-        variants = list(dict.fromkeys((r["solver"], r["warm"]) for r in backends))
-        width = 0.8 / len(variants)
-        for j, (solver, warm) in enumerate(variants):
-            values = []
-            for group in groups:
-                match = [
-                    r
-                    for r in backends
-                    if (r["scenario"], r["formulation"]) == group
-                    and (r["solver"], r["warm"]) == (solver, warm)
-                ]
-                values.append(match[0]["solver_us"]["median"] if match else np.nan)
-            ax.bar(
-                np.arange(len(groups)) + (j - (len(variants) - 1) / 2) * width,
-                values,
-                width,
-                label=f"{solver} {'warm' if warm else 'cold'}",
-            )
-        ax.set_xticks(np.arange(len(groups)), [f"{s}/{f}" for s, f in groups])
-        ax.set_yscale("log")
-        ax.set_ylabel("µs per solve (median)")
-        ax.set_title("HQP backends on the captured problems")
-        ax.legend(fontsize=8)
-        written["backends"] = _save(fig, folder / "bench_backends.png")
+        written["backends"] = _save(_backend_figure(backends), folder / "bench_backends.png")
 
     tsid = [r for r in cases if r.get("kind") in ("tsid", "placo")]  # the peers
     red = [r for r in paper if r["scenario"] == "waist" and r["formulation"] == "red"]
     if tsid and red:
-        rows = red + tsid
-        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
-        labels = [f"{r['formulation']}\n{r.get('variant', r['solver'])[:12]}" for r in rows]
-        x = np.arange(len(rows))
-        ax1.bar(
-            x,
-            [r["formulation_us"]["median"] for r in rows],
-            0.5,
-            label="formulation / problem data",
-        )
-        ax1.bar(
-            x,
-            [r["solver_us"]["median"] for r in rows],
-            0.5,
-            bottom=[r["formulation_us"]["median"] for r in rows],
-            label="solver",
-        )
-        ax1.plot(x, [r["cycle_us"]["p90"] for r in rows], "k_", markersize=20, label="cycle p90")
-        ax1.set_xticks(x, labels, fontsize=8)
-        ax1.set_ylabel("µs per cycle (median)")
-        peers = dict.fromkeys({"tsid": "TSID", "placo": "PlaCo"}[r["formulation"]] for r in tsid)
-        ax1.set_title("waist stack: dynstack RED vs " + " and ".join(peers))
-        ax1.legend(fontsize=8)
-        names = sorted({n for r in rows for n in r["task_errors"]})
-        width = 0.8 / len(rows)
-        for j, r in enumerate(rows):
-            ax2.bar(
-                np.arange(len(names)) + (j - (len(rows) - 1) / 2) * width,
-                [r["task_errors"].get(n, {}).get("max", np.nan) * 1e3 for n in names],
-                width,
-                label=f"{r['formulation']} {r.get('variant', r['solver'])[:12]}",
-            )
-        ax2.set_xticks(np.arange(len(names)), names, rotation=30, fontsize=8)
-        ax2.set_yscale("log")
-        ax2.set_ylabel("max task error (×1e-3: m or rad)")
-        ax2.legend(fontsize=8)
-        written["tsid"] = _save(fig, folder / "bench_tsid.png")
+        written["tsid"] = _save(_peer_figure(red, tsid), folder / "bench_tsid.png")
 
     growth = [r for r in cases if r.get("kind") == "growth"]
     if growth:
-        sweeps = list(dict.fromkeys(r["sweep"] for r in growth))
-        fig, axes = plt.subplots(1, len(sweeps), figsize=(4.5 * len(sweeps), 3.6), squeeze=False)
-        for ax, sweep in zip(axes[0], sweeps):
-            rows = [r for r in growth if r["sweep"] == sweep]
-            for formulation in dict.fromkeys(r["formulation"] for r in rows):
-                sub = [r for r in rows if r["formulation"] == formulation]
-                if sweep == "robot":
-                    order = sorted({(r["nv"], r["robot"]) for r in rows})
-                    position = {name: i for i, (_, name) in enumerate(order)}
-                    sub = sorted(sub, key=lambda r: position[r["robot"]])
-                    xs = [position[r["robot"]] for r in sub]
-                    ax.set_xticks(
-                        range(len(order)), [f"{n}\n(nv {v})" for v, n in order], fontsize=7
-                    )
-                else:
-                    xs = [r[sweep] for r in sub]
-                ax.plot(
-                    xs, [r["cycle_us"]["median"] for r in sub], "o-", label=f"{formulation} cycle"
-                )
-                ax.plot(
-                    xs,
-                    [r["solver_us"]["median"] for r in sub],
-                    "x--",
-                    label=f"{formulation} solver",
-                )
-            ax.set_xlabel(
-                {"robot": "robot", "levels": "task levels (talos)", "contacts": "contacts (talos)"}[
-                    sweep
-                ]
-            )
-            ax.set_ylabel("µs (median)")
-            ax.set_yscale("log")
-            ax.legend(fontsize=7)
-        written["growth"] = _save(fig, folder / "bench_growth.png")
+        written["growth"] = _save(_growth_figure(growth), folder / "bench_growth.png")
     return written
 
 
+def _paper_figure(paper):
+    """bench_paper.png: formulation and solver times of the paper's cases, per scenario."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    scenarios = list(dict.fromkeys(r["scenario"] for r in paper))
+    fig, axes = plt.subplots(
+        1, len(scenarios), figsize=(4.5 * len(scenarios), 3.8), squeeze=False
+    )
+    for ax, scenario in zip(axes[0], scenarios):
+        rows = [r for r in paper if r["scenario"] == scenario]
+        labels = [
+            f"{r['formulation']}\n{r['solver'].replace('active_set', 'a.set')}" for r in rows
+        ]
+        x = np.arange(len(rows))
+        for shift, key, label, color in (
+            (-0.2, "formulation_us", "formulation", "tab:blue"),
+            (0.2, "solver_us", "solver", "tab:orange"),
+        ):
+            medians = [r[key]["median"] for r in rows]
+            ax.bar(x + shift, medians, 0.4, label=label, color=color)
+            above = [r[key]["p90"] - r[key]["median"] for r in rows]
+            ax.errorbar(x + shift, medians, yerr=[np.zeros(len(rows)), above],
+                        fmt="none", ecolor="k", capsize=3)
+        ax.set_xticks(x, labels, fontsize=8)
+        ax.set_yscale("log")
+        ax.set_title(f"{scenario} (median, bar to p90)")
+        ax.set_ylabel("µs per cycle")
+    axes[0][0].legend(fontsize=8)
+    return fig
+
+
+def _backend_figure(backends):
+    """bench_backends.png: the solve medians of each backend on the captured problems."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    groups = list(dict.fromkeys((r["scenario"], r["formulation"]) for r in backends))
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    variants = list(dict.fromkeys((r["solver"], r["warm"]) for r in backends))
+    width = 0.8 / len(variants)
+    for j, (solver, warm) in enumerate(variants):
+        values = []
+        for group in groups:
+            match = [
+                r
+                for r in backends
+                if (r["scenario"], r["formulation"]) == group
+                and (r["solver"], r["warm"]) == (solver, warm)
+            ]
+            values.append(match[0]["solver_us"]["median"] if match else np.nan)
+        ax.bar(
+            np.arange(len(groups)) + (j - (len(variants) - 1) / 2) * width,
+            values,
+            width,
+            label=f"{solver} {'warm' if warm else 'cold'}",
+        )
+    ax.set_xticks(np.arange(len(groups)), [f"{s}/{f}" for s, f in groups])
+    ax.set_yscale("log")
+    ax.set_ylabel("µs per solve (median)")
+    ax.set_title("HQP backends on the captured problems")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _peer_figure(red, tsid):
+    """bench_tsid.png: RED's waist runs next to the peers' (``tsid``), cost and task errors."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    rows = red + tsid
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    labels = [f"{r['formulation']}\n{r.get('variant', r['solver'])[:12]}" for r in rows]
+    x = np.arange(len(rows))
+    ax1.bar(
+        x,
+        [r["formulation_us"]["median"] for r in rows],
+        0.5,
+        label="formulation / problem data",
+    )
+    ax1.bar(
+        x,
+        [r["solver_us"]["median"] for r in rows],
+        0.5,
+        bottom=[r["formulation_us"]["median"] for r in rows],
+        label="solver",
+    )
+    ax1.plot(x, [r["cycle_us"]["p90"] for r in rows], "k_", markersize=20, label="cycle p90")
+    ax1.set_xticks(x, labels, fontsize=8)
+    ax1.set_ylabel("µs per cycle (median)")
+    peers = dict.fromkeys({"tsid": "TSID", "placo": "PlaCo"}[r["formulation"]] for r in tsid)
+    ax1.set_title("waist stack: dynstack RED vs " + " and ".join(peers))
+    ax1.legend(fontsize=8)
+    names = sorted({n for r in rows for n in r["task_errors"]})
+    width = 0.8 / len(rows)
+    for j, r in enumerate(rows):
+        ax2.bar(
+            np.arange(len(names)) + (j - (len(rows) - 1) / 2) * width,
+            [r["task_errors"].get(n, {}).get("max", np.nan) * 1e3 for n in names],
+            width,
+            label=f"{r['formulation']} {r.get('variant', r['solver'])[:12]}",
+        )
+    ax2.set_xticks(np.arange(len(names)), names, rotation=30, fontsize=8)
+    ax2.set_yscale("log")
+    ax2.set_ylabel("max task error (×1e-3: m or rad)")
+    ax2.legend(fontsize=8)
+    return fig
+
+
+def _growth_figure(growth):
+    """bench_growth.png: the cycle and solver medians along each growth sweep."""
+    import matplotlib.pyplot as plt
+
+    sweeps = list(dict.fromkeys(r["sweep"] for r in growth))
+    fig, axes = plt.subplots(1, len(sweeps), figsize=(4.5 * len(sweeps), 3.6), squeeze=False)
+    for ax, sweep in zip(axes[0], sweeps):
+        rows = [r for r in growth if r["sweep"] == sweep]
+        for formulation in dict.fromkeys(r["formulation"] for r in rows):
+            sub = [r for r in rows if r["formulation"] == formulation]
+            if sweep == "robot":
+                order = sorted({(r["nv"], r["robot"]) for r in rows})
+                position = {name: i for i, (_, name) in enumerate(order)}
+                sub = sorted(sub, key=lambda r: position[r["robot"]])
+                xs = [position[r["robot"]] for r in sub]
+                ax.set_xticks(
+                    range(len(order)), [f"{n}\n(nv {v})" for v, n in order], fontsize=7
+                )
+            else:
+                xs = [r[sweep] for r in sub]
+            ax.plot(
+                xs, [r["cycle_us"]["median"] for r in sub], "o-", label=f"{formulation} cycle"
+            )
+            ax.plot(
+                xs,
+                [r["solver_us"]["median"] for r in sub],
+                "x--",
+                label=f"{formulation} solver",
+            )
+        ax.set_xlabel(
+            {"robot": "robot", "levels": "task levels (talos)", "contacts": "contacts (talos)"}[
+                sweep
+            ]
+        )
+        ax.set_ylabel("µs (median)")
+        ax.set_yscale("log")
+        ax.legend(fontsize=7)
+    return fig
+
+
 def markdown(result, images: dict[str, Path], docs: Path) -> str:
-    m = result["machine"]
+    """docs/benchmarks.md: its sections in order (images linked relative to ``docs``)."""
     cases = result["cases"]
+    paper = [r for r in cases if r.get("kind") == "paper"]
     lines = [
+        *_header_lines(result),
+        *_goal_lines(result),
+        *_paper_lines(result, paper, images, docs),
+        *_backend_lines(cases, images, docs),
+        *_peer_lines(result, cases, paper, images, docs),
+        *_growth_lines(cases, images, docs),
+        *_time_lines(result),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _header_lines(result) -> list[str]:
+    """The title, the machine and the run, and how to read the times."""
+    m = result["machine"]
+    return [
         "# Benchmarks",
         "",
         (
@@ -233,9 +279,12 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
             "20 warm-up cycles. Absolute times on a shared machine drift; the ratios of one run hold."
         ),
         "",
-        "## Goals (issue 6)",
-        "",
     ]
+
+
+def _goal_lines(result) -> list[str]:
+    """The goals section: each goal of issue 6 with its value, target and verdict."""
+    lines = ["## Goals (issue 6)", ""]
     lines += _table(
         ["goal", "value", "target", "verdict", "detail"],
         [
@@ -249,7 +298,13 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
             for g in result["goals"]
         ],
     )
-    lines += [
+    return lines
+
+
+def _paper_lines(result, paper, images, docs) -> list[str]:
+    """Section 1, the paper's comparison: the table of its cases, their ratios, the plot."""
+    cases = result["cases"]
+    lines = [
         "",
         "## 1. The paper's comparison (Sec. IV)",
         "",
@@ -261,8 +316,24 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
         ),
         "",
     ]
-    paper = [r for r in cases if r.get("kind") == "paper"]
-    lines += _table(
+    lines += _paper_table(paper)
+    lines += [
+        "",
+        (
+            "Ratios of medians (paper: HQP solver ≈ 1.3 × PINV; RED solver ≈ 0.25 × HQP; "
+            "formulation ≈ solver for RED and PINV, ≈ 0 for HQP):"
+        ),
+        "",
+    ]
+    lines += _ratio_table(result["ratios"])
+    if "paper" in images:
+        lines += ["", f"![paper comparison]({images['paper'].relative_to(docs)})"]
+    return lines
+
+
+def _paper_table(paper) -> list[str]:
+    """Section 1's table of the paper's cases (a failed case: its error)."""
+    return _table(
         [
             "scenario",
             "formulation",
@@ -287,15 +358,11 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
             for r in paper
         ],
     )
-    lines += [
-        "",
-        (
-            "Ratios of medians (paper: HQP solver ≈ 1.3 × PINV; RED solver ≈ 0.25 × HQP; "
-            "formulation ≈ solver for RED and PINV, ≈ 0 for HQP):"
-        ),
-        "",
-    ]
-    lines += _table(
+
+
+def _ratio_table(ratios) -> list[str]:
+    """Section 1's table of the ratios of medians, per scenario and backend."""
+    return _table(
         [
             "scenario",
             "backend",
@@ -315,13 +382,15 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
                 _f(e["pinv_formulation_over_pinv_solver"], 2),
                 _f(e["hqp_formulation_over_hqp_solver"], 2),
             ]
-            for e in result["ratios"]
+            for e in ratios
         ],
     )
-    if "paper" in images:
-        lines += ["", f"![paper comparison]({images['paper'].relative_to(docs)})"]
+
+
+def _backend_lines(cases, images, docs) -> list[str]:
+    """Section 2, the HQP backends replayed on the captured problems, and its plot."""
     backends = [r for r in cases if r.get("kind") == "backend_replay"]
-    lines += [
+    lines = [
         "",
         "## 2. HQP backends on the problems of the scenarios",
         "",
@@ -377,123 +446,156 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
     )
     if "backends" in images:
         lines += ["", f"![backends]({images['backends'].relative_to(docs)})"]
+    return lines
+
+
+def _peer_lines(result, cases, paper, images, docs) -> list[str]:
+    """Section 3, TSID and PlaCo on the waist stack (or why they were not run)."""
     tsid = [r for r in cases if r.get("kind") == "tsid"]
     placo = [r for r in cases if r.get("kind") == "placo"]
-    lines += ["", "## 3. TSID and PlaCo on the same stack", ""]
+    lines = ["", "## 3. TSID and PlaCo on the same stack", ""]
     if tsid:
-        t = tsid[0]
-        red = [
-            r
-            for r in paper
-            if r["scenario"] == "waist" and r["formulation"] == "red" and "error" not in r
-        ]
-        lines += [
-            (
-                f"TSID {t['tsid']['versions']['tsid']} (pin {t['tsid']['versions']['pin']}, its own "
-                "venv `.venv-tsid`), the waist scenario's Talos stack: two Contact6d soles on the "
-                "same 5 cm × 3 cm rectangles with a friction pyramid of the same mu as dynstack's "
-                "soles, joint bounds "
-                f"({t['tsid']['joint_bounds']}), then one weighted level: right hand "
-                f"{t['weights']['right_hand_reach']:g}, left hand {t['weights']['left_hand_reach']:g}, "
-                f"COM {t['weights']['com']:g}, waist {t['weights']['waist']:g}, damping (posture, kp = 0) "
-                f"{t['weights']['damping']:g}; same gains, references (sampled per cycle), dt, "
-                "duration and integrator. TSID's cycle = setting the references + "
-                "`computeProblemData` (Pinocchio included) + `solver.solve` + reading q̈; its "
-                f"QP: {t['tsid']['n_var']} variables, {t['tsid']['n_eq']} equalities, "
-                f"{t['tsid']['n_in']} inequalities. TSID solves a 2-level weighted QP, dynstack the "
-                "strict hierarchy: both the cost and the tracking are shown."
-            ),
-            "",
-        ]
-        lines += [
-            (
-                "TSID loses the exact stack: once the hands are held in 6D (t = 2 s) and the waist "
-                "moves sideways, the weighted QP trades the hand and waist tasks against the "
-                "contacts and the joint bounds, the right foot unloads, and eiquadprog reports the "
-                "QP infeasible; the run stops there (`cycles` counts what was run). The strict "
-                "hierarchy keeps every task to a fraction of a millimetre. The second TSID row "
-                "keeps the hands' position-only reach tasks instead of the 6D hold: it runs the "
-                "whole motion and gives the cost over the same cycles."
-            ),
-            "",
-        ]
-        lines += _table(
-            [
-                "",
-                "variant / solver",
-                "cycles",
-                "form./data med",
-                "p90",
-                "solver med",
-                "p90",
-                "cycle med",
-                "cycle p90",
-                "max task error med",
-                "max task error max",
-            ],
-            [
-                [
-                    r["formulation"],
-                    r.get("variant", r["solver"]),
-                    r["cycles"],
-                    *_timing_cells(r),
-                    _f(r["max_task_error"]["median"], 5),
-                    _f(r["max_task_error"]["max"], 5),
-                ]
-                for r in red + tsid + placo
-            ],
-        )
-        names = sorted({n for r in red + tsid + placo for n in r["task_errors"]})
-        lines += [
-            "",
-            "Largest error per task (m or rad; reach tasks: before the hold, hold tasks: after):",
-            "",
-        ]
-        lines += _table(
-            ["task", *[f"{r['formulation']} {r.get('variant', r['solver'])}"
-                       for r in red + tsid + placo]],
-            [
-                [
-                    n,
-                    *[
-                        _f(r["task_errors"].get(n, {}).get("max", float("nan")), 5)
-                        for r in red + tsid + placo
-                    ],
-                ]
-                for n in names
-            ],
-        )
-        paired = [r for r in cases if r.get("kind") == "paired_tsid"]
-        for r in paired:
-            each = ", ".join(f"{red_run['median']:.0f} / {tsid_run['median']:.0f}"
-                             for red_run, tsid_run in zip(r["runs"]["red"], r["runs"]["tsid"]))
-            lines += ["", (
-                f"Side by side (the goals): RED (active_set) and TSID's same-stack run, "
-                f"alternately, {len(r['runs']['red'])} times each on the {r['cycles']} cycles "
-                f"TSID completes, each run a fresh process; cycle medians RED / TSID per pair "
-                f"(µs): {each}; best medians "
-                f"{r['best']['red']['median']:.0f} / {r['best']['tsid']['median']:.0f}, best p90 "
-                f"{r['best']['red']['p90']:.0f} / {r['best']['tsid']['p90']:.0f}."
-            )]
-            if "alone" in r:
-                each = ", ".join(f"{red_run['median']:.0f} / {tsid_run['median']:.0f}"
-                                 for red_run, tsid_run in zip(r["alone"]["red"],
-                                                              r["alone"]["tsid"]))
-                lines += ["", (
-                    "The controllers alone, in the same runs: each process then steps a "
-                    "fresh controller through its run's states back to back, with nothing "
-                    "between the cycles (no integration, no logging), so its code and data "
-                    f"stay in the caches; cycle medians RED / TSID per pair (µs): {each}; "
-                    f"best medians {r['best_alone']['red']['median']:.0f} / "
-                    f"{r['best_alone']['tsid']['median']:.0f}."
-                )]
-        if "tsid" in images:
-            lines += ["", f"![TSID]({images['tsid'].relative_to(docs)})"]
+        lines += _tsid_lines(cases, paper, tsid, placo, images, docs)
     else:
         lines += [f"TSID was not run: {result.get('tsid', {}).get('reason', 'unknown')}"]
     lines += _placo_lines(result, cases, paper, tables=not tsid)
-    growth = [r for r in cases if r.get("kind") == "growth"]
+    return lines
+
+
+def _tsid_lines(cases, paper, tsid, placo, images, docs) -> list[str]:
+    """Section 3's TSID part: its stack, the peers' tables next to RED, the paired runs."""
+    red = [
+        r
+        for r in paper
+        if r["scenario"] == "waist" and r["formulation"] == "red" and "error" not in r
+    ]
+    lines = _tsid_stack_paragraphs(tsid[0])
+    lines += _peer_tables(red + tsid + placo)
+    paired = [r for r in cases if r.get("kind") == "paired_tsid"]
+    for r in paired:
+        lines += _paired_tsid_paragraphs(r)
+    if "tsid" in images:
+        lines += ["", f"![TSID]({images['tsid'].relative_to(docs)})"]
+    return lines
+
+
+def _tsid_stack_paragraphs(t) -> list[str]:
+    """Section 3's paragraphs on TSID's stack and on where it loses the exact stack."""
+    lines = [
+        (
+            f"TSID {t['tsid']['versions']['tsid']} (pin {t['tsid']['versions']['pin']}, its own "
+            "venv `.venv-tsid`), the waist scenario's Talos stack: two Contact6d soles on the "
+            "same 5 cm × 3 cm rectangles with a friction pyramid of the same mu as dynstack's "
+            "soles, joint bounds "
+            f"({t['tsid']['joint_bounds']}), then one weighted level: right hand "
+            f"{t['weights']['right_hand_reach']:g}, left hand {t['weights']['left_hand_reach']:g}, "
+            f"COM {t['weights']['com']:g}, waist {t['weights']['waist']:g}, damping (posture, kp = 0) "
+            f"{t['weights']['damping']:g}; same gains, references (sampled per cycle), dt, "
+            "duration and integrator. TSID's cycle = setting the references + "
+            "`computeProblemData` (Pinocchio included) + `solver.solve` + reading q̈; its "
+            f"QP: {t['tsid']['n_var']} variables, {t['tsid']['n_eq']} equalities, "
+            f"{t['tsid']['n_in']} inequalities. TSID solves a 2-level weighted QP, dynstack the "
+            "strict hierarchy: both the cost and the tracking are shown."
+        ),
+        "",
+    ]
     lines += [
+        (
+            "TSID loses the exact stack: once the hands are held in 6D (t = 2 s) and the waist "
+            "moves sideways, the weighted QP trades the hand and waist tasks against the "
+            "contacts and the joint bounds, the right foot unloads, and eiquadprog reports the "
+            "QP infeasible; the run stops there (`cycles` counts what was run). The strict "
+            "hierarchy keeps every task to a fraction of a millimetre. The second TSID row "
+            "keeps the hands' position-only reach tasks instead of the 6D hold: it runs the "
+            "whole motion and gives the cost over the same cycles."
+        ),
+        "",
+    ]
+    return lines
+
+
+def _peer_tables(rows) -> list[str]:
+    """Section 3's tables of RED's, TSID's and PlaCo's ``rows``: times, largest task errors."""
+    lines = _table(
+        [
+            "",
+            "variant / solver",
+            "cycles",
+            "form./data med",
+            "p90",
+            "solver med",
+            "p90",
+            "cycle med",
+            "cycle p90",
+            "max task error med",
+            "max task error max",
+        ],
+        [
+            [
+                r["formulation"],
+                r.get("variant", r["solver"]),
+                r["cycles"],
+                *_timing_cells(r),
+                _f(r["max_task_error"]["median"], 5),
+                _f(r["max_task_error"]["max"], 5),
+            ]
+            for r in rows
+        ],
+    )
+    names = sorted({n for r in rows for n in r["task_errors"]})
+    lines += [
+        "",
+        "Largest error per task (m or rad; reach tasks: before the hold, hold tasks: after):",
+        "",
+    ]
+    lines += _table(
+        ["task", *[f"{r['formulation']} {r.get('variant', r['solver'])}"
+                   for r in rows]],
+        [
+            [
+                n,
+                *[
+                    _f(r["task_errors"].get(n, {}).get("max", float("nan")), 5)
+                    for r in rows
+                ],
+            ]
+            for n in names
+        ],
+    )
+    return lines
+
+
+def _paired_tsid_paragraphs(r) -> list[str]:
+    """Section 3's paragraphs on one row of paired RED / TSID runs: in the loop, alone."""
+    each = ", ".join(f"{red_run['median']:.0f} / {tsid_run['median']:.0f}"
+                     for red_run, tsid_run in zip(r["runs"]["red"], r["runs"]["tsid"]))
+    lines = ["", (
+        f"Side by side (the goals): RED (active_set) and TSID's same-stack run, "
+        f"alternately, {len(r['runs']['red'])} times each on the {r['cycles']} cycles "
+        f"TSID completes, each run a fresh process; cycle medians RED / TSID per pair "
+        f"(µs): {each}; best medians "
+        f"{r['best']['red']['median']:.0f} / {r['best']['tsid']['median']:.0f}, best p90 "
+        f"{r['best']['red']['p90']:.0f} / {r['best']['tsid']['p90']:.0f}."
+    )]
+    if "alone" in r:
+        each = ", ".join(f"{red_run['median']:.0f} / {tsid_run['median']:.0f}"
+                         for red_run, tsid_run in zip(r["alone"]["red"],
+                                                      r["alone"]["tsid"]))
+        lines += ["", (
+            "The controllers alone, in the same runs: each process then steps a "
+            "fresh controller through its run's states back to back, with nothing "
+            "between the cycles (no integration, no logging), so its code and data "
+            f"stay in the caches; cycle medians RED / TSID per pair (µs): {each}; "
+            f"best medians {r['best_alone']['red']['median']:.0f} / "
+            f"{r['best_alone']['tsid']['median']:.0f}."
+        )]
+    return lines
+
+
+def _growth_lines(cases, images, docs) -> list[str]:
+    """Section 4, the growth of the cycle cost over the sweeps, and its plot."""
+    growth = [r for r in cases if r.get("kind") == "growth"]
+    lines = [
         "",
         "## 4. Growth of the cost",
         "",
@@ -532,9 +634,14 @@ def markdown(result, images: dict[str, Path], docs: Path) -> str:
     )
     if "growth" in images:
         lines += ["", f"![growth]({images['growth'].relative_to(docs)})"]
+    return lines
+
+
+def _time_lines(result) -> list[str]:
+    """The "Where the time goes" section: the run's notes and how to read them (if any)."""
     if result.get("notes"):
-        lines += ["", "## Where the time goes", "", *result["notes"], *READING]
-    return "\n".join(lines) + "\n"
+        return ["", "## Where the time goes", "", *result["notes"], *READING]
+    return []
 
 
 def _placo_lines(result, cases, paper, tables: bool) -> list[str]:

@@ -460,6 +460,46 @@ def main(
     )
     log(f"BLAS threads: {blas_threads} (OMP/OPENBLAS/MKL/NUMBA_NUM_THREADS=1 and threadpoolctl)")
 
+    paper_rows, ratio_rows = _paper_step(config, log)
+    backend_rows = _backend_step(config, log)
+    tsid_rows, tsid_info, placo_rows, placo_info = _peer_step(paper_rows, create_tsid_venv, log)
+    growth_rows = _growth_step(config, log)
+    one_cycle_rows = _one_cycle_step(config, log)
+    walk_rows, walk_ratio = _walk_step(config, log)
+
+    for kind, group in (("paper", paper_rows), ("tsid", tsid_rows), ("placo", placo_rows),
+                        ("growth", growth_rows)):
+        for r in group:
+            r.setdefault("kind", kind)
+    rows = (paper_rows + backend_rows + tsid_rows + placo_rows + growth_rows + one_cycle_rows
+            + walk_rows)
+    goal_rows = goals(rows, ratio_rows)
+
+    profiles = _profile_step(config, log)
+    notes = time_notes(rows, profiles)
+    _log_goals(goal_rows, log)
+
+    result = {
+        "machine": info,
+        "quick": quick,
+        "config": {k: v for k, v in config.items()},
+        "cases": rows,
+        "ratios": ratio_rows,
+        "goals": goal_rows,
+        "tsid": tsid_info,
+        "placo": placo_info,
+        "profiles": profiles,
+        "walk": walk_ratio,
+        "notes": notes,
+        "elapsed_s": time.perf_counter() - began,
+    }
+    log(f"\nbench done in {result['elapsed_s']:.0f} s")
+    _write_outputs(result, json_path, docs, log)
+    return result
+
+
+def _paper_step(config, log) -> tuple[list, list]:
+    """Step 1: the paper's comparison, its table and its ratios logged; (rows, ratios)."""
     log("\n1. The paper's comparison (Sec. IV), µs per cycle")
     paper_rows, ratio_rows = paper_section(config, log)
     print_rows(paper_rows, log)
@@ -472,7 +512,11 @@ def main(
             f"PINV {_fmt(entry['pinv_formulation_over_pinv_solver'], 2)} (paper ≈ 1), "
             f"HQP {_fmt(entry['hqp_formulation_over_hqp_solver'], 2)} (paper ≈ 0)"
         )
+    return paper_rows, ratio_rows
 
+
+def _backend_step(config, log) -> list:
+    """Step 2: the HQP backends on the captured problems, their agreement logged; the rows."""
     log("\n2. HQP backends on the captured problems, µs per solve")
     from dynstack.bench.backends import benchmark
 
@@ -495,7 +539,12 @@ def main(
                 else ""
             )
         )
+    return backend_rows
 
+
+def _peer_step(paper_rows, create_tsid_venv: bool, log) -> tuple[list, dict, list, dict]:
+    """Step 3: TSID and PlaCo next to the waist RED rows, logged; (TSID rows, TSID info,
+    PlaCo rows, PlaCo info)."""
     log("\n3. TSID and PlaCo on the waist stack, next to dynstack RED")
     tsid_rows, tsid_info = tsid_section(paper_rows, create_tsid_venv, log)
     red_rows = [
@@ -512,11 +561,15 @@ def main(
         log(
             f"  {r['formulation']}/{r.get('variant', r['solver'])} max task errors (×1e-3): {errors}"
         )
+    return tsid_rows, tsid_info, placo_rows, placo_info
 
+
+def _growth_step(config, log) -> list:
+    """Step 4: the sweeps of the cycle cost's growth; their rows."""
     log("\n4. Growth of the cycle cost")
     from dynstack.bench.growth import sweeps
 
-    growth_rows = sweeps(
+    return sweeps(
         config["growth_formulations"],
         "active_set",
         config["growth_cycles"],
@@ -525,6 +578,10 @@ def main(
         log=log,
     )
 
+
+def _one_cycle_step(config, log) -> list:
+    """Step 5: the user's task, the frozen commit's stack (if asked) and the cost of one more
+    level of each newer task, logged; their rows."""
     log("\n5. The one control cycle: a user's task, and the stack against a frozen commit")
     from dynstack.bench.one_cycle import baseline_runs, user_task_runs
 
@@ -542,7 +599,12 @@ def main(
         log(f"  one more level, {row['task']}: task rows {row['rows_us'][1]:.1f} µs vs "
             f"{row['rows_us'][0]:.1f} µs, cycle {row['cycle_us'][1]:.0f} vs "
             f"{row['cycle_us'][0]:.0f} µs (medians)")
+    return one_cycle_rows
 
+
+def _walk_step(config, log) -> tuple[list, dict | None]:
+    """Step 6 (when the config has ``walk_pairs``): the walk against the waist, logged;
+    (rows, ratio), else ([], None)."""
     walk_rows, walk_ratio = [], None
     if config.get("walk_pairs"):
         log("\n6. The walk: RED cycle against the waist's (alternating runs), hqp and daqp")
@@ -555,15 +617,11 @@ def main(
         log(f"  walk / waist RED cycle median: {_fmt(walk_ratio['walk_over_waist'], 2)} (goal "
             f"≤ {walk_ratio['goal']}) {verdict}; pairs (walk, waist, ratio): "
             + ", ".join(f"({w:.0f}, {k:.0f}, {r:.2f})" for w, k, r in walk_ratio["pairs"]))
+    return walk_rows, walk_ratio
 
-    for kind, group in (("paper", paper_rows), ("tsid", tsid_rows), ("placo", placo_rows),
-                        ("growth", growth_rows)):
-        for r in group:
-            r.setdefault("kind", kind)
-    rows = (paper_rows + backend_rows + tsid_rows + placo_rows + growth_rows + one_cycle_rows
-            + walk_rows)
-    goal_rows = goals(rows, ratio_rows)
 
+def _profile_step(config, log) -> list:
+    """Step 7 (when the config has ``profile``): py-spy profiles of ``Controller.step``."""
     profiles = []
     if config.get("profile"):
         log("\n7. Where the time goes (py-spy, samples inside Controller.step)")
@@ -579,7 +637,11 @@ def main(
                 f"  {formulation}/{solver} ({entry['samples']} samples): "
                 + ", ".join(f"{name} {100 * share:.0f}%" for name, share in entry["shares"].items())
             )
-    notes = time_notes(rows, profiles)
+    return profiles
+
+
+def _log_goals(goal_rows, log) -> None:
+    """Log each goal with its value and verdict."""
     log("\nGoals of issue 6 (ratios of this run)")
     for g in goal_rows:
         verdict = {True: "met", False: "MISSED", None: "not measured"}[g["met"]]
@@ -587,21 +649,9 @@ def main(
             f"  {g['goal']}: {_fmt(g['value'], 2)} (goal ≤ {g['target']}) {verdict} — {g['detail']}"
         )
 
-    result = {
-        "machine": info,
-        "quick": quick,
-        "config": {k: v for k, v in config.items()},
-        "cases": rows,
-        "ratios": ratio_rows,
-        "goals": goal_rows,
-        "tsid": tsid_info,
-        "placo": placo_info,
-        "profiles": profiles,
-        "walk": walk_ratio,
-        "notes": notes,
-        "elapsed_s": time.perf_counter() - began,
-    }
-    log(f"\nbench done in {result['elapsed_s']:.0f} s")
+
+def _write_outputs(result, json_path, docs: bool, log) -> None:
+    """Write the result to ``json_path`` (if given) and, with ``docs``, the docs pages."""
     if json_path:
         path = Path(json_path)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -612,7 +662,6 @@ def main(
 
         for path in write_docs(result):
             log(f"wrote {path}")
-    return result
 
 
 def _json_default(value):
