@@ -6,8 +6,9 @@ Robot passed, else the one ``log.meta["robot_source"]`` describes, rebuilt by
 Robot's model, URDF and package dirs, drawn by ``pinocchio.visualize.MeshcatVisualizer``
 (.dae, .stl and .obj files as meshcat's mesh-file objects, any other mesh coal reads as
 its triangles; q of any joint, nq ≠ nv included, through Pinocchio's kinematics), and,
-animated over the run, the contact points (orange spheres), the point contact forces
-(arrows, :data:`FORCE_SCALE` m per N), the COM (red sphere, drawn through the robot) and
+animated over the run, the contact points (orange spheres) and their forces (arrows,
+:data:`FORCE_SCALE` m per N; a surface contact's resultant at its centre of pressure,
+:func:`force_anchors`), the COM (red sphere, drawn through the robot) and
 its projection on the floor (red disc), the ZMP (blue disc) and the support polygon (the
 convex hull of the active ground contact points: a yellow fill and outline on the floor).
 Play/pause, time scrubbing and playback speed are meshcat's own animation controls (the
@@ -351,6 +352,7 @@ def build_replay(log, fps: float = DEFAULT_FPS, robot=None):
     support = {c: np.asarray(log[f"support/{c}"], dtype=float) for c in contacts
                if f"support/{c}" in log}
     forces = {c: np.asarray(log[f"force/{c}"], dtype=float) for c in contacts}
+    anchors = force_anchors(log, contacts)
     for c in contacts:
         for j in range(forces[c].shape[1]):
             markers[f"points/{c}/{j}"].set_object(
@@ -402,7 +404,7 @@ def build_replay(log, fps: float = DEFAULT_FPS, robot=None):
                 shot[name].set_property("quaternion", "quaternion", quaternion)
             for c in contacts:
                 for j in range(forces[c].shape[1]):
-                    point = support[c][row, j] if c in support else np.full(3, np.nan)
+                    point = anchors[c][row, j] if c in anchors else np.full(3, np.nan)
                     force = forces[c][row, j]
                     active = bool(np.isfinite(point).all() and np.isfinite(force).all())
                     _place(shot[f"dynstack/points/{c}/{j}"], point if active else None)
@@ -434,6 +436,20 @@ def build_replay(log, fps: float = DEFAULT_FPS, robot=None):
     vis["/Cameras/default/rotated/<object>"].set_property("position", [1.3, 1.05, 0.95])
     viz.setBackgroundColor("gray")
     return vis
+
+
+def force_anchors(log, contacts) -> dict[str, np.ndarray]:
+    """contact -> (N, k, 3) world points where its k logged forces are drawn: the contact
+    points (``support/<c>``) of a point contact; the centre of pressure (``cop/<c>``) of
+    a surface contact, whose one logged force is its wrench's resultant
+    (``wrench/<c>``). A contact without those columns is left out (not drawn)."""
+    anchors = {}
+    for c in contacts:
+        if f"wrench/{c}" in log and f"cop/{c}" in log:
+            anchors[c] = np.asarray(log[f"cop/{c}"], dtype=float)[:, None, :]
+        elif f"support/{c}" in log:
+            anchors[c] = np.asarray(log[f"support/{c}"], dtype=float)
+    return anchors
 
 
 def _pose_as_three(T: np.ndarray, scale: np.ndarray) -> tuple[list, list]:
