@@ -47,7 +47,8 @@ def test_ranges_and_grid():
             parse_range(bad, "push-force")
     variations = grid(push_force=[1.0, 2.0], push_direction=[0.0, 90.0, 180.0])
     assert len(variations) == 6 and len({v.key() for v in variations}) == 6
-    assert variations[1] == Variation(push_force=1.0, push_direction=90.0)
+    assert variations[1] == Variation(push_force=1.0, push_direction=90.0)  # NaN durations
+    assert variations[1] != variations[2] and len(set(variations + variations)) == 6
     drawn = sample(20, seed=1, push_force=(10.0, 20.0), formulation=["red", "hqp"])
     assert all(10.0 <= v.push_force <= 20.0 for v in drawn)
     assert {v.formulation for v in drawn} == {"red", "hqp"}

@@ -33,9 +33,10 @@ SUPPORTS = ("scenario", "ankle", "sole")
 STACKS = ("paper", "hip")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Variation:
-    """One run of a sweep (module docstring)."""
+    """One run of a sweep (module docstring). Two variations are equal when their
+    :meth:`key` is (a NaN duration equals a NaN duration, as the resume needs)."""
 
     scenario: str = "waist"
     robot: str = "talos"
@@ -58,6 +59,12 @@ class Variation:
     def key(self) -> str:
         """A text that names the variation exactly (floats by their repr)."""
         return "|".join(f"{f.name}={getattr(self, f.name)!r}" for f in fields(self))
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Variation) and self.key() == other.key()
+
+    def __hash__(self) -> int:
+        return hash(self.key())
 
     @property
     def push_impulse(self) -> float:
