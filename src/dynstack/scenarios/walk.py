@@ -49,6 +49,7 @@ from dynstack.tasks import ComTask, ForceRegularization, JointLimits, PostureTas
 from dynstack.tasks.trajectories import Sampled, SampledSE3
 from dynstack.walking import SwingTrajectory, plan_footsteps, preview_gains, preview_trajectory
 from dynstack.walking.footsteps import SIDES
+from dynstack.walking.swing import min_jerk
 
 PREVIEW_DT = 5e-3  # s, sampling period of the preview servo (Kajita's)
 #: durations in time constants √(z_c/g) of the pendulum (0.30 s on Talos)
@@ -169,7 +170,7 @@ class WalkScenario(Scenario):
         states, _ = preview_trajectory(zmp_ref, gains, robot.com[:2])
         start = self.plan.steps[0].lift
         s = np.clip(times / (0.8 * start), 0.0, 1.0)
-        z = robot.com[2] - crouch * s ** 3 * (10 - 15 * s + 6 * s * s)
+        z = robot.com[2] - crouch * min_jerk(s)[0]
         com = np.column_stack([states[:, 0, :], z])
         self.com_reference = Sampled(times, com)
         self._zmp_times, self._zmp_ref = times, zmp_ref
@@ -204,8 +205,7 @@ class WalkScenario(Scenario):
                     yaws[step.side] = step.yaw
                 elif t > step.lift:
                     s = (t - step.lift) / (step.touchdown - step.lift)
-                    yaws[step.side] = before + (step.yaw - before) * s ** 3 * (10 - 15 * s
-                                                                              + 6 * s * s)
+                    yaws[step.side] = before + (step.yaw - before) * min_jerk(s)[0]
             heading = (yaws["left"] + yaws["right"]) / 2 - (start_yaw["left"]
                                                              + start_yaw["right"]) / 2
             placements.append(pin.SE3(_rz(yaw0 + heading) @ _rz(-yaw0) @ waist.rotation,

@@ -26,8 +26,9 @@ ROTATION_TOLERANCE = 1e-6
 
 
 @njit(cache=True)
-def _min_jerk(s: float) -> tuple[float, float, float]:
-    """σ(s), σ'(s), σ''(s) of 10 s³ − 15 s⁴ + 6 s⁵."""
+def min_jerk(s):
+    """σ(s), σ'(s), σ''(s) of 10 s³ − 15 s⁴ + 6 s⁵ (the minimum-jerk profile from 0 at
+    s = 0 to 1 at s = 1), of a float or elementwise of an array of s."""
     return (s ** 3 * (10 - 15 * s + 6 * s * s), 30 * s * s * (1 - s) ** 2,
             60 * s * (1 - s) * (1 - 2 * s))
 
@@ -55,7 +56,7 @@ def swing_sample(start, delta, turn, height, lift, touchdown, t, H, motion):
     world z), ``height`` above the straight line at mid-swing (module docstring)."""
     duration = touchdown - lift
     s = min(max((t - lift) / duration, 0.0), 1.0)
-    sigma, dsigma, ddsigma = _min_jerk(s)
+    sigma, dsigma, ddsigma = min_jerk(s)
     bump, dbump, ddbump = _bump(s)
     rate, rate2 = (1.0 / duration, 1.0 / duration ** 2) if 0.0 < s < 1.0 else (0.0, 0.0)
     c, sn = math.cos(sigma * turn), math.sin(sigma * turn)
