@@ -297,6 +297,23 @@ def solve_lower_transposed(W, count, u):
     return u
 
 
+@njit(cache=True, fastmath=True)
+def cholesky_solve_in_place(N, count, b):
+    """b[:count] ← N⁻¹ b for N[:count, :count] symmetric positive definite (its lower
+    triangle read and overwritten by the Cholesky factor L, N = L Lᵀ). Returns False,
+    b unchanged, when a pivot is not positive."""
+    for j in range(count):
+        pivot = N[j, j] - dot(N[j, :j], N[j, :j])
+        if not pivot > 0.0:
+            return False
+        N[j, j] = np.sqrt(pivot)
+        for i in range(j + 1, count):
+            N[i, j] = (N[i, j] - dot(N[i, :j], N[j, :j])) / N[j, j]
+    solve_lower(N, count, b, b)
+    solve_lower_transposed(N, count, b)
+    return True
+
+
 # ---------------------------------------------------------------------------- pivoted QR
 
 

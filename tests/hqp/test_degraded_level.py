@@ -53,7 +53,8 @@ def kernel_solve(levels, update_min_hard_rows):
     activity = np.empty((len(levels) + 1, m), dtype=np.int8)
     _, status, _ = kernels.solve_hierarchy(
         A, lower, upper, ends, np.zeros((1, 1), dtype=np.int8), False, RANK_THRESHOLD, 1e-10,
-        1e-10, 10 * (m + n) + 100, True, update_min_hard_rows, x, w, activity,
+        1e-10, 10 * (m + n) + 100, True, update_min_hard_rows, np.zeros(len(levels)), x, w,
+        activity,
         *kernels.make_workspace(m, n), norms,
     )
     final = np.array([np.linalg.norm(w[a:b]) for a, b in zip(ends[:-1], ends[1:])])

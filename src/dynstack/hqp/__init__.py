@@ -4,7 +4,8 @@
 >>> sol = solve([Level(A0, l0, u0, name="contact"), Level(A1, l1, u1, name="hands")])
 
 Level k minimises the squared norm of its row violations subject to every higher level
-keeping its optimal violation; the remaining freedom is spent on min ||x||. See
+keeping its optimal violation; the remaining freedom is spent on min ||x||. A level given a
+``damping`` λ > 0 adds λ² ||x||² to its objective (``active_set`` and ``cascade``). See
 :mod:`dynstack.hqp.level` for the exact definitions and each backend module for what it
 supports. ``dynstack.hqp`` imports nothing else of dynstack.
 """
@@ -40,13 +41,14 @@ def solve(levels: Sequence[Level], solver: str = "active_set", warm_start=None, 
 
 
 def solve_stacked(A, lower, upper, ends, names: Sequence[str] = (), solver: str = "active_set",
-                  warm_start=None, **options):
-    """:func:`solve` for levels already stacked: rows ``ends[k]:ends[k+1]`` of A are level k.
+                  warm_start=None, damping=None, **options):
+    """:func:`solve` for levels already stacked: rows ``ends[k]:ends[k+1]`` of A are level k,
+    ``damping`` one λ_k per level (None: none damped; see :mod:`dynstack.hqp.level`).
 
     The control loop's entry point (no per-level objects, no copy of a C-contiguous A);
     same semantics, checks and errors as :func:`solve`.
     """
-    problem = validate_stacked(A, lower, upper, ends, names)
+    problem = validate_stacked(A, lower, upper, ends, names, damping)
     return solve_problem(problem, solver=solver, warm_start=warm_start, **options)
 
 

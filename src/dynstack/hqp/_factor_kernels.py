@@ -4,7 +4,7 @@ The solver's blocks are factored by the row-pivoted Householder LQ of
 :func:`dynstack._linalg_kernels.pivoted_lq` (the column-pivoted QR of the transposed
 block), the Q factors kept as reflectors and never formed. This module holds what is
 specific to the solver: the eHQP step's least squares on the soft block G = A_S B
-(:func:`min_norm_least_squares`), the hard rows' sequential factor with its rank test
+(:func:`min_norm_least_squares`; damped: :func:`damped_least_squares`), the hard rows' sequential factor with its rank test
 (:func:`independent_hard_rows`), and the products with the nested null-space basis
 Z_eff = Z Q_p[:, rank_p:] (:func:`to_x`, :func:`from_x`, :func:`basis_times_null`).
 """
@@ -13,7 +13,8 @@ import numpy as np
 from numba import njit
 
 from dynstack._linalg_kernels import (TALL_RATIO, apply_q_in_place, apply_qt_in_place,
-                                      apply_reflectors_right, axpy, compact_wy, dot,
+                                      apply_reflectors_right, axpy, cholesky_solve_in_place,
+                                      compact_wy, dot,
                                       householder, largest_from, live_width, matrix_view,
                                       pivoted_lq, reflector_width, rows_times, solve_lower,
                                       transposed_live_columns)
@@ -238,6 +239,48 @@ def min_norm_least_squares(G, t, scale, rank_threshold, V_buffer, beta, y, ws_in
         solve_lower(W, rank, permuted_t, y)
     else:
         full_column_rank_least_squares(W, s_rows, rank, permuted_t, T_buffer, ws_m[3], y)
+    apply_q_in_place(V, beta, rank, y)
+    return y, V, beta, rank
+
+
+@njit(cache=True, fastmath=True)
+def damped_least_squares(G, t, c, damping, scale, rank_threshold, V_buffer, beta, y, ws_int,
+                         ws_m, T_buffer):
+    """y[:r] ← argmin ||G y - t||² + λ² ||y + c||² (λ² = ``damping`` > 0), the damped
+    step of a level whose objective adds λ² ||x||² (c: the coordinates of the point the
+    step starts from). With the pivoted LQ G[perm] Q = W of :func:`min_norm_least_squares`
+    and y = Q u, u_c = -Qᵀ c: the coordinates past G's numerical rank, which the rows do
+    not see, are u_c's; the others solve (W1ᵀ W1 + λ² I) u = W1ᵀ t[perm] + λ² u_c,
+    W1 = W[:, :rank] (Cholesky, well conditioned as λ² bounds its eigenvalues below).
+
+    Workspace as for :func:`min_norm_least_squares`. Returns (y, V, beta, rank), the
+    factor of G as that function's."""
+    s_rows, r = G.shape
+    y = y[:r]
+    for q in range(r):
+        y[q] = -c[q]
+    if s_rows == 0 or r == 0:
+        return y, matrix_view(V_buffer, 0, r), beta[:0], 0
+    W, V, beta, perm, rank = pivoted_lq(G, scale, rank_threshold, V_buffer, beta, ws_int,
+                                        ws_m[0], ws_m[1], T_buffer, ws_m[2])
+    if rank == 0:
+        return y, V, beta, 0
+    apply_qt_in_place(V, beta, rank, y)
+    normal = matrix_view(T_buffer, rank, rank)
+    right = ws_m[3, :rank]
+    for a in range(rank):
+        total = damping * y[a]
+        for row in range(a, s_rows):  # W[row, a] = 0 above the diagonal
+            total += W[row, a] * t[perm[row]]
+        right[a] = total
+        for b in range(a + 1):
+            total = 0.0
+            for row in range(a, s_rows):
+                total += W[row, a] * W[row, b]
+            normal[a, b] = total
+        normal[a, a] += damping
+    cholesky_solve_in_place(normal, rank, right)  # positive definite: λ² > 0
+    y[:rank] = right
     apply_q_in_place(V, beta, rank, y)
     return y, V, beta, rank
 

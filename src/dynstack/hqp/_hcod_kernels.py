@@ -28,6 +28,15 @@ leaves the working set. A level ends when neither happens; its pinned rows join 
 set (Z_eff ← Z_eff ker(A_F Z_eff)), the others become hard rows. With ``min_norm`` one
 more level of rows I x = 0 (never stored) spends the last freedom on min ||x||.
 
+Damping: a level k with λ_k > 0 minimises ||w_k||² + λ_k² ||x||² over the same set (the
+points that keep the higher levels optimal): its step solves the damped least squares
+(:func:`dynstack.hqp._factor_kernels.damped_least_squares`) on the refactoring path, its
+dual check adds λ_k² x to the gradient. The optimum is unique; the level's rows are then
+pinned at the values it reached, so the lower levels see the same null space as without
+damping, and a damped level gives up violation for a smaller x (not strictly
+lexicographic: a deviation the caller asks for, to bound x where a level is nearly
+singular).
+
 The stages of a pass are the functions of :mod:`dynstack.hqp._stage_kernels`, inlined
 into :func:`solve_hierarchy`; its state travels in the named structures of
 :mod:`dynstack.hqp._solver_state`. Within a level, after its first change, the hard rows'
@@ -104,6 +113,7 @@ def solve_hierarchy(
     max_iterations,
     min_norm,
     update_min_hard_rows,
+    damping,
     x,
     violations,
     activity,
@@ -120,7 +130,9 @@ def solve_hierarchy(
     current basis B, its gradient x). ``update_min_hard_rows``: a level's hard rows' factor
     is updated, not refactored, after its first change if it has at least this many hard
     rows in its working set (:data:`UPDATE_MIN_HARD_ROWS`; 1 updates from any size, more
-    than m never). ``floats, ints, sides, flags``: the workspace of
+    than m never; a damped level refactors). ``damping`` (levels of ``ends``,): λ_k ≥ 0;
+    a level with λ_k > 0 minimises ||w_k||² + λ_k² ||x||² instead of ||w_k||² (module
+    docstring). ``floats, ints, sides, flags``: the workspace of
     :func:`make_workspace` for A's shape (overwritten).
 
     Outputs, written in place (the caller allocates them: arrays made here cost more to
@@ -149,7 +161,7 @@ def solve_hierarchy(
                               unmanaged(floats), unmanaged(ints), unmanaged(sides),
                               unmanaged(flags), x, activity)
     settings = Settings(rank_threshold, dual_tolerance, max_iterations, min_norm,
-                        update_min_hard_rows)
+                        update_min_hard_rows, unmanaged(damping))
     basis, h, soft = initial_basis(ws, n), no_hard_rows(ws, n), no_soft_factor(ws, n)
     counters = Counters(0, 0, STATUS_OPTIMAL, -1)
     solved = 0  # levels of ends whose optimum is in level_norms

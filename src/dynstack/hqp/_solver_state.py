@@ -37,8 +37,9 @@ of each row (``feasibility_tolerance`` × max(||a_i||, 1)), the number of levels
 and of levels solved (one more with ``min_norm``)."""
 
 Settings = namedtuple("Settings", ["rank_threshold", "dual_tolerance", "max_iterations",
-                                   "min_norm", "update_min_hard_rows"])
-"""The solve's options (:func:`dynstack.hqp._hcod_kernels.solve_hierarchy`)."""
+                                   "min_norm", "update_min_hard_rows", "damping"])
+"""The solve's options (:func:`dynstack.hqp._hcod_kernels.solve_hierarchy`); ``damping``
+the λ_k of each level of ``ends``."""
 
 M_VECTORS = ("row_norm", "tolerance", "Ax", "hard_lower", "hard_upper", "target", "t",
              "Ap", "zero_Ap", "ls_scratch_0", "ls_scratch_1", "ls_scratch_2", "ls_scratch_3")
@@ -202,9 +203,10 @@ Counters = namedtuple("Counters", ["iterations", "trial_failures", "status", "re
 """Active-set changes so far, failed warm guesses, the status, the hard row the last dual
 check released (-1: none; anti-cycling)."""
 
-Level = namedtuple("Level", ["k", "first", "last", "norm_level", "start"])
+Level = namedtuple("Level", ["k", "first", "last", "norm_level", "start", "damping"])
 """Level k: rows first..last-1 (none for the min-norm level, ``norm_level``), ``start`` the
-iteration count when it began."""
+iteration count when it began, ``damping`` λ_k² (0: an undamped level, and the min-norm
+one)."""
 
 WorkingSet = namedtuple("WorkingSet", ["S", "soft_scale", "count"])
 """A pass's soft rows S (targets in ``ws.target``), max(1, max ||a_i||) over them, and the

@@ -17,8 +17,9 @@ from dynstack._linalg_kernels import (apply_q_in_place, apply_qt_in_place,
                                       apply_reflectors_right, axpy, dot, pivoted_lq,
                                       rows_times, solve_lower, solve_lower_transposed,
                                       workspace_matrix)
-from dynstack.hqp._factor_kernels import (basis_times_null, from_x, independent_hard_rows,
-                                          min_norm_least_squares, to_x, trailing_columns)
+from dynstack.hqp._factor_kernels import (basis_times_null, damped_least_squares, from_x,
+                                          independent_hard_rows, min_norm_least_squares, to_x,
+                                          trailing_columns)
 from dynstack.hqp._solver_state import (STATUS_ITERATION_LIMIT, STATUS_OPTIMAL, Basis,
                                         Counters, HardRows, Level, SoftFactor, Step,
                                         WorkingSet, with_previous)
@@ -83,7 +84,8 @@ def start_level(problem, settings, ws, warm_activity, use_warm, k, counters, h):
             side[i] = EQUALITY if lower[i] == upper[i] else INACTIVE
         target_violated_rows(ws.Ax, lower, upper, problem.tolerance, first, last, side)
     counters = Counters(counters.iterations, counters.trial_failures, counters.status, -1)
-    return (Level(k, first, last, norm_level, counters.iterations), trial, counters,
+    damping = settings.damping[k] ** 2 if k < n_real else 0.0
+    return (Level(k, first, last, norm_level, counters.iterations, damping), trial, counters,
             with_previous(h, h.n_previous, False))
 
 
@@ -139,7 +141,7 @@ def hard_rows(problem, settings, ws, level, rows, counters, basis, h):
     updating, n_factored, n_projected = h.updating, h.n_factored, h.n_projected
     n_previous, n_previous_kept = h.n_previous, h.n_previous_kept
     if (not updating and counters.iterations - level.start >= UPDATE_AFTER_STEPS
-            and count >= settings.update_min_hard_rows):
+            and count >= settings.update_min_hard_rows and level.damping == 0.0):
         # starts from the last step's factor; the Z_eff that step used is formed
         # (null_basis: a second pass)
         updating = True
@@ -228,6 +230,20 @@ def min_norm_step(ws, basis, h, offset):
 
 
 @njit(inline="always")
+def step_start(ws, basis, h, offset):
+    """Bᵀ (x + offset), B = Z_eff Q_h[:, n_hard:]: the coordinates of the step's origin
+    in the basis the step is taken in (a damped level's pull towards x = 0)."""
+    n_hard = h.hard.shape[0]
+    for q in range(ws.x.shape[0]):
+        ws.shifted[q] = ws.x[q] + offset[q]
+    w = from_x(basis.Z, basis.identity, basis.pending_V, basis.pending_beta,
+               basis.pending_rank, ws.shifted, ws.from_x)
+    if n_hard > 0:
+        apply_qt_in_place(h.V, h.beta, n_hard, w)
+    return w[n_hard:]
+
+
+@njit(inline="always")
 def soft_step(problem, settings, ws, level, rows, basis, h, offset, any_gap, soft):
     """The eHQP step of the soft rows: p = offset + B y, y = argmin ||G y - t|| of min
     norm, G = A_S B, t = b_S - A_S (x + offset), B = Z_eff Q_h[:, n_hard:] (never formed:
@@ -261,11 +277,18 @@ def soft_step(problem, settings, ws, level, rows, basis, h, offset, any_gap, sof
             kept_projection = n_soft
         apply_reflectors_right(G, h.V, h.beta, n_hard)
         G = trailing_columns(G, n_hard, ws.projected if in_rows else ws.rows)
-    y, soft_V, soft_beta, soft_rank = min_norm_least_squares(
-        G, t, rows.soft_scale, settings.rank_threshold, ws.soft_V, ws.soft_beta, ws.y,
-        ws.perm, ws.ls_scratch, ws.T,
-    )
     V_p, beta_p, rank_p = basis.pending_V, basis.pending_beta, basis.pending_rank
+    if level.damping > 0.0:
+        y, soft_V, soft_beta, soft_rank = damped_least_squares(
+            G, t, step_start(ws, basis, h, offset), level.damping, rows.soft_scale,
+            settings.rank_threshold, ws.soft_V, ws.soft_beta, ws.y, ws.perm, ws.ls_scratch,
+            ws.T,
+        )
+    else:
+        y, soft_V, soft_beta, soft_rank = min_norm_least_squares(
+            G, t, rows.soft_scale, settings.rank_threshold, ws.soft_V, ws.soft_beta, ws.y,
+            ws.perm, ws.ls_scratch, ws.T,
+        )
     if n_hard == 0:
         p = to_x(Z, identity, V_p, beta_p, rank_p, y, ws.scratch, ws.p)
     else:
@@ -297,8 +320,8 @@ def search_direction(problem, settings, ws, level, rows, basis, h, soft):
             ws.soft_V, ws.soft_beta, ws.y, ws.perm, ws.ls_scratch, ws.T, ws.p, ws.offset,
         )
         moving = level.norm_level or n_soft > 0 or any_gap
-    elif level.norm_level:
-        p = min_norm_step(ws, basis, h, offset)
+    elif level.norm_level or (n_soft == 0 and level.damping > 0.0):
+        p = min_norm_step(ws, basis, h, offset)  # damped, no soft row: argmin ||x + p||
     elif n_soft == 0:
         p = offset  # min-norm solution of no row: y = 0
         moving = any_gap
@@ -438,12 +461,14 @@ def dual_check(problem, settings, ws, level, rows, basis, h, counters):
     """The optimality check after a full step: soft rows with a wrong-signed residual leave
     (:func:`release_soft_rows`); else the hard row of most wrong-signed multiplier μ,
     (A_H Z_eff)ᵀ μ = -Z_effᵀ gradient (gradient Σ_S (a_i x - b_i) a_iᵀ, or x on the
-    min-norm level), beyond ``dual_tolerance`` (1 + ||gradient||) and not kept, leaves H.
+    min-norm level; a damped level adds λ² x), beyond ``dual_tolerance`` (1 + ||gradient||)
+    and not kept, leaves H.
     A change is counted. Returns (counters, changed)."""
     changed = release_soft_rows(problem, ws, rows)
     n_hard, S, hard = h.hard.shape[0], rows.S, h.hard
     released = counters.released
-    if not changed and n_hard > 0 and (S.shape[0] > 0 or level.norm_level):
+    if not changed and n_hard > 0 and (S.shape[0] > 0 or level.norm_level
+                                         or level.damping > 0.0):
         gradient = ws.gradient
         if level.norm_level:
             gradient[:] = ws.x
@@ -451,6 +476,8 @@ def dual_check(problem, settings, ws, level, rows, basis, h, counters):
             gradient[:] = 0.0
             for c in range(S.shape[0]):
                 axpy(ws.Ax[S[c]] - ws.target[c], problem.A[S[c]], gradient)
+            if level.damping > 0.0:
+                axpy(level.damping, ws.x, gradient)
         # R_h μ = -(Z_eff Q_h[:, :n_hard])ᵀ gradient
         Z = basis.Z
         if h.updating:

@@ -1,7 +1,8 @@
 """``active_set`` backend: the project's own strict hierarchical solver.
 
 Supports: equalities and inequalities (one- or two-sided, ±inf) at every level, rank
-deficiency, conflicting levels, warm start from the previous solution's ``active_set``.
+deficiency, conflicting levels, damped levels, warm start from the previous solution's
+``active_set``.
 
 Algorithm (details in :mod:`dynstack.hqp._hcod_kernels`): a lexicographic primal active
 set solved level after level over nested null-space bases (each level's pinned rows are
@@ -177,12 +178,14 @@ def solve_active_set(
     x, w, level_norms = np.empty(n), np.empty(m), np.empty(len(level_rows))
     activity = np.empty((len(level_rows) + 1 if min_norm else len(level_rows), m), dtype=np.int8)
     workspace = _workspace(m, n)
+    damping = problem.damping_or_zeros()
+
     def run(warm_activity, use, budget, update_rows):
         """One kernel solve into x, w, activity, level_norms: (iterations, status, trial
         failures)."""
         return kernels.solve_hierarchy(
             A, lower, upper, ends, warm_activity, use, rank_threshold, feasibility_tolerance,
-            dual_tolerance, budget, min_norm, update_rows, x, w, activity, *workspace,
+            dual_tolerance, budget, min_norm, update_rows, damping, x, w, activity, *workspace,
             level_norms,
         )
 

@@ -9,7 +9,8 @@ Level k solves, with proxsuite's dense ProxQP on the variables (x, w),
           a_i x = a_i x_j^* \\;\\; (i \\text{ pinned}), \\qquad
           \\min(l_i, a_i x_j^*) \\le a_i x \\le \\max(u_i, a_i x_j^*) \\;\\; (\\text{other } i),
 
-for the rows i of the higher levels j < k, x_j* the optimum of level j: a row is pinned
+(plus ½ λ_k² ||x||² for a damped level) for the rows i of the higher levels j < k, x_j*
+the optimum of level j: a row is pinned
 when it is an equality or its optimal violation exceeds ``pin_tolerance`` (relative to
 its size). Since the optimal violation of a level is unique, these constraints are exactly
 "every higher level keeps its optimum". A last QP min ½||x||² under the same constraints
@@ -87,6 +88,7 @@ def solve_cascade(
         min_norm: add the final min ||x|| QP.
     """
     A_all, n = problem.A, problem.n
+    damping = problem.damping_or_zeros()
     row_norm = np.maximum(np.linalg.norm(A_all, axis=1), 1e-300)
     pinned = np.zeros(0, dtype=bool)
     values = np.zeros(0)
@@ -114,6 +116,7 @@ def solve_cascade(
         scale = np.maximum(np.linalg.norm(A_k, axis=1), 1e-300)
         H = np.zeros((n + m, n + m))
         H[n:, n:] = np.diag(scale**2)
+        H[:n, :n] = damping[k] ** 2 * np.eye(n)
         E, e, C_high, lo_high, up_high = higher_rows(m)
         C = np.vstack([np.hstack([A_k / scale[:, None], -np.eye(m)]), C_high])
         solution, count, solved = _proxqp(

@@ -1,6 +1,6 @@
 """``daqp`` backend: DAQP 0.11's hierarchical mode.
 
-Supports: equalities and inequalities at every level, ±inf bounds. No warm start
+Supports: equalities and inequalities at every level, ±inf bounds. No damped level, no warm start
 (``primal_start`` had no effect in hierarchical mode, so ``warm_start`` is ignored).
 
 Call: ``daqp.solve(None, None, A, upper, lower, sense, break_points=ends)`` with H and f
@@ -34,7 +34,13 @@ def solve_daqp(problem: StackedProblem, warm_start=None, **settings) -> HQPSolut
         problem: the validated stacked levels.
         warm_start: ignored.
         **settings: DAQP settings (``primal_tol``, ``iter_limit``, ...).
+
+    Raises:
+        ValueError: a damped level (DAQP's hierarchical mode has no damping).
     """
+    if problem.damping is not None:
+        raise ValueError("the daqp solver has no damped levels: use solver='active_set' or "
+                         "'cascade', or damping 0")
     sense = np.where(problem.lower == problem.upper, EQUALITY_SENSE, 0).astype(np.int32)
     x, _, exitflag, info = daqp.solve(
         None,

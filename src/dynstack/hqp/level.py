@@ -15,6 +15,12 @@ and the strict hierarchy is the lexicographic problem
 rows as given (no normalisation, no weighting). The optimal violation of each level is
 unique (the squared distance is strictly convex outside the interval), so that is what the
 backends are compared on, not x.
+
+A *damped* level (``damping`` λ_k > 0) minimises :math:`\\|w_k\\|^2 + \\lambda_k^2 \\|x\\|^2`
+instead, over the same set: a deviation from the strict hierarchy (the level gives up
+violation for a smaller x) that bounds x where the level is nearly singular, as damped
+least squares do. Its optimum is unique; the lower levels keep its rows at the values it
+reached.
 """
 
 from __future__ import annotations
@@ -36,13 +42,15 @@ class Level:
         lower: (m,) lower bounds, ``-inf`` allowed.
         upper: (m,) upper bounds, ``+inf`` allowed; ``lower == upper`` is an equality row.
         name: label used in error messages and reports.
+        damping: λ ≥ 0 (module docstring; 0, the default: a strict level).
     """
 
-    def __init__(self, A, lower, upper, name: str = ""):
+    def __init__(self, A, lower, upper, name: str = "", damping: float = 0.0):
         self.name = name
         self.A = np.atleast_2d(np.asarray(A, dtype=float))
         self.lower = np.atleast_1d(np.asarray(lower, dtype=float)).ravel()
         self.upper = np.atleast_1d(np.asarray(upper, dtype=float)).ravel()
+        self.damping = damping
 
     @classmethod
     def trusted(cls, A: np.ndarray, lower: np.ndarray, upper: np.ndarray,
@@ -52,6 +60,7 @@ class Level:
         the levels are stacked, :func:`validate_levels`). ~0.3 µs against ~1.8."""
         level = cls.__new__(cls)
         level.name, level.A, level.lower, level.upper = name, A, lower, upper
+        level.damping = 0.0
         return level
 
     @property
@@ -113,13 +122,19 @@ class HQPSolution:
 
 class StackedProblem(NamedTuple):
     """The levels stacked: rows ``ends[k]:ends[k+1]`` of A belong to level k (immutable;
-    a NamedTuple, built in a fraction of a frozen dataclass's time on every solve)."""
+    a NamedTuple, built in a fraction of a frozen dataclass's time on every solve).
+    ``damping``: λ_k of each level (module docstring), or None: no level is damped."""
 
     A: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
     ends: np.ndarray
     names: tuple[str, ...]
+    damping: np.ndarray | None = None
+
+    def damping_or_zeros(self) -> np.ndarray:
+        """λ_k of every level, zeros when no level is damped."""
+        return np.zeros(len(self.ends) - 1) if self.damping is None else self.damping
 
     @property
     def n(self) -> int:
@@ -173,7 +188,7 @@ def _stack_if_valid(levels: list) -> StackedProblem | None:
     if not isinstance(levels[0], Level):
         return None
     n = levels[0].A.shape[-1]
-    ends, As, lowers, uppers, names = [0], [], [], [], []
+    ends, As, lowers, uppers, names, dampings = [0], [], [], [], [], []
     rows = 0
     for level in levels:
         if not isinstance(level, Level):
@@ -191,6 +206,7 @@ def _stack_if_valid(levels: list) -> StackedProblem | None:
         lowers.append(lower)
         uppers.append(upper)
         names.append(level.name)
+        dampings.append(level.damping)
     if len(levels) == 1:
         A = As[0]
         if not (A.flags.c_contiguous and A.dtype == np.float64):
@@ -205,11 +221,51 @@ def _stack_if_valid(levels: list) -> StackedProblem | None:
         return None
     if not stacked_valid(A, lower, upper, ends):
         return None
-    return StackedProblem(A, lower, upper, ends, tuple(names))
+    damping = None
+    if any(dampings):
+        damping = _damping_or_none(dampings, len(levels))
+        if damping is None:
+            return None
+    return StackedProblem(A, lower, upper, ends, tuple(names), damping)
 
 
-def validate_stacked(A, lower, upper, ends, names: Sequence[str] = ()) -> StackedProblem:
-    """Check levels given already stacked (rows ``ends[k]:ends[k+1]`` of A are level k).
+def _damping_or_none(damping, n_levels: int) -> np.ndarray | None:
+    """``damping`` as a float64 array of ``n_levels`` finite values ≥ 0, or None when it
+    is not one."""
+    try:
+        values = np.asarray(damping, dtype=np.float64)
+    except (TypeError, ValueError):
+        return None
+    if values.shape != (n_levels,) or not np.all(np.isfinite(values)) or np.any(values < 0):
+        return None
+    return values
+
+
+def _check_damping(damping, names) -> np.ndarray | None:
+    """The validated ``damping`` of levels ``names`` (None: no level damped).
+
+    Raises:
+        ValueError: not one finite λ ≥ 0 per level, naming the level.
+    """
+    if damping is None:
+        return None
+    values = _damping_or_none(damping, len(names))
+    if values is None:
+        given = list(np.ravel(np.asarray(damping, dtype=object)))
+        if len(given) != len(names):
+            raise ValueError(f"damping has {len(given)} values for {len(names)} levels")
+        for k, value in enumerate(given):
+            if not (isinstance(value, (int, float, np.floating, np.integer))
+                    and np.isfinite(value) and value >= 0):
+                label = f"level {k} ({names[k]!r})" if names[k] else f"level {k}"
+                raise ValueError(f"{label}: damping {value!r}, expected a finite number ≥ 0")
+    return values if values.any() else None
+
+
+def validate_stacked(A, lower, upper, ends, names: Sequence[str] = (),
+                     damping=None) -> StackedProblem:
+    """Check levels given already stacked (rows ``ends[k]:ends[k+1]`` of A are level k),
+    with ``damping`` (one λ_k ≥ 0 per level, or None).
 
     The cheap entry point of a control loop that writes its levels into one array: one
     compiled pass over the values and the ends, no copy when A is C-contiguous float64. On
@@ -234,15 +290,18 @@ def validate_stacked(A, lower, upper, ends, names: Sequence[str] = ()) -> Stacke
     ):
         if not A.flags.c_contiguous:
             A = np.ascontiguousarray(A)
-        return StackedProblem(A, lower, upper, ends, names)
+        return StackedProblem(A, lower, upper, ends, names, _check_damping(damping, names))
     if not (A.ndim == 2 and ends.ndim == 1 and _ends_split(ends, A.shape[0])):
         raise ValueError(f"ends {ends.tolist()} do not split the {A.shape[0] if A.ndim else 0} "
                          "rows of A into consecutive levels")
     if len(names) != n_levels:
         raise ValueError(f"{len(names)} names for {n_levels} levels")
     bounds = ends.tolist()
+    checked = _check_damping(damping, names)
+    dampings = checked if checked is not None else np.zeros(len(names))
     levels = [Level(A[bounds[k]:bounds[k + 1]], lower[bounds[k]:bounds[k + 1]],
-                    upper[bounds[k]:bounds[k + 1]], name=names[k]) for k in range(len(names))]
+                    upper[bounds[k]:bounds[k + 1]], name=names[k], damping=dampings[k])
+              for k in range(len(names))]
     return validate_levels(levels)
 
 
@@ -259,8 +318,8 @@ def validate_levels(levels: Sequence[Level]) -> StackedProblem:
 
     Raises:
         ValueError: empty list, non-Level entries, shapes that disagree, column counts that
-            differ between levels, NaN/inf in A, NaN bounds, ``lower > upper``; the message
-            names the level and the row.
+            differ between levels, NaN/inf in A, NaN bounds, ``lower > upper``, a damping
+            that is not a finite number ≥ 0; the message names the level and the row.
     """
     levels = list(levels)
     if not levels:
@@ -302,10 +361,12 @@ def validate_levels(levels: Sequence[Level]) -> StackedProblem:
             raise ValueError(f"{label} row {i}: lower ({lo[i]}) > upper ({up[i]})")
     ends = np.zeros(len(levels) + 1, dtype=np.int64)
     ends[1:] = np.cumsum([level.n_rows for level in levels])
+    names = tuple(level.name for level in levels)
     return StackedProblem(
         A=np.ascontiguousarray(np.vstack([level.A for level in levels]).reshape(-1, n)),
         lower=np.concatenate([level.lower for level in levels]),
         upper=np.concatenate([level.upper for level in levels]),
         ends=ends,
-        names=tuple(level.name for level in levels),
+        names=names,
+        damping=_check_damping([level.damping for level in levels], names),
     )
