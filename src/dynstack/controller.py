@@ -210,21 +210,22 @@ class Controller:
         return bounds
 
     # -- stack ----------------------------------------------------------------------------
-    def push_level(self, name: str, tasks, fade_in: float = 0.0):
+    def push_level(self, name: str, tasks, fade_in: float = 0.0, damping: float = 0.0):
         """Append a task level of lowest priority (a task or a list of tasks), at once or
-        fading in over ``fade_in`` s (:mod:`dynstack.level_fade`)."""
+        fading in over ``fade_in`` s (:mod:`dynstack.level_fade`); ``damping`` λ > 0
+        makes it a damped level (:class:`dynstack.stack.TaskLevel`)."""
         fade = self._fade("in", fade_in)
-        return self._faded_in(self.stack.push(name, tasks), fade)
+        return self._faded_in(self.stack.push(name, tasks, damping), fade)
 
     def insert_level(self, name: str, tasks, before: str | None = None, after: str | None = None,
-                     fade_in: float = 0.0):
+                     fade_in: float = 0.0, damping: float = 0.0):
         """Insert a task level just before or just after the level called ``before``/``after``,
-        at once or fading in over ``fade_in`` s."""
+        at once or fading in over ``fade_in`` s, damped by ``damping``."""
         if (before is None) == (after is None):
             raise ValueError("give exactly one of before= or after=")
         position = self.stack.index(before) if before is not None else self.stack.index(after) + 1
         fade = self._fade("in", fade_in)
-        return self._faded_in(self.stack.insert(position, name, tasks), fade)
+        return self._faded_in(self.stack.insert(position, name, tasks, damping), fade)
 
     def remove_level(self, name: str, fade_out: float = 0.0):
         """Remove and return the task level called ``name``: at once, or over ``fade_out``
@@ -302,7 +303,7 @@ class Controller:
         problem, levels = self.formulation.build_levels(
             self.robot, contact_set, [plan.level_rows[k] for k in keep],
             [plan.names[k] for k in keep], plan.needs_tau, plan.needs_forces)
-        solution = self.formulation.solve(levels, self.solver, None)
+        solution = self.formulation.solve(plan.damped(levels, keep), self.solver, None)
         if not (solution.ok and all_finite(solution.x)):
             return None
         qdd, tau, f = self.formulation.decode(problem, solution.x)
@@ -399,6 +400,7 @@ class Controller:
         except ValueError:  # invalid levels: name the task that made them so, if one did
             plan.raise_for_invalid_task()
             raise
+        levels = plan.damped(levels)
         built = clock()
         shape = (levels.n, levels.ends.tobytes())
         warm = self._warm if (self.warm_start and shape == self._warm_shape) else None

@@ -44,6 +44,7 @@ class StackPlan:
         self.contact_set = ContactSet(robot, list(contacts.values()), force_bounds,
                                       bound_names=bound_names)
         self.names = tuple(level.name for level in stack)
+        self.damping = np.array([level.damping for level in stack])
         tasks, layouts, level_sizes = [], [], []
         for level in stack:
             size = 0
@@ -106,6 +107,16 @@ class StackPlan:
                 E_qdd=self.E[rows] if any(layout.on_qdd for layout in level_layouts) else None,
                 E_tau=self.E_tau[rows] if any(layout.on_tau for layout in level_layouts) else None,
                 E_f=E_f, lower=self.lower[rows], upper=self.upper[rows]))
+
+    def damped(self, levels, keep=None):
+        """The formulation's stacked ``levels`` (its hard levels, then the task levels
+        ``keep``, default all) with the task levels' damping (``TaskLevel.damping``; the
+        hard levels are strict); ``levels`` itself when no level is damped."""
+        damping = self.damping if keep is None else self.damping[list(keep)]
+        if not damping.any():
+            return levels
+        n_hard = len(levels.names) - len(damping)
+        return levels._replace(damping=np.concatenate((np.zeros(n_hard), damping)))
 
     def fits(self, stack, contacts: dict, bound_names: tuple) -> bool:
         """True while the stack (unchanged since: ``Stack.version``), the contacts and the

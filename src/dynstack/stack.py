@@ -4,18 +4,44 @@ from __future__ import annotations
 
 import difflib
 
+import numpy as np
+
 
 class TaskLevel:
     """One priority level: the tasks whose rows are solved together, with equal weight.
 
     ``tasks`` is a tuple, changed by assignment (``level.tasks = [task]``), which tells the
-    stack it changed (:attr:`Stack.version`).
+    stack it changed (:attr:`Stack.version`); so is ``damping``.
+
+    ``damping`` λ ≥ 0 (default 0, a strict level): with λ > 0 the level minimises
+    ||w||² + λ² ||x||² over what the higher levels leave (x the formulation's variable;
+    :mod:`dynstack.hqp.level`), which bounds x near a singular configuration at the cost
+    of the level's violation: a deviation from the strict hierarchy.
     """
 
-    def __init__(self, name: str, tasks=(), stack: Stack | None = None):
+    def __init__(self, name: str, tasks=(), stack: Stack | None = None, damping: float = 0.0):
         self.name = name
+        self._stack = None
+        self.damping = damping
         self._stack = stack
         self.tasks = tasks
+
+    @property
+    def damping(self) -> float:
+        return self._damping
+
+    @damping.setter
+    def damping(self, damping: float) -> None:
+        try:
+            value = float(damping)
+        except (TypeError, ValueError):
+            value = float("nan")
+        if not (np.isfinite(value) and value >= 0.0):
+            raise ValueError(f"level {self.name!r}: damping must be a finite number ≥ 0, "
+                             f"got {damping!r}")
+        self._damping = value
+        if self._stack is not None:
+            self._stack.version += 1
 
     @property
     def tasks(self) -> tuple:
@@ -40,16 +66,17 @@ class Stack:
         """Incremented at every change of the levels or of a level's tasks."""
         for level in levels:
             if isinstance(level, TaskLevel):
-                self.push(level.name, level.tasks)
+                self.push(level.name, level.tasks, level.damping)
             else:
                 name, tasks = level
                 self.push(name, tasks)
 
-    def push(self, name: str, tasks) -> TaskLevel:
-        """Append a level of lowest priority. ``tasks`` is a task or a list of tasks."""
-        return self.insert(len(self.levels), name, tasks)
+    def push(self, name: str, tasks, damping: float = 0.0) -> TaskLevel:
+        """Append a level of lowest priority. ``tasks`` is a task or a list of tasks;
+        ``damping``: see :class:`TaskLevel`."""
+        return self.insert(len(self.levels), name, tasks, damping)
 
-    def insert(self, position: int, name: str, tasks) -> TaskLevel:
+    def insert(self, position: int, name: str, tasks, damping: float = 0.0) -> TaskLevel:
         """Insert a level at ``position`` (0: highest priority; len(stack): lowest)."""
         if not 0 <= position <= len(self.levels):
             raise ValueError(f"position must be in [0, {len(self.levels)}], got {position}")
@@ -63,7 +90,7 @@ class Stack:
         for task in task_list:
             if not hasattr(task, "compute"):
                 raise ValueError(f"level {name!r}: {task!r} is not a task (no compute method)")
-        level = TaskLevel(name, task_list, self)
+        level = TaskLevel(name, task_list, self, damping)
         self.levels.insert(position, level)
         self.version += 1
         return level

@@ -36,7 +36,8 @@ def red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals, c
 def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, frame_drift, A,
                      parent, b, J6, rhs6, J, C, c_lower, E, E_tau, E_f, task_lower,
                      task_upper, rank_threshold, level_ends, positions, normals, origins, X, na,
-                     unloaded, settings, warm_activity, warm_n, x_buffer, violations, activity,
+                     unloaded, settings, damping, warm_activity, warm_n, x_buffer, violations,
+                     activity,
                      workspace_floats, workspace_ints, sides, flags, level_norms):
     """The contact set's rows (:func:`write_contact_motion`, from the frame arrays of
     ``Robot.frame_batch``), :func:`reduced_levels` on them and the tasks' rows, the
@@ -47,7 +48,7 @@ def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, f
     ``settings``: (rank threshold, feasibility and dual tolerances, the hard rows from
     which factors are updated, the warm start's budget in m + n) of the backend's
     defaults (``hqp.active_set.DEFAULT_SETTINGS``); the iteration cap and the warm start's
-    share of it are theirs too. The warm start ``warm_activity`` is used when its problem
+    share of it are theirs too; ``damping`` the λ_k of the levels. The warm start ``warm_activity`` is used when its problem
     had ``warm_n`` columns, this one's. The workspace (``workspace_floats``,
     ``workspace_ints``, ``sides``, ``flags``) is ``make_workspace``'s for (m, n) or more
     columns. The solve writes x into ``x_buffer[:n]``, the row violations into
@@ -88,7 +89,7 @@ def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, f
     x = x_buffer[:n]
     iterations, solve_status, _ = solve_hierarchy(
         A_x, lower, upper, level_ends, warm_activity, use_warm, threshold, feasibility, dual,
-        budget, True, int(update_rows), x, violations, activity, workspace_floats,
+        budget, True, int(update_rows), damping, x, violations, activity, workspace_floats,
         workspace_ints, sides, flags, level_norms)
     solved = monotonic_seconds()
     decoded = np.zeros(0)

@@ -163,13 +163,15 @@ class ProjectedPseudoInverse(Formulation):
         """Recursive pseudo-inverses (15-16) over the equality rows of the stacked ``levels``.
 
         Starting from x = 0, the result is the hierarchical least-squares solution of
-        smallest ‖x‖: ‖τ‖, or τᵀ M τ with ``weighting="paper"`` (x = y, τ = T y).
+        smallest ‖x‖: ‖τ‖, or τᵀ M τ with ``weighting="paper"`` (x = y, τ = T y). A damped
+        level (λ_k > 0) minimises ‖w_k‖² + λ_k² ‖x‖² (damped pseudo-inverse).
         ``solver`` and ``warm_start`` are ignored: the pseudo-inverse recursion is the solver.
         """
         n = levels.n
         x = np.zeros(n)
         Z = np.eye(n)
         skipped = []
+        damping = levels.damping_or_zeros()
         for k, name in enumerate(levels.names):
             A_k, b_k, n_dropped = self._equality_rows(levels, k)
             if n_dropped:
@@ -179,8 +181,9 @@ class ProjectedPseudoInverse(Formulation):
             AZ = A_k @ Z
             U, s, Wt = np.linalg.svd(AZ, full_matrices=True)
             rank = int(np.count_nonzero(s > self.rank_threshold * s[0])) if s.size and s[0] > 0 else 0
-            if rank:
-                z = Wt[:rank].T @ ((U[:, :rank].T @ (b_k - A_k @ x)) / s[:rank])
+            if rank:  # a damped level: s / (s² + λ²) for 1 / s (x stays orthogonal to Z)
+                gains = s[:rank] / (s[:rank] ** 2 + damping[k] ** 2)
+                z = Wt[:rank].T @ ((U[:, :rank].T @ (b_k - A_k @ x)) * gains)
                 x = x + Z @ z
             Z = Z @ Wt[rank:].T
         return Solution(

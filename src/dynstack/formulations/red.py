@@ -249,6 +249,7 @@ class SolvedCycle:
         self.n_max = robot.nv + contact_set.n_forces - 6
         self.workspace = make_workspace(m, self.n_max)
         self.level_norms = np.empty(len(self.level_ends) - 1)
+        self.damping = np.concatenate(([0.0], plan.damping))  # the force level is strict
         self.warm_key = warm_start_key(self.level_ends)
         self.ends_bytes = self.level_ends.tobytes()
         self.activity_shape = (len(self.level_ends), m)
@@ -283,8 +284,8 @@ class SolvedCycle:
             plan.upper, self.formulation.rank_threshold, self.level_ends, contact_set.positions,
             contact_set.normals, contact_set.origins, contact_set.X,
             robot.na,
-            self.unloaded, DEFAULT_SETTINGS, warm_activity, warm_n, x, violations, activity,
-            floats, ints, sides, flags, self.level_norms)
+            self.unloaded, DEFAULT_SETTINGS, self.damping, warm_activity, warm_n, x,
+            violations, activity, floats, ints, sides, flags, self.level_norms)
         if status == kernels.NOT_POSITIVE_DEFINITE:
             raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
         if not decoded.size:
