@@ -133,6 +133,9 @@ TABLE_DEPTH = 0.5331  # arm lengths of the table top below the crouched left sho
 HAND_APPROACH = 0.0645  # arm lengths above the table before going down onto it
 HAND_RELEASE_LIFT = 0.1289  # arm lengths, hand raised when it leaves the table
 STEP_LENGTH = 0.7389  # leg lengths, forward displacement of the right sole
+#: the step at most this fraction of the rear leg's forward reach (``Body.forward_reach``,
+#: its ankle's dorsiflexion range; Talos' step is 0.881 of its 0.681 m)
+STEP_REACH = 0.9
 STEP_HEIGHT = 0.0985  # leg lengths, sole lift during a step
 TOE_OFF_PITCH = 0.4  # rad, toe-down pitch of the lifted rear foot (its ankle's dorsiflexion limit)
 LANDING_CLEARANCE = 0.00185  # leg lengths, sole height when the contact is made back
@@ -142,8 +145,15 @@ CROUCH_RIGHT_FOOT = 0.1724  # leg lengths, COM drop below its initial height ove
 #: (sole lengths in front of the left sole's toe, leg lengths to the left of its frame):
 #: the COM on the left sole + hand support
 COM_ON_HAND = np.array([0.1429, -0.0185])
-#: (sole lengths, sole widths): the COM (x, y) from the centre of the landed right sole
+#: (sole lengths, sole widths): the COM (x, y) from the centre of the landed right sole,
+#: before :func:`com_over_right_foot` keeps it behind the ankle and inside the heel
 COM_ON_RIGHT_FOOT_OFFSET = np.array([-0.2143, 0.0725])
+#: leg lengths the COM target over the right foot stays behind its ankle, at least (Talos':
+#: 0.0616, 5.0 cm; g1's sole offset put it on the ankle, and its rear knee straightened)
+COM_BEHIND_RIGHT_ANKLE = 0.06
+#: the COM target over the right foot at most this fraction of the heel (the sole behind
+#: the ankle) behind the ankle (Talos: 0.45 of its 11 cm; g1: binds, 2.5 cm of 5 cm)
+COM_IN_HEEL = 0.5
 MU = 0.7  # friction coefficient of every contact (inner pyramid, see Contact)
 KP_FOOT, KP_HAND, KP_COM, KP_WAIST = 200.0, 100.0, 50.0, 50.0
 KP_POSTURE, KD_POSTURE = 10.0, 10.0
@@ -173,6 +183,34 @@ def arm_on_table(robot, body: Body, position: np.ndarray) -> np.ndarray:
     return reach_posture(robot, robot.q_ref, [(surface.frame, position, 1.0)],
                          body.arms["left"].joints, axis=surface.normal_in_frame,
                          direction=(0.0, 0.0, -1.0))
+
+
+def step_length(body: Body) -> float:
+    """Forward displacement of each sole (m): ``STEP_LENGTH`` leg lengths, at most
+    ``STEP_REACH`` of the rear (left) leg's forward reach with its sole flat
+    (:meth:`~dynstack.scenarios.body.Body.forward_reach`): the COM goes over the landed
+    right sole with the left sole flat where it stood, and where the reach binds the rear
+    knee straightens. Talos' step is ``STEP_LENGTH`` leg lengths."""
+    return min(STEP_LENGTH * body.leg_length, STEP_REACH * body.forward_reach("left"))
+
+
+def com_over_right_foot(body: Body, com0: np.ndarray, landing: np.ndarray) -> np.ndarray:
+    """(3,) world COM target over the landed right sole, before the left step.
+
+    (x, y): ``COM_ON_RIGHT_FOOT_OFFSET`` from the sole's centre (``landing``, (2,), is the
+    sole frame's origin, the ankle's projection), x then moved back to at least
+    ``COM_BEHIND_RIGHT_ANKLE`` leg lengths behind the ankle but at most ``COM_IN_HEEL`` of
+    the heel (the sole behind the ankle): the rear leg's sole stays flat where it stood,
+    and the farther forward its root goes, the straighter its knee. z:
+    ``CROUCH_RIGHT_FOOT`` leg lengths below ``com0``. On Talos neither bound binds: its
+    target is the sole offset.
+    """
+    sole, leg = body.soles["right"], body.leg_length
+    centre = np.array([(sole.forward - sole.backward) / 2, (sole.left - sole.right) / 2])
+    x, y = landing + centre + COM_ON_RIGHT_FOOT_OFFSET * [sole.length, sole.width]
+    x = max(min(x, landing[0] - COM_BEHIND_RIGHT_ANKLE * leg),
+            landing[0] - COM_IN_HEEL * sole.backward)
+    return np.array([x, y, com0[2] - CROUCH_RIGHT_FOOT * leg])
 
 
 def _sole_step(start: pin.SE3, target: np.ndarray, times, height: float) -> MinJerkSE3:
@@ -221,7 +259,7 @@ class ArmStepScenario(Scenario):
                                           kp=KP_HAND_CONTACT, kd=KD_HAND_CONTACT)
 
         start = {side: robot.placement(s.frame) for side, s in soles.items()}
-        step = np.array([STEP_LENGTH * leg, 0.0, LANDING_CLEARANCE * leg])
+        step = np.array([step_length(body), 0.0, LANDING_CLEARANCE * leg])
         right_landing = start["right"].translation + step
         left_landing = start["left"].translation + step
         # where the soles are held once landed: the landing placement on the ground
@@ -269,22 +307,19 @@ class ArmStepScenario(Scenario):
         between_feet = (start["left"].translation[:2] + right_landing[:2]) / 2
         middle_end = (left_landing[:2] + right_landing[:2]) / 2
         over_left = start["left"].translation[:2] + [soles["left"].points[:, 0].mean(), 0.0]
-        left_sole, right_sole = body.soles["left"], body.soles["right"]
+        left_sole = body.soles["left"]
         on_hand = start["left"].translation[:2] + [
             left_sole.forward + COM_ON_HAND[0] * left_sole.length, COM_ON_HAND[1] * leg]
         single = on_hand if self.hand_contact else over_left
-        right_centre = [(right_sole.forward - right_sole.backward) / 2,
-                        (right_sole.left - right_sole.right) / 2]
-        over_right = (right_landing[:2] + right_centre
-                      + COM_ON_RIGHT_FOOT_OFFSET * [right_sole.length, right_sole.width])
+        over_right = com_over_right_foot(body, com0, right_landing[:2])
         com_keyframes = [
             (0.0, [*com0[:2], com0[2]]),
             (T["touch"], [*com0[:2], low]),
             (T["lift"], [*single, low]),
             (T["right_contact"], [*single, low]),
             (T["release"], [*between_feet, com0[2] - CROUCH_BETWEEN_FEET * leg]),
-            (T["left_lift"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT * leg]),
-            (T["left_contact"], [*over_right, com0[2] - CROUCH_RIGHT_FOOT * leg]),
+            (T["left_lift"], over_right),
+            (T["left_contact"], over_right),
             (T["standing"], [*middle_end, com0[2]]),
         ]
         com_path = MinJerk([k[0] for k in com_keyframes], [k[1] for k in com_keyframes])

@@ -11,6 +11,7 @@ are world positions at ``q_ref``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,6 +141,31 @@ class Body:
         """(3,) origin of the ``side`` knee (:meth:`Limb.middle_joint`) at ``q_ref``."""
         leg = self.legs[side]
         return leg.origins[leg.middle_joint()].copy()
+
+    def forward_reach(self, side: str) -> float:
+        """How far (m) in front of the ``side`` ankle the leg's root can go with the sole
+        flat: the leg's straight length from its root to the ankle (the joint after the
+        knee, :meth:`Limb.middle_joint`; the sum of the distances
+        between consecutive joint origins), leaning forward as far as the ankle lets the
+        shank lean, i.e. times the sine of the shank's forward lean at ``q_ref`` (knee
+        origin from the ankle's, in the x-z plane) plus the ankle joint's range from
+        ``q_ref`` towards dorsiflexion (the limit that turns the sole toe-up about the
+        world y axis). A leg bent at the knee reaches less."""
+        leg = self.legs[side]
+        ankle = leg.middle_joint() + 1
+        model, q = self.robot.model, self.robot.q_ref
+        pin.computeJointJacobians(model, self._data, q)
+        joint = model.joints[model.getJointId(leg.joints[ankle])]
+        toe_up = -np.sign(self._data.J[4, joint.idx_v])  # rotation about −y lifts the toe
+        if toe_up == 0:
+            raise ValueError(f"the {side} ankle of {self.robot.name} ({leg.joints[ankle]}) "
+                             "does not pitch the sole about the world y axis")
+        limit = model.upperPositionLimit if toe_up > 0 else model.lowerPositionLimit
+        dorsiflexion = abs(limit[joint.idx_q] - q[joint.idx_q])
+        shank = leg.origins[ankle - 1] - leg.origins[ankle]
+        lean = math.atan2(shank[0], shank[2]) + dorsiflexion
+        straight = float(np.linalg.norm(np.diff(leg.origins[:ankle + 1], axis=0), axis=1).sum())
+        return straight * math.sin(min(lean, math.pi / 2))
 
     def yaw_range(self, side: str) -> tuple[float, float]:
         """(lowest, highest) rotation of the ``side`` sole about the vertical from
