@@ -1,16 +1,20 @@
-"""Experiment C (arm-contact step, paper Sec. IV-C) on Talos: short horizons.
+"""Experiment C (arm-contact step, paper Sec. IV-C): short horizons on Talos, the
+distances measured on other robots, and one whole run on g1.
 
-The scenario is run at dt = 4 ms (the paper ran at 5 ms) to keep the suite short.
+The scenario is run at dt = 4 ms (the paper ran at 5 ms) to keep the suite short, but
+the whole g1 run, at the default 1 ms.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from dynstack.robot import load_robot
-from dynstack.scenarios import make
+from dynstack.scenarios import arm_step, make
 from dynstack.scenarios.arm_step import PHASE_TIMES, without_hand
+from dynstack.scenarios.body import Body
 from dynstack.summary import phase_goals, summarize, zmp_distances
 
 DT = 0.004
@@ -112,3 +116,62 @@ def test_the_limits_lead_the_stack_and_the_feet_come_right_below():
     assert scenario.controller.stack.names[:2] == ["torque_limits", "joint_limits"]
     scenario._lift("right")  # the right sole's task, inserted at the highest task priority
     assert scenario.controller.stack.names[:3] == ["torque_limits", "joint_limits", "right_foot"]
+
+
+def _com_reference(scenario, t: float) -> np.ndarray:
+    com = next(task for task in scenario.tracked_tasks if task.name == "com")
+    return np.asarray(com.reference.sample(t)[0], dtype=float)
+
+
+def _right_sole(robot):
+    """The right sole's q_ref placement (forward kinematics) and its points' x extent."""
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, robot.q_ref)
+    surface = robot.surfaces["right_sole"]
+    return data.oMf[model.getFrameId(surface.frame)], np.asarray(surface.points)
+
+
+def test_talos_steps_and_stands_where_it_was_designed_to():
+    """On Talos the step and the COM target over the landed right foot are the design's
+    sizes (STEP_LENGTH leg lengths; the sole offset from the sole's centre, in sole
+    lengths and widths; CROUCH_RIGHT_FOOT below the initial COM), recomputed here from
+    the model: neither the reach cap nor the heel bounds bind."""
+    scenario = make("arm_step", duration=PHASE_TIMES["lift"])
+    robot, leg = scenario.robot, Body(scenario.robot).leg_length
+    sole, points = _right_sole(robot)
+    landing = sole.translation + [arm_step.STEP_LENGTH * leg, 0.0, 0.0]
+    np.testing.assert_allclose(scenario.sole_on_ground["right"].translation, landing, atol=1e-12)
+    size = points.max(axis=0) - points.min(axis=0)
+    centre = (points.max(axis=0) + points.min(axis=0)) / 2
+    expected = [*(landing[:2] + centre[:2] + arm_step.COM_ON_RIGHT_FOOT_OFFSET * size[:2]),
+                robot.com[2] - arm_step.CROUCH_RIGHT_FOOT * leg]
+    for t in (PHASE_TIMES["left_lift"], PHASE_TIMES["left_contact"]):
+        np.testing.assert_allclose(_com_reference(scenario, t), expected, atol=1e-12)
+
+
+def test_g1_step_is_capped_by_its_ankle_and_its_com_kept_in_the_heel():
+    """g1's ankle lets its shank lean 0.87 rad (Talos' 1.31): the step is STEP_REACH of the
+    rear leg's reach, shorter than STEP_LENGTH leg lengths, and the COM target over the
+    right foot sits COM_IN_HEEL of the heel behind the ankle (its sole offset put it on
+    the ankle)."""
+    scenario = make("arm_step", robot="g1", duration=PHASE_TIMES["lift"])
+    robot, body = scenario.robot, Body(scenario.robot)
+    sole, points = _right_sole(robot)
+    step = scenario.sole_on_ground["right"].translation - sole.translation
+    reach = arm_step.STEP_REACH * body.forward_reach("left")
+    assert step[0] == pytest.approx(reach, abs=1e-12)
+    assert step[0] < arm_step.STEP_LENGTH * body.leg_length
+    heel = -points[:, 0].min()
+    com = _com_reference(scenario, PHASE_TIMES["left_lift"])
+    assert com[0] == pytest.approx(sole.translation[0] + step[0] - arm_step.COM_IN_HEEL * heel,
+                                   abs=1e-12)
+
+
+def test_g1_whole_run_meets_every_goal():
+    """The whole scenario on g1 at the default 1 ms, rigid simulation: every phase goal,
+    no NaN, every cycle OPTIMAL, the contact set 2 → 3 → 2 → 3 → 2 → 1 → 2."""
+    log = make("arm_step", robot="g1").run()
+    summary = summarize(log)
+    assert summary["goals_failed"] == 0 and summary["goals_not_reached"] == 0, summary["goals"]
+    assert set(summary["statuses"]) == {"OPTIMAL"}, summary["statuses"]
+    check_run(log, [2, 3, 2, 3, 2, 1, 2], [phase["name"] for phase in log.meta["phases"]])

@@ -167,3 +167,39 @@ def test_the_lotus_waist_drop_keeps_the_right_leg_length(name):
         assert np.linalg.norm(moved - ankle) == pytest.approx(np.linalg.norm(hip - ankle),
                                                               abs=1e-9)
     assert (drop == 0.0) == (name == "talos")
+
+
+@pytest.mark.parametrize("name", ["talos", "g1", "romeo"])
+def test_forward_reach_is_the_straight_leg_at_the_ankle_limit(name):
+    """``forward_reach`` against forward kinematics: the ankle joint put on the limit that
+    turns the sole toe-up (found by Pinocchio's placement of the sole at both limits), the
+    sole's pitch change added to the shank's lean at q_ref (knee and ankle origins), the
+    leg's joint origins' path length leaning that much."""
+    robot = load_robot(name)
+    body, model = Body(robot), robot.model
+    data = model.createData()
+    leg = body.legs["left"]
+    ankle = leg.middle_joint() + 1
+    joint = model.joints[model.getJointId(leg.joints[ankle])]
+    sole = model.getFrameId(robot.surfaces["left_sole"].frame)
+    pitches = []
+    for limit in (model.lowerPositionLimit, model.upperPositionLimit):
+        q = robot.q_ref.copy()
+        q[joint.idx_q] = limit[joint.idx_q]
+        pin.framesForwardKinematics(model, data, q)
+        pitches.append(data.oMf[sole].rotation[2, 0])  # z of the sole's x axis: toe up > 0
+    q = robot.q_ref.copy()
+    q[joint.idx_q] = (model.lowerPositionLimit, model.upperPositionLimit)[
+        int(np.argmax(pitches))][joint.idx_q]
+    pin.framesForwardKinematics(model, data, robot.q_ref)
+    reference = data.oMf[sole].rotation.copy()
+    ids = [model.getJointId(j) for j in leg.joints[:ankle + 1]]
+    origins = np.array([data.oMi[j].translation for j in ids])
+    pin.framesForwardKinematics(model, data, q)
+    toe_up = np.arccos(np.clip((np.trace(reference.T @ data.oMf[sole].rotation) - 1) / 2, -1, 1))
+    shank = origins[-2] - origins[-1]
+    lean = np.arctan2(shank[0], shank[2]) + toe_up
+    straight = np.linalg.norm(np.diff(origins, axis=0), axis=1).sum()
+    assert body.forward_reach("left") == pytest.approx(straight * np.sin(min(lean, np.pi / 2)),
+                                                       rel=1e-9)
+    assert body.forward_reach("left") < straight
