@@ -32,7 +32,8 @@ Phases (``PHASE_TIMES``, s) and the number of contact bodies:
    ``HAND_RELEASE_LIFT``; then the hand task is removed and the left arm held where it
    is (the hand above the table top, moving with the trunk).
 7. *to right foot* [6.1, 7.0] (2): the COM goes over the back half of the right sole
-   (``COM_ON_RIGHT_FOOT_OFFSET``), ``CROUCH_RIGHT_FOOT`` below its initial height.
+   (:func:`com_over_right_foot`: ``COM_ON_RIGHT_FOOT_OFFSET``, kept behind the ankle and
+   inside the heel), ``CROUCH_RIGHT_FOOT`` below its initial height.
 8. *left step* [7.0, 9.0] (1: right sole): the left sole contact is released and its
    6D task inserted at the highest task priority; the left foot comes forward next to
    the right one (same toe-off profile, 1.2 s over the ground: a faster swing drags the
@@ -78,7 +79,10 @@ numbers below (metres, world frame):
   :func:`arm_on_table`, the configuration nearest ``q_ref`` that puts the hand flat
   there;
 * step: the right sole goes ``STEP_LENGTH`` (0.60) straight forward (to x = 0.60,
-  y = −0.085), then the left sole follows to x = 0.60, y = 0.085. Leg geometry: hip
+  y = −0.085), then the left sole follows to x = 0.60, y = 0.085; on a robot whose
+  ankle lets the rear shank lean less, at most ``STEP_REACH`` of the rear leg's forward
+  reach with its sole flat (:func:`step_length`; g1: 0.47 m, its ankle stops the shank
+  at 0.87 rad from the vertical, Talos' at 1.31). Leg geometry: hip
   pitch axis 0.812 m above the sole with the leg straight, 0.748 m in the initial
   posture; crouched by 0.16 it is at ≈ 0.59 m, and a bent leg (≤ 0.77 m) reaches
   √(0.77² − 0.59²) ≈ 0.49 m forward of the hip: the hip must be ≥ 0.11 m in front of
