@@ -145,12 +145,15 @@ class Body:
     def forward_reach(self, side: str) -> float:
         """How far (m) in front of the ``side`` ankle the leg's root can go with the sole
         flat: the leg's straight length from its root to the ankle (the joint after the
-        knee, :meth:`Limb.middle_joint`; the sum of the distances
-        between consecutive joint origins), leaning forward as far as the ankle lets the
-        shank lean, i.e. times the sine of the shank's forward lean at ``q_ref`` (knee
-        origin from the ankle's, in the x-z plane) plus the ankle joint's range from
-        ``q_ref`` towards dorsiflexion (the limit that turns the sole toe-up about the
-        world y axis). A leg bent at the knee reaches less."""
+        knee, :meth:`Limb.middle_joint`; the sum of the distances between consecutive
+        joint origins) times the sine of the shank's largest forward lean, its lean at
+        ``q_ref`` (the knee origin from the ankle's, in the x-z plane) plus the ankle
+        joint's range from ``q_ref`` towards dorsiflexion (the limit that turns the sole
+        toe-up about the world y axis). A leg bent at the knee reaches less.
+
+        Raises:
+            ValueError: the ankle joint does not turn the sole about the world y axis.
+        """
         leg = self.legs[side]
         ankle = leg.middle_joint() + 1
         model, q = self.robot.model, self.robot.q_ref
