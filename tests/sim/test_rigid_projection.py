@@ -100,3 +100,14 @@ def test_integrator_step_keeps_the_contacts():
     assert np.abs(J6 @ v_next).max() <= 1e-10 * max(1.0, np.abs(v_next).max())
     expected = dense_projection(robot.A, J6, v + 1e-3 * qdd)
     assert np.abs(v_next - expected).max() <= 1e-10 * max(1.0, np.abs(expected).max())
+
+
+def test_a_diverged_state_is_named_as_such():
+    """A non-finite commanded q̈ (a run that diverged) is reported as a diverged state, not
+    as the non-positive-definite inertia its NaN configuration would give."""
+    robot = dynstack.load_robot("talos")
+    integrator = RigidContactIntegrator(robot, dt=1e-3)
+    qdd = np.zeros(robot.nv)
+    qdd[8] = np.inf
+    with pytest.raises(ValueError, match="not finite after the step: the run diverged"):
+        integrator.step(robot.q_ref, np.zeros(robot.nv), qdd, [])

@@ -32,10 +32,17 @@ class RigidContactIntegrator:
         self.dt = float(dt)
 
     def step(self, q: np.ndarray, v: np.ndarray, qdd: np.ndarray, contacts) -> tuple[np.ndarray, np.ndarray]:
-        """(q⁺, v⁺) after one step of the commanded ``qdd`` with ``contacts`` held."""
+        """(q⁺, v⁺) after one step of the commanded ``qdd`` with ``contacts`` held.
+
+        Raises:
+            ValueError: a state that is not finite after the step (the run diverged), or
+                an inertia that is not positive definite at q⁺."""
         dt = self.dt
         v_next = v + dt * qdd
         q_next = pin.integrate(self.robot.model, q, dt * (v + 0.5 * dt * qdd))
+        if not (np.isfinite(q_next).all() and np.isfinite(v_next).all()):
+            raise ValueError(f"the state of {self.robot.name} is not finite after the step: the "
+                             f"run diverged (largest commanded |q̈| {np.abs(qdd).max():.3g})")
         contacts = list(contacts)
         if contacts:
             v_next = self.project_on_contacts(q_next, v_next, contacts)
