@@ -203,3 +203,34 @@ def test_forward_reach_is_the_straight_leg_at_the_ankle_limit(name):
     assert body.forward_reach("left") == pytest.approx(straight * np.sin(min(lean, np.pi / 2)),
                                                        rel=1e-9)
     assert body.forward_reach("left") < straight
+
+
+def _trunk_gravity_overload(robot) -> dict[str, float]:
+    """Actuated joints whose subtree carries no foot (their static torque is the gravity
+    torque g_j(q_ref) alone, whatever the contact forces) and whose |g_j| exceeds the
+    effort: joint name -> |g_j| / effort."""
+    model = robot.model
+    g = pin.computeGeneralizedGravity(model, model.createData(), robot.q_ref)
+    feet = {model.frames[model.getFrameId(robot.frames[side])].parentJoint
+            for side in ("left_foot", "right_foot")}
+    overload = {}
+    for k, name in enumerate(robot.actuated_joint_names):
+        joint = model.getJointId(name)
+        if feet & set(model.subtrees[joint]):
+            continue
+        ratio = abs(g[model.joints[joint].idx_v]) / robot.effort_limit[k]
+        if ratio > 1.0:
+            overload[name] = ratio
+    return overload
+
+
+@pytest.mark.parametrize("name", HUMANOIDS)
+def test_only_simple_humanoid_cannot_hold_its_trunk(name):
+    """docs/scenarios.md, what does not run: simple_humanoid's WAIST_P needs 42.1 N·m to
+    hold its upper body at q_ref, above its 30 N·m effort; every other humanoid holds its
+    trunk and arms within their efforts."""
+    overload = _trunk_gravity_overload(load_robot(name))
+    if name == "simple_humanoid":
+        assert set(overload) == {"WAIST_P"} and overload["WAIST_P"] == pytest.approx(42.1 / 30, abs=0.01)
+    else:
+        assert overload == {}
