@@ -111,3 +111,17 @@ def test_a_diverged_state_is_named_as_such():
     qdd[8] = np.inf
     with pytest.raises(ValueError, match="not finite after the step: the run diverged"):
         integrator.step(robot.q_ref, np.zeros(robot.nv), qdd, [])
+
+
+def test_a_diverged_velocity_is_named_when_the_inertia_breaks():
+    """A finite but astronomical configuration (a diverged run) overflows the inertia:
+    the error says the run diverged, with the velocity."""
+    robot = dynstack.load_robot("talos")
+    integrator = RigidContactIntegrator(robot, dt=1e-3)
+    q = robot.q_ref.copy()
+    q[:3] = 1e200  # the base far away: Pinocchio's inertia overflows
+    v = np.zeros(robot.nv)
+    v[0] = 1e205
+    contacts = [dynstack.Contact.from_surface(robot, "left_sole")]
+    with pytest.raises(ValueError, match="the run diverged: the largest velocity is 1e"):
+        integrator.project_on_contacts(q, v, contacts)

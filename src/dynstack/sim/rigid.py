@@ -21,6 +21,11 @@ import pinocchio as pin
 
 from dynstack.sim._projection_kernels import RANK_THRESHOLD, contact_consistent_velocity
 
+DIVERGED_SPEED = 1e4
+"""A joint or base velocity above this (rad/s or m/s) is no robot's: an inertia that is
+not positive definite with such a velocity is reported as a diverged run (its
+configuration has drifted to where Pinocchio's inertia overflows)."""
+
 
 class RigidContactIntegrator:
     """Semi-implicit Euler on the manifold, with rigid contacts enforced on the velocity."""
@@ -55,5 +60,9 @@ class RigidContactIntegrator:
         J6 = np.vstack([robot.jacobian(c.frame) for c in contacts])
         projected = np.empty(robot.nv)
         if not contact_consistent_velocity(robot.A, J6, v, RANK_THRESHOLD, projected):
-            raise ValueError(f"the inertia of {robot.name} is not positive definite at q")
+            speed = np.abs(v).max()
+            cause = (f"the run diverged: the largest velocity is {speed:.3g}" if
+                     speed > DIVERGED_SPEED else "check the model's inertias")
+            raise ValueError(f"the inertia of {robot.name} is not positive definite at q "
+                             f"({cause})")
         return projected
