@@ -123,5 +123,5 @@ def test_a_diverged_velocity_is_named_when_the_inertia_breaks():
     v = np.zeros(robot.nv)
     v[0] = 1e205
     contacts = [dynstack.Contact.from_surface(robot, "left_sole")]
-    with pytest.raises(ValueError, match="the run diverged: the largest velocity is 1e"):
+    with pytest.raises(ValueError, match="the run of talos diverged: the largest velocity is 1e"):
         integrator.project_on_contacts(q, v, contacts)

@@ -61,8 +61,9 @@ class RigidContactIntegrator:
         projected = np.empty(robot.nv)
         if not contact_consistent_velocity(robot.A, J6, v, RANK_THRESHOLD, projected):
             speed = np.abs(v).max()
-            cause = (f"the run diverged: the largest velocity is {speed:.3g}" if
-                     speed > DIVERGED_SPEED else "check the model's inertias")
+            if speed > DIVERGED_SPEED:
+                raise ValueError(f"the run of {robot.name} diverged: the largest velocity is "
+                                 f"{speed:.3g}, the inertia at q no longer positive definite")
             raise ValueError(f"the inertia of {robot.name} is not positive definite at q "
-                             f"({cause})")
+                             "(check the model's inertias)")
         return projected
