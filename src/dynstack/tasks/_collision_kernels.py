@@ -1,9 +1,86 @@
-"""The numba kernel of :class:`~dynstack.tasks.self_collision.SelfCollisionAvoidance`."""
+"""The numba kernels of :class:`~dynstack.tasks.self_collision.SelfCollisionAvoidance`.
+
+A body pair k is described by ``pair = (slot_a, slot_b, first, last)``: the rows of its
+frames in ``Robot.frame_batch`` and its geometry pairs ``first ≤ g < last``. Geometry
+pair g's piece on body a lies in the ball ``balls[g] = (centre, radius)`` (frame a's
+coordinates); ``seen[g]`` holds the relative placement T = H_b⁻¹ H_a (rotation, row by
+row, then translation) at which its distance ``seen[g, 12]`` was last computed.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+SEEN_WIDTH = 13
+"""Columns of ``seen``: T's rotation (9, row-major), its translation (3), the distance."""
+
+
+@njit(cache=True)
+def _relative(frame_H, pair, relative):
+    """relative ← (R, t) of T = H_b⁻¹ H_a, laid out as a row of ``seen``."""
+    Ha, Hb = frame_H[pair[0]], frame_H[pair[1]]
+    for i in range(3):
+        for j in range(3):
+            relative[3 * i + j] = Hb[0, i] * Ha[0, j] + Hb[1, i] * Ha[1, j] + Hb[2, i] * Ha[2, j]
+        relative[9 + i] = (Hb[0, i] * (Ha[0, 3] - Hb[0, 3]) + Hb[1, i] * (Ha[1, 3] - Hb[1, 3])
+                           + Hb[2, i] * (Ha[2, 3] - Hb[2, 3]))
+
+
+@njit(cache=True)
+def _lower_bound(relative, ball, seen):
+    """A lower bound on the distance of a geometry pair at T = ``relative``.
+
+    Moving T from the one it was seen at (S) moves every point of the piece (in the ball
+    of centre c and radius r) by at most |T c − S c| + ‖R − R_S‖₂ r, with ‖R − R_S‖₂ =
+    2 sin(θ/2) = √(3 − tr(R_Sᵀ R)) for the angle θ between the rotations. The distance of
+    two convex sets (signed: a penetration's too) changes by at most that displacement,
+    so the bound is ``seen[12]`` less it."""
+    trace, shift = 0.0, 0.0
+    for i in range(3):
+        moved = relative[9 + i] - seen[9 + i]
+        for j in range(3):
+            trace += relative[3 * i + j] * seen[3 * i + j]
+            moved += (relative[3 * i + j] - seen[3 * i + j]) * ball[j]
+        shift += moved * moved
+    return seen[12] - np.sqrt(shift) - np.sqrt(max(0.0, 3.0 - trace)) * ball[3]
+
+
+@njit(cache=True)
+def closest_bound(frame_H, pair, balls, seen, relative):
+    """relative ← the body pair's T; returns (g, its lower bound) for the geometry pair
+    of smallest lower bound (``_lower_bound``)."""
+    _relative(frame_H, pair, relative)
+    best, lowest = pair[2], np.inf
+    for g in range(pair[2], pair[3]):
+        bound = _lower_bound(relative, balls[g], seen[g])
+        if bound < lowest:
+            best, lowest = g, bound
+    return best, lowest
+
+
+@njit(cache=True)
+def pair_row(frame_H, frame_J, frame_v, frame_drift, pair, balls, seen, relative, g,
+             distance, point_a, point_b, normal, row):
+    """Records geometry pair g at ``distance`` at the current T (``relative`` ← T,
+    ``seen[g]`` ← (T, distance)); returns (ḋ, drift, −1) with ``row`` ← E (``distance_row``)
+    when no other geometry pair of the body pair can be closer (its lower bound is at
+    least ``distance``), else (0, 0, the one of smallest lower bound) and ``row`` is left
+    as it is."""
+    _relative(frame_H, pair, relative)
+    seen[g, :12] = relative
+    seen[g, 12] = distance
+    other, lowest = -1, distance
+    for h in range(pair[2], pair[3]):
+        if h != g:
+            bound = _lower_bound(relative, balls[h], seen[h])
+            if bound < lowest:
+                other, lowest = h, bound
+    if other >= 0:
+        return 0.0, 0.0, other
+    rate, drift = distance_row(frame_H, frame_J, frame_v, frame_drift, pair[0], pair[1],
+                               point_a, point_b, normal, row)
+    return rate, drift, -1
 
 
 @njit(cache=True)

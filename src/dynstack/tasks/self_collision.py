@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.tasks._collision_kernels import distance_row
+from dynstack.tasks._collision_kernels import SEEN_WIDTH, closest_bound, pair_row
 from dynstack.tasks._common import positive
 from dynstack.tasks.base import RowLayout, Task
 
@@ -61,24 +61,61 @@ class SelfCollisionAvoidance(Task):
         self.dt = positive("dt", dt)
         self.pairs = pairs
         source = geometry_model if geometry_model is not None else _collision_model(robot)
-        self._geometry, self._pairs = _pair_geometry(robot, source, pairs)
+        self._geometry, groups = _pair_geometry(robot, source, pairs)
         self._geometry_data = pin.GeometryData(self._geometry)
-        self._slots = [(robot.frame_slot(a), robot.frame_slot(b)) for a, b in pairs]
+        self._pairs = [np.array([robot.frame_slot(a), robot.frame_slot(b), group[0],
+                                 group[-1] + 1]) for (a, b), group in zip(pairs, groups)]
+        self._balls = _piece_balls(robot.model, self._geometry, pairs, groups)
+        self._seen = np.zeros((len(self._geometry.collisionPairs), SEEN_WIDTH))
+        self._seen[:, -1] = -np.inf  # never computed: no bound
+        self._relative = np.empty(SEEN_WIDTH - 1)
+        self._last = [group[0] for group in groups]
+        self._near = [True] * len(pairs)
+        self._placed_for = None
+        self._spare_row = np.empty(robot.nv)
 
     def distances(self, robot) -> list[pin.DistanceResult]:
         """For each pair, coal's result for the closest of its geometry pairs at the
         robot's last update (min_distance, nearest points, normal from a to b)."""
-        pin.updateGeometryPlacements(robot.model, robot.data, self._geometry,
-                                     self._geometry_data)
-        results = []
-        for indices in self._pairs:
-            best = None
-            for index in indices:
-                result = pin.computeDistance(self._geometry, self._geometry_data, index)
-                if best is None or result.min_distance < best.min_distance:
-                    best = result
-            results.append(best)
-        return results
+        return [self._closest(robot, k, np.inf, self._spare_row)[0]
+                for k in range(len(self.pairs))]
+
+    def _closest(self, robot, k: int, cutoff: float, row: np.ndarray):
+        """(result, ḋ, drift) of pair k: coal's result for its closest geometry pair and,
+        with ``row`` ← E, the distance's rate and drift (``pair_row``); (None, 0, 0) and
+        ``row`` untouched when no geometry pair can be closer than ``cutoff``.
+
+        The geometry pair found closest last time is computed first (or, when that one was
+        beyond ``cutoff``, the one of smallest lower bound, if below it); another one is
+        computed only while its lower bound (``_collision_kernels``: its last computed
+        distance less how far its piece has moved since) is below the smallest distance
+        computed: the result is that of computing them all."""
+        H, J, v, drift = robot.frame_batch()
+        pair, balls, seen, relative = self._pairs[k], self._balls, self._seen, self._relative
+        g = self._last[k]
+        if not self._near[k]:
+            g, lowest = closest_bound(H, pair, balls, seen, relative)
+            if lowest >= cutoff:
+                return None, 0.0, 0.0
+        if self._placed_for is not H:  # Robot.frame_batch: new arrays at every update
+            pin.updateGeometryPlacements(robot.model, robot.data, self._geometry,
+                                         self._geometry_data)
+            self._placed_for = H
+        result = pin.computeDistance(self._geometry, self._geometry_data, g)
+        while True:
+            rate, accel, other = pair_row(H, J, v, drift, pair, balls, seen, relative, g,
+                                          result.min_distance, result.getNearestPoint1(),
+                                          result.getNearestPoint2(), result.normal, row)
+            if other < 0:
+                break
+            candidate = pin.computeDistance(self._geometry, self._geometry_data, other)
+            seen[other, :-1] = relative
+            seen[other, -1] = candidate.min_distance
+            if candidate.min_distance < result.min_distance:
+                g, result = other, candidate
+        self._last[k] = g
+        self._near[k] = result.min_distance < cutoff
+        return result, rate, accel
 
     def error(self, robot, t: float) -> np.ndarray:
         """(n_pairs,) the distance of each pair minus the margin (negative: too close)."""
@@ -88,17 +125,16 @@ class SelfCollisionAvoidance(Task):
         return RowLayout(len(self.pairs))
 
     def write_rows(self, robot, contacts, t: float, block) -> None:
-        batch = robot.frame_batch()
         block.upper[:] = np.inf
-        for k, (result, (slot_a, slot_b)) in enumerate(zip(self.distances(robot), self._slots)):
-            rate, drift = distance_row(*batch, slot_a, slot_b, result.getNearestPoint1(),
-                                       result.getNearestPoint2(), result.normal,
-                                       block.E_qdd[k])
-            d = result.min_distance
-            if d >= self.influence:
+        for k in range(len(self.pairs)):
+            row = block.E_qdd[k]
+            result, rate, drift = self._closest(robot, k, self.influence, row)
+            if result is None or result.min_distance >= self.influence:
+                row[:] = 0.0
                 block.lower[k] = -np.inf
                 continue
-            damper = -self.speed * (d - self.margin) / (self.influence - self.margin)
+            damper = -self.speed * (result.min_distance - self.margin) / (self.influence
+                                                                          - self.margin)
             block.lower[k] = (damper - rate) / self.dt - drift
 
 
@@ -145,3 +181,17 @@ def _pair_geometry(robot, source: pin.GeometryModel, pairs):
                 geometry.addCollisionPair(pin.CollisionPair(i, j))
         indices.append(list(range(first, len(geometry.collisionPairs))))
     return geometry, indices
+
+
+def _piece_balls(model, geometry: pin.GeometryModel, pairs, groups) -> np.ndarray:
+    """(n geometry pairs, 4): per geometry pair, a ball (centre in the coordinates of
+    body a's frame, radius) holding its piece on body a (its local AABB's)."""
+    balls = np.empty((len(geometry.collisionPairs), 4))
+    for (a, _), group in zip(pairs, groups):
+        frame = model.frames[model.getFrameId(a)].placement
+        for g in group:
+            obj = geometry.geometryObjects[geometry.collisionPairs[g].first]
+            obj.geometry.computeLocalAABB()
+            balls[g, :3] = (frame.inverse() * obj.placement).act(obj.geometry.aabb_center)
+            balls[g, 3] = obj.geometry.aabb_radius
+    return balls
