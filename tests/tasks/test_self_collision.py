@@ -19,10 +19,10 @@ RADII = (0.06, 0.11)
 OFFSETS = (np.array([0.02, -0.01, 0.03]), np.array([0.05, 0.0, 0.1]))
 
 
-def spheres(robot, bodies):
+def spheres(robot, bodies, radii=RADII):
     """A geometry model of one sphere on each of two bodies (at OFFSETS in their frames)."""
     geometry = pin.GeometryModel()
-    for body, radius, offset in zip(bodies, RADII, OFFSETS):
+    for body, radius, offset in zip(bodies, radii, OFFSETS):
         frame = robot.model.frames[robot.model.getFrameId(body)]
         placement = frame.placement * pin.SE3(np.eye(3), offset)
         obj = pin.GeometryObject(f"{body}_sphere", frame.parentJoint,
@@ -42,19 +42,23 @@ def bodies(robot):
     return robot.frames["right_hand"], robot.frames["chest"]
 
 
-def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies):
+@pytest.mark.parametrize("radii", [RADII, (0.4, 0.6)], ids=["apart", "overlapping"])
+def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies, radii):
+    """Apart, the normal is taken from the witness points; overlapping (a negative
+    distance), from coal."""
     rng = np.random.default_rng(41)
     q, v = random_state(robot, rng)
     robot.update(q, v)
     reference = Reference(robot.model)
     task = SelfCollisionAvoidance(robot, [bodies], influence=10.0,
-                                  geometry_model=spheres(robot, bodies))
+                                  geometry_model=spheres(robot, bodies, radii))
     result = task.distances(robot)[0]
 
     def distance(qq):
         return (np.linalg.norm(centre(reference, qq, bodies[1], 1)
-                               - centre(reference, qq, bodies[0], 0)) - sum(RADII))
+                               - centre(reference, qq, bodies[0], 0)) - sum(radii))
 
+    assert (distance(q) > 0.0) == (radii == RADII)
     assert result.min_distance == pytest.approx(distance(q), abs=1e-9)
     rows = task.compute(robot, {}, 0.0)
     rate = first_derivative(lambda s: distance(along(robot, q, v, s)))
@@ -66,7 +70,7 @@ def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies):
     spin = 0.0
     for k, body in enumerate(bodies):
         omega = reference.velocity(q, v, body)[3:]
-        spin += RADII[k] * (omega @ omega - (omega @ normal) ** 2)
+        spin += radii[k] * (omega @ omega - (omega @ normal) ** 2)
     drift = normal @ (accelerations[1] - accelerations[0]) + spin
     expected_lower = (-task.speed * (distance(q) - task.margin)
                       / (task.influence - task.margin) - rate) / task.dt - drift

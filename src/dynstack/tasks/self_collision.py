@@ -5,9 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.tasks._collision_kernels import SEEN_WIDTH, closest_bound, pair_row
+from dynstack.tasks._collision_kernels import (NORMAL_FROM_POINTS, SEEN_WIDTH, closest_bound,
+                                               pair_row)
 from dynstack.tasks._common import positive
 from dynstack.tasks.base import RowLayout, Task
+
+GJK_TOLERANCE = 1e-9
+"""coal's GJK tolerance for the distances (its default, 1e-6, stops early on hulls of
+thousands of vertices, g1's: ḋ = E v was then 10 % off its finite differences)."""
 
 
 class SelfCollisionAvoidance(Task):
@@ -53,16 +58,18 @@ class SelfCollisionAvoidance(Task):
             raise ValueError(f"pairs must be (body a, body b) pairs of distinct bodies, "
                              f"got {pairs!r}")
         super().__init__(robot, name, tuple(dict.fromkeys(body for pair in pairs for body in pair)))
-        self.margin = positive("margin", margin)
-        self.influence = positive("influence", influence)
-        if self.influence <= self.margin:
+        margin, influence = positive("margin", margin), positive("influence", influence)
+        if influence <= margin:
             raise ValueError(f"influence ({influence}) must exceed margin ({margin})")
-        self.speed = positive("speed", speed)
-        self.dt = positive("dt", dt)
+        self._damper = np.array([margin, influence, positive("speed", speed),
+                                 positive("dt", dt)])
         self.pairs = pairs
         source = geometry_model if geometry_model is not None else _collision_model(robot)
         self._geometry, groups = _pair_geometry(robot, source, pairs)
         self._geometry_data = pin.GeometryData(self._geometry)
+        for request in self._geometry_data.distanceRequests:
+            request.gjk_initial_guess = pin.hppfcl.GJKInitialGuess.CachedGuess  # last cycle's
+            request.gjk_tolerance = GJK_TOLERANCE
         self._pairs = [np.array([robot.frame_slot(a), robot.frame_slot(b), group[0],
                                  group[-1] + 1]) for (a, b), group in zip(pairs, groups)]
         self._balls = _piece_balls(robot.model, self._geometry, pairs, groups)
@@ -72,18 +79,23 @@ class SelfCollisionAvoidance(Task):
         self._last = [group[0] for group in groups]
         self._near = [True] * len(pairs)
         self._placed_for = None
-        self._spare_row = np.empty(robot.nv)
+        self._spare_row, self._no_normal = np.empty(robot.nv), np.zeros(3)
+
+    margin = property(lambda self: float(self._damper[0]), doc="the distance kept (m)")
+    influence = property(lambda self: float(self._damper[1]), doc="d_i (m)")
+    speed = property(lambda self: float(self._damper[2]), doc="ξ (m/s)")
+    dt = property(lambda self: float(self._damper[3]), doc="the control period (s)")
 
     def distances(self, robot) -> list[pin.DistanceResult]:
         """For each pair, coal's result for the closest of its geometry pairs at the
         robot's last update (min_distance, nearest points, normal from a to b)."""
-        return [self._closest(robot, k, np.inf, self._spare_row)[0]
+        return [self._closest(robot, k, np.inf, self._spare_row)[1]
                 for k in range(len(self.pairs))]
 
     def _closest(self, robot, k: int, cutoff: float, row: np.ndarray):
-        """(result, ḋ, drift) of pair k: coal's result for its closest geometry pair and,
-        with ``row`` ← E, the distance's rate and drift (``pair_row``); (None, 0, 0) and
-        ``row`` untouched when no geometry pair can be closer than ``cutoff``.
+        """(lower, result) of pair k: its row's lower bound (``row`` ← E, ``pair_row``) and
+        coal's result for its closest geometry pair; (−inf, None) and ``row`` ← 0 when no
+        geometry pair can be closer than ``cutoff``.
 
         The geometry pair found closest last time is computed first (or, when that one was
         beyond ``cutoff``, the one of smallest lower bound, if below it); another one is
@@ -96,26 +108,29 @@ class SelfCollisionAvoidance(Task):
         if not self._near[k]:
             g, lowest = closest_bound(H, pair, balls, seen, relative)
             if lowest >= cutoff:
-                return None, 0.0, 0.0
+                row[:] = 0.0
+                return -np.inf, None
         if self._placed_for is not H:  # Robot.frame_batch: new arrays at every update
             pin.updateGeometryPlacements(robot.model, robot.data, self._geometry,
                                          self._geometry_data)
             self._placed_for = H
         result = pin.computeDistance(self._geometry, self._geometry_data, g)
         while True:
-            rate, accel, other = pair_row(H, J, v, drift, pair, balls, seen, relative, g,
-                                          result.min_distance, result.getNearestPoint1(),
-                                          result.getNearestPoint2(), result.normal, row)
+            distance = result.min_distance
+            lower, other = pair_row(H, J, v, drift, pair, balls, seen, relative, g, distance,
+                                    result.getNearestPoint1(), result.getNearestPoint2(),
+                                    self._no_normal if distance > NORMAL_FROM_POINTS
+                                    else result.normal, self._damper, row)
             if other < 0:
                 break
             candidate = pin.computeDistance(self._geometry, self._geometry_data, other)
             seen[other, :-1] = relative
             seen[other, -1] = candidate.min_distance
-            if candidate.min_distance < result.min_distance:
+            if candidate.min_distance < distance:
                 g, result = other, candidate
         self._last[k] = g
         self._near[k] = result.min_distance < cutoff
-        return result, rate, accel
+        return lower, result
 
     def error(self, robot, t: float) -> np.ndarray:
         """(n_pairs,) the distance of each pair minus the margin (negative: too close)."""
@@ -127,15 +142,7 @@ class SelfCollisionAvoidance(Task):
     def write_rows(self, robot, contacts, t: float, block) -> None:
         block.upper[:] = np.inf
         for k in range(len(self.pairs)):
-            row = block.E_qdd[k]
-            result, rate, drift = self._closest(robot, k, self.influence, row)
-            if result is None or result.min_distance >= self.influence:
-                row[:] = 0.0
-                block.lower[k] = -np.inf
-                continue
-            damper = -self.speed * (result.min_distance - self.margin) / (self.influence
-                                                                          - self.margin)
-            block.lower[k] = (damper - rate) / self.dt - drift
+            block.lower[k] = self._closest(robot, k, self.influence, block.E_qdd[k])[0]
 
 
 def _collision_model(robot) -> pin.GeometryModel:
@@ -169,8 +176,8 @@ def _pair_geometry(robot, source: pin.GeometryModel, pairs):
         for obj in objects:
             copy = obj.copy()
             shape = copy.geometry
-            if hasattr(shape, "buildConvexRepresentation"):
-                shape.buildConvexRepresentation(False)
+            if hasattr(shape, "buildConvexHull"):  # a mesh: its hull (qhull's), whose
+                shape.buildConvexHull(True, "Qt")  # neighbours GJK's support climbs
                 copy.geometry = shape.convex
             ids[body].append(geometry.addGeometryObject(copy))
     indices = []
