@@ -78,5 +78,5 @@ def test_mujoco_sees_no_contact_with_the_avoidance_and_one_without(robot):
           f"{held} (closest {closest:.4f} m, margin {margin} m)")
     assert touching is not None and touching > 0.0  # the check can fail
     assert held is None
-    assert closest > 0.0  # coal agrees (the margin itself is not met as in the rigid
-    # simulation: 2.1 cm of the 4 cm were measured, the model and MuJoCo's soft feet differ)
+    assert closest >= margin - 0.01  # coal agrees, as in the rigid simulation (47 mm
+    # measured; 5 mm when the meshes' convex representations, not their hulls, were kept)

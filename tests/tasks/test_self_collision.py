@@ -96,6 +96,50 @@ def test_mesh_distance_rate_by_finite_differences(robot, bodies):
     assert rows.E_qdd[0] @ v == pytest.approx(rate, rel=1e-3, abs=1e-5)
 
 
+def world_vertices(robot, obj):
+    """The vertices of a URDF collision mesh (scaled when loaded) in the world, at the
+    robot's last update."""
+    placement = robot.data.oMi[obj.parentJoint] * obj.placement
+    return np.asarray(obj.geometry.vertices()) @ placement.rotation.T + placement.translation
+
+
+def test_mesh_distance_is_that_of_the_meshes_convex_hulls(robot, bodies):
+    """On random states, each body's pieces against the other's: coal's distance is the
+    distance of the hulls of the URDF meshes' vertices: its witness points lie in the
+    hulls (scipy's), so d ≥ the hulls' distance, and the hulls' supports along its normal
+    are d apart, so d ≤ it (a separating gap bounds the distance from below)."""
+    from scipy.spatial import ConvexHull
+
+    from dynstack.tasks.self_collision import _collision_model
+
+    source = _collision_model(robot)
+    task = SelfCollisionAvoidance(robot, [bodies], influence=10.0)
+    rng = np.random.default_rng(43)
+    checked = 0
+    for _ in range(5):
+        robot.update(*random_state(robot, rng))
+        data = pin.GeometryData(task._geometry)
+        pin.updateGeometryPlacements(robot.model, robot.data, task._geometry, data)
+        for g, pair in enumerate(task._geometry.collisionPairs):
+            objects = [task._geometry.geometryObjects[i] for i in (pair.first, pair.second)]
+            meshes = [source.geometryObjects[source.getGeometryId(obj.name)] for obj in objects]
+            if not all(hasattr(mesh.geometry, "vertices") for mesh in meshes):
+                continue
+            result = pin.computeDistance(task._geometry, data, g)
+            vertices = [world_vertices(robot, mesh) for mesh in meshes]
+            for points, witness in zip(vertices, (result.getNearestPoint1(),
+                                                  result.getNearestPoint2())):
+                hull = ConvexHull(points)
+                assert (hull.equations[:, :3] @ witness + hull.equations[:, 3]).max() < 1e-9
+            normal = np.asarray(result.normal)
+            gap = (vertices[1] @ normal).min() - (vertices[0] @ normal).max()
+            assert gap <= result.min_distance + 1e-12
+            assert gap == pytest.approx(result.min_distance, abs=1e-6)  # 5e-7 m seen on g1's
+            # curved hulls of ~2000 vertices, where GJK converges slowly
+            checked += 1
+    assert checked > 0
+
+
 def _hand_through_torso(robot, avoid: bool, geometry=None, seconds: float = 1.5,
                         dt: float = 2e-3):
     """Talos standing, the right hand driven to the chest frame's origin (inside the

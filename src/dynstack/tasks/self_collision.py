@@ -34,7 +34,19 @@ class SelfCollisionAvoidance(Task):
 
         E q̈ ≥ (−ξ (d − margin) / (d_i − margin) − ḋ) / dt − drift,   d < d_i
 
-    and nothing (a lower bound of −inf) farther away.
+    and nothing (a lower bound of −inf, a zero row) farther away.
+
+    Cost: a body is several geometries (Talos's right hand: 10 against the torso's 1),
+    but a cycle computes one distance per pair, as a rule. The task keeps, per geometry
+    pair, the distance last computed and the bodies' relative placement then; as a piece
+    moves by at most |Δ(T c)| + 2 sin(Δθ/2) r (its bounding ball (c, r), T = H_b⁻¹ H_a),
+    that distance less this motion bounds the current one from below. The pair found
+    closest last cycle is computed first (GJK warm-started from its last solution), and
+    another only while its bound is below the smallest distance computed, so the result
+    is that of computing every pair; a pair whose bounds all exceed d_i costs no
+    distance. On the bench's stack (``dynstack.bench.task_cost``), measured by hand on a
+    loaded host: 22–25 µs of task rows per cycle within the influence distance (against
+    39 µs when every geometry pair was computed), 9 µs beyond it.
 
     Args:
         robot: the Robot (``urdf_path`` and ``package_dirs`` give its collision
@@ -45,8 +57,8 @@ class SelfCollisionAvoidance(Task):
         speed: ξ (m/s), the approach speed allowed at d_i.
         dt: the control period (s).
         geometry_model: a ``pin.GeometryModel`` of the robot to read the bodies from
-            (default: the URDF's collision geometry); each body's geometries are
-            replaced by their convex hulls.
+            (default: the URDF's collision geometry); each body's meshes are
+            replaced by their convex hulls (qhull's, through coal).
         name: default ``"self_collision"``.
     """
 
