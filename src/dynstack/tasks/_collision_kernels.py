@@ -64,17 +64,18 @@ def closest_bound(frame_H, pair, balls, seen, relative):
 
 @njit(cache=True)
 def pair_row(frame_H, frame_J, frame_v, frame_drift, pair, balls, seen, relative, g,
-             distance, point_a, point_b, normal, damper, row):
+             distance, point_a, point_b, normal, damper, E, lower, upper, k):
     """Records geometry pair g at ``distance`` at the current T (``relative`` ← T,
-    ``seen[g]`` ← (T, distance)) and returns (the row's lower bound, −1) with ``row`` ← E
-    when no other geometry pair of the body pair can be closer (its lower bound is at
-    least ``distance``), else (nan, the one of smallest lower bound) and ``row`` as it is.
+    ``seen[g]`` ← (T, distance)) and returns −1 with row k of (``E``, ``lower``,
+    ``upper``) written when no other geometry pair of the body pair can be closer (its
+    lower bound is at least ``distance``), else the one of smallest lower bound (the row
+    as it is).
 
     With ``damper = (margin, influence, speed, dt)``: beyond the influence distance the
-    row is 0 and its bound −inf; within it E is ``distance_row``'s and the bound
-    (−speed (d − margin) / (influence − margin) − ḋ) / dt − drift. The normal is the unit
-    vector from ``point_a`` to ``point_b`` when ``distance > NORMAL_FROM_POINTS`` (coal's
-    normal of separated shapes, to rounding), else ``normal``."""
+    row is 0 and its bounds (−inf, inf); within it E is ``distance_row``'s and the lower
+    bound (−speed (d − margin) / (influence − margin) − ḋ) / dt − drift. The normal is the
+    unit vector from ``point_a`` to ``point_b`` when ``distance > NORMAL_FROM_POINTS``
+    (coal's normal of separated shapes, to rounding), else ``normal``."""
     _relative(frame_H, pair, relative)
     seen[g, :12] = relative
     seen[g, 12] = distance
@@ -85,16 +86,19 @@ def pair_row(frame_H, frame_J, frame_v, frame_drift, pair, balls, seen, relative
             if bound < lowest:
                 other, lowest = h, bound
     if other >= 0:
-        return np.nan, other
+        return other
     margin, influence, speed, dt = damper[0], damper[1], damper[2], damper[3]
+    upper[k] = np.inf
     if distance >= influence:
-        row[:] = 0.0
-        return -np.inf, -1
+        E[k, :] = 0.0
+        lower[k] = -np.inf
+        return -1
     if distance > NORMAL_FROM_POINTS:
         normal = (point_b - point_a) / np.sqrt(np.sum((point_b - point_a) ** 2))
     rate, drift = distance_row(frame_H, frame_J, frame_v, frame_drift, pair[0], pair[1],
-                               point_a, point_b, normal, row)
-    return (-speed * (distance - margin) / (influence - margin) - rate) / dt - drift, -1
+                               point_a, point_b, normal, E[k])
+    lower[k] = (-speed * (distance - margin) / (influence - margin) - rate) / dt - drift
+    return -1
 
 
 @njit(cache=True)

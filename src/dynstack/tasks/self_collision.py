@@ -92,7 +92,9 @@ class SelfCollisionAvoidance(Task):
         self._last = [group[0] for group in groups]
         self._near = [True] * len(pairs)
         self._placed_for = None
-        self._spare_row, self._no_normal = np.empty(robot.nv), np.zeros(3)
+        self._spare_rows = (np.empty((len(pairs), robot.nv)), np.empty(len(pairs)),
+                            np.empty(len(pairs)))
+        self._no_normal = np.zeros(3)
 
     margin = property(lambda self: float(self._damper[0]), doc="the distance kept (m)")
     influence = property(lambda self: float(self._damper[1]), doc="d_i (m)")
@@ -102,13 +104,13 @@ class SelfCollisionAvoidance(Task):
     def distances(self, robot) -> list[pin.DistanceResult]:
         """For each pair, coal's result for the closest of its geometry pairs at the
         robot's last update (min_distance, nearest points, normal from a to b)."""
-        return [self._closest(robot, k, np.inf, self._spare_row)[1]
+        return [self._closest(robot, k, np.inf, *self._spare_rows)
                 for k in range(len(self.pairs))]
 
-    def _closest(self, robot, k: int, cutoff: float, row: np.ndarray):
-        """(lower, result) of pair k: its row's lower bound (``row`` ← E, ``pair_row``) and
-        coal's result for its closest geometry pair; (−inf, None) and ``row`` ← 0 when no
-        geometry pair can be closer than ``cutoff``.
+    def _closest(self, robot, k: int, cutoff: float, E, lower, upper):
+        """Coal's result for pair k's closest geometry pair, with row k of (``E``,
+        ``lower``, ``upper``) ← its row (``pair_row``); None and a row of 0 in (−inf, inf)
+        when no geometry pair can be closer than ``cutoff``.
 
         The geometry pair found closest last time is computed first (or, when that one was
         beyond ``cutoff``, the one of smallest lower bound, if below it); another one is
@@ -121,8 +123,8 @@ class SelfCollisionAvoidance(Task):
         if not self._near[k]:
             g, lowest = closest_bound(H, pair, balls, seen, relative)
             if lowest >= cutoff:
-                row[:] = 0.0
-                return -np.inf, None
+                E[k], lower[k], upper[k] = 0.0, -np.inf, np.inf
+                return None
         if self._placed_for is not H:  # Robot.frame_batch: new arrays at every update
             pin.updateGeometryPlacements(robot.model, robot.data, self._geometry,
                                          self._geometry_data)
@@ -130,10 +132,10 @@ class SelfCollisionAvoidance(Task):
         result = pin.computeDistance(self._geometry, self._geometry_data, g)
         while True:
             distance = result.min_distance
-            lower, other = pair_row(H, J, v, drift, pair, balls, seen, relative, g, distance,
-                                    result.getNearestPoint1(), result.getNearestPoint2(),
-                                    self._no_normal if distance > NORMAL_FROM_POINTS
-                                    else result.normal, self._damper, row)
+            other = pair_row(H, J, v, drift, pair, balls, seen, relative, g, distance,
+                             result.getNearestPoint1(), result.getNearestPoint2(),
+                             self._no_normal if distance > NORMAL_FROM_POINTS
+                             else result.normal, self._damper, E, lower, upper, k)
             if other < 0:
                 break
             candidate = pin.computeDistance(self._geometry, self._geometry_data, other)
@@ -143,7 +145,7 @@ class SelfCollisionAvoidance(Task):
                 g, result = other, candidate
         self._last[k] = g
         self._near[k] = result.min_distance < cutoff
-        return lower, result
+        return result
 
     def error(self, robot, t: float) -> np.ndarray:
         """(n_pairs,) the distance of each pair minus the margin (negative: too close)."""
@@ -153,9 +155,8 @@ class SelfCollisionAvoidance(Task):
         return RowLayout(len(self.pairs))
 
     def write_rows(self, robot, contacts, t: float, block) -> None:
-        block.upper[:] = np.inf
         for k in range(len(self.pairs)):
-            block.lower[k] = self._closest(robot, k, self.influence, block.E_qdd[k])[0]
+            self._closest(robot, k, self._damper[1], block.E_qdd, block.lower, block.upper)
 
 
 def _collision_model(robot) -> pin.GeometryModel:
