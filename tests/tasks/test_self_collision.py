@@ -19,10 +19,10 @@ RADII = (0.06, 0.11)
 OFFSETS = (np.array([0.02, -0.01, 0.03]), np.array([0.05, 0.0, 0.1]))
 
 
-def spheres(robot, bodies):
+def spheres(robot, bodies, radii=RADII):
     """A geometry model of one sphere on each of two bodies (at OFFSETS in their frames)."""
     geometry = pin.GeometryModel()
-    for body, radius, offset in zip(bodies, RADII, OFFSETS):
+    for body, radius, offset in zip(bodies, radii, OFFSETS):
         frame = robot.model.frames[robot.model.getFrameId(body)]
         placement = frame.placement * pin.SE3(np.eye(3), offset)
         obj = pin.GeometryObject(f"{body}_sphere", frame.parentJoint,
@@ -42,19 +42,23 @@ def bodies(robot):
     return robot.frames["right_hand"], robot.frames["chest"]
 
 
-def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies):
+@pytest.mark.parametrize("radii", [RADII, (0.4, 0.6)], ids=["apart", "overlapping"])
+def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies, radii):
+    """Apart, the normal is taken from the witness points; overlapping (a negative
+    distance), from coal."""
     rng = np.random.default_rng(41)
     q, v = random_state(robot, rng)
     robot.update(q, v)
     reference = Reference(robot.model)
     task = SelfCollisionAvoidance(robot, [bodies], influence=10.0,
-                                  geometry_model=spheres(robot, bodies))
+                                  geometry_model=spheres(robot, bodies, radii))
     result = task.distances(robot)[0]
 
     def distance(qq):
         return (np.linalg.norm(centre(reference, qq, bodies[1], 1)
-                               - centre(reference, qq, bodies[0], 0)) - sum(RADII))
+                               - centre(reference, qq, bodies[0], 0)) - sum(radii))
 
+    assert (distance(q) > 0.0) == (radii == RADII)
     assert result.min_distance == pytest.approx(distance(q), abs=1e-9)
     rows = task.compute(robot, {}, 0.0)
     rate = first_derivative(lambda s: distance(along(robot, q, v, s)))
@@ -66,7 +70,7 @@ def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies):
     spin = 0.0
     for k, body in enumerate(bodies):
         omega = reference.velocity(q, v, body)[3:]
-        spin += RADII[k] * (omega @ omega - (omega @ normal) ** 2)
+        spin += radii[k] * (omega @ omega - (omega @ normal) ** 2)
     drift = normal @ (accelerations[1] - accelerations[0]) + spin
     expected_lower = (-task.speed * (distance(q) - task.margin)
                       / (task.influence - task.margin) - rate) / task.dt - drift
@@ -90,6 +94,50 @@ def test_mesh_distance_rate_by_finite_differences(robot, bodies):
     rate = first_derivative(distance, step=1e-6)
     robot.update(q, v)
     assert rows.E_qdd[0] @ v == pytest.approx(rate, rel=1e-3, abs=1e-5)
+
+
+def world_vertices(robot, obj):
+    """The vertices of a URDF collision mesh (scaled when loaded) in the world, at the
+    robot's last update."""
+    placement = robot.data.oMi[obj.parentJoint] * obj.placement
+    return np.asarray(obj.geometry.vertices()) @ placement.rotation.T + placement.translation
+
+
+def test_mesh_distance_is_that_of_the_meshes_convex_hulls(robot, bodies):
+    """On random states, each body's pieces against the other's: coal's distance is the
+    distance of the hulls of the URDF meshes' vertices: its witness points lie in the
+    hulls (scipy's), so d ≥ the hulls' distance, and the hulls' supports along its normal
+    are d apart, so d ≤ it (a separating gap bounds the distance from below)."""
+    from scipy.spatial import ConvexHull
+
+    from dynstack.tasks.self_collision import _collision_model
+
+    source = _collision_model(robot)
+    task = SelfCollisionAvoidance(robot, [bodies], influence=10.0)
+    rng = np.random.default_rng(43)
+    checked = 0
+    for _ in range(5):
+        robot.update(*random_state(robot, rng))
+        data = pin.GeometryData(task._geometry)
+        pin.updateGeometryPlacements(robot.model, robot.data, task._geometry, data)
+        for g, pair in enumerate(task._geometry.collisionPairs):
+            objects = [task._geometry.geometryObjects[i] for i in (pair.first, pair.second)]
+            meshes = [source.geometryObjects[source.getGeometryId(obj.name)] for obj in objects]
+            if not all(hasattr(mesh.geometry, "vertices") for mesh in meshes):
+                continue
+            result = pin.computeDistance(task._geometry, data, g)
+            vertices = [world_vertices(robot, mesh) for mesh in meshes]
+            for points, witness in zip(vertices, (result.getNearestPoint1(),
+                                                  result.getNearestPoint2())):
+                hull = ConvexHull(points)
+                assert (hull.equations[:, :3] @ witness + hull.equations[:, 3]).max() < 1e-9
+            normal = np.asarray(result.normal)
+            gap = (vertices[1] @ normal).min() - (vertices[0] @ normal).max()
+            assert gap <= result.min_distance + 1e-12
+            assert gap == pytest.approx(result.min_distance, abs=1e-6)  # 5e-7 m seen on g1's
+            # curved hulls of ~2000 vertices, where GJK converges slowly
+            checked += 1
+    assert checked > 0
 
 
 def _hand_through_torso(robot, avoid: bool, geometry=None, seconds: float = 1.5,

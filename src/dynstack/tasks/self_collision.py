@@ -5,9 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.tasks._collision_kernels import distance_row
+from dynstack.tasks._collision_kernels import (NORMAL_FROM_POINTS, SEEN_WIDTH, closest_bound,
+                                               pair_row)
 from dynstack.tasks._common import positive
 from dynstack.tasks.base import RowLayout, Task
+
+GJK_TOLERANCE = 1e-9
+"""coal's GJK tolerance for the distances (its default, 1e-6, stops early on hulls of
+thousands of vertices, g1's: ḋ = E v was then 10 % off its finite differences)."""
 
 
 class SelfCollisionAvoidance(Task):
@@ -29,7 +34,20 @@ class SelfCollisionAvoidance(Task):
 
         E q̈ ≥ (−ξ (d − margin) / (d_i − margin) − ḋ) / dt − drift,   d < d_i
 
-    and nothing (a lower bound of −inf) farther away.
+    and nothing (a lower bound of −inf, a zero row) farther away.
+
+    Cost: a body is several geometries (Talos's right hand: 10 against the torso's 1),
+    but a cycle computes one distance per pair, as a rule. The task keeps, per geometry
+    pair, the distance last computed and the bodies' relative placement then; as a piece
+    moves by at most |Δ(T c)| + 2 sin(Δθ/2) r (its bounding ball (c, r), T = H_b⁻¹ H_a),
+    that distance less this motion bounds the current one from below. The pair found
+    closest last cycle is computed first (GJK warm-started from its last solution), and
+    another only while its bound is below the smallest distance computed, so the result
+    is that of computing every pair; a pair whose bounds all exceed d_i costs no
+    distance. On the bench's stack (``dynstack.bench.task_cost``, Talos' right hand and
+    torso), measured by hand on a loaded host, alternating with the former code: 19–21 µs
+    of task rows per cycle within the influence distance (35–39 µs when every geometry
+    pair was computed), 8 µs beyond it (influence 0.1 m; 34–38 µs).
 
     Args:
         robot: the Robot (``urdf_path`` and ``package_dirs`` give its collision
@@ -40,8 +58,8 @@ class SelfCollisionAvoidance(Task):
         speed: ξ (m/s), the approach speed allowed at d_i.
         dt: the control period (s).
         geometry_model: a ``pin.GeometryModel`` of the robot to read the bodies from
-            (default: the URDF's collision geometry); each body's geometries are
-            replaced by their convex hulls.
+            (default: the URDF's collision geometry); each body's meshes are
+            replaced by their convex hulls (qhull's, through coal).
         name: default ``"self_collision"``.
     """
 
@@ -53,32 +71,81 @@ class SelfCollisionAvoidance(Task):
             raise ValueError(f"pairs must be (body a, body b) pairs of distinct bodies, "
                              f"got {pairs!r}")
         super().__init__(robot, name, tuple(dict.fromkeys(body for pair in pairs for body in pair)))
-        self.margin = positive("margin", margin)
-        self.influence = positive("influence", influence)
-        if self.influence <= self.margin:
+        margin, influence = positive("margin", margin), positive("influence", influence)
+        if influence <= margin:
             raise ValueError(f"influence ({influence}) must exceed margin ({margin})")
-        self.speed = positive("speed", speed)
-        self.dt = positive("dt", dt)
+        self._damper = np.array([margin, influence, positive("speed", speed),
+                                 positive("dt", dt)])
         self.pairs = pairs
         source = geometry_model if geometry_model is not None else _collision_model(robot)
-        self._geometry, self._pairs = _pair_geometry(robot, source, pairs)
+        self._geometry, groups = _pair_geometry(robot, source, pairs)
         self._geometry_data = pin.GeometryData(self._geometry)
-        self._slots = [(robot.frame_slot(a), robot.frame_slot(b)) for a, b in pairs]
+        for request in self._geometry_data.distanceRequests:
+            request.gjk_initial_guess = pin.hppfcl.GJKInitialGuess.CachedGuess  # last cycle's
+            request.gjk_tolerance = GJK_TOLERANCE
+        self._pairs = [np.array([robot.frame_slot(a), robot.frame_slot(b), group[0],
+                                 group[-1] + 1]) for (a, b), group in zip(pairs, groups)]
+        self._balls = _piece_balls(robot.model, self._geometry, pairs, groups)
+        self._seen = np.zeros((len(self._geometry.collisionPairs), SEEN_WIDTH))
+        self._seen[:, -1] = -np.inf  # never computed: no bound
+        self._relative = np.empty(SEEN_WIDTH - 1)
+        self._last = [group[0] for group in groups]
+        self._near = [True] * len(pairs)
+        self._placed_for = None
+        self._spare_rows = (np.empty((len(pairs), robot.nv)), np.empty(len(pairs)),
+                            np.empty(len(pairs)))
+        self._no_normal = np.zeros(3)
+
+    margin = property(lambda self: float(self._damper[0]), doc="the distance kept (m)")
+    influence = property(lambda self: float(self._damper[1]), doc="d_i (m)")
+    speed = property(lambda self: float(self._damper[2]), doc="ξ (m/s)")
+    dt = property(lambda self: float(self._damper[3]), doc="the control period (s)")
 
     def distances(self, robot) -> list[pin.DistanceResult]:
         """For each pair, coal's result for the closest of its geometry pairs at the
         robot's last update (min_distance, nearest points, normal from a to b)."""
-        pin.updateGeometryPlacements(robot.model, robot.data, self._geometry,
-                                     self._geometry_data)
-        results = []
-        for indices in self._pairs:
-            best = None
-            for index in indices:
-                result = pin.computeDistance(self._geometry, self._geometry_data, index)
-                if best is None or result.min_distance < best.min_distance:
-                    best = result
-            results.append(best)
-        return results
+        return [self._closest(robot, k, np.inf, *self._spare_rows)
+                for k in range(len(self.pairs))]
+
+    def _closest(self, robot, k: int, cutoff: float, E, lower, upper):
+        """Coal's result for pair k's closest geometry pair, with row k of (``E``,
+        ``lower``, ``upper``) ← its row (``pair_row``); None and a row of 0 in (−inf, inf)
+        when no geometry pair can be closer than ``cutoff``.
+
+        The geometry pair found closest last time is computed first (or, when that one was
+        beyond ``cutoff``, the one of smallest lower bound, if below it); another one is
+        computed only while its lower bound (``_collision_kernels``: its last computed
+        distance less how far its piece has moved since) is below the smallest distance
+        computed: the result is that of computing them all."""
+        H, J, v, drift = robot.frame_batch()
+        pair, balls, seen, relative = self._pairs[k], self._balls, self._seen, self._relative
+        g = self._last[k]
+        if not self._near[k]:
+            g, lowest = closest_bound(H, pair, balls, seen, relative)
+            if lowest >= cutoff:
+                E[k], lower[k], upper[k] = 0.0, -np.inf, np.inf
+                return None
+        if self._placed_for is not H:  # Robot.frame_batch: new arrays at every update
+            pin.updateGeometryPlacements(robot.model, robot.data, self._geometry,
+                                         self._geometry_data)
+            self._placed_for = H
+        result = pin.computeDistance(self._geometry, self._geometry_data, g)
+        while True:
+            distance = result.min_distance
+            other = pair_row(H, J, v, drift, pair, balls, seen, relative, g, distance,
+                             result.getNearestPoint1(), result.getNearestPoint2(),
+                             self._no_normal if distance > NORMAL_FROM_POINTS
+                             else result.normal, self._damper, E, lower, upper, k)
+            if other < 0:
+                break
+            candidate = pin.computeDistance(self._geometry, self._geometry_data, other)
+            seen[other, :-1] = relative
+            seen[other, -1] = candidate.min_distance
+            if candidate.min_distance < distance:
+                g, result = other, candidate
+        self._last[k] = g
+        self._near[k] = result.min_distance < cutoff
+        return result
 
     def error(self, robot, t: float) -> np.ndarray:
         """(n_pairs,) the distance of each pair minus the margin (negative: too close)."""
@@ -88,18 +155,8 @@ class SelfCollisionAvoidance(Task):
         return RowLayout(len(self.pairs))
 
     def write_rows(self, robot, contacts, t: float, block) -> None:
-        batch = robot.frame_batch()
-        block.upper[:] = np.inf
-        for k, (result, (slot_a, slot_b)) in enumerate(zip(self.distances(robot), self._slots)):
-            rate, drift = distance_row(*batch, slot_a, slot_b, result.getNearestPoint1(),
-                                       result.getNearestPoint2(), result.normal,
-                                       block.E_qdd[k])
-            d = result.min_distance
-            if d >= self.influence:
-                block.lower[k] = -np.inf
-                continue
-            damper = -self.speed * (d - self.margin) / (self.influence - self.margin)
-            block.lower[k] = (damper - rate) / self.dt - drift
+        for k in range(len(self.pairs)):
+            self._closest(robot, k, self._damper[1], block.E_qdd, block.lower, block.upper)
 
 
 def _collision_model(robot) -> pin.GeometryModel:
@@ -133,8 +190,8 @@ def _pair_geometry(robot, source: pin.GeometryModel, pairs):
         for obj in objects:
             copy = obj.copy()
             shape = copy.geometry
-            if hasattr(shape, "buildConvexRepresentation"):
-                shape.buildConvexRepresentation(False)
+            if hasattr(shape, "buildConvexHull"):  # a mesh: its hull (qhull's), whose
+                shape.buildConvexHull(True, "Qt")  # neighbours GJK's support climbs
                 copy.geometry = shape.convex
             ids[body].append(geometry.addGeometryObject(copy))
     indices = []
@@ -145,3 +202,17 @@ def _pair_geometry(robot, source: pin.GeometryModel, pairs):
                 geometry.addCollisionPair(pin.CollisionPair(i, j))
         indices.append(list(range(first, len(geometry.collisionPairs))))
     return geometry, indices
+
+
+def _piece_balls(model, geometry: pin.GeometryModel, pairs, groups) -> np.ndarray:
+    """(n geometry pairs, 4): per geometry pair, a ball (centre in the coordinates of
+    body a's frame, radius) holding its piece on body a (its local AABB's)."""
+    balls = np.empty((len(geometry.collisionPairs), 4))
+    for (a, _), group in zip(pairs, groups):
+        frame = model.frames[model.getFrameId(a)].placement
+        for g in group:
+            obj = geometry.geometryObjects[geometry.collisionPairs[g].first]
+            obj.geometry.computeLocalAABB()
+            balls[g, :3] = (frame.inverse() * obj.placement).act(obj.geometry.aabb_center)
+            balls[g, 3] = obj.geometry.aabb_radius
+    return balls
