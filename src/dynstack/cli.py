@@ -6,6 +6,7 @@
                           [--steps N --stride L --lateral L --turn DEG]   # walk only
                           [--push FORCE,DIRECTION,START,DURATION]   # mujoco only
                           [--support scenario|ankle|sole] [--stack paper|hip]
+                          [--effort-scale X]   # every actuator's effort × X
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
     dynstack report RUN_DIR [--no-replay]  # RUN_DIR/index.html and the 3D replays
@@ -58,16 +59,16 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def _positive(kind: str):
+def _positive(kind: str, unit: str = " of seconds"):
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f"{kind} must be a number of seconds, got {text!r}") from None
+                f"{kind} must be a number{unit}, got {text!r}") from None
         if not (math.isfinite(value) and value > 0):
             raise argparse.ArgumentTypeError(
-                f"{kind} must be a positive number of seconds, got {text!r}")
+                f"{kind} must be a positive number{unit}, got {text!r}")
         return value
     return parse
 
@@ -175,6 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "full soles (docs/robustness.md)")
     run.add_argument("--stack", choices=("paper", "hip"), default="paper",
                      help="hip: add the hip strategy level (docs/robustness.md)")
+    run.add_argument("--effort-scale", type=_positive("effort-scale", unit=""), default=1.0,
+                     help="every actuator's effort × this, in the controller's torque "
+                     "limits and MuJoCo's motors (docs/robustness.md)")
     common(run, "out")
     compare = commands.add_parser("compare", help="run one scenario with several formulations")
     compare.add_argument("scenario", choices=scenarios)
@@ -300,7 +304,7 @@ def _build(args, formulations: list[str]) -> list:
     from dynstack.scenarios import make
     options = _walk_options(args)
     try:
-        scenarios = [make(args.scenario, robot=args.robot, formulation=f, solver=args.solver,
+        scenarios = [make(args.scenario, robot=_robot(args), formulation=f, solver=args.solver,
                           dt=args.dt, duration=args.duration,
                           contact_model=getattr(args, "contact_model", "points"), **options)
                      for f in formulations]
@@ -314,6 +318,16 @@ def _build(args, formulations: list[str]) -> list:
             adapt_scenario(scenario, support, stack,
                            push_start=push.start if push is not None else 0.0)
     return scenarios
+
+
+def _robot(args):
+    """The robot of a run: its name, or a copy with ``--effort-scale`` efforts."""
+    scale = getattr(args, "effort_scale", 1.0)
+    if scale == 1.0:
+        return args.robot
+    from dynstack.robot import load_robot
+    from dynstack.sweep.run_one import scaled_robot
+    return scaled_robot(load_robot(args.robot), effort_scale=scale)
 
 
 def _push(args):

@@ -58,3 +58,32 @@ def test_hip_level_comes_half_a_second_before_a_late_push():
     scenario.on_cycle(0.5)
     names = scenario.controller.stack.names
     assert names.index(HIP_LEVEL) == names.index("right_hand") - 1
+
+
+def _urdf_efforts(robot) -> dict:
+    """joint name -> the effort its URDF's <limit> gives (read from the XML itself)."""
+    import xml.etree.ElementTree as ET
+    root = ET.fromstring(robot.urdf_path.read_text())
+    return {joint.get("name"): float(joint.find("limit").get("effort"))
+            for joint in root.iter("joint") if joint.find("limit") is not None}
+
+
+def test_effort_scale_halves_the_controllers_and_mujocos_efforts():
+    from dynstack.sim.mujoco_model import build_mujoco_model
+    scenario, _, settings, mass = build_run(Variation(effort_scale=0.5))
+    robot = scenario.robot
+    urdf = _urdf_efforts(robot)
+    expected = np.array([0.5 * urdf[name] for name in robot.actuated_joint_names])
+    limits = scenario.controller.stack["torque_limits"].tasks[0]
+    rows = limits._rows
+    assert np.asarray(rows.upper) == pytest.approx(expected)
+    assert np.asarray(rows.lower) == pytest.approx(-expected)
+    mj = build_mujoco_model(robot, settings, scenario.environment())
+    ctrl = {mj.model.actuator(k).name: mj.model.actuator_ctrlrange[k]
+            for k in range(mj.model.nu)}
+    for name, effort in zip(robot.actuated_joint_names, expected):
+        assert ctrl[f"motor_{name}"] == pytest.approx([-effort, effort])
+    # the masses are the URDF's (only mass_scale changes them)
+    assert robot.mass == pytest.approx(mass)
+    with pytest.raises(ValueError, match="effort_scale"):
+        build_run(Variation(effort_scale=-1.0))

@@ -14,6 +14,8 @@ which a rerun recognises a finished run, :meth:`Variation.key`):
 * ``friction``: the floor's (and soles') sliding friction coefficient in MuJoCo;
 * ``gain_scale``: every task gain kp of the stack is multiplied by it and every kd by its
   square root (the damping ratios kept), 1 = the scenario's gains;
+* ``effort_scale``: every actuator's effort limit × this, both in MuJoCo (the motors'
+  control range) and in the controller (its ``TorqueLimits`` level), 1 = the URDF's;
 * ``support``: ``"scenario"`` (as the scenario has them), ``"ankle"`` (the waist
   scenario's 5 cm × 3 cm rectangles under the ankles) or ``"sole"`` (the full soles);
 * ``stack``: ``"paper"`` (the scenario's) or ``"hip"`` (a hip strategy added 0.5 s before
@@ -52,6 +54,7 @@ class Variation:
     gain_scale: float = 1.0
     support: str = "scenario"
     stack: str = "paper"
+    effort_scale: float = 1.0
 
     def as_row(self) -> dict:
         return asdict(self)

@@ -22,7 +22,8 @@ Columns of a row, after the variation's own (:mod:`dynstack.sweep.grid`):
 ``zmp_excursion``           largest distance of MuJoCo's measured ZMP from where it was at
                             the push start, m
 ``zmp_error_max``           largest |measured − predicted ZMP|, m
-``effort_ratio_max``        largest |τ_i| / effort_i commanded
+``effort_ratio_max``        largest |τ_i| / effort_i commanded (the efforts of the run,
+                            × ``effort_scale``)
 ``cycle_us_median``         median formulation + solver time of a control cycle, µs
 ``base_drop``               base height at t = 0 minus its lowest, m
 ``cycles``                  control cycles run
@@ -56,16 +57,21 @@ FIGURES = ("survived", "reason", "fail_time", "push_impulse", "capture_bound",
            "cycle_us_median", "base_drop", "cycles")
 
 
-def scaled_robot(robot, mass_scale: float):
+def scaled_robot(robot, mass_scale: float = 1.0, effort_scale: float = 1.0):
     """A copy of ``robot`` whose Pinocchio model has every body's mass and rotational
-    inertia multiplied by ``mass_scale`` (the same URDF, so MuJoCo keeps the true ones)."""
+    inertia multiplied by ``mass_scale`` (the same URDF, so MuJoCo keeps the true ones)
+    and every joint's effort limit by ``effort_scale`` (``Robot.effort_limit``, which
+    both the controller's ``TorqueLimits`` and MuJoCo's motors take). ValueError unless
+    both are positive and finite."""
     from dynstack.robot.model import Robot
-    if not (math.isfinite(mass_scale) and mass_scale > 0):
-        raise ValueError(f"mass_scale must be a positive number, got {mass_scale!r}")
+    for name, scale in (("mass_scale", mass_scale), ("effort_scale", effort_scale)):
+        if not (math.isfinite(scale) and scale > 0):
+            raise ValueError(f"{name} must be a positive number, got {scale!r}")
     model = pin.Model(robot.model)
     for j, inertia in enumerate(model.inertias):
         model.inertias[j] = pin.Inertia(inertia.mass * mass_scale, inertia.lever,
                                         inertia.inertia * mass_scale)
+    model.effortLimit = model.effortLimit * effort_scale
     copy = Robot(robot.name, model, robot.q_ref, robot.frames, robot.surfaces,
                  urdf_path=robot.urdf_path, package_dirs=robot.package_dirs, notes=robot.notes)
     copy.source = robot.source
@@ -166,8 +172,8 @@ def build_run(variation: Variation):
     push = Push(v.push_force, v.push_direction, v.push_start, v.push_duration)
     robot = load_robot(v.robot)
     mass = robot.mass
-    if v.mass_scale != 1.0:
-        robot = scaled_robot(robot, v.mass_scale)
+    if (v.mass_scale, v.effort_scale) != (1.0, 1.0):
+        robot = scaled_robot(robot, v.mass_scale, v.effort_scale)
     duration = None if math.isnan(v.duration) else v.duration
     scenario = make(v.scenario, robot=robot, formulation=v.formulation, dt=v.dt,
                     duration=duration)

@@ -3,8 +3,8 @@
 Each run is a marker at (direction, impulse): a filled green disc survived, a red cross
 did not, a grey square ended on an error; the black line is the capture-point bound of
 each direction (:mod:`dynstack.sweep.capture`, the median over the runs of that
-direction). A sweep over several supports or stacks gets one row of panels per
-(support, stack).
+direction). A sweep over several supports, stacks or effort scales gets one row of
+panels per (support, stack, effort scale).
 """
 
 from __future__ import annotations
@@ -26,21 +26,27 @@ def plot_survival_map(rows, path) -> Path:
     if not rows:
         raise ValueError("no sweep row to plot")
     formulations = sorted({r["formulation"] for r in rows})
-    groups = sorted({(r["scenario"], r["support"], r["stack"]) for r in rows})
+    groups = sorted({_group(r) for r in rows})
     figure, axes = plt.subplots(len(groups), len(formulations), squeeze=False,
                                 subplot_kw={"projection": "polar"},
                                 figsize=(4.2 * len(formulations), 4.2 * len(groups)))
     for i, group in enumerate(groups):
         for j, formulation in enumerate(formulations):
-            cell = [r for r in rows if (r["scenario"], r["support"], r["stack"]) == group
-                    and r["formulation"] == formulation]
-            _panel(axes[i][j], cell, f"{group[0]} {formulation} ({group[1]}, {group[2]}): "
-                   "impulse, N·s")
+            cell = [r for r in rows if _group(r) == group and r["formulation"] == formulation]
+            efforts = "" if group[3] == 1.0 else f", efforts × {group[3]:g}"
+            _panel(axes[i][j], cell, f"{group[0]} {formulation} ({group[1]}, {group[2]}"
+                   f"{efforts}): impulse, N·s")
     figure.tight_layout()
     path = Path(path)
     figure.savefig(path, dpi=90)
     plt.close(figure)
     return path
+
+
+def _group(row) -> tuple:
+    """(scenario, support, stack, effort scale) of a row (effort scale 1 in the rows of
+    sweeps made before that axis)."""
+    return (row["scenario"], row["support"], row["stack"], row.get("effort_scale", 1.0))
 
 
 def _panel(ax, rows, title: str) -> None:
