@@ -6,7 +6,7 @@
                           [--steps N --stride L --lateral L --turn DEG]   # walk only
                           [--push FORCE,DIRECTION,START,DURATION]   # mujoco only
                           [--support scenario|ankle|sole] [--stack paper|hip]
-                          [--effort-scale X]   # every actuator's effort × X
+                          [--effort-scale X] [--f-min N]   # efforts × X, corner forces ≥ N
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
     dynstack report RUN_DIR [--no-replay]  # RUN_DIR/index.html and the 3D replays
@@ -179,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--effort-scale", type=_positive("effort-scale", unit=""), default=1.0,
                      help="every actuator's effort × this, in the controller's torque "
                      "limits and MuJoCo's motors (docs/robustness.md)")
+    run.add_argument("--f-min", type=_finite("f-min"), default=0.0,
+                     help="N, each contact point's normal force >= this from 0.5 s before "
+                     "the push (the pressure margin, docs/robustness.md)")
     common(run, "out")
     compare = commands.add_parser("compare", help="run one scenario with several formulations")
     compare.add_argument("scenario", choices=scenarios)
@@ -311,11 +314,12 @@ def _build(args, formulations: list[str]) -> list:
     except ImportError as error:  # a scenario listed but not written yet
         raise ValueError(f"scenario {args.scenario!r} is not available: {error}") from None
     support, stack = getattr(args, "support", "scenario"), getattr(args, "stack", "paper")
-    if (support, stack) != ("scenario", "paper"):
+    f_min = getattr(args, "f_min", 0.0)
+    if (support, stack, f_min) != ("scenario", "paper", 0.0):
         from dynstack.sweep.run_one import adapt_scenario
         push = _push(args)
         for scenario in scenarios:
-            adapt_scenario(scenario, support, stack,
+            adapt_scenario(scenario, support, stack, f_min=f_min,
                            push_start=push.start if push is not None else 0.0)
     return scenarios
 

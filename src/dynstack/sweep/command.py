@@ -4,7 +4,7 @@
                    [--push-start S --push-duration S] [--formulations red,hqp]
                    [--robot NAME] [--duration S] [--workers N | --address ADDR]
                    [--mass-scale LIST] [--friction LIST] [--gain-scale LIST]
-                   [--effort-scale LIST]
+                   [--effort-scale LIST] [--f-min LIST]
                    [--support scenario,ankle,sole] [--stack paper,hip]
                    [--sample N [--seed S]] [--bisect STEPS] --out results.parquet
 
@@ -55,6 +55,9 @@ def add_sweep_parser(commands, scenarios, positive, count) -> None:
     sweep.add_argument("--gain-scale", default="1", help="task kp × this, kd × its root")
     sweep.add_argument("--effort-scale", default="1",
                        help="every actuator's effort × this (MuJoCo and the controller)")
+    sweep.add_argument("--f-min", default="0",
+                       help="N, each contact point's normal force >= this from 0.5 s before "
+                       "the push (the pressure margin)")
     sweep.add_argument("--support", default="scenario", help=f"subset of {list(SUPPORTS)}")
     sweep.add_argument("--stack", default="paper", help=f"subset of {list(STACKS)}")
     where = sweep.add_mutually_exclusive_group()
@@ -88,22 +91,25 @@ def sweep_axes(args) -> dict:
         "support": _names(args.support, SUPPORTS, "support"),
         "stack": _names(args.stack, STACKS, "stack"),
         "effort_scale": parse_range(args.effort_scale, "effort-scale"),
+        "f_min": parse_range(args.f_min, "f-min"),
     }
     if min(axes["push_force"]) < 0:
         raise ValueError("--push-force: forces must be >= 0 N")
+    if min(axes["f_min"]) < 0:
+        raise ValueError("--f-min: forces must be >= 0 N")
     return axes
 
 
 def format_bisection(cells) -> str:
     """The table of :func:`bisect_pushes`: one line per cell."""
-    lines = ["direction  formulation  support   stack  efforts  largest survived     "
+    lines = ["direction  formulation  support   stack  efforts  f_min  largest survived     "
              "smallest failed   capture bound  fraction"]
     for c in cells:
         failed = ("> high" if c["smallest_failed"] is None else
                   f"{c['smallest_failed']:6.1f} N {c['smallest_failed_impulse']:5.2f} N·s")
         survived = f"{c['largest_survived']:6.1f} N {c['largest_survived_impulse']:5.2f} N·s"
         lines.append(f"{c['push_direction']:7.0f}°  {c['formulation']:>11}  {c['support']:>8}  "
-                     f"{c['stack']:>5}  {c['effort_scale']:5.3g} ×  {survived}  {failed:>18}  "
+                     f"{c['stack']:>5}  {c['effort_scale']:5.3g} ×  {c['f_min']:3.3g} N  {survived}  {failed:>18}  "
                      f"{c['capture_bound']:8.2f} N·s  {c['bound_fraction']:6.2f}"
                      + (f"  ({c['errors']} runs ended on an error)" if c["errors"] else ""))
     return "\n".join(lines)

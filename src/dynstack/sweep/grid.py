@@ -16,6 +16,9 @@ which a rerun recognises a finished run, :meth:`Variation.key`):
   square root (the damping ratios kept), 1 = the scenario's gains;
 * ``effort_scale``: every actuator's effort limit × this, both in MuJoCo (the motors'
   control range) and in the controller (its ``TorqueLimits`` level), 1 = the URDF's;
+* ``f_min``: a pressure margin, N: from 0.5 s before the push on, every point force of
+  the active contacts has a normal component ≥ f_min (``Contact.f_min``; each sole
+  corner keeps a load), 0 = the scenario's;
 * ``support``: ``"scenario"`` (as the scenario has them), ``"ankle"`` (the waist
   scenario's 5 cm × 3 cm rectangles under the ankles) or ``"sole"`` (the full soles);
 * ``stack``: ``"paper"`` (the scenario's) or ``"hip"`` (a hip strategy added 0.5 s before
@@ -55,6 +58,7 @@ class Variation:
     support: str = "scenario"
     stack: str = "paper"
     effort_scale: float = 1.0
+    f_min: float = 0.0
 
     def as_row(self) -> dict:
         return asdict(self)

@@ -49,8 +49,9 @@ from dynstack.sweep.survival import fallen, verdict
 #: 1/s, the hip strategy's damping of the horizontal linear momentum (ḣ = −kd h).
 HIP_KD = 10.0
 HIP_LEVEL = "hip_strategy"
-#: s, how long before the push the hip level is added (the scenario is then at rest)
-HIP_LEAD = 0.5
+#: s, how long before the push the hip level and the pressure margin come (the scenario
+#: is then at rest)
+LEAD = 0.5
 SOLE_NAMES = ("left_sole", "right_sole")
 FIGURES = ("survived", "reason", "fail_time", "push_impulse", "capture_bound",
            "bound_fraction", "max_slip", "zmp_excursion", "zmp_error_max", "effort_ratio_max",
@@ -110,6 +111,10 @@ def _set_support(scenario, support: str) -> None:
 
 
 def _insert_hip_level(scenario) -> None:
+    """A level that damps the horizontal linear momentum (:class:`MomentumTask`, linear
+    x, y, reference 0), above the task levels (right before the first hand level, else
+    right after the limits): the levels below it, and the angular momentum, are what it
+    may use to stop the COM, the trunk rotating (a hip strategy)."""
     from dynstack.scenarios.base import TORQUE_LIMITS_LEVEL
     from dynstack.tasks.momentum import MomentumTask
     controller = scenario.controller
@@ -122,38 +127,61 @@ def _insert_hip_level(scenario) -> None:
         controller.insert_level(HIP_LEVEL, task, after=after)
 
 
-def _add_hip_strategy(scenario, start: float = 0.0) -> None:
-    """A level that damps the horizontal linear momentum (:class:`MomentumTask`, linear
-    x, y, reference 0), above the task levels (right before the first hand level, else
-    right after the limits): the levels below it, and the angular momentum, are what it
-    may use to stop the COM, the trunk rotating (a hip strategy). It holds the COM
-    still, so it is added at ``start`` s (from the first cycle at or after it, by
-    ``on_cycle``; at once when ``start`` ≤ 0), once the scenario no longer moves its COM."""
+def _from_time(scenario, start: float, change) -> None:
+    """Call ``change(scenario)`` once, at ``start`` s: at once when ``start`` ≤ 0, else
+    after the scenario's own ``on_cycle`` of the first cycle at or after it."""
     if start <= 0:
-        _insert_hip_level(scenario)
+        change(scenario)
         return
     scenario_cycle = scenario.on_cycle
+    done = []
 
     def on_cycle(t: float) -> None:
         scenario_cycle(t)
-        if t >= start and HIP_LEVEL not in scenario.controller.stack.names:
-            _insert_hip_level(scenario)
+        if t >= start and not done:
+            done.append(t)
+            change(scenario)
     scenario.on_cycle = on_cycle
 
 
+def _set_pressure_margin(scenario, f_min: float) -> None:
+    """Every active point contact's normal forces n · f_i ≥ ``f_min`` (``Contact.f_min``):
+    each sole corner keeps a load, so the pressure stays off the soles' edges and no
+    sole is left unloaded. ValueError for a surface contact (its f_min bounds the
+    total normal force, not the corners')."""
+    from dynstack.surface_contact import SurfaceContact
+    contacts = list(scenario.controller.contacts.values())
+    surfaces = [c.name for c in contacts if isinstance(c, SurfaceContact)]
+    if surfaces:
+        raise ValueError(f"f_min bounds the corner forces of point contacts; {surfaces} "
+                         "are surface contacts (contact_model 'points' needed)")
+    for contact in contacts:
+        contact.f_min = f_min
+
+
 def adapt_scenario(scenario, support: str = "scenario", stack: str = "paper",
-                   gain_scale: float = 1.0, push_start: float = 0.0) -> None:
-    """Apply a variation's support, stack and gains to a built scenario (module
-    :mod:`dynstack.sweep.grid`); the hip level comes HIP_LEAD s before ``push_start``
-    (at once when that is before t = 0). ValueError on an unknown support or stack."""
+                   gain_scale: float = 1.0, push_start: float = 0.0,
+                   f_min: float = 0.0) -> None:
+    """Apply a variation's support, stack, gains and pressure margin to a built scenario
+    (module :mod:`dynstack.sweep.grid`). The hip level (:func:`_insert_hip_level`) and
+    ``f_min`` on the contacts active then (:func:`_set_pressure_margin`) come LEAD s
+    before ``push_start`` (at once when that is before t = 0): the hip level holds the
+    COM still, and a loaded corner cannot be released, so neither may act while the
+    scenario still moves its COM or lifts a foot. ValueError on an unknown support or
+    stack, or a negative f_min."""
     if support not in SUPPORTS:
         raise ValueError(f"support must be one of {SUPPORTS}, got {support!r}")
     if stack not in STACKS:
         raise ValueError(f"stack must be one of {STACKS}, got {stack!r}")
+    if not (math.isfinite(f_min) and f_min >= 0):
+        raise ValueError(f"f_min must be a number of newtons >= 0, got {f_min!r}")
     if support != "scenario":
         _set_support(scenario, support)
     if stack == "hip":
-        _add_hip_strategy(scenario, push_start - HIP_LEAD)
+        _from_time(scenario, push_start - LEAD, _insert_hip_level)
+    if f_min > 0:
+        _from_time(scenario, push_start - LEAD,
+                   lambda scenario: _set_pressure_margin(scenario, f_min))
     if gain_scale != 1.0:
         _scale_gains(scenario, gain_scale)
 
@@ -177,7 +205,7 @@ def build_run(variation: Variation):
     duration = None if math.isnan(v.duration) else v.duration
     scenario = make(v.scenario, robot=robot, formulation=v.formulation, dt=v.dt,
                     duration=duration)
-    adapt_scenario(scenario, v.support, v.stack, v.gain_scale, v.push_start)
+    adapt_scenario(scenario, v.support, v.stack, v.gain_scale, v.push_start, v.f_min)
     settings = ContactSettings(timestep=scenario.dt)
     settings.friction = (float(v.friction),) + tuple(settings.friction[1:])
     return scenario, push, settings, mass
