@@ -72,7 +72,9 @@ def scaled_robot(robot, mass_scale: float = 1.0, effort_scale: float = 1.0):
     for j, inertia in enumerate(model.inertias):
         model.inertias[j] = pin.Inertia(inertia.mass * mass_scale, inertia.lever,
                                         inertia.inertia * mass_scale)
-    model.effortLimit = model.effortLimit * effort_scale
+    efforts = np.array(model.effortLimit)
+    efforts[robot.nv - robot.na:] *= effort_scale  # the actuated dofs (a free flyer has none)
+    model.effortLimit = efforts
     copy = Robot(robot.name, model, robot.q_ref, robot.frames, robot.surfaces,
                  urdf_path=robot.urdf_path, package_dirs=robot.package_dirs, notes=robot.notes)
     copy.source = robot.source

@@ -3,8 +3,8 @@
 Each run is a marker at (direction, impulse): a filled green disc survived, a red cross
 did not, a grey square ended on an error; the black line is the capture-point bound of
 each direction (:mod:`dynstack.sweep.capture`, the median over the runs of that
-direction). A sweep over several supports, stacks or effort scales gets one row of
-panels per (support, stack, effort scale).
+direction). A sweep over several supports, stacks, effort scales or pressure margins
+gets one row of panels per (support, stack, effort scale, f_min).
 """
 
 from __future__ import annotations
@@ -33,9 +33,10 @@ def plot_survival_map(rows, path) -> Path:
     for i, group in enumerate(groups):
         for j, formulation in enumerate(formulations):
             cell = [r for r in rows if _group(r) == group and r["formulation"] == formulation]
-            efforts = "" if group[3] == 1.0 else f", efforts × {group[3]:g}"
+            extra = ("" if group[3] == 1.0 else f", efforts × {group[3]:g}") + (
+                "" if group[4] == 0.0 else f", f_min {group[4]:g} N")
             _panel(axes[i][j], cell, f"{group[0]} {formulation} ({group[1]}, {group[2]}"
-                   f"{efforts}): impulse, N·s")
+                   f"{extra}): impulse, N·s")
     figure.tight_layout()
     path = Path(path)
     figure.savefig(path, dpi=90)
@@ -44,9 +45,10 @@ def plot_survival_map(rows, path) -> Path:
 
 
 def _group(row) -> tuple:
-    """(scenario, support, stack, effort scale) of a row (effort scale 1 in the rows of
-    sweeps made before that axis)."""
-    return (row["scenario"], row["support"], row["stack"], row.get("effort_scale", 1.0))
+    """(scenario, support, stack, effort scale, f_min) of a row (1 and 0 in the rows of
+    sweeps made before those axes)."""
+    return (row["scenario"], row["support"], row["stack"], row.get("effort_scale", 1.0),
+            row.get("f_min", 0.0))
 
 
 def _panel(ax, rows, title: str) -> None:
