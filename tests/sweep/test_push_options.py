@@ -68,3 +68,20 @@ def test_cli_sweep_errors_exit_2(capsys, tmp_path):
     assert cli.main(["sweep", "waist", "--push-force", "1", "--out",
                      str(tmp_path / "r.csv")]) == 2
     assert ".parquet" in capsys.readouterr().err
+
+
+def test_effort_scale_and_f_min_options(capsys, tmp_path):
+    from dynstack.sweep.command import sweep_axes
+    args = cli.build_parser().parse_args(
+        ["sweep", "waist", "--push-force", "100", "--effort-scale", "0.5:1:0.5",
+         "--f-min", "0,5", "--out", "r.parquet"])
+    axes = sweep_axes(args)
+    assert axes["effort_scale"] == [0.5, 1.0] and axes["f_min"] == [0.0, 5.0]
+    out = str(tmp_path / "r.parquet")
+    assert cli.main(["sweep", "waist", "--push-force", "1", "--f-min", "-2",
+                     "--out", out]) == 2
+    assert "--f-min" in capsys.readouterr().err
+    assert cli.main(["run", "waist", "--effort-scale", "0"]) == 2
+    assert "effort-scale must be a positive number, got '0'" in capsys.readouterr().err
+    assert cli.main(["run", "waist", "--sim", "mujoco", "--f-min", "-1"]) == 2
+    assert "f_min must be a number of newtons >= 0" in capsys.readouterr().err
