@@ -109,7 +109,8 @@ def format_bisection(cells) -> str:
                   f"{c['smallest_failed']:6.1f} N {c['smallest_failed_impulse']:5.2f} N·s")
         survived = f"{c['largest_survived']:6.1f} N {c['largest_survived_impulse']:5.2f} N·s"
         lines.append(f"{c['push_direction']:7.0f}°  {c['formulation']:>11}  {c['support']:>8}  "
-                     f"{c['stack']:>5}  {c['effort_scale']:5.3g} ×  {c['f_min']:3.3g} N  {survived}  {failed:>18}  "
+                     f"{c['stack']:>5}  {c['effort_scale']:5.3g} ×  {c['f_min']:3.3g} N  "
+                     f"{survived}  {failed:>18}  "
                      f"{c['capture_bound']:8.2f} N·s  {c['bound_fraction']:6.2f}"
                      + (f"  ({c['errors']} runs ended on an error)" if c["errors"] else ""))
     return "\n".join(lines)
