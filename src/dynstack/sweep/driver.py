@@ -51,11 +51,21 @@ def result_schema() -> pa.Schema:
 
 
 def read_results(path) -> pa.Table:
-    """The rows of a sweep's Parquet file (an empty table when there is none)."""
+    """The rows of a sweep's Parquet file (an empty table when there is none). A file
+    written before some variation fields existed gets them at their defaults (what
+    its runs had) and its keys made again with them, so that a rerun resumes it."""
     path = Path(path)
     if not path.exists():
         return result_schema().empty_table()
-    return pq.read_table(path)
+    table = pq.read_table(path)
+    missing = [name for name in variation_fields() if name not in table.column_names]
+    if not missing:
+        return table
+    rows = table.to_pylist()
+    for row in rows:
+        row.update({name: getattr(Variation(), name) for name in missing})
+        row["key"] = Variation(**{name: row[name] for name in variation_fields()}).key()
+    return pa.Table.from_pylist(rows, schema=result_schema())
 
 
 def _worker_environment() -> dict:
