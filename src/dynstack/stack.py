@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import difflib
 
-import numpy as np
+from dynstack.hqp.level import checked_damping
 
 
 class TaskLevel:
@@ -21,8 +21,7 @@ class TaskLevel:
 
     def __init__(self, name: str, tasks=(), stack: Stack | None = None, damping: float = 0.0):
         self.name = name
-        self._stack = None
-        self.damping = damping
+        self._damping = checked_damping(damping, f"level {name!r}")
         self._stack = stack
         self.tasks = tasks
 
@@ -32,14 +31,7 @@ class TaskLevel:
 
     @damping.setter
     def damping(self, damping: float) -> None:
-        try:
-            value = float(damping)
-        except (TypeError, ValueError):
-            value = float("nan")
-        if not (np.isfinite(value) and value >= 0.0):
-            raise ValueError(f"level {self.name!r}: damping must be a finite number ≥ 0, "
-                             f"got {damping!r}")
-        self._damping = value
+        self._damping = checked_damping(damping, f"level {self.name!r}")
         if self._stack is not None:
             self._stack.version += 1
 

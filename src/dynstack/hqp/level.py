@@ -148,8 +148,8 @@ class StackedProblem(NamedTuple):
         return [w[self.level_rows(k)].copy() for k in range(len(self.names))]
 
 
-def _label(k: int, level: Level) -> str:
-    return f"level {k} ({level.name!r})" if level.name else f"level {k}"
+def _label(k: int, name: str) -> str:
+    return f"level {k} ({name!r})" if name else f"level {k}"
 
 
 @njit(cache=True, fastmath={"reassoc"})
@@ -221,44 +221,39 @@ def _stack_if_valid(levels: list) -> StackedProblem | None:
         return None
     if not stacked_valid(A, lower, upper, ends):
         return None
-    damping = None
-    if any(dampings):
-        damping = _damping_or_none(dampings, len(levels))
-        if damping is None:
-            return None
+    damping = _check_damping(dampings, names) if any(dampings) else None
     return StackedProblem(A, lower, upper, ends, tuple(names), damping)
 
 
-def _damping_or_none(damping, n_levels: int) -> np.ndarray | None:
-    """``damping`` as a float64 array of ``n_levels`` finite values ≥ 0, or None when it
-    is not one."""
+def checked_damping(value, label: str) -> float:
+    """``value`` as a damping λ: a finite float ≥ 0.
+
+    Raises:
+        ValueError: anything else, naming ``label`` (the level).
+    """
     try:
-        values = np.asarray(damping, dtype=np.float64)
+        damping = float(value)
     except (TypeError, ValueError):
-        return None
-    if values.shape != (n_levels,) or not np.all(np.isfinite(values)) or np.any(values < 0):
-        return None
-    return values
+        damping = float("nan")
+    if not (np.isfinite(damping) and damping >= 0.0):
+        raise ValueError(f"{label}: damping must be a finite number ≥ 0, got {value!r}")
+    return damping
 
 
 def _check_damping(damping, names) -> np.ndarray | None:
-    """The validated ``damping`` of levels ``names`` (None: no level damped).
+    """The validated ``damping`` of levels ``names``: a float64 array, or None when it is
+    None or all zeros (no level damped).
 
     Raises:
         ValueError: not one finite λ ≥ 0 per level, naming the level.
     """
     if damping is None:
         return None
-    values = _damping_or_none(damping, len(names))
-    if values is None:
-        given = list(np.ravel(np.asarray(damping, dtype=object)))
-        if len(given) != len(names):
-            raise ValueError(f"damping has {len(given)} values for {len(names)} levels")
-        for k, value in enumerate(given):
-            if not (isinstance(value, (int, float, np.floating, np.integer))
-                    and np.isfinite(value) and value >= 0):
-                label = f"level {k} ({names[k]!r})" if names[k] else f"level {k}"
-                raise ValueError(f"{label}: damping {value!r}, expected a finite number ≥ 0")
+    given = list(np.ravel(np.asarray(damping, dtype=object)))
+    if len(given) != len(names):
+        raise ValueError(f"damping has {len(given)} values for {len(names)} levels")
+    values = np.array([checked_damping(value, _label(k, names[k]))
+                       for k, value in enumerate(given)])
     return values if values.any() else None
 
 
@@ -332,7 +327,7 @@ def validate_levels(levels: Sequence[Level]) -> StackedProblem:
     for k, level in enumerate(levels):
         if not isinstance(level, Level):
             raise ValueError(f"levels[{k}] is {type(level).__name__}, expected Level")
-        label = _label(k, level)
+        label = _label(k, level.name)
         A, lo, up = level.A, level.lower, level.upper
         if A.ndim != 2:
             raise ValueError(f"{label}: A has {A.ndim} dimensions, expected 2")
