@@ -209,18 +209,14 @@ def hard_offset(problem, ws, basis, h):
 def min_norm_step(ws, basis, h, offset):
     """The min-norm level's step (rows I x = 0): p = offset - B Bᵀ (x + offset), B = Z_eff
     Q[:, n_hard:] with orthonormal columns (G⁺ t = Bᵀ t with t = -x)."""
-    Z, n_hard, x, n = basis.Z, h.hard.shape[0], ws.x, ws.x.shape[0]
+    Z, n_hard, n = basis.Z, h.hard.shape[0], ws.x.shape[0]
     V_p, beta_p, rank_p = basis.pending_V, basis.pending_beta, basis.pending_rank
-    if n_hard == 0:
-        w = from_x(Z, basis.identity, V_p, beta_p, rank_p, x, ws.from_x)
+    w = projected_start(ws, basis, h, offset)
+    if n_hard == 0:  # the offset is 0
         p = to_x(Z, basis.identity, V_p, beta_p, rank_p, w, ws.scratch, ws.p)
         for q in range(n):
             p[q] = -p[q]
     else:
-        for q in range(n):
-            ws.shifted[q] = x[q] + offset[q]
-        w = from_x(Z, basis.identity, V_p, beta_p, rank_p, ws.shifted, ws.from_x)
-        apply_qt_in_place(h.V, h.beta, n_hard, w)
         w[:n_hard] = 0.0
         apply_q_in_place(h.V, h.beta, n_hard, w)
         p = to_x(Z, basis.identity, V_p, beta_p, rank_p, w, ws.scratch, ws.p)
@@ -230,17 +226,17 @@ def min_norm_step(ws, basis, h, offset):
 
 
 @njit(inline="always")
-def step_start(ws, basis, h, offset):
-    """Bᵀ (x + offset), B = Z_eff Q_h[:, n_hard:]: the coordinates of the step's origin
-    in the basis the step is taken in (a damped level's pull towards x = 0)."""
-    n_hard = h.hard.shape[0]
+def projected_start(ws, basis, h, offset):
+    """Q_hᵀ Z_effᵀ (x + offset): the step's origin in the coordinates of the hard rows'
+    factor on Z_eff, whose entries from n_hard on are Bᵀ (x + offset), B = Z_eff
+    Q_h[:, n_hard:] (the min-norm level's pull, and a damped level's, towards x = 0)."""
     for q in range(ws.x.shape[0]):
         ws.shifted[q] = ws.x[q] + offset[q]
     w = from_x(basis.Z, basis.identity, basis.pending_V, basis.pending_beta,
                basis.pending_rank, ws.shifted, ws.from_x)
-    if n_hard > 0:
-        apply_qt_in_place(h.V, h.beta, n_hard, w)
-    return w[n_hard:]
+    if h.hard.shape[0] > 0:
+        apply_qt_in_place(h.V, h.beta, h.hard.shape[0], w)
+    return w
 
 
 @njit(inline="always")
@@ -280,7 +276,7 @@ def soft_step(problem, settings, ws, level, rows, basis, h, offset, any_gap, sof
     V_p, beta_p, rank_p = basis.pending_V, basis.pending_beta, basis.pending_rank
     if level.damping > 0.0:
         y, soft_V, soft_beta, soft_rank = damped_least_squares(
-            G, t, step_start(ws, basis, h, offset), level.damping, rows.soft_scale,
+            G, t, projected_start(ws, basis, h, offset)[n_hard:], level.damping, rows.soft_scale,
             settings.rank_threshold, ws.soft_V, ws.soft_beta, ws.y, ws.perm, ws.ls_scratch,
             ws.T,
         )
