@@ -44,10 +44,7 @@ class SelfCollisionAvoidance(Task):
     closest last cycle is computed first (GJK warm-started from its last solution), and
     another only while its bound is below the smallest distance computed, so the result
     is that of computing every pair; a pair whose bounds all exceed d_i costs no
-    distance. On the bench's stack (``dynstack.bench.task_cost``, Talos' right hand and
-    torso), measured by hand on a loaded host, alternating with the former code: 19–21 µs
-    of task rows per cycle within the influence distance (35–39 µs when every geometry
-    pair was computed), 8 µs beyond it (influence 0.1 m; 34–38 µs).
+    distance (its cost: docs/benchmarks.md, the bench's task rows of one more level).
 
     Args:
         robot: the Robot (``urdf_path`` and ``package_dirs`` give its collision
