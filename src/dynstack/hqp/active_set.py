@@ -95,13 +95,15 @@ def _workspace(m: int, n: int) -> tuple:
 
 
 _LAYOUTS: dict = {}
-"""(ends bytes, min_norm) -> (the ActiveSet key, the slices of the levels' rows): built at
-the first solve of a level layout (a control loop has a few), reused by the later ones."""
+"""(ends bytes, min_norm) -> (the ActiveSet key, the slices of the levels' rows, a damping
+of zeros for them): built at the first solve of a level layout (a control loop has a
+few), reused by the later ones."""
 _MAX_LAYOUTS = 256
 
 
 def _layout(ends: np.ndarray, min_norm: bool) -> tuple:
-    """The ActiveSet key (level ends, min_norm) and the per-level row slices of ``ends``."""
+    """The ActiveSet key (level ends, min_norm), the per-level row slices of ``ends`` and
+    zeros, one per level (the kernel's damping when no level is damped)."""
     lookup = (ends.tobytes(), min_norm)
     entry = _LAYOUTS.get(lookup)
     if entry is None:
@@ -109,7 +111,8 @@ def _layout(ends: np.ndarray, min_norm: bool) -> tuple:
             _LAYOUTS.clear()
         bounds = tuple(ends.tolist())
         entry = _LAYOUTS[lookup] = (
-            (bounds, min_norm), tuple(slice(a, b) for a, b in pairwise(bounds))
+            (bounds, min_norm), tuple(slice(a, b) for a, b in pairwise(bounds)),
+            np.zeros(len(bounds) - 1),
         )
     return entry
 
@@ -169,7 +172,7 @@ def solve_active_set(
     A, lower, upper, ends = problem.A, problem.lower, problem.upper, problem.ends
     # the kernel reads its arrays unmanaged, which needs C order (no copy when they are)
     lower, upper = np.ascontiguousarray(lower), np.ascontiguousarray(upper)
-    key, level_rows = _layout(ends, min_norm)
+    key, level_rows, undamped = _layout(ends, min_norm)
     use_warm = warm_start is not None and warm_start.key == key
     warm = warm_start.activity if use_warm else NO_WARM_START
     m, n = A.shape
@@ -178,7 +181,7 @@ def solve_active_set(
     x, w, level_norms = np.empty(n), np.empty(m), np.empty(len(level_rows))
     activity = np.empty((len(level_rows) + 1 if min_norm else len(level_rows), m), dtype=np.int8)
     workspace = _workspace(m, n)
-    damping = problem.damping_or_zeros()
+    damping = undamped if problem.damping is None else problem.damping
 
     def run(warm_activity, use, budget, update_rows):
         """One kernel solve into x, w, activity, level_norms: (iterations, status, trial
