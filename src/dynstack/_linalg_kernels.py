@@ -334,9 +334,10 @@ def live_width(M):
 
 @njit(cache=True)
 def transposed_live_columns(M, width, buffer):
-    """M[:, :width]ᵀ (width × h) in the flat ``buffer``."""
+    """M[:, :width]ᵀ (width × h) in the flat ``buffer``, as a :func:`workspace_matrix`
+    (only for use while ``buffer`` lives)."""
     h = M.shape[0]
-    T = matrix_view(buffer, width, h)
+    T = workspace_matrix(buffer, width, h)
     for c in range(h):
         row = M[c]
         for q in range(width):
@@ -350,9 +351,11 @@ def pivoted_lq(M, scale, rank_threshold, V_buffer, beta, perm, norms, reference,
     """:func:`pivoted_qr_rows` of M on its live columns (:func:`live_width`), transposed
     when M has at least :data:`TALL_RATIO` times more rows than live columns."""
     width = live_width(M)
-    return pivoted_qr_rows(M, width, M.shape[0] >= TALL_RATIO * width, scale,
-                           rank_threshold, V_buffer, beta, perm, norms, reference,
-                           transposed_buffer, column)
+    if M.shape[0] >= TALL_RATIO * width:  # a constant flag each: the branches fold away
+        return pivoted_qr_rows(M, width, True, scale, rank_threshold, V_buffer, beta, perm,
+                               norms, reference, transposed_buffer, column)
+    return pivoted_qr_rows(M, width, False, scale, rank_threshold, V_buffer, beta, perm,
+                           norms, reference, transposed_buffer, column)
 
 
 @njit(cache=True, fastmath=True, inline="always")
@@ -441,7 +444,7 @@ def _reflect_rows_below(M, T, transposed, j, width, v, b, norms, reference, colu
             reference[c] = norms[c]
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def pivoted_qr_rows(M, width, transposed, scale, rank_threshold, V_buffer, beta, perm,
                     norms, reference, transposed_buffer, column):
     """Row-pivoted Householder LQ of M (h, r) on its first ``width`` columns (the others
