@@ -107,12 +107,28 @@ def baseline_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict | None:
     for _ in range(pairs):
         for side, where in (("this", None), ("baseline", source)):
             out = _stack_run(cycles, where)
-            runs[side].append({"median_us": out["median_us"], "p90_us": out["p90_us"]})
+            runs[side].append({"median_us": out["median_us"], "p90_us": out["p90_us"],
+                               "phases_median_us": out["phases_median_us"]})
     log(f"  built-in stack cycle medians per pair, this / {BASELINE_COMMIT} (µs): " + ", ".join(
         f"{a['median_us']:.0f} / {b['median_us']:.0f}"
         for a, b in zip(runs["this"], runs["baseline"])))
     return {"kind": "baseline", "commit": BASELINE_COMMIT, "cycles": cycles, "runs": runs,
             "best": {side: _best(runs[side]) for side in runs}}
+
+
+def baseline_phases_note(rows: list[dict]) -> str | None:
+    """A markdown line: the built-in stack's phases on this code and on the baseline, from
+    each side's run of the best median (None without a baseline row)."""
+    baseline = next((r for r in rows if r.get("kind") == "baseline"), None)
+    if baseline is None:
+        return None
+    this, then = (min(baseline["runs"][side], key=lambda run: run["median_us"])["phases_median_us"]
+                  for side in ("this", "baseline"))
+    parts = ", ".join(f"{name} {this[name]:.0f} / {then[name]:.0f}"
+                      for name in this if name in then)
+    return (f"- The built-in stack of `dynstack.bench.user_task` by phase, this code / "
+            f"{baseline['commit']} (`Command.timings`, medians in µs, each side's run of the "
+            f"best median): {parts}.")
 
 
 def one_cycle_goals(rows: list[dict]) -> list[tuple]:

@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 from dynstack.bench.common import machine, pin_blas
+from dynstack.bench.one_cycle import baseline_phases_note
 
 FORMULATIONS = ("pinv", "hqp", "red")
 FULL = {
@@ -400,6 +401,9 @@ def time_notes(rows, profiles) -> list[str]:
             + ", ".join(f"{variant} {best[variant]['median_us']:.0f} µs"
                         for variant in ("builtin", "subclass", "scratch"))
             + " (the best of the alternating fresh runs): every stack runs the one cycle.")
+    phases = baseline_phases_note(rows)
+    if phases:
+        notes.append(phases)
     if red and red.get("replayed"):
         replayed = red["replayed"]["cycle_us"]
         notes.append(
@@ -628,7 +632,8 @@ def _profile_step(config, log) -> list:
         from dynstack.bench.profile import profile
 
         for formulation, solver, cycles in config["profile"]:
-            entry = profile(formulation, solver, cycles)
+            entry = {"formulation": formulation, "solver": solver,
+                     **profile(formulation, solver, cycles)}
             profiles.append(entry)
             if not entry["ran"]:
                 log(f"  {formulation}/{solver}: no profile: {entry.get('reason')}")

@@ -2,8 +2,9 @@
 
 A script, not a test: one closed-loop run (Talos, RED, active_set, 1 kHz, the rigid
 integrator) of a five-level stack that is none of the scenarios, in this process, and
-prints its cycle times as JSON (wall clock, and the thread's CPU time, which a loaded
-host inflates less). Variants of the posture level:
+prints its cycle times as JSON (wall clock, the thread's CPU time, which a loaded host
+inflates less, and the medians of ``Command.timings``' phases and solver time). Variants
+of the posture level:
 
 - ``builtin``: ``PostureTask``;
 - ``subclass``: a subclass of ``PostureTask`` that overrides ``compute`` and calls
@@ -88,7 +89,7 @@ def main() -> None:
     robot.update(q, v)
     controller = make_controller(robot, args.variant)
     simulator = RigidContactIntegrator(robot, dt=1e-3)
-    times, cpu_times, statuses = [], [], set()
+    times, cpu_times, statuses, phases = [], [], set(), {}
     for i in range(args.cycles + args.warmup):
         start, cpu_start = time.perf_counter(), time.thread_time()
         command = controller.step(q, v, i * 1e-3)
@@ -96,12 +97,17 @@ def main() -> None:
         if i >= args.warmup:
             times.append(elapsed)
             cpu_times.append(cpu)
+            for name, seconds in (*command.timings.phases.items(),
+                                  ("solver", command.timings.solver)):
+                phases.setdefault(name, []).append(seconds)
         statuses.add(command.status)
         q, v = simulator.step(q, v, command.qdd, controller.contacts.values())
     times_us = np.array(times) * 1e6
     print(json.dumps({"variant": args.variant, "median_us": float(np.median(times_us)),
                       "p90_us": float(np.percentile(times_us, 90)),
                       "cpu_median_us": float(np.median(cpu_times)) * 1e6,
+                      "phases_median_us": {name: float(np.median(values)) * 1e6
+                                           for name, values in phases.items()},
                       "statuses": sorted(statuses), "final_qdd_norm":
                       float(np.linalg.norm(command.qdd))}))
 
