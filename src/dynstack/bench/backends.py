@@ -187,10 +187,12 @@ def benchmark(
     variants=VARIANTS,
     reference: str = "cascade",
     log=print,
+    keep: dict | None = None,
 ) -> list[dict]:
     """Rows (the bench JSON schema, ``formulation_us`` zero) of every backend variant on
     the problems of the ``windows`` (skip, cycles) of one run, with the agreement to the
-    ``reference`` replay."""
+    ``reference`` replay; ``keep`` (if given) gets {"scenario/formulation": (problems, the
+    indices where a window starts)}."""
     rows = []
     for formulation in formulations:
         captured = [window for window in capture_windows(scenario_name, formulation, windows)
@@ -199,6 +201,8 @@ def benchmark(
         if not problems:
             continue
         starts = set(np.cumsum([0] + [len(window) for window in captured[:-1]]).tolist())
+        if keep is not None:
+            keep[f"{scenario_name}/{formulation}"] = (problems, starts)
         results = replay_in_rounds(problems, variants, starts)
         ref = replay(problems, reference, False, starts) if reference else None
         shape = problems[0]

@@ -20,15 +20,18 @@ def pin_blas_env() -> None:
 
 
 def json_from_child(command: list[str], what: str, timeout: float = 1800.0,
-                    keep_pythonpath: bool = True):
+                    keep_pythonpath: bool = True, pythonpath: str | None = None):
     """The JSON that ``command`` prints, run as a child process with BLAS on one thread
     (and without PYTHONPATH unless ``keep_pythonpath``: a venv of its own must not see
-    ours); RuntimeError naming ``what`` with the end of its stderr when it fails."""
+    ours; with ``pythonpath``, that one: another version's ``src``); RuntimeError naming
+    ``what`` with the end of its stderr when it fails."""
     env = dict(os.environ)
     for variable in BLAS_VARIABLES:
         env[variable] = "1"
     if not keep_pythonpath:
         env.pop("PYTHONPATH", None)
+    if pythonpath is not None:
+        env["PYTHONPATH"] = pythonpath
     result = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=env,
                             check=False)
     if result.returncode != 0:

@@ -14,7 +14,6 @@ shared, and the runs of one pair are made one after the other, under the same lo
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import tarfile
@@ -82,15 +81,8 @@ def _stack_run(cycles: int, source: Path | None) -> dict:
                "builtin", "--cycles", str(cycles)]
     if source is None:
         return json_from_child(command, "built-in stack (this code)")
-    previous = os.environ.get("PYTHONPATH")
-    os.environ["PYTHONPATH"] = str(source)
-    try:
-        return json_from_child(command, f"built-in stack ({BASELINE_COMMIT})")
-    finally:
-        if previous is None:
-            os.environ.pop("PYTHONPATH")
-        else:
-            os.environ["PYTHONPATH"] = previous
+    return json_from_child(command, f"built-in stack ({BASELINE_COMMIT})",
+                           pythonpath=str(source))
 
 
 def baseline_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict | None:

@@ -444,6 +444,16 @@ def _backend_lines(cases, images, docs) -> list[str]:
             for r in backends
         ],
     )
+    for r in (r for r in cases if r.get("kind") == "solver_baseline"):
+        lines += ["", (
+            f"The same problems on {r['commit']} (before the solver's split by stage), "
+            f"active_set warm, {r['pairs']} alternating fresh processes per side "
+            "(`dynstack.bench.solver_baseline`), medians per pair this / "
+            f"{r['commit']} (µs): " + "; ".join(
+                f"{name} " + ", ".join(f"{a:.1f} / {b:.1f}"
+                                       for a, b in zip(figures["this"], figures["baseline"]))
+                + f" (violations differ by {figures['violation_difference']:.1e})"
+                for name, figures in r["sets"].items()) + ".")]
     if "backends" in images:
         lines += ["", f"![backends]({images['backends'].relative_to(docs)})"]
     return lines

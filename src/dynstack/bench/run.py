@@ -3,7 +3,9 @@
 Sections (each prints its table as it goes; ``--json`` writes every row):
 
 1. the paper's comparison (Sec. IV): scenario × formulation × HQP backend;
-2. HQP backends replayed on the problems captured from the scenarios;
+2. HQP backends replayed on the problems captured from the scenarios, and those problems
+   replayed on this code against a frozen earlier commit
+   (:mod:`dynstack.bench.solver_baseline`);
 3. TSID and PlaCo on the same Talos stack as the waist scenario, next to dynstack RED;
 4. growth of the cycle cost with the robot, the levels and the contacts;
 5. the one control cycle: a stack with a user's own task against the same stack of
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,6 +42,7 @@ FULL = {
     "growth_levels": True,
     "growth_contacts": True,
     "profile": [("red", "active_set", 300), ("red", "daqp", 300)],
+    "solver_baseline_pairs": 5,
     "one_cycle_cycles": 3000,
     "one_cycle_pairs": 3,
     "task_cost_cycles": 2000,
@@ -54,6 +58,7 @@ QUICK = {
     "growth_levels": False,
     "growth_contacts": False,
     "profile": [],
+    "solver_baseline_pairs": 1,
     "one_cycle_cycles": 100,
     "one_cycle_pairs": 1,
     "task_cost_cycles": 100,
@@ -323,6 +328,10 @@ def goals(rows, ratio_rows) -> list[dict]:
 
     for goal in one_cycle_goals(rows):
         add(*goal)
+    from dynstack.bench.solver_baseline import solver_baseline_goals
+
+    for goal in solver_baseline_goals(rows):
+        add(*goal)
     from dynstack.bench.task_cost import task_cost_goals
 
     for goal in task_cost_goals(rows):
@@ -524,10 +533,10 @@ def _backend_step(config, log) -> list:
     log("\n2. HQP backends on the captured problems, µs per solve")
     from dynstack.bench.backends import benchmark
 
-    backend_rows = []
+    backend_rows, captured = [], {}
     for scenario, windows in config["backend_captures"]:
         try:
-            backend_rows += benchmark(scenario, windows, log=log)
+            backend_rows += benchmark(scenario, windows, log=log, keep=captured)
         except Exception as error:  # noqa: BLE001
             log(f"  backends on {scenario}: FAILED: {type(error).__name__}: {error}")
     for r in backend_rows:
@@ -543,6 +552,14 @@ def _backend_step(config, log) -> list:
                 else ""
             )
         )
+    if config.get("solver_baseline_pairs") and captured:
+        from dynstack.bench.solver_baseline import baseline_replays
+
+        with tempfile.TemporaryDirectory() as folder:
+            row = baseline_replays(captured, Path(folder) / "problems.npz",
+                                   config["solver_baseline_pairs"], log=log)
+        if row is not None:
+            backend_rows.append(row)
     return backend_rows
 
 
