@@ -1,10 +1,13 @@
 """The numba kernels of :class:`~dynstack.tasks.self_collision.SelfCollisionAvoidance`.
 
-A body pair k is described by ``pair = (slot_a, slot_b, first, last)``: the rows of its
-frames in ``Robot.frame_batch`` and its geometry pairs ``first ≤ g < last``. Geometry
-pair g's piece on body a lies in the ball ``balls[g] = (centre, radius)`` (frame a's
-coordinates); ``seen[g]`` holds the relative placement T = H_b⁻¹ H_a (rotation, row by
-row, then translation) at which its distance ``seen[g, 12]`` was last computed.
+Their state is two arrays, made at the task's construction, so that a cycle's call
+passes few arguments. Row k of ``bodies`` describes body pair k: the rows ``slot_a,
+slot_b`` of its frames in ``Robot.frame_batch``, its geometry pairs ``first ≤ g < last``,
+the damper's ``margin, influence, speed, dt`` and, written by the kernels, the relative
+placement T = H_b⁻¹ H_a of the last call (rotation row by row, then translation). Row g
+of ``pieces`` describes geometry pair g: a ball ``(centre, radius)`` (frame a's
+coordinates) holding its piece on body a, and the T at which its distance was last
+computed, then that distance.
 """
 
 from __future__ import annotations
@@ -12,82 +15,105 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-SEEN_WIDTH = 13
-"""Columns of ``seen``: T's rotation (9, row-major), its translation (3), the distance."""
+BODY_WIDTH = 20
+"""Columns of ``bodies``: slots (2), geometry pairs (2), damper (4), T (12)."""
+
+BODY_T = 8
+"""First column of T in a row of ``bodies``."""
+
+PIECE_WIDTH = 17
+"""Columns of ``pieces``: ball (4), T (12), the distance."""
+
+PIECE_SEEN = 4
+"""First column of the seen T (then the distance) in a row of ``pieces``."""
 
 NORMAL_FROM_POINTS = 1e-4
 """Distance (m) above which the normal is taken from the witness points (``pair_row``)."""
 
 
 @njit(cache=True)
-def _relative(frame_H, pair, relative):
-    """relative ← (R, t) of T = H_b⁻¹ H_a, laid out as a row of ``seen``."""
-    Ha, Hb = frame_H[pair[0]], frame_H[pair[1]]
+def _relative(frame_H, body):
+    """body's T ← H_b⁻¹ H_a at the frames' current placements."""
+    Ha, Hb = frame_H[int(body[0])], frame_H[int(body[1])]
     for i in range(3):
         for j in range(3):
-            relative[3 * i + j] = Hb[0, i] * Ha[0, j] + Hb[1, i] * Ha[1, j] + Hb[2, i] * Ha[2, j]
-        relative[9 + i] = (Hb[0, i] * (Ha[0, 3] - Hb[0, 3]) + Hb[1, i] * (Ha[1, 3] - Hb[1, 3])
-                           + Hb[2, i] * (Ha[2, 3] - Hb[2, 3]))
+            body[BODY_T + 3 * i + j] = (Hb[0, i] * Ha[0, j] + Hb[1, i] * Ha[1, j]
+                                        + Hb[2, i] * Ha[2, j])
+        body[BODY_T + 9 + i] = (Hb[0, i] * (Ha[0, 3] - Hb[0, 3]) + Hb[1, i] * (Ha[1, 3] - Hb[1, 3])
+                                + Hb[2, i] * (Ha[2, 3] - Hb[2, 3]))
 
 
 @njit(cache=True)
-def _lower_bound(relative, ball, seen):
-    """A lower bound on the distance of a geometry pair at T = ``relative``.
+def lower_bound(relative, piece):
+    """A lower bound on the distance of a geometry pair at T = ``relative`` (12: R row
+    by row, t), from its row of ``pieces``.
 
     Moving T from the one it was seen at (S) moves every point of the piece (in the ball
     of centre c and radius r) by at most |T c − S c| + ‖R − R_S‖₂ r, with ‖R − R_S‖₂ =
     2 sin(θ/2) = √(3 − tr(R_Sᵀ R)) for the angle θ between the rotations. The distance of
     two convex sets (signed: a penetration's too) changes by at most that displacement,
-    so the bound is ``seen[12]`` less it."""
+    so the bound is the seen distance less it (−inf for a pair never computed)."""
     trace, shift = 0.0, 0.0
     for i in range(3):
-        moved = relative[9 + i] - seen[9 + i]
+        moved = relative[9 + i] - piece[PIECE_SEEN + 9 + i]
         for j in range(3):
-            trace += relative[3 * i + j] * seen[3 * i + j]
-            moved += (relative[3 * i + j] - seen[3 * i + j]) * ball[j]
+            trace += relative[3 * i + j] * piece[PIECE_SEEN + 3 * i + j]
+            moved += (relative[3 * i + j] - piece[PIECE_SEEN + 3 * i + j]) * piece[j]
         shift += moved * moved
-    return seen[12] - np.sqrt(shift) - np.sqrt(max(0.0, 3.0 - trace)) * ball[3]
+    return piece[PIECE_SEEN + 12] - np.sqrt(shift) - np.sqrt(max(0.0, 3.0 - trace)) * piece[3]
 
 
 @njit(cache=True)
-def closest_bound(frame_H, pair, balls, seen, relative):
-    """relative ← the body pair's T; returns (g, its lower bound) for the geometry pair
-    of smallest lower bound (``_lower_bound``)."""
-    _relative(frame_H, pair, relative)
-    best, lowest = pair[2], np.inf
-    for g in range(pair[2], pair[3]):
-        bound = _lower_bound(relative, balls[g], seen[g])
-        if bound < lowest:
-            best, lowest = g, bound
-    return best, lowest
-
-
-@njit(cache=True)
-def pair_row(frame_H, frame_J, frame_v, frame_drift, pair, balls, seen, relative, g,
-             distance, point_a, point_b, normal, damper, E, lower, upper, k):
-    """Records geometry pair g at ``distance`` at the current T (``relative`` ← T,
-    ``seen[g]`` ← (T, distance)) and returns −1 with row k of (``E``, ``lower``,
-    ``upper``) written when no other geometry pair of the body pair can be closer (its
-    lower bound is at least ``distance``), else the one of smallest lower bound (the row
-    as it is).
-
-    With ``damper = (margin, influence, speed, dt)``: beyond the influence distance the
-    row is 0 and its bounds (−inf, inf); within it E is ``distance_row``'s and the lower
-    bound (−speed (d − margin) / (influence − margin) − ḋ) / dt − drift. The normal is the
-    unit vector from ``point_a`` to ``point_b`` when ``distance > NORMAL_FROM_POINTS``
-    (coal's normal of separated shapes, to rounding), else ``normal``."""
-    _relative(frame_H, pair, relative)
-    seen[g, :12] = relative
-    seen[g, 12] = distance
-    other, lowest = -1, distance
-    for h in range(pair[2], pair[3]):
+def _lowest_other(body, pieces, g, below):
+    """(h, its lower bound) for the geometry pair h ≠ g of the body pair (row ``body`` of
+    ``bodies``) of smallest lower bound, if below ``below``; else (−1, below)."""
+    relative = body[BODY_T:]
+    other, lowest = -1, below
+    for h in range(int(body[2]), int(body[3])):
         if h != g:
-            bound = _lower_bound(relative, balls[h], seen[h])
+            bound = lower_bound(relative, pieces[h])
             if bound < lowest:
                 other, lowest = h, bound
+    return other, lowest
+
+
+@njit(cache=True)
+def closest_bound(frame_H, bodies, pieces, k):
+    """Body pair k's T ← its current one; returns (g, its lower bound) for its geometry
+    pair of smallest lower bound (``lower_bound``)."""
+    body = bodies[k]
+    _relative(frame_H, body)
+    g, lowest = _lowest_other(body, pieces, -1, np.inf)
+    return (g if g >= 0 else int(body[2])), lowest
+
+
+@njit(cache=True)
+def record(bodies, pieces, k, g, distance):
+    """Geometry pair g of body pair k seen at ``distance`` at the body pair's T."""
+    pieces[g, PIECE_SEEN:PIECE_SEEN + 12] = bodies[k, BODY_T:]
+    pieces[g, PIECE_SEEN + 12] = distance
+
+
+@njit(cache=True)
+def pair_row(frame_H, frame_J, frame_v, frame_drift, bodies, pieces, k, g, distance,
+             point_a, point_b, normal, E, lower, upper):
+    """Records geometry pair g of body pair k at ``distance`` at the current T (body k's
+    T ← it; ``record``) and returns −1 with row k of (``E``, ``lower``, ``upper``) written
+    when no other geometry pair of the body pair can be closer (its lower bound is at
+    least ``distance``), else the one of smallest lower bound (the row as it is).
+
+    Beyond the damper's influence distance the row is 0 and its bounds (−inf, inf);
+    within it E is ``distance_row``'s and the lower bound (−speed (d − margin) /
+    (influence − margin) − ḋ) / dt − drift. The normal is the unit vector from
+    ``point_a`` to ``point_b`` when ``distance > NORMAL_FROM_POINTS`` (coal's normal of
+    separated shapes, to rounding; ``normal`` is not read then), else ``normal``."""
+    body = bodies[k]
+    _relative(frame_H, body)
+    record(bodies, pieces, k, g, distance)
+    other, _ = _lowest_other(body, pieces, g, distance)
     if other >= 0:
         return other
-    margin, influence, speed, dt = damper[0], damper[1], damper[2], damper[3]
+    margin, influence, speed, dt = body[4], body[5], body[6], body[7]
     upper[k] = np.inf
     if distance >= influence:
         E[k, :] = 0.0
@@ -95,8 +121,8 @@ def pair_row(frame_H, frame_J, frame_v, frame_drift, pair, balls, seen, relative
         return -1
     if distance > NORMAL_FROM_POINTS:
         normal = (point_b - point_a) / np.sqrt(np.sum((point_b - point_a) ** 2))
-    rate, drift = distance_row(frame_H, frame_J, frame_v, frame_drift, pair[0], pair[1],
-                               point_a, point_b, normal, E[k])
+    rate, drift = distance_row(frame_H, frame_J, frame_v, frame_drift, int(body[0]),
+                               int(body[1]), point_a, point_b, normal, E[k])
     lower[k] = (-speed * (distance - margin) / (influence - margin) - rate) / dt - drift
     return -1
 

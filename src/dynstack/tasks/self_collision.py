@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.tasks._collision_kernels import (NORMAL_FROM_POINTS, SEEN_WIDTH, closest_bound,
-                                               pair_row)
+from dynstack.tasks._collision_kernels import (BODY_WIDTH, NORMAL_FROM_POINTS, PIECE_SEEN,
+                                               PIECE_WIDTH, closest_bound, pair_row, record)
 from dynstack.tasks._common import positive
 from dynstack.tasks.base import RowLayout, Task
 
@@ -71,8 +71,7 @@ class SelfCollisionAvoidance(Task):
         margin, influence = positive("margin", margin), positive("influence", influence)
         if influence <= margin:
             raise ValueError(f"influence ({influence}) must exceed margin ({margin})")
-        self._damper = np.array([margin, influence, positive("speed", speed),
-                                 positive("dt", dt)])
+        damper = (margin, influence, positive("speed", speed), positive("dt", dt))
         self.pairs = pairs
         source = geometry_model if geometry_model is not None else _collision_model(robot)
         self._geometry, groups = _pair_geometry(robot, source, pairs)
@@ -80,31 +79,32 @@ class SelfCollisionAvoidance(Task):
         for request in self._geometry_data.distanceRequests:
             request.gjk_initial_guess = pin.hppfcl.GJKInitialGuess.CachedGuess  # last cycle's
             request.gjk_tolerance = GJK_TOLERANCE
-        self._pairs = [np.array([robot.frame_slot(a), robot.frame_slot(b), group[0],
-                                 group[-1] + 1]) for (a, b), group in zip(pairs, groups)]
-        self._balls = _piece_balls(robot.model, self._geometry, pairs, groups)
-        self._seen = np.zeros((len(self._geometry.collisionPairs), SEEN_WIDTH))
-        self._seen[:, -1] = -np.inf  # never computed: no bound
-        self._relative = np.empty(SEEN_WIDTH - 1)
+        self._bodies = np.zeros((len(pairs), BODY_WIDTH))  # _collision_kernels' state
+        for row, (a, b), group in zip(self._bodies, pairs, groups):
+            row[:8] = (robot.frame_slot(a), robot.frame_slot(b), group[0], group[-1] + 1, *damper)
+        self._pieces = np.zeros((len(self._geometry.collisionPairs), PIECE_WIDTH))
+        self._pieces[:, :4] = _piece_balls(robot.model, self._geometry, pairs, groups)
+        self._pieces[:, PIECE_SEEN + 12] = -np.inf  # never computed: no bound
+        self._influence = influence
         self._last = [group[0] for group in groups]
         self._near = [True] * len(pairs)
         self._placed_for = None
         self._spare_rows = (np.empty((len(pairs), robot.nv)), np.empty(len(pairs)),
                             np.empty(len(pairs)))
-        self._no_normal = np.zeros(3)
 
-    margin = property(lambda self: float(self._damper[0]), doc="the distance kept (m)")
-    influence = property(lambda self: float(self._damper[1]), doc="d_i (m)")
-    speed = property(lambda self: float(self._damper[2]), doc="ξ (m/s)")
-    dt = property(lambda self: float(self._damper[3]), doc="the control period (s)")
+    margin = property(lambda self: float(self._bodies[0, 4]), doc="the distance kept (m)")
+    influence = property(lambda self: float(self._bodies[0, 5]), doc="d_i (m)")
+    speed = property(lambda self: float(self._bodies[0, 6]), doc="ξ (m/s)")
+    dt = property(lambda self: float(self._bodies[0, 7]), doc="the control period (s)")
 
     def distances(self, robot) -> list[pin.DistanceResult]:
         """For each pair, coal's result for the closest of its geometry pairs at the
         robot's last update (min_distance, nearest points, normal from a to b)."""
-        return [self._closest(robot, k, np.inf, *self._spare_rows)
+        batch = robot.frame_batch()
+        return [self._closest(robot, batch, k, np.inf, *self._spare_rows)
                 for k in range(len(self.pairs))]
 
-    def _closest(self, robot, k: int, cutoff: float, E, lower, upper):
+    def _closest(self, robot, batch, k: int, cutoff: float, E, lower, upper):
         """Coal's result for pair k's closest geometry pair, with row k of (``E``,
         ``lower``, ``upper``) ← its row (``pair_row``); None and a row of 0 in (−inf, inf)
         when no geometry pair can be closer than ``cutoff``.
@@ -114,34 +114,34 @@ class SelfCollisionAvoidance(Task):
         computed only while its lower bound (``_collision_kernels``: its last computed
         distance less how far its piece has moved since) is below the smallest distance
         computed: the result is that of computing them all."""
-        H, J, v, drift = robot.frame_batch()
-        pair, balls, seen, relative = self._pairs[k], self._balls, self._seen, self._relative
+        H, J, v, drift = batch
+        bodies, pieces = self._bodies, self._pieces
         g = self._last[k]
         if not self._near[k]:
-            g, lowest = closest_bound(H, pair, balls, seen, relative)
+            g, lowest = closest_bound(H, bodies, pieces, k)
             if lowest >= cutoff:
                 E[k], lower[k], upper[k] = 0.0, -np.inf, np.inf
                 return None
+        geometry, data = self._geometry, self._geometry_data
         if self._placed_for is not H:  # Robot.frame_batch: new arrays at every update
-            pin.updateGeometryPlacements(robot.model, robot.data, self._geometry,
-                                         self._geometry_data)
+            pin.updateGeometryPlacements(robot.model, robot.data, geometry, data)
             self._placed_for = H
-        result = pin.computeDistance(self._geometry, self._geometry_data, g)
+        result = pin.computeDistance(geometry, data, g)
         while True:
             distance = result.min_distance
-            other = pair_row(H, J, v, drift, pair, balls, seen, relative, g, distance,
-                             result.getNearestPoint1(), result.getNearestPoint2(),
-                             self._no_normal if distance > NORMAL_FROM_POINTS
-                             else result.normal, self._damper, E, lower, upper, k)
+            point_a = result.getNearestPoint1()
+            other = pair_row(H, J, v, drift, bodies, pieces, k, g, distance, point_a,
+                             result.getNearestPoint2(),
+                             point_a if distance > NORMAL_FROM_POINTS else result.normal,
+                             E, lower, upper)
             if other < 0:
                 break
-            candidate = pin.computeDistance(self._geometry, self._geometry_data, other)
-            seen[other, :-1] = relative
-            seen[other, -1] = candidate.min_distance
+            candidate = pin.computeDistance(geometry, data, other)
+            record(bodies, pieces, k, other, candidate.min_distance)
             if candidate.min_distance < distance:
                 g, result = other, candidate
         self._last[k] = g
-        self._near[k] = result.min_distance < cutoff
+        self._near[k] = distance < cutoff
         return result
 
     def error(self, robot, t: float) -> np.ndarray:
@@ -152,8 +152,9 @@ class SelfCollisionAvoidance(Task):
         return RowLayout(len(self.pairs))
 
     def write_rows(self, robot, contacts, t: float, block) -> None:
+        batch, E, lower, upper = robot.frame_batch(), block.E_qdd, block.lower, block.upper
         for k in range(len(self.pairs)):
-            self._closest(robot, k, self._damper[1], block.E_qdd, block.lower, block.upper)
+            self._closest(robot, batch, k, self._influence, E, lower, upper)
 
 
 def _collision_model(robot) -> pin.GeometryModel:
