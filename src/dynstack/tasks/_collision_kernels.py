@@ -94,13 +94,23 @@ def record(bodies, pieces, k, g, distance):
     pieces[g, PIECE_SEEN + 12] = distance
 
 
+DONE_NEAR, DONE_FAR, NEEDS_DISTANCE = -1, -2, -3
+"""``pair_row``'s codes: row written, the distance below the influence distance; row
+written, at or beyond it; the distance is needed (``distance`` was NaN)."""
+
+
 @njit(cache=True)
 def pair_row(frame_H, frame_J, frame_v, frame_drift, bodies, pieces, k, g, distance,
              point_a, point_b, normal, E, lower, upper):
     """Records geometry pair g of body pair k at ``distance`` at the current T (body k's
-    T ← it; ``record``) and returns −1 with row k of (``E``, ``lower``, ``upper``) written
-    when no other geometry pair of the body pair can be closer (its lower bound is at
-    least ``distance``), else the one of smallest lower bound (the row as it is).
+    T ← it; ``record``) and writes row k of (``E``, ``lower``, ``upper``) when no other
+    geometry pair of the body pair can be closer (its lower bound is at least
+    ``distance``); returns DONE_NEAR or DONE_FAR then, else the one of smallest lower
+    bound (the row as it is).
+
+    A NaN ``distance`` is |point_b − point_a| when g's lower bound exceeds
+    NORMAL_FROM_POINTS (so that the shapes are apart); when it does not, nothing is
+    written and the return is NEEDS_DISTANCE.
 
     Beyond the damper's influence distance the row is 0 and its bounds (−inf, inf);
     within it E is ``distance_row``'s and the lower bound (−speed (d − margin) /
@@ -109,6 +119,11 @@ def pair_row(frame_H, frame_J, frame_v, frame_drift, bodies, pieces, k, g, dista
     separated shapes, to rounding; ``normal`` is not read then), else ``normal``."""
     body = bodies[k]
     _relative(frame_H, body)
+    gap = np.sqrt(np.sum((point_b - point_a) ** 2))
+    if np.isnan(distance):
+        if lower_bound(body[BODY_T:], pieces[g]) <= NORMAL_FROM_POINTS:
+            return NEEDS_DISTANCE
+        distance = gap
     record(bodies, pieces, k, g, distance)
     other, _ = _lowest_other(body, pieces, g, distance)
     if other >= 0:
@@ -118,13 +133,13 @@ def pair_row(frame_H, frame_J, frame_v, frame_drift, bodies, pieces, k, g, dista
     if distance >= influence:
         E[k, :] = 0.0
         lower[k] = -np.inf
-        return -1
+        return DONE_FAR
     if distance > NORMAL_FROM_POINTS:
-        normal = (point_b - point_a) / np.sqrt(np.sum((point_b - point_a) ** 2))
+        normal = (point_b - point_a) / gap
     rate, drift = distance_row(frame_H, frame_J, frame_v, frame_drift, int(body[0]),
                                int(body[1]), point_a, point_b, normal, E[k])
     lower[k] = (-speed * (distance - margin) / (influence - margin) - rate) / dt - drift
-    return -1
+    return DONE_NEAR
 
 
 @njit(cache=True)

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.tasks._collision_kernels import (BODY_WIDTH, NORMAL_FROM_POINTS, PIECE_SEEN,
-                                               PIECE_WIDTH, closest_bound, pair_row, record)
+from dynstack.tasks._collision_kernels import (BODY_WIDTH, DONE_NEAR, NEEDS_DISTANCE,
+                                               NORMAL_FROM_POINTS, PIECE_SEEN, PIECE_WIDTH,
+                                               closest_bound, pair_row, record)
 from dynstack.tasks._common import positive
 from dynstack.tasks.base import RowLayout, Task
 
@@ -110,39 +111,50 @@ class SelfCollisionAvoidance(Task):
         when no geometry pair can be closer than ``cutoff``.
 
         The geometry pair found closest last time is computed first (or, when that one was
-        beyond ``cutoff``, the one of smallest lower bound, if below it); another one is
-        computed only while its lower bound (``_collision_kernels``: its last computed
-        distance less how far its piece has moved since) is below the smallest distance
-        computed: the result is that of computing them all."""
+        beyond the influence distance, the one of smallest lower bound, if below
+        ``cutoff``); another one is computed only while its lower bound
+        (``_collision_kernels``: its last computed distance less how far its piece has
+        moved since) is below the smallest distance computed: the result is that of
+        computing them all. As a rule the distance is the witness points' (``pair_row``:
+        two reads of coal's result), and :meth:`_settle` finishes the other cases."""
         H, J, v, drift = batch
-        bodies, pieces = self._bodies, self._pieces
         g = self._last[k]
         if not self._near[k]:
-            g, lowest = closest_bound(H, bodies, pieces, k)
+            g, lowest = closest_bound(H, self._bodies, self._pieces, k)
             if lowest >= cutoff:
                 E[k], lower[k], upper[k] = 0.0, -np.inf, np.inf
                 return None
-        geometry, data = self._geometry, self._geometry_data
         if self._placed_for is not H:  # Robot.frame_batch: new arrays at every update
-            pin.updateGeometryPlacements(robot.model, robot.data, geometry, data)
+            pin.updateGeometryPlacements(robot.model, robot.data, self._geometry,
+                                         self._geometry_data)
             self._placed_for = H
-        result = pin.computeDistance(geometry, data, g)
+        result = pin.computeDistance(self._geometry, self._geometry_data, g)
+        point_a = result.getNearestPoint1()
+        code = pair_row(H, J, v, drift, self._bodies, self._pieces, k, g, np.nan, point_a,
+                        result.getNearestPoint2(), point_a, E, lower, upper)
+        if code >= 0 or code == NEEDS_DISTANCE:
+            g, result, code = self._settle(batch, k, g, result, E, lower, upper)
+        self._last[k], self._near[k] = g, code == DONE_NEAR
+        return result
+
+    def _settle(self, batch, k: int, g: int, result, E, lower, upper):
+        """(g, coal's result, ``pair_row``'s code) for pair k from geometry pair g's
+        ``result``, with coal's distance (and, near contact, its normal), computing the
+        geometry pairs that may be closer."""
+        bodies, pieces = self._bodies, self._pieces
         while True:
             distance = result.min_distance
             point_a = result.getNearestPoint1()
-            other = pair_row(H, J, v, drift, bodies, pieces, k, g, distance, point_a,
-                             result.getNearestPoint2(),
-                             point_a if distance > NORMAL_FROM_POINTS else result.normal,
-                             E, lower, upper)
-            if other < 0:
-                break
-            candidate = pin.computeDistance(geometry, data, other)
-            record(bodies, pieces, k, other, candidate.min_distance)
+            code = pair_row(*batch, bodies, pieces, k, g, distance, point_a,
+                            result.getNearestPoint2(),
+                            point_a if distance > NORMAL_FROM_POINTS else result.normal,
+                            E, lower, upper)
+            if code < 0:
+                return g, result, code
+            candidate = pin.computeDistance(self._geometry, self._geometry_data, code)
+            record(bodies, pieces, k, code, candidate.min_distance)
             if candidate.min_distance < distance:
-                g, result = other, candidate
-        self._last[k] = g
-        self._near[k] = distance < cutoff
-        return result
+                g, result = code, candidate
 
     def error(self, robot, t: float) -> np.ndarray:
         """(n_pairs,) the distance of each pair minus the margin (negative: too close)."""
