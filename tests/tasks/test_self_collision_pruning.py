@@ -11,7 +11,7 @@ import pytest
 from shared_references import random_state
 
 from dynstack.tasks import SelfCollisionAvoidance
-from dynstack.tasks._collision_kernels import lower_bound
+from dynstack.tasks._collision_kernels import lower_bound, split
 from dynstack.tasks.self_collision import GJK_TOLERANCE
 
 AGREE = 1e-9
@@ -34,6 +34,11 @@ def every_distance(robot, geometry):
     return [pin.computeDistance(geometry, data, g) for g in range(len(geometry.collisionPairs))]
 
 
+def pieces(task):
+    """The task's kernel state's rows of its geometry pairs (ball, seen T, distance)."""
+    return split(task._state)[1]
+
+
 def relative_placement(robot, bodies):
     """T = H_b⁻¹ H_a as a row of the bounds' state (rotation row by row, translation)."""
     T = robot.placement(bodies[1]).inverse() * robot.placement(bodies[0])
@@ -50,7 +55,7 @@ def test_the_balls_hold_the_pieces(robot, bodies):
             continue
         M = (frame.inverse() * obj.placement).homogeneous
         vertices = np.asarray(obj.geometry.points()) @ M[:3, :3].T + M[:3, 3]
-        centre, radius = task._pieces[g, :3], task._pieces[g, 3]
+        centre, radius = pieces(task)[g, :3], pieces(task)[g, 3]
         assert np.linalg.norm(vertices - centre, axis=1).max() <= radius + 1e-12
         checked += 1
     assert checked > 0
@@ -73,7 +78,7 @@ def test_lower_bound_below_coal_distance(robot, bodies, step):
         robot.update(q_next, v)
         relative = relative_placement(robot, bodies)
         for g, result in enumerate(every_distance(robot, geometry)):
-            bound = lower_bound(relative, np.concatenate([task._pieces[g, :4], seen[g]]))
+            bound = lower_bound(relative, np.concatenate([pieces(task)[g, :4], seen[g]]))
             assert bound <= result.min_distance + 1e-9
             if step == 1e-4:  # a point of the body moves by at most ~ 1e-4 × (1 + lever)
                 assert bound >= result.min_distance - 5e-4

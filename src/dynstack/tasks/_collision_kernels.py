@@ -1,13 +1,14 @@
 """The numba kernels of :class:`~dynstack.tasks.self_collision.SelfCollisionAvoidance`.
 
-Their state is two arrays, made at the task's construction, so that a cycle's call
-passes few arguments. Row k of ``bodies`` describes body pair k: the rows ``slot_a,
-slot_b`` of its frames in ``Robot.frame_batch``, its geometry pairs ``first ≤ g < last``,
-the damper's ``margin, influence, speed, dt`` and, written by the kernels, the relative
-placement T = H_b⁻¹ H_a of the last call (rotation row by row, then translation). Row g
-of ``pieces`` describes geometry pair g: a ball ``(centre, radius)`` (frame a's
-coordinates) holding its piece on body a, and the T at which its distance was last
-computed, then that distance.
+Their state is one array, made at the task's construction, so that a cycle's call
+passes few arguments (each costs its dispatch). Its first rows, ``bodies`` (``split``),
+describe the body pairs: row k holds the rows ``slot_a, slot_b`` of pair k's frames in
+``Robot.frame_batch``, its geometry pairs ``first ≤ g < last``, the damper's ``margin,
+influence, speed, dt``, the number of body pairs and, written by the kernels, the
+relative placement T = H_b⁻¹ H_a of the last call (rotation row by row, then
+translation). The other rows, ``pieces``, describe the geometry pairs: row g holds a
+ball ``(centre, radius)`` (frame a's coordinates) holding its piece on body a, the T at
+which its distance was last computed, then that distance.
 """
 
 from __future__ import annotations
@@ -15,20 +16,41 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-BODY_WIDTH = 20
-"""Columns of ``bodies``: slots (2), geometry pairs (2), damper (4), T (12)."""
+STATE_WIDTH = 21
+"""Columns of the state: a body pair's slots (2), geometry pairs (2), damper (4), the
+number of body pairs, T (12); a geometry pair's ball (4), seen T (12), distance."""
 
-BODY_T = 8
-"""First column of T in a row of ``bodies``."""
+BODY_PAIRS = 8
+"""The column of a body pair's row holding the number of body pairs."""
 
-PIECE_WIDTH = 17
-"""Columns of ``pieces``: ball (4), T (12), the distance."""
+BODY_T = 9
+"""First column of T in a body pair's row."""
 
 PIECE_SEEN = 4
-"""First column of the seen T (then the distance) in a row of ``pieces``."""
+"""First column of the seen T (then the distance) in a geometry pair's row."""
 
 NORMAL_FROM_POINTS = 1e-4
 """Distance (m) above which the normal is taken from the witness points (``pair_row``)."""
+
+DONE_NEAR, DONE_FAR, NEEDS_DISTANCE = -1, -2, -3
+"""``pair_row``'s codes: row written, the distance below the influence distance; row
+written, at or beyond it; the distance is needed (``pair_row_from_points``)."""
+
+
+def new_state(n_bodies: int, n_pieces: int) -> np.ndarray:
+    """A zero state of ``n_bodies`` body pairs and ``n_pieces`` geometry pairs (their
+    distances never computed: no bound)."""
+    state = np.zeros((n_bodies + n_pieces, STATE_WIDTH))
+    state[:n_bodies, BODY_PAIRS] = n_bodies
+    state[n_bodies:, PIECE_SEEN + 12] = -np.inf
+    return state
+
+
+@njit(cache=True)
+def split(state):
+    """(bodies, pieces): the state's rows of the body pairs and of the geometry pairs."""
+    n = int(state[0, BODY_PAIRS])
+    return state[:n], state[n:]
 
 
 @njit(cache=True)
@@ -78,9 +100,10 @@ def _lowest_other(body, pieces, g, below):
 
 
 @njit(cache=True)
-def closest_bound(frame_H, bodies, pieces, k):
+def closest_bound(frame_H, state, k):
     """Body pair k's T ← its current one; returns (g, its lower bound) for its geometry
     pair of smallest lower bound (``lower_bound``)."""
+    bodies, pieces = split(state)
     body = bodies[k]
     _relative(frame_H, body)
     g, lowest = _lowest_other(body, pieces, -1, np.inf)
@@ -88,43 +111,55 @@ def closest_bound(frame_H, bodies, pieces, k):
 
 
 @njit(cache=True)
-def record(bodies, pieces, k, g, distance):
+def record(state, k, g, distance):
     """Geometry pair g of body pair k seen at ``distance`` at the body pair's T."""
+    bodies, pieces = split(state)
     pieces[g, PIECE_SEEN:PIECE_SEEN + 12] = bodies[k, BODY_T:]
     pieces[g, PIECE_SEEN + 12] = distance
 
 
-DONE_NEAR, DONE_FAR, NEEDS_DISTANCE = -1, -2, -3
-"""``pair_row``'s codes: row written, the distance below the influence distance; row
-written, at or beyond it; the distance is needed (``distance`` was NaN)."""
-
-
 @njit(cache=True)
-def pair_row(frame_H, frame_J, frame_v, frame_drift, bodies, pieces, k, g, distance,
-             point_a, point_b, normal, E, lower, upper):
+def pair_row(frame_H, frame_J, frame_v, frame_drift, state, k, g, distance, point_a,
+             point_b, normal, E, lower, upper):
     """Records geometry pair g of body pair k at ``distance`` at the current T (body k's
     T ← it; ``record``) and writes row k of (``E``, ``lower``, ``upper``) when no other
     geometry pair of the body pair can be closer (its lower bound is at least
     ``distance``); returns DONE_NEAR or DONE_FAR then, else the one of smallest lower
     bound (the row as it is).
 
-    A NaN ``distance`` is |point_b − point_a| when g's lower bound exceeds
-    NORMAL_FROM_POINTS (so that the shapes are apart); when it does not, nothing is
-    written and the return is NEEDS_DISTANCE.
-
     Beyond the damper's influence distance the row is 0 and its bounds (−inf, inf);
     within it E is ``distance_row``'s and the lower bound (−speed (d − margin) /
     (influence − margin) − ḋ) / dt − drift. The normal is the unit vector from
     ``point_a`` to ``point_b`` when ``distance > NORMAL_FROM_POINTS`` (coal's normal of
     separated shapes, to rounding; ``normal`` is not read then), else ``normal``."""
+    _relative(frame_H, split(state)[0][k])
+    return _row(frame_H, frame_J, frame_v, frame_drift, state, k, g, distance, point_a,
+                point_b, normal, E, lower, upper)
+
+
+@njit(cache=True)
+def pair_row_from_points(frame_H, frame_J, frame_v, frame_drift, state, k, g, point_a,
+                         point_b, E, lower, upper):
+    """``pair_row`` at the distance |point_b − point_a|, when g's lower bound exceeds
+    NORMAL_FROM_POINTS (the shapes are apart: that is their distance, to rounding); when
+    it does not, nothing is written and the return is NEEDS_DISTANCE."""
+    bodies, pieces = split(state)
     body = bodies[k]
     _relative(frame_H, body)
-    gap = np.sqrt(np.sum((point_b - point_a) ** 2))
-    if np.isnan(distance):
-        if lower_bound(body[BODY_T:], pieces[g]) <= NORMAL_FROM_POINTS:
-            return NEEDS_DISTANCE
-        distance = gap
-    record(bodies, pieces, k, g, distance)
+    if lower_bound(body[BODY_T:], pieces[g]) <= NORMAL_FROM_POINTS:
+        return NEEDS_DISTANCE
+    return _row(frame_H, frame_J, frame_v, frame_drift, state, k, g,
+                np.sqrt(np.sum((point_b - point_a) ** 2)), point_a, point_b, point_a, E,
+                lower, upper)
+
+
+@njit(cache=True)
+def _row(frame_H, frame_J, frame_v, frame_drift, state, k, g, distance, point_a, point_b,
+         normal, E, lower, upper):
+    """``pair_row`` once body k's T is current."""
+    bodies, pieces = split(state)
+    body = bodies[k]
+    record(state, k, g, distance)
     other, _ = _lowest_other(body, pieces, g, distance)
     if other >= 0:
         return other
@@ -135,7 +170,7 @@ def pair_row(frame_H, frame_J, frame_v, frame_drift, bodies, pieces, k, g, dista
         lower[k] = -np.inf
         return DONE_FAR
     if distance > NORMAL_FROM_POINTS:
-        normal = (point_b - point_a) / gap
+        normal = (point_b - point_a) / np.sqrt(np.sum((point_b - point_a) ** 2))
     rate, drift = distance_row(frame_H, frame_J, frame_v, frame_drift, int(body[0]),
                                int(body[1]), point_a, point_b, normal, E[k])
     lower[k] = (-speed * (distance - margin) / (influence - margin) - rate) / dt - drift

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.tasks._collision_kernels import (BODY_WIDTH, DONE_NEAR, NEEDS_DISTANCE,
-                                               NORMAL_FROM_POINTS, PIECE_SEEN, PIECE_WIDTH,
-                                               closest_bound, pair_row, record)
+from dynstack.tasks._collision_kernels import (DONE_NEAR, NEEDS_DISTANCE, NORMAL_FROM_POINTS,
+                                               closest_bound, new_state, pair_row,
+                                               pair_row_from_points, record)
 from dynstack.tasks._common import positive
 from dynstack.tasks.base import RowLayout, Task
 
@@ -80,12 +80,12 @@ class SelfCollisionAvoidance(Task):
         for request in self._geometry_data.distanceRequests:
             request.gjk_initial_guess = pin.hppfcl.GJKInitialGuess.CachedGuess  # last cycle's
             request.gjk_tolerance = GJK_TOLERANCE
-        self._bodies = np.zeros((len(pairs), BODY_WIDTH))  # _collision_kernels' state
-        for row, (a, b), group in zip(self._bodies, pairs, groups):
+        self._state = new_state(len(pairs), len(self._geometry.collisionPairs))
+        bodies, pieces = self._state[:len(pairs)], self._state[len(pairs):]  # (its layout:
+        # _collision_kernels)
+        for row, (a, b), group in zip(bodies, pairs, groups):
             row[:8] = (robot.frame_slot(a), robot.frame_slot(b), group[0], group[-1] + 1, *damper)
-        self._pieces = np.zeros((len(self._geometry.collisionPairs), PIECE_WIDTH))
-        self._pieces[:, :4] = _piece_balls(robot.model, self._geometry, pairs, groups)
-        self._pieces[:, PIECE_SEEN + 12] = -np.inf  # never computed: no bound
+        pieces[:, :4] = _piece_balls(robot.model, self._geometry, pairs, groups)
         self._influence = influence
         self._last = [group[0] for group in groups]
         self._near = [True] * len(pairs)
@@ -93,10 +93,10 @@ class SelfCollisionAvoidance(Task):
         self._spare_rows = (np.empty((len(pairs), robot.nv)), np.empty(len(pairs)),
                             np.empty(len(pairs)))
 
-    margin = property(lambda self: float(self._bodies[0, 4]), doc="the distance kept (m)")
-    influence = property(lambda self: float(self._bodies[0, 5]), doc="d_i (m)")
-    speed = property(lambda self: float(self._bodies[0, 6]), doc="ξ (m/s)")
-    dt = property(lambda self: float(self._bodies[0, 7]), doc="the control period (s)")
+    margin = property(lambda self: float(self._state[0, 4]), doc="the distance kept (m)")
+    influence = property(lambda self: float(self._state[0, 5]), doc="d_i (m)")
+    speed = property(lambda self: float(self._state[0, 6]), doc="ξ (m/s)")
+    dt = property(lambda self: float(self._state[0, 7]), doc="the control period (s)")
 
     def distances(self, robot) -> list[pin.DistanceResult]:
         """For each pair, coal's result for the closest of its geometry pairs at the
@@ -120,7 +120,7 @@ class SelfCollisionAvoidance(Task):
         H, J, v, drift = batch
         g = self._last[k]
         if not self._near[k]:
-            g, lowest = closest_bound(H, self._bodies, self._pieces, k)
+            g, lowest = closest_bound(H, self._state, k)
             if lowest >= cutoff:
                 E[k], lower[k], upper[k] = 0.0, -np.inf, np.inf
                 return None
@@ -129,9 +129,9 @@ class SelfCollisionAvoidance(Task):
                                          self._geometry_data)
             self._placed_for = H
         result = pin.computeDistance(self._geometry, self._geometry_data, g)
-        point_a = result.getNearestPoint1()
-        code = pair_row(H, J, v, drift, self._bodies, self._pieces, k, g, np.nan, point_a,
-                        result.getNearestPoint2(), point_a, E, lower, upper)
+        code = pair_row_from_points(H, J, v, drift, self._state, k, g,
+                                    result.getNearestPoint1(), result.getNearestPoint2(), E,
+                                    lower, upper)
         if code >= 0 or code == NEEDS_DISTANCE:
             g, result, code = self._settle(batch, k, g, result, E, lower, upper)
         self._last[k], self._near[k] = g, code == DONE_NEAR
@@ -141,18 +141,18 @@ class SelfCollisionAvoidance(Task):
         """(g, coal's result, ``pair_row``'s code) for pair k from geometry pair g's
         ``result``, with coal's distance (and, near contact, its normal), computing the
         geometry pairs that may be closer."""
-        bodies, pieces = self._bodies, self._pieces
+        state = self._state
         while True:
             distance = result.min_distance
             point_a = result.getNearestPoint1()
-            code = pair_row(*batch, bodies, pieces, k, g, distance, point_a,
+            code = pair_row(*batch, state, k, g, distance, point_a,
                             result.getNearestPoint2(),
                             point_a if distance > NORMAL_FROM_POINTS else result.normal,
                             E, lower, upper)
             if code < 0:
                 return g, result, code
             candidate = pin.computeDistance(self._geometry, self._geometry_data, code)
-            record(bodies, pieces, k, code, candidate.min_distance)
+            record(state, k, code, candidate.min_distance)
             if candidate.min_distance < distance:
                 g, result = code, candidate
 
