@@ -42,17 +42,22 @@ def bodies(robot):
     return robot.frames["right_hand"], robot.frames["chest"]
 
 
+@pytest.mark.parametrize("seen", [False, True], ids=["first call", "distance seen"])
 @pytest.mark.parametrize("radii", [RADII, (0.4, 0.6)], ids=["apart", "overlapping"])
-def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies, radii):
+def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies, radii, seen):
     """Apart, the normal is taken from the witness points; overlapping (a negative
-    distance), from coal."""
+    distance), from coal. At a first call the rows use coal's distance; once it has been
+    seen there, apart, the witness points' (``pair_row_from_points``)."""
     rng = np.random.default_rng(41)
     q, v = random_state(robot, rng)
     robot.update(q, v)
     reference = Reference(robot.model)
     task = SelfCollisionAvoidance(robot, [bodies], influence=10.0,
                                   geometry_model=spheres(robot, bodies, radii))
+    rows = task.compute(robot, {}, 0.0) if not seen else None
     result = task.distances(robot)[0]
+    if seen:
+        rows = task.compute(robot, {}, 0.0)
 
     def distance(qq):
         return (np.linalg.norm(centre(reference, qq, bodies[1], 1)
@@ -60,7 +65,6 @@ def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies, radii):
 
     assert (distance(q) > 0.0) == (radii == RADII)
     assert result.min_distance == pytest.approx(distance(q), abs=1e-9)
-    rows = task.compute(robot, {}, 0.0)
     rate = first_derivative(lambda s: distance(along(robot, q, v, s)))
     assert rows.E_qdd[0] @ v == pytest.approx(rate, rel=1e-5, abs=1e-7)
 
@@ -78,13 +82,17 @@ def test_sphere_distance_rate_and_drift_in_closed_form(robot, bodies, radii):
     assert rows.upper[0] == np.inf
 
 
-def test_mesh_distance_rate_by_finite_differences(robot, bodies):
+@pytest.mark.parametrize("seen", [False, True], ids=["first call", "distance seen"])
+def test_mesh_distance_rate_by_finite_differences(robot, bodies, seen):
     """Convex hulls of the URDF's collision meshes: ḋ = E v (the witness points move
-    along the hulls' faces; d is differentiable away from the hulls' edges)."""
+    along the hulls' faces; d is differentiable away from the hulls' edges), from coal's
+    distance and from the witness points' (a second call)."""
     rng = np.random.default_rng(42)
     q, v = random_state(robot, rng)
     robot.update(q, v)
     task = SelfCollisionAvoidance(robot, [bodies], influence=10.0)
+    if seen:
+        task.distances(robot)
     rows = task.compute(robot, {}, 0.0)
 
     def distance(s):
