@@ -16,6 +16,9 @@ GJK_TOLERANCE = 1e-9
 thousands of vertices, g1's: ḋ = E v was then 10 % off its finite differences)."""
 
 
+_INF = float("inf")
+
+
 class SelfCollisionAvoidance(Task):
     """Keep pairs of bodies at least ``margin`` apart (Faverjon & Tournassoud's velocity
     damper, written on q̈), from the distances of their collision geometries.
@@ -107,8 +110,9 @@ class SelfCollisionAvoidance(Task):
 
     def _closest(self, robot, batch, k: int, cutoff: float, E, lower, upper):
         """Coal's result for pair k's closest geometry pair, with row k of (``E``,
-        ``lower``, ``upper``) ← its row (``pair_row``); None and a row of 0 in (−inf, inf)
-        when no geometry pair can be closer than ``cutoff``.
+        ``lower``, ``upper``) ← its row (``pair_row``); None and row k's bounds ← (−inf,
+        inf) when no geometry pair can be closer than ``cutoff`` (``E``'s row, zero in a
+        cycle's block, as it is).
 
         The geometry pair found closest last time is computed first (or, when that one was
         beyond the influence distance, the one of smallest lower bound, if below
@@ -122,7 +126,7 @@ class SelfCollisionAvoidance(Task):
         if not self._near[k]:
             g, lowest = closest_bound(H, self._state, k)
             if lowest >= cutoff:
-                E[k], lower[k], upper[k] = 0.0, -np.inf, np.inf
+                lower[k], upper[k] = -_INF, _INF
                 return None
         if self._placed_for is not H:  # Robot.frame_batch: new arrays at every update
             pin.updateGeometryPlacements(robot.model, robot.data, self._geometry,
