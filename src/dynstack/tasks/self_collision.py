@@ -49,6 +49,12 @@ class SelfCollisionAvoidance(Task):
     another only while its bound is below the smallest distance computed, so the result
     is that of computing every pair; a pair whose bounds all exceed d_i costs no
     distance (its cost: docs/benchmarks.md, the bench's task rows of one more level).
+    When that bound shows the computed pair apart, d is |p_b − p_a| (the same to
+    rounding), so a cycle reads only the witness points from coal; the numba kernels
+    keep their state in one array, so that each call passes few arguments. The hulls
+    are exact (qhull's): GJK climbs a hull's neighbours and visits a few vertices
+    however many it has, so simplified hulls (inflated by their deviation, to stay
+    conservative) would cost accuracy for no speed.
 
     Args:
         robot: the Robot (``urdf_path`` and ``package_dirs`` give its collision
