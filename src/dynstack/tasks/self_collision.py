@@ -5,14 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from dynstack.tasks._collision_kernels import (NORMAL_FROM_POINTS, SEEN_WIDTH, closest_bound,
-                                               pair_row)
+from dynstack.tasks._collision_kernels import (DONE_NEAR, NEEDS_DISTANCE, NORMAL_FROM_POINTS,
+                                               closest_bound, new_state, pair_row,
+                                               pair_row_from_points, record)
 from dynstack.tasks._common import positive
 from dynstack.tasks.base import RowLayout, Task
 
 GJK_TOLERANCE = 1e-9
 """coal's GJK tolerance for the distances (its default, 1e-6, stops early on hulls of
 thousands of vertices, g1's: ḋ = E v was then 10 % off its finite differences)."""
+
+
+_INF = float("inf")
 
 
 class SelfCollisionAvoidance(Task):
@@ -45,6 +49,12 @@ class SelfCollisionAvoidance(Task):
     another only while its bound is below the smallest distance computed, so the result
     is that of computing every pair; a pair whose bounds all exceed d_i costs no
     distance (its cost: docs/benchmarks.md, the bench's task rows of one more level).
+    When that bound shows the computed pair apart, d is |p_b − p_a| (the same to
+    rounding), so a cycle reads only the witness points from coal; the numba kernels
+    keep their state in one array, so that each call passes few arguments. The hulls
+    are exact (qhull's): GJK climbs a hull's neighbours and visits a few vertices
+    however many it has, so simplified hulls (inflated by their deviation, to stay
+    conservative) would cost accuracy for no speed.
 
     Args:
         robot: the Robot (``urdf_path`` and ``package_dirs`` give its collision
@@ -71,8 +81,7 @@ class SelfCollisionAvoidance(Task):
         margin, influence = positive("margin", margin), positive("influence", influence)
         if influence <= margin:
             raise ValueError(f"influence ({influence}) must exceed margin ({margin})")
-        self._damper = np.array([margin, influence, positive("speed", speed),
-                                 positive("dt", dt)])
+        damper = (margin, influence, positive("speed", speed), positive("dt", dt))
         self.pairs = pairs
         source = geometry_model if geometry_model is not None else _collision_model(robot)
         self._geometry, groups = _pair_geometry(robot, source, pairs)
@@ -80,69 +89,82 @@ class SelfCollisionAvoidance(Task):
         for request in self._geometry_data.distanceRequests:
             request.gjk_initial_guess = pin.hppfcl.GJKInitialGuess.CachedGuess  # last cycle's
             request.gjk_tolerance = GJK_TOLERANCE
-        self._pairs = [np.array([robot.frame_slot(a), robot.frame_slot(b), group[0],
-                                 group[-1] + 1]) for (a, b), group in zip(pairs, groups)]
-        self._balls = _piece_balls(robot.model, self._geometry, pairs, groups)
-        self._seen = np.zeros((len(self._geometry.collisionPairs), SEEN_WIDTH))
-        self._seen[:, -1] = -np.inf  # never computed: no bound
-        self._relative = np.empty(SEEN_WIDTH - 1)
+        self._state = new_state(len(pairs), len(self._geometry.collisionPairs))
+        bodies, pieces = self._state[:len(pairs)], self._state[len(pairs):]  # (its layout:
+        # _collision_kernels)
+        for row, (a, b), group in zip(bodies, pairs, groups):
+            row[:8] = (robot.frame_slot(a), robot.frame_slot(b), group[0], group[-1] + 1, *damper)
+        pieces[:, :4] = _piece_balls(robot.model, self._geometry, pairs, groups)
+        self._influence = influence
         self._last = [group[0] for group in groups]
         self._near = [True] * len(pairs)
         self._placed_for = None
         self._spare_rows = (np.empty((len(pairs), robot.nv)), np.empty(len(pairs)),
                             np.empty(len(pairs)))
-        self._no_normal = np.zeros(3)
 
-    margin = property(lambda self: float(self._damper[0]), doc="the distance kept (m)")
-    influence = property(lambda self: float(self._damper[1]), doc="d_i (m)")
-    speed = property(lambda self: float(self._damper[2]), doc="ξ (m/s)")
-    dt = property(lambda self: float(self._damper[3]), doc="the control period (s)")
+    margin = property(lambda self: float(self._state[0, 4]), doc="the distance kept (m)")
+    influence = property(lambda self: float(self._state[0, 5]), doc="d_i (m)")
+    speed = property(lambda self: float(self._state[0, 6]), doc="ξ (m/s)")
+    dt = property(lambda self: float(self._state[0, 7]), doc="the control period (s)")
 
     def distances(self, robot) -> list[pin.DistanceResult]:
         """For each pair, coal's result for the closest of its geometry pairs at the
         robot's last update (min_distance, nearest points, normal from a to b)."""
-        return [self._closest(robot, k, np.inf, *self._spare_rows)
+        batch = robot.frame_batch()
+        return [self._closest(robot, batch, k, np.inf, *self._spare_rows)
                 for k in range(len(self.pairs))]
 
-    def _closest(self, robot, k: int, cutoff: float, E, lower, upper):
+    def _closest(self, robot, batch, k: int, cutoff: float, E, lower, upper):
         """Coal's result for pair k's closest geometry pair, with row k of (``E``,
-        ``lower``, ``upper``) ← its row (``pair_row``); None and a row of 0 in (−inf, inf)
-        when no geometry pair can be closer than ``cutoff``.
+        ``lower``, ``upper``) ← its row (``pair_row``); None and row k's bounds ← (−inf,
+        inf) when no geometry pair can be closer than ``cutoff`` (``E``'s row, zero in a
+        cycle's block, as it is).
 
         The geometry pair found closest last time is computed first (or, when that one was
-        beyond ``cutoff``, the one of smallest lower bound, if below it); another one is
-        computed only while its lower bound (``_collision_kernels``: its last computed
-        distance less how far its piece has moved since) is below the smallest distance
-        computed: the result is that of computing them all."""
-        H, J, v, drift = robot.frame_batch()
-        pair, balls, seen, relative = self._pairs[k], self._balls, self._seen, self._relative
+        beyond the influence distance, the one of smallest lower bound, if below
+        ``cutoff``); another one is computed only while its lower bound
+        (``_collision_kernels``: its last computed distance less how far its piece has
+        moved since) is below the smallest distance computed: the result is that of
+        computing them all. As a rule the distance is the witness points' (``pair_row``:
+        two reads of coal's result), and :meth:`_settle` finishes the other cases."""
+        H, J, v, drift = batch
         g = self._last[k]
         if not self._near[k]:
-            g, lowest = closest_bound(H, pair, balls, seen, relative)
+            g, lowest = closest_bound(H, self._state, k)
             if lowest >= cutoff:
-                E[k], lower[k], upper[k] = 0.0, -np.inf, np.inf
+                lower[k], upper[k] = -_INF, _INF
                 return None
         if self._placed_for is not H:  # Robot.frame_batch: new arrays at every update
             pin.updateGeometryPlacements(robot.model, robot.data, self._geometry,
                                          self._geometry_data)
             self._placed_for = H
         result = pin.computeDistance(self._geometry, self._geometry_data, g)
+        code = pair_row_from_points(H, J, v, drift, self._state, k, g,
+                                    result.getNearestPoint1(), result.getNearestPoint2(), E,
+                                    lower, upper)
+        if code >= 0 or code == NEEDS_DISTANCE:
+            g, result, code = self._settle(batch, k, g, result, E, lower, upper)
+        self._last[k], self._near[k] = g, code == DONE_NEAR
+        return result
+
+    def _settle(self, batch, k: int, g: int, result, E, lower, upper):
+        """(g, coal's result, ``pair_row``'s code) for pair k from geometry pair g's
+        ``result``, with coal's distance (and, near contact, its normal), computing the
+        geometry pairs that may be closer."""
+        state = self._state
         while True:
             distance = result.min_distance
-            other = pair_row(H, J, v, drift, pair, balls, seen, relative, g, distance,
-                             result.getNearestPoint1(), result.getNearestPoint2(),
-                             self._no_normal if distance > NORMAL_FROM_POINTS
-                             else result.normal, self._damper, E, lower, upper, k)
-            if other < 0:
-                break
-            candidate = pin.computeDistance(self._geometry, self._geometry_data, other)
-            seen[other, :-1] = relative
-            seen[other, -1] = candidate.min_distance
+            point_a = result.getNearestPoint1()
+            code = pair_row(*batch, state, k, g, distance, point_a,
+                            result.getNearestPoint2(),
+                            point_a if distance > NORMAL_FROM_POINTS else result.normal,
+                            E, lower, upper)
+            if code < 0:
+                return g, result, code
+            candidate = pin.computeDistance(self._geometry, self._geometry_data, code)
+            record(state, k, code, candidate.min_distance)
             if candidate.min_distance < distance:
-                g, result = other, candidate
-        self._last[k] = g
-        self._near[k] = result.min_distance < cutoff
-        return result
+                g, result = code, candidate
 
     def error(self, robot, t: float) -> np.ndarray:
         """(n_pairs,) the distance of each pair minus the margin (negative: too close)."""
@@ -152,8 +174,9 @@ class SelfCollisionAvoidance(Task):
         return RowLayout(len(self.pairs))
 
     def write_rows(self, robot, contacts, t: float, block) -> None:
+        batch, E, lower, upper = robot.frame_batch(), block.E_qdd, block.lower, block.upper
         for k in range(len(self.pairs)):
-            self._closest(robot, k, self._damper[1], block.E_qdd, block.lower, block.upper)
+            self._closest(robot, batch, k, self._influence, E, lower, upper)
 
 
 def _collision_model(robot) -> pin.GeometryModel:
