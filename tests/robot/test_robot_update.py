@@ -192,6 +192,24 @@ def test_cached_quantities_do_not_alias_the_next_update(robots, by_pinocchio):
         robot._joint_views = views
 
 
+def test_a_placement_changed_by_its_caller_changes_nothing_of_the_robots(robots):
+    """``placement`` is a copy: a target made by shifting it in place (what a user does
+    to build a reference) leaves the robot's placement, its homogeneous matrix and its
+    frame batch as Pinocchio computes them."""
+    robot = robots("talos")
+    frame = robot.frames["left_hand"]
+    robot.update(*random_state(robot, np.random.default_rng(14)))
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q)
+    expected = data.oMf[robot.model.getFrameId(frame)].homogeneous
+    target = robot.placement(frame)
+    target.translation[2] += 0.05
+    np.testing.assert_allclose(robot.placement(frame).homogeneous, expected, atol=1e-12)
+    np.testing.assert_allclose(robot.frame_motion(frame)[0], expected, atol=1e-12)
+    np.testing.assert_allclose(robot.frame_batch()[0][robot.frame_slot(frame)], expected,
+                               atol=1e-12)
+
+
 def test_update_validates_its_arguments(robots):
     robot = robots("talos")
     q, v = robot.q_ref.copy(), np.zeros(robot.nv)

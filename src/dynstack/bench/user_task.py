@@ -62,7 +62,7 @@ def make_controller(robot, variant: str) -> Controller:
     controller.push_level("com", ComTask(robot, reference=robot.com.copy(), kp=30.0))
     hands = []
     for side, dz in (("left_hand", 0.05), ("right_hand", -0.03)):
-        target = robot.placement(frames[side]).copy()  # the robot's own, not to mutate
+        target = robot.placement(frames[side])
         target.translation[2] += dz
         hands.append(SE3Task(robot, frames[side], reference=target, kp=50.0,
                              mask=(1, 1, 1, 0, 0, 0)))

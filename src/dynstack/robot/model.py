@@ -279,8 +279,9 @@ class Robot:
         return list(self._frame_cache)
 
     def placement(self, frame: str) -> pin.SE3:
-        """World placement of ``frame`` (do not mutate the returned object)."""
-        return self._frame(frame).placement
+        """World placement of ``frame``: a copy, which its caller may change (a target
+        made by shifting it moves nothing of the robot's, nor what another task reads)."""
+        return self._frame(frame).placement.copy()
 
     def jacobian(self, frame: str) -> np.ndarray:
         """(6, nv) LOCAL_WORLD_ALIGNED Jacobian of ``frame``, rows (linear, angular)."""
