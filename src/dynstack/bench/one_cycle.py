@@ -79,10 +79,15 @@ def _stack_run(cycles: int, source: Path | None) -> dict:
     dynstack in ``source`` (None: this one), in a fresh process."""
     command = [sys.executable, str(Path(__file__).with_name("user_task.py")), "--variant",
                "builtin", "--cycles", str(cycles)]
-    if source is None:
-        return json_from_child(command, "built-in stack (this code)")
-    return json_from_child(command, f"built-in stack ({BASELINE_COMMIT})",
-                           pythonpath=str(source))
+    return json_on(command, "built-in stack", source)
+
+
+def json_on(command: list[str], what: str, source: Path | None) -> dict:
+    """The JSON that ``command`` prints, run in a fresh process on the dynstack in
+    ``source`` (None: this one); a failure names ``what`` and the version."""
+    version = "this code" if source is None else BASELINE_COMMIT
+    return json_from_child(command, f"{what} ({version})",
+                           pythonpath=None if source is None else str(source))
 
 
 def baseline_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict | None:

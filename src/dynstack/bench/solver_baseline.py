@@ -13,8 +13,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from dynstack.bench.common import json_from_child
-from dynstack.bench.one_cycle import BASELINE_COMMIT, baseline_source
+from dynstack.bench.one_cycle import BASELINE_COMMIT, baseline_source, json_on
 from dynstack.bench.replay_problems import save_problems
 
 PAIRS = 5
@@ -31,10 +30,7 @@ max(1, the baseline's norm)."""
 def _replay(path: Path, rounds: int, source: Path | None) -> dict:
     command = [sys.executable, str(Path(__file__).with_name("replay_problems.py")), str(path),
                "--rounds", str(rounds)]
-    if source is None:
-        return json_from_child(command, "replayed problems (this code)")
-    return json_from_child(command, f"replayed problems ({BASELINE_COMMIT})",
-                           pythonpath=str(source))
+    return json_on(command, "replayed problems", source)
 
 
 def largest_violation_difference(this: list[list[float]], baseline: list[list[float]]) -> float:
