@@ -149,8 +149,14 @@ def pair_row_from_points(frame_H, frame_J, frame_v, frame_drift, state, k, g, po
     if lower_bound(body[BODY_T:], pieces[g]) <= NORMAL_FROM_POINTS:
         return NEEDS_DISTANCE
     return _row(frame_H, frame_J, frame_v, frame_drift, state, k, g,
-                np.sqrt(np.sum((point_b - point_a) ** 2)), point_a, point_b, point_a, E,
-                lower, upper)
+                _gap(point_a, point_b), point_a, point_b, point_a, E, lower, upper)
+
+
+@njit(cache=True)
+def _gap(point_a, point_b):
+    """|point_b − point_a|."""
+    return np.sqrt((point_b[0] - point_a[0]) ** 2 + (point_b[1] - point_a[1]) ** 2
+                   + (point_b[2] - point_a[2]) ** 2)
 
 
 @njit(cache=True)
@@ -169,10 +175,13 @@ def _row(frame_H, frame_J, frame_v, frame_drift, state, k, g, distance, point_a,
         E[k, :] = 0.0
         lower[k] = -np.inf
         return DONE_FAR
+    n = (normal[0], normal[1], normal[2])
     if distance > NORMAL_FROM_POINTS:
-        normal = (point_b - point_a) / np.sqrt(np.sum((point_b - point_a) ** 2))
+        gap = _gap(point_a, point_b)
+        n = ((point_b[0] - point_a[0]) / gap, (point_b[1] - point_a[1]) / gap,
+             (point_b[2] - point_a[2]) / gap)
     rate, drift = distance_row(frame_H, frame_J, frame_v, frame_drift, int(body[0]),
-                               int(body[1]), point_a, point_b, normal, E[k])
+                               int(body[1]), point_a, point_b, n, E[k])
     lower[k] = (-speed * (distance - margin) / (influence - margin) - rate) / dt - drift
     return DONE_NEAR
 
@@ -182,32 +191,40 @@ def distance_row(frame_H, frame_J, frame_v, frame_drift, slot_a, slot_b, point_a
                  normal, row):
     """row ← E = row_b − row_a with row_x = nᵀ J_lin + (r × n)ᵀ J_ang at the witness point
     p_x of the body of frame row ``slot_x`` (r = p_x − o_x), and returns (ḋ = E q̇, the
-    drift nᵀ(p̈_b − p̈_a) at q̈ = 0): the formulas of ``SelfCollisionAvoidance``."""
-    rate, accel = 0.0, 0.0
-    row[:] = 0.0
-    for slot, point, sign in ((slot_a, point_a, -1.0), (slot_b, point_b, 1.0)):
-        H = frame_H[slot]
-        lever = np.empty(3)
-        for i in range(3):
-            lever[i] = point[i] - H[i, 3]
-        moment = np.empty(3)
-        moment[0] = lever[1] * normal[2] - lever[2] * normal[1]
-        moment[1] = lever[2] * normal[0] - lever[0] * normal[2]
-        moment[2] = lever[0] * normal[1] - lever[1] * normal[0]
-        J = frame_J[slot]
-        for k in range(J.shape[1]):
-            row[k] += sign * (normal[0] * J[0, k] + normal[1] * J[1, k] + normal[2] * J[2, k]
-                              + moment[0] * J[3, k] + moment[1] * J[4, k]
-                              + moment[2] * J[5, k])
-        v, a = frame_v[slot], frame_drift[slot]
-        w0, w1, w2 = v[3], v[4], v[5]
-        # ω × (ω × r)
-        c0, c1, c2 = w1 * lever[2] - w2 * lever[1], w2 * lever[0] - w0 * lever[2], w0 * lever[1] - w1 * lever[0]
-        centripetal = (normal[0] * (w1 * c2 - w2 * c1) + normal[1] * (w2 * c0 - w0 * c2)
-                       + normal[2] * (w0 * c1 - w1 * c0))
-        rate += sign * (normal[0] * v[0] + normal[1] * v[1] + normal[2] * v[2]
-                        + moment[0] * w0 + moment[1] * w1 + moment[2] * w2)
-        accel += sign * (normal[0] * a[0] + normal[1] * a[1] + normal[2] * a[2]
-                         + moment[0] * a[3] + moment[1] * a[4] + moment[2] * a[5]
-                         + centripetal)
-    return rate, accel
+    drift nᵀ(p̈_b − p̈_a) at q̈ = 0): the formulas of ``SelfCollisionAvoidance``. The
+    unit normal n is a tuple of 3 floats (scalars throughout: no allocation)."""
+    lever_a, moment_a = _lever_moment(frame_H[slot_a], point_a, normal)
+    lever_b, moment_b = _lever_moment(frame_H[slot_b], point_b, normal)
+    Ja, Jb = frame_J[slot_a], frame_J[slot_b]
+    for k in range(Ja.shape[1]):
+        row[k] = -_along(Ja[:, k], normal, moment_a) + _along(Jb[:, k], normal, moment_b)
+    rate_a, accel_a = _point_motion(frame_v[slot_a], frame_drift[slot_a], lever_a, moment_a,
+                                    normal)
+    rate_b, accel_b = _point_motion(frame_v[slot_b], frame_drift[slot_b], lever_b, moment_b,
+                                    normal)
+    return -rate_a + rate_b, -accel_a + accel_b
+
+
+@njit(cache=True)
+def _lever_moment(H, point, n):
+    """(r, r × n) for the point and the frame of placement H (r = point − origin)."""
+    r = (point[0] - H[0, 3], point[1] - H[1, 3], point[2] - H[2, 3])
+    return r, (r[1] * n[2] - r[2] * n[1], r[2] * n[0] - r[0] * n[2], r[0] * n[1] - r[1] * n[0])
+
+
+@njit(cache=True)
+def _along(twist, n, moment):
+    """nᵀ twist_lin + momentᵀ twist_ang of a 6-vector (a column of J, a velocity, ...)."""
+    return (n[0] * twist[0] + n[1] * twist[1] + n[2] * twist[2]
+            + moment[0] * twist[3] + moment[1] * twist[4] + moment[2] * twist[5])
+
+
+@njit(cache=True)
+def _point_motion(v, drift, r, moment, n):
+    """(nᵀ ṗ, nᵀ p̈ at q̈ = 0) of a point at lever r of a frame of velocity v and drift:
+    the drift's nᵀ a + (r × n)ᵀ α plus the centripetal nᵀ (ω × (ω × r))."""
+    w0, w1, w2 = v[3], v[4], v[5]
+    c0, c1, c2 = w1 * r[2] - w2 * r[1], w2 * r[0] - w0 * r[2], w0 * r[1] - w1 * r[0]
+    centripetal = (n[0] * (w1 * c2 - w2 * c1) + n[1] * (w2 * c0 - w0 * c2)
+                   + n[2] * (w0 * c1 - w1 * c0))
+    return _along(v, n, moment), _along(drift, n, moment) + centripetal
