@@ -5,7 +5,7 @@
                           [--sim rigid|mujoco]   # mujoco: the torques drive MuJoCo
                           [--steps N --stride L --lateral L --turn DEG]   # walk only
                           [--push FORCE,DIRECTION,START,DURATION]   # mujoco only
-                          [--support scenario|ankle|sole] [--stack paper|hip]
+                          [--support scenario|ankle|sole] [--stack paper|hip|hip_arms]
                           [--effort-scale X] [--f-min N]   # efforts × X, corner forces ≥ N
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
@@ -174,8 +174,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--support", choices=("scenario", "ankle", "sole"), default="scenario",
                      help="the sole contacts: the scenario's, the ankle rectangles or the "
                      "full soles (docs/robustness.md)")
-    run.add_argument("--stack", choices=("paper", "hip"), default="paper",
-                     help="hip: add the hip strategy level (docs/robustness.md)")
+    run.add_argument("--stack", choices=("paper", "hip", "hip_arms"), default="paper",
+                     help="hip: add the hip strategy level; hip_arms: that, the hands "
+                     "below the COM and the angular momentum damped (docs/robustness.md)")
     run.add_argument("--effort-scale", type=_positive("effort-scale", unit=""), default=1.0,
                      help="every actuator's effort × this, in the controller's torque "
                      "limits and MuJoCo's motors (docs/robustness.md)")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dynstack.sweep import Variation
-from dynstack.sweep.run_one import HIP_LEVEL, build_run
+from dynstack.sweep.run_one import HIP_ANGULAR_LEVEL, HIP_LEVEL, build_run
 
 
 def _contact_extent(contact):
@@ -32,6 +32,34 @@ def test_hip_stack_damps_the_linear_momentum_below_the_joint_limits():
     robot = hip.robot
     # its linear rows are the COM Jacobian times the mass (h_lin = m ċ)
     assert task.centroidal_matrix(robot)[:3] == pytest.approx(robot.mass * robot.J_com, abs=1e-9)
+
+
+def test_hip_arms_stack_frees_the_arms_and_damps_the_angular_momentum():
+    hip, *_ = build_run(Variation(stack="hip"))
+    arms, *_ = build_run(Variation(stack="hip_arms"))
+    names = arms.controller.stack.names
+    # the hip level where the hip stack has it; the hands below the COM and the waist,
+    # after the angular level, right above the damping level
+    expected = [n for n in hip.controller.stack.names if n not in ("right_hand", "left_hand")]
+    expected[expected.index("damping"):expected.index("damping")] = [
+        HIP_ANGULAR_LEVEL, "right_hand", "left_hand"]
+    assert names == expected
+    for hand in ("right_hand", "left_hand"):
+        assert ([t.name for t in arms.controller.stack[hand].tasks]
+                == [t.name for t in hip.controller.stack[hand].tasks])
+    (task,) = arms.controller.stack[HIP_ANGULAR_LEVEL].tasks
+    robot = arms.robot
+    # its rows are the angular part of the centroidal momentum matrix, about x and y: the
+    # same as Pinocchio's (computed about the COM, world axes)
+    import pinocchio as pin
+    data = robot.model.createData()
+    pin.ccrba(robot.model, data, robot.q_ref, np.zeros(robot.nv))
+    assert task.centroidal_matrix(robot)[3:5] == pytest.approx(np.asarray(data.Ag)[3:5],
+                                                               abs=1e-8)
+    late, *_ = build_run(Variation(stack="hip_arms", push_start=1.0))
+    assert late.controller.stack.names.index("right_hand") < late.controller.stack.names.index("com")
+    late.on_cycle(0.5)
+    assert late.controller.stack.names == expected
 
 
 def test_model_error_gains_and_friction():

@@ -5,7 +5,7 @@
                    [--robot NAME] [--duration S] [--workers N | --address ADDR]
                    [--mass-scale LIST] [--friction LIST] [--gain-scale LIST]
                    [--effort-scale LIST] [--f-min LIST]
-                   [--support scenario,ankle,sole] [--stack paper,hip]
+                   [--support scenario,ankle,sole] [--stack paper,hip,hip_arms]
                    [--sample N [--seed S]] [--bisect STEPS] --out results.parquet
 
 A LIST or range is ``START:STOP:STEP`` (STOP included), ``A,B,C`` or one number; push

@@ -21,9 +21,11 @@ which a rerun recognises a finished run, :meth:`Variation.key`):
   corner keeps a load), 0 = the scenario's;
 * ``support``: ``"scenario"`` (as the scenario has them), ``"ankle"`` (the waist
   scenario's 5 cm × 3 cm rectangles under the ankles) or ``"sole"`` (the full soles);
-* ``stack``: ``"paper"`` (the scenario's) or ``"hip"`` (a hip strategy added 0.5 s before
+* ``stack``: ``"paper"`` (the scenario's), ``"hip"`` (a hip strategy added 0.5 s before
   the push: a level that damps the horizontal linear momentum, above the task levels,
-  :mod:`dynstack.sweep.run_one`).
+  :mod:`dynstack.sweep.run_one`) or ``"hip_arms"`` (the same, with the hands' levels
+  moved below the COM and the waist, and the horizontal angular momentum damped below
+  them).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 SUPPORTS = ("scenario", "ankle", "sole")
-STACKS = ("paper", "hip")
+STACKS = ("paper", "hip", "hip_arms")
 
 
 @dataclass(frozen=True, eq=False)

@@ -49,6 +49,10 @@ from dynstack.sweep.survival import fallen, verdict
 #: 1/s, the hip strategy's damping of the horizontal linear momentum (ḣ = −kd h).
 HIP_KD = 10.0
 HIP_LEVEL = "hip_strategy"
+#: 1/s, the ``hip_arms`` stack's damping of the angular momentum about the horizontal axes
+HIP_ANGULAR_KD = 5.0
+HIP_ANGULAR_LEVEL = "hip_angular"
+HAND_LEVELS = ("right_hand", "left_hand")
 #: s, how long before the push the hip level and the pressure margin come (the scenario
 #: is then at rest)
 LEAD = 0.5
@@ -129,6 +133,33 @@ def _insert_hip_level(scenario) -> None:
         controller.insert_level(HIP_LEVEL, task, after=after)
 
 
+def _insert_arms_levels(scenario) -> None:
+    """The ``hip_arms`` stack, after :func:`_insert_hip_level`: a level that damps the
+    angular momentum about the horizontal axes (:class:`MomentumTask`, angular x, y,
+    reference 0, kd HIP_ANGULAR_KD), then the hands' levels, moved there from above the
+    COM, all three right above the ``damping`` level (at the end of the stack without
+    one). The arms are then free for the levels above (the hip level, the COM, the waist)
+    to swing, and the angular momentum the hip level spends is brought back to 0 below
+    them, before the posture."""
+    from dynstack.tasks.momentum import MomentumTask
+    controller = scenario.controller
+    task = MomentumTask(scenario.robot, kd=HIP_ANGULAR_KD, mask=(0, 0, 0, 1, 1, 0),
+                        name=HIP_ANGULAR_LEVEL)
+    levels = [(HIP_ANGULAR_LEVEL, task)]
+    levels += [(name, controller.remove_level(name).tasks) for name in HAND_LEVELS
+               if name in controller.stack.names]
+    for name, tasks in levels:
+        if "damping" in controller.stack.names:
+            controller.insert_level(name, tasks, before="damping")
+        else:
+            controller.push_level(name, tasks)
+
+
+def _insert_hip_arms_levels(scenario) -> None:
+    _insert_hip_level(scenario)
+    _insert_arms_levels(scenario)
+
+
 def _from_time(scenario, start: float, change) -> None:
     """Call ``change(scenario)`` once, at ``start`` s: at once when ``start`` ≤ 0, else
     after the scenario's own ``on_cycle`` of the first cycle at or after it."""
@@ -165,9 +196,9 @@ def adapt_scenario(scenario, support: str = "scenario", stack: str = "paper",
                    gain_scale: float = 1.0, push_start: float = 0.0,
                    f_min: float = 0.0) -> None:
     """Apply a variation's support, stack, gains and pressure margin to a built scenario
-    (module :mod:`dynstack.sweep.grid`). The hip level (:func:`_insert_hip_level`) and
-    ``f_min`` on the contacts active then (:func:`_set_pressure_margin`) come LEAD s
-    before ``push_start`` (at once when that is before t = 0): the hip level holds the
+    (module :mod:`dynstack.sweep.grid`). The hip level (:func:`_insert_hip_level`; for
+    ``hip_arms`` with :func:`_insert_arms_levels`) and ``f_min`` on the contacts active
+    then (:func:`_set_pressure_margin`) come LEAD s before ``push_start`` (at once when that is before t = 0): the hip level holds the
     COM still, and a loaded corner cannot be released, so neither may act while the
     scenario still moves its COM or lifts a foot. ValueError on an unknown support or
     stack, or a negative f_min."""
@@ -179,8 +210,9 @@ def adapt_scenario(scenario, support: str = "scenario", stack: str = "paper",
         raise ValueError(f"f_min must be a number of newtons >= 0, got {f_min!r}")
     if support != "scenario":
         _set_support(scenario, support)
-    if stack == "hip":
-        _from_time(scenario, push_start - LEAD, _insert_hip_level)
+    if stack != "paper":
+        _from_time(scenario, push_start - LEAD,
+                   _insert_hip_level if stack == "hip" else _insert_hip_arms_levels)
     if f_min > 0:
         _from_time(scenario, push_start - LEAD,
                    lambda scenario: _set_pressure_margin(scenario, f_min))
