@@ -156,6 +156,7 @@ def _insert_arms_levels(scenario) -> None:
 
 
 def _insert_hip_arms_levels(scenario) -> None:
+    """The ``hip_arms`` stack: :func:`_insert_hip_level`, then :func:`_insert_arms_levels`."""
     _insert_hip_level(scenario)
     _insert_arms_levels(scenario)
 
@@ -198,10 +199,10 @@ def adapt_scenario(scenario, support: str = "scenario", stack: str = "paper",
     """Apply a variation's support, stack, gains and pressure margin to a built scenario
     (module :mod:`dynstack.sweep.grid`). The hip level (:func:`_insert_hip_level`; for
     ``hip_arms`` with :func:`_insert_arms_levels`) and ``f_min`` on the contacts active
-    then (:func:`_set_pressure_margin`) come LEAD s before ``push_start`` (at once when that is before t = 0): the hip level holds the
-    COM still, and a loaded corner cannot be released, so neither may act while the
-    scenario still moves its COM or lifts a foot. ValueError on an unknown support or
-    stack, or a negative f_min."""
+    then (:func:`_set_pressure_margin`) come LEAD s before ``push_start`` (at once when
+    that is before t = 0): the hip level holds the COM still, and a loaded corner cannot
+    be released, so neither may act while the scenario still moves its COM or lifts a
+    foot. ValueError on an unknown support or stack, or a negative f_min."""
     if support not in SUPPORTS:
         raise ValueError(f"support must be one of {SUPPORTS}, got {support!r}")
     if stack not in STACKS:
