@@ -57,7 +57,8 @@ def test_hip_arms_stack_frees_the_arms_and_damps_the_angular_momentum():
     assert task.centroidal_matrix(robot)[3:5] == pytest.approx(np.asarray(data.Ag)[3:5],
                                                                abs=1e-8)
     late, *_ = build_run(Variation(stack="hip_arms", push_start=1.0))
-    assert late.controller.stack.names.index("right_hand") < late.controller.stack.names.index("com")
+    before = late.controller.stack.names
+    assert before.index("right_hand") < before.index("com")
     late.on_cycle(0.5)
     assert late.controller.stack.names == expected
 
