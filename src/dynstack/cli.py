@@ -7,6 +7,7 @@
                           [--push FORCE,DIRECTION,START,DURATION]   # mujoco only
                           [--support scenario|ankle|sole] [--stack paper|hip|hip_arms]
                           [--effort-scale X] [--f-min N]   # efforts × X, corner forces ≥ N
+                          [--gain-scale X]   # every task's kp × X, kd × √X
     dynstack compare SCENARIO [--formulations red,hqp,pinv] ... [--out DIR]
     dynstack demo [--out out]            # compare waist into out/
     dynstack report RUN_DIR [--no-replay]  # RUN_DIR/index.html and the 3D replays
@@ -183,6 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--f-min", type=_finite("f-min"), default=0.0,
                      help="N, each contact point's normal force >= this from 0.5 s before "
                      "the push (the pressure margin, docs/robustness.md)")
+    run.add_argument("--gain-scale", type=_positive("gain-scale", unit=""), default=1.0,
+                     help="every task's kp × this and kd × its square root, from t = 0 "
+                     "(the sweep's gains axis, docs/robustness.md)")
     common(run, "out")
     compare = commands.add_parser("compare", help="run one scenario with several formulations")
     compare.add_argument("scenario", choices=scenarios)
@@ -315,12 +319,12 @@ def _build(args, formulations: list[str]) -> list:
     except ImportError as error:  # a scenario listed but not written yet
         raise ValueError(f"scenario {args.scenario!r} is not available: {error}") from None
     support, stack = getattr(args, "support", "scenario"), getattr(args, "stack", "paper")
-    f_min = getattr(args, "f_min", 0.0)
-    if (support, stack, f_min) != ("scenario", "paper", 0.0):
+    f_min, gain_scale = getattr(args, "f_min", 0.0), getattr(args, "gain_scale", 1.0)
+    if (support, stack, f_min, gain_scale) != ("scenario", "paper", 0.0, 1.0):
         from dynstack.sweep.run_one import adapt_scenario
         push = _push(args)
         for scenario in scenarios:
-            adapt_scenario(scenario, support, stack, f_min=f_min,
+            adapt_scenario(scenario, support, stack, gain_scale=gain_scale, f_min=f_min,
                            push_start=push.start if push is not None else 0.0)
     return scenarios
 

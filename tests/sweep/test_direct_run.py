@@ -54,3 +54,25 @@ def test_direct_run_with_half_efforts_equals_the_sweeps(tmp_path, capsys):
     assert 0.999 < row["effort_ratio_max"] < 1.0 + 1e-6  # at the halved efforts, not past
     slip = max(np.nanmax(log[f"foot_slip/{n}"]) for n in log.names("foot_slip"))
     assert slip == pytest.approx(row["max_slip"], rel=1e-7)
+
+
+def test_direct_run_with_half_gains_equals_the_sweeps(tmp_path, capsys):
+    """``--gain-scale 0.5``: the run's verdict and figures are the sweep's of the same
+    variation, and its torques are not those of the scenario's gains (the option acts)."""
+    args = ["run", "waist", "--sim", "mujoco", "--duration", "0.3", "--push",
+            "250,90,0.1,0.1", "--no-report", "--quiet"]
+    assert cli.main(args + ["--gain-scale", "0.5", "--out", str(tmp_path / "half")]) == 0
+    out = capsys.readouterr().out
+    assert cli.main(args + ["--out", str(tmp_path / "full")]) == 0
+    row = run_variation(Variation(scenario="waist", duration=0.3, push_force=250.0,
+                                  push_direction=90.0, push_start=0.1, push_duration=0.1,
+                                  gain_scale=0.5))
+    assert row["error"] is None
+    line = next(li for li in out.splitlines() if li.startswith("push 250 N"))
+    assert line.endswith(": survived") == row["survived"]
+    half = Log.load(tmp_path / "half" / "waist_red_mujoco.npz")
+    full = Log.load(tmp_path / "full" / "waist_red_mujoco.npz")
+    urdf = np.asarray(half.meta["effort_limit"])
+    assert (np.abs(np.asarray(half["tau"])) / urdf).max() == pytest.approx(
+        row["effort_ratio_max"], rel=1e-7)
+    assert np.abs(np.asarray(half["tau"]) - np.asarray(full["tau"])).max() > 1.0  # N·m
