@@ -9,15 +9,30 @@ from dynstack import cli
 from dynstack.log import Log
 from dynstack.sweep import Variation, run_variation
 
+PUSH = dict(push_force=250.0, push_direction=90.0, push_start=0.1, push_duration=0.1)
+"""The push of every run below: 250 N to the left at 0.1 s for 0.1 s, in 0.3 s runs."""
+
+
+def _direct_run(out_dir, capsys, *options) -> str:
+    """``dynstack run waist --sim mujoco`` with :data:`PUSH` and ``options``: its summary
+    line of the push."""
+    code = cli.main(["run", "waist", "--sim", "mujoco", "--duration", "0.3", "--push",
+                     "250,90,0.1,0.1", *options, "--out", str(out_dir), "--no-report",
+                     "--quiet"])
+    assert code == 0
+    return next(li for li in capsys.readouterr().out.splitlines() if li.startswith("push 250 N"))
+
+
+def _sweep_row(**variation) -> dict:
+    """The sweep's row of the same run, with the variation's other fields."""
+    row = run_variation(Variation(scenario="waist", duration=0.3, **PUSH, **variation))
+    assert row["error"] is None
+    return row
+
 
 def test_direct_run_reports_the_sweep_verdict(tmp_path, capsys):
-    push = dict(push_force=250.0, push_direction=90.0, push_start=0.1, push_duration=0.1)
-    code = cli.main(["run", "waist", "--sim", "mujoco", "--duration", "0.3", "--push",
-                     "250,90,0.1,0.1", "--out", str(tmp_path), "--no-report", "--quiet"])
-    out = capsys.readouterr().out
-    assert code == 0
-    line = next(li for li in out.splitlines() if li.startswith("push 250 N"))
-    row = run_variation(Variation(scenario="waist", duration=0.3, **push))
+    line = _direct_run(tmp_path, capsys)
+    row = _sweep_row()
     assert row["error"] is None
     assert line.endswith(": survived") == row["survived"]
     fraction, bound = re.search(r"([\d.]+) of the capture-point bound ([\d.]+) N·s", line).groups()
@@ -35,16 +50,8 @@ def test_direct_run_with_half_efforts_equals_the_sweeps(tmp_path, capsys):
     """``--effort-scale 0.5``: the controller's torques stay within half the URDF's
     efforts, reach them (the push saturates them), and the run's figures are the sweep's."""
     from dynstack.robot import load_robot
-    code = cli.main(["run", "waist", "--sim", "mujoco", "--duration", "0.3", "--push",
-                     "250,90,0.1,0.1", "--effort-scale", "0.5", "--out", str(tmp_path),
-                     "--no-report", "--quiet"])
-    out = capsys.readouterr().out
-    assert code == 0
-    row = run_variation(Variation(scenario="waist", duration=0.3, push_force=250.0,
-                                  push_direction=90.0, push_start=0.1, push_duration=0.1,
-                                  effort_scale=0.5))
-    assert row["error"] is None
-    line = next(li for li in out.splitlines() if li.startswith("push 250 N"))
+    line = _direct_run(tmp_path, capsys, "--effort-scale", "0.5")
+    row = _sweep_row(effort_scale=0.5)
     assert line.endswith(": survived") == row["survived"]
     log = Log.load(tmp_path / "waist_red_mujoco.npz")
     urdf = np.asarray(load_robot("talos").effort_limit)
@@ -59,16 +66,9 @@ def test_direct_run_with_half_efforts_equals_the_sweeps(tmp_path, capsys):
 def test_direct_run_with_half_gains_equals_the_sweeps(tmp_path, capsys):
     """``--gain-scale 0.5``: the run's verdict and figures are the sweep's of the same
     variation, and its torques are not those of the scenario's gains (the option acts)."""
-    args = ["run", "waist", "--sim", "mujoco", "--duration", "0.3", "--push",
-            "250,90,0.1,0.1", "--no-report", "--quiet"]
-    assert cli.main(args + ["--gain-scale", "0.5", "--out", str(tmp_path / "half")]) == 0
-    out = capsys.readouterr().out
-    assert cli.main(args + ["--out", str(tmp_path / "full")]) == 0
-    row = run_variation(Variation(scenario="waist", duration=0.3, push_force=250.0,
-                                  push_direction=90.0, push_start=0.1, push_duration=0.1,
-                                  gain_scale=0.5))
-    assert row["error"] is None
-    line = next(li for li in out.splitlines() if li.startswith("push 250 N"))
+    line = _direct_run(tmp_path / "half", capsys, "--gain-scale", "0.5")
+    _direct_run(tmp_path / "full", capsys)
+    row = _sweep_row(gain_scale=0.5)
     assert line.endswith(": survived") == row["survived"]
     half = Log.load(tmp_path / "half" / "waist_red_mujoco.npz")
     full = Log.load(tmp_path / "full" / "waist_red_mujoco.npz")
