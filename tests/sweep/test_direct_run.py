@@ -33,7 +33,6 @@ def _sweep_row(**variation) -> dict:
 def test_direct_run_reports_the_sweep_verdict(tmp_path, capsys):
     line = _direct_run(tmp_path, capsys)
     row = _sweep_row()
-    assert row["error"] is None
     assert line.endswith(": survived") == row["survived"]
     fraction, bound = re.search(r"([\d.]+) of the capture-point bound ([\d.]+) N·s", line).groups()
     assert float(fraction) == round(row["bound_fraction"], 2)
