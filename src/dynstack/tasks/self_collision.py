@@ -7,7 +7,7 @@ import pinocchio as pin
 
 from dynstack.tasks._collision_kernels import (DONE_NEAR, NEEDS_DISTANCE, NORMAL_FROM_POINTS,
                                                closest_bound, new_state, pair_row,
-                                               pair_row_from_points, record)
+                                               pair_row_from_points, record, split)
 from dynstack.tasks._common import positive
 from dynstack.tasks.base import RowLayout, Task
 
@@ -90,8 +90,7 @@ class SelfCollisionAvoidance(Task):
             request.gjk_initial_guess = pin.hppfcl.GJKInitialGuess.CachedGuess  # last cycle's
             request.gjk_tolerance = GJK_TOLERANCE
         self._state = new_state(len(pairs), len(self._geometry.collisionPairs))
-        bodies, pieces = self._state[:len(pairs)], self._state[len(pairs):]  # (its layout:
-        # _collision_kernels)
+        bodies, pieces = split(self._state)  # (its layout: _collision_kernels)
         for row, (a, b), group in zip(bodies, pairs, groups):
             row[:8] = (robot.frame_slot(a), robot.frame_slot(b), group[0], group[-1] + 1, *damper)
         pieces[:, :4] = _piece_balls(robot.model, self._geometry, pairs, groups)
