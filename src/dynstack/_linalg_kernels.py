@@ -109,6 +109,23 @@ def largest_from(values, start, stop):
 
 
 @njit(cache=True, fastmath=True)
+def norm(x):
+    """||x|| of a 1-D array. A compiled call of its own, as :func:`row_norms`: a caller
+    compiled without fastmath (the solver's driver) gets the vectorised sum of
+    :func:`dot`, which an inlined ``dot`` would lose."""
+    return np.sqrt(dot(x, x))
+
+
+@njit(cache=True, fastmath=True)
+def row_norms(M, out):
+    """out[i] ← ||M[i]|| for every row of M (a compiled call of its own: :func:`norm`).
+    Returns out."""
+    for i in range(M.shape[0]):
+        out[i] = np.sqrt(dot(M[i], M[i]))
+    return out
+
+
+@njit(cache=True, fastmath=True)
 def rows_times(M, first, last, x, out):
     """out[:last - first] ← M[first:last] x, one :func:`dot` per row (faster than a BLAS
     call on the small blocks of a control cycle). Returns that view of out."""

@@ -60,7 +60,7 @@ per problem shape by the caller, and writes the caller's output arrays.
 import numpy as np
 from numba import njit
 
-from dynstack._linalg_kernels import dot, rows_times, unmanaged
+from dynstack._linalg_kernels import norm, row_norms, rows_times, unmanaged
 from dynstack.hqp._forward_copies import StageDriverCompiler
 from dynstack.hqp._solver_state import (STATUS_DEGRADED, STATUS_ITERATION_LIMIT,  # noqa: F401
                                         STATUS_NUMERICAL_FAILURE, STATUS_OPTIMAL, Counters,
@@ -205,9 +205,8 @@ def start_solve(A, lower, upper, ends, min_norm, feasibility_tolerance, floats, 
     n_real = ends.shape[0] - 1
     ws = carve(x, floats, ints, sides, flags, m, n)
     vectors_m = floats[: 2 * m]
-    row_norm, tolerance = vectors_m[:m], vectors_m[m:]
+    row_norm, tolerance = row_norms(A, vectors_m[:m]), vectors_m[m:]
     for i in range(m):
-        row_norm[i] = np.sqrt(dot(A[i], A[i]))
         tolerance[i] = feasibility_tolerance * max(row_norm[i], 1.0)
     x[:] = 0.0
     ws.Ax[:] = 0.0
@@ -242,8 +241,7 @@ def finish(problem, ws, violations, level_norms, status, solved):
         elif values[i] < lower[i]:
             violations[i] = values[i] - lower[i]
     for k in range(solved if status == STATUS_OPTIMAL else 0):
-        level_violations = violations[ends[k] : ends[k + 1]]
-        final = np.sqrt(dot(level_violations, level_violations))
+        final = norm(violations[ends[k] : ends[k + 1]])
         scale = 0.0
         for i in range(ends[k], ends[k + 1]):
             scale += max(problem.row_norm[i], 1.0) ** 2

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from dynstack._linalg_kernels import (apply_q_in_place, apply_qt_in_place,
-                                      apply_reflectors_right, axpy, dot, pivoted_lq,
+                                      apply_reflectors_right, axpy, dot, norm, pivoted_lq,
                                       rows_times, solve_lower, solve_lower_transposed,
                                       workspace_matrix)
 from dynstack.hqp._factor_kernels import (basis_times_null, damped_least_squares, from_x,
@@ -328,10 +328,10 @@ def search_direction(problem, settings, ws, level, rows, basis, h, soft):
         Ap = updated_moving_rows_times(A, first, last, ws.role, ws.sides[2], ws.side,
                                        ws.hard_lower, ws.hard_upper, ws.Ax,
                                        problem.tolerance, p, ws.Ap)
-        p_norm = np.sqrt(dot(p, p))
+        p_norm = norm(p)
     elif moving:
         Ap = moving_rows_times(A, first, last, ws.role, p, ws.Ap)
-        p_norm = np.sqrt(dot(p, p))
+        p_norm = norm(p)
     else:
         Ap = ws.zero_Ap[:last]
         p_norm = 0.0
@@ -487,7 +487,7 @@ def dual_check(problem, settings, ws, level, rows, basis, h, counters):
         for c in range(n_hard):
             mu[c] = -projected[c]
         solve_lower_transposed(h.W, n_hard, mu)
-        threshold = settings.dual_tolerance * (1.0 + np.sqrt(dot(gradient, gradient)))
+        threshold = settings.dual_tolerance * (1.0 + norm(gradient))
         worst = -1
         worst_value = threshold
         for c in range(n_hard):
