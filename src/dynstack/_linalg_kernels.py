@@ -43,6 +43,12 @@ def _address_as_pointer(typingctx, address):
     return types.voidptr(address), codegen
 
 
+FAST = {"reassoc", "contract", "nsz", "arcp"}
+"""The fastmath flags of kernels whose values may be ±inf or NaN, or that test them:
+reassociation (vectorised dot products) and fused multiply-adds; NaN and inf keep their
+IEEE meaning (no ``nnan``/``ninf``), so positivity and finiteness tests stay exact."""
+
+
 @njit(cache=True)
 def unmanaged(array):
     """``array`` (C-contiguous, any dtype) as a view without a reference count.

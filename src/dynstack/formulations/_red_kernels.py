@@ -37,18 +37,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dynstack._linalg_kernels import (apply_q, apply_reflectors_left, axpy, dot, null_columns,
-                                      pivoted_lq, unmanaged)
+from dynstack._linalg_kernels import (FAST, apply_q, apply_reflectors_left, axpy, dot,
+                                      null_columns, pivoted_lq, unmanaged)
 from dynstack.hqp.level import stacked_valid
 
 OK = 0
 NOT_POSITIVE_DEFINITE = 1
 FORCE_RANK_DEFICIENT = 2
 INVALID_LEVELS = 3
-
-FAST = {"reassoc", "contract", "nsz", "arcp"}
-"""LLVM flags: reassociation (vectorised dot products) and fused multiply-adds; NaN and
-inf keep their IEEE meaning (no ``nnan``/``ninf``), so the positivity tests stay exact."""
 
 
 @njit(cache=True, fastmath=FAST)

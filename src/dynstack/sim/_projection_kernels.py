@@ -28,14 +28,14 @@ venv) loads the two by path and integrates its loop with the same code.
 import numpy as np
 from numba import njit
 
-from dynstack._linalg_kernels import axpy, dot
+from dynstack._linalg_kernels import FAST, axpy, dot
 
 RANK_THRESHOLD = 1e-10
 """A column of Y = L⁻¹ J6ᵀ whose part off the previous columns' span is at most this ×
 the largest column norm counts as dependent (its contact row repeats others)."""
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def contact_consistent_velocity(A, J6, v, rank_threshold, out):
     """out ← v⁺, the A-metric projection of v on {J6 v = 0} (module docstring).
 
