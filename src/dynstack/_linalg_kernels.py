@@ -114,15 +114,15 @@ def largest_from(values, start, stop):
     return index
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FAST)
 def norm(x):
-    """||x|| of a 1-D array. A compiled call of its own, as :func:`row_norms`: a caller
-    compiled without fastmath (the solver's driver) gets the vectorised sum of
-    :func:`dot`, which an inlined ``dot`` would lose."""
+    """||x|| of a 1-D array (NaN or inf for such an x: :data:`FAST`). A compiled call of
+    its own, as :func:`row_norms`: a caller compiled without fastmath (the solver's
+    driver) gets the vectorised sum of :func:`dot`, which an inlined ``dot`` would lose."""
     return np.sqrt(dot(x, x))
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FAST)
 def row_norms(M, out):
     """out[i] ← ||M[i]|| for every row of M (a compiled call of its own: :func:`norm`).
     Returns out."""
