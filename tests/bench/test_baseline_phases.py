@@ -1,7 +1,9 @@
 """The one-cycle section's phase note: each side's figures come from its run of the best
 median, and only the phases both sides report are compared."""
 
-from dynstack.bench.one_cycle import baseline_phases_note
+import pytest
+
+from dynstack.bench.one_cycle import baseline_phases_note, one_cycle_goals
 
 
 def _run(median, **phases):
@@ -20,3 +22,15 @@ def test_the_phase_note_reads_each_sides_run_of_the_best_median():
 
 def test_no_note_without_a_baseline_row():
     assert baseline_phases_note([{"kind": "user_task"}]) is None
+
+
+def test_the_waist_goal_divides_the_best_medians_and_names_the_removed_levels():
+    row = {"kind": "waist_baseline", "commit": "abc1234", "cycles": 3000,
+           "without": ["torque_limits"],
+           "runs": {"this": [{}, {}], "baseline": [{}, {}]},
+           "best": {"this": {"median_us": 230.0, "p90_us": 260.0},
+                    "baseline": {"median_us": 200.0, "p90_us": 240.0}}}
+    (goal, value, target, detail), = one_cycle_goals([row])
+    assert goal.startswith("waist stack's cycle median / the same on abc1234")
+    assert value == pytest.approx(1.15) and target == 1.10
+    assert "without torque_limits" in detail and "230 µs vs 200 µs" in detail

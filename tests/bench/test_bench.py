@@ -122,6 +122,26 @@ def test_a_fresh_process_runs_the_case_and_reports_its_cycles():
         assert all(math.isfinite(out[key][k]) and out[key][k] > 0 for k in STAT_KEYS)
 
 
+def test_a_run_without_a_level_drops_it_from_the_stack_and_the_log():
+    """The waist baseline's runs of this code: run_case without the levels the baseline
+    lacks runs the rest of the stack."""
+    from dynstack.bench.paper import run_case
+
+    _, full = run_case("waist", "red", "active_set", 2, warmup=0)
+    _, reduced = run_case("waist", "red", "active_set", 2, warmup=0,
+                          without_levels=("torque_limits",))
+    assert "violation/torque_limits" in full.keys()
+    assert "violation/torque_limits" not in reduced.keys()
+    assert "violation/joint_limits" in reduced.keys()
+
+
+def test_a_fresh_run_refuses_an_unknown_option():
+    from dynstack.bench.fresh_run import main
+
+    with pytest.raises(SystemExit, match="unknown argument 'without-torque_limits'"):
+        main(["waist", "red", "active_set", "2", "without-torque_limits"])
+
+
 def test_ratios_and_goals_are_reported(result):
     entry = next(e for e in result["ratios"] if e["scenario"] == "waist")
     assert entry["red_solver_over_hqp_solver"] > 0
@@ -277,6 +297,23 @@ def test_placo_runner_tracks_the_waist_stack():
     assert output["settings"]["torque_cost"] == pytest.approx(1e-5)  # not PlaCo's 1e-3
     assert len(output["replayed_cycle_us"]) == 40
     assert output["replay_qdd_difference"] < 1e-9
+
+
+@pytest.mark.skipif(
+    not placo_env.VENV.works(PLACO_PYTHON), reason=".venv-placo is missing (made by `dynstack bench`)"
+)
+def test_placo_bounds_the_torques_as_the_other_stacks():
+    """The same stack as dynstack's and TSID's: |τ| within the efforts, two inequality rows
+    per actuated joint more than without them."""
+    from dynstack.bench.placo_compare import make_placo_input, run_placo
+
+    spec = make_placo_input(3)
+    bounded = run_placo(PLACO_PYTHON, spec)
+    na = len(spec["effort_limit"])
+    spec["effort_limit"] = None
+    free = run_placo(PLACO_PYTHON, spec)
+    assert bounded["n_in"] == free["n_in"] + 2 * na
+    assert bounded["statuses"] == free["statuses"] == {"0": 3}
 
 
 def test_placo_goals_compare_the_best_of_the_paired_runs():

@@ -6,7 +6,10 @@
 - the same stack of built-in tasks on this code against a frozen copy of an earlier
   commit (:data:`BASELINE_COMMIT`, taken from the repository's history by ``git
   archive``): :mod:`dynstack.bench.user_task` uses the public API only, so the same
-  script runs on both versions (the scenarios' stacks may differ between them).
+  script runs on both versions;
+- the waist scenario's closed loop on both versions (``fresh_run``, RED, active_set),
+  this code's without the levels the baseline's waist stack lacks
+  (:data:`LEVELS_NEWER_THAN_BASELINE`), so that both run the same levels.
 
 Each figure is the best median and p90 of :data:`PAIRS` runs per side: the machine is
 shared, and the runs of one pair are made one after the other, under the same load.
@@ -27,6 +30,10 @@ BASELINE_COMMIT = "3a49aed"
 
 PAIRS = 3
 """Alternating runs per side."""
+
+LEVELS_NEWER_THAN_BASELINE = ("torque_limits",)
+"""The waist stack's levels that :data:`BASELINE_COMMIT`'s waist stack lacks (every
+scenario has started with a torque limits level since e1a990c)."""
 
 VARIANTS = ("builtin", "subclass", "scratch")
 
@@ -113,6 +120,32 @@ def baseline_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict | None:
             "best": {side: _best(runs[side]) for side in runs}}
 
 
+def waist_baseline_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict | None:
+    """{"runs": {"this", "baseline"} -> [{median_us, p90_us}], "best"} of the waist
+    scenario's closed loop (RED, active_set) on this code, without
+    :data:`LEVELS_NEWER_THAN_BASELINE`, and on :data:`BASELINE_COMMIT`, alternating in
+    fresh processes; None without the baseline's source."""
+    from dynstack.bench.fresh_run import run_in_fresh_process
+
+    source = baseline_source()
+    if source is None:
+        log(f"  no baseline: commit {BASELINE_COMMIT} is not in this checkout's history")
+        return None
+    runs = {"this": [], "baseline": []}
+    for _ in range(pairs):
+        for side, options in (("this", {"without_levels": LEVELS_NEWER_THAN_BASELINE}),
+                              ("baseline", {"pythonpath": str(source)})):
+            stats = run_in_fresh_process("waist", "red", "active_set", cycles,
+                                         **options)["cycle_us"]
+            runs[side].append({"median_us": stats["median"], "p90_us": stats["p90"]})
+    log(f"  waist stack cycle medians per pair, this / {BASELINE_COMMIT} (µs): " + ", ".join(
+        f"{a['median_us']:.0f} / {b['median_us']:.0f}"
+        for a, b in zip(runs["this"], runs["baseline"])))
+    return {"kind": "waist_baseline", "commit": BASELINE_COMMIT, "cycles": cycles,
+            "without": list(LEVELS_NEWER_THAN_BASELINE), "runs": runs,
+            "best": {side: _best(runs[side]) for side in runs}}
+
+
 def baseline_phases_note(rows: list[dict]) -> str | None:
     """A markdown line: the built-in stack's phases on this code and on the baseline, from
     each side's run of the best median (None without a baseline row)."""
@@ -152,4 +185,15 @@ def one_cycle_goals(rows: list[dict]) -> list[tuple]:
             f"{best['this']['median_us']:.0f} µs vs {best['baseline']['median_us']:.0f} µs: "
             f"the best of {len(baseline['runs']['this'])} alternating runs each (fresh "
             f"processes), {baseline['cycles']} cycles"))
+    waist = next((r for r in rows if r.get("kind") == "waist_baseline"), None)
+    if waist:
+        best = waist["best"]
+        out.append((
+            f"waist stack's cycle median / the same on {waist['commit']} (RED, active_set, "
+            "closed loop)",
+            best["this"]["median_us"] / best["baseline"]["median_us"], 1.10,
+            f"{best['this']['median_us']:.0f} µs vs {best['baseline']['median_us']:.0f} µs: "
+            f"the waist scenario without {', '.join(waist['without'])} (levels "
+            f"{waist['commit']}'s lacks), the best of {len(waist['runs']['this'])} "
+            f"alternating runs each (fresh processes), {waist['cycles']} cycles"))
     return out

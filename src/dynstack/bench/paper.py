@@ -90,11 +90,12 @@ def run_case(
     robot: str = "talos",
     dt: float = 1e-3,
     warmup: int = WARMUP_CYCLES,
+    without_levels: tuple[str, ...] = (),
     **controller_options,
 ):
-    """Run ``cycles`` (+ warm-up) cycles of a scenario; return (row, log).
-    ``controller_options`` go to the Controller (e.g. ``warm_start=False``); pinv gets
-    :data:`PINV_OPTIONS` unless they say otherwise."""
+    """Run ``cycles`` (+ warm-up) cycles of a scenario, its levels ``without_levels``
+    removed; return (row, log). ``controller_options`` go to the Controller (e.g.
+    ``warm_start=False``); pinv gets :data:`PINV_OPTIONS` unless they say otherwise."""
     from dynstack.scenarios import make
 
     controller_options = formulation_options(formulation, controller_options)
@@ -106,6 +107,8 @@ def run_case(
         dt=dt,
         **controller_options,
     )
+    for name in without_levels:
+        scenario.controller.remove_level(name)
     n = min(cycles + warmup, round(scenario.duration / dt))
     scenario.duration = n * dt
     active = _hook_active_tasks(scenario)
@@ -116,8 +119,10 @@ def run_case(
     return row, log
 
 
-def replayed_times(log, warmup: int = WARMUP_CYCLES, **controller_options) -> dict:
-    """The controller alone: a fresh scenario's controller steps the logged states (t, q,
+def replayed_times(log, warmup: int = WARMUP_CYCLES, without_levels: tuple[str, ...] = (),
+                   **controller_options) -> dict:
+    """The controller alone: a fresh scenario's controller (its levels
+    ``without_levels`` removed, as in the run) steps the logged states (t, q,
     v) of ``log`` back to back, with nothing between its cycles but the scenario's
     ``on_cycle`` (no integration, no logging), so that its code and data stay in the
     caches. Returns the stats (µs) of formulation, solver and cycle after ``warmup``
@@ -132,6 +137,8 @@ def replayed_times(log, warmup: int = WARMUP_CYCLES, **controller_options) -> di
     scenario = make(meta["scenario"], robot=meta["robot"], formulation=meta["formulation"],
                     solver=meta["solver"], dt=meta["dt"], **controller_options)
     controller = scenario.controller
+    for name in without_levels:
+        controller.remove_level(name)
     formulation_s, solver_s = [], []
     for t, q, v in zip(log["t"], log["q"], log["v"]):
         scenario.on_cycle(float(t))

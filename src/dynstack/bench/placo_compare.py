@@ -9,7 +9,8 @@ Python, and prints JSON.
 
 The PlaCo stack: two planar contacts (hard frame tasks of zero gains on the soles,
 unilateral, the ZMP in the same 5 cm × 3 cm rectangles, a friction pyramid of the same
-mu on each 6D wrench), the joint position and velocity limits (hard), then one weighted
+mu on each 6D wrench), the joint position and velocity limits and |τ| within the URDF
+efforts (hard, as dynstack's and TSID's), then one weighted
 level with TSID's weights (:data:`dynstack.bench.tsid_compare.WEIGHTS`), the contact
 wrenches' regularisation and the torque regularisation.
 """

@@ -15,7 +15,8 @@ TSID runner (``replayed_cycle_us``, ``replay_qdd_difference``).
 PlaCo's ``DynamicsSolver`` solves one QP of two levels, as TSID: hard equalities (the
 soles, by a frame task of zero gains each, and the floating base's torque) and hard
 inequalities (the soles' unilaterality, ZMP rectangle and friction pyramid on their
-6D wrench, the joint position and velocity limits), then one weighted sum of the soft
+6D wrench, the joint position and velocity limits, |τ| within the input's
+``effort_limit``), then one weighted sum of the soft
 tasks (the same weights as TSID's), the contacts' force and moment regularisation and
 PlaCo's torque regularisation ``torque_cost`` (its default, 1e-3, trades the COM and
 waist tracking for smaller torques).
@@ -80,6 +81,7 @@ class WaistStack:
         solver.torque_cost = float(settings.get("torque_cost", 0.0))
         self.contacts = [self._add_contact(c, settings) for c in spec["contacts"]]
         self._set_joint_bounds(spec.get("joint_bounds"), settings)
+        self._set_torque_limits(spec.get("effort_limit"))
         self.tasks = []  # (spec, {"position": ..., "orientation": ..., "com": ..., "joints": ...})
         for t in spec["tasks"]:
             self.tasks.append((t, self._add_task(t, q)))
@@ -123,6 +125,18 @@ class WaistStack:
             self.solver.set_qdd_safe(name, float(settings.get("qdd_safe", 1.0)))
         self.solver.enable_joint_limits(True)
         self.solver.enable_velocity_limits(True)
+
+    def _set_torque_limits(self, effort):
+        """|τ| <= ``effort`` (hard inequalities), as dynstack's first level and TSID's
+        TaskActuationBounds; nothing without an ``effort``."""
+        if not effort:
+            return
+        names = list(self.robot.model.names)[2:]
+        if len(names) != len(effort):
+            raise SystemExit(f"effort_limit has {len(effort)} entries for {len(names)} joints")
+        for name, limit in zip(names, effort):
+            self.robot.set_torque_limit(name, float(limit))
+        self.solver.enable_torque_limits(True)
 
     def _add_task(self, t, q):
         solver, weight = self.solver, float(t["weight"])

@@ -604,14 +604,14 @@ def _one_cycle_step(config, log) -> list:
     """Step 5: the user's task, the frozen commit's stack (if asked) and the cost of one more
     level of each newer task, logged; their rows."""
     log("\n5. The one control cycle: a user's task, and the stack against a frozen commit")
-    from dynstack.bench.one_cycle import baseline_runs, user_task_runs
+    from dynstack.bench.one_cycle import baseline_runs, user_task_runs, waist_baseline_runs
 
     one_cycle_rows = [user_task_runs(config["one_cycle_cycles"], config["one_cycle_pairs"], log)]
-    baseline = None
     if config.get("one_cycle_baseline", True):
-        baseline = baseline_runs(config["one_cycle_cycles"], config["one_cycle_pairs"], log)
-    if baseline is not None:
-        one_cycle_rows.append(baseline)
+        for runs in (baseline_runs, waist_baseline_runs):
+            baseline = runs(config["one_cycle_cycles"], config["one_cycle_pairs"], log)
+            if baseline is not None:
+                one_cycle_rows.append(baseline)
     from dynstack.bench.task_cost import task_cost
 
     cost_rows = task_cost(config["task_cost_cycles"])
