@@ -22,14 +22,14 @@ from dynstack.hqp._hcod_kernels import (STATUS_OPTIMAL, default_iteration_cap, s
 
 @njit(cache=True)
 def red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals, contact_table,
-                     origins, unloaded):
-    """q̈, τ, f, the wrenches, the CoPs and the ZMP in one array (:func:`one_array`):
-    :func:`decode_command`, then :func:`force_diagnostics` of f on the ground z = 0 (no
-    CoP for a contact carrying at most ``unloaded`` newtons)."""
+                     origins, unloaded, out):
+    """``out`` ← q̈, τ, f, the wrenches, the CoPs and the ZMP, one after the other
+    (:func:`write_parts`): :func:`decode_command`, then :func:`force_diagnostics` of f on
+    the ground z = 0 (no CoP for a contact carrying at most ``unloaded`` newtons)."""
     qdd, tau, f = decode_command(BV, B_delta_c, A, b, J, F, f0, x, na)
     wrenches, cops, zmp = force_diagnostics(f, positions, normals, contact_table, origins, 0.0,
                                             unloaded)
-    return one_array(qdd, tau, f, wrenches, cops, zmp)
+    write_parts(out, qdd, tau, f, wrenches, cops, zmp)
 
 
 @njit(cache=True)
@@ -38,7 +38,7 @@ def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, f
                      task_upper, rank_threshold, level_ends, positions, normals, origins, X, na,
                      unloaded, settings, damping, warm_activity, warm_n, x_buffer, violations,
                      activity,
-                     workspace_floats, workspace_ints, sides, flags, level_norms):
+                     workspace_floats, workspace_ints, sides, flags, level_norms, decoded):
     """The contact set's rows (:func:`write_contact_motion`, from the frame arrays of
     ``Robot.frame_batch``), :func:`reduced_levels` on them and the tasks' rows, the
     ``active_set`` kernel's solve of its levels
@@ -52,12 +52,13 @@ def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, f
     had ``warm_n`` columns, this one's. The workspace (``workspace_floats``,
     ``workspace_ints``, ``sides``, ``flags``) is ``make_workspace``'s for (m, n) or more
     columns. The solve writes x into ``x_buffer[:n]``, the row violations into
-    ``violations`` and the working sets into ``activity``.
+    ``violations``, the working sets into ``activity`` and, when the solve is optimal with
+    a finite x, :func:`red_cycle_decode` the command into ``decoded`` (an array the caller
+    owns: returning a new one would cost its boxing).
 
     Returns (levels status, solve status (−1 when not solved), iterations, n, the clock
-    after the levels and after the solve (:func:`dynstack._clock.monotonic_seconds`), the
-    decoded command of :func:`red_cycle_decode`, empty unless the solve is optimal with a
-    finite x). The contact rows are written in every case; a caller that needs the levels
+    after the levels and after the solve (:func:`dynstack._clock.monotonic_seconds`),
+    whether ``decoded`` holds the command). The contact rows are written in every case; a caller that needs the levels
     and maps, to solve again with the backend's retries, gets the same ones from
     :func:`reduced_levels`.
     """
@@ -79,7 +80,7 @@ def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, f
         rank_threshold, level_ends)
     levels_done = monotonic_seconds()
     if status != OK:
-        return status, -1, 0, 0, levels_done, levels_done, np.zeros(0)
+        return status, -1, 0, 0, levels_done, levels_done, False
     m, n = A_x.shape
     threshold, feasibility, dual, update_rows, warm_budget = settings
     use_warm = warm_n == n
@@ -92,20 +93,19 @@ def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, f
         budget, True, int(update_rows), damping, x, violations, activity, workspace_floats,
         workspace_ints, sides, flags, level_norms)
     solved = monotonic_seconds()
-    decoded = np.zeros(0)
-    if solve_status == STATUS_OPTIMAL and np.all(np.isfinite(x)):
-        decoded = red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals,
-                                   contact_table, origins, unloaded)
-    return status, solve_status, iterations, n, levels_done, solved, decoded
+    finished = solve_status == STATUS_OPTIMAL and np.all(np.isfinite(x))
+    if finished:
+        red_cycle_decode(BV, B_delta_c, A, b, J, F, f0, x, na, positions, normals,
+                         contact_table, origins, unloaded, decoded)
+    return status, solve_status, iterations, n, levels_done, solved, finished
 
 
 @njit(cache=True)
-def one_array(qdd, tau, f, wrenches, cops, zmp):
-    """q̈, τ, f, the wrenches (row-major), the CoPs (row-major) and the ZMP, one after the
-    other in one new array (one array to hand to Python instead of six)."""
-    out = np.empty(qdd.size + tau.size + f.size + wrenches.size + cops.size + zmp.size)
+def write_parts(out, qdd, tau, f, wrenches, cops, zmp):
+    """``out`` ← q̈, τ, f, the wrenches (row-major), the CoPs (row-major) and the ZMP, one
+    after the other (one array to hand to Python instead of six); ``out`` has their
+    total size."""
     start = 0
     for part in (qdd, tau, f, wrenches.ravel(), cops.ravel(), zmp):
         out[start : start + part.size] = part
         start += part.size
-    return out

@@ -275,9 +275,10 @@ class SolvedCycle:
         x = np.empty(self.n_max)
         violations = np.empty(self.activity_shape[1])
         activity = np.empty(self.activity_shape, dtype=np.int8)
+        decoded = np.empty(self.zmp_start + 3)  # new every cycle: the Command keeps views
         floats, ints, sides, flags = self.workspace
         (status, solve_status, iterations, n, built, solved,
-         decoded) = _cycle_kernels.red_cycle_solved(
+         finished) = _cycle_kernels.red_cycle_solved(
             contact_set.table, contact_set.floats, *robot.frame_batch(), robot.A,
             robot.parent_dof, robot.b, contact_set.J6, contact_set.rhs6, contact_set.J,
             contact_set.C, contact_set.c_lower, plan.E, plan.E_tau, plan.E_f, plan.lower,
@@ -285,10 +286,10 @@ class SolvedCycle:
             contact_set.normals, contact_set.origins, contact_set.X,
             robot.na,
             self.unloaded, DEFAULT_SETTINGS, self.damping, warm_activity, warm_n, x,
-            violations, activity, floats, ints, sides, flags, self.level_norms)
+            violations, activity, floats, ints, sides, flags, self.level_norms, decoded)
         if status == kernels.NOT_POSITIVE_DEFINITE:
             raise FactorizationError(NOT_POSITIVE_DEFINITE_MESSAGE)
-        if not decoded.size:
+        if not finished:
             return None
         return (x[:n], violations, iterations, n, decoded, built, solved,
                 ActiveSet(self.warm_key, activity))
