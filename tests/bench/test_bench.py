@@ -112,6 +112,20 @@ def test_the_red_cycle_is_also_timed_alone_on_the_same_states(result):
         assert all(math.isfinite(replayed[key][k]) and replayed[key][k] > 0 for k in STAT_KEYS)
 
 
+def test_the_peers_damping_level_has_dynstacks_gains_joint_by_joint():
+    """The waist stack's damping level pulls the trunk and neck to q_ref (kp 25) and only
+    damps the other joints: the peers' posture task gets the same gains per joint."""
+    from dynstack.bench.tsid_compare import make_input
+    from dynstack.scenarios import make
+
+    spec = make_input(3)
+    posture = next(t for t in spec["tasks"] if t["kind"] == "posture")
+    damping = make("waist", robot="talos").controller.stack["damping"].tasks[0]
+    np.testing.assert_array_equal(posture["kp"], damping.kp)
+    np.testing.assert_array_equal(posture["kd"], damping.kd)
+    assert len(set(posture["kp"])) == 2  # not one gain for every joint
+
+
 def test_a_fresh_process_runs_the_case_and_reports_its_cycles():
     """The paired runs' RED side: run_case in a process of its own, its stats as JSON."""
     from dynstack.bench.fresh_run import run_in_fresh_process

@@ -82,7 +82,7 @@ class WaistStack:
         self.contacts = [self._add_contact(c, settings) for c in spec["contacts"]]
         self._set_joint_bounds(spec.get("joint_bounds"), settings)
         self._set_torque_limits(spec.get("effort_limit"))
-        self.tasks = []  # (spec, {"position": ..., "orientation": ..., "com": ..., "joints": ...})
+        self.tasks = []  # (spec, {"position": ..., "orientation": ..., "com": ..., "joints_0": ...})
         for t in spec["tasks"]:
             self.tasks.append((t, self._add_task(t, q)))
         self.switched = set()
@@ -158,13 +158,19 @@ class WaistStack:
             task.mask.set_axises(axes(t["mask"]), "task")
             set_gains(task, t["kp"][0], t["kd"][0])
             return {"com": task}
-        if t["kind"] == "posture":
-            task = solver.add_joints_task()
+        if t["kind"] == "posture":  # one joints task per distinct (kp, kd): PlaCo's are scalars
             names = list(self.robot.model.names)[2:]
-            task.set_joints({name: float(value) for name, value in zip(names, q[7:])})
-            task.configure(t["name"], "soft", weight)
-            set_gains(task, t["kp"], t["kd"])
-            return {"joints": task}
+            kp = np.broadcast_to(np.asarray(t["kp"], float), len(names))
+            kd = np.broadcast_to(np.asarray(t["kd"], float), len(names))
+            parts = {}
+            for gains in sorted(set(zip(kp.tolist(), kd.tolist()))):
+                task = solver.add_joints_task()
+                task.set_joints({name: float(value) for name, value, *joint_gains
+                                 in zip(names, q[7:], kp, kd) if tuple(joint_gains) == gains})
+                task.configure(f"{t['name']}_{len(parts)}", "soft", weight)
+                set_gains(task, *gains)
+                parts[f"joints_{len(parts)}"] = task
+            return parts
         raise SystemExit(f"unknown task kind {t['kind']!r}")
 
     def _add_orientation(self, t, rotation, kept):

@@ -12,7 +12,8 @@ The TSID stack: two Contact6d soles on the same 5 cm × 3 cm rectangles (hard, p
 (TaskJointPosVelAccBounds, priority 0), |τ| within the URDF efforts as dynstack's first
 level (TaskActuationBounds, priority 0), then one weighted level: right hand (1e4),
 left hand (1e3), COM (1e2, one row, the normal of the feet segment), waist (1e1),
-damping as a posture task with kp = 0 (1e-1); force regularisation 1e-5.
+damping as a posture task towards q0 with dynstack's per-joint gains (1e-1);
+force regularisation 1e-5.
 """
 
 from __future__ import annotations
@@ -134,8 +135,8 @@ def make_input(cycles: int, dt: float = 1e-3) -> dict:
         {
             "kind": "posture",
             "name": damping.name,
-            "kp": float(np.max(damping.kp)),
-            "kd": float(np.max(damping.kd)),
+            "kp": damping.kp.tolist(),  # one per actuated joint, towards q0 (= q_ref)
+            "kd": damping.kd.tolist(),
             "weight": WEIGHTS["damping"],
         }
     )

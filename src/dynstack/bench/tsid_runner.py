@@ -112,8 +112,8 @@ class WaistStack:
                 task.setMask(np.array(t["mask"], float))
             elif t["kind"] == "posture":
                 task = tsid.TaskJointPosture(t["name"], robot)
-                task.setKp(t["kp"] * np.ones(robot.na))
-                task.setKd(t["kd"] * np.ones(robot.na))
+                task.setKp(np.broadcast_to(np.asarray(t["kp"], float), robot.na).copy())
+                task.setKd(np.broadcast_to(np.asarray(t["kd"], float), robot.na).copy())
                 task.setReference(vector_sample(q[7:], np.zeros(robot.na), np.zeros(robot.na)))
             else:
                 raise SystemExit(f"unknown task kind {t['kind']!r}")
