@@ -31,8 +31,12 @@ def new_tasks(robot) -> dict:
         "SE3 in local axes (head rotation)": lambda: SE3Task(
             robot, frames["head"], kp=20.0, mask=(0, 0, 0, 1, 1, 0), local=True),
         "CoP of the left sole (at its centre)": lambda: CoPTask(robot, "left_sole"),
-        "self-collision, right gripper / torso (mesh hulls)": lambda: SelfCollisionAvoidance(
+        "self-collision, right gripper / torso (mesh hulls; influence 1 m: a distance every "
+        "cycle)": lambda: SelfCollisionAvoidance(
             robot, [(frames["right_hand"], frames["chest"])], influence=1.0),
+        "self-collision, right gripper / torso (mesh hulls; the default influence, 0.1 m: the "
+        "hand is farther)": lambda: SelfCollisionAvoidance(
+            robot, [(frames["right_hand"], frames["chest"])]),
     }
 
 
