@@ -34,3 +34,19 @@ def test_the_waist_goal_divides_the_best_medians_and_names_the_removed_levels():
     assert goal.startswith("waist stack's cycle median / the same on abc1234")
     assert value == pytest.approx(1.15) and target == 1.10
     assert "without torque_limits" in detail and "230 µs vs 200 µs" in detail
+
+
+def test_paired_runs_alternate_the_sides_and_log_each_pair():
+    from dynstack.bench.one_cycle import BASELINE_COMMIT, _paired_runs
+
+    order, logged = [], []
+
+    def run(side):
+        order.append(side)
+        return {"median_us": 100.0 + len(order), "p90_us": 0.0}
+
+    runs = _paired_runs("some stack", 2, run, logged.append)
+    assert order == ["this", "baseline", "this", "baseline"]
+    assert [r["median_us"] for r in runs["this"]] == [101.0, 103.0]
+    assert logged == [f"  some stack cycle medians per pair, this / {BASELINE_COMMIT} (µs): "
+                      "101 / 102, 103 / 104"]

@@ -97,25 +97,38 @@ def json_on(command: list[str], what: str, source: Path | None) -> dict:
                            pythonpath=None if source is None else str(source))
 
 
-def baseline_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict | None:
-    """{"runs": {"this", "baseline"} -> [{median_us, p90_us}], "best"} of the built-in
-    stack on this code and on :data:`BASELINE_COMMIT`, alternating in fresh processes
-    (after one run of the baseline that compiles its kernels); None without the
-    baseline's source."""
-    source = baseline_source()
-    if source is None:
-        log(f"  no baseline: commit {BASELINE_COMMIT} is not in this checkout's history")
-        return None
-    _stack_run(50, source)  # its first run compiles its kernels
+def _paired_runs(what: str, pairs: int, run, log) -> dict:
+    """{"this", "baseline"} -> ``pairs`` runs ``run(side)`` each ({median_us, p90_us,
+    ...}), the sides alternating; their medians logged as ``what``'s."""
     runs = {"this": [], "baseline": []}
     for _ in range(pairs):
-        for side, where in (("this", None), ("baseline", source)):
-            out = _stack_run(cycles, where)
-            runs[side].append({"median_us": out["median_us"], "p90_us": out["p90_us"],
-                               "phases_median_us": out["phases_median_us"]})
-    log(f"  built-in stack cycle medians per pair, this / {BASELINE_COMMIT} (µs): " + ", ".join(
+        for side, side_runs in runs.items():
+            side_runs.append(run(side))
+    log(f"  {what} cycle medians per pair, this / {BASELINE_COMMIT} (µs): " + ", ".join(
         f"{a['median_us']:.0f} / {b['median_us']:.0f}"
         for a, b in zip(runs["this"], runs["baseline"])))
+    return runs
+
+
+def _no_baseline(log) -> None:
+    log(f"  no baseline: commit {BASELINE_COMMIT} is not in this checkout's history")
+
+
+def baseline_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict | None:
+    """{"runs": {"this", "baseline"} -> [{median_us, p90_us, phases_median_us}], "best"}
+    of the built-in stack on this code and on :data:`BASELINE_COMMIT`, alternating in
+    fresh processes (after one run of the baseline that compiles its kernels); None
+    without the baseline's source."""
+    source = baseline_source()
+    if source is None:
+        return _no_baseline(log)
+    _stack_run(50, source)  # its first run compiles its kernels
+
+    def run(side):
+        out = _stack_run(cycles, None if side == "this" else source)
+        return {key: out[key] for key in ("median_us", "p90_us", "phases_median_us")}
+
+    runs = _paired_runs("built-in stack", pairs, run, log)
     return {"kind": "baseline", "commit": BASELINE_COMMIT, "cycles": cycles, "runs": runs,
             "best": {side: _best(runs[side]) for side in runs}}
 
@@ -129,18 +142,16 @@ def waist_baseline_runs(cycles: int, pairs: int = PAIRS, log=print) -> dict | No
 
     source = baseline_source()
     if source is None:
-        log(f"  no baseline: commit {BASELINE_COMMIT} is not in this checkout's history")
-        return None
-    runs = {"this": [], "baseline": []}
-    for _ in range(pairs):
-        for side, options in (("this", {"without_levels": LEVELS_NEWER_THAN_BASELINE}),
-                              ("baseline", {"pythonpath": str(source)})):
-            stats = run_in_fresh_process("waist", "red", "active_set", cycles,
-                                         **options)["cycle_us"]
-            runs[side].append({"median_us": stats["median"], "p90_us": stats["p90"]})
-    log(f"  waist stack cycle medians per pair, this / {BASELINE_COMMIT} (µs): " + ", ".join(
-        f"{a['median_us']:.0f} / {b['median_us']:.0f}"
-        for a, b in zip(runs["this"], runs["baseline"])))
+        return _no_baseline(log)
+    options = {"this": {"without_levels": LEVELS_NEWER_THAN_BASELINE},
+               "baseline": {"pythonpath": str(source)}}
+
+    def run(side):
+        stats = run_in_fresh_process("waist", "red", "active_set", cycles,
+                                     **options[side])["cycle_us"]
+        return {"median_us": stats["median"], "p90_us": stats["p90"]}
+
+    runs = _paired_runs("waist stack", pairs, run, log)
     return {"kind": "waist_baseline", "commit": BASELINE_COMMIT, "cycles": cycles,
             "without": list(LEVELS_NEWER_THAN_BASELINE), "runs": runs,
             "best": {side: _best(runs[side]) for side in runs}}
@@ -177,23 +188,20 @@ def one_cycle_goals(rows: list[dict]) -> list[tuple]:
                 f"alternating runs each (fresh processes), {user['cycles']} cycles"))
     baseline = next((r for r in rows if r.get("kind") == "baseline"), None)
     if baseline:
-        best = baseline["best"]
-        out.append((
-            f"built-in stack's cycle median / the same on {baseline['commit']} (RED, "
-            "active_set)",
-            best["this"]["median_us"] / best["baseline"]["median_us"], 1.10,
-            f"{best['this']['median_us']:.0f} µs vs {best['baseline']['median_us']:.0f} µs: "
-            f"the best of {len(baseline['runs']['this'])} alternating runs each (fresh "
-            f"processes), {baseline['cycles']} cycles"))
+        out.append(_baseline_goal(baseline, "built-in stack's cycle median", "RED, active_set",
+                                  ""))
     waist = next((r for r in rows if r.get("kind") == "waist_baseline"), None)
     if waist:
-        best = waist["best"]
-        out.append((
-            f"waist stack's cycle median / the same on {waist['commit']} (RED, active_set, "
-            "closed loop)",
-            best["this"]["median_us"] / best["baseline"]["median_us"], 1.10,
-            f"{best['this']['median_us']:.0f} µs vs {best['baseline']['median_us']:.0f} µs: "
+        out.append(_baseline_goal(
+            waist, "waist stack's cycle median", "RED, active_set, closed loop",
             f"the waist scenario without {', '.join(waist['without'])} (levels "
-            f"{waist['commit']}'s lacks), the best of {len(waist['runs']['this'])} "
-            f"alternating runs each (fresh processes), {waist['cycles']} cycles"))
+            f"{waist['commit']}'s lacks), "))
     return out
+
+
+def _baseline_goal(row: dict, what: str, how: str, detail: str) -> tuple:
+    """The (goal, value, target, detail) of a row of runs against the baseline commit."""
+    this, then = row["best"]["this"]["median_us"], row["best"]["baseline"]["median_us"]
+    return (f"{what} / the same on {row['commit']} ({how})", this / then, 1.10,
+            f"{this:.0f} µs vs {then:.0f} µs: {detail}the best of {len(row['runs']['this'])} "
+            f"alternating runs each (fresh processes), {row['cycles']} cycles")
