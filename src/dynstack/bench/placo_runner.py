@@ -82,7 +82,8 @@ class WaistStack:
         self.contacts = [self._add_contact(c, settings) for c in spec["contacts"]]
         self._set_joint_bounds(spec.get("joint_bounds"), settings)
         self._set_torque_limits(spec.get("effort_limit"))
-        self.tasks = []  # (spec, {"position": ..., "orientation": ..., "com": ..., "joints_0": ...})
+        # (spec, its PlaCo tasks: {"position", "orientation", "com" or "joints_0", ...: task})
+        self.tasks = []
         for t in spec["tasks"]:
             self.tasks.append((t, self._add_task(t, q)))
         self.switched = set()

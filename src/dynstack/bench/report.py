@@ -502,8 +502,9 @@ def _tsid_stack_paragraphs(t) -> list[str]:
                if t["tsid"].get("actuation_bounds") else "")
             + ", then one weighted level: right hand "
             f"{t['weights']['right_hand_reach']:g}, left hand {t['weights']['left_hand_reach']:g}, "
-            f"COM {t['weights']['com']:g}, waist {t['weights']['waist']:g}, damping (posture, dynstack's per-joint gains) "
-            f"{t['weights']['damping']:g}; same gains, references (sampled per cycle), dt, "
+            f"COM {t['weights']['com']:g}, waist {t['weights']['waist']:g}, damping (posture, "
+            f"dynstack's per-joint gains) {t['weights']['damping']:g}; same gains, references "
+            "(sampled per cycle), dt, "
             "duration and integrator. TSID's cycle = setting the references + "
             "`computeProblemData` (Pinocchio included) + `solver.solve` + reading q̈; its "
             f"QP: {t['tsid']['n_var']} variables, {t['tsid']['n_eq']} equalities, "

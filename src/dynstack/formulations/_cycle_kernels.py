@@ -58,9 +58,9 @@ def red_cycle_solved(contact_table, contact_floats, frame_H, frame_J, frame_v, f
 
     Returns (levels status, solve status (−1 when not solved), iterations, n, the clock
     after the levels and after the solve (:func:`dynstack._clock.monotonic_seconds`),
-    whether ``decoded`` holds the command). The contact rows are written in every case; a caller that needs the levels
-    and maps, to solve again with the backend's retries, gets the same ones from
-    :func:`reduced_levels`.
+    whether ``decoded`` holds the command). The contact rows are written in every case; a
+    caller that needs the levels and maps, to solve again with the backend's retries, gets
+    the same ones from :func:`reduced_levels`.
     """
     # the caller's arrays, alive during the call, as unmanaged views (their views in the
     # kernels' loops then cost no atomic reference counting: _linalg_kernels.unmanaged)
