@@ -161,16 +161,18 @@ class WaistStack:
             return {"com": task}
         if t["kind"] == "posture":  # one joints task per distinct (kp, kd): PlaCo's are scalars
             names = list(self.robot.model.names)[2:]
-            kp = np.broadcast_to(np.asarray(t["kp"], float), len(names))
-            kd = np.broadcast_to(np.asarray(t["kd"], float), len(names))
+            kp = np.broadcast_to(np.asarray(t["kp"], float), len(names)).tolist()
+            kd = np.broadcast_to(np.asarray(t["kd"], float), len(names)).tolist()
+            targets_by_gains = {}  # (kp, kd) -> {joint: its target}
+            for name, value, gains in zip(names, q[7:], zip(kp, kd)):
+                targets_by_gains.setdefault(gains, {})[name] = float(value)
             parts = {}
-            for gains in sorted(set(zip(kp.tolist(), kd.tolist()))):
+            for k, (gains, targets) in enumerate(sorted(targets_by_gains.items())):
                 task = solver.add_joints_task()
-                task.set_joints({name: float(value) for name, value, *joint_gains
-                                 in zip(names, q[7:], kp, kd) if tuple(joint_gains) == gains})
-                task.configure(f"{t['name']}_{len(parts)}", "soft", weight)
+                task.set_joints(targets)
+                task.configure(f"{t['name']}_{k}", "soft", weight)
                 set_gains(task, *gains)
-                parts[f"joints_{len(parts)}"] = task
+                parts[f"joints_{k}"] = task
             return parts
         raise SystemExit(f"unknown task kind {t['kind']!r}")
 
