@@ -260,6 +260,7 @@ class SolvedCycle:
         starts = np.cumsum((0, *sizes))
         self.parts = tuple(slice(int(a), int(b)) for a, b in zip(starts, starts[1:]))
         self.zmp_start = int(starts[-1])
+        self.decoded_size = self.zmp_start + 3  # then the ZMP
 
     def run(self, robot, plan, warm, warm_n: int):
         """(x, violations, iterations, n, decoded, clock after the levels, clock after the
@@ -275,7 +276,7 @@ class SolvedCycle:
         x = np.empty(self.n_max)
         violations = np.empty(self.activity_shape[1])
         activity = np.empty(self.activity_shape, dtype=np.int8)
-        decoded = np.empty(self.zmp_start + 3)  # new every cycle: the Command keeps views
+        decoded = np.empty(self.decoded_size)  # new every cycle: the Command keeps views
         floats, ints, sides, flags = self.workspace
         (status, solve_status, iterations, n, built, solved,
          finished) = _cycle_kernels.red_cycle_solved(
