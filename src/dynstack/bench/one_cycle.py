@@ -32,8 +32,8 @@ PAIRS = 3
 """Alternating runs per side."""
 
 LEVELS_NEWER_THAN_BASELINE = ("torque_limits",)
-"""The waist stack's levels that :data:`BASELINE_COMMIT`'s waist stack lacks (every
-scenario has started with a torque limits level since e1a990c)."""
+"""The waist stack's levels that :data:`BASELINE_COMMIT`'s waist stack lacks: this code's
+runs drop them, so that both sides run the same levels."""
 
 VARIANTS = ("builtin", "subclass", "scratch")
 
